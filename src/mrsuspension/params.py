@@ -1,0 +1,193 @@
+"""Frozen, validated parameter sets in SI units.
+
+* :class:`Vehicle` -- the quarter car of Table 3 of Zhu et al. (2022).
+* :class:`SigmoidDamper` -- the Sigmoid MR-damper model of Eq. 1-2 with the
+  coefficients of Table 3.
+* :class:`Actuator` -- where and how the damper's delay acts (Section IV,
+  Tables 1-2, NOTES.md section 2-3).
+
+Every class validates itself in ``__post_init__`` and raises ``ValueError``
+naming the field; none uses ``assert``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Literal
+
+import numpy as np
+
+from ._validate import finite, nonnegative, positive
+
+__all__ = ["Vehicle", "SigmoidDamper", "Actuator", "LN20"]
+
+#: ln 20: a first-order lag reaches 95 % of a step after T * ln 20 (NOTES.md section 3).
+LN20 = math.log(20.0)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Quarter-car parameters (Table 3 of the paper), SI units.
+
+    Parameters
+    ----------
+    sprung_mass : float
+        m_b [kg]. Table 3: 320 kg.
+    unsprung_mass : float
+        m_t [kg]. Table 3: 40 kg.
+    spring_stiffness : float
+        k_b [N/m]. Table 3: 20 kN/m.
+    tire_stiffness : float
+        k_t [N/m]. Table 3: 220 kN/m.
+    passive_damping : float
+        c_s [N s/m]. Table 3: 1317 N s/m. May be zero (MR damper alone).
+    """
+
+    sprung_mass: float = 320.0
+    unsprung_mass: float = 40.0
+    spring_stiffness: float = 20_000.0
+    tire_stiffness: float = 220_000.0
+    passive_damping: float = 1317.0
+
+    def __post_init__(self) -> None:
+        for name, unit in (("sprung_mass", "kg"), ("unsprung_mass", "kg"),
+                           ("spring_stiffness", "N/m"), ("tire_stiffness", "N/m")):
+            positive(name, getattr(self, name), unit)
+        nonnegative("passive_damping", self.passive_damping, "N s/m")
+
+    @property
+    def static_tire_load(self) -> float:
+        """Static tyre load (m_b + m_t) g [N], g = 9.81 m/s^2."""
+        return (self.sprung_mass + self.unsprung_mass) * 9.81
+
+    def with_(self, **changes) -> "Vehicle":
+        """Return a copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_array(self) -> np.ndarray:
+        """Parameters as a float vector in field order (for compiled kernels)."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
+
+
+@dataclass(frozen=True)
+class SigmoidDamper:
+    """Sigmoid MR-damper model, Eq. 1-2 of the paper, in the tanh form.
+
+    ``F = F0(I) * tanh(a*w/2) + C0(I) * w + f0`` with ``w = xdot + k0*x``,
+    ``F0 = b1*I + c1`` and ``C0 = b2*I + c2`` (Eq. 2). The exp ratio of Eq. 1,
+    (1 - e^{-aw})/(1 + e^{-aw}), equals tanh(a w / 2) exactly and does not
+    overflow (NOTES.md section 2).
+
+    Parameters
+    ----------
+    a : float
+        Pre-yield slope parameter [s/m]. Table 3: 843.72.
+    k0 : float
+        Hysteresis width factor [1/s]; w = xdot + k0 x is a velocity. Table 3: 0.31.
+    f0 : float
+        Offset force [N]. Table 3 prints "a, F0, k0 = 843.72, 6.99, 0.31"; since
+        Eq. 2 makes F0 a function of current, the one Eq. 1 parameter given
+        nowhere else is f0, so we read **f0 = 6.99 N** (NOTES.md section 2).
+        Set ``f0=0`` for the other reading.
+    b1, c1 : float
+        F0 = b1 I + c1: b1 [N/A] = 119.01, c1 [N] = 40.78 (Table 3).
+    b2, c2 : float
+        C0 = b2 I + c2: b2 [N s/(m A)] = 451.67, c2 [N s/m] = 161.85 (Table 3).
+    max_current : float
+        Coil current limit I_max [A]; the paper drives 0-2 A (Section VI).
+    """
+
+    a: float = 843.72
+    k0: float = 0.31
+    f0: float = 6.99
+    b1: float = 119.01
+    b2: float = 451.67
+    c1: float = 40.78
+    c2: float = 161.85
+    max_current: float = 2.0
+
+    def __post_init__(self) -> None:
+        positive("a", self.a, "s/m")
+        nonnegative("k0", self.k0, "1/s")
+        finite("f0", self.f0, "N")
+        for name in ("b1", "b2", "c1", "c2"):
+            nonnegative(name, getattr(self, name))
+        positive("max_current", self.max_current, "A")
+
+    def as_array(self) -> np.ndarray:
+        """Parameters as a float vector in field order (for compiled kernels)."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SigmoidDamper":
+        """Build from a mapping, rejecting unknown keys by name."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown damper parameter(s) {unknown}; known: {sorted(known)}")
+        return cls(**{k: float(v) for k, v in data.items()})
+
+
+DelayReading = Literal["current", "force"]
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """How the damper's response delay enters the loop.
+
+    Parameters
+    ----------
+    delay : float
+        Constant transport delay tau [s] (>= 0). The paper's worst case is 28 ms
+        (Section IV).
+    reading : {"current", "force"}
+        ``"current"`` (default, physical): the coil current arrives late,
+        F(t) = F_MRD(I(t - tau), x(t), xdot(t)). ``"force"``: the paper's Eq. 3
+        literally, F_MRD(t - tau) * sgn(dz_b - dz_t) -- the force magnitude
+        computed tau ago, with the direction of the present relative velocity
+        (NOTES.md section 2).
+    rise_time_constant, fall_time_constant : float
+        Time constants [s] of an asymmetric first-order lag on the current
+        (0 = no lag). Use :meth:`from_response_times` to give 95 % times.
+    max_delay : float
+        Length of the delay ring buffers [s]. Any delay, constant or
+        time-varying, must stay at or below it.
+    """
+
+    delay: float = 0.0
+    reading: DelayReading = "current"
+    rise_time_constant: float = 0.0
+    fall_time_constant: float = 0.0
+    max_delay: float = 0.1
+
+    def __post_init__(self) -> None:
+        d = finite("delay", self.delay, "s")
+        if d < 0:
+            raise ValueError(f"`delay` must be non-negative (got {d:g} s); a delay cannot be negative")
+        positive("max_delay", self.max_delay, "s")
+        if d > self.max_delay:
+            raise ValueError(
+                f"`delay` = {d:g} s is beyond the buffer (`max_delay` = {self.max_delay:g} s); "
+                "raise `max_delay`")
+        if self.reading not in ("current", "force"):
+            raise ValueError(f"`reading` must be 'current' or 'force' (got {self.reading!r})")
+        nonnegative("rise_time_constant", self.rise_time_constant, "s")
+        nonnegative("fall_time_constant", self.fall_time_constant, "s")
+
+    @classmethod
+    def from_response_times(cls, rise_t95: float, fall_t95: float, **kw) -> "Actuator":
+        """Asymmetric lag whose 95 % response times are ``rise_t95`` and ``fall_t95`` [s].
+
+        T = t95 / ln 20 (NOTES.md section 3). Tables 1-2 give t95 of about
+        21 ms (rise) and 27 ms (fall).
+        """
+        rise = nonnegative("rise_t95", rise_t95, "s")
+        fall = nonnegative("fall_t95", fall_t95, "s")
+        return cls(rise_time_constant=rise / LN20, fall_time_constant=fall / LN20, **kw)
+
+    @property
+    def has_lag(self) -> bool:
+        return self.rise_time_constant > 0 or self.fall_time_constant > 0
