@@ -1,0 +1,146 @@
+"""Control laws as elementwise step functions: the one definition of every
+controller's arithmetic, shared by the numpy reference engine and the
+compiled kernel.
+
+Each law has the signature ``law(p, cs, x, zr, u_old) -> y`` where
+
+* ``p``  -- the controller's parameter vector, shape (P,) or (P, n),
+* ``cs`` -- its internal state, shape (S,) or (S, n), updated in place,
+* ``x``  -- the measured state [z_b, z_b - z_t, dz_b, dz_b - dz_t], (4,) or (4, n),
+* ``zr`` -- the road height [m] (the paper's Eq. 11 uses it),
+* ``u_old`` -- the law's own output ``window`` samples ago (0 before that);
+  the simulator keeps that ring buffer, so laws need no per-step allocation,
+* ``y``  -- a desired damper force [N], or a coil current [A] for the laws
+  whose :data:`OUTPUTS_CURRENT` entry is true.
+
+Only arithmetic, ``np.minimum``/``np.maximum`` and row indexing are used, so
+the same source runs on scalars under numba and on (n,) rows under numpy.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["KIND_NONE", "KIND_FIXED_CURRENT", "KIND_SMC", "KIND_LINEAR", "KIND_ONOFF_SKYHOOK",
+           "KIND_ADD", "OUTPUTS_CURRENT", "apply_law", "P_MAX", "S_MAX",
+           "SMC_LAYOUT", "smc_law"]
+
+KIND_NONE = 0            # no controllable damper (passive c_s alone)
+KIND_FIXED_CURRENT = 1   # MR damper at a fixed current
+KIND_SMC = 2             # Controller I, Controller II, Smith (one base law)
+KIND_LINEAR = 3          # u = g . x: continuous skyhook, groundhook, hybrid, clipped LQR
+KIND_ONOFF_SKYHOOK = 4   # I = I_max if dz_b (dz_b - dz_t) > 0
+KIND_ADD = 5             # I = I_max if ddz_b (dz_b - dz_t) > 0 (Savaresi et al. 2005)
+
+#: Whether a kind's output is a current [A] (True) or a desired force [N].
+OUTPUTS_CURRENT = (False, True, False, False, True, True)
+
+P_MAX = 80   # padded parameter-vector length of a batch
+S_MAX = 8    # padded controller-state length of a batch
+
+# Parameter layout of the sliding-mode family (offsets into p).
+SMC_LAYOUT = dict(H=0, K=4, alpha=8, beta=9, mu=10, hb_inv=11, he=12, hb=13, use_comp=14,
+                  use_smith=15, has_window=16, dt=17, hak=18, phin=22, phi=38, gamma=54,
+                  phin_gamma=58, gamma_e=62)
+# State layout: 0 = P (Eq. 6), 1 = sum of the commands in the window, 2..5 = in-flight
+# part of the Smith prediction, 6 = last switching function s (for inspection).
+
+
+def _dot4(p, off, v):
+    return p[off] * v[0] + p[off + 1] * v[1] + p[off + 2] * v[2] + p[off + 3] * v[3]
+
+
+def smc_law(p, cs, x, zr, u_old):
+    """The sliding-mode family of Eq. 5-11 in discrete time (sample ``dt``).
+
+    * Switching function, Eq. 5: s = H xh + HB dt sum(u over the last tau_d) + P
+      (the compensator term only for Controller I, ``use_comp`` = 1).
+    * Compensator, Eq. 6: dP = -H(A + BK) xh, forward Euler at the sample time.
+    * Reaching law, Eq. 7-8, and control law, Eq. 11:
+      u = K xh - (HB)^-1 [HE z_r + alpha sat(s/mu) + beta s].
+    * Smith (``use_smith`` = 1): xh = Phi^N x + z + Gamma_E z_r, the state
+      predicted tau_d = N dt ahead from the model and the commands in flight,
+      z_k = sum_{j=k-N}^{k-1} Phi^{k-1-j} Gamma u_j updated recursively
+      z_{k+1} = Phi z_k + Gamma u_k - Phi^N Gamma u_{k-N}. Otherwise xh = x.
+    """
+    L = SMC_LAYOUT
+    sm = p[L["use_smith"]]
+    ph = L["phin"]
+    z0 = cs[2]
+    z1 = cs[3]
+    z2 = cs[4]
+    z3 = cs[5]
+    ge = L["gamma_e"]
+    xp0 = p[ph] * x[0] + p[ph + 1] * x[1] + p[ph + 2] * x[2] + p[ph + 3] * x[3] + z0 + p[ge] * zr
+    xp1 = p[ph + 4] * x[0] + p[ph + 5] * x[1] + p[ph + 6] * x[2] + p[ph + 7] * x[3] + z1 + p[ge + 1] * zr
+    xp2 = p[ph + 8] * x[0] + p[ph + 9] * x[1] + p[ph + 10] * x[2] + p[ph + 11] * x[3] + z2 + p[ge + 2] * zr
+    xp3 = p[ph + 12] * x[0] + p[ph + 13] * x[1] + p[ph + 14] * x[2] + p[ph + 15] * x[3] + z3 + p[ge + 3] * zr
+    xh0 = sm * xp0 + (1.0 - sm) * x[0]
+    xh1 = sm * xp1 + (1.0 - sm) * x[1]
+    xh2 = sm * xp2 + (1.0 - sm) * x[2]
+    xh3 = sm * xp3 + (1.0 - sm) * x[3]
+    xh = (xh0, xh1, xh2, xh3)
+    dt = p[L["dt"]]
+    s = _dot4(p, L["H"], xh) + p[L["use_comp"]] * p[L["hb"]] * dt * cs[1] + cs[0]
+    mu = p[L["mu"]]
+    sat = np.minimum(np.maximum(s / mu, -1.0), 1.0)
+    u = _dot4(p, L["K"], xh) - p[L["hb_inv"]] * (p[L["he"]] * zr + p[L["alpha"]] * sat + p[L["beta"]] * s)
+    # Updates for the next sample.
+    hw = p[L["has_window"]]
+    leaving = hw * u_old + (1.0 - hw) * u      # with no window the command leaves at once
+    cs[0] = cs[0] - dt * _dot4(p, L["hak"], xh)
+    cs[1] = cs[1] + u - leaving
+    phi = L["phi"]
+    g = L["gamma"]
+    pg = L["phin_gamma"]
+    cs[2] = p[phi] * z0 + p[phi + 1] * z1 + p[phi + 2] * z2 + p[phi + 3] * z3 + p[g] * u - p[pg] * leaving
+    cs[3] = p[phi + 4] * z0 + p[phi + 5] * z1 + p[phi + 6] * z2 + p[phi + 7] * z3 + p[g + 1] * u - p[pg + 1] * leaving
+    cs[4] = p[phi + 8] * z0 + p[phi + 9] * z1 + p[phi + 10] * z2 + p[phi + 11] * z3 + p[g + 2] * u - p[pg + 2] * leaving
+    cs[5] = p[phi + 12] * z0 + p[phi + 13] * z1 + p[phi + 14] * z2 + p[phi + 15] * z3 + p[g + 3] * u - p[pg + 3] * leaving
+    cs[6] = s
+    return u
+
+
+def linear_law(p, cs, x, zr, u_old):
+    """u = g . x (p[0:4] = g): skyhook c dz_b, groundhook -c dz_t, hybrid, clipped LQR -K x."""
+    return _dot4(p, 0, x)
+
+
+def fixed_current_law(p, cs, x, zr, u_old):
+    """A constant coil current p[0] [A] (the passive MR damper)."""
+    return p[0] + 0.0 * x[0]
+
+
+def onoff_skyhook_law(p, cs, x, zr, u_old):
+    """On-off skyhook: I = p[0] (I_max) when dz_b (dz_b - dz_t) > 0, else 0 A."""
+    return p[0] * (x[2] * x[3] > 0.0)
+
+
+def add_law(p, cs, x, zr, u_old):
+    """Acceleration-driven damper (Savaresi, Silani & Bittanti 2005):
+    I = I_max when ddz_b (dz_b - dz_t) > 0. The body acceleration is the
+    backward difference of dz_b over the sample time p[1]; cs[0] holds the last
+    dz_b and cs[1] = 1 once it is valid."""
+    acc = (x[2] - cs[0]) / p[1] * cs[1]
+    cs[0] = x[2] + 0.0 * cs[0]
+    cs[1] = 1.0 + 0.0 * cs[1]
+    return p[0] * (acc * x[3] > 0.0)
+
+
+def none_law(p, cs, x, zr, u_old):
+    """No controllable damper: passive suspension with c_s alone."""
+    return 0.0 * x[0]
+
+
+def apply_law(kind, p, cs, x, zr, u_old):
+    """Dispatch on the controller kind (an int); the simulator's only entry point."""
+    if kind == KIND_SMC:
+        return smc_law(p, cs, x, zr, u_old)
+    if kind == KIND_LINEAR:
+        return linear_law(p, cs, x, zr, u_old)
+    if kind == KIND_FIXED_CURRENT:
+        return fixed_current_law(p, cs, x, zr, u_old)
+    if kind == KIND_ONOFF_SKYHOOK:
+        return onoff_skyhook_law(p, cs, x, zr, u_old)
+    if kind == KIND_ADD:
+        return add_law(p, cs, x, zr, u_old)
+    return none_law(p, cs, x, zr, u_old)

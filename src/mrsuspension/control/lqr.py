@@ -1,0 +1,65 @@
+"""Clipped-optimal LQR: the LQR force of the linear car, clipped by the damper.
+
+The gain minimises J = int q_a ddz_b^2 + q_d (z_b - z_t)^2 + q_t (z_t - z_r)^2 + r u^2 dt
+on Eq. 4 (road as disturbance, tyre deflection taken as z_b - (z_b - z_t)).
+Since ddz_b = C_1 x + D_1 u, the cost has a state-input cross term; the
+Riccati equation is solved by :func:`scipy.linalg.solve_continuous_are`
+with its ``s`` argument.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.linalg import solve_continuous_are
+
+from .._validate import nonnegative, positive
+from ..model import StateSpace
+from ..params import SigmoidDamper
+from . import laws
+from .base import Controller, PackedLaw
+
+__all__ = ["ClippedLQR", "lqr_gain"]
+
+
+def lqr_gain(plant: StateSpace, q_body_acc: float, q_deflection: float, q_tire: float,
+             r: float) -> np.ndarray:
+    """LQR gain K (1, 4) for u = -K x with the cost of this module's docstring."""
+    C1, D1 = plant.C[0:1, :], plant.D[0:1, :]
+    c2 = np.array([[0.0, 1.0, 0.0, 0.0]])
+    c3 = np.array([[1.0, -1.0, 0.0, 0.0]])
+    Q = q_body_acc * C1.T @ C1 + q_deflection * c2.T @ c2 + q_tire * c3.T @ c3
+    N = q_body_acc * C1.T @ D1
+    R = q_body_acc * D1.T @ D1 + r
+    X = solve_continuous_are(plant.A, plant.B, Q, R, s=N)
+    return np.linalg.solve(R, plant.B.T @ X + N.T)
+
+
+@dataclass(frozen=True)
+class ClippedLQR(Controller):
+    """Clipped-optimal LQR (Tseng & Hedrick 1994 style).
+
+    Parameters (weights of J, ours, chosen so 1 m/s^2, 1 cm of deflection,
+    3 mm of tyre deflection and 1 kN weigh about alike):
+    q_body_acc [s^4/m^2] = 1, q_deflection [1/m^2] = 1e4, q_tire [1/m^2] = 1e5,
+    r [1/N^2] = 1e-6.
+    """
+
+    q_body_acc: float = 1.0
+    q_deflection: float = 1e4
+    q_tire: float = 1e5
+    r: float = 1e-6
+    name: ClassVar[str] = "clipped_lqr"
+
+    def __post_init__(self) -> None:
+        nonnegative("q_body_acc", self.q_body_acc)
+        nonnegative("q_deflection", self.q_deflection)
+        nonnegative("q_tire", self.q_tire)
+        positive("r", self.r)
+
+    def gain(self, plant: StateSpace) -> np.ndarray:
+        return lqr_gain(plant, self.q_body_acc, self.q_deflection, self.q_tire, self.r)
+
+    def pack(self, plant: StateSpace, damper: SigmoidDamper, control_dt: float) -> PackedLaw:
+        return PackedLaw(laws.KIND_LINEAR, -self.gain(plant)[0])

@@ -1,0 +1,150 @@
+"""The paper's sliding-mode family: Controller I (``dd_smc``), Controller II
+(``smc``) and the Smith predictor (``smith``).
+
+All three share one base law (Eq. 5-11) and differ only in how they treat
+the delay (NOTES.md section 4): Controller I adds the integral compensator
+over the commands of the last tau_d seconds (Eq. 5), Controller II drops it,
+and Smith applies the base law to the state predicted tau_d ahead. At
+tau_d = 0 the three coincide, which is why Tables 5-7 agree at 0 ms.
+
+The design delay ``design_delay`` (tau_d) is the controller's belief; the
+plant's actual delay lives in :class:`mrsuspension.params.Actuator`.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import ClassVar, Literal
+
+import numpy as np
+from scipy.linalg import expm
+
+from .._validate import finite_array, nonnegative, positive
+from ..model import StateSpace
+from ..params import SigmoidDamper
+from . import laws
+from .base import Controller, PackedLaw, _check_len
+
+__all__ = ["SlidingMode", "PAPER_H", "PAPER_K", "PAPER_ALPHA", "PAPER_BETA", "PAPER_MU",
+           "discretize_prediction"]
+
+#: Section V: H = [14.28, -1.25, 0, 35.6], alpha = 0.15, beta = 34, mu = 0.01,
+#: K = [-198.14, 182.06, 19.87, -3.67] (from the paper's feasp solution of Eq. 18).
+PAPER_H = (14.28, -1.25, 0.0, 35.6)
+PAPER_K = (-198.14, 182.06, 19.87, -3.67)
+PAPER_ALPHA = 0.15
+PAPER_BETA = 34.0
+PAPER_MU = 0.01
+
+Variant = Literal["dd_smc", "smc", "smith"]
+
+
+def discretize_prediction(A: np.ndarray, B: np.ndarray, E: np.ndarray, dt: float, n: int):
+    """Zero-order-hold matrices of the Smith prediction.
+
+    Returns Phi = e^{A dt}, Gamma = int_0^dt e^{As} ds B, Phi^n, Phi^n Gamma
+    and Gamma_E,n = int_0^{n dt} e^{As} ds E (the road held over the horizon).
+    """
+    nx = A.shape[0]
+    M = np.zeros((nx + 2, nx + 2))
+    M[:nx, :nx] = A
+    M[:nx, nx] = B[:, 0]
+    M[:nx, nx + 1] = E[:, 0]
+    F = expm(M * dt)
+    Phi, Gamma = F[:nx, :nx], F[:nx, nx]
+    Fn = expm(M * dt * n)
+    PhiN, GammaEN = Fn[:nx, :nx], Fn[:nx, nx + 1]
+    return Phi, Gamma, PhiN, PhiN @ Gamma, GammaEN
+
+
+@dataclass(frozen=True)
+class SlidingMode(Controller):
+    """Sliding-mode controller of Eq. 5-11 in one of three delay treatments.
+
+    Parameters
+    ----------
+    variant : {"dd_smc", "smc", "smith"}
+        Controller I, Controller II or Smith compensation.
+    H : 4 floats
+        Sliding surface (Eq. 5). Paper: [14.28, -1.25, 0, 35.6].
+    K : 4 floats
+        Delay-dependent gain (Eq. 6, 11). Paper: [-198.14, 182.06, 19.87, -3.67].
+    alpha, beta : float
+        Reaching-law gains of Eq. 7 [N-equivalent units of s per second]. Paper: 0.15, 34.
+    mu : float
+        Boundary-layer thickness of Eq. 8. Paper: 0.01.
+    design_delay : float
+        tau_d [s], the delay the controller compensates (Controller I's window,
+        Smith's prediction horizon). Default 28 ms, the measured worst case.
+        Rounded to a whole number of controller samples.
+    """
+
+    variant: Variant = "dd_smc"
+    H: tuple = PAPER_H
+    K: tuple = PAPER_K
+    alpha: float = PAPER_ALPHA
+    beta: float = PAPER_BETA
+    mu: float = PAPER_MU
+    design_delay: float = 0.028
+
+    def __post_init__(self) -> None:
+        if self.variant not in ("dd_smc", "smc", "smith"):
+            raise ValueError(f"`variant` must be 'dd_smc', 'smc' or 'smith' (got {self.variant!r})")
+        object.__setattr__(self, "H", tuple(finite_array("H", self.H, (4,)).tolist()))
+        object.__setattr__(self, "K", tuple(finite_array("K", self.K, (4,)).tolist()))
+        nonnegative("alpha", self.alpha)
+        nonnegative("beta", self.beta)
+        positive("mu", self.mu)
+        d = nonnegative("design_delay", self.design_delay, "s")
+        if d > 1.0:
+            raise ValueError(f"`design_delay` = {d:g} s is implausible; give it in seconds (e.g. 0.028)")
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return self.variant
+
+    def window_samples(self, control_dt: float) -> int:
+        """N = tau_d / dt rounded; warns when tau_d is not a whole number of samples."""
+        n = int(round(self.design_delay / control_dt))
+        if abs(n * control_dt - self.design_delay) > 1e-9:
+            warnings.warn(f"`design_delay` = {self.design_delay:g} s rounded to {n} samples of "
+                          f"{control_dt:g} s = {n * control_dt:g} s", stacklevel=3)
+        return n
+
+    def pack(self, plant: StateSpace, damper: SigmoidDamper, control_dt: float) -> PackedLaw:
+        A, B, E = plant.A, plant.B, plant.E
+        H = np.asarray(self.H)
+        K = np.asarray(self.K)
+        hb = float(H @ B[:, 0])
+        if abs(hb) < 1e-12:
+            raise ValueError("`H` gives H.B = 0: the sliding surface has no control authority "
+                             "(Eq. 11 divides by H.B)")
+        n = self.window_samples(control_dt)
+        use_comp = 1.0 if self.variant == "dd_smc" else 0.0
+        use_smith = 1.0 if self.variant == "smith" else 0.0
+        Phi, Gamma, PhiN, PhiNGamma, GammaEN = discretize_prediction(A, B, E, control_dt, n)
+        L = laws.SMC_LAYOUT
+        p = np.zeros(L["gamma_e"] + 4)
+        p[L["H"]:L["H"] + 4] = H
+        p[L["K"]:L["K"] + 4] = K
+        p[L["alpha"]] = self.alpha
+        p[L["beta"]] = self.beta
+        p[L["mu"]] = self.mu
+        p[L["hb_inv"]] = 1.0 / hb
+        p[L["he"]] = float(H @ E[:, 0])
+        p[L["hb"]] = hb
+        p[L["use_comp"]] = use_comp
+        p[L["use_smith"]] = use_smith
+        p[L["has_window"]] = 1.0 if n > 0 else 0.0
+        p[L["dt"]] = control_dt
+        p[L["hak"]:L["hak"] + 4] = H @ (A + B @ K[None, :])
+        p[L["phin"]:L["phin"] + 16] = PhiN.ravel()
+        p[L["phi"]:L["phi"] + 16] = Phi.ravel()
+        p[L["gamma"]:L["gamma"] + 4] = Gamma
+        p[L["phin_gamma"]:L["phin_gamma"] + 4] = PhiNGamma
+        p[L["gamma_e"]:L["gamma_e"] + 4] = GammaEN
+        return PackedLaw(laws.KIND_SMC, _check_len(p), window=n)
+
+    def describe(self) -> dict:
+        return {"name": self.variant, "H": list(self.H), "K": list(self.K), "alpha": self.alpha,
+                "beta": self.beta, "mu": self.mu, "design_delay": self.design_delay}

@@ -1,0 +1,239 @@
+"""The batched fixed-step engine: the driver, and the numpy reference stepper.
+
+The driver (:func:`run`) owns everything that is not per-step: validation,
+packing, road chunks, allocation and the result. It hands each chunk of
+steps to a *stepper*: :func:`step_chunk_numpy` here (readable, vectorised
+over the batch) or the compiled kernel of :mod:`.kernel`, which has the same
+signature. The per-step physics and the laws are shared elementwise
+functions (:mod:`.physics`, :mod:`mrsuspension.control.laws`).
+
+Per controller sample (every ``substeps`` plant steps, zero-order hold):
+law -> inverse damper model -> current ring buffer. Per plant step: delayed
+current (ring buffer read, no interpolant) -> asymmetric lag -> RK4 with the
+damper force at every stage -> divergence check -> running metrics.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..actuator import lag_step
+from ..control import laws
+from ..damper import sigmoid_force
+from . import physics
+from .result import SUMMARY_KEYS, SimulationResult
+from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
+
+__all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS"]
+
+#: Plant steps per road chunk: bounds the memory of generated road samples.
+CHUNK_STEPS = 4000
+
+N_ACC = 11  # accumulators: 4 sums of squares, 3 peaks, count, (spare)
+N_REC = 7   # recorded channels besides the state
+
+
+@dataclass
+class EngineState:
+    """Everything the steppers carry between chunks (batch on the last axis)."""
+
+    x: np.ndarray          # (4, n)
+    cs: np.ndarray         # (S_MAX, n) controller states
+    cmd_buf: np.ndarray    # (cmd_len, n) commands per controller sample
+    hist_buf: np.ndarray   # (hist_len, n) law outputs per controller sample
+    force_buf: np.ndarray  # (force_len, n) |F| per plant step (force reading)
+    io: np.ndarray         # (4, n): applied, command, desired, spare
+    alive: np.ndarray      # (n,) 1.0 / 0.0
+    diverged_at: np.ndarray  # (n,)
+    acc: np.ndarray        # (N_ACC, n)
+
+
+def _new_state(b: Batch) -> EngineState:
+    n = b.n
+    return EngineState(
+        x=b.x0.copy(), cs=np.zeros((laws.S_MAX, n)), cmd_buf=np.zeros((b.cmd_len, n)),
+        hist_buf=np.zeros((b.hist_len, n)), force_buf=np.zeros((b.force_len, n)),
+        io=np.zeros((4, n)), alive=np.ones(n), diverged_at=np.full(n, np.nan),
+        acc=np.zeros((N_ACC, n)))
+
+
+def _groups(kind: np.ndarray):
+    kinds = np.unique(kind)
+    if kinds.size == 1:
+        return [(int(kinds[0]), slice(None))]
+    return [(int(k), np.flatnonzero(kind == k)) for k in kinds]
+
+
+def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGrid,
+                     metrics_start_step: int, b: Batch, st: EngineState,
+                     rec_x: np.ndarray | None, rec: np.ndarray | None) -> None:
+    """Advance plant steps k0 .. k1-1 (recording step k1-1 = n_steps without stepping).
+
+    ``Z`` (2 (k1 - k0) + 1, n) holds the road at half steps from t = k0 dt.
+    ``rec_x`` (n_rec, 4, n) and ``rec`` (n_rec, N_REC, n) receive recorded
+    samples; both None for metrics only.
+    """
+    n = b.n
+    cols = np.arange(n)
+    h = grid.dt
+    sub = grid.substeps
+    groups = _groups(b.kind)
+    group_params = [(kd, idx, b.params[:, idx]) for kd, idx in groups]
+    x = st.x
+    for k in range(k0, k1):
+        local = 2 * (k - k0)
+        zr0 = Z[local]
+        if k % sub == 0:
+            j = k // sub
+            back = j - b.window
+            u_old = np.where((b.window > 0) & (back >= 0), st.hist_buf[back % b.hist_len, cols], 0.0)
+            y = np.empty(n)
+            for kd, idx, p in group_params:
+                if isinstance(idx, slice):
+                    y[:] = laws.apply_law(kd, p, st.cs, x, zr0, u_old)
+                else:
+                    cs_sub = st.cs[:, idx]
+                    y[idx] = laws.apply_law(kd, p, cs_sub, x[:, idx], zr0[idx], u_old[idx])
+                    st.cs[:, idx] = cs_sub
+            st.hist_buf[j % b.hist_len] = y
+            cmd = physics.command_from_law(y, x, b.pd, b.outputs_current, b.ideal)
+            st.cmd_buf[j % b.cmd_len] = cmd
+            st.io[1] = cmd
+            st.io[2] = b.outputs_current * sigmoid_force(y, x[1], x[3], b.pd) + (1.0 - b.outputs_current) * y
+            delay = b.delay_steps[j]
+        else:
+            delay = b.delay_steps[k // sub]
+        # Current reading: the command is late by `delay`; force reading: the force is.
+        cur_delay = np.where(b.force_reading > 0, 0, delay)
+        jd = (k - cur_delay) // sub
+        target = np.where(jd >= 0, st.cmd_buf[jd % b.cmd_len, cols], 0.0)
+        applied = lag_step(st.io[0], target, b.gain_rise, b.gain_fall)
+        st.io[0] = applied
+        fmag = physics.delayed_force_magnitude(applied, x, b.pd)
+        st.force_buf[k % b.force_len] = fmag
+        kd_f = k - delay
+        f_del = np.where(kd_f >= 0, st.force_buf[kd_f % b.force_len, cols],
+                         np.abs(sigmoid_force(0.0, x[1], x[3], b.pd)))
+        stepping = k < n_steps
+        if stepping:
+            x0n, x1n, x2n, x3n, f1 = physics.rk4_step(
+                x, h, applied, f_del, zr0, Z[local + 1], Z[local + 2], b.pv, b.pd,
+                b.uses_damper, b.ideal, b.force_reading)
+        else:
+            f1 = physics.stage_force(applied, f_del, x[1], x[3], b.pd, b.uses_damper, b.ideal,
+                                     b.force_reading)
+        # Outputs and running metrics at t_k.
+        acc_b, defl, tdefl, load = physics.outputs(x, f1, zr0, b.pv)
+        if k >= metrics_start_step:
+            live = st.alive
+            a = st.acc
+            a[0] += live * acc_b * acc_b
+            a[1] += live * defl * defl
+            a[2] += live * tdefl * tdefl
+            a[3] += live * load * load
+            a[4] = np.maximum(a[4], live * np.abs(acc_b))
+            a[5] = np.maximum(a[5], live * np.abs(defl))
+            a[6] = np.maximum(a[6], live * np.abs(tdefl))
+            a[7] += live
+        if rec is not None and k % grid.record_every == 0:
+            r = k // grid.record_every
+            rec_x[r] = x
+            rec[r, 0] = acc_b
+            rec[r, 1] = load
+            rec[r, 2] = zr0
+            rec[r, 3] = st.io[2]
+            rec[r, 4] = st.io[1]
+            rec[r, 5] = applied
+            rec[r, 6] = f1
+        if stepping:
+            new = np.stack((x0n, x1n, x2n, x3n))
+            bad = ~np.all(np.isfinite(new) & (np.abs(new) <= b.limits[:, None]), axis=0)
+            newly = bad & (st.alive > 0)
+            if newly.any():
+                st.diverged_at[newly] = (k + 1) * h
+                st.alive[newly] = 0.0
+            x = np.where(st.alive > 0, new, x)
+    st.x = x
+
+
+Stepper = Callable[..., None]
+
+
+def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: float = 1e-4,
+        control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
+        metrics_start: float = 0.0, stepper: Stepper | None = None,
+        engine_name: str = "numpy", progress: Callable[[float], None] | None = None) -> SimulationResult:
+    """Simulate a batch of scenarios on one fixed time grid (see :func:`mrsuspension.simulate.simulate`)."""
+    if isinstance(scenarios, Scenario):
+        scenarios = [scenarios]
+    scenarios = tuple(scenarios)
+    grid = make_grid(t_end, dt, control_dt, record_every)
+    if not np.isfinite(metrics_start) or metrics_start < 0:
+        raise ValueError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
+    b = pack_batch(scenarios, grid)
+    st = _new_state(b)
+    stepper = stepper or step_chunk_numpy
+    n_rec = grid.n_record
+    rec_x = np.zeros((n_rec, 4, b.n)) if record else None
+    rec = np.zeros((n_rec, N_REC, b.n)) if record else None
+    streams = [sc.road.stream(0.5 * grid.dt) for sc in scenarios]
+    last = np.array([s.next(1)[0] for s in streams])
+    metrics_start_step = int(np.ceil(metrics_start / grid.dt - 1e-9))
+    total = grid.n_steps + 1
+    k0 = 0
+    while k0 < total:
+        k1 = min(k0 + CHUNK_STEPS, total)
+        m = 2 * (k1 - k0)
+        Z = np.empty((m + 1, b.n))
+        Z[0] = last
+        for i, s in enumerate(streams):
+            Z[1:, i] = s.next(m)
+        road_bad = ~np.isfinite(Z).all(axis=0)
+        if road_bad.any():
+            raise ValueError(f"road of scenario {int(np.flatnonzero(road_bad)[0])} produced non-finite heights")
+        last = Z[-1].copy()
+        stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec)
+        k0 = k1
+        if progress is not None:
+            progress(min(1.0, k0 / total))
+    return _result(scenarios, grid, b, st, rec_x, rec, engine_name)
+
+
+def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult:
+    count = np.maximum(st.acc[7], 1.0)
+    summary = {
+        "body_acc_rms": np.sqrt(st.acc[0] / count),
+        "deflection_rms": np.sqrt(st.acc[1] / count),
+        "tire_deflection_rms": np.sqrt(st.acc[2] / count),
+        "tire_load_rms": np.sqrt(st.acc[3] / count),
+        "body_acc_peak": st.acc[4].copy(),
+        "deflection_peak": st.acc[5].copy(),
+        "tire_deflection_peak": st.acc[6].copy(),
+    }
+    status, message = [], []
+    for i in range(b.n):
+        if np.isnan(st.diverged_at[i]):
+            status.append("ok")
+            message.append("completed")
+        else:
+            status.append("diverged")
+            message.append(f"diverged at t = {st.diverged_at[i]:.4f} s: the state left the bounds "
+                           f"|z_b|, |z_b - z_t| <= {b.limits[0]:g} m, |velocities| <= {b.limits[2]:g} m/s "
+                           "or became non-finite; later samples hold the last bounded state")
+    time = np.arange(grid.n_record) * grid.dt * grid.record_every
+    if rec is None:
+        series = dict.fromkeys(("states", "body_acceleration", "suspension_deflection", "tire_deflection",
+                                "tire_load", "road", "desired_force", "current_command",
+                                "current_applied", "damper_force"))
+    else:
+        xs = np.transpose(rec_x, (2, 0, 1))      # (n, nt, 4)
+        ch = np.transpose(rec, (1, 2, 0))        # (N_REC, n, nt)
+        series = dict(states=xs, body_acceleration=ch[0], suspension_deflection=xs[:, :, 1].copy(),
+                      tire_deflection=xs[:, :, 0] - xs[:, :, 1] - ch[2], tire_load=ch[1], road=ch[2],
+                      desired_force=ch[3], current_command=ch[4], current_applied=ch[5],
+                      damper_force=ch[6])
+    return SimulationResult(time=time, status=tuple(status), message=tuple(message),
+                            diverged_at=st.diverged_at.copy(), summary=summary,
+                            scenarios=tuple(scenarios), engine=engine_name, **series)

@@ -1,0 +1,100 @@
+"""The result of a batched simulation."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DivergedSimulationError
+
+__all__ = ["SimulationResult", "SUMMARY_KEYS"]
+
+#: Running metrics every engine accumulates per scenario (SI units).
+SUMMARY_KEYS = ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_load_rms",
+                "body_acc_peak", "deflection_peak", "tire_deflection_peak")
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series and status of every scenario of a batch.
+
+    Arrays are (n_scenarios, n_times) unless noted; they are None when the
+    run was asked for metrics only (``record=False``).
+
+    Attributes
+    ----------
+    time : ndarray (n_times,)
+        Recorded times [s].
+    states : ndarray (n, n_times, 4)
+        [z_b, z_b - z_t, dz_b, dz_b - dz_t] [m, m, m/s, m/s].
+    body_acceleration, suspension_deflection, tire_deflection : ndarray
+        ddz_b [m/s^2], z_b - z_t [m], z_t - z_r [m].
+    tire_load : ndarray
+        Tyre dynamic load k_t (z_t - z_r) [N].
+    road : ndarray
+        z_r [m].
+    desired_force : ndarray
+        The law's desired force [N]; for a current law, the Sigmoid force its
+        commanded current gives at the sampled state.
+    current_command, current_applied : ndarray
+        Coil current [A] commanded and reaching the damper (after delay and
+        lag). With an ideal actuator these hold forces [N].
+    damper_force : ndarray
+        Controllable force acting on the car [N] (0 for the passive car).
+    status : tuple of str
+        "ok" or "diverged" per scenario.
+    message : tuple of str
+        Human-readable status per scenario.
+    diverged_at : ndarray (n,)
+        Time of divergence [s]; NaN where the scenario stayed finite.
+    summary : dict of ndarray (n,)
+        Running metrics (:data:`SUMMARY_KEYS`) from ``metrics_start`` on,
+        accumulated at every plant step; for a diverged scenario, up to the
+        divergence.
+    scenarios : tuple
+        The scenarios, in order.
+    engine : str
+        "numpy" or "numba".
+    """
+
+    time: np.ndarray
+    states: np.ndarray | None
+    body_acceleration: np.ndarray | None
+    suspension_deflection: np.ndarray | None
+    tire_deflection: np.ndarray | None
+    tire_load: np.ndarray | None
+    road: np.ndarray | None
+    desired_force: np.ndarray | None
+    current_command: np.ndarray | None
+    current_applied: np.ndarray | None
+    damper_force: np.ndarray | None
+    status: tuple
+    message: tuple
+    diverged_at: np.ndarray
+    summary: dict
+    scenarios: tuple
+    engine: str = "numpy"
+    switching_function: np.ndarray | None = None
+
+    @property
+    def success(self) -> bool:
+        """True when every scenario stayed finite and bounded."""
+        return all(s == "ok" for s in self.status)
+
+    @property
+    def n(self) -> int:
+        return len(self.status)
+
+    def raise_if_diverged(self) -> "SimulationResult":
+        """Raise :class:`DivergedSimulationError` listing diverged scenarios."""
+        bad = [f"#{i}: {m}" for i, (s, m) in enumerate(zip(self.status, self.message)) if s != "ok"]
+        if bad:
+            raise DivergedSimulationError("; ".join(bad))
+        return self
+
+    def metrics(self, i: int = 0) -> dict:
+        """Summary metrics of scenario ``i`` as a JSON-ready dict (SI units)."""
+        out = {k: float(v[i]) for k, v in self.summary.items()}
+        out["status"] = self.status[i]
+        out["diverged_at_s"] = None if np.isnan(self.diverged_at[i]) else float(self.diverged_at[i])
+        return out

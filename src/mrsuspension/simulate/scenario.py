@@ -1,0 +1,215 @@
+"""A scenario, and a batch of them packed into arrays for the engines.
+
+A scenario is one (car, damper, actuator, controller, road) tuple. The engines
+never see these objects: :func:`pack_batch` turns a sequence of scenarios
+into the flat parameter arrays (batch on the last axis) that both the numpy
+reference and the compiled kernel step.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from .._validate import finite_array
+from ..actuator import lag_gains
+from ..control import Controller, Passive
+from ..control import laws
+from ..model import state_space
+from ..params import Actuator, SigmoidDamper, Vehicle
+
+__all__ = ["Scenario", "Batch", "pack_batch", "StepGrid", "make_grid", "DIVERGENCE_LIMITS"]
+
+#: |state| beyond these marks a scenario as diverged: 1 m of body travel or
+#: suspension stroke, 50 m/s of velocity -- far outside any physical car.
+DIVERGENCE_LIMITS = (1.0, 1.0, 50.0, 50.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One simulation case.
+
+    Parameters
+    ----------
+    controller : Controller
+        From :func:`mrsuspension.control.make_controller`. Default: passive (c_s alone).
+    road : Road
+        From :mod:`mrsuspension.roads` (anything with ``stream(dt).next(n)``).
+    vehicle, damper, actuator : parameter dataclasses
+        Table 3 and no delay by default.
+    passive_damping : bool
+        Keep c_s beside the MR damper, as Eq. 3 does (default). False: the MR
+        damper replaces c_s (NOTES.md section 2). The passive controller always
+        has c_s.
+    delay_profile : array, optional
+        Time-varying delay tau(t) [s] at each controller sample (Fig. 9); it
+        replaces ``actuator.delay`` and must stay within ``actuator.max_delay``.
+    ideal_actuator : bool
+        Apply the desired force itself (delayed and lagged as the actuator
+        says), without the damper's limits: for tests of the control law.
+    x0 : 4 floats, optional
+        Initial state [m, m, m/s, m/s]; zero by default.
+    label : str
+        Free text carried to the result.
+    """
+
+    controller: Controller = field(default_factory=Passive)
+    road: Any = None
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    damper: SigmoidDamper = field(default_factory=SigmoidDamper)
+    actuator: Actuator = field(default_factory=Actuator)
+    passive_damping: bool = True
+    delay_profile: Any = None
+    ideal_actuator: bool = False
+    x0: Any = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if self.road is None:
+            from ..roads import Bump
+            object.__setattr__(self, "road", Bump())
+        if not hasattr(self.road, "stream"):
+            raise TypeError(f"`road` must be a road from mrsuspension.roads (got {type(self.road).__name__})")
+        if not hasattr(self.controller, "pack"):
+            raise TypeError(f"`controller` must be a Controller (got {type(self.controller).__name__})")
+        if self.x0 is not None:
+            object.__setattr__(self, "x0", tuple(finite_array("x0", self.x0, (4,)).tolist()))
+        if self.delay_profile is not None:
+            prof = finite_array("delay_profile", self.delay_profile)
+            if prof.ndim != 1:
+                raise ValueError("`delay_profile` must be one-dimensional (one delay per controller sample)")
+            if prof.size and (prof.min() < 0 or prof.max() > self.actuator.max_delay):
+                raise ValueError(
+                    f"`delay_profile` must stay within [0, actuator.max_delay = {self.actuator.max_delay:g} s] "
+                    f"(got {prof.min():g} .. {prof.max():g} s); raise `max_delay`")
+            prof.setflags(write=False)
+            object.__setattr__(self, "delay_profile", prof)
+
+    @property
+    def plant_vehicle(self) -> Vehicle:
+        """The car the plant integrates: c_s dropped when the MR damper replaces it."""
+        if self.passive_damping or isinstance(self.controller, Passive):
+            return self.vehicle
+        return self.vehicle.with_(passive_damping=0.0)
+
+
+@dataclass(frozen=True)
+class StepGrid:
+    """The fixed time grid shared by a batch."""
+
+    dt: float
+    control_dt: float
+    n_steps: int
+    substeps: int
+    record_every: int
+
+    @property
+    def n_control(self) -> int:
+        return self.n_steps // self.substeps + 1
+
+    @property
+    def n_record(self) -> int:
+        return self.n_steps // self.record_every + 1
+
+
+def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> StepGrid:
+    """Validate the step sizes and build the grid."""
+    for name, v in (("t_end", t_end), ("dt", dt), ("control_dt", control_dt)):
+        if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ValueError(f"`{name}` must be a positive number of seconds (got {v!r})")
+    if dt > 5e-3:
+        raise ValueError(f"`dt` = {dt:g} s is too coarse for the 13 Hz wheel mode with RK4; use <= 5 ms")
+    sub = control_dt / dt
+    if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
+        raise ValueError(f"`control_dt` ({control_dt:g} s) must be a whole multiple of `dt` ({dt:g} s)")
+    n = int(round(t_end / dt))
+    if n < 1:
+        raise ValueError(f"`t_end` ({t_end:g} s) must cover at least one step of `dt` ({dt:g} s)")
+    if not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise ValueError(f"`record_every` must be a positive integer (got {record_every!r})")
+    return StepGrid(float(dt), float(control_dt), n, int(round(sub)), int(record_every))
+
+
+@dataclass
+class Batch:
+    """Arrays of a packed batch (batch on the last axis)."""
+
+    n: int
+    pv: np.ndarray            # (5, n) vehicle of the plant
+    pd: np.ndarray            # (8, n) damper
+    kind: np.ndarray          # (n,) int64 law kind
+    params: np.ndarray        # (P_MAX, n) law parameters
+    window: np.ndarray        # (n,) int64
+    outputs_current: np.ndarray  # (n,) float 0/1
+    uses_damper: np.ndarray   # (n,) float 0/1
+    ideal: np.ndarray         # (n,) float 0/1
+    force_reading: np.ndarray # (n,) float 0/1
+    delay_steps: np.ndarray   # (n_control, n) int64: delay in plant steps at each control sample
+    gain_rise: np.ndarray     # (n,)
+    gain_fall: np.ndarray     # (n,)
+    x0: np.ndarray            # (4, n)
+    cmd_len: int              # ring-buffer lengths
+    force_len: int
+    hist_len: int
+    limits: np.ndarray        # (4,)
+
+
+def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
+    """Pack scenarios into engine arrays; validates what depends on the grid."""
+    n = len(scenarios)
+    if n == 0:
+        raise ValueError("`scenarios` is empty; give at least one Scenario")
+    pv = np.empty((5, n))
+    pd = np.empty((8, n))
+    kind = np.empty(n, dtype=np.int64)
+    params = np.zeros((laws.P_MAX, n))
+    window = np.zeros(n, dtype=np.int64)
+    oc = np.zeros(n)
+    ud = np.zeros(n)
+    ideal = np.zeros(n)
+    fr = np.zeros(n)
+    delay_steps = np.zeros((grid.n_control, n), dtype=np.int64)
+    gr = np.ones(n)
+    gf = np.ones(n)
+    x0 = np.zeros((4, n))
+    max_delay = 0.0
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise TypeError(f"`scenarios[{i}]` must be a Scenario (got {type(sc).__name__})")
+        veh = sc.plant_vehicle
+        pv[:, i] = veh.as_array()
+        pd[:, i] = sc.damper.as_array()
+        packed = sc.controller.pack(state_space(veh), sc.damper, grid.control_dt)
+        kind[i] = packed.kind
+        params[: packed.params.size, i] = packed.params
+        window[i] = packed.window
+        oc[i] = float(packed.outputs_current)
+        ud[i] = float(packed.uses_damper)
+        if sc.ideal_actuator:
+            if packed.outputs_current:
+                raise ValueError(f"`ideal_actuator` needs a force law; {sc.controller.name!r} commands a current")
+            ideal[i] = 1.0
+        fr[i] = 1.0 if sc.actuator.reading == "force" else 0.0
+        if sc.delay_profile is None:
+            delay_steps[:, i] = int(round(sc.actuator.delay / grid.dt))
+        else:
+            prof = sc.delay_profile
+            if prof.size < grid.n_control:
+                raise ValueError(f"`delay_profile` has {prof.size} samples; the run needs "
+                                 f"{grid.n_control} (one per controller sample)")
+            delay_steps[:, i] = np.rint(prof[: grid.n_control] / grid.dt).astype(np.int64)
+        gr[i], gf[i] = lag_gains(sc.actuator.rise_time_constant, sc.actuator.fall_time_constant, grid.dt)
+        if sc.x0 is not None:
+            x0[:, i] = sc.x0
+        max_delay = max(max_delay, sc.actuator.max_delay)
+    return Batch(
+        n=n, pv=pv, pd=pd, kind=kind, params=params, window=window, outputs_current=oc,
+        uses_damper=ud, ideal=ideal, force_reading=fr, delay_steps=delay_steps, gain_rise=gr,
+        gain_fall=gf, x0=x0,
+        cmd_len=int(math.ceil(max_delay / grid.control_dt)) + 2,
+        force_len=int(math.ceil(max_delay / grid.dt)) + 2,
+        hist_len=int(window.max()) + 1,
+        limits=np.asarray(DIVERGENCE_LIMITS, dtype=float),
+    )
