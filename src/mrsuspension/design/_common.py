@@ -1,0 +1,75 @@
+"""Shared argument checks and scaling helpers of :mod:`mrsuspension.design`."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from scipy.linalg import matrix_balance
+
+from .._validate import finite_array, nonnegative
+
+__all__ = ["square_matrix", "matching_matrix", "delay_terms", "auto_scaling", "json_float"]
+
+
+def square_matrix(name: str, value) -> np.ndarray:
+    """``value`` as a finite square float matrix (a scalar is read as 1x1)."""
+    a = finite_array(name, value)
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or a.shape[0] == 0:
+        raise ValueError(f"`{name}` must be a non-empty square matrix (got shape {a.shape}); "
+                         "give it as [[a11, a12], [a21, a22]]")
+    return a
+
+
+def matching_matrix(name: str, value, n: int) -> np.ndarray:
+    """``value`` as a finite ``(n, n)`` matrix, with a hint when the size differs."""
+    a = square_matrix(name, value)
+    if a.shape != (n, n):
+        raise ValueError(f"`{name}` must have the shape of `A0`, ({n}, {n}) (got {a.shape})")
+    return a
+
+
+def delay_terms(A0, delayed: Sequence) -> tuple[np.ndarray, list[tuple[np.ndarray, float]]]:
+    """Validate ``(A0, [(A_k, tau_k), ...])`` of ``dx = A0 x + sum_k A_k x(t - tau_k)``."""
+    A0 = square_matrix("A0", A0)
+    n = A0.shape[0]
+    if isinstance(delayed, np.ndarray) or not isinstance(delayed, (list, tuple)):
+        raise TypeError("`delayed` must be a list of (A_k, tau_k) pairs, e.g. [(A1, 0.03)]")
+    out = []
+    for k, item in enumerate(delayed):
+        try:
+            Ak, tk = item
+        except (TypeError, ValueError):
+            raise TypeError(f"`delayed[{k}]` must be a pair (A_k, tau_k)") from None
+        Ak = matching_matrix(f"delayed[{k}] matrix", Ak, n)
+        tk = nonnegative(f"delayed[{k}] delay", tk, "s")
+        out.append((Ak, tk))
+    return A0, out
+
+
+def auto_scaling(*mats: np.ndarray) -> tuple[float, np.ndarray]:
+    """Time unit ``T0`` and diagonal state scaling ``S`` that balance ``mats``.
+
+    ``T0 = 1 / max |eig|`` of the sum of the matrices (so the scaled system
+    has unit-order dynamics) and ``S`` balances ``T0 * sum |M|`` (scipy's
+    ``matrix_balance``, powers of two, exact). Every LMI criterion here is
+    invariant under ``x -> S x`` and ``t -> t / T0`` (delays ``h -> h / T0``),
+    so the scaling changes only the conditioning (NOTES.md section 5).
+    """
+    tot = sum(np.abs(m) for m in mats)
+    rho = float(np.max(np.abs(np.linalg.eigvals(sum(mats))))) if tot.size else 1.0
+    rho = max(rho, float(np.max(tot)) * 1e-6, 1e-12)
+    T0 = 1.0 / rho
+    _, (scale, _perm) = matrix_balance(T0 * tot + 1e-300, permute=False, separate=True)
+    # matrix_balance returns D with B = D^{-1} M D; we want x' = S x, A' = S A S^{-1}.
+    S = 1.0 / np.asarray(scale, dtype=float)
+    return T0, S
+
+
+def json_float(x) -> float | None:
+    """A float for JSON, or None for NaN/inf (STYLE: no NaN in JSON)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if np.isfinite(x) else None
