@@ -1,0 +1,145 @@
+"""``mrsuspension simulate``: run a batch of scenarios and print metrics."""
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ._args import dump_json, parse_values
+
+__all__ = ["register", "build_scenarios"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate scenarios and print their metrics",
+                       description="Simulate the quarter car; batch arguments take comma lists or "
+                                   "inclusive ranges start:stop:step, and every combination is run "
+                                   "as one batch.")
+    p.add_argument("--controller", default="passive",
+                   help="controller name(s), comma separated (passive, passive_mr, dd_smc, smc, smith, "
+                        "skyhook, skyhook_onoff, groundhook, hybrid, add, clipped_lqr)")
+    p.add_argument("--road", default="bump", help="bump | random (Eq. 22) | eq22 | iso-A..iso-H[:harmonic|:ifft] | zero")
+    p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: the paper's)")
+    p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
+    p.add_argument("--design-delay-ms", default=None,
+                   help="controller design delay(s) [ms]; default: equal to the actuator delay")
+    p.add_argument("--seeds", default=None, help="number of road seeds (0..N-1), or a list a,b,c")
+    p.add_argument("--reading", choices=("current", "force"), default="current",
+                   help="where the delay acts: the coil current (default) or the force (Eq. 3 literally)")
+    p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
+                   help="MR damper beside c_s (Eq. 3, default) or replacing it")
+    p.add_argument("--damper", default=None, help="damper parameter file (JSON/TOML from `damper fit`)")
+    p.add_argument("--t-end", type=float, default=3.0, help="duration [s]")
+    p.add_argument("--dt", type=float, default=1e-4, help="plant step [s]")
+    p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample time [s]")
+    p.add_argument("--engine", choices=("numpy", "numba"), default="numba")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", default=None, help="directory for time series (npz) and a PNG plot")
+    p.set_defaults(func=_main)
+
+
+def _seeds(text: str | None) -> list[int]:
+    if text is None:
+        return [0]
+    vals = parse_values(text, "--seeds")
+    if len(vals) == 1 and "," not in text:
+        n = int(vals[0])
+        if n < 1 or n != vals[0]:
+            raise ValueError(f"`--seeds` must be a positive count or a comma list (got {text!r})")
+        return list(range(n))
+    return [int(v) for v in vals]
+
+
+def build_scenarios(args) -> tuple[list, list[dict]]:
+    """Scenarios and their labels from parsed arguments (every combination)."""
+    from ..control import make_controller
+    from ..params import Actuator, SigmoidDamper
+    from ..roads import make_road
+    from ..simulate import Scenario
+
+    controllers = [c.strip() for c in args.controller.split(",") if c.strip()]
+    delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
+    design = (None if args.design_delay_ms is None
+              else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
+    seeds = _seeds(args.seeds)
+    damper = SigmoidDamper()
+    if args.damper:
+        from ..lab import load_damper
+        damper = load_damper(args.damper)
+    max_delay = max(0.1, max(delays) + 0.01)
+    scenarios, labels = [], []
+    for name, delay, dd, seed in itertools.product(controllers, delays, design or [None], seeds):
+        params = {}
+        if name in ("dd_smc", "smc", "smith"):
+            params["design_delay"] = delay if dd is None else dd
+        ctrl = make_controller(name, **params)
+        road = make_road(args.road, speed=args.speed, seed=seed)
+        act = Actuator(delay=delay, reading=args.reading, max_delay=max_delay)
+        scenarios.append(Scenario(controller=ctrl, road=road, actuator=act, damper=damper,
+                                  passive_damping=args.layout == "parallel"))
+        labels.append({"controller": name, "delay_s": delay,
+                       "design_delay_s": params.get("design_delay"), "seed": seed, "road": args.road,
+                       "reading": args.reading, "layout": args.layout})
+    return scenarios, labels
+
+
+def _main(args) -> int:
+    from ..simulate import simulate
+    from ..summary import scenario_metrics
+
+    scenarios, labels = build_scenarios(args)
+
+    def progress(frac: float) -> None:
+        print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
+
+    res = simulate(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
+                   engine=args.engine, progress=progress)
+    print(file=sys.stderr)
+    start = getattr(scenarios[0].road, "start", 0.0)
+    rows = [dict(lab, metrics=scenario_metrics(res, i, excitation_start=start))
+            for i, lab in enumerate(labels)]
+    if args.out:
+        _write_out(Path(args.out), res, labels)
+    if args.json:
+        print(dump_json({"units": "SI (m, s, m/s^2, N, A)", "t_end_s": args.t_end, "dt_s": args.dt,
+                         "control_dt_s": args.control_dt, "engine": res.engine, "scenarios": rows}))
+    else:
+        for row in rows:
+            m = row["metrics"]
+            print(f"{row['controller']:>12} delay {1000 * row['delay_s']:5.1f} ms seed {row['seed']}: "
+                  f"a_b rms {m['body_acc_rms_m_s2']:.3f} m/s2 peak {m['body_acc_peak_m_s2']:.3f}, "
+                  f"defl rms {100 * m['deflection_rms_m']:.3f} cm, tyre rms "
+                  f"{100 * m['tire_deflection_rms_m']:.3f} cm  [{m['status']}]")
+    return 0 if res.success else 1
+
+
+def _write_out(out: Path, res, labels) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / "timeseries.npz", time=res.time, states=res.states,
+                        body_acceleration=res.body_acceleration,
+                        suspension_deflection=res.suspension_deflection,
+                        tire_deflection=res.tire_deflection, tire_load=res.tire_load, road=res.road,
+                        current_command=res.current_command, current_applied=res.current_applied,
+                        damper_force=res.damper_force, status=np.array(res.status),
+                        labels=np.array([dump_json(lab) for lab in labels]))
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for i, lab in enumerate(labels[:12]):
+        name = f"{lab['controller']} {1000 * lab['delay_s']:.0f} ms"
+        axes[0].plot(res.time, res.body_acceleration[i], lw=0.8, label=name)
+        axes[1].plot(res.time, 100 * res.suspension_deflection[i], lw=0.8)
+        axes[2].plot(res.time, 100 * res.tire_deflection[i], lw=0.8)
+    axes[0].set_ylabel("body acceleration [m/s²]")
+    axes[1].set_ylabel("suspension deflection [cm]")
+    axes[2].set_ylabel("tyre deflection [cm]")
+    axes[2].set_xlabel("time [s]")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "simulate.png", dpi=120)
+    plt.close(fig)
