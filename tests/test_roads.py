@@ -27,6 +27,7 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy.integrate import quad
 from scipy.signal import welch
 
@@ -89,6 +90,18 @@ def test_synthesised_iso_roads_hit_iso8608_psd(road):
     assert abs(level) < 0.10, f"PSD level off by {level:+.1%}"
     assert abs(slope - target_slope) < 0.1
     assert target_slope == pytest.approx(-road.waviness, abs=1e-9)
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(road_class=st.sampled_from("ABCDEFGH"), speed=st.floats(5.0, 40.0), seed=st.integers(0, 2**32))
+def test_filtered_iso_road_hits_its_psd_at_any_class_speed_and_seed(road_class, speed, seed):
+    # Property form of the PSD check (STYLE.md): the level error has a standard
+    # deviation of ~1.1 % and the slope error ~0.024 over 20 seeds, so the
+    # +-10 % / +-0.1 bounds are > 4 sigma for any seed.
+    road = FilteredNoiseRoad(road_class=road_class, speed=speed, seed=seed, initial="stationary")
+    level, slope, target_slope = _psd_errors(road, 400.0, 600.0, (0.5, 10.0), 4096)
+    assert abs(level) < 0.10
+    assert abs(slope - target_slope) < 0.1
 
 
 def test_iso_psd_is_the_class_spectrum_in_time():
