@@ -1,0 +1,231 @@
+"""Columnar storage of a sweep: one Parquet file per finished chunk, and a manifest.
+
+Layout of a sweep directory::
+
+    DIR/manifest.json        what the sweep is (study digest, plan, engine) and its state
+    DIR/study.toml           the study file as given
+    DIR/chunks/chunk-000012.parquet   one per finished chunk (rows of that chunk)
+    DIR/results.parquet      all rows ordered by scenario, written when every chunk is done
+
+A chunk file is written to a temporary name, flushed to disk and renamed
+(``os.replace`` is atomic on POSIX), so a sweep killed at any instant leaves
+only whole chunk files; :meth:`SweepStore.completed_chunks` trusts a file only
+when its rows are exactly the scenarios the plan gives that chunk. The chunk
+files are the record of what is done; the manifest's list is a convenience
+rewritten after each chunk.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .study import METRIC_UNITS, Plan, Study
+
+__all__ = ["SweepStore", "FORMAT", "chunk_table", "read_results"]
+
+#: Format tag of the manifest; bump on incompatible layout changes.
+FORMAT = "mrsuspension-sweep/1"
+_CHUNK_NAME = "chunk-{:06d}.parquet"
+
+
+def _json_write(path: Path, obj) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(obj, fh, indent=1, allow_nan=False)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def chunk_table(study: Study, columns: dict) -> pa.Table:
+    """A pyarrow table of one chunk's rows with units in the field metadata.
+
+    ``columns`` holds the plan columns (``scenario``, ``sample``, the axis
+    keys), ``chunk``, the kept metrics, ``status`` and ``diverged_at_s``.
+    """
+    fields, arrays = [], []
+
+    def add(name: str, values, type_, unit: str = "") -> None:
+        meta = {"unit": unit} if unit else None
+        fields.append(pa.field(name, type_, metadata=meta))
+        arrays.append(pa.array(values, type=type_))
+
+    add("scenario", np.asarray(columns["scenario"], dtype=np.int64), pa.int64())
+    add("chunk", np.asarray(columns["chunk"], dtype=np.int64), pa.int64())
+    add("sample", np.asarray(columns["sample"], dtype=np.int64), pa.int64())
+    for a in study.axes:
+        v = columns[a.key]
+        if a.kind == "text":
+            add(a.key, [str(x) for x in v], pa.string())
+        elif a.kind == "bool":
+            add(a.key, np.asarray(v, dtype=bool), pa.bool_())
+        elif a.kind == "int":
+            add(a.key, np.asarray(v, dtype=np.int64), pa.int64())
+        else:
+            add(a.key, np.asarray(v, dtype=float), pa.float64(), a.unit)
+    for m in study.metrics:
+        add(m, np.asarray(columns[m], dtype=float), pa.float64(), METRIC_UNITS[m])
+    add("status", [str(s) for s in columns["status"]], pa.string())
+    d = np.asarray(columns["diverged_at_s"], dtype=float)
+    add("diverged_at_s", pa.array(d, mask=np.isnan(d)), pa.float64(), "s")
+    schema = pa.schema(fields, metadata={"mrsuspension.study": study.name,
+                                         "mrsuspension.study_sha256": study.digest})
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+@dataclass
+class SweepStore:
+    """A sweep directory (see the module docstring)."""
+
+    directory: Path
+
+    def __post_init__(self) -> None:
+        self.directory = Path(self.directory)
+
+    # -- paths ---------------------------------------------------------------
+    @property
+    def manifest_path(self) -> Path:
+        return self.directory / "manifest.json"
+
+    @property
+    def chunk_dir(self) -> Path:
+        return self.directory / "chunks"
+
+    @property
+    def results_path(self) -> Path:
+        return self.directory / "results.parquet"
+
+    def chunk_path(self, chunk: int) -> Path:
+        return self.chunk_dir / _CHUNK_NAME.format(chunk)
+
+    # -- manifest --------------------------------------------------------------
+    def exists(self) -> bool:
+        return self.manifest_path.is_file()
+
+    def read_manifest(self) -> dict:
+        try:
+            with open(self.manifest_path, encoding="utf-8") as fh:
+                m = json.load(fh)
+        except FileNotFoundError:
+            raise FileNotFoundError(f"{str(self.directory)!r} holds no sweep (no manifest.json)") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{self.manifest_path} is not valid JSON ({exc})") from None
+        if m.get("format") != FORMAT:
+            raise ValueError(f"{self.manifest_path} has format {m.get('format')!r}; expected {FORMAT!r}")
+        return m
+
+    def create(self, study: Study, plan: Plan, engine: str) -> dict:
+        """Start a new sweep in an empty (or new) directory."""
+        if self.exists():
+            raise ValueError(f"`--out` {str(self.directory)!r} already holds a sweep; pass --resume to "
+                             "continue it, or choose another directory")
+        self.chunk_dir.mkdir(parents=True, exist_ok=True)
+        (self.directory / "study.toml").write_text(study.source, encoding="utf-8")
+        manifest = {
+            "format": FORMAT, "study": study.name, "study_sha256": study.digest,
+            "n_scenarios": plan.n, "chunk_size": study.chunk_size, "n_chunks": len(plan.chunks),
+            "chunks": [list(c) for c in plan.chunks], "engine": engine,
+            "t_end_s": study.t_end, "dt_s": study.dt, "control_dt_s": study.control_dt,
+            "axes": [a.key for a in study.axes], "metrics": list(study.metrics),
+            "completed": [], "state": "running",
+        }
+        _json_write(self.manifest_path, manifest)
+        return manifest
+
+    def open_for_resume(self, study: Study, plan: Plan) -> dict:
+        """Check that the directory holds this very study, and clean partial writes."""
+        m = self.read_manifest()
+        if m["study_sha256"] != study.digest:
+            raise ValueError(f"`--resume`: {str(self.directory)!r} holds a sweep of a different study "
+                             f"({m['study']!r}, sha256 {m['study_sha256'][:12]}...); the study file "
+                             "changed since it started -- use a new --out")
+        if [tuple(c) for c in m["chunks"]] != list(plan.chunks):
+            raise ValueError(f"`--resume`: the chunk plan of {str(self.directory)!r} differs from the "
+                             "study's; use a new --out")
+        for tmp in self.chunk_dir.glob("*.tmp"):
+            tmp.unlink()
+        return m
+
+    def update_manifest(self, manifest: dict, completed: Iterable[int], state: str) -> None:
+        manifest["completed"] = sorted(int(c) for c in completed)
+        manifest["state"] = state
+        _json_write(self.manifest_path, manifest)
+
+    # -- chunks ----------------------------------------------------------------
+    def write_chunk(self, chunk: int, table: pa.Table) -> Path:
+        """Write one chunk atomically (temporary file, fsync, rename)."""
+        path = self.chunk_path(chunk)
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            pq.write_table(table, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        return path
+
+    def completed_chunks(self, plan: Plan) -> set[int]:
+        """Chunks whose file holds exactly the plan's scenarios for that chunk.
+
+        A file that cannot be read or holds other rows is removed, and the
+        chunk is run again.
+        """
+        done = set()
+        for i, (start, stop) in enumerate(plan.chunks):
+            path = self.chunk_path(i)
+            if not path.is_file():
+                continue
+            try:
+                scen = pq.read_table(path, columns=["scenario"]).column("scenario").to_numpy()
+                ok = np.array_equal(scen, np.arange(start, stop))
+            except (pa.ArrowException, OSError, KeyError):
+                ok = False
+            if ok:
+                done.add(i)
+            else:
+                path.unlink()
+        return done
+
+    def finalize(self, plan: Plan) -> Path:
+        """Concatenate every chunk, ordered by scenario, into ``results.parquet``."""
+        table = self.read_chunks(plan)
+        if table.num_rows != plan.n:
+            raise RuntimeError(f"{str(self.directory)!r}: {table.num_rows} rows for {plan.n} scenarios")
+        scen = table.column("scenario").to_numpy()
+        if not np.array_equal(scen, np.arange(plan.n)):
+            raise RuntimeError(f"{str(self.directory)!r}: rows are not scenarios 0..{plan.n - 1} once each")
+        tmp = self.results_path.with_name(self.results_path.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            pq.write_table(table, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.results_path)
+        return self.results_path
+
+    def read_chunks(self, plan: Plan | None = None) -> pa.Table:
+        """Every finished chunk, ordered by scenario (a partial sweep reads too)."""
+        paths = sorted(self.chunk_dir.glob("chunk-*.parquet"))
+        if not paths:
+            raise FileNotFoundError(f"{str(self.directory)!r} holds no finished chunk yet")
+        table = pa.concat_tables([pq.read_table(p) for p in paths])
+        order = np.argsort(table.column("scenario").to_numpy(), kind="stable")
+        return table.take(pa.array(order)).combine_chunks()
+
+
+def read_results(directory: str | Path) -> tuple[pa.Table, dict]:
+    """The results of a sweep directory and its manifest.
+
+    ``results.parquet`` when the sweep is complete, else the finished chunks
+    (the manifest's ``state`` says which).
+    """
+    store = SweepStore(Path(directory))
+    manifest = store.read_manifest()
+    if store.results_path.is_file():
+        return pq.read_table(store.results_path), manifest
+    return store.read_chunks(), manifest
