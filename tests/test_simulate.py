@@ -1,0 +1,260 @@
+"""The batched fixed-step simulator (simulate/): accuracy, order, batches, divergence, bad input.
+
+Reference sources:
+
+* The passive car (c_s alone) on the bump of Eq. 21 is a linear system, so its
+  response is known exactly (NOTES.md section 6). On the bump the road is the
+  output of a linear exosystem w = [1, cos(Omega t), sin(Omega t)],
+  z_r = (lambda/2)(w_0 - w_1), Omega = 2 pi v / l. Augmenting Eq. 4's A and E
+  with it gives an autonomous linear system whose solution
+  ``scipy.signal.lsim`` propagates by matrix exponentials with no input
+  interpolation error (after the bump, the car's own A from the state at
+  t = l/v). This is an independent computation by a well-kept library.
+* RK4's error for a linear oscillator of frequency omega is of order
+  (omega h)^4 per unit of omega t; the fastest mode here is the wheel hop,
+  omega = |lambda_max(A)| = 2 pi 12.2 Hz (the brief's "13 Hz"), so
+  (omega h)^4 = 3.5e-9 at h = 0.1 ms.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+from scipy.signal import lsim
+
+from mrsuspension import Actuator, Vehicle, roads
+from mrsuspension.control import Controller, PackedLaw, Passive, make_controller
+from mrsuspension.control import laws
+from mrsuspension.model import state_space
+from mrsuspension.simulate import Scenario, simulate
+from mrsuspension.simulate.scenario import DIVERGENCE_LIMITS
+
+BUMP = roads.Bump()
+VEHICLE = Vehicle()
+SS = state_space(VEHICLE)
+OMEGA_MAX = float(np.abs(np.linalg.eigvals(SS.A)).max())    # wheel hop [rad/s]
+T_END = 0.6                                                  # bump (0.18 s) and 0.42 s of free response
+
+
+def exact_passive_bump(t: np.ndarray, bump: roads.Bump = BUMP) -> np.ndarray:
+    """States (len(t), 4) of the passive car on ``bump`` (start 0), exact up to rounding."""
+    A, E = SS.A, SS.E
+    om = 2.0 * np.pi * bump.speed / bump.length
+    S = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -om], [0.0, om, 0.0]])
+    c = np.array([[bump.height / 2, -bump.height / 2, 0.0]])           # Eq. 21: (lambda/2)(1 - cos)
+    A_aug = np.block([[A, E @ c], [np.zeros((3, 4)), S]])
+    on = t <= bump.end
+    t_on = t[on]
+    _, _, xa = lsim((A_aug, np.zeros((7, 1)), np.eye(7), np.zeros((7, 1))), None, t_on,
+                    X0=[0, 0, 0, 0, 1, 1, 0])
+    x_end = (expm(A_aug * (bump.end - t_on[-1])) @ xa[-1])[:4]
+    t_off = t[~on]
+    if t_off.size == 0:
+        return xa[:, :4]
+    x_first = expm(A * (t_off[0] - bump.end)) @ x_end
+    _, _, x_off = lsim((A, np.zeros((4, 1)), np.eye(4), np.zeros((4, 1))), None, t_off - t_off[0],
+                       X0=x_first)
+    return np.vstack([xa[:, :4], x_off.reshape(t_off.size, 4)])
+
+
+def test_exosystem_reproduces_eq21():
+    """Check of the reference itself: (lambda/2)(w0 - w1) is Eq. 21 on the bump."""
+    t = np.linspace(0.0, BUMP.end, 50)
+    om = 2.0 * np.pi * BUMP.speed / BUMP.length
+    np.testing.assert_allclose(BUMP.height / 2 * (1 - np.cos(om * t)), BUMP.height_at(t), rtol=0, atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def passive_bump():
+    res = simulate(Scenario(controller=Passive(), road=BUMP), t_end=T_END, dt=1e-4, control_dt=1e-3)
+    return res, exact_passive_bump(res.time)
+
+
+def test_passive_bump_matches_exact_linear_solution(passive_bump):
+    """Time series agree to (omega h)^4 of each channel's peak (observed ~3e-11)."""
+    res, x_ref = passive_bump
+    assert res.success and res.status == ("ok",)
+    tol = (OMEGA_MAX * 1e-4) ** 4
+    assert 3e-9 < tol < 4e-9
+    for i in range(4):
+        scale = np.abs(x_ref[:, i]).max()
+        err = np.abs(res.states[0, :, i] - x_ref[:, i]).max() / scale
+        assert err <= tol, f"state {i}: relative error {err:.2e} > {tol:.2e}"
+
+
+def test_passive_bump_outputs_and_peaks_match_exact_solution(passive_bump):
+    """Outputs of Eq. 4 (C x + G z_r, u = 0) and their peaks, same tolerance."""
+    res, x_ref = passive_bump
+    zr = BUMP.height_at(res.time)
+    np.testing.assert_array_equal(res.road[0], zr)                # the engine sees Eq. 21 exactly
+    y_ref = x_ref @ SS.C.T + zr[:, None] * SS.G[:, 0]
+    load_ref = VEHICLE.tire_stiffness * y_ref[:, 2]
+    tol = (OMEGA_MAX * 1e-4) ** 4
+    pairs = [(res.body_acceleration[0], y_ref[:, 0]), (res.suspension_deflection[0], y_ref[:, 1]),
+             (res.tire_deflection[0], y_ref[:, 2]), (res.tire_load[0], load_ref)]
+    for got, ref in pairs:
+        scale = np.abs(ref).max()
+        assert np.abs(got - ref).max() <= tol * scale
+        assert abs(np.abs(got).max() - scale) <= tol * scale          # the peak
+    np.testing.assert_array_equal(res.damper_force[0], 0.0)         # c_s alone: no MR force
+    # The running summary sees every plant step, here all recorded.
+    assert res.summary["body_acc_peak"][0] == pytest.approx(np.abs(y_ref[:, 0]).max(), rel=tol)
+    assert res.summary["body_acc_rms"][0] == pytest.approx(np.sqrt(np.mean(y_ref[:, 0] ** 2)), rel=1e-6)
+
+
+def test_rk4_convergence_order_is_four():
+    """Halving the plant step divides the error by 2^4 (classical RK4) on the smooth
+    passive bump (the bump's ends, where z_r'' jumps, lie on every grid: 0.18 s)."""
+    steps = (1e-3, 5e-4, 2.5e-4)
+    errors = []
+    for dt in steps:
+        res = simulate(Scenario(controller=Passive(), road=BUMP), t_end=T_END, dt=dt,
+                       control_dt=steps[0])
+        common = np.rint(res.time / steps[0]).astype(int) * steps[0]
+        keep = np.isclose(res.time, common, rtol=0, atol=1e-12)    # the coarse grid's times
+        x_ref = exact_passive_bump(res.time[keep])
+        errors.append(np.abs(res.states[0, keep] - x_ref).max(axis=0) / np.abs(x_ref).max(axis=0))
+    errors = np.array(errors)                                         # (3 steps, 4 states)
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all((orders > 3.8) & (orders < 4.2)), orders
+
+
+# ---------------------------------------------------------------------------
+# divergence
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _NegativeSkyhook(Controller):
+    """u = g . x with g = [0, 0, -c, 0]: the body force +c dz_b is negative damping
+    (test-only destabilising law, applied by an ideal actuator)."""
+
+    c: float = 20_000.0
+    name: ClassVar[str] = "negative_skyhook"
+
+    def pack(self, plant, damper, control_dt):
+        return PackedLaw(laws.KIND_LINEAR, np.array([0.0, 0.0, -self.c, 0.0]))
+
+
+def test_diverging_scenario_is_marked_with_its_time_and_no_nan():
+    """Negative body damping c > c_s makes the closed loop A + B g unstable (checked by
+    its eigenvalues); the state leaves the bounds of DIVERGENCE_LIMITS within the run."""
+    gain = np.array([0.0, 0.0, -_NegativeSkyhook().c, 0.0])
+    growth = np.linalg.eigvals(SS.A + SS.B @ gain[None, :]).real.max()
+    assert growth > 10.0                                              # 1/s: e-fold in < 0.1 s
+    bad = Scenario(controller=_NegativeSkyhook(), road=roads.ZeroRoad(), ideal_actuator=True,
+                   x0=(0.01, 0.0, 0.0, 0.0))
+    good = Scenario(controller=Passive(), road=roads.ZeroRoad(), x0=(0.01, 0.0, 0.0, 0.0))
+    res = simulate([bad, good], t_end=0.3, dt=1e-4, control_dt=1e-3)
+    assert res.status == ("diverged", "ok")
+    assert not res.success
+    t_div = res.diverged_at[0]
+    assert 0.0 < t_div < 0.3
+    assert np.isnan(res.diverged_at[1])
+    assert f"diverged at t = {t_div:.4f} s" in res.message[0]
+    for name in ("states", "body_acceleration", "suspension_deflection", "tire_deflection", "tire_load",
+                 "current_command", "current_applied", "damper_force", "desired_force"):
+        assert np.all(np.isfinite(getattr(res, name))), name
+    limits = np.asarray(DIVERGENCE_LIMITS)
+    assert np.all(np.abs(res.states[0]) <= limits)                   # the last bounded state is held
+    after = res.time >= t_div
+    held = res.states[0, after]
+    np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))
+    m = res.metrics(0)
+    assert m["status"] == "diverged" and m["diverged_at_s"] == pytest.approx(t_div)
+    assert res.metrics(1)["diverged_at_s"] is None
+    with pytest.raises(RuntimeError, match=r"#0: diverged at t ="):
+        res.raise_if_diverged()
+
+
+# ---------------------------------------------------------------------------
+# batches
+# ---------------------------------------------------------------------------
+SERIES = ("states", "body_acceleration", "suspension_deflection", "tire_deflection", "tire_load", "road",
+          "desired_force", "current_command", "current_applied", "damper_force", "diverged_at")
+
+
+def test_scenario_alone_equals_scenario_in_mixed_batch():
+    """A batch is a set of independent cases: mixing kinds, roads, delays, lags and
+    readings around a scenario must not change it by a single bit."""
+    target = Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=Actuator(delay=0.012),
+                      passive_damping=False, label="target")
+    others = [
+        Scenario(controller=Passive(), road=BUMP),
+        Scenario(controller=make_controller("dd_smc", design_delay=0.02), road=roads.make_road("iso-C", seed=3),
+                 actuator=Actuator.from_response_times(0.021, 0.027, delay=0.02)),
+        Scenario(controller=make_controller("skyhook_onoff"), road=BUMP,
+                 actuator=Actuator(delay=0.028, reading="force")),
+        Scenario(controller=make_controller("add"), road=roads.make_road("random", seed=1),
+                 delay_profile=np.full(300, 0.015)),
+        Scenario(controller=make_controller("passive_mr", current=1.0), road=BUMP, x0=(0.01, 0, 0, 0)),
+    ]
+    kw = dict(t_end=0.2, dt=1e-4, control_dt=1e-3)
+    alone = simulate(target, **kw)
+    batch = simulate(others[:2] + [target] + others[2:], **kw)
+    assert batch.n == 6 and batch.success
+    assert batch.scenarios[2].label == "target"
+    for name in SERIES:
+        np.testing.assert_array_equal(getattr(batch, name)[2], getattr(alone, name)[0], err_msg=name)
+    for key in alone.summary:
+        assert batch.summary[key][2] == alone.summary[key][0], key
+
+
+def test_record_false_keeps_the_same_summary():
+    """record=False keeps only the running metrics, the same numbers."""
+    sc = Scenario(controller=make_controller("skyhook"), road=BUMP)
+    kw = dict(t_end=0.1, dt=1e-4, control_dt=1e-3)
+    full, lean = simulate(sc, **kw), simulate(sc, record=False, **kw)
+    assert lean.states is None and lean.body_acceleration is None
+    for key in full.summary:
+        assert lean.summary[key][0] == full.summary[key][0]
+
+
+# ---------------------------------------------------------------------------
+# bad input
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("dt", [0.0, -1e-4, math.nan])
+def test_zero_or_bad_step_is_rejected(dt):
+    with pytest.raises(ValueError, match=r"`dt` must be a positive number of seconds"):
+        simulate(Scenario(), t_end=0.1, dt=dt)
+
+
+def test_control_dt_must_be_whole_multiple_of_dt():
+    with pytest.raises(ValueError, match=r"`control_dt` \(0.00015 s\) must be a whole multiple of `dt`"):
+        simulate(Scenario(), t_end=0.1, dt=1e-4, control_dt=1.5e-4)
+    with pytest.raises(ValueError, match=r"must be a whole multiple of `dt`"):
+        simulate(Scenario(), t_end=0.1, dt=1e-4, control_dt=5e-5)
+
+
+def test_other_grid_errors():
+    with pytest.raises(ValueError, match=r"`t_end` must be a positive number"):
+        simulate(Scenario(), t_end=0.0)
+    with pytest.raises(ValueError, match=r"`dt` = 0.01 s is too coarse"):
+        simulate(Scenario(), t_end=0.1, dt=1e-2, control_dt=1e-2)
+    with pytest.raises(ValueError, match=r"`record_every` must be a positive integer"):
+        simulate(Scenario(), t_end=0.1, record_every=0)
+    with pytest.raises(ValueError, match=r"`scenarios` is empty"):
+        simulate([], t_end=0.1)
+    with pytest.raises(ValueError, match=r"`engine` must be one of"):
+        simulate(Scenario(), t_end=0.1, engine="fortran")
+
+
+def test_scenario_rejects_bad_parts():
+    with pytest.raises(TypeError, match=r"`road` must be a road"):
+        Scenario(road="bump")
+    with pytest.raises(TypeError, match=r"`controller` must be a Controller"):
+        Scenario(controller="skyhook")
+    with pytest.raises(ValueError, match=r"`x0` must contain only finite numbers"):
+        Scenario(x0=(math.nan, 0, 0, 0))
+    with pytest.raises(ValueError, match=r"`x0` must have shape \(4,\)"):
+        Scenario(x0=(0.0, 0.0))
+    with pytest.raises(ValueError, match=r"`ideal_actuator` needs a force law"):
+        simulate(Scenario(controller=make_controller("skyhook_onoff"), ideal_actuator=True), t_end=0.01)
+
+
+def test_delay_profile_too_short_for_the_run():
+    sc = Scenario(controller=make_controller("skyhook"), delay_profile=np.zeros(5))
+    with pytest.raises(ValueError, match=r"`delay_profile` has 5 samples; the run needs 101"):
+        simulate(sc, t_end=0.1, dt=1e-4, control_dt=1e-3)
