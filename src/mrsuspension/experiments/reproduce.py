@@ -1,0 +1,148 @@
+"""``reproduce``: every simulated table and figure of the paper, as data.
+
+:func:`run_all` runs the experiments and returns a :class:`Reproduction`
+(plain data); :mod:`mrsuspension.report.render` writes it to disk. The
+readings of the paper's ambiguous points are stated in ``readings``.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from .bump import BUMP_KEYS, BumpData, run_bump, run_time_varying
+from .delay_sweep import PAPER_DELAYS, SweepData, degradation_delay, run_delay_sweep
+from .paper_values import PAPER
+from .random_road import RandomData, run_random
+from .setup import ALL_CONTROLLERS, PAPER_CONTROLLERS, SMC_FAMILY, Setup, default_engine
+
+__all__ = ["Reproduction", "run_all", "READING_VARIANTS"]
+
+#: The alternative readings run beside the main one on the bump (NOTES.md section 2).
+READING_VARIANTS = (("current", "parallel"), ("force", "parallel"), ("current", "replace"),
+                    ("force", "replace"))
+
+
+@dataclass
+class Reproduction:
+    """Everything ``reproduce`` computed (plain data, no plotting)."""
+
+    setup: Setup
+    quick: bool
+    bump: BumpData
+    bump_variants: dict
+    time_varying: BumpData
+    random: RandomData
+    random_eq22: RandomData
+    sweep: SweepData
+    sweep_eq22: SweepData
+    sweep_fixed_design: SweepData
+    critical: dict | None
+    timings: dict = field(default_factory=dict)
+
+    def results_json(self) -> dict:
+        """The ``results.json`` document (schema of the reproduction issue)."""
+        bump = {c: {k: self.bump.metrics[c][k] for k in BUMP_KEYS} for c in self.bump.controllers}
+        sweep = {"delays": list(self.sweep.delays)}
+        for c, v in self.sweep.values.items():
+            sweep[c] = {k: v[k] for k in ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "status")}
+        rnd = {c: {k: self.random.metrics[c][k] for k in
+                   ("body_acc_rms", "deflection_rms", "tire_load_rms", "body_acc_weighted_rms",
+                    "first_peak_gain")} | {"comfort_class": self.random.metrics[c]["comfort_class"],
+                                           "status": self.random.metrics[c]["status"]}
+               for c in self.random.controllers}
+        variants = {f"{r}/{l}": {c: {k: d.metrics[c][k] for k in BUMP_KEYS} for c in d.controllers}
+                    for (r, l), d in self.bump_variants.items()}
+        doc = {
+            "bump": bump,
+            "delay_sweep": sweep,
+            "random": rnd,
+            "paper": PAPER,
+            "readings": {
+                "damper_delay": self.setup.reading,
+                "random_road": self.setup.random_road,
+                "damper_layout": self.setup.layout,
+                "f0": "f0 = 6.99 N offset force (Table 3 'F0' read as f0, NOTES.md section 2)",
+                "design_delay": "equal to the plant delay (Tables 5-7); 28 ms on the bump and random road",
+                "settling": "time after the bump start from which the response stays within +-5 % of its peak",
+                "random_road_model": ("iso = ISO-scaled filtered white noise with G_q(n0) = 64e-6 m^3, "
+                                      "v = 20 m/s; eq22 = Eq. 22 as printed"),
+            },
+            "extra": {
+                "bump_reading_variants": variants,
+                "time_varying_delay": {c: {k: self.time_varying.metrics[c][k] for k in BUMP_KEYS}
+                                       for c in self.time_varying.controllers},
+                "random_eq22": {c: {k: self.random_eq22.metrics[c][k] for k in
+                                    ("body_acc_rms", "deflection_rms", "tire_load_rms", "first_peak_gain")}
+                                for c in self.random_eq22.controllers},
+                "delay_sweep_eq22": {"delays": list(self.sweep_eq22.delays)} | {
+                    c: v for c, v in self.sweep_eq22.values.items()},
+                "delay_sweep_fixed_design_delay": {"design_delay": self.sweep_fixed_design.design_delay,
+                                                   "delays": list(self.sweep_fixed_design.delays)} | {
+                    c: v for c, v in self.sweep_fixed_design.values.items()},
+                "degradation_delay": {c: degradation_delay(self.sweep, c) for c in self.sweep.values},
+                "critical_delay": self.critical,
+                "quick": self.quick,
+                "timings_s": self.timings,
+                "setup": self.setup.as_dict(),
+            },
+        }
+        return doc
+
+
+def run_all(*, quick: bool = False, setup: Setup | None = None,
+            progress: Callable[[str], None] | None = None) -> Reproduction:
+    """Run the paper's simulation section.
+
+    ``quick`` shortens records and thins the delay grid (for tests); the
+    full run follows Section V: 28 ms on the bump and the random road, delays
+    0-45 ms in 5 ms steps for Tables 5-7.
+    """
+    setup = setup or Setup(engine=default_engine())
+    say = progress or (lambda msg: None)
+    t_bump = 2.0 if quick else 3.0
+    t_rand = 8.0 if quick else 30.0
+    t_sweep = 4.0 if quick else 20.0
+    delays = PAPER_DELAYS[::3] if quick else PAPER_DELAYS
+    timings = {}
+
+    def step(label, fn):
+        say(f"{label} ...")
+        t0 = time.perf_counter()
+        out = fn()
+        timings[label] = round(time.perf_counter() - t0, 3)
+        say(f"{label} done in {timings[label]:.1f} s")
+        return out
+
+    bump = step("bump, every controller (Table 4, Figs. 6-8)",
+                lambda: run_bump(setup, controllers=ALL_CONTROLLERS, t_end=t_bump))
+    variants = {}
+    for reading, layout in READING_VARIANTS:
+        variants[(reading, layout)] = step(
+            f"bump, reading {reading}/{layout}",
+            lambda r=reading, l=layout: run_bump(setup.with_(reading=r, layout=l),
+                                                 controllers=PAPER_CONTROLLERS, t_end=t_bump))
+    tv = step("bump, time-varying delay <= 30 ms (Figs. 9-10)",
+              lambda: run_time_varying(setup, t_end=t_bump))
+    rnd = step("random road, every controller (Figs. 11-13, 23, 25; Tables 8-10)",
+               lambda: run_random(setup, controllers=ALL_CONTROLLERS, t_end=t_rand))
+    rnd22 = step("random road as printed in Eq. 22",
+                 lambda: run_random(setup.with_(random_road="eq22"), controllers=PAPER_CONTROLLERS,
+                                    t_end=t_rand))
+    sweep = step("delay sweep (Tables 5-7, Figs. 14-16)",
+                 lambda: run_delay_sweep(setup, delays=delays, t_end=t_sweep))
+    sweep22 = step("delay sweep on Eq. 22 as printed",
+                   lambda: run_delay_sweep(setup.with_(random_road="eq22"), delays=delays, t_end=t_sweep))
+    fixed = step("delay sweep with the design delay fixed at 28 ms",
+                 lambda: run_delay_sweep(setup, delays=delays, t_end=t_sweep, design_delay=0.028))
+    critical = step("critical delay (LMI criteria, exact margins)", _critical)
+    return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, sweep, sweep22, fixed, critical,
+                        timings)
+
+
+def _critical() -> dict | None:
+    try:
+        from ..design import critical_delay_table
+    except ImportError:
+        return None
+    return critical_delay_table()

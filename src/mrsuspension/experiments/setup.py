@@ -1,0 +1,74 @@
+"""The readings and numerical settings an experiment runs with."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from typing import Literal
+
+from ..control import Controller, make_controller
+from ..params import Actuator
+from ..simulate import Scenario
+
+__all__ = ["Setup", "PAPER_CONTROLLERS", "BASELINES", "ALL_CONTROLLERS", "controller",
+           "default_engine", "scenario"]
+
+PAPER_CONTROLLERS = ("passive", "dd_smc", "smc", "smith")
+BASELINES = ("skyhook", "skyhook_onoff", "groundhook", "hybrid", "add", "clipped_lqr")
+ALL_CONTROLLERS = PAPER_CONTROLLERS + BASELINES
+SMC_FAMILY = ("dd_smc", "smc", "smith")
+
+
+def default_engine() -> str:
+    """The compiled kernel when numba imports, else the numpy reference."""
+    try:
+        from ..simulate import kernel  # noqa: F401
+    except Exception:  # pragma: no cover - numba missing or broken
+        return "numpy"
+    return "numba"
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Readings of the paper's ambiguous points (NOTES.md) and step sizes.
+
+    Parameters
+    ----------
+    reading : {"current", "force"}
+        Where the delay acts (NOTES.md section 2).
+    layout : {"parallel", "replace"}
+        MR damper beside c_s as Eq. 3 writes it, or replacing it.
+    random_road : {"iso", "eq22"}
+        ISO-scaled filtered white noise with G_q(n0) = 64e-6 m^3, or Eq. 22
+        exactly as printed (100x the PSD; NOTES.md section 6).
+    dt, control_dt : float
+        Plant step and controller sample [s].
+    engine : {"numba", "numpy"}
+    """
+
+    reading: Literal["current", "force"] = "current"
+    layout: Literal["parallel", "replace"] = "parallel"
+    random_road: Literal["iso", "eq22"] = "iso"
+    dt: float = 1e-4
+    control_dt: float = 1e-3
+    engine: str = "numba"
+
+    def with_(self, **kw) -> "Setup":
+        return replace(self, **kw)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def controller(name: str, design_delay: float) -> Controller:
+    """A controller with the paper's parameters; the SMC family gets ``design_delay``."""
+    if name in SMC_FAMILY:
+        return make_controller(name, design_delay=design_delay)
+    return make_controller(name)
+
+
+def scenario(name: str, road, setup: Setup, *, delay: float, design_delay: float | None = None,
+             delay_profile=None, label: str = "") -> Scenario:
+    """One scenario of an experiment under ``setup``."""
+    act = Actuator(delay=delay, reading=setup.reading, max_delay=max(0.1, delay + 0.01))
+    return Scenario(controller=controller(name, delay if design_delay is None else design_delay),
+                    road=road, actuator=act, passive_damping=setup.layout == "parallel",
+                    delay_profile=delay_profile, label=label or name)

@@ -1,0 +1,77 @@
+"""Figures of the reproduction (matplotlib, Agg): equivalents of the paper's
+Figs. 6-16 and 23/25 that a simulation can produce."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["time_series", "curves", "loglog_spectra"]
+
+LABELS = {"passive": "passive", "dd_smc": "Controller I", "smc": "Controller II", "smith": "Smith",
+          "skyhook": "skyhook", "skyhook_onoff": "on-off skyhook", "groundhook": "groundhook",
+          "hybrid": "hybrid", "add": "ADD", "clipped_lqr": "clipped LQR"}
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def time_series(path: Path, time, series: dict, key: str, ylabel: str, title: str, *,
+                scale: float = 1.0, t_max: float | None = None) -> Path:
+    """One signal of several controllers against time."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    mask = slice(None) if t_max is None else time <= t_max
+    for name, s in series.items():
+        ax.plot(time[mask], scale * s[key][mask], lw=0.9, label=LABELS.get(name, name))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def curves(path: Path, x, ys: dict, xlabel: str, ylabel: str, title: str, *, paper: dict | None = None,
+           xscale: float = 1.0, yscale: float = 1.0) -> Path:
+    """Curves over a swept parameter, with the paper's points as markers."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    x = np.asarray(x) * xscale
+    for name, y in ys.items():
+        line, = ax.plot(x, np.asarray(y, dtype=float) * yscale, "-o", ms=3, label=f"{LABELS.get(name, name)} (ours)")
+        if paper and name in paper:
+            ax.plot(np.asarray(paper[name][0]) * xscale, np.asarray(paper[name][1]) * yscale, "x--",
+                    color=line.get_color(), alpha=0.7, label=f"{LABELS.get(name, name)} (paper)")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def loglog_spectra(path: Path, spectra: dict, fkey: str, key: str, ylabel: str, title: str, *,
+                   fmax: float = 30.0, logy: bool = True) -> Path:
+    """Spectra of several controllers (PSD or |H|) against frequency."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for name, s in spectra.items():
+        f = s[fkey]
+        m = (f > 0) & (f <= fmax)
+        ax.plot(f[m], s[key][m], lw=0.9, label=LABELS.get(name, name))
+    ax.set_xscale("log")
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path)

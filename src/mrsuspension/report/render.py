@@ -1,0 +1,316 @@
+"""Write a :class:`~mrsuspension.experiments.reproduce.Reproduction` to disk:
+``results.json``, ``tables/*.csv``, ``figures/*.png`` and ``report.md``."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..cli._args import dump_json
+from ..experiments.bump import BUMP_KEYS
+from ..experiments.paper_values import PAPER
+from ..experiments.setup import PAPER_CONTROLLERS
+from . import figures
+from .figures import LABELS
+from .tables import Table, ratio
+
+__all__ = ["write_report", "table_distance"]
+
+_QUANT = (("body_acc", "sprung mass acceleration", "m/s²", 1.0),
+          ("deflection", "suspension deflection", "cm", 100.0),
+          ("tire_deflection", "tyre deflection", "cm", 100.0))
+
+
+def _pct(a, b):
+    if a is None or b is None or b == 0:
+        return None
+    return 100.0 * (a - b) / b
+
+
+def table_distance(metrics: dict, keys=("body_acc_peak", "deflection_peak", "tire_deflection_peak")) -> float:
+    """Mean |ln(ours/paper)| over Table 4's peaks of the four paper controllers."""
+    logs = []
+    for c in PAPER_CONTROLLERS:
+        for k in keys:
+            o, p = metrics[c][k], PAPER["bump"][c][k]
+            if o and p:
+                logs.append(abs(math.log(o / p)))
+    return float(np.mean(logs))
+
+
+def _bump_table(rep) -> Table:
+    t = Table("table4_bump", "Table 4 — bump (Eq. 21, 40 km/h, 28 ms delay): paper | ours | ours/paper",
+              ["quantity", "controller", "peak paper", "peak ours", "ratio", "adj. time paper [s]",
+               "adj. time ours [s]", "ratio"])
+    m = rep.bump.metrics
+    for q, label, unit, scale in _QUANT:
+        for c in PAPER_CONTROLLERS:
+            pp, po = PAPER["bump"][c][f"{q}_peak"], m[c][f"{q}_peak"]
+            sp, so = PAPER["bump"][c][f"{q}_settling_time"], m[c][f"{q}_settling_time"]
+            t.add(f"{label} [{unit}]", LABELS[c], pp * scale, po * scale, ratio(po, pp), sp, so, ratio(so, sp))
+    t.note = ("Adjustment time: time after the bump starts from which the response stays within ±5 % of its "
+              "own peak (metrics.settling); '–' = not settled within the record.")
+    return t
+
+
+def _relative_table(rep) -> Table:
+    t = Table("table4_relative", "Peak change against passive on the bump [%]",
+              ["quantity", "controller", "paper text", "paper Table 4", "ours"])
+    m = rep.bump.metrics
+    for q, label, _, _ in _QUANT:
+        for c in ("dd_smc", "smc", "smith"):
+            txt = PAPER["bump_relative_change_text"].get(c, {}).get(f"{q}_peak")
+            tab = _pct(PAPER["bump"][c][f"{q}_peak"], PAPER["bump"]["passive"][f"{q}_peak"])
+            ours = _pct(m[c][f"{q}_peak"], m["passive"][f"{q}_peak"])
+            t.add(label, LABELS[c], None if txt is None else 100 * txt, tab, ours)
+    t.note = ("The paper's text quotes −23.76 %, −35.34 %, −51.37 % for Controller I, but its own Table 4 "
+              "implies −50.7 %, −24.9 %, −51.4 %; only the tyre figure agrees. Controller II's quoted "
+              "+43.35 %, +28.22 %, +2.75 % do match Table 4.")
+    return t
+
+
+def _variants_table(rep) -> Table:
+    t = Table("readings_bump", "Readings of NOTES.md §2 on the bump: distance to Table 4 and Controller I's peak changes",
+              ["delay acts on", "MR damper", "mean |ln(ours/paper)| of 12 peaks", "passive a_b peak [m/s²]",
+               "CI a_b change [%]", "CI deflection change [%]", "CI tyre change [%]"])
+    for (r, l), d in rep.bump_variants.items():
+        m = d.metrics
+        t.add(r, "beside c_s" if l == "parallel" else "replaces c_s", table_distance(m),
+              m["passive"]["body_acc_peak"],
+              *(_pct(m["dd_smc"][f"{q}_peak"], m["passive"][f"{q}_peak"]) for q, *_ in _QUANT))
+    return t
+
+
+def _sweep_tables(rep) -> list[Table]:
+    out = []
+    for c, tab in (("dd_smc", "table5"), ("smc", "table6"), ("smith", "table7")):
+        t = Table(f"{tab}_{c}", f"{tab.title().replace('Table', 'Table ')} — RMS against delay, {LABELS[c]} "
+                  f"(random road, design delay = plant delay)",
+                  ["delay [ms]", "a_b paper", "a_b ours", "ratio", "defl. paper [cm]", "defl. ours [cm]",
+                   "ratio", "tyre paper [cm]", "tyre ours [cm]", "ratio", "status"])
+        v = rep.sweep.values[c]
+        pdl = PAPER["delay_sweep"]["delays"]
+        for i, d in enumerate(rep.sweep.delays):
+            j = int(np.argmin(np.abs(np.asarray(pdl) - d)))
+            P = PAPER["delay_sweep"][c]
+            row = [1000 * d]
+            for key, scale in (("body_acc_rms", 1), ("deflection_rms", 100), ("tire_deflection_rms", 100)):
+                row += [P[key][j] * scale, v[key][i] * scale, ratio(v[key][i], P[key][j])]
+            t.add(*row, v["status"][i])
+        out.append(t)
+    return out
+
+
+def _random_table(rep) -> Table:
+    t = Table("tables8_10_random", "Tables 8–10 (simulation column) — random road at 28 ms: paper | ours | ratio",
+              ["controller", "a_b RMS paper [m/s²]", "ours", "ratio", "defl. RMS paper [cm]", "ours", "ratio",
+               "tyre load RMS paper [kN]", "ours", "ratio"])
+    for c in ("dd_smc", "smc", "smith"):
+        P, m = PAPER["random"][c], rep.random.metrics[c]
+        t.add(LABELS[c], P["body_acc_rms"], m["body_acc_rms"], ratio(m["body_acc_rms"], P["body_acc_rms"]),
+              100 * P["deflection_rms"], 100 * m["deflection_rms"], ratio(m["deflection_rms"], P["deflection_rms"]),
+              P["tire_load_rms"] / 1000, m["tire_load_rms"] / 1000, ratio(m["tire_load_rms"], P["tire_load_rms"]))
+    return t
+
+
+def _peak_table(rep) -> Table:
+    t = Table("fig12_first_peak", "Fig. 12 — first-order peak of |a_b/z_r| against passive at 28 ms",
+              ["controller", "peak gain ours [1/s²]", "at [Hz]", "change ours [%]", "change paper [%]"])
+    m = rep.random.metrics
+    for c in PAPER_CONTROLLERS:
+        p = PAPER["first_peak_change"].get(c)
+        t.add(LABELS[c], m[c]["first_peak_gain"], m[c]["first_peak_frequency"],
+              _pct(m[c]["first_peak_gain"], m["passive"]["first_peak_gain"]), None if p is None else 100 * p)
+    return t
+
+
+def _roads_table(rep) -> Table:
+    t = Table("random_road_models", "Eq. 22 as printed against the ISO-scaled road (28 ms): which matches the paper's magnitudes",
+              ["controller", "a_b RMS paper", "ISO-scaled", "Eq. 22", "defl. RMS paper [cm]", "ISO-scaled", "Eq. 22"])
+    for c in ("dd_smc", "smc", "smith"):
+        P = PAPER["random"][c]
+        t.add(LABELS[c], P["body_acc_rms"], rep.random.metrics[c]["body_acc_rms"],
+              rep.random_eq22.metrics[c]["body_acc_rms"], 100 * P["deflection_rms"],
+              100 * rep.random.metrics[c]["deflection_rms"], 100 * rep.random_eq22.metrics[c]["deflection_rms"])
+    return t
+
+
+def _baselines_table(rep) -> Table:
+    t = Table("baselines", "Every controller at 28 ms: bump peaks and random-road RMS, ISO 2631-1 comfort",
+              ["controller", "bump a_b peak [m/s²]", "bump defl. peak [cm]", "bump tyre peak [cm]",
+               "random a_b RMS [m/s²]", "Wk-weighted a_w [m/s²]", "comfort (ISO 2631-1 Annex C)",
+               "defl. RMS [cm]", "tyre load RMS [N]"])
+    for c in rep.bump.controllers:
+        b, r = rep.bump.metrics[c], rep.random.metrics[c]
+        t.add(LABELS.get(c, c), b["body_acc_peak"], 100 * b["deflection_peak"], 100 * b["tire_deflection_peak"],
+              r["body_acc_rms"], r["body_acc_weighted_rms"], r["comfort_class"], 100 * r["deflection_rms"],
+              r["tire_load_rms"])
+    return t
+
+
+def _critical_table(rep) -> Table | None:
+    crit = rep.critical
+    if not crit:
+        return None
+    rows = crit.get("rows") if isinstance(crit, dict) else crit
+    t = Table("critical_delay", "Critical delay: paper LMI, repaired LMIs, exact margins, simulated degradation",
+              ["quantity", "value [ms]", "paper [ms]", "note"])
+    if isinstance(rows, list):
+        for r in rows:
+            v = r.get("value_ms", r.get("value"))
+            t.add(r.get("name", r.get("quantity")), v, r.get("paper_ms"), r.get("note", r.get("status", "")))
+    from ..experiments.delay_sweep import degradation_delay
+    for c in ("dd_smc", "smc", "smith"):
+        d = degradation_delay(rep.sweep, c)
+        t.add(f"simulated degradation, {LABELS[c]} (a_b RMS > 1.5 × its 0 ms value)",
+              None if d is None else 1000 * d, 32.4 if c == "dd_smc" else None,
+              "none within the swept delays" if d is None else "first swept delay")
+    return t
+
+
+def _figures(rep, fig: Path) -> list[Path]:
+    b, tv, r = rep.bump, rep.time_varying, rep.random
+    paper4 = {c: b.series[c] for c in PAPER_CONTROLLERS}
+    out = [
+        figures.time_series(fig / "fig06_bump_body_acc.png", b.time, paper4, "body_acceleration",
+                            "sprung mass acceleration [m/s²]", "Fig. 6 — bump, 28 ms"),
+        figures.time_series(fig / "fig07_bump_deflection.png", b.time, paper4, "suspension_deflection",
+                            "suspension deflection [cm]", "Fig. 7 — bump, 28 ms", scale=100),
+        figures.time_series(fig / "fig08_bump_tire.png", b.time, paper4, "tire_deflection",
+                            "tyre deflection [cm]", "Fig. 8 — bump, 28 ms", scale=100),
+        figures.time_series(fig / "fig10_time_varying_body_acc.png", tv.time,
+                            {c: tv.series[c] for c in tv.controllers}, "body_acceleration",
+                            "sprung mass acceleration [m/s²]", "Fig. 10 — bump, random delay ≤ 30 ms"),
+        figures.time_series(fig / "fig11_random_body_acc.png", r.time, {c: r.series[c] for c in PAPER_CONTROLLERS},
+                            "body_acceleration", "sprung mass acceleration [m/s²]",
+                            "Fig. 11 — random road, 28 ms", t_max=5.0),
+        figures.loglog_spectra(fig / "fig12_transfer_body_acc.png", {c: r.spectra[c] for c in PAPER_CONTROLLERS},
+                               "f", "transfer", "|a_b / z_r| [1/s²]", "Fig. 12 — amplitude-frequency (H1)"),
+        figures.time_series(fig / "fig13_random_deflection.png", r.time, {c: r.series[c] for c in PAPER_CONTROLLERS},
+                            "suspension_deflection", "suspension deflection [cm]",
+                            "Fig. 13 — random road, 28 ms", scale=100, t_max=5.0),
+        figures.loglog_spectra(fig / "fig23_psd_body_acc.png", {c: r.spectra[c] for c in PAPER_CONTROLLERS},
+                               "f_psd", "psd_body_acc", "PSD of a_b [(m/s²)²/Hz]", "Fig. 23 (simulated) — PSD of body acceleration"),
+        figures.loglog_spectra(fig / "fig25_psd_tire_load.png", {c: r.spectra[c] for c in PAPER_CONTROLLERS},
+                               "f_psd", "psd_tire_load", "PSD of tyre load [N²/Hz]", "Fig. 25 (simulated) — PSD of tyre dynamic load"),
+        figures.time_series(fig / "baselines_bump_body_acc.png", b.time, b.series, "body_acceleration",
+                            "sprung mass acceleration [m/s²]", "Every controller on the bump, 28 ms"),
+    ]
+    prof = tv.delay_profile
+    tt = np.arange(prof.size) * rep.setup.control_dt
+    out.append(figures.curves(fig / "fig09_delay_profile.png", tt, {"delay": prof}, "time [s]", "delay [ms]",
+                              "Fig. 9 — random time-varying delay", yscale=1000))
+    pd_ = PAPER["delay_sweep"]
+    for q, label, unit, scale, num in (("body_acc_rms", "sprung mass acceleration RMS", "m/s²", 1, 14),
+                                        ("deflection_rms", "suspension deflection RMS", "cm", 100, 15),
+                                        ("tire_deflection_rms", "tyre deflection RMS", "cm", 100, 16)):
+        ys = {c: rep.sweep.values[c][q] for c in rep.sweep.values}
+        paper = {c: (pd_["delays"], pd_[c][q]) for c in ys}
+        out.append(figures.curves(fig / f"fig{num}_{q}_vs_delay.png", rep.sweep.delays, ys, "delay [ms]",
+                                  f"{label} [{unit}]", f"Fig. {num} — RMS against delay", paper=paper,
+                                  xscale=1000, yscale=scale))
+    return out
+
+
+def write_report(rep, out: Path) -> dict:
+    """Write every artefact of ``rep`` under ``out``; returns paths by kind."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    doc = rep.results_json()
+    (out / "results.json").write_text(dump_json(doc, indent=1))
+    tables = [_bump_table(rep), _relative_table(rep), _variants_table(rep), *_sweep_tables(rep),
+              _random_table(rep), _peak_table(rep), _roads_table(rep), _baselines_table(rep)]
+    crit = _critical_table(rep)
+    if crit is not None:
+        tables.append(crit)
+    csvs = [t.write_csv(out / "tables") for t in tables]
+    figs = _figures(rep, out / "figures")
+    (out / "report.md").write_text(_markdown(rep, {t.name: t for t in tables}, figs, out))
+    return {"results": out / "results.json", "tables": csvs, "figures": figs, "report": out / "report.md"}
+
+
+def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
+    m, r = rep.bump.metrics, rep.random.metrics
+    var = {k: table_distance(d.metrics) for k, d in rep.bump_variants.items()}
+    best = min(var, key=var.get)
+    fig = lambda name: f"![{name}](figures/{name})\n"  # noqa: E731
+    hb = -1.00125
+    s = []
+    s.append("# mrsuspension — reproduction of Zhu et al. (2022), Section V\n")
+    s.append(f"Generated by `mrsuspension reproduce{' --quick' if rep.quick else ''}` "
+             f"(engine: {rep.setup.engine}, plant step {rep.setup.dt * 1e3:g} ms, controller sample "
+             f"{rep.setup.control_dt * 1e3:g} ms). Every number below is simulated from the paper's setup as "
+             "printed (Table 3, Eq. 1–11, 21, 22) with the errata of NOTES.md applied; nothing is tuned to the "
+             "paper's results. Each table shows the paper's value, ours, and ours/paper.\n")
+    if rep.quick:
+        s.append("> **Quick mode**: shorter records and a thinner delay grid than the full run; numbers are "
+                 "indicative only.\n")
+    s.append("## Readings used\n")
+    s.append(f"- Corrected B = [0, 0, −1/m_b, −(1/m_b + 1/m_t)] and D = −1/m_b (NOTES.md §1); with it H·B = {hb}.\n"
+             "- Table 3's 'F0 = 6.99' is read as the offset force f0 = 6.99 N; F0 and C0 follow Eq. 2 (NOTES.md §2).\n"
+             f"- The delay acts on the **{rep.setup.reading}** (main reading); the MR damper is "
+             f"**{'beside c_s, as Eq. 3 writes it' if rep.setup.layout == 'parallel' else 'in place of c_s'}**. "
+             "All four combinations are run on the bump (table below).\n"
+             "- Controller I, II and Smith share the base law of Eq. 5–11 with the paper's H, K, α, β, μ; "
+             "the design delay equals the plant delay (28 ms on the bump and random road).\n"
+             f"- Random road: **{'ISO-scaled filtered white noise, G_q(n0) = 64e-6 m³ (class B), v = 20 m/s' if rep.setup.random_road == 'iso' else 'Eq. 22 as printed'}** "
+             "for the comparison tables; Eq. 22 as printed is run as well (it has 100× the PSD, NOTES.md §6).\n"
+             "- Adjustment time: from the bump's start until the response stays within ±5 % of its peak.\n")
+    s.append("## Bump road (Table 4, Figs. 6–8)\n")
+    s.append(T["table4_bump"].markdown())
+    s.append(T["table4_relative"].markdown())
+    s.append(T["readings_bump"].markdown())
+    s.append(
+        f"**Finding.** The reading closest to Table 4 is delay on the *{best[0]}* with the MR damper "
+        f"*{'beside' if best[1] == 'parallel' else 'replacing'}* c_s (mean |ln ratio| {var[best]:.3f}). "
+        f"Our passive car has a body-acceleration peak of {m['passive']['body_acc_peak']:.2f} m/s² against the "
+        f"paper's 9.85 m/s²: the passive car on Eq. 21 is a linear system whose response is exact "
+        "(tests/test_simulate.py checks it against scipy.signal.lsim), so Table 4's passive row cannot come "
+        "from Table 3 and Eq. 21 as printed. Controller I's peak change against passive is "
+        f"{_pct(m['dd_smc']['body_acc_peak'], m['passive']['body_acc_peak']):+.1f} % (paper text −23.76 %). "
+        "The reason is saturation: Eq. 11's feed-forward (H·B)⁻¹·H·E·z_r asks for about 196 kN per metre of road, "
+        "about 11.7 kN on the 6 cm bump, while the damper gives at most about 1.4 kN at 2 A and 1 m/s "
+        "(NOTES.md §4). The current sits at 0 or 2 A most of the time, so Controller I, II and Smith differ far "
+        "less than the paper shows. We report this as found and do not rescale gains.\n")
+    s.append(fig("fig06_bump_body_acc.png") + fig("fig07_bump_deflection.png") + fig("fig08_bump_tire.png"))
+    s.append("## Time-varying delay (Figs. 9–10)\n")
+    tvm = rep.time_varying.metrics
+    s.append("Random delay, uniform on [0, 30 ms] and redrawn every 10 ms; controllers designed for 28 ms. "
+             "Body-acceleration peaks: " + ", ".join(f"{LABELS[c]} {tvm[c]['body_acc_peak']:.2f} m/s²"
+                                                     for c in rep.time_varying.controllers) + ".\n")
+    s.append(fig("fig09_delay_profile.png") + fig("fig10_time_varying_body_acc.png"))
+    s.append("## Random road (Figs. 11–13, Tables 8–10)\n")
+    s.append(T["tables8_10_random"].markdown())
+    s.append(T["fig12_first_peak"].markdown())
+    s.append(T["random_road_models"].markdown())
+    s.append("Eq. 22 as printed lacks the factor n0 = 0.1 m⁻¹ of the standard model, so its amplitudes are 10× "
+             "the ISO-scaled road's; the ISO-scaled road gives the paper's magnitudes (a_b RMS of order 0.5 m/s², "
+             "deflection RMS below 1 cm), Eq. 22 as printed does not.\n")
+    s.append(fig("fig11_random_body_acc.png") + fig("fig12_transfer_body_acc.png") + fig("fig13_random_deflection.png"))
+    s.append("## RMS against delay (Tables 5–7, Figs. 14–16)\n")
+    for name in ("table5_dd_smc", "table6_smc", "table7_smith"):
+        s.append(T[name].markdown())
+    s.append("At 0 ms the three controllers coincide exactly (same base law, empty compensator window, "
+             "zero prediction horizon), as Tables 5–7 do. The paper's sharp rise beyond 30 ms is not reproduced "
+             "where the current is saturated: the damper's semi-active limits bound the force whatever the "
+             "law asks for, so a delayed command mostly changes *when* the damper switches.\n")
+    s.append(fig("fig14_body_acc_rms_vs_delay.png") + fig("fig15_deflection_rms_vs_delay.png")
+             + fig("fig16_tire_deflection_rms_vs_delay.png"))
+    s.append("## Power spectral densities (simulated counterparts of Figs. 23 and 25)\n")
+    s.append(fig("fig23_psd_body_acc.png") + fig("fig25_psd_tire_load.png"))
+    s.append("## Where the paper's controller stands among the usual semi-active laws\n")
+    s.append(T["baselines"].markdown())
+    s.append(fig("baselines_bump_body_acc.png"))
+    if "critical_delay" in T:
+        s.append("## Critical delay\n")
+        s.append(T["critical_delay"].markdown())
+        s.append("The passive quarter car is stable on its own, so the LMI 'critical delay' of Eq. 12 measures "
+                 "the criterion's conservatism; the exact margins come from the characteristic equation "
+                 "(NOTES.md §5).\n")
+    s.append("## Files\n")
+    s.append("- `results.json` — machine-readable results (SI units), the paper's numbers under `paper`, "
+             "readings under `readings`.\n- `tables/*.csv` — every table above.\n- `figures/*.png`.\n")
+    s.append(f"\nRun times [s]: {json.dumps(rep.timings)}\n")
+    return "\n".join(s)
