@@ -611,6 +611,10 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
             raise _fail(f"`base.{s}` must be a table ([base.{s}])")
     ctrl_names = _names_in_play(base_raw, axes_raw, "controller", "name", CONTROLLER_NAMES)
     road_types = _names_in_play(base_raw, axes_raw, "road", "type", tuple(_ROAD_TYPES))
+    if not ctrl_names:
+        raise _fail(f"`base.controller.name` is required; choose one of {', '.join(CONTROLLER_NAMES)}")
+    if not road_types:
+        raise _fail(f"`base.road.type` is required; choose one of {', '.join(_ROAD_TYPES)}")
     params_of = {
         "": {"passive_damping": "bool"},
         "vehicle": _VEHICLE, "damper": _DAMPER, "actuator": _ACTUATOR,
@@ -649,11 +653,6 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
         seen_axis[section, k.param] = path
         axes.append(_parse_axis(k, path, spec))
     axes = [_check_link(a, axes, base, params_of) if a.mode == "link" else a for a in axes]
-    keys = {a.key for a in axes}
-    if "controller.name" not in keys and "name" not in base["controller"]:
-        raise _fail(f"`base.controller.name` is required; choose one of {', '.join(CONTROLLER_NAMES)}")
-    if "road.type" not in keys and "type" not in base["road"]:
-        raise _fail(f"`base.road.type` is required; choose one of {', '.join(_ROAD_TYPES)}")
 
     # [sampling]
     sampling = data.get("sampling", {})
@@ -720,7 +719,8 @@ def _flatten_axes(axes: Mapping) -> list[tuple[str, str, str, Any]]:
                 raise _fail(f"`axes.{k}` must hold axes such as axes.{k}.<parameter> = [...]")
             items = [(k, key, spec) for key, spec in v.items()]
         else:
-            raise _fail(f"unknown axis `axes.{k}`; axes are written section.parameter, with the "
+            name = f"{k}.{next(iter(v))}" if isinstance(v, dict) and v else k
+            raise _fail(f"unknown axis `axes.{name}`; axes are written section.parameter, with the "
                         f"sections {', '.join(_SECTIONS)} (or passive_damping)")
         for section, key, spec in items:
             if section not in _SECTIONS and section != "":

@@ -1,0 +1,217 @@
+"""Running sweeps: in process against simulate(), a real dask LocalCluster, kill and resume, progress.
+
+Reference sources: every number a sweep stores is checked against an
+independent path through the public API -- :func:`mrsuspension.simulate.simulate`
+called directly on the scenario the study describes -- or against another
+executor of the same chunks (bit for bit: same batches, same engine, same
+machine). No stored golden numbers.
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from mrsuspension.simulate import simulate
+from mrsuspension.sweep import SweepStore, load_study, parse_study, read_results, run_sweep
+from mrsuspension.sweep import runner as runner_mod
+from mrsuspension.sweep.runner import Progress, resolve_engine
+
+# A tiny study: 0.3 s at dt = 0.5 ms on a random road, 12 scenarios in 4 chunks.
+TINY = """
+[study]
+name = "tiny"
+t_end_s = {t_end}
+dt_ms = 0.5
+control_dt_ms = 1.0
+engine = "numpy"
+chunk_size = {chunk}
+
+[base.vehicle]
+sprung_mass_kg = 320
+[base.actuator]
+delay_ms = 20
+[base.controller]
+name = "dd_smc"
+design_delay_ms = 20
+[base.road]
+type = "iso8608"
+road_class = "D"
+method = "filtered"
+speed_m_per_s = 20
+seed = 5
+
+[axes]
+actuator.delay_ms = [0, 10, 20, 30]
+vehicle.sprung_mass_kg = {{ distribution = "uniform", low = 280, high = 400 }}
+road.seed = {{ distribution = "integers", low = 0, high = 1000 }}
+
+[sampling]
+samples = {samples}
+seed = 11
+"""
+
+
+def tiny(tmp_path: Path, t_end: float = 0.3, chunk: int = 3, samples: int = 3, name="tiny.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(TINY.format(t_end=t_end, chunk=chunk, samples=samples))
+    return p
+
+
+def test_in_process_rows_match_direct_simulation(tmp_path):
+    study = load_study(tiny(tmp_path))
+    res = run_sweep(study, tmp_path / "out", workers=1, progress=None)
+    assert res.success and res.n_scenarios == 12 and res.n_chunks == 4 and res.n_run == 12
+    table, manifest = read_results(tmp_path / "out")
+    assert manifest["state"] == "complete" and manifest["completed"] == [0, 1, 2, 3]
+    assert table.column("scenario").to_pylist() == list(range(12))
+    plan = study.plan()
+    scenarios = [study.build_scenario({k: v[i] for k, v in plan.columns.items()}) for i in range(12)]
+    direct = simulate(scenarios, t_end=0.3, dt=5e-4, control_dt=1e-3, record=False)
+    for m in study.metrics:
+        np.testing.assert_allclose(table.column(m).to_numpy(), direct.summary[m], rtol=1e-12, atol=0)
+    assert table.column("status").to_pylist() == list(direct.status)
+    np.testing.assert_array_equal(table.column("vehicle.sprung_mass_kg").to_numpy(),
+                                  plan.columns["vehicle.sprung_mass_kg"])
+    assert table.schema.field("actuator.delay_ms").metadata == {b"unit": b"ms"}
+    assert table.schema.field("body_acc_rms").metadata == {b"unit": b"m/s^2"}
+
+
+def test_local_cluster_is_bit_identical_to_in_process(tmp_path):
+    from distributed import LocalCluster
+
+    study = load_study(tiny(tmp_path))
+    ref = run_sweep(study, tmp_path / "local", workers=1, progress=None)
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                      dashboard_address=None) as cluster:
+        res = run_sweep(study, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=None)
+    assert res.executor.startswith("dask cluster at tcp://")
+    a = pq.read_table(ref.results_path)
+    b = pq.read_table(res.results_path)
+    assert a.equals(b)
+    for m in study.metrics:   # bit for bit, not within a tolerance
+        assert a.column(m).to_numpy().tobytes() == b.column(m).to_numpy().tobytes()
+    assert ref.results_path.read_bytes() == res.results_path.read_bytes()
+
+
+def test_killed_sweep_resumes_to_the_same_file(tmp_path):
+    study_path = tiny(tmp_path, t_end=0.5, chunk=2, samples=3)   # 6 chunks of 2 scenarios
+    study = load_study(study_path)
+    ref = run_sweep(study, tmp_path / "ref", workers=1, progress=None)
+
+    out = tmp_path / "killed"
+    code = ("import sys; from mrsuspension.cli import main; "
+            f"sys.exit(main(['sweep', {str(study_path)!r}, '--out', {str(out)!r}, '--workers', '1', "
+            "'--quiet']))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    chunk_dir = out / "chunks"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if chunk_dir.is_dir() and len(list(chunk_dir.glob("chunk-*.parquet"))) >= 2:
+            break
+        if proc.poll() is not None:
+            pytest.fail(f"sweep ended before it could be killed: {proc.stderr.read().decode()}")
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL
+    kept = sorted(chunk_dir.glob("chunk-*.parquet"))
+    assert 2 <= len(kept) < 6, "the kill must land mid-run"
+    assert not (out / "results.parquet").exists()
+    mtimes = {p.name: p.stat().st_mtime_ns for p in kept}
+
+    with pytest.raises(ValueError, match="already holds a sweep; pass --resume"):
+        run_sweep(study, out, workers=1, progress=None)
+    res = run_sweep(study, out, workers=1, resume=True, progress=None)
+    assert res.n_skipped == 2 * len(kept) and res.n_run == 12 - 2 * len(kept)
+    # Finished chunks were kept, not recomputed.
+    assert {p.name: p.stat().st_mtime_ns for p in kept} == mtimes
+    a = pq.read_table(ref.results_path)
+    b = pq.read_table(res.results_path)
+    assert b.column("scenario").to_pylist() == list(range(12))   # no duplicate, no missing row
+    assert a.equals(b)
+    assert ref.results_path.read_bytes() == res.results_path.read_bytes()
+
+
+def test_resume_refuses_a_changed_study_and_reruns_a_damaged_chunk(tmp_path):
+    study = load_study(tiny(tmp_path, samples=1))   # 4 scenarios, 2 chunks
+    out = tmp_path / "out"
+    run_sweep(study, out, workers=1, progress=None)
+    changed = parse_study(tiny(tmp_path, samples=1, chunk=4, name="other.toml").read_text())
+    with pytest.raises(ValueError, match="holds a sweep of a different study"):
+        run_sweep(changed, out, resume=True, workers=1, progress=None)
+    store = SweepStore(out)
+    before = pq.read_table(store.results_path)
+    store.chunk_path(1).write_bytes(b"not parquet")      # a damaged file
+    (store.chunk_dir / "chunk-000000.parquet.tmp").write_bytes(b"partial")
+    res = run_sweep(study, out, resume=True, workers=1, progress=None)
+    assert res.n_run == 1 and res.n_skipped == 3
+    assert not list(store.chunk_dir.glob("*.tmp"))
+    assert pq.read_table(store.results_path).equals(before)
+
+
+def test_progress_reports_done_rate_and_eta():
+    now = [0.0]
+    out = io.StringIO()
+    p = Progress(total=10, already=2, stream=out, interval=0.0, clock=lambda: now[0])
+    now[0] = 2.0
+    p.advance(4, diverged=1)
+    line = out.getvalue().strip().splitlines()[-1]
+    # 4 scenarios in 2 s this session: 2 scenarios/s; 4 left -> 2 s.
+    assert line == "sweep: 6/10 scenarios (60.0 %), 2 scenarios/s, ETA 2s, 1 diverged"
+    now[0] = 4.0
+    p.advance(4)
+    assert out.getvalue().strip().splitlines()[-1].startswith("sweep: 10/10 scenarios (100.0 %)")
+
+
+def test_engine_option(monkeypatch):
+    assert resolve_engine("numpy") == "numpy"
+    monkeypatch.setattr(runner_mod, "numba_available", lambda: False)
+    assert resolve_engine("auto") == "numpy"
+    with pytest.raises(ValueError, match=r"`study.engine` = \"numba\" but the compiled kernel"):
+        resolve_engine("numba")
+    monkeypatch.setattr(runner_mod, "numba_available", lambda: True)
+    assert resolve_engine("auto") == "numba"
+
+
+def test_bad_run_arguments(tmp_path):
+    study = load_study(tiny(tmp_path, samples=1))
+    with pytest.raises(ValueError, match="`--workers` must be a positive integer"):
+        run_sweep(study, tmp_path / "a", workers=0, progress=None)
+    with pytest.raises(ValueError, match="give one of the two"):
+        run_sweep(study, tmp_path / "b", workers=2, scheduler="tcp://127.0.0.1:1", progress=None)
+
+
+def test_cli_sweep_prints_json_summary_and_warnings(tmp_path):
+    # design delay 14.5 ms is not a whole number of 1 ms samples: simulate warns, the sweep reports it.
+    text = tiny(tmp_path, samples=1).read_text().replace("design_delay_ms = 20", "design_delay_ms = 14.5")
+    text = text.replace("actuator.delay_ms = [0, 10, 20, 30]", "actuator.delay_ms = [0, 10]")
+    path = tmp_path / "warn.toml"
+    path.write_text(text)
+    from mrsuspension.cli import main
+    err = io.StringIO()
+    old = sys.stderr
+    sys.stderr = err
+    try:
+        import contextlib
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            rc = main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "1"])
+    finally:
+        sys.stderr = old
+    assert rc == 0
+    summary = json.loads(buf.getvalue())
+    assert summary["n_scenarios"] == 2 and summary["executor"] == "in-process"
+    assert any("design_delay" in w and "rounded" in w for w in summary["warnings"])
+    assert "sweep: 2/2 scenarios (100.0 %)" in err.getvalue()
