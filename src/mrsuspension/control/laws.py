@@ -65,10 +65,12 @@ def smc_law(p, cs, x, zr, u_old):
     L = SMC_LAYOUT
     sm = p[L["use_smith"]]
     ph = L["phin"]
-    z0 = cs[2]
-    z1 = cs[3]
-    z2 = cs[4]
-    z3 = cs[5]
+    # Copies, not views: cs[2:6] are overwritten below, and on the numpy path a
+    # row cs[2] is a view that would change under the later z updates.
+    z0 = 1.0 * cs[2]
+    z1 = 1.0 * cs[3]
+    z2 = 1.0 * cs[4]
+    z3 = 1.0 * cs[5]
     ge = L["gamma_e"]
     xp0 = p[ph] * x[0] + p[ph + 1] * x[1] + p[ph + 2] * x[2] + p[ph + 3] * x[3] + z0 + p[ge] * zr
     xp1 = p[ph + 4] * x[0] + p[ph + 5] * x[1] + p[ph + 6] * x[2] + p[ph + 7] * x[3] + z1 + p[ge + 1] * zr
