@@ -74,6 +74,17 @@ MARGIN_MIN = 1e-9
 SOLVER_OPTIONS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
                   "tol_ktratio": 1e-8}
 
+#: Margin required when Clarabel stops at its reduced accuracy
+#: (``optimal_inaccurate``, tolerances about 1e-5..1e-8): far above them.
+MARGIN_MIN_INACCURATE = 1e-5
+
+
+def _accept(status: str, t: float) -> bool:
+    """Strict-feasibility test on the solver's side (the numpy check comes on top)."""
+    if status == cp.OPTIMAL:
+        return t > MARGIN_MIN
+    return status == cp.OPTIMAL_INACCURATE and t > MARGIN_MIN_INACCURATE
+
 
 def criterion_order(criterion: str, order: int | None = None) -> int:
     """Order N for ``criterion`` ("jensen", "wirtinger", "bessel_legendre" with ``order``)."""
@@ -256,7 +267,7 @@ class AnalysisProblem:
         phi = 0.5 * (phi + phi.T)
         lmax = float(np.max(np.linalg.eigvalsh(phi)))
         lmin = float(min(np.min(np.linalg.eigvalsh(M)) for M in (P, S, R)))
-        ok = status == cp.OPTIMAL and t > MARGIN_MIN and lmax < 0.0 and lmin > 0.0
+        ok = _accept(status, t) and lmax < 0.0 and lmin > 0.0
         return LmiCertificate(bool(ok), float(delay), t, lmax, lmin, status, dt, P, S, R)
 
 

@@ -326,7 +326,8 @@ def delay_margin(A0, A1, *, tau_max: float | None = None) -> DelayMarginResult:
             raise ValueError(f"`tau_max` must be positive (got {tau_max:g} s)")
     ev0 = np.linalg.eigvals(A0 + A1)
     scale = 1.0 + np.linalg.norm(A0, 1) + np.linalg.norm(A1, 1)
-    root_at_zero = bool(np.min(np.abs(ev0)) <= 1e-12 * scale)
+    sv = np.linalg.svd(A0 + A1, compute_uv=False)
+    root_at_zero = bool(sv[-1] <= 1e-13 * max(sv[0], 1e-300))
     nu0 = int(np.sum(ev0.real >= -1e-12 * scale))
     stable0 = nu0 == 0
     branches = [] if root_at_zero else _branches_cgn(A0, A1)
@@ -349,7 +350,7 @@ def _gain_crossings(G, w_lo: float, w_hi: float, n_grid: int = 4000) -> list[flo
 
 
 def channel_delay_margin(A0, fixed: Sequence, b, f, *, tau_max: float | None = None,
-                         n_nodes: int = 40) -> DelayMarginResult:
+                         n_nodes: int = 20) -> DelayMarginResult:
     """Exact margin in a delay ``tau`` that acts on one scalar channel.
 
     System: ``dx = A0 x + sum_k A_k x(t - tau_k) + b f^T x(t - tau)``, with the
@@ -397,7 +398,8 @@ def channel_delay_margin(A0, fixed: Sequence, b, f, *, tau_max: float | None = N
     scale = 1.0 + np.linalg.norm(A0, 1) + sum(np.linalg.norm(Ak, 1) for Ak, _ in fixed) + \
         np.linalg.norm(bf, 1)
     full_static = A0 + bf + sum((Ak for Ak, _ in fixed), np.zeros_like(A0))
-    root_at_zero = bool(abs(np.linalg.det(full_static)) <= 1e-12 * scale ** n)
+    sv = np.linalg.svd(full_static, compute_uv=False)
+    root_at_zero = bool(sv[-1] <= 1e-13 * sv[0])
     nu0 = int(np.sum(at0.roots.real >= -1e-10 * scale))
     stable0 = nu0 == 0
 
