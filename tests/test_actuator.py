@@ -86,6 +86,26 @@ def test_time_varying_delay_profile_is_honoured():
     assert not np.allclose(app[const:], cmd[: cmd.size - const], **ULP_TOL)
 
 
+def test_delay_at_the_buffer_limit_is_exact():
+    """A delay equal to ``max_delay`` (constant, and as a profile jumping between 0 and
+    the limit) must not wrap the ring buffer onto newer commands."""
+    limit = 0.03
+    m = round(limit / DT)
+    t_end = 0.2
+    n_ctrl = int(round(t_end / CONTROL_DT)) + 1
+    jumping = np.where((np.arange(n_ctrl) // 20) % 2 == 0, limit, 0.0)
+    sc = [Scenario(controller=make_controller("skyhook"), road=BUMP,
+                   actuator=Actuator(delay=limit, max_delay=limit)),
+          Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=Actuator(max_delay=limit),
+                   delay_profile=jumping)]
+    res = simulate(sc, t_end=t_end, **KW)
+    assert _shift_matches(res.current_applied[0], res.current_command[0], m)
+    cmd, app = res.current_command[1], res.current_applied[1]
+    k = np.arange(res.time.size)
+    src = k - np.rint(jumping[k // round(CONTROL_DT / DT)] / DT).astype(int)
+    np.testing.assert_allclose(app, np.where(src >= 0, cmd[np.maximum(src, 0)], 0.0), **ULP_TOL)
+
+
 def test_random_delay_profile_is_bounded_and_seeded():
     a = random_delay_profile(0.03, 1.0, 1e-3, seed=3)
     assert a.shape == (1000,) and a.min() >= 0.0 and a.max() <= 0.03

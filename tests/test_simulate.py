@@ -254,6 +254,17 @@ def test_scenario_rejects_bad_parts():
         simulate(Scenario(controller=make_controller("skyhook_onoff"), ideal_actuator=True), t_end=0.01)
 
 
+@pytest.mark.parametrize("spec", ["iso-Z", "iso-", "cobblestone", "iso-C:wavelet"])
+def test_unknown_road_class_is_rejected(spec):
+    with pytest.raises(ValueError, match=r"`road` .* is unknown; valid: bump, random, eq22, iso-A"):
+        roads.make_road(spec)
+
+
+def test_unknown_iso_class_in_road_object_is_rejected():
+    with pytest.raises(ValueError, match=r"`road_class` must be one of the ISO 8608 classes A, B, C"):
+        roads.ISO8608Road(road_class="Z")
+
+
 def test_delay_profile_too_short_for_the_run():
     sc = Scenario(controller=make_controller("skyhook"), delay_profile=np.zeros(5))
     with pytest.raises(ValueError, match=r"`delay_profile` has 5 samples; the run needs 101"):
