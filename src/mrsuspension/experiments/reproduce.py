@@ -20,7 +20,7 @@ __all__ = ["Reproduction", "run_all", "READING_VARIANTS"]
 
 #: The alternative readings run beside the main one on the bump (NOTES.md section 2).
 READING_VARIANTS = (("current", "parallel"), ("force", "parallel"), ("current", "replace"),
-                    ("force", "replace"))
+                    ("force", "replace"), ("ideal", "parallel"))
 
 
 @dataclass
@@ -120,8 +120,8 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     for reading, layout in READING_VARIANTS:
         variants[(reading, layout)] = step(
             f"bump, reading {reading}/{layout}",
-            lambda r=reading, l=layout: run_bump(setup.with_(reading=r, layout=l),
-                                                 controllers=PAPER_CONTROLLERS, t_end=t_bump))
+            lambda r=reading, l=layout: run_bump(_variant(setup, r, l), controllers=PAPER_CONTROLLERS,
+                                                 t_end=t_bump))
     tv = step("bump, time-varying delay <= 30 ms (Figs. 9-10)",
               lambda: run_time_varying(setup, t_end=t_bump))
     rnd = step("random road, every controller (Figs. 11-13, 23, 25; Tables 8-10)",
@@ -138,6 +138,13 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     critical = step("critical delay (LMI criteria, exact margins)", _critical)
     return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, sweep, sweep22, fixed, critical,
                         timings)
+
+
+def _variant(setup: Setup, reading: str, layout: str) -> Setup:
+    """``reading`` "ideal" is the current reading with an ideal force actuator."""
+    if reading == "ideal":
+        return setup.with_(reading="current", layout=layout, ideal_actuator=True)
+    return setup.with_(reading=reading, layout=layout)
 
 
 def _critical() -> dict | None:

@@ -42,6 +42,9 @@ class Setup:
     dt, control_dt : float
         Plant step and controller sample [s].
     engine : {"numba", "numpy"}
+    ideal_actuator : bool
+        Give the sliding-mode family's desired force directly (delayed), without
+        the damper's limits: separates the law from the damper's saturation.
     """
 
     reading: Literal["current", "force"] = "current"
@@ -50,6 +53,7 @@ class Setup:
     dt: float = 1e-4
     control_dt: float = 1e-3
     engine: str = "numba"
+    ideal_actuator: bool = False
 
     def with_(self, **kw) -> "Setup":
         return replace(self, **kw)
@@ -71,4 +75,5 @@ def scenario(name: str, road, setup: Setup, *, delay: float, design_delay: float
     act = Actuator(delay=delay, reading=setup.reading, max_delay=max(0.1, delay + 0.01))
     return Scenario(controller=controller(name, delay if design_delay is None else design_delay),
                     road=road, actuator=act, passive_damping=setup.layout == "parallel",
-                    delay_profile=delay_profile, label=label or name)
+                    delay_profile=delay_profile, label=label or name,
+                    ideal_actuator=setup.ideal_actuator and name in SMC_FAMILY)

@@ -77,6 +77,7 @@ def _variants_table(rep) -> Table:
                "CI a_b change [%]", "CI deflection change [%]", "CI tyre change [%]"])
     for (r, l), d in rep.bump_variants.items():
         m = d.metrics
+        r = "current, ideal force actuator (no damper limits)" if r == "ideal" else r
         t.add(r, "beside c_s" if l == "parallel" else "replaces c_s", table_distance(m),
               m["passive"]["body_acc_peak"],
               *(_pct(m["dd_smc"][f"{q}_peak"], m["passive"][f"{q}_peak"]) for q, *_ in _QUANT))
@@ -233,7 +234,8 @@ def write_report(rep, out: Path) -> dict:
 
 def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
     m, r = rep.bump.metrics, rep.random.metrics
-    var = {k: table_distance(d.metrics) for k, d in rep.bump_variants.items()}
+    var = {k: table_distance(d.metrics) for k, d in rep.bump_variants.items() if k[0] != "ideal"}
+    ideal = rep.bump_variants.get(("ideal", "parallel"))
     best = min(var, key=var.get)
     fig = lambda name: f"![{name}](figures/{name})\n"  # noqa: E731
     hb = -1.00125
@@ -274,6 +276,15 @@ def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
         "about 11.7 kN on the 6 cm bump, while the damper gives at most about 1.4 kN at 2 A and 1 m/s "
         "(NOTES.md §4). The current sits at 0 or 2 A most of the time, so Controller I, II and Smith differ far "
         "less than the paper shows. We report this as found and do not rescale gains.\n")
+    if ideal is not None:
+        im = ideal.metrics
+        s.append(
+            "**The law itself.** With an ideal force actuator (no damper limits, same 28 ms delay) Controller I's "
+            f"body-acceleration peak is {im['dd_smc']['body_acc_peak']:.1f} m/s² against passive "
+            f"{im['passive']['body_acc_peak']:.2f} m/s²: with the printed H, K, α, β and μ the sliding-mode law "
+            "(Eq. 11) does not isolate the body even without saturation, because its road feed-forward "
+            "(H·B)⁻¹·H·E·z_r pushes the body along with the road. The saturated damper is what keeps the "
+            "semi-active Controller I close to passive.\n")
     s.append(fig("fig06_bump_body_acc.png") + fig("fig07_bump_deflection.png") + fig("fig08_bump_tire.png"))
     s.append("## Time-varying delay (Figs. 9–10)\n")
     tvm = rep.time_varying.metrics

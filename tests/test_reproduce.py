@@ -1,0 +1,88 @@
+"""`mrsuspension reproduce --quick`: the report, figures and JSON exist and agree.
+
+Reference values here are the paper's own tables (experiments.paper_values),
+checked for transcription against the printed Tables 4-7; the structural
+identity at 0 ms is NOTES.md section 4.
+"""
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from mrsuspension.cli import main
+from mrsuspension.experiments.paper_values import PAPER
+
+CONTROLLERS = ("passive", "dd_smc", "smc", "smith", "skyhook", "groundhook", "hybrid", "add",
+               "clipped_lqr")
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    return out
+
+
+def test_results_json_schema(report_dir):
+    doc = json.loads((report_dir / "results.json").read_text())
+    for key in ("bump", "delay_sweep", "random", "paper", "readings"):
+        assert key in doc
+    for c in CONTROLLERS:
+        assert set(doc["bump"][c]) >= {"body_acc_peak", "body_acc_settling_time", "deflection_peak",
+                                       "deflection_settling_time", "tire_deflection_peak",
+                                       "tire_deflection_settling_time"}
+        assert set(doc["random"][c]) >= {"body_acc_rms", "deflection_rms", "tire_load_rms",
+                                         "body_acc_weighted_rms", "first_peak_gain"}
+        assert doc["bump"][c]["body_acc_peak"] > 0
+    delays = doc["delay_sweep"]["delays"]
+    for c in ("dd_smc", "smc", "smith"):
+        v = doc["delay_sweep"][c]
+        assert len(v["body_acc_rms"]) == len(delays) == len(v["status"])
+        assert set(v["status"]) <= {"ok", "diverged"}
+    assert doc["readings"]["damper_delay"] in ("current", "force")
+    assert doc["readings"]["random_road"] in ("eq22", "iso")
+    # Table 4, passive row, and Table 5 at 0 ms, as printed in the paper.
+    assert doc["paper"]["bump"]["passive"]["body_acc_peak"] == 9.85
+    assert doc["paper"]["delay_sweep"]["dd_smc"]["body_acc_rms"][0] == 0.37
+
+
+def test_zero_delay_identity_in_sweep(report_dir):
+    """NOTES.md section 4: at 0 ms Controller I, II and Smith are one law (Tables 5-7 agree)."""
+    doc = json.loads((report_dir / "results.json").read_text())
+    sw = doc["delay_sweep"]
+    assert sw["delays"][0] == 0.0
+    for key in ("body_acc_rms", "deflection_rms", "tire_deflection_rms"):
+        a = sw["dd_smc"][key][0]
+        assert sw["smc"][key][0] == pytest.approx(a, rel=1e-12)
+        assert sw["smith"][key][0] == pytest.approx(a, rel=1e-9)
+
+
+def test_tables_show_paper_ours_ratio(report_dir):
+    doc = json.loads((report_dir / "results.json").read_text())
+    with open(report_dir / "tables" / "table4_bump.csv") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    assert header[2:5] == ["peak paper", "peak ours", "ratio"]
+    first = body[0]   # sprung mass acceleration, passive
+    assert float(first[2]) == PAPER["bump"]["passive"]["body_acc_peak"]
+    assert float(first[3]) == pytest.approx(doc["bump"]["passive"]["body_acc_peak"])
+    assert float(first[4]) == pytest.approx(float(first[3]) / float(first[2]))
+    for name in ("table5_dd_smc", "table6_smc", "table7_smith", "tables8_10_random", "baselines",
+                 "readings_bump", "fig12_first_peak"):
+        assert (report_dir / "tables" / f"{name}.csv").stat().st_size > 100
+
+
+def test_report_and_figures(report_dir):
+    text = (report_dir / "report.md").read_text()
+    doc = json.loads((report_dir / "results.json").read_text())
+    assert "Quick mode" in text
+    assert f"{doc['bump']['passive']['body_acc_peak']:.4g}" in text
+    for fig in ("fig06_bump_body_acc", "fig07_bump_deflection", "fig08_bump_tire", "fig09_delay_profile",
+                "fig10_time_varying_body_acc", "fig11_random_body_acc", "fig12_transfer_body_acc",
+                "fig13_random_deflection", "fig14_body_acc_rms_vs_delay", "fig15_deflection_rms_vs_delay",
+                "fig16_tire_deflection_rms_vs_delay", "fig23_psd_body_acc", "fig25_psd_tire_load"):
+        path = report_dir / "figures" / f"{fig}.png"
+        assert path.stat().st_size > 5000, fig
+        assert f"figures/{fig}.png" in text
