@@ -9,7 +9,9 @@ Reference sources:
   with it gives an autonomous linear system whose solution
   ``scipy.signal.lsim`` propagates by matrix exponentials with no input
   interpolation error (after the bump, the car's own A from the state at
-  t = l/v). This is an independent computation by a well-kept library.
+  t = l/v). This is an independent computation by a well-kept library. A second
+  check drives lsim with Eq. 21 itself on a 10 us input grid, its interpolation
+  error estimated by Richardson extrapolation.
 * RK4's error for a linear oscillator of frequency omega is of order
   (omega h)^4 per unit of omega t; the fastest mode here is the wheel hop,
   omega = |lambda_max(A)| = 2 pi 12.2 Hz (the brief's "13 Hz"), so
@@ -104,6 +106,29 @@ def test_passive_bump_outputs_and_peaks_match_exact_solution(passive_bump):
     # The running summary sees every plant step, here all recorded.
     assert res.summary["body_acc_peak"][0] == pytest.approx(np.abs(y_ref[:, 0]).max(), rel=tol)
     assert res.summary["body_acc_rms"][0] == pytest.approx(np.sqrt(np.mean(y_ref[:, 0] ** 2)), rel=1e-6)
+
+
+def test_passive_bump_matches_lsim_on_a_fine_input_grid(passive_bump):
+    """The same check with lsim driven by Eq. 21 sampled every 10 us (linear
+    interpolation in between). lsim's own error is then the O(h_in^2) input
+    interpolation error, estimated by Richardson from a 20 us run (|x_10 - x_20| / 3;
+    this estimate is checked against the exact reference). Tolerance: (omega h)^4
+    for RK4 plus twice that estimate."""
+    res, x_exact = passive_bump
+
+    def lsim_fine(h_in):
+        t = np.arange(int(round(T_END / h_in)) + 1) * h_in
+        _, _, x = lsim((SS.A, SS.E, np.eye(4), np.zeros((4, 1))), BUMP.height_at(t), t)
+        return x[:: int(round(1e-4 / h_in))]
+
+    x10, x20 = lsim_fine(1e-5), lsim_fine(2e-5)
+    scale = np.abs(x_exact).max(axis=0)
+    lsim_err = np.abs(x10 - x20).max(axis=0) / 3.0
+    np.testing.assert_allclose(np.abs(x10 - x_exact).max(axis=0), lsim_err, rtol=0.05)
+    tol = (OMEGA_MAX * 1e-4) ** 4 * scale + 2.0 * lsim_err
+    assert np.all(np.abs(res.states[0] - x10).max(axis=0) <= tol)
+    # peaks of the states
+    assert np.all(np.abs(np.abs(res.states[0]).max(axis=0) - np.abs(x10).max(axis=0)) <= tol)
 
 
 def test_rk4_convergence_order_is_four():
