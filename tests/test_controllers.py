@@ -128,6 +128,37 @@ def test_controller_I_switching_function_obeys_reaching_law():
     assert 1.9 < np.max(e1) / np.max(e2) < 2.1                # first order
 
 
+def test_smith_prediction_is_the_future_state():
+    """NOTES.md section 4: Smith feeds the base law the state predicted tau_d ahead from
+    the model and the commands in flight. With a perfect model (ideal actuator, plant
+    delay = tau_d, flat road, control_dt = dt) the prediction, recomputed from the
+    recorded commands with the ZOH matrices (scipy.linalg.expm), is the state the plant
+    reaches tau_d later, to RK4 accuracy; and the recorded command is the base law
+    (Eq. 5-11 without the integral term) evaluated at it."""
+    from mrsuspension.control.smc import discretize_prediction
+    tau, dt = 0.01, 1e-4
+    n = round(tau / dt)
+    res = simulate(Scenario(controller=make_controller("smith", design_delay=tau), road=roads.ZeroRoad(),
+                            ideal_actuator=True, actuator=Actuator(delay=tau), x0=(0.01, 0.01, 0.0, 0.0)),
+                   t_end=0.1, dt=dt, control_dt=dt)
+    x, u = res.states[0], res.current_command[0]
+    Phi, Gamma, PhiN, PhiNGamma, _ = discretize_prediction(SS.A, SS.B, SS.E, dt, n)
+    in_flight = np.zeros(4)
+    u_past = np.concatenate([np.zeros(n), u])
+    xh = np.empty_like(x)
+    for k in range(u.size):
+        xh[k] = PhiN @ x[k] + in_flight
+        in_flight = Phi @ in_flight + Gamma * u[k] - PhiNGamma * u_past[k]
+    scale = np.abs(x).max(axis=0)
+    assert np.all(np.abs(xh[:-n] - x[n:]).max(axis=0) <= 1e-9 * scale)
+    H, K = np.asarray(PAPER_H), np.asarray(PAPER_K)
+    hb = H @ SS.B[:, 0]
+    P = -dt * np.concatenate([[0.0], np.cumsum(xh @ (H @ (SS.A + np.outer(SS.B[:, 0], K))))])[:-1]
+    s = xh @ H + P
+    u_law = xh @ K - (PAPER_ALPHA * np.clip(s / PAPER_MU, -1, 1) + PAPER_BETA * s) / hb
+    np.testing.assert_allclose(u, u_law, rtol=0, atol=1e-11 * np.abs(u).max())
+
+
 # ---------------------------------------------------------------------------
 # passivity of every semi-active law
 # ---------------------------------------------------------------------------
