@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import itertools
 import re
-import subprocess
-import sys
 import zlib
 from dataclasses import replace
 
@@ -136,6 +134,8 @@ controller.name = ["dd_smc", "smc", "smith"]
 
 def test_scenario_config_reproduces_the_scenario():
     s = study("""
+[base]
+passive_damping = false
 [axes]
 actuator.delay_ms = [0, 12]
 vehicle.sprung_mass_kg = { distribution = "normal", mean = 330, std = 20 }
@@ -242,14 +242,15 @@ def test_bad_settings_name_the_key(text, message):
         parse_study(text)
 
 
-def test_missing_file_and_cli_error_line(tmp_path):
+def test_missing_file_and_cli_error_line(tmp_path, capsys):
+    from mrsuspension.cli import main
+
     with pytest.raises(FileNotFoundError, match="not found"):
         load_study(tmp_path / "nope.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text(BASE + "\n[axes]\nactuator.delay_kg = [1]\n")
-    proc = subprocess.run([sys.executable, "-c", "import sys; from mrsuspension.cli import main; "
-                           f"sys.exit(main(['sweep', {str(bad)!r}, '--out', {str(tmp_path / 'o')!r}]))"],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
+    rc = main(["sweep", str(bad), "--out", str(tmp_path / "o")])
+    assert rc == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "`axes.actuator.delay_kg`: wrong unit `kg`" in lines[0]
+    assert not (tmp_path / "o").exists()

@@ -60,7 +60,16 @@ def register(subparsers) -> None:
     r.set_defaults(func=_report)
 
 
+def _need_pyarrow() -> None:
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise ValueError("sweeps store their results with pyarrow; install the extra: "
+                         "pip install 'mrsuspension[distributed]'") from None
+
+
 def _sweep(args: argparse.Namespace) -> int:
+    _need_pyarrow()
     from ..sweep import load_study, run_sweep
     from ..sweep.runner import numba_available, resolve_engine
 
@@ -86,6 +95,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    _need_pyarrow()
     from ..sweep.report import make_report
 
     if args.top < 1:

@@ -65,7 +65,8 @@ def resolve_engine(option: str) -> str:
 
 
 def run_chunk(study: Study, chunk: int, rows: dict, engine: str,
-              progress: Callable[[float], None] | None = None) -> dict:
+              progress: Callable[[float], None] | None = None,
+              numba_threads: int | None = None) -> dict:
     """Simulate one chunk; the unit of work of every executor (and one dask task).
 
     Parameters
@@ -78,6 +79,10 @@ def run_chunk(study: Study, chunk: int, rows: dict, engine: str,
     engine : {"numpy", "numba"}
     progress : callable, optional
         Passed to :func:`simulate` (fraction of the chunk done).
+    numba_threads : int, optional
+        Threads of the numba kernel's ``prange`` in this process (so that
+        several worker processes on one machine do not oversubscribe its
+        cores). The scenarios are independent, so this changes no result.
 
     Returns
     -------
@@ -88,6 +93,9 @@ def run_chunk(study: Study, chunk: int, rows: dict, engine: str,
     from ..simulate import simulate
 
     t0 = time.perf_counter()
+    if engine == "numba" and numba_threads is not None:
+        import numba
+        numba.set_num_threads(max(1, min(int(numba_threads), numba.config.NUMBA_NUM_THREADS)))
     n = len(rows["scenario"])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -247,8 +255,11 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         Address of a running dask scheduler, e.g. ``"tcp://host:8786"``.
     workers : int, optional
         Without ``scheduler``: 1 runs in this process; N > 1 starts a dask
-        LocalCluster of N worker processes. Default: the number of CPUs
-        (in process when there is one chunk or one CPU).
+        LocalCluster of N worker processes (each numba kernel then gets
+        cores / N threads). Default: all cores -- in process with the numba
+        engine (its kernel is already parallel over the scenarios of a
+        chunk), a LocalCluster of one process per core with the numpy
+        engine (which holds the GIL); in process whenever one chunk is left.
     resume : bool
         Continue a sweep in ``out``: finished chunks are kept and skipped.
     progress : text stream, optional
@@ -299,8 +310,12 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         n_div = sum(s != "ok" for s in out_["columns"]["status"])
         prog.advance(len(out_["columns"]["scenario"]), n_div)
 
+    cpus = os.cpu_count() or 1
     if scheduler is None:
-        n_workers = workers if workers is not None else (os.cpu_count() or 1)
+        if workers is not None:
+            n_workers = workers
+        else:
+            n_workers = 1 if engine == "numba" else cpus
         local = n_workers == 1 or len(pending) <= 1
     else:
         local = False
@@ -316,7 +331,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     else:
         executor, t_compute = _run_dask(study, plan, pending, engine, scheduler,
                                         min(n_workers, len(pending)) if scheduler is None else None,
-                                        store_chunk)
+                                        store_chunk, cpus)
     compute_s = time.perf_counter() - t_compute
     store.finalize(plan)
     store.update_manifest(manifest, done, "complete")
@@ -340,7 +355,8 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
 
 
 def _run_dask(study: Study, plan: Plan, pending: list[int], engine: str, scheduler: str | None,
-              n_workers: int | None, store_chunk: Callable[[dict], Any]) -> tuple[str, float]:
+              n_workers: int | None, store_chunk: Callable[[dict], Any],
+              cpus: int) -> tuple[str, float]:
     """Submit one task per pending chunk and store each as it completes."""
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -356,13 +372,16 @@ def _run_dask(study: Study, plan: Plan, pending: list[int], engine: str, schedul
     else:
         client = Client(scheduler)
         executor = f"dask cluster at {scheduler}"
+    # A local cluster shares this machine's cores among its workers; a remote
+    # cluster's workers keep numba's default (NUMBA_NUM_THREADS on each worker).
+    threads = max(1, cpus // n_workers) if cluster is not None else None
     futures = []
     try:
         t_compute = time.perf_counter()
         for i in pending:
             start, stop = plan.chunks[i]
             futures.append(client.submit(run_chunk, study, i, plan.rows(start, stop), engine,
-                                         pure=False))
+                                         numba_threads=threads, pure=False))
         for fut in as_completed(futures):
             store_chunk(fut.result())
             fut.release()

@@ -502,7 +502,7 @@ class Study:
         Base keys as written, the row's axis values written with the axis's
         own key; no axes, no sampling. :func:`study_to_toml` renders it.
         """
-        base = {s: dict(v) for s, v in self.base_keys.items()}
+        base = {s: dict(v) if isinstance(v, dict) else v for s, v in self.base_keys.items()}
         for a in self.axes:
             sec = base if a.section == "" else base.setdefault(a.section, {})
             for k in [k for k in sec if not isinstance(sec[k], dict) and _param_of(self, a.section, k) == a.param]:
