@@ -237,6 +237,26 @@ def test_record_false_keeps_the_same_summary():
         assert lean.summary[key][0] == full.summary[key][0]
 
 
+def test_record_every_and_metrics_start():
+    """record_every = 10 keeps every 10th sample of the full record bit for bit; the
+    running summary from metrics_start equals the statistics of the full record from
+    there (both see every plant step)."""
+    sc = Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=Actuator(delay=0.01))
+    kw = dict(t_end=0.25, dt=1e-4, control_dt=1e-3, metrics_start=0.05)
+    full, thin = simulate(sc, **kw), simulate(sc, record_every=10, **kw)
+    np.testing.assert_allclose(thin.time, full.time[::10], rtol=1e-15, atol=0)
+    for name in SERIES[:-1]:
+        np.testing.assert_array_equal(getattr(thin, name)[0], getattr(full, name)[0][::10], err_msg=name)
+    keep = full.time >= 0.05 - 1e-12
+    acc, load = full.body_acceleration[0, keep], full.tire_load[0, keep]
+    assert full.summary["body_acc_rms"][0] == pytest.approx(np.sqrt(np.mean(acc ** 2)), rel=1e-12)
+    assert full.summary["tire_load_rms"][0] == pytest.approx(np.sqrt(np.mean(load ** 2)), rel=1e-12)
+    assert full.summary["body_acc_peak"][0] == np.abs(acc).max()
+    assert full.summary["deflection_peak"][0] == np.abs(full.suspension_deflection[0, keep]).max()
+    for key in full.summary:
+        assert thin.summary[key][0] == full.summary[key][0], key
+
+
 # ---------------------------------------------------------------------------
 # bad input
 # ---------------------------------------------------------------------------
