@@ -21,7 +21,7 @@ from .exact import Crossing, DelayMarginResult, channel_delay_margin, delay_marg
 from .lmi import (PAPER_CRITICAL_DELAY, CriticalDelayResult, DesignResult, critical_delay,
                   design_gain)
 from .loops import (LinearLoop, controller_loop, controller_margin, dd_smc_loop, eq12_loop,
-                    smc_loop, smith_loop)
+                    loop_of, margin_of, smc_loop, smith_loop)
 from .spectral import RightmostRoots, rightmost_roots, spectral_delay_margin
 from .summary import controller_margins, critical_delay_table
 
@@ -31,7 +31,7 @@ __all__ = [
     "PAPER_CRITICAL_DELAY", "CriticalDelayResult", "DesignResult", "critical_delay",
     "design_gain",
     "LinearLoop", "controller_loop", "controller_margin", "dd_smc_loop", "eq12_loop", "smc_loop",
-    "smith_loop",
+    "smith_loop", "loop_of", "margin_of",
     "RightmostRoots", "rightmost_roots", "spectral_delay_margin",
     "controller_margins", "critical_delay_table",
 ]

@@ -255,7 +255,7 @@ def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
             return DelayMarginResult(math.inf, True, True, 0, ((0.0, None),), (), (), math.inf,
                                      True, "delay_independent",
                                      "no root crosses the imaginary axis: stable for every delay")
-        return DelayMarginResult(None, True, False, nu0, (), (), (), math.inf, True,
+        return DelayMarginResult(None, False, False, nu0, (), (), (), math.inf, True,
                                  "unstable_at_zero",
                                  f"unstable at zero delay ({nu0} roots in the right half-plane) "
                                  "and no crossing exists: unstable for every delay")

@@ -51,7 +51,7 @@ from ..model import StateSpace, state_space
 from .exact import DelayMarginResult, channel_delay_margin, delay_margin
 
 __all__ = ["LinearLoop", "eq12_loop", "smc_loop", "dd_smc_loop", "smith_loop",
-           "controller_loop", "controller_margin", "reaching_rate"]
+           "controller_loop", "controller_margin", "reaching_rate", "loop_of", "margin_of"]
 
 Variant = Literal["dd_smc", "smc", "smith"]
 
@@ -273,3 +273,34 @@ def controller_margin(variant: Variant, *, H, K, alpha: float, beta: float, mu: 
         A0, A1 = loop.matched()
         return delay_margin(A0, A1, tau_max=tau_max)
     return channel_delay_margin(loop.A0, loop.fixed_terms, loop.b, loop.f, tau_max=tau_max)
+
+
+def loop_of(controller, plant_delay: float, plant: StateSpace | None = None) -> LinearLoop:
+    """The linearised loop of a controller object (``control.SlidingMode``) at ``plant_delay``.
+
+    Reads ``variant``, ``H``, ``K``, ``alpha``, ``beta``, ``mu`` and
+    ``design_delay`` from the object, so the margins follow the parameters
+    the simulator runs.
+    """
+    variant = getattr(controller, "variant", None)
+    if variant not in ("dd_smc", "smc", "smith"):
+        raise TypeError("`controller` must be a sliding-mode controller (dd_smc, smc or smith); "
+                        f"got {type(controller).__name__}")
+    return controller_loop(variant, H=controller.H, K=controller.K, alpha=controller.alpha,
+                           beta=controller.beta, mu=controller.mu,
+                           design_delay=controller.design_delay, plant_delay=plant_delay,
+                           plant=plant)
+
+
+def margin_of(controller, *, matched: bool = False, plant: StateSpace | None = None,
+              tau_max: float | None = None) -> DelayMarginResult:
+    """Exact plant-delay margin of a controller object's loop.
+
+    ``matched=True``: the design delay follows the plant delay (tau_d = tau);
+    otherwise the object's ``design_delay`` stays fixed.
+    """
+    loop_of(controller, 0.0, plant)  # validates the object
+    return controller_margin(controller.variant, H=controller.H, K=controller.K,
+                             alpha=controller.alpha, beta=controller.beta, mu=controller.mu,
+                             design_delay=None if matched else controller.design_delay,
+                             plant=plant, tau_max=tau_max)

@@ -1,0 +1,131 @@
+"""``mrsuspension margin``: exact delay margin, LMI bounds and the rightmost root.
+
+``mrsuspension margin --A '[[-2,0],[0,-0.9]]' --Ad '[[-1,0],[-1,-1]]' --json``
+
+A matrix is a JSON array, or the path of a ``.json`` file holding one, or of
+a ``.csv`` file (comma-separated rows, no header).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+
+import numpy as np
+
+from ..design.criteria import CRITERIA, max_certified_delay
+from ..design.exact import delay_margin
+from ..design.spectral import rightmost_roots
+from ._args import dump_json
+
+__all__ = ["register", "read_matrix", "margin_report"]
+
+
+def read_matrix(text: str, name: str) -> np.ndarray:
+    """A matrix from a JSON string or a .json/.csv file; ValueError names ``name``."""
+    text = str(text).strip()
+    if os.path.isfile(text):
+        try:
+            if text.lower().endswith(".csv"):
+                a = np.loadtxt(text, delimiter=",", ndmin=2)
+            else:
+                with open(text, encoding="utf-8") as fh:
+                    a = np.asarray(json.load(fh), dtype=float)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"`{name}`: cannot read a matrix from {text!r} ({exc})") from None
+    else:
+        if text.lower().endswith((".csv", ".json")):
+            raise FileNotFoundError(f"`{name}`: no such file {text!r}")
+        try:
+            a = np.asarray(json.loads(text), dtype=float)
+        except (ValueError, TypeError):
+            raise ValueError(f"`{name}` must be a JSON matrix such as '[[0, 1], [-1, 0]]' or a "
+                             f".json/.csv file (got {text!r})") from None
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    if a.ndim != 2:
+        raise ValueError(f"`{name}` must be a 2-D matrix (got {a.ndim} dimensions)")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"`{name}` must contain only finite numbers (found NaN or inf)")
+    return a
+
+
+def margin_report(A: np.ndarray, Ad: np.ndarray, *, tau: float | None = None,
+                  lmi: bool = True, tol: float | None = None) -> dict:
+    """The JSON document of ``mrsuspension margin`` (schema of issue 4).
+
+    ``rightmost_root`` is taken at ``tau`` when given, else at the exact
+    margin when it is finite, else at zero delay.
+    """
+    ex = delay_margin(A, Ad)
+    bounds, statuses = {}, {}
+    for name in CRITERIA:
+        if not lmi:
+            bounds[name], statuses[name] = None, "skipped"
+            continue
+        if ex.margin is None or ex.margin == 0.0:
+            bounds[name], statuses[name] = None, "infeasible"
+            continue
+        r = max_certified_delay(A, Ad, criterion=name, tol=tol)
+        # "whole_scan": certified up to the scan end (the system is delay-independent)
+        bounds[name], statuses[name] = r.delay, r.status
+    if tau is None:
+        tau = ex.margin if ex.margin is not None and math.isfinite(ex.margin) else 0.0
+    if tau < 0:
+        raise ValueError(f"`--tau` must be non-negative (got {tau:g})")
+    rr = rightmost_roots(A, [(Ad, tau)])
+    root = rr.rightmost
+    return {"exact": ex.as_dict(), "lmi": bounds, "lmi_status": statuses,
+            "rightmost_root": {"tau": float(tau), "real": float(root.real),
+                               "imag": float(abs(root.imag))},
+            "message": ex.message}
+
+
+def _run(args) -> int:
+    A = read_matrix(args.A, "--A")
+    Ad = read_matrix(args.Ad, "--Ad")
+    if A.shape[0] != A.shape[1]:
+        raise ValueError(f"`--A` must be square (got shape {A.shape})")
+    if Ad.shape != A.shape:
+        raise ValueError(f"`--Ad` must have the shape of `--A`, {A.shape} (got {Ad.shape})")
+    doc = margin_report(A, Ad, tau=args.tau, lmi=not args.no_lmi)
+    if args.json:
+        print(dump_json(doc))
+        return 0
+    ex = doc["exact"]
+    if ex["margin"] is None:
+        print("exact margin: " + ("delay-independent (stable for every delay)"
+                                  if ex["delay_independent"] else doc["message"]))
+    else:
+        print(f"exact margin: {ex['margin']:.6g} s")
+    for lo, hi in ex["stable_intervals"]:
+        print(f"  stable for tau in ({lo:.6g}, {'inf' if hi is None else format(hi, '.6g')})")
+    for c in ex["crossings"][:8]:
+        print(f"  crossing w = {c['omega']:.6g} rad/s at tau = {c['tau']:.6g} s ({c['direction']})")
+    for name, v in doc["lmi"].items():
+        st = doc["lmi_status"][name]
+        text = st if v is None else format(v, ".6g") + " s" + (" (scan end)" if st == "whole_scan"
+                                                               else "")
+        print(f"LMI {name}: {text}")
+    r = doc["rightmost_root"]
+    print(f"rightmost root at tau = {r['tau']:.6g} s: {r['real']:.6g} +- {r['imag']:.6g}j")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "margin", help="exact delay margin, LMI bounds and rightmost root of dx = A x + Ad x(t-tau)",
+        description="Exact delay margin (Chen-Gu-Nett 1995) of dx/dt = A x(t) + Ad x(t - tau), "
+                    "its crossings and stability intervals, the largest delays certified by the "
+                    "Jensen, Wirtinger and Bessel-Legendre (N = 2, 3) LMIs, and the rightmost "
+                    "characteristic root (Breda-Maset-Vermiglio).")
+    p.add_argument("--A", required=True, metavar="MATRIX",
+                   help="undelayed matrix: JSON '[[..],[..]]' or a .json/.csv file")
+    p.add_argument("--Ad", required=True, metavar="MATRIX",
+                   help="delayed matrix: JSON '[[..],[..]]' or a .json/.csv file")
+    p.add_argument("--tau", type=float, default=None,
+                   help="delay [s] of the rightmost root (default: the exact margin, or 0)")
+    p.add_argument("--no-lmi", action="store_true", help="skip the LMI bounds (faster)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_run)
