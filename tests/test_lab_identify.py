@@ -158,3 +158,21 @@ def test_examples_are_reproduced_by_their_script(tmp_path):
         assert new.comments == old.comments
         for q, last_digit in zip(cols, (1e-3, 1e-6, 1e-4, 1e-3, 1e-2)):
             np.testing.assert_allclose(new[q], old[q], rtol=0, atol=1.01 * last_digit, err_msg=name)
+
+
+def test_cli_fit_differentiates_displacement_when_velocity_is_missing(tmp_path, capsys):
+    """No velocity column: the CLI differentiates the displacement (np.gradient; its
+    error on a 1 Hz sine at 500 Hz is (omega h)^2 / 6 ~ 3e-5 relative)."""
+    from mrsuspension.lab.io import write_record
+    rec = sigmoid_loops(seed=11, noise=5.0)
+    p = write_record(tmp_path / "loops.csv", {"time": rec.time, "displacement": rec.displacement,
+                                              "current": rec.current, "force": rec.force})
+    assert main(["damper", "fit", str(p), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    for name in ("b1", "b2", "c1", "c2"):
+        e = res["joint"]["estimates"][name]
+        assert abs(e["value"] - TABLE3[name]) < 4 * e["stderr"], name
+    q = tmp_path / "noforce.csv"
+    q.write_text("time [s],displacement [m],current [A]\n0,0,0\n1,1,0\n2,2,1\n")
+    assert main(["damper", "fit", str(q)]) == 2
+    assert "missing column(s) ['force']" in capsys.readouterr().err

@@ -194,6 +194,7 @@ def _fit(args) -> int:
               f"{e['k0'].value:>10.3g}{e['f0'].value:>8.3g}")
     fit = res.fit
     print(f"  all{'':<9}{len(rec):>6d}{fit.nrmse:>9.4f}{fit.r2:>9.4f}   (NRMSE = RMSE / force range)")
+    print(f"  RMSE {fit.rmse:.4g} N; Eq. 1 fitted freely per current: {res.stage_one_rmse:.4g} N")
     print(f"\nResiduals: lag-1 autocorrelation {fit.rho1:.2f}"
           + (f"; MODEL MISMATCH -- {fit.message.split('; ', 1)[-1]}" if fit.mismatch
              else " (white: the intervals apply)"))

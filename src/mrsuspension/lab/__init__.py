@@ -16,6 +16,7 @@ and rig runs against simulation (Section VI, Tables 8-10).
 from __future__ import annotations
 
 from .boucwen import SpencerBoucWen, simulate_bouc_wen
+from .compare import RunComparison, compare_run, comparison_table, plot_psd
 from .identify import IdentificationResult, SigmoidFit, fit_sigmoid, plot_loops, velocity_model
 from .io import LabRecord, load_damper, read_record, save_damper, write_record
 from .response import ResponseAnalysis, StepResponse, analyze_response, detect_steps, plot_response
@@ -23,4 +24,5 @@ from .response import ResponseAnalysis, StepResponse, analyze_response, detect_s
 __all__ = ["LabRecord", "read_record", "write_record", "load_damper", "save_damper",
            "ResponseAnalysis", "StepResponse", "analyze_response", "detect_steps",
            "plot_response", "IdentificationResult", "SigmoidFit", "fit_sigmoid",
-           "velocity_model", "plot_loops", "SpencerBoucWen", "simulate_bouc_wen"]
+           "velocity_model", "plot_loops", "SpencerBoucWen", "simulate_bouc_wen",
+           "RunComparison", "compare_run", "comparison_table", "plot_psd"]

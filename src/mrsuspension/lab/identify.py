@@ -176,6 +176,9 @@ class IdentificationResult:
         Why, with the numbers.
     damper : SigmoidDamper
         ``best``'s model: the one to write back.
+    stage_one_rmse : float
+        RMSE [N] of Eq. 1 fitted freely at each current (5 parameters per
+        current): the floor for any Eq. 1-2 model on these data.
     displacement, velocity, force, current : ndarray
         The data (SI units), kept for plots.
     groups : tuple of float
@@ -188,6 +191,7 @@ class IdentificationResult:
     best: str
     reason: str
     damper: SigmoidDamper
+    stage_one_rmse: float
     displacement: np.ndarray = field(repr=False)
     velocity: np.ndarray = field(repr=False)
     force: np.ndarray = field(repr=False)
@@ -203,6 +207,7 @@ class IdentificationResult:
 
     def to_dict(self) -> dict:
         return {"best": self.best, "reason": self.reason, "damper": self.damper.to_dict(),
+                "stage_one_rmse": _json(self.stage_one_rmse),
                 "groups": list(self.groups), "joint": self.joint.to_dict(),
                 "two_stage": self.two_stage.to_dict(), "success": self.success,
                 "status": self.status, "message": self.message}
@@ -527,6 +532,10 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
     two_stage, pvec = _fit_two_stage(x, v, f, i_used, labels, levels, confidence, max_current)
     joint = _fit_joint(x, v, f, i_used, labels, levels, confidence, max_current, extra_start=pvec)
 
+    # Stage one alone (5 free parameters per current) is the floor Eq. 1 can reach;
+    # the gap to it is what Eq. 2's shared a, k0, f0 and linear laws cost.
+    sse1 = sum(c.rmse ** 2 * c.n for c in two_stage.per_current)
+    stage_one_rmse = math.sqrt(sse1 / f.size)
     if joint.success and joint.rmse <= two_stage.rmse * (1 + 1e-9):
         best = "joint"
         spread = {p: np.ptp([c.estimates[p].value for c in two_stage.per_current])
@@ -536,16 +545,18 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
                   "parameters the simulator uses to all samples at once and shares a, k0, f0 "
                   "across currents as Eq. 1-2 assume, whereas the two-stage fit averages "
                   f"per-current values that spread by a: {spread['a']:.4g} s/m, k0: "
-                  f"{spread['k0']:.3g} 1/s, f0: {spread['f0']:.3g} N")
+                  f"{spread['k0']:.3g} 1/s, f0: {spread['f0']:.3g} N. Eq. 1 fitted freely at "
+                  f"each current reaches {stage_one_rmse:.4g} N; the difference to the joint "
+                  "fit is the price of Eq. 2's structure")
     else:
         best = "per-current"
         reason = (f"two-stage fit RMSE {two_stage.rmse:.4g} N < joint {joint.rmse:.4g} N "
                   f"(joint status: {joint.status}: {joint.message})")
     result = joint if best == "joint" else two_stage
     ok = joint.success or two_stage.success
-    return IdentificationResult(joint, two_stage, best, reason, result.damper, x, v, f, i_used,
-                                tuple(float(l) for l in levels), ok, "ok" if ok else "failed",
-                                result.message)
+    return IdentificationResult(joint, two_stage, best, reason, result.damper, stage_one_rmse,
+                                x, v, f, i_used, tuple(float(l) for l in levels), ok,
+                                "ok" if ok else "failed", result.message)
 
 
 # --------------------------------------------------------------------------- plot
