@@ -52,13 +52,12 @@ def _derive_from_eq3():
     D = y.jacobian(sp.Matrix([u]))
     G = y.jacobian(sp.Matrix([zr]))
     # Eq. 4 is linear: nothing must be left once the Jacobian parts are removed.
-    residual = (xdot - A * X - B * u - E * zr).applyfunc(sp.simplify)
-    assert residual == sp.zeros(4, 1)
-    assert (y - C * X - D * u - G * zr).applyfunc(sp.simplify) == sp.zeros(3, 1)
-    return {k: v.applyfunc(sp.simplify) for k, v in dict(A=A, B=B, E=E, C=C, D=D, G=G).items()}
+    residuals = ((xdot - A * X - B * u - E * zr).applyfunc(sp.simplify),
+                 (y - C * X - D * u - G * zr).applyfunc(sp.simplify))
+    return {k: v.applyfunc(sp.simplify) for k, v in dict(A=A, B=B, E=E, C=C, D=D, G=G).items()}, residuals
 
 
-DERIVED = _derive_from_eq3()
+DERIVED, RESIDUALS = _derive_from_eq3()
 NAMES = ("A", "B", "E", "C", "D", "G")
 
 # Powers of two make every division and sum in model.state_space exact in
@@ -72,6 +71,12 @@ def _numeric(vehicle: Vehicle, name: str) -> np.ndarray:
                                 sp.Rational(vehicle.spring_stiffness), sp.Rational(vehicle.tire_stiffness),
                                 sp.Rational(vehicle.passive_damping))))
     return np.array(DERIVED[name].subs(values).evalf(30).tolist(), dtype=float)
+
+
+def test_eq3_is_linear_in_state_input_and_road():
+    """Eq. 3 solved for the accelerations is exactly A X + B u + E z_r (and Y = C X + D u + G z_r)."""
+    assert RESIDUALS[0] == sp.zeros(4, 1)
+    assert RESIDUALS[1] == sp.zeros(3, 1)
 
 
 @pytest.mark.parametrize("name", NAMES)
