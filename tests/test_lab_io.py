@@ -132,3 +132,11 @@ def test_cli_bad_file_is_one_line_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "line 3, column 'force [N]'" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_cli_no_detectable_step_names_the_column(tmp_path, capsys):
+    t = np.arange(0, 1, 1e-3)
+    p = write_record(tmp_path / "flat.csv", {"time": t, "force": 100 + np.sin(t), "current": 1 + 0 * t})
+    assert main(["damper", "response", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "current <- 'current [A]'" in err and "no command step larger than" in err
