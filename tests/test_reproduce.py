@@ -86,3 +86,13 @@ def test_report_and_figures(report_dir):
         path = report_dir / "figures" / f"{fig}.png"
         assert path.stat().st_size > 5000, fig
         assert f"figures/{fig}.png" in text
+
+
+def test_critical_delay_table(report_dir):
+    """Issue 4: the report gains a critical-delay table beside the paper's 32.4 ms (Section III-C)."""
+    with open(report_dir / "tables" / "critical_delay.csv") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0][:4] == ["quantity", "method", "ours [ms]", "paper [ms]"]
+    assert any(r[3] == "32.4" for r in rows[1:])
+    assert any(r[0].startswith("simulated degradation") for r in rows[1:])
+    assert "## Critical delay" in (report_dir / "report.md").read_text()

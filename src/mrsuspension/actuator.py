@@ -33,7 +33,8 @@ def lag_step(current, target, gain_rise, gain_fall):
     """One plant step of dI/dt = (target - I)/T, T = T_rise if rising else T_fall."""
     rising = target > current
     gain = gain_rise * rising + gain_fall * (1.0 - rising)
-    return current + gain * (target - current)
+    # Written around the target so that gain = 1 (no lag) returns the target bit for bit.
+    return target + (1.0 - gain) * (current - target)
 
 
 def random_delay_profile(max_delay: float, duration: float, sample_time: float, *,

@@ -157,17 +157,17 @@ def _critical_table(rep) -> Table | None:
         return None
     rows = crit.get("rows") if isinstance(crit, dict) else crit
     t = Table("critical_delay", "Critical delay: paper LMI, repaired LMIs, exact margins, simulated degradation",
-              ["quantity", "value [ms]", "paper [ms]", "note"])
+              ["quantity", "method", "ours [ms]", "paper [ms]", "status", "note"])
     if isinstance(rows, list):
         for r in rows:
-            v = r.get("value_ms", r.get("value"))
-            t.add(r.get("name", r.get("quantity")), v, r.get("paper_ms"), r.get("note", r.get("status", "")))
+            t.add(r.get("quantity"), r.get("method"), r.get("ours_ms"), r.get("paper_ms"), r.get("status"),
+                  r.get("note", ""))
     from ..experiments.delay_sweep import degradation_delay
     for c in ("dd_smc", "smc", "smith"):
         d = degradation_delay(rep.sweep, c)
-        t.add(f"simulated degradation, {LABELS[c]} (a_b RMS > 1.5 × its 0 ms value)",
+        t.add(f"simulated degradation, {LABELS[c]}", "first swept delay with a_b RMS > 1.5 × its 0 ms value",
               None if d is None else 1000 * d, 32.4 if c == "dd_smc" else None,
-              "none within the swept delays" if d is None else "first swept delay")
+              "none" if d is None else "ok", "none within the swept delays" if d is None else "")
     return t
 
 

@@ -74,7 +74,6 @@ class SimulationResult:
     summary: dict
     scenarios: tuple
     engine: str = "numpy"
-    switching_function: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
