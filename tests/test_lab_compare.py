@@ -12,7 +12,7 @@ from mrsuspension.cli import main
 from mrsuspension.control import make_controller
 from mrsuspension.lab.compare import compare_run, comparison_table, plot_psd
 from mrsuspension.lab.io import read_record
-from mrsuspension.params import Actuator, Vehicle
+from mrsuspension.params import Actuator
 from mrsuspension.roads import SampledRoad
 from mrsuspension.simulate import Scenario, simulate
 

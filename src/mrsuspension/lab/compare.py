@@ -36,7 +36,7 @@ from ..params import Actuator, SigmoidDamper, Vehicle
 __all__ = ["MetricRow", "RunComparison", "compare_run", "comparison_table", "plot_psd",
            "METRICS", "rig_example"]
 
-#: (key, label, unit, scale from SI) -- the paper's Tables 8-10.
+#: (key, label, unit, scale from SI, table number) -- the paper's Tables 8-10.
 METRICS = (
     ("body_acceleration", "Sprung mass acceleration (RMS)", "m/s^2", 1.0, 8),
     ("suspension_deflection", "Suspension dynamic deflection (RMS)", "cm", 100.0, 9),
