@@ -142,7 +142,7 @@ def compiled(func):
     clone.__qualname__ = func.__qualname__
     clone.__module__ = func.__module__
     clone.__doc__ = func.__doc__
-    dispatcher = numba.njit(fastmath=False, inline="always")(clone)
+    dispatcher = numba.njit(fastmath=False)(clone)
     _COMPILED[func] = dispatcher
     return dispatcher
 
@@ -343,42 +343,23 @@ def _chunk_kernel(k0, k1, n_steps, Z, h, sub, record_every, metrics_start_step,
     ``force_buf``, ``io``, ``acc``, ``delay_steps`` and the records (the
     engine's layout); on the first axis of ``params``, ``cs``, ``pv``, ``pd``.
 
-    Each RK4 step is a chain of four dependent tanh evaluations, so one
-    scenario alone is latency-bound; every thread advances its scenarios in
-    pairs, whose independent chains the CPU overlaps.
+    One thread runs a block of scenarios, each for the whole chunk (time
+    inner), with its running values in registers.
     """
     n = kind.shape[0]
-    for pair in prange((n + 1) // 2):
-        ia = 2 * pair
-        ib = ia + 1
-        two = ib < n
-        if not two:
-            ib = ia
-        pa = params[ia]
-        ca = cs[ia]
-        pva = pv[ia]
-        pda = pd[ia]
-        cfa = (kind[ia], window[ia], outputs_current[ia], uses_damper[ia], ideal[ia],
-               force_reading[ia], gain_rise[ia], gain_fall[ia])
-        pb = params[ib]
-        cb = cs[ib]
-        pvb = pv[ib]
-        pdb = pd[ib]
-        cfb = (kind[ib], window[ib], outputs_current[ib], uses_damper[ib], ideal[ib],
-               force_reading[ib], gain_rise[ib], gain_fall[ib])
-        sa = _load(ia, x, io, alive, acc)
-        sb = _load(ib, x, io, alive, acc)
+    for i in prange(n):
+        p = params[i]
+        c = cs[i]
+        pvi = pv[i]
+        pdi = pd[i]
+        cf = (kind[i], window[i], outputs_current[i], uses_damper[i], ideal[i],
+              force_reading[i], gain_rise[i], gain_fall[i])
+        s = _load(i, x, io, alive, acc)
         for k in range(k0, k1):
-            sa = _scenario_step(k, k0, ia, n_steps, Z, h, sub, record_every, metrics_start_step,
-                                do_record, pa, ca, pva, pda, cfa, limits, delay_steps, cmd_buf,
-                                hist_buf, force_buf, diverged_at, rec_x, rec, sa)
-            if two:
-                sb = _scenario_step(k, k0, ib, n_steps, Z, h, sub, record_every, metrics_start_step,
-                                    do_record, pb, cb, pvb, pdb, cfb, limits, delay_steps, cmd_buf,
-                                    hist_buf, force_buf, diverged_at, rec_x, rec, sb)
-        _store(ia, sa, x, io, alive, acc)
-        if two:
-            _store(ib, sb, x, io, alive, acc)
+            s = _scenario_step(k, k0, i, n_steps, Z, h, sub, record_every, metrics_start_step,
+                               do_record, p, c, pvi, pdi, cf, limits, delay_steps, cmd_buf,
+                               hist_buf, force_buf, diverged_at, rec_x, rec, s)
+        _store(i, s, x, io, alive, acc)
 
 
 _NO_RECORD = {}
