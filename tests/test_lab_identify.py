@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from mrsuspension.cli import main
 from mrsuspension.lab.boucwen import SpencerBoucWen, simulate_bouc_wen
@@ -101,7 +102,7 @@ def test_bouc_wen_model_properties():
         r = simulate_bouc_wen(t, x, v, volts, model=p)
         assert r.success
         last = t >= 0.4             # the last full cycle (one period = 0.4 s)
-        works.append(np.trapezoid(r.force[last] * v[last], t[last]))
+        works.append(trapezoid(r.force[last] * v[last], t[last]))
         peaks.append(np.ptp(r.force[last]))
     assert all(wk > 0 for wk in works)
     assert peaks[0] < peaks[1] < peaks[2]
