@@ -16,6 +16,8 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true", help="short records and a thin delay grid (for tests)")
     p.add_argument("--engine", choices=("numba", "numpy"), default=None,
                    help="simulation engine (default: numba when available)")
+    p.add_argument("--damper", default=None,
+                   help="damper parameter file (JSON/TOML, e.g. from `damper fit`); default Table 3")
     p.set_defaults(func=_main)
 
 
@@ -30,6 +32,9 @@ def _main(args) -> int:
         print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     setup = Setup(engine=args.engine or default_engine())
+    if args.damper:
+        from ..lab import load_damper
+        setup = setup.with_(damper=load_damper(args.damper))
     rep = run_all(quick=args.quick, setup=setup, progress=say)
     paths = write_report(rep, Path(args.out))
     say(f"wrote {paths['report']}, {paths['results']}, {len(paths['tables'])} tables, "

@@ -1,11 +1,11 @@
 """The readings and numerical settings an experiment runs with."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Literal
 
 from ..control import Controller, make_controller
-from ..params import Actuator
+from ..params import Actuator, SigmoidDamper
 from ..simulate import Scenario
 
 __all__ = ["Setup", "PAPER_CONTROLLERS", "BASELINES", "ALL_CONTROLLERS", "controller",
@@ -42,6 +42,8 @@ class Setup:
     dt, control_dt : float
         Plant step and controller sample [s].
     engine : {"numba", "numpy"}
+    damper : SigmoidDamper
+        The damper (Table 3 by default; e.g. one fitted by ``damper fit``).
     ideal_actuator : bool
         Give the sliding-mode family's desired force directly (delayed), without
         the damper's limits: separates the law from the damper's saturation.
@@ -54,6 +56,7 @@ class Setup:
     control_dt: float = 1e-3
     engine: str = "numba"
     ideal_actuator: bool = False
+    damper: SigmoidDamper = field(default_factory=SigmoidDamper)
 
     def with_(self, **kw) -> "Setup":
         return replace(self, **kw)
@@ -74,6 +77,6 @@ def scenario(name: str, road, setup: Setup, *, delay: float, design_delay: float
     """One scenario of an experiment under ``setup``."""
     act = Actuator(delay=delay, reading=setup.reading, max_delay=max(0.1, delay + 0.01))
     return Scenario(controller=controller(name, delay if design_delay is None else design_delay),
-                    road=road, actuator=act, passive_damping=setup.layout == "parallel",
+                    road=road, actuator=act, damper=setup.damper, passive_damping=setup.layout == "parallel",
                     delay_profile=delay_profile, label=label or name,
                     ideal_actuator=setup.ideal_actuator and name in SMC_FAMILY)
