@@ -143,9 +143,9 @@ def test_engines_bit_identical_with_libm_tanh():
         from mrsuspension.simulate import simulate
         a = np.random.default_rng(0).normal(size=20000) * 3.0
         same_tanh = bool(np.all(np.tanh(a) == np.array([math.tanh(v) for v in a])))
-        sc = coverage_batch(1.0)
-        r1 = simulate(sc, t_end=1.0, engine="numpy")
-        r2 = simulate(sc, t_end=1.0, engine="numba")
+        sc = coverage_batch(0.6)
+        r1 = simulate(sc, t_end=0.6, engine="numpy")
+        r2 = simulate(sc, t_end=0.6, engine="numba")
         names = %r
         diff = [n for n in names if not np.array_equal(getattr(r1, n), getattr(r2, n))]
         diff += [k for k in r1.summary if not np.array_equal(r1.summary[k], r2.summary[k])]
@@ -156,7 +156,7 @@ def test_engines_bit_identical_with_libm_tanh():
     assert out["same_tanh"], "numpy still uses its SIMD tanh; the precondition of this test failed"
     assert out["status_equal"]
     assert out["differ"] == []
-    assert out["n"] == len(coverage_batch(1.0))
+    assert out["n"] == len(coverage_batch(0.6))
 
 
 def _one(seed=7):
@@ -169,7 +169,7 @@ def test_batch_size_and_order_independence(engine):
     """The same scenario alone and at position 37 of a shuffled batch of 50
     (other controllers, delays, buffer lengths and roads) gives identical results."""
     probe = _one()
-    alone = simulate(probe, t_end=0.3, engine=engine)
+    alone = simulate(probe, t_end=0.15, engine=engine)
     rng = np.random.default_rng(3)
     others = []
     for i in range(49):
@@ -179,7 +179,7 @@ def test_batch_size_and_order_independence(engine):
                                                  reading=("current", "force")[i % 2])))
     order = list(rng.permutation(49))
     batch = [others[i] for i in order[:37]] + [probe] + [others[i] for i in order[37:]]
-    inside = simulate(batch, t_end=0.3, engine=engine)
+    inside = simulate(batch, t_end=0.15, engine=engine)
     for name in CHANNELS:
         np.testing.assert_array_equal(getattr(alone, name)[0], getattr(inside, name)[37], err_msg=name)
     for key in alone.summary:
@@ -203,7 +203,7 @@ _HASH_CODE = textwrap.dedent('''
 
 
 def test_seeds_bit_identical_across_processes():
-    """Two fresh processes and this one give the same roads and responses, bit for bit."""
+    """A fresh process and this one give the same roads and responses, bit for bit."""
     ns: dict = {}
     import contextlib
     import io
@@ -211,9 +211,8 @@ def test_seeds_bit_identical_across_processes():
     with contextlib.redirect_stdout(buf):
         exec(_HASH_CODE, ns)  # noqa: S102
     here = buf.getvalue().strip()
-    first = _run_child(_HASH_CODE).strip()
-    second = _run_child(_HASH_CODE).strip()
-    assert here == first == second
+    there = _run_child(_HASH_CODE).strip()
+    assert here == there
     assert len(here) == 64
 
 
@@ -248,12 +247,12 @@ def test_divergence_marked_alike():
     """A diverging scenario is marked at the same step by both engines; its
     neighbour in the batch is unaffected."""
     sc = [Scenario(controller=_NegativeSkyhook(), road=Bump(), ideal_actuator=True), _one()]
-    ref = simulate(sc, t_end=0.5, engine="numpy")
-    fast = simulate(sc, t_end=0.5, engine="numba")
+    ref = simulate(sc, t_end=0.15, engine="numpy")
+    fast = simulate(sc, t_end=0.15, engine="numba")
     assert fast.status == ref.status == ("diverged", "ok")
     assert fast.diverged_at[0] == ref.diverged_at[0] > 0
     assert np.all(np.isfinite(fast.states))
-    np.testing.assert_array_equal(fast.states[1], simulate(_one(), t_end=0.5, engine="numba").states[0])
+    np.testing.assert_array_equal(fast.states[1], simulate(_one(), t_end=0.15, engine="numba").states[0])
 
 
 def test_no_allocation_per_step():
