@@ -215,3 +215,19 @@ def test_cli_sweep_prints_json_summary_and_warnings(tmp_path):
     assert summary["n_scenarios"] == 2 and summary["executor"] == "in-process"
     assert any("design_delay" in w and "rounded" in w for w in summary["warnings"])
     assert "sweep: 2/2 scenarios (100.0 %)" in err.getvalue()
+
+
+def test_example_study_runs_shortened(tmp_path):
+    # The example as shipped, cut to 0.2 s and pinned to the numpy engine to keep the test short.
+    import tomllib
+
+    data = tomllib.loads(Path("examples/study_robustness.toml").read_text())
+    data["study"].update(t_end_s=0.2, metrics_start_s=0.0, engine="numpy")
+    study = parse_study(data)
+    res = run_sweep(study, tmp_path / "example", workers=1, progress=None)
+    assert res.success and res.n_scenarios == 36 and res.n_diverged == 0
+    table = pq.read_table(res.results_path)
+    assert table.num_rows == 36 and set(table.column_names) >= {
+        "actuator.delay_ms", "controller.design_delay_ms", "vehicle.sprung_mass_kg", "body_acc_rms"}
+    # The stored study file is the study that ran (it was given as a mapping here).
+    assert load_study(tmp_path / "example" / "study.toml").digest == study.digest

@@ -254,3 +254,15 @@ def test_missing_file_and_cli_error_line(tmp_path, capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "`axes.actuator.delay_kg`: wrong unit `kg`" in lines[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_study_to_toml_round_trips_through_tomllib():
+    import tomllib
+
+    d = {"study": {"name": "x", "t_end_s": 0.5}, "base": {"passive_damping": True,
+         "vehicle": {"sprung_mass_kg": 320.0}, "road": {"type": "bump"}, "controller": {"name": "passive"}},
+         "axes": {"actuator.delay_ms": [0, 1.5], "vehicle": {"sprung_mass_kg": {
+             "distribution": "uniform", "low": 1.0, "high": 2.0}}},
+         "sampling": {"samples": 2, "seed": 1}}
+    assert tomllib.loads(study_to_toml(d)) == d
+    assert parse_study(d).digest == parse_study(study_to_toml(d)).digest

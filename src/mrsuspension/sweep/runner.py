@@ -274,6 +274,12 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     ValueError
         For a directory that holds another sweep (or a different study on
         resume), ``workers`` < 1, or ``workers`` together with ``scheduler``.
+
+    Notes
+    -----
+    A LocalCluster starts its workers by re-importing the calling script, so
+    a script that calls this with ``workers`` > 1 needs the usual
+    ``if __name__ == "__main__":`` guard (the ``mrsuspension`` command has it).
     """
     t_start = time.perf_counter()
     if workers is not None:

@@ -565,7 +565,11 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
         except tomllib.TOMLDecodeError as exc:
             raise _fail(f"{source_name} is not valid TOML: {exc}") from None
     else:
-        text, data = "", dict(text_or_data)
+        data = dict(text_or_data)
+        try:
+            text = study_to_toml(data)   # stored beside the results, so the sweep documents itself
+        except (TypeError, ValueError) as exc:
+            raise _fail(f"{source_name}: {exc}") from None
 
     for k in data:
         if k not in _TOP:
@@ -907,8 +911,15 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def _toml_key(k: str) -> str:
+    return k if k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k) else json.dumps(k)
+
+
 def study_to_toml(config: Mapping) -> str:
-    """Render a study mapping (tables of scalars, one level of sub-tables) as TOML."""
+    """Render a study mapping (nested tables of scalars and lists) as TOML.
+
+    ``tomllib.loads(study_to_toml(d)) == d`` for the mappings a study holds.
+    """
     lines: list[str] = []
 
     def table(name: str, body: Mapping) -> None:
@@ -916,11 +927,13 @@ def study_to_toml(config: Mapping) -> str:
         subs = {k: v for k, v in body.items() if isinstance(v, dict)}
         if scalars or not subs:
             lines.append(f"[{name}]")
-            lines.extend(f"{k} = {_toml_value(v)}" for k, v in scalars.items())
+            lines.extend(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in scalars.items())
             lines.append("")
         for k, v in subs.items():
-            table(f"{name}.{k}", v)
+            table(f"{name}.{_toml_key(k)}", v)
 
     for name, body in config.items():
-        table(name, body)
+        if not isinstance(body, dict):
+            raise TypeError(f"top-level `{name}` must be a table")
+        table(_toml_key(name), body)
     return "\n".join(lines)
