@@ -33,3 +33,22 @@ def test_readme_main_command_is_a_real_subcommand():
     parser = build_parser()
     args = parser.parse_args(["reproduce", "--out", "results"])
     assert args.command == "reproduce" and callable(args.func)
+
+
+def test_readme_cli_tour_commands_parse():
+    """Every `mrsuspension ...` line of the README's CLI tour is accepted by the parser
+    (STYLE.md: README commands run as tests; here their argument lists are checked)."""
+    import shlex
+
+    from mrsuspension.cli import build_parser
+
+    text = (ROOT / "README.md").read_text()
+    tour = text.split("## A tour of the CLI", 1)[1].split("\n## ", 1)[0]
+    lines = [ln.split("#", 1)[0].strip() for ln in re.findall(r"```\n(.*?)```", tour, flags=re.S)[0].splitlines()]
+    commands = [re.sub(r"\[[^\]]*\]", "", ln) for ln in lines if ln.startswith("mrsuspension ")]
+    assert len(commands) >= 8
+    parser = build_parser()
+    for cmd in commands:
+        argv = shlex.split(cmd)[1:]
+        args = parser.parse_args(argv)
+        assert callable(args.func), cmd
