@@ -66,7 +66,7 @@ def test_controller_I_fixed_design_delay_exact_vs_collocation():
     def loop_at(tau):
         return dd_smc_loop(*P.values(), 0.028, tau).terms()
 
-    sp = spectral_delay_margin(loop_at, 0.2, n_grid=11, tol=1e-7, n_nodes=20)
+    sp = spectral_delay_margin(loop_at, 0.2, n_grid=11, tol=1e-7)
     assert sp.margin == pytest.approx(exact.margin, abs=2e-7)
     assert sp.omega == pytest.approx(exact.frequencies[0], rel=1e-4)
 

@@ -182,15 +182,19 @@ def _intervals(nu0: int, crossings: list[Crossing], tau_max: float) -> tuple[lis
 
 
 def _polish_crossing(A0, A1, omega: float, tau: float, lam_index_hint: complex,
-                     maxiter: int = 30) -> tuple[float, float, bool]:
+                     maxiter: int = 12) -> tuple[float, float, bool]:
     """Newton on F(omega, tau) = lambda(A0 + A1 e^{-j omega tau}) - j omega = 0."""
     w_, t_ = float(omega), float(tau)
+    f0 = None
     for _ in range(maxiter):
         z = np.exp(-1j * w_ * t_)
         ev, vl, vr = sla.eig(A0 + z * A1, left=True, right=True)
         k = int(np.argmin(np.abs(ev - 1j * w_)))
         lam, v, wl = ev[k], vr[:, k], vl[:, k]
         F = lam - 1j * w_
+        f0 = abs(F) if f0 is None else f0
+        if abs(F) > 10.0 * f0 + 1e-300:
+            break  # diverging: not a crossing (a spurious unit-circle candidate)
         dl_dz = (wl.conj() @ A1 @ v) / (wl.conj() @ v)
         Fw = dl_dz * (-1j * t_ * z) - 1j
         Ft = dl_dz * (-1j * w_ * z)
@@ -201,7 +205,8 @@ def _polish_crossing(A0, A1, omega: float, tau: float, lam_index_hint: complex,
             break
         w_ += dw
         t_ += dt
-        if abs(dw) <= 1e-14 * max(1.0, abs(w_)) and abs(dt) <= 1e-14 * max(1.0, abs(t_)):
+        # quadratic convergence: a step at 1e-11 relative means the next is at rounding level
+        if abs(dw) <= 1e-11 * max(1.0, abs(w_)) and abs(dt) <= 1e-11 * max(1.0, abs(t_)):
             break
     z = np.exp(-1j * w_ * t_)
     res = np.min(np.abs(np.linalg.eigvals(A0 + z * A1) - 1j * w_))
@@ -231,6 +236,8 @@ def _branches_cgn(A0: np.ndarray, A1: np.ndarray) -> list[tuple[float, float]]:
             w = lam.imag
             if w <= 1e-9 * scale or abs(lam.real) > 1e-3 * scale:
                 continue
+            if any(abs(w - wf) <= 1e-6 * max(1.0, w) for wf, _ in found):
+                continue  # the same branch from another candidate z (e.g. a near-double one)
             tau0 = (-np.angle(z)) % (2.0 * np.pi) / w
             w2, t2, ok = _polish_crossing(A0, A1, w, tau0, lam)
             if not ok or w2 <= 0:
@@ -350,7 +357,7 @@ def _gain_crossings(G, w_lo: float, w_hi: float, n_grid: int = 4000) -> list[flo
 
 
 def channel_delay_margin(A0, fixed: Sequence, b, f, *, tau_max: float | None = None,
-                         n_nodes: int = 20) -> DelayMarginResult:
+                         n_nodes: int | None = None) -> DelayMarginResult:
     """Exact margin in a delay ``tau`` that acts on one scalar channel.
 
     System: ``dx = A0 x + sum_k A_k x(t - tau_k) + b f^T x(t - tau)``, with the
@@ -367,9 +374,9 @@ def channel_delay_margin(A0, fixed: Sequence, b, f, *, tau_max: float | None = N
         column and control-law row).
     tau_max : float, optional
         As in :func:`delay_margin`.
-    n_nodes : int
+    n_nodes : int, optional
         Collocation nodes for counting the unstable roots at ``tau = 0``
-        when ``fixed`` holds non-zero delays.
+        when ``fixed`` holds non-zero delays (default: ``spectral.default_nodes``).
 
     Returns
     -------

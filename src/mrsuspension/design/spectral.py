@@ -28,7 +28,7 @@ from .._validate import finite, nonnegative
 from ._common import delay_terms
 
 __all__ = ["RightmostRoots", "rightmost_roots", "characteristic_matrix", "SpectralMarginResult",
-           "spectral_delay_margin"]
+           "spectral_delay_margin", "default_nodes"]
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,28 @@ def _newton(A0, delayed, s0: complex, maxiter: int = 30) -> tuple[complex, bool]
     return s, abs(step) <= 1e-9 * (1.0 + abs(s))
 
 
-def rightmost_roots(A0, delayed: Sequence = (), *, n_nodes: int = 40, count: int = 8,
+def _split(A0: np.ndarray, delayed) -> tuple[np.ndarray, list]:
+    """Merge zero delays into A0; return (A0 + sum of zero-delay terms, non-zero terms)."""
+    A0e = A0.copy()
+    active = []
+    for Ak, tk in delayed:
+        if tk == 0.0:
+            A0e = A0e + Ak
+        else:
+            active.append((Ak, tk))
+    return A0e, active
+
+
+def default_nodes(n: int) -> int:
+    """Collocation nodes used when ``n_nodes`` is None: ``max(12, min(40, 64 // n))``.
+
+    Small matrices keep LAPACK single-threaded (fast on a busy machine); the
+    Newton polish restores full accuracy of the rightmost roots.
+    """
+    return max(12, min(40, 64 // max(n, 1)))
+
+
+def rightmost_roots(A0, delayed: Sequence = (), *, n_nodes: int | None = None, count: int = 8,
                     refine: bool = True) -> RightmostRoots:
     """Rightmost characteristic roots by pseudospectral collocation (Breda et al. 2005).
 
@@ -145,9 +166,10 @@ def rightmost_roots(A0, delayed: Sequence = (), *, n_nodes: int = 40, count: int
     delayed : sequence of (A_k, tau_k)
         Delayed matrices [1/s] and delays [s] (``tau_k >= 0``; zero delays
         are added to ``A0``).
-    n_nodes : int
-        Chebyshev nodes M + 1 on ``[-max tau_k, 0]``. 40 resolves the roots
-        of the quarter-car loops to about 1e-8 before polishing.
+    n_nodes : int, optional
+        Chebyshev nodes M + 1 on ``[-max tau_k, 0]``; default
+        :func:`default_nodes`. Raise it when ``|s| max tau_k`` of the roots
+        of interest is large (many oscillations over the delay).
     count : int
         Number of rightmost roots returned (conjugates counted separately).
     refine : bool
@@ -158,18 +180,14 @@ def rightmost_roots(A0, delayed: Sequence = (), *, n_nodes: int = 40, count: int
     RightmostRoots
     """
     A0, delayed = delay_terms(A0, list(delayed))
+    if n_nodes is None:
+        n_nodes = default_nodes(A0.shape[0])
     if not isinstance(n_nodes, (int, np.integer)) or n_nodes < 2:
         raise ValueError(f"`n_nodes` must be an integer >= 2 (got {n_nodes!r})")
     if not isinstance(count, (int, np.integer)) or count < 1:
         raise ValueError(f"`count` must be a positive integer (got {count!r})")
     n = A0.shape[0]
-    A0e = A0.copy()
-    active = []
-    for Ak, tk in delayed:
-        if tk == 0.0:
-            A0e = A0e + Ak
-        else:
-            active.append((Ak, tk))
+    A0e, active = _split(A0, delayed)
     tau_max = max((tk for _, tk in active), default=0.0)
     if tau_max == 0.0:
         ev = np.linalg.eigvals(A0e)
@@ -227,7 +245,7 @@ class SpectralMarginResult:
 
 
 def spectral_delay_margin(system: Callable[[float], tuple], tau_max: float, *,
-                          n_grid: int = 60, tol: float = 1e-7, n_nodes: int = 40,
+                          n_grid: int = 60, tol: float = 1e-7, n_nodes: int | None = None,
                           exclude: Callable[[complex], bool] | None = None) -> SpectralMarginResult:
     """Scan ``tau`` and bisect the first zero crossing of the spectral abscissa.
 
@@ -277,12 +295,24 @@ def spectral_delay_margin(system: Callable[[float], tuple], tau_max: float, *,
                                     f"stable for every scanned delay up to {tau_max:g} s")
     lo, hi = float(taus[-2]), float(taus[-1])
     z = roots[-1]
+    # bisect on the crossing root, tracked by Newton from the last point past the boundary
+    # (one eigenvalue problem per scan point only); fall back to the full abscissa if the
+    # tracking fails
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        a, zm = abscissa(mid)
+        A0m, dlm = system(mid)
+        A0m, dlm = delay_terms(A0m, list(dlm))
+        zm, ok = _newton(*_split(A0m, dlm), z)
+        a = zm.real
+        if not ok:
+            a, zm = abscissa(mid)
         if a >= 0.0:
             hi, z = mid, zm
         else:
             lo = mid
+    a_hi, z_hi = abscissa(hi)
+    if a_hi < -1e-9:  # pragma: no cover - tracking lost the crossing root
+        return SpectralMarginResult(hi, abs(z.imag), taus, absc, False, "tracking_failed",
+                                    "the tracked root disagrees with the full spectrum")
     return SpectralMarginResult(hi, abs(z.imag), taus, absc, True, "ok",
                                 "first zero crossing of the spectral abscissa")

@@ -161,7 +161,7 @@ def critical_delay_table(*, plant: StateSpace | None = None, design_delay: float
         return controller_loop("dd_smc", design_delay=design_delay, plant_delay=tau,
                                plant=plant, **p).terms()
 
-    sp = spectral_delay_margin(loop_at, tau_max, n_grid=11, tol=1e-6, n_nodes=20)
+    sp = spectral_delay_margin(loop_at, tau_max, n_grid=11, tol=1e-6)
     rows.append({"quantity": f"exact margin of the loop: Controller I, tau_d = "
                              f"{design_delay * 1e3:g} ms", "method": "rightmost roots "
                  "(Breda-Maset-Vermiglio), cross-check", "ours_ms": _ms(sp.margin),
