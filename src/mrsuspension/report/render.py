@@ -171,6 +171,23 @@ def _critical_table(rep) -> Table | None:
     return t
 
 
+def _sliding_mode_road_term() -> str:
+    """Eq. 12 drops a road term; compute it from Eq. 4 and Eq. 11."""
+    from ..control.smc import PAPER_H
+    from ..model import state_space
+
+    ss = state_space()
+    H = np.asarray(PAPER_H)[None, :]
+    term = ((np.eye(4) - ss.B @ H / (H @ ss.B).item()) @ ss.E).ravel()
+    return ("**Eq. 12 omits a road term.** Substituting Eq. 11 into Eq. 4 gives "
+            "dX = A X + B K X(t−τ) + B(H·B)⁻¹H·E (z_r(t) − z_r(t−τ)) + (I − B(H·B)⁻¹H) E z_r(t) − B(H·B)⁻¹(α sat + β s)(t−τ); "
+            "the road term "
+            f"is [{', '.join(f'{v:.4g}' for v in term)}]·z_r with the paper's H — a body acceleration of "
+            f"k_t/(m_b + m_t) = {term[2]:.1f} m/s² per metre of road, about {0.06 * term[2]:.0f} m/s² on the "
+            "6 cm bump. The equivalent control puts the whole car on the tyre spring; Eq. 12 as printed keeps "
+            "only a delayed difference, E (z_r(t) − z_r(t−τ)).\n")
+
+
 def _figures(rep, fig: Path) -> list[Path]:
     b, tv, r = rep.bump, rep.time_varying, rep.random
     paper4 = {c: b.series[c] for c in PAPER_CONTROLLERS}
@@ -285,6 +302,7 @@ def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
             "(Eq. 11) does not isolate the body even without saturation, because its road feed-forward "
             "(H·B)⁻¹·H·E·z_r pushes the body along with the road. The saturated damper is what keeps the "
             "semi-active Controller I close to passive.\n")
+        s.append(_sliding_mode_road_term())
     s.append(fig("fig06_bump_body_acc.png") + fig("fig07_bump_deflection.png") + fig("fig08_bump_tire.png"))
     s.append("## Time-varying delay (Figs. 9–10)\n")
     tvm = rep.time_varying.metrics
