@@ -117,3 +117,16 @@ def test_bad_input():
         controller_loop("lqr", design_delay=0.0, plant_delay=0.0, **P)
     with pytest.raises(ValueError, match="realisation"):
         dd_smc_loop(*P.values(), 0.028, 0.01, realisation="other")
+
+
+def test_controller_II_margin_against_python_control():
+    # the plant delay acts on one channel: det T = det T0 (1 - f^T T0^-1 b e^{-s tau}); the
+    # exact margin equals python-control's phase margin / crossover of L = -f^T (sI - A0)^-1 b
+    control = pytest.importorskip("control")
+    import math
+    loop = smc_loop(*P.values(), 0.0)
+    sys = control.ss(loop.A0, loop.b[:, None], -loop.f[None, :], 0.0)
+    _, pms, _, _, wps, _ = control.stability_margins(sys, returnall=True)
+    assert len(pms) == 1                       # one gain crossover
+    ref = math.radians(pms[0]) / wps[0]
+    assert controller_margin("smc", **P).margin == pytest.approx(ref, rel=1e-6)

@@ -7,7 +7,6 @@ a ``.csv`` file (comma-separated rows, no header).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os

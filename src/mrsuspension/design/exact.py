@@ -39,7 +39,7 @@ equations", Funkcialaj Ekvacioj 29, 77-90, 1986 (crossing directions).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np

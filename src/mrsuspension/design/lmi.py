@@ -50,7 +50,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import cvxpy as cp
@@ -511,7 +511,7 @@ class CriticalDelayResult:
 
 def critical_delay(*, criterion: str = "paper", gamma: float | None = None, K=None,
                    plant: StateSpace | None = None, tau_max: float = 0.2, tol: float = 1e-4,
-                   n_scan: int = 10) -> CriticalDelayResult:
+                   n_scan: int = 20) -> CriticalDelayResult:
     """Critical delay of Eq. 19-20 (repaired): scan, then bisect on feasibility.
 
     Parameters
