@@ -53,12 +53,13 @@ def test_invariants_on_seeded_random_examples():
         A0, A1, exact = _random_stable(rng)
         tol = 2e-3 * exact
         bounds = []
-        for crit in ("jensen", "wirtinger", "bessel_legendre_2"):
+        for crit in ("jensen", "wirtinger", "bessel_legendre_2", "bessel_legendre_3"):
             r = max_certified_delay(A0, A1, criterion=crit, tol=tol, n_scan=4)
             bounds.append(0.0 if r.delay is None else r.delay)
         assert all(b <= exact * (1 + 1e-9) for b in bounds)
         assert bounds[1] >= bounds[0] - 2 * tol
         assert bounds[2] >= bounds[1] - 2 * tol
+        assert bounds[3] >= bounds[2] - 2 * tol
 
 
 def test_parametrised_problem_is_reused():

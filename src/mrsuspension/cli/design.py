@@ -112,10 +112,16 @@ def _print_text(doc: dict) -> None:
 
 def _table_text(t: dict) -> None:
     for r in t["rows"]:
-        v = "unbounded" if r.get("delay_independent") else (
-            "-" if r["ours_ms"] is None else f"{r['ours_ms']:.4g}")
-        p = "" if r["paper_ms"] is None else f"   (paper {r['paper_ms']:g})"
-        print(f"{r['quantity']} | {r['method']}: {v} ms [{r['status']}]{p}")
+        if r.get("delay_independent"):
+            v = "unbounded (delay-independent)"
+        elif r["ours_ms"] is None:
+            v = "-"
+        elif r["status"] == "whole_scan":
+            v = f">= {r['ours_ms']:.4g} ms (scan end)"
+        else:
+            v = f"{r['ours_ms']:.4g} ms"
+        p = "" if r["paper_ms"] is None else f"   (paper {r['paper_ms']:g} ms)"
+        print(f"{r['quantity']} | {r['method']}: {v} [{r['status']}]{p}")
 
 
 def _run(args) -> int:
