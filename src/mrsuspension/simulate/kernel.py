@@ -392,6 +392,21 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
         rec_x, rec = _NO_RECORD[shape]
     cs = _rows(st.cs)
     st.x = np.ascontiguousarray(st.x, dtype=np.float64)
+    # Never more threads than scenarios: waking an idle worker for a batch of
+    # one costs a scheduler tick (4 ms) on a loaded machine, the whole chunk's work.
+    threads = numba.get_num_threads()
+    use = max(1, min(threads, b.n))
+    if use != threads:
+        numba.set_num_threads(use)
+    try:
+        _call_kernel(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, cs, do_record, rec_x, rec)
+    finally:
+        if use != threads:
+            numba.set_num_threads(threads)
+    st.cs[...] = cs.T
+
+
+def _call_kernel(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, cs, do_record, rec_x, rec):
     _chunk_kernel(int(k0), int(k1), int(n_steps), np.ascontiguousarray(Z, dtype=np.float64),
                   float(grid.dt), int(grid.substeps), int(grid.record_every), int(metrics_start_step),
                   np.ascontiguousarray(b.kind, dtype=np.int64), _rows(b.params),
@@ -406,7 +421,6 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
                   _rows(b.pv), _rows(b.pd), np.ascontiguousarray(b.limits, dtype=np.float64),
                   st.x, cs, st.cmd_buf, st.hist_buf, st.force_buf, st.io, st.alive,
                   st.diverged_at, st.acc, do_record, rec_x, rec)
-    st.cs[...] = cs.T
 
 
 # ---------------------------------------------------------------------------
