@@ -13,13 +13,6 @@ import math
 
 import numpy as np
 
-from ..control.smc import PAPER_K
-from ..design.criteria import max_certified_delay
-from ..design.exact import DelayMarginResult, delay_margin
-from ..design.lmi import PAPER_CRITICAL_DELAY, critical_delay, design_gain
-from ..design.loops import eq12_loop
-from ..design.summary import controller_margins, critical_delay_table
-from ..errors import InfeasibleDesignError
 from ._args import dump_json
 
 __all__ = ["register", "design_report"]
@@ -29,7 +22,7 @@ def _ms(x):
     return None if x is None or not math.isfinite(x) else 1e3 * float(x)
 
 
-def _exact(r: DelayMarginResult) -> dict:
+def _exact(r) -> dict:
     return {"margin_ms": _ms(r.margin), "delay_independent": bool(r.delay_independent),
             "status": r.status,
             "omega_rad_s": float(r.frequencies[0]) if r.frequencies else None}
@@ -38,6 +31,15 @@ def _exact(r: DelayMarginResult) -> dict:
 def design_report(*, criterion: str = "paper", gamma: float | None = None,
                   delay: float = 0.028, tau_max: float = 0.2, tol: float = 1e-4) -> dict:
     """The JSON document of ``mrsuspension design``."""
+    # imported here: cvxpy is slow to import and every other subcommand would pay for it
+    from ..control.smc import PAPER_K
+    from ..design.criteria import max_certified_delay
+    from ..design.exact import delay_margin
+    from ..design.lmi import PAPER_CRITICAL_DELAY, critical_delay, design_gain
+    from ..design.loops import eq12_loop
+    from ..design.summary import controller_margins
+    from ..errors import InfeasibleDesignError
+
     crit = critical_delay(criterion=criterion, gamma=gamma, tau_max=tau_max, tol=tol)
     design: dict = {"delay_ms": delay * 1e3}
     K_used = None
@@ -130,6 +132,7 @@ def _run(args) -> int:
     if args.gamma is not None and args.criterion not in ("paper", "paper_eq18"):
         raise ValueError("`--gamma` needs `--criterion paper` or `paper_eq18`")
     if args.table:
+        from ..design.summary import critical_delay_table
         t = critical_delay_table(tau_max=args.tau_max, tol=args.tol)
         print(dump_json(t)) if args.json else _table_text(t)
         return 0

@@ -13,9 +13,6 @@ import os
 
 import numpy as np
 
-from ..design.criteria import CRITERIA, max_certified_delay
-from ..design.exact import delay_margin
-from ..design.spectral import rightmost_roots
 from ._args import dump_json
 
 __all__ = ["register", "read_matrix", "margin_report"]
@@ -57,6 +54,11 @@ def margin_report(A: np.ndarray, Ad: np.ndarray, *, tau: float | None = None,
     ``rightmost_root`` is taken at ``tau`` when given, else at the exact
     margin when it is finite, else at zero delay.
     """
+    # imported here: cvxpy is slow to import and every other subcommand would pay for it
+    from ..design.criteria import CRITERIA, max_certified_delay
+    from ..design.exact import delay_margin
+    from ..design.spectral import rightmost_roots
+
     ex = delay_margin(A, Ad)
     bounds, statuses = {}, {}
     for name in CRITERIA:
