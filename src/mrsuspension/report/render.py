@@ -160,8 +160,12 @@ def _critical_table(rep) -> Table | None:
               ["quantity", "method", "ours [ms]", "paper [ms]", "status", "note"])
     if isinstance(rows, list):
         for r in rows:
-            t.add(r.get("quantity"), r.get("method"), r.get("ours_ms"), r.get("paper_ms"), r.get("status"),
-                  r.get("note", ""))
+            v = r.get("ours_ms")
+            if r.get("delay_independent"):
+                v = "∞ (delay-independent)"
+            elif r.get("status") == "whole_scan" and v is not None:
+                v = f"≥ {v:.4g} (scan end)"
+            t.add(r.get("quantity"), r.get("method"), v, r.get("paper_ms"), r.get("status"), r.get("note", ""))
     from ..experiments.delay_sweep import degradation_delay
     for c in ("dd_smc", "smc", "smith"):
         d = degradation_delay(rep.sweep, c)
