@@ -53,8 +53,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from numba import prange
+from numba.core import cgutils
 from numba.core import types as nbtypes
-from numba.extending import overload
+from numba.extending import intrinsic, models, overload, register_model
 
 from ..actuator import lag_step
 from ..control import laws
@@ -216,150 +217,412 @@ _CACHE_LOCATOR_INSTALLED = _install_cache_locator()
 
 
 # ---------------------------------------------------------------------------
+# Lanes: G scenarios advanced in lock-step through the same shared functions
+# ---------------------------------------------------------------------------
+#: Scenarios per lane group. One RK4 step is a chain of four dependent tanh
+#: evaluations, so a scenario alone is latency-bound (~200 ns per step on the
+#: 2-core machine); interleaving G independent chains operation by operation
+#: lets the CPU overlap them (~80 ns per step and scenario at G = 4).
+LANES = 4
+
+
+class LanesType(nbtypes.Type):
+    """Numba type of G float64 lanes: one value per scenario of a lane group.
+
+    The shared elementwise functions (``rk4_step``, ``stage_force``, ``rhs``,
+    ``outputs``, ``lag_step``) compile unchanged for it: every arithmetic
+    operator, comparison (1.0 / 0.0 lanes, as a bool is in float arithmetic)
+    and ``np.tanh``/``np.sign``/``np.abs``/``np.maximum`` is applied lane by
+    lane with the scalar operation, so each lane rounds exactly as the
+    scalar code (and the numpy reference) does.
+    """
+
+    def __init__(self, g: int):
+        self.g = g
+        super().__init__(name=f"Lanes{g}")
+
+
+_LANES_TYPES: dict = {}
+
+
+def _lanes_type(g: int) -> LanesType:
+    if g not in _LANES_TYPES:
+        _LANES_TYPES[g] = LanesType(g)
+    return _LANES_TYPES[g]
+
+
+@register_model(LanesType)
+class _LanesModel(models.StructModel):
+    def __init__(self, dmm, fe_type):
+        super().__init__(dmm, fe_type, [(f"v{i}", nbtypes.float64) for i in range(fe_type.g)])
+
+
+_NUMERIC = (nbtypes.Float, nbtypes.Integer, nbtypes.Boolean)
+
+
+@intrinsic
+def _make(typingctx, values):
+    """Lanes from a tuple of G numbers."""
+    if not isinstance(values, nbtypes.BaseTuple) or not all(isinstance(t, _NUMERIC) for t in values):
+        return None
+    lt = _lanes_type(len(values))
+
+    def codegen(context, builder, signature, args):
+        st = cgutils.create_struct_proxy(lt)(context, builder)
+        for i, t in enumerate(signature.args[0]):
+            v = builder.extract_value(args[0], i)
+            setattr(st, f"v{i}", context.cast(builder, v, t, nbtypes.float64))
+        return st._getvalue()
+
+    return lt(values), codegen
+
+
+@intrinsic
+def _lane(typingctx, value, index):
+    """Lane ``index`` (a literal) of a Lanes value, as float64."""
+    if not isinstance(value, LanesType) or not isinstance(index, nbtypes.IntegerLiteral):
+        return None
+    i = index.literal_value
+
+    def codegen(context, builder, signature, args):
+        st = cgutils.create_struct_proxy(signature.args[0])(context, builder, value=args[0])
+        return getattr(st, f"v{i}")
+
+    return nbtypes.float64(value, index), codegen
+
+
+def _lanewise(g: int, expr: str, args: str):
+    """Compile-time generated ``lambda args: _make((expr(lane 0), ..., expr(lane g-1)))``."""
+    parts = ", ".join(expr.format(i=i) for i in range(g))
+    scope = {"_make": _make, "_lane": _lane, "np": np, "operator": operator}
+    exec(f"def f({args}):\n    return _make(({parts},))\n", scope)  # noqa: S102 - generated here
+    return scope["f"]
+
+
+def _overload_binary(op, symbol: str | None, compare: bool = False) -> None:
+    cache: dict = {}
+
+    def expr(left: str, right: str) -> str:
+        body = f"({left} {symbol} {right})" if symbol else f"op({left}, {right})"
+        return f"(1.0 if {body} else 0.0)" if compare else body
+
+    @overload(op, inline="always")
+    def impl(x, y):
+        lx, ly = isinstance(x, LanesType), isinstance(y, LanesType)
+        if lx and ly and x.g == y.g:
+            key = ("LL", x.g)
+        elif lx and isinstance(y, _NUMERIC):
+            key = ("LS", x.g)
+        elif ly and isinstance(x, _NUMERIC):
+            key = ("SL", y.g)
+        else:
+            return None
+        if key not in cache:
+            left = "_lane(x, {i})" if key[0] != "SL" else "x"
+            right = "_lane(y, {i})" if key[0] != "LS" else "y"
+            f = _lanewise(key[1], expr(left, right), "x, y")
+            f.__globals__["op"] = op
+            cache[key] = f
+        return cache[key]
+
+
+for _op, _sym in ((operator.add, "+"), (operator.sub, "-"), (operator.mul, "*"),
+                  (operator.truediv, "/"), (np.maximum, None), (np.minimum, None)):
+    _overload_binary(_op, _sym)
+for _op, _sym in ((operator.gt, ">"), (operator.ge, ">="), (operator.lt, "<"), (operator.le, "<=")):
+    _overload_binary(_op, _sym, compare=True)
+
+
+def _overload_unary(fn, template: str) -> None:
+    cache: dict = {}
+
+    @overload(fn, inline="always")
+    def impl(x):
+        if not isinstance(x, LanesType):
+            return None
+        if x.g not in cache:
+            cache[x.g] = _lanewise(x.g, template, "x")
+        return cache[x.g]
+
+
+_overload_unary(operator.neg, "(-_lane(x, {i}))")
+_overload_unary(np.tanh, "np.tanh(_lane(x, {i}))")
+_overload_unary(np.sign, "np.sign(_lane(x, {i}))")
+_overload_unary(np.abs, "np.abs(_lane(x, {i}))")
+
+
+def _lane_helpers(g: int) -> dict:
+    """Gather/scatter helpers between Lanes and the engine's arrays, generated for ``g``."""
+    L = range(g)
+
+    def tup(fmt):
+        return ", ".join(fmt.format(i=i) for i in L) + ","
+
+    src = f'''
+def lanes_indices(base, n):
+    last = n - 1
+    return ({tup("min(base + {i}, last)")})
+
+def gather(a, idx):
+    return _make(({tup("a[idx[{i}]]")}))
+
+def gather_row(a, r, idx):
+    return _make(({tup("a[r, idx[{i}]]")}))
+
+def gather_col(a, c, idx):
+    return _make(({tup("a[idx[{i}], c]")}))
+
+def from_scratch(a, r):
+    return _make(({tup("a[r, {i}]")}))
+
+def to_scratch(v, a, r):
+{chr(10).join(f"    a[r, {i}] = _lane(v, {i})" for i in L)}
+
+def select(m, x, y):
+    return _make(({tup("_lane(x, {i}) if _lane(m, {i}) > 0 else _lane(y, {i})")}))
+
+def constant(v):
+    return _make(({tup("v")}))
+'''
+    scope = {"_make": _make, "_lane": _lane}
+    exec(src, scope)  # noqa: S102 - generated here
+    names = ("lanes_indices", "gather", "gather_row", "gather_col", "from_scratch", "to_scratch",
+             "select", "constant")
+    return {name: numba.njit(inline="always")(scope[name]) for name in names}
+
+
+_H = _lane_helpers(LANES)
+_lanes_indices = _H["lanes_indices"]
+_gather = _H["gather"]
+_gather_row = _H["gather_row"]
+_gather_col = _H["gather_col"]
+_from_scratch = _H["from_scratch"]
+_to_scratch = _H["to_scratch"]
+_select = _H["select"]
+_constant = _H["constant"]
+
+
+@numba.njit(inline="always")
+def _store_lanes(v, arr, row, base, n, scratch):  # pragma: no cover - compiled
+    """arr[row, base + lane] = lane of v, for the lanes inside the batch."""
+    _to_scratch(v, scratch, 0)
+    for lane in range(LANES):
+        if base + lane < n:
+            arr[row, base + lane] = scratch[0, lane]
+
+
+# ---------------------------------------------------------------------------
 # The kernel
 # ---------------------------------------------------------------------------
-@numba.njit(inline="always", fastmath=False)
-def _scenario_step(k, k0, i, n_steps, Z, h, sub, record_every, metrics_start_step, do_record,
-                   p, c, pvi, pdi, cfg, limits, delay_steps, cmd_buf, hist_buf, force_buf,
-                   diverged_at, rec_x, rec, s):  # pragma: no cover - compiled
-    """Plant step ``k`` of scenario ``i``: one iteration of :func:`.engine.step_chunk_numpy`.
-
-    ``s`` carries the scenario's running values (state, actuator, metrics) in
-    registers; the new tuple is returned.
-    """
-    kd, win, oc, ud, idl, fr, gr, gf = cfg
-    x0, x1, x2, x3, applied, command, desired, live, a0, a1, a2, a3, a4, a5, a6, a7 = s
-    local = 2 * (k - k0)
-    zr0 = Z[local, i]
-    xs = (x0, x1, x2, x3)
-    j = k // sub
-    if k % sub == 0:
-        hist_len = hist_buf.shape[0]
-        back = j - win
-        u_old = 0.0
-        if win > 0 and back >= 0:
-            u_old = hist_buf[back % hist_len, i]
-        y = _apply_law(kd, p, c, xs, zr0, u_old)
-        hist_buf[j % hist_len, i] = y
-        command = _command_from_law(y, xs, pdi, oc, idl)
-        cmd_buf[j % cmd_buf.shape[0], i] = command
-        # As the numpy reference: the force a current law's command gives.
-        desired = oc * _sigmoid_force(y, x1, x3, pdi) + (1.0 - oc) * y
-    delay = delay_steps[j, i]
-    # Current reading: the command is late by `delay`; force reading: the force is.
-    cur_delay = delay
-    if fr > 0:
-        cur_delay = 0
-    jd = (k - cur_delay) // sub
-    target = 0.0
-    if jd >= 0:
-        target = cmd_buf[jd % cmd_buf.shape[0], i]
-    applied = _lag_step(applied, target, gr, gf)
-    # The force history only matters for the force reading (stage_force
-    # multiplies it by force_reading = 0 otherwise, and it is finite).
-    f_del = 0.0
-    if fr > 0:
-        force_len = force_buf.shape[0]
-        force_buf[k % force_len, i] = _delayed_force_magnitude(applied, xs, pdi)
-        kf = k - delay
-        if kf >= 0:
-            f_del = force_buf[kf % force_len, i]
-        else:
-            f_del = _delayed_force_magnitude(0.0, xs, pdi)
-    stepping = k < n_steps
-    n0 = x0
-    n1 = x1
-    n2 = x2
-    n3 = x3
-    if stepping:
-        n0, n1, n2, n3, f1 = _rk4_step(xs, h, applied, f_del, zr0, Z[local + 1, i], Z[local + 2, i],
-                                       pvi, pdi, ud, idl, fr)
-    else:
-        f1 = _stage_force(applied, f_del, x1, x3, pdi, ud, idl, fr)
-    acc_b, defl, tdefl, load = _outputs(xs, f1, zr0, pvi)
-    if k >= metrics_start_step:
-        a0 += live * acc_b * acc_b
-        a1 += live * defl * defl
-        a2 += live * tdefl * tdefl
-        a3 += live * load * load
-        a4 = np.maximum(a4, live * np.abs(acc_b))
-        a5 = np.maximum(a5, live * np.abs(defl))
-        a6 = np.maximum(a6, live * np.abs(tdefl))
-        a7 += live
-    if do_record and k % record_every == 0:
-        r = k // record_every
-        rec_x[r, 0, i] = x0
-        rec_x[r, 1, i] = x1
-        rec_x[r, 2, i] = x2
-        rec_x[r, 3, i] = x3
-        rec[r, 0, i] = acc_b
-        rec[r, 1, i] = load
-        rec[r, 2, i] = zr0
-        rec[r, 3, i] = desired
-        rec[r, 4, i] = command
-        rec[r, 5, i] = applied
-        rec[r, 6, i] = f1
-    if stepping:
-        ok = (np.isfinite(n0) and np.isfinite(n1) and np.isfinite(n2) and np.isfinite(n3)
-              and np.abs(n0) <= limits[0] and np.abs(n1) <= limits[1]
-              and np.abs(n2) <= limits[2] and np.abs(n3) <= limits[3])
-        if not ok and live > 0:
-            diverged_at[i] = (k + 1) * h
-            live = 0.0
-        if live > 0:
-            x0 = n0
-            x1 = n1
-            x2 = n2
-            x3 = n3
-    return (x0, x1, x2, x3, applied, command, desired, live, a0, a1, a2, a3, a4, a5, a6, a7)
-
-
-@numba.njit(inline="always")
-def _load(i, x, io, alive, acc):  # pragma: no cover - compiled
-    return (x[0, i], x[1, i], x[2, i], x[3, i], io[0, i], io[1, i], io[2, i], alive[i],
-            acc[0, i], acc[1, i], acc[2, i], acc[3, i], acc[4, i], acc[5, i], acc[6, i], acc[7, i])
-
-
-@numba.njit(inline="always")
-def _store(i, s, x, io, alive, acc):  # pragma: no cover - compiled
-    for r in range(4):
-        x[r, i] = s[r]
-    for r in range(3):
-        io[r, i] = s[4 + r]
-    alive[i] = s[7]
-    for r in range(8):
-        acc[r, i] = s[8 + r]
-
-
 @numba.njit(parallel=True, cache=True, fastmath=False, nogil=True)
 def _chunk_kernel(k0, k1, n_steps, Z, h, sub, record_every, metrics_start_step,
                   kind, params, window, outputs_current, uses_damper, ideal, force_reading,
                   delay_steps, gain_rise, gain_fall, pv, pd, limits,
                   x, cs, cmd_buf, hist_buf, force_buf, io, alive, diverged_at, acc,
                   do_record, rec_x, rec):  # pragma: no cover - compiled
-    """Steps k0 .. k1-1 of every scenario; see :func:`.engine.step_chunk_numpy`.
+    """Steps k0 .. k1-1 of every scenario; one iteration of
+    :func:`.engine.step_chunk_numpy` per step, in the same operation order.
 
     Batch on the last axis of ``Z``, ``x``, ``cmd_buf``, ``hist_buf``,
     ``force_buf``, ``io``, ``acc``, ``delay_steps`` and the records (the
     engine's layout); on the first axis of ``params``, ``cs``, ``pv``, ``pd``.
 
-    One thread runs a block of scenarios, each for the whole chunk (time
-    inner), with its running values in registers.
+    ``prange`` runs over groups of :data:`LANES` consecutive scenarios; a
+    group advances through the whole chunk (time inner) with its running
+    values in registers. The plant step (lag, RK4, outputs, metrics) runs on
+    Lanes; the per-scenario work (the law at each controller sample, ring
+    buffers, divergence, records) lane by lane through a small scratch array.
+    A group's lanes past the batch's end repeat its last scenario and write
+    nothing.
     """
     n = kind.shape[0]
-    for i in prange(n):
-        p = params[i]
-        c = cs[i]
-        pvi = pv[i]
-        pdi = pd[i]
-        cf = (kind[i], window[i], outputs_current[i], uses_damper[i], ideal[i],
-              force_reading[i], gain_rise[i], gain_fall[i])
-        s = _load(i, x, io, alive, acc)
+    G = LANES
+    cmd_len = cmd_buf.shape[0]
+    hist_len = hist_buf.shape[0]
+    force_len = force_buf.shape[0]
+    for grp in prange((n + G - 1) // G):
+        base = grp * G
+        idx = _lanes_indices(base, n)
+        xa = np.empty((4, G))   # scratch: state lanes
+        sa = np.empty((8, G))   # scratch: other lanes
+        x0 = _gather_row(x, 0, idx)
+        x1 = _gather_row(x, 1, idx)
+        x2 = _gather_row(x, 2, idx)
+        x3 = _gather_row(x, 3, idx)
+        applied = _gather_row(io, 0, idx)
+        command = _gather_row(io, 1, idx)
+        desired = _gather_row(io, 2, idx)
+        live = _gather(alive, idx)
+        a0 = _gather_row(acc, 0, idx)
+        a1 = _gather_row(acc, 1, idx)
+        a2 = _gather_row(acc, 2, idx)
+        a3 = _gather_row(acc, 3, idx)
+        a4 = _gather_row(acc, 4, idx)
+        a5 = _gather_row(acc, 5, idx)
+        a6 = _gather_row(acc, 6, idx)
+        a7 = _gather_row(acc, 7, idx)
+        gr = _gather(gain_rise, idx)
+        gf = _gather(gain_fall, idx)
+        ud = _gather(uses_damper, idx)
+        idl = _gather(ideal, idx)
+        fr = _gather(force_reading, idx)
+        pvl = (_gather_col(pv, 0, idx), _gather_col(pv, 1, idx), _gather_col(pv, 2, idx),
+               _gather_col(pv, 3, idx), _gather_col(pv, 4, idx))
+        pdl = (_gather_col(pd, 0, idx), _gather_col(pd, 1, idx), _gather_col(pd, 2, idx),
+               _gather_col(pd, 3, idx), _gather_col(pd, 4, idx), _gather_col(pd, 5, idx),
+               _gather_col(pd, 6, idx), _gather_col(pd, 7, idx))
+        any_force = False
+        for lane in range(G):
+            if force_reading[min(base + lane, n - 1)] > 0:
+                any_force = True
+        f_del = _constant(0.0)
         for k in range(k0, k1):
-            s = _scenario_step(k, k0, i, n_steps, Z, h, sub, record_every, metrics_start_step,
-                               do_record, p, c, pvi, pdi, cf, limits, delay_steps, cmd_buf,
-                               hist_buf, force_buf, diverged_at, rec_x, rec, s)
-        _store(i, s, x, io, alive, acc)
+            local = 2 * (k - k0)
+            zr0 = _gather_row(Z, local, idx)
+            xs = (x0, x1, x2, x3)
+            j = k // sub
+            if k % sub == 0:
+                _to_scratch(x0, xa, 0)
+                _to_scratch(x1, xa, 1)
+                _to_scratch(x2, xa, 2)
+                _to_scratch(x3, xa, 3)
+                _to_scratch(command, sa, 0)
+                _to_scratch(desired, sa, 1)
+                for lane in range(G):
+                    i = base + lane
+                    if i < n:
+                        xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
+                        win = window[i]
+                        back = j - win
+                        u_old = 0.0
+                        if win > 0 and back >= 0:
+                            u_old = hist_buf[back % hist_len, i]
+                        y = _apply_law(kind[i], params[i], cs[i], xl, Z[local, i], u_old)
+                        hist_buf[j % hist_len, i] = y
+                        oc = outputs_current[i]
+                        c_new = _command_from_law(y, xl, pd[i], oc, ideal[i])
+                        cmd_buf[j % cmd_len, i] = c_new
+                        sa[0, lane] = c_new
+                        # As the numpy reference: the force a current law's command gives.
+                        sa[1, lane] = oc * _sigmoid_force(y, xl[1], xl[3], pd[i]) + (1.0 - oc) * y
+                command = _from_scratch(sa, 0)
+                desired = _from_scratch(sa, 1)
+            # Current reading: the command is late by the delay; force reading: the force is.
+            for lane in range(G):
+                i = min(base + lane, n - 1)
+                cur_delay = delay_steps[j, i]
+                if force_reading[i] > 0:
+                    cur_delay = 0
+                jd = (k - cur_delay) // sub
+                target = 0.0
+                if jd >= 0:
+                    target = cmd_buf[jd % cmd_len, i]
+                sa[2, lane] = target
+            applied = _lag_step(applied, _from_scratch(sa, 2), gr, gf)
+            if any_force:
+                # The force history only matters for the force reading (stage_force
+                # multiplies it by force_reading = 0 otherwise, and it is finite).
+                _to_scratch(applied, sa, 3)
+                _to_scratch(x0, xa, 0)
+                _to_scratch(x1, xa, 1)
+                _to_scratch(x2, xa, 2)
+                _to_scratch(x3, xa, 3)
+                for lane in range(G):
+                    i = base + lane
+                    fd = 0.0
+                    if i < n and force_reading[i] > 0:
+                        xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
+                        force_buf[k % force_len, i] = _delayed_force_magnitude(sa[3, lane], xl, pd[i])
+                        kf = k - delay_steps[j, i]
+                        if kf >= 0:
+                            fd = force_buf[kf % force_len, i]
+                        else:
+                            fd = _delayed_force_magnitude(0.0, xl, pd[i])
+                    sa[4, lane] = fd
+                f_del = _from_scratch(sa, 4)
+            stepping = k < n_steps
+            if stepping:
+                n0, n1, n2, n3, f1 = _rk4_step(xs, h, applied, f_del, zr0, _gather_row(Z, local + 1, idx),
+                                               _gather_row(Z, local + 2, idx), pvl, pdl, ud, idl, fr)
+            else:
+                n0, n1, n2, n3 = x0, x1, x2, x3
+                f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
+            acc_b, defl, tdefl, load = _outputs(xs, f1, zr0, pvl)
+            if k >= metrics_start_step:
+                a0 = a0 + live * acc_b * acc_b
+                a1 = a1 + live * defl * defl
+                a2 = a2 + live * tdefl * tdefl
+                a3 = a3 + live * load * load
+                a4 = np.maximum(a4, live * np.abs(acc_b))
+                a5 = np.maximum(a5, live * np.abs(defl))
+                a6 = np.maximum(a6, live * np.abs(tdefl))
+                a7 = a7 + live
+            if do_record and k % record_every == 0:
+                r = k // record_every
+                _to_scratch(x0, xa, 0)
+                _to_scratch(x1, xa, 1)
+                _to_scratch(x2, xa, 2)
+                _to_scratch(x3, xa, 3)
+                _to_scratch(acc_b, sa, 0)
+                _to_scratch(load, sa, 1)
+                _to_scratch(zr0, sa, 2)
+                _to_scratch(desired, sa, 3)
+                _to_scratch(command, sa, 4)
+                _to_scratch(applied, sa, 5)
+                _to_scratch(f1, sa, 6)
+                for lane in range(G):
+                    i = base + lane
+                    if i < n:
+                        for c in range(4):
+                            rec_x[r, c, i] = xa[c, lane]
+                        for c in range(7):
+                            rec[r, c, i] = sa[c, lane]
+            if stepping:
+                _to_scratch(n0, xa, 0)
+                _to_scratch(n1, xa, 1)
+                _to_scratch(n2, xa, 2)
+                _to_scratch(n3, xa, 3)
+                _to_scratch(live, sa, 7)
+                for lane in range(G):
+                    i = base + lane
+                    ok = True
+                    for c in range(4):
+                        v = xa[c, lane]
+                        if not (np.isfinite(v) and np.abs(v) <= limits[c]):
+                            ok = False
+                    if not ok and sa[7, lane] > 0:
+                        if i < n:
+                            diverged_at[i] = (k + 1) * h
+                        sa[7, lane] = 0.0
+                live = _from_scratch(sa, 7)
+                x0 = _select(live, n0, x0)
+                x1 = _select(live, n1, x1)
+                x2 = _select(live, n2, x2)
+                x3 = _select(live, n3, x3)
+        _to_scratch(x0, xa, 0)
+        _to_scratch(x1, xa, 1)
+        _to_scratch(x2, xa, 2)
+        _to_scratch(x3, xa, 3)
+        for lane in range(G):
+            i = base + lane
+            if i < n:
+                for c in range(4):
+                    x[c, i] = xa[c, lane]
+        _store_lanes(applied, io, 0, base, n, sa)
+        _store_lanes(command, io, 1, base, n, sa)
+        _store_lanes(desired, io, 2, base, n, sa)
+        _to_scratch(live, sa, 0)
+        for lane in range(G):
+            if base + lane < n:
+                alive[base + lane] = sa[0, lane]
+        _store_lanes(a0, acc, 0, base, n, sa)
+        _store_lanes(a1, acc, 1, base, n, sa)
+        _store_lanes(a2, acc, 2, base, n, sa)
+        _store_lanes(a3, acc, 3, base, n, sa)
+        _store_lanes(a4, acc, 4, base, n, sa)
+        _store_lanes(a5, acc, 5, base, n, sa)
+        _store_lanes(a6, acc, 6, base, n, sa)
+        _store_lanes(a7, acc, 7, base, n, sa)
 
 
 _NO_RECORD = {}
@@ -392,10 +655,10 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
         rec_x, rec = _NO_RECORD[shape]
     cs = _rows(st.cs)
     st.x = np.ascontiguousarray(st.x, dtype=np.float64)
-    # Never more threads than scenarios: waking an idle worker for a batch of
-    # one costs a scheduler tick (4 ms) on a loaded machine, the whole chunk's work.
+    # Never more threads than lane groups: waking an idle worker for a lone group
+    # costs a scheduler tick (4 ms) on a loaded machine, as much as the chunk's work.
     threads = numba.get_num_threads()
-    use = max(1, min(threads, b.n))
+    use = max(1, min(threads, -(-b.n // LANES)))
     if use != threads:
         numba.set_num_threads(use)
     try:
