@@ -2,27 +2,15 @@
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
+
+from ._args import dump_json
 
 __all__ = ["register"]
 
 
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        return _clean(obj.item())
-    return obj
-
-
 def _print_json(obj) -> None:
-    print(json.dumps(_clean(obj), allow_nan=False, indent=1))
+    print(dump_json(obj, indent=1))
 
 
 def register(subparsers) -> None:
