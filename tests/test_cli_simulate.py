@@ -1,0 +1,64 @@
+"""`mrsuspension simulate`: batch arguments, JSON schema with unit-named keys, --out, bad input."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from mrsuspension.cli import main
+from mrsuspension.cli._args import dump_json, parse_values
+
+
+def test_parse_values_lists_and_inclusive_ranges():
+    assert parse_values("28", "--delay-ms") == [28.0]
+    assert parse_values("0,5,28", "--delay-ms") == [0.0, 5.0, 28.0]
+    assert parse_values("0:45:5", "--delay-ms") == [float(v) for v in range(0, 50, 5)]
+    for bad in ("0:45", "5:0:1", "0:10:0", "abc", "", "nan"):
+        with pytest.raises(ValueError, match="`--delay-ms`"):
+            parse_values(bad, "--delay-ms")
+
+
+def test_dump_json_has_no_nan():
+    text = dump_json({"a": float("nan"), "b": np.float64(1.5), "c": np.arange(2)})
+    assert json.loads(text) == {"a": None, "b": 1.5, "c": [0, 1]}
+
+
+def test_simulate_json_batch(capsys, tmp_path):
+    code = main(["simulate", "--controller", "passive,dd_smc", "--road", "iso-C", "--delay-ms", "0,28",
+                 "--seeds", "2", "--t-end", "0.5", "--engine", "numpy", "--json", "--out", str(tmp_path)])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    rows = doc["scenarios"]
+    assert len(rows) == 2 * 2 * 2          # controllers x delays x seeds, as one batch
+    assert {(r["controller"], r["delay_s"], r["seed"]) for r in rows} == {
+        (c, d, s) for c in ("passive", "dd_smc") for d in (0.0, 0.028) for s in (0, 1)}
+    m = rows[0]["metrics"]
+    for key in ("body_acc_rms_m_s2", "body_acc_peak_m_s2", "deflection_rms_m", "tire_deflection_rms_m",
+                "tire_load_rms_N", "body_acc_weighted_rms_m_s2", "status"):
+        assert key in m
+    # The design delay follows the actuator delay unless given.
+    assert [r["design_delay_s"] for r in rows if r["controller"] == "dd_smc"] == [0.0, 0.0, 0.028, 0.028]
+    # Different seeds give different roads, same seed the same road.
+    acc = {(r["controller"], r["delay_s"], r["seed"]): r["metrics"]["body_acc_rms_m_s2"] for r in rows}
+    assert acc[("passive", 0.0, 0)] != acc[("passive", 0.0, 1)]
+    assert acc[("passive", 0.0, 0)] == acc[("passive", 0.028, 0)]   # passive ignores the delay
+    data = np.load(tmp_path / "timeseries.npz")
+    assert data["body_acceleration"].shape == (8, 5001)
+    assert (tmp_path / "simulate.png").stat().st_size > 5000
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--delay-ms", "-5"], "`delay` must be non-negative"),
+    (["--road", "iso-Z"], "road"),
+    (["--controller", "fuzzy"], "unknown `controller`"),
+    (["--dt", "0"], "`dt` must be a positive"),
+    (["--seeds", "0"], "`--seeds`"),
+    (["--control-dt", "0.00015"], "whole multiple"),
+])
+def test_simulate_bad_input_is_one_line_and_exit_2(capsys, argv, match):
+    code = main(["simulate", "--t-end", "0.1", "--engine", "numpy", *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert match in err
+    assert "Traceback" not in err
