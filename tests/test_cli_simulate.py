@@ -62,3 +62,16 @@ def test_simulate_bad_input_is_one_line_and_exit_2(capsys, argv, match):
     assert code == 2
     assert match in err
     assert "Traceback" not in err
+
+
+def test_record_plan_bounds_memory():
+    """The CLI keeps at most RECORD_BUDGET samples, decimates no coarser than 1 kHz, else records none."""
+    from mrsuspension.cli.simulate import RECORD_BUDGET, record_plan
+
+    assert record_plan("auto", 1, 3.0, 1e-4) == (True, 1)              # 30 001 samples: all of them
+    record, every = record_plan("auto", 200, 10.0, 1e-4)               # 2e7 steps: decimate
+    assert record and 200 * 1e5 / every <= RECORD_BUDGET and every * 1e-4 <= 1e-3
+    assert record_plan("auto", 600, 10.0, 1e-4) == (False, 1)          # would need < 1 kHz
+    assert record_plan("7", 600, 10.0, 1e-4) == (True, 7)              # explicit choice wins
+    with pytest.raises(ValueError, match="`--record-every`"):
+        record_plan("0", 1, 1.0, 1e-4)

@@ -33,27 +33,27 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
     ``comfort_class``, ``tire_load_rms_over_static``, ``wheel_lift_off``,
     ``status``, ``diverged_at_s``.
 
-    Without recorded series (``record=False``) only the running RMS and peaks
-    are given.
+    RMS and peaks come from the engine's running metrics (every plant step);
+    the series-based values (settling, Wk, tyre-load index) need a recorded
+    result and are left out without one (``record=False``).
     """
     out: dict = {}
-    if result.states is None:
-        s = result.summary
-        for key, unit in (("body_acc", "m_s2"), ("deflection", "m"), ("tire_deflection", "m")):
-            out[f"{key}_rms_{unit}"] = float(s[f"{key}_rms"][i])
-            out[f"{key}_peak_{unit}"] = float(s[f"{key}_peak"][i])
-        out["tire_load_rms_N"] = float(s["tire_load_rms"][i])
-    else:
+    # RMS and peaks from the running metrics, accumulated at every plant step
+    # whatever the recording decimation.
+    s = result.summary
+    for key, unit in (("body_acc", "m_s2"), ("deflection", "m"), ("tire_deflection", "m")):
+        out[f"{key}_rms_{unit}"] = float(s[f"{key}_rms"][i])
+        out[f"{key}_peak_{unit}"] = float(s[f"{key}_peak"][i])
+    out["tire_load_rms_N"] = float(s["tire_load_rms"][i])
+    if result.states is not None:
         t = result.time
         fs = 1.0 / (t[1] - t[0])
-        for attr, key, unit in SIGNALS:
-            y = getattr(result, attr)[i]
-            out[f"{key}_rms_{unit}"] = float(metrics.rms(y))
-            out[f"{key}_peak_{unit}"] = float(metrics.peak(y))
-            if settling:
-                st = metrics.settling(t, y, start=excitation_start, rel_band=rel_band)
+        out["tire_load_peak_N"] = float(metrics.peak(result.tire_load[i]))
+        if settling:
+            for attr, key, unit in SIGNALS:
+                st = metrics.settling(t, getattr(result, attr)[i], start=excitation_start, rel_band=rel_band)
                 out[f"{key}_settling_time_s"] = None if np.isnan(st.time) else float(st.time)
-        if weighted and t.size > 64:
+        if weighted and t.size > 64 and fs > 200.0:
             c = metrics.comfort(result.body_acceleration[i], fs)
             out["body_acc_weighted_rms_m_s2"] = float(c.weighted_rms)
             out["comfort_class"] = " / ".join(c.labels)

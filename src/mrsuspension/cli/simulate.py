@@ -10,7 +10,10 @@ import numpy as np
 
 from ._args import dump_json, parse_values
 
-__all__ = ["register", "build_scenarios"]
+__all__ = ["register", "build_scenarios", "record_plan", "RECORD_BUDGET"]
+
+#: Samples (scenarios x recorded times) the CLI keeps by default: about 350 MB of series.
+RECORD_BUDGET = 4e6
 
 
 def register(sub) -> None:
@@ -36,6 +39,10 @@ def register(sub) -> None:
     p.add_argument("--dt", type=float, default=1e-4, help="plant step [s]")
     p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample time [s]")
     p.add_argument("--engine", choices=("numpy", "numba"), default="numba")
+    p.add_argument("--record-every", default="auto",
+                   help="keep every N-th plant step of the time series; 'auto' keeps all of them "
+                        f"up to {RECORD_BUDGET:.0e} samples in total, then decimates (never below "
+                        "1 kHz), then records none (metrics only). RMS and peaks always use every step.")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", default=None, help="directory for time series (npz) and a PNG plot")
     p.set_defaults(func=_main)
@@ -86,6 +93,23 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     return scenarios, labels
 
 
+def record_plan(option: str, n_scenarios: int, t_end: float, dt: float) -> tuple[bool, int]:
+    """(record, record_every) for ``--record-every``: an integer, or 'auto' (see the option's help)."""
+    if str(option) != "auto":
+        try:
+            every = int(option)
+        except ValueError:
+            every = 0
+        if every < 1:
+            raise ValueError(f"`--record-every` must be a positive integer or 'auto' (got {option!r})")
+        return True, every
+    steps = max(1.0, t_end / dt) if dt > 0 else 1.0
+    every = max(1, int(np.ceil(n_scenarios * steps / RECORD_BUDGET)))
+    if every * dt > 1e-3 + 1e-12:
+        return False, 1
+    return True, every
+
+
 def _main(args) -> int:
     from ..simulate import simulate
     from ..summary import scenario_metrics
@@ -95,8 +119,15 @@ def _main(args) -> int:
     def progress(frac: float) -> None:
         print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
 
+    record, every = record_plan(args.record_every, len(scenarios), args.t_end, args.dt)
+    if not record:
+        print(f"note: {len(scenarios)} scenarios x {args.t_end:g} s exceed the recording budget; "
+              "metrics only (no settling times, Wk or --out series). Pass --record-every N to force.",
+              file=sys.stderr)
+    if args.out and not record:
+        raise ValueError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
     res = simulate(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
-                   engine=args.engine, progress=progress)
+                   engine=args.engine, progress=progress, record=record, record_every=every)
     print(file=sys.stderr)
     start = getattr(scenarios[0].road, "start", 0.0)
     rows = [dict(lab, metrics=scenario_metrics(res, i, excitation_start=start))
