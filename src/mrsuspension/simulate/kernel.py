@@ -143,7 +143,7 @@ def compiled(func):
     clone.__qualname__ = func.__qualname__
     clone.__module__ = func.__module__
     clone.__doc__ = func.__doc__
-    dispatcher = numba.njit(fastmath=False)(clone)
+    dispatcher = numba.njit(fastmath=False, error_model="numpy")(clone)
     _COMPILED[func] = dispatcher
     return dispatcher
 
@@ -306,7 +306,7 @@ def _overload_binary(op, symbol: str | None, compare: bool = False) -> None:
         body = f"({left} {symbol} {right})" if symbol else f"op({left}, {right})"
         return f"(1.0 if {body} else 0.0)" if compare else body
 
-    @overload(op, inline="always")
+    @overload(op)
     def impl(x, y):
         lx, ly = isinstance(x, LanesType), isinstance(y, LanesType)
         if lx and ly and x.g == y.g:
@@ -336,7 +336,7 @@ for _op, _sym in ((operator.gt, ">"), (operator.ge, ">="), (operator.lt, "<"), (
 def _overload_unary(fn, template: str) -> None:
     cache: dict = {}
 
-    @overload(fn, inline="always")
+    @overload(fn)
     def impl(x):
         if not isinstance(x, LanesType):
             return None
@@ -388,7 +388,7 @@ def constant(v):
     exec(src, scope)  # noqa: S102 - generated here
     names = ("lanes_indices", "gather", "gather_row", "gather_col", "from_scratch", "to_scratch",
              "select", "constant")
-    return {name: numba.njit(inline="always")(scope[name]) for name in names}
+    return {name: numba.njit(inline="always", error_model="numpy")(scope[name]) for name in names}
 
 
 _H = _lane_helpers(LANES)
@@ -414,7 +414,203 @@ def _store_lanes(v, arr, row, base, n, scratch):  # pragma: no cover - compiled
 # ---------------------------------------------------------------------------
 # The kernel
 # ---------------------------------------------------------------------------
-@numba.njit(parallel=True, cache=True, fastmath=False, nogil=True)
+@numba.njit(fastmath=False, error_model="numpy", nogil=True)
+def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_step,
+                 kind, params, window, outputs_current, uses_damper, ideal, force_reading,
+                 delay_steps, gain_rise, gain_fall, pv, pd, limits,
+                 x, cs, cmd_buf, hist_buf, force_buf, io, alive, diverged_at, acc,
+                 do_record, rec_x, rec):  # pragma: no cover - compiled
+    """Steps k0 .. k1-1 of lane group ``grp`` (see :func:`_chunk_kernel`)."""
+    n = kind.shape[0]
+    G = LANES
+    cmd_len = cmd_buf.shape[0]
+    hist_len = hist_buf.shape[0]
+    force_len = force_buf.shape[0]
+    base = grp * G
+    idx = _lanes_indices(base, n)
+    xa = np.empty((4, G))   # scratch: state lanes
+    sa = np.empty((8, G))   # scratch: other lanes
+    x0 = _gather_row(x, 0, idx)
+    x1 = _gather_row(x, 1, idx)
+    x2 = _gather_row(x, 2, idx)
+    x3 = _gather_row(x, 3, idx)
+    applied = _gather_row(io, 0, idx)
+    command = _gather_row(io, 1, idx)
+    desired = _gather_row(io, 2, idx)
+    live = _gather(alive, idx)
+    a0 = _gather_row(acc, 0, idx)
+    a1 = _gather_row(acc, 1, idx)
+    a2 = _gather_row(acc, 2, idx)
+    a3 = _gather_row(acc, 3, idx)
+    a4 = _gather_row(acc, 4, idx)
+    a5 = _gather_row(acc, 5, idx)
+    a6 = _gather_row(acc, 6, idx)
+    a7 = _gather_row(acc, 7, idx)
+    gr = _gather(gain_rise, idx)
+    gf = _gather(gain_fall, idx)
+    ud = _gather(uses_damper, idx)
+    idl = _gather(ideal, idx)
+    fr = _gather(force_reading, idx)
+    pvl = (_gather_col(pv, 0, idx), _gather_col(pv, 1, idx), _gather_col(pv, 2, idx),
+           _gather_col(pv, 3, idx), _gather_col(pv, 4, idx))
+    pdl = (_gather_col(pd, 0, idx), _gather_col(pd, 1, idx), _gather_col(pd, 2, idx),
+           _gather_col(pd, 3, idx), _gather_col(pd, 4, idx), _gather_col(pd, 5, idx),
+           _gather_col(pd, 6, idx), _gather_col(pd, 7, idx))
+    any_force = False
+    for lane in range(G):
+        if force_reading[min(base + lane, n - 1)] > 0:
+            any_force = True
+    f_del = _constant(0.0)
+    for k in range(k0, k1):
+        local = 2 * (k - k0)
+        zr0 = _gather_row(Z, local, idx)
+        xs = (x0, x1, x2, x3)
+        j = k // sub
+        if k % sub == 0:
+            _to_scratch(x0, xa, 0)
+            _to_scratch(x1, xa, 1)
+            _to_scratch(x2, xa, 2)
+            _to_scratch(x3, xa, 3)
+            _to_scratch(command, sa, 0)
+            _to_scratch(desired, sa, 1)
+            for lane in range(G):
+                i = base + lane
+                if i < n:
+                    xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
+                    win = window[i]
+                    back = j - win
+                    u_old = 0.0
+                    if win > 0 and back >= 0:
+                        u_old = hist_buf[back % hist_len, i]
+                    y = _apply_law(kind[i], params[i], cs[i], xl, Z[local, i], u_old)
+                    hist_buf[j % hist_len, i] = y
+                    oc = outputs_current[i]
+                    c_new = _command_from_law(y, xl, pd[i], oc, ideal[i])
+                    cmd_buf[j % cmd_len, i] = c_new
+                    sa[0, lane] = c_new
+                    # As the numpy reference: the force a current law's command gives.
+                    sa[1, lane] = oc * _sigmoid_force(y, xl[1], xl[3], pd[i]) + (1.0 - oc) * y
+            command = _from_scratch(sa, 0)
+            desired = _from_scratch(sa, 1)
+        # Current reading: the command is late by the delay; force reading: the force is.
+        for lane in range(G):
+            i = min(base + lane, n - 1)
+            cur_delay = delay_steps[j, i]
+            if force_reading[i] > 0:
+                cur_delay = 0
+            jd = (k - cur_delay) // sub
+            target = 0.0
+            if jd >= 0:
+                target = cmd_buf[jd % cmd_len, i]
+            sa[2, lane] = target
+        applied = _lag_step(applied, _from_scratch(sa, 2), gr, gf)
+        if any_force:
+            # The force history only matters for the force reading (stage_force
+            # multiplies it by force_reading = 0 otherwise, and it is finite).
+            _to_scratch(applied, sa, 3)
+            _to_scratch(x0, xa, 0)
+            _to_scratch(x1, xa, 1)
+            _to_scratch(x2, xa, 2)
+            _to_scratch(x3, xa, 3)
+            for lane in range(G):
+                i = base + lane
+                fd = 0.0
+                if i < n and force_reading[i] > 0:
+                    xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
+                    force_buf[k % force_len, i] = _delayed_force_magnitude(sa[3, lane], xl, pd[i])
+                    kf = k - delay_steps[j, i]
+                    if kf >= 0:
+                        fd = force_buf[kf % force_len, i]
+                    else:
+                        fd = _delayed_force_magnitude(0.0, xl, pd[i])
+                sa[4, lane] = fd
+            f_del = _from_scratch(sa, 4)
+        stepping = k < n_steps
+        if stepping:
+            n0, n1, n2, n3, f1 = _rk4_step(xs, h, applied, f_del, zr0, _gather_row(Z, local + 1, idx),
+                                           _gather_row(Z, local + 2, idx), pvl, pdl, ud, idl, fr)
+        else:
+            n0, n1, n2, n3 = x0, x1, x2, x3
+            f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
+        acc_b, defl, tdefl, load = _outputs(xs, f1, zr0, pvl)
+        if k >= metrics_start_step:
+            a0 = a0 + live * acc_b * acc_b
+            a1 = a1 + live * defl * defl
+            a2 = a2 + live * tdefl * tdefl
+            a3 = a3 + live * load * load
+            a4 = np.maximum(a4, live * np.abs(acc_b))
+            a5 = np.maximum(a5, live * np.abs(defl))
+            a6 = np.maximum(a6, live * np.abs(tdefl))
+            a7 = a7 + live
+        if do_record and k % record_every == 0:
+            r = k // record_every
+            _to_scratch(x0, xa, 0)
+            _to_scratch(x1, xa, 1)
+            _to_scratch(x2, xa, 2)
+            _to_scratch(x3, xa, 3)
+            _to_scratch(acc_b, sa, 0)
+            _to_scratch(load, sa, 1)
+            _to_scratch(zr0, sa, 2)
+            _to_scratch(desired, sa, 3)
+            _to_scratch(command, sa, 4)
+            _to_scratch(applied, sa, 5)
+            _to_scratch(f1, sa, 6)
+            for lane in range(G):
+                i = base + lane
+                if i < n:
+                    for c in range(4):
+                        rec_x[r, c, i] = xa[c, lane]
+                    for c in range(7):
+                        rec[r, c, i] = sa[c, lane]
+        if stepping:
+            _to_scratch(n0, xa, 0)
+            _to_scratch(n1, xa, 1)
+            _to_scratch(n2, xa, 2)
+            _to_scratch(n3, xa, 3)
+            _to_scratch(live, sa, 7)
+            for lane in range(G):
+                i = base + lane
+                ok = True
+                for c in range(4):
+                    v = xa[c, lane]
+                    if not (np.isfinite(v) and np.abs(v) <= limits[c]):
+                        ok = False
+                if not ok and sa[7, lane] > 0:
+                    if i < n:
+                        diverged_at[i] = (k + 1) * h
+                    sa[7, lane] = 0.0
+            live = _from_scratch(sa, 7)
+            x0 = _select(live, n0, x0)
+            x1 = _select(live, n1, x1)
+            x2 = _select(live, n2, x2)
+            x3 = _select(live, n3, x3)
+    _to_scratch(x0, xa, 0)
+    _to_scratch(x1, xa, 1)
+    _to_scratch(x2, xa, 2)
+    _to_scratch(x3, xa, 3)
+    for lane in range(G):
+        i = base + lane
+        if i < n:
+            for c in range(4):
+                x[c, i] = xa[c, lane]
+    _store_lanes(applied, io, 0, base, n, sa)
+    _store_lanes(command, io, 1, base, n, sa)
+    _store_lanes(desired, io, 2, base, n, sa)
+    _to_scratch(live, sa, 0)
+    for lane in range(G):
+        if base + lane < n:
+            alive[base + lane] = sa[0, lane]
+    _store_lanes(a0, acc, 0, base, n, sa)
+    _store_lanes(a1, acc, 1, base, n, sa)
+    _store_lanes(a2, acc, 2, base, n, sa)
+    _store_lanes(a3, acc, 3, base, n, sa)
+    _store_lanes(a4, acc, 4, base, n, sa)
+    _store_lanes(a5, acc, 5, base, n, sa)
+    _store_lanes(a6, acc, 6, base, n, sa)
+    _store_lanes(a7, acc, 7, base, n, sa)
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False, error_model="numpy", nogil=True)
 def _chunk_kernel(k0, k1, n_steps, Z, h, sub, record_every, metrics_start_step,
                   kind, params, window, outputs_current, uses_damper, ideal, force_reading,
                   delay_steps, gain_rise, gain_fall, pv, pd, limits,
@@ -436,193 +632,14 @@ def _chunk_kernel(k0, k1, n_steps, Z, h, sub, record_every, metrics_start_step,
     nothing.
     """
     n = kind.shape[0]
-    G = LANES
-    cmd_len = cmd_buf.shape[0]
-    hist_len = hist_buf.shape[0]
-    force_len = force_buf.shape[0]
-    for grp in prange((n + G - 1) // G):
-        base = grp * G
-        idx = _lanes_indices(base, n)
-        xa = np.empty((4, G))   # scratch: state lanes
-        sa = np.empty((8, G))   # scratch: other lanes
-        x0 = _gather_row(x, 0, idx)
-        x1 = _gather_row(x, 1, idx)
-        x2 = _gather_row(x, 2, idx)
-        x3 = _gather_row(x, 3, idx)
-        applied = _gather_row(io, 0, idx)
-        command = _gather_row(io, 1, idx)
-        desired = _gather_row(io, 2, idx)
-        live = _gather(alive, idx)
-        a0 = _gather_row(acc, 0, idx)
-        a1 = _gather_row(acc, 1, idx)
-        a2 = _gather_row(acc, 2, idx)
-        a3 = _gather_row(acc, 3, idx)
-        a4 = _gather_row(acc, 4, idx)
-        a5 = _gather_row(acc, 5, idx)
-        a6 = _gather_row(acc, 6, idx)
-        a7 = _gather_row(acc, 7, idx)
-        gr = _gather(gain_rise, idx)
-        gf = _gather(gain_fall, idx)
-        ud = _gather(uses_damper, idx)
-        idl = _gather(ideal, idx)
-        fr = _gather(force_reading, idx)
-        pvl = (_gather_col(pv, 0, idx), _gather_col(pv, 1, idx), _gather_col(pv, 2, idx),
-               _gather_col(pv, 3, idx), _gather_col(pv, 4, idx))
-        pdl = (_gather_col(pd, 0, idx), _gather_col(pd, 1, idx), _gather_col(pd, 2, idx),
-               _gather_col(pd, 3, idx), _gather_col(pd, 4, idx), _gather_col(pd, 5, idx),
-               _gather_col(pd, 6, idx), _gather_col(pd, 7, idx))
-        any_force = False
-        for lane in range(G):
-            if force_reading[min(base + lane, n - 1)] > 0:
-                any_force = True
-        f_del = _constant(0.0)
-        for k in range(k0, k1):
-            local = 2 * (k - k0)
-            zr0 = _gather_row(Z, local, idx)
-            xs = (x0, x1, x2, x3)
-            j = k // sub
-            if k % sub == 0:
-                _to_scratch(x0, xa, 0)
-                _to_scratch(x1, xa, 1)
-                _to_scratch(x2, xa, 2)
-                _to_scratch(x3, xa, 3)
-                _to_scratch(command, sa, 0)
-                _to_scratch(desired, sa, 1)
-                for lane in range(G):
-                    i = base + lane
-                    if i < n:
-                        xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
-                        win = window[i]
-                        back = j - win
-                        u_old = 0.0
-                        if win > 0 and back >= 0:
-                            u_old = hist_buf[back % hist_len, i]
-                        y = _apply_law(kind[i], params[i], cs[i], xl, Z[local, i], u_old)
-                        hist_buf[j % hist_len, i] = y
-                        oc = outputs_current[i]
-                        c_new = _command_from_law(y, xl, pd[i], oc, ideal[i])
-                        cmd_buf[j % cmd_len, i] = c_new
-                        sa[0, lane] = c_new
-                        # As the numpy reference: the force a current law's command gives.
-                        sa[1, lane] = oc * _sigmoid_force(y, xl[1], xl[3], pd[i]) + (1.0 - oc) * y
-                command = _from_scratch(sa, 0)
-                desired = _from_scratch(sa, 1)
-            # Current reading: the command is late by the delay; force reading: the force is.
-            for lane in range(G):
-                i = min(base + lane, n - 1)
-                cur_delay = delay_steps[j, i]
-                if force_reading[i] > 0:
-                    cur_delay = 0
-                jd = (k - cur_delay) // sub
-                target = 0.0
-                if jd >= 0:
-                    target = cmd_buf[jd % cmd_len, i]
-                sa[2, lane] = target
-            applied = _lag_step(applied, _from_scratch(sa, 2), gr, gf)
-            if any_force:
-                # The force history only matters for the force reading (stage_force
-                # multiplies it by force_reading = 0 otherwise, and it is finite).
-                _to_scratch(applied, sa, 3)
-                _to_scratch(x0, xa, 0)
-                _to_scratch(x1, xa, 1)
-                _to_scratch(x2, xa, 2)
-                _to_scratch(x3, xa, 3)
-                for lane in range(G):
-                    i = base + lane
-                    fd = 0.0
-                    if i < n and force_reading[i] > 0:
-                        xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
-                        force_buf[k % force_len, i] = _delayed_force_magnitude(sa[3, lane], xl, pd[i])
-                        kf = k - delay_steps[j, i]
-                        if kf >= 0:
-                            fd = force_buf[kf % force_len, i]
-                        else:
-                            fd = _delayed_force_magnitude(0.0, xl, pd[i])
-                    sa[4, lane] = fd
-                f_del = _from_scratch(sa, 4)
-            stepping = k < n_steps
-            if stepping:
-                n0, n1, n2, n3, f1 = _rk4_step(xs, h, applied, f_del, zr0, _gather_row(Z, local + 1, idx),
-                                               _gather_row(Z, local + 2, idx), pvl, pdl, ud, idl, fr)
-            else:
-                n0, n1, n2, n3 = x0, x1, x2, x3
-                f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
-            acc_b, defl, tdefl, load = _outputs(xs, f1, zr0, pvl)
-            if k >= metrics_start_step:
-                a0 = a0 + live * acc_b * acc_b
-                a1 = a1 + live * defl * defl
-                a2 = a2 + live * tdefl * tdefl
-                a3 = a3 + live * load * load
-                a4 = np.maximum(a4, live * np.abs(acc_b))
-                a5 = np.maximum(a5, live * np.abs(defl))
-                a6 = np.maximum(a6, live * np.abs(tdefl))
-                a7 = a7 + live
-            if do_record and k % record_every == 0:
-                r = k // record_every
-                _to_scratch(x0, xa, 0)
-                _to_scratch(x1, xa, 1)
-                _to_scratch(x2, xa, 2)
-                _to_scratch(x3, xa, 3)
-                _to_scratch(acc_b, sa, 0)
-                _to_scratch(load, sa, 1)
-                _to_scratch(zr0, sa, 2)
-                _to_scratch(desired, sa, 3)
-                _to_scratch(command, sa, 4)
-                _to_scratch(applied, sa, 5)
-                _to_scratch(f1, sa, 6)
-                for lane in range(G):
-                    i = base + lane
-                    if i < n:
-                        for c in range(4):
-                            rec_x[r, c, i] = xa[c, lane]
-                        for c in range(7):
-                            rec[r, c, i] = sa[c, lane]
-            if stepping:
-                _to_scratch(n0, xa, 0)
-                _to_scratch(n1, xa, 1)
-                _to_scratch(n2, xa, 2)
-                _to_scratch(n3, xa, 3)
-                _to_scratch(live, sa, 7)
-                for lane in range(G):
-                    i = base + lane
-                    ok = True
-                    for c in range(4):
-                        v = xa[c, lane]
-                        if not (np.isfinite(v) and np.abs(v) <= limits[c]):
-                            ok = False
-                    if not ok and sa[7, lane] > 0:
-                        if i < n:
-                            diverged_at[i] = (k + 1) * h
-                        sa[7, lane] = 0.0
-                live = _from_scratch(sa, 7)
-                x0 = _select(live, n0, x0)
-                x1 = _select(live, n1, x1)
-                x2 = _select(live, n2, x2)
-                x3 = _select(live, n3, x3)
-        _to_scratch(x0, xa, 0)
-        _to_scratch(x1, xa, 1)
-        _to_scratch(x2, xa, 2)
-        _to_scratch(x3, xa, 3)
-        for lane in range(G):
-            i = base + lane
-            if i < n:
-                for c in range(4):
-                    x[c, i] = xa[c, lane]
-        _store_lanes(applied, io, 0, base, n, sa)
-        _store_lanes(command, io, 1, base, n, sa)
-        _store_lanes(desired, io, 2, base, n, sa)
-        _to_scratch(live, sa, 0)
-        for lane in range(G):
-            if base + lane < n:
-                alive[base + lane] = sa[0, lane]
-        _store_lanes(a0, acc, 0, base, n, sa)
-        _store_lanes(a1, acc, 1, base, n, sa)
-        _store_lanes(a2, acc, 2, base, n, sa)
-        _store_lanes(a3, acc, 3, base, n, sa)
-        _store_lanes(a4, acc, 4, base, n, sa)
-        _store_lanes(a5, acc, 5, base, n, sa)
-        _store_lanes(a6, acc, 6, base, n, sa)
-        _store_lanes(a7, acc, 7, base, n, sa)
+    for grp in prange((n + LANES - 1) // LANES):
+        # int64 explicitly: parfor lowering types the index as uint64, which
+        # would compile _group_chunk a second time.
+        _group_chunk(np.int64(grp), k0, k1, n_steps, Z, h, sub, record_every, metrics_start_step,
+                     kind, params, window, outputs_current, uses_damper, ideal, force_reading,
+                     delay_steps, gain_rise, gain_fall, pv, pd, limits,
+                     x, cs, cmd_buf, hist_buf, force_buf, io, alive, diverged_at, acc,
+                     do_record, rec_x, rec)
 
 
 _NO_RECORD = {}
