@@ -22,14 +22,28 @@ zero-order hold, the running metrics, the divergence check and the records,
 written in the same operation order so that both engines round alike
 (``tests/test_kernel.py`` checks the agreement).
 
-Loop order
-----------
+Loop order and lanes
+--------------------
 Scenarios are independent, so inside a chunk the loop is scenario-outer
-(``prange``, one block of scenarios per thread) and time-inner; each
-scenario's state stays in registers for the whole chunk. Nothing is
-allocated and nothing runs in Python per step: Python runs once per chunk
-(``engine.CHUNK_STEPS`` plant steps) to generate the road samples and to
-call the kernel.
+(``prange`` over groups of :data:`LANES` = 4 consecutive scenarios) and
+time-inner, each group's running values in registers for the whole chunk.
+One RK4 step with the Sigmoid damper is a chain of four dependent ``tanh``
+evaluations, so a scenario alone is latency-bound (~200 ns per step here). A
+group therefore advances its four scenarios in lock-step through the *same*
+shared functions, compiled a second time for the :class:`LanesType` numba
+type: four float64 lanes on which every operator and ``np.tanh``/``np.sign``/
+``np.abs``/``np.maximum`` acts lane by lane with the scalar operation. Each
+lane rounds exactly as the scalar code does, and the CPU overlaps the four
+independent chains (~80 ns per step and scenario). Per-scenario work (the
+law at each controller sample, ring buffers, divergence, records) runs lane
+by lane on scalars.
+
+Nothing is allocated and nothing runs in Python per step: Python runs once
+per chunk (``engine.CHUNK_STEPS`` plant steps) to generate the road samples
+and to call the kernel; the kernel allocates two small scratch arrays per
+group and chunk. Compiled code uses ``fastmath=False`` and numpy's error
+model (a float division by zero gives inf or nan, as in numpy, instead of
+raising).
 
 Compile cache
 -------------
@@ -62,7 +76,8 @@ from ..control import laws
 from ..model import outputs
 from . import physics
 
-__all__ = ["step_chunk_numba", "compiled", "warmup", "KernelWarmup", "kernel_source_files"]
+__all__ = ["step_chunk_numba", "compiled", "warmup", "KernelWarmup", "kernel_source_files",
+           "LANES", "LanesType"]
 
 _PACKAGE = __name__.split(".")[0]
 
@@ -70,10 +85,6 @@ _PACKAGE = __name__.split(".")[0]
 # ---------------------------------------------------------------------------
 # Compiling the shared elementwise functions from their Python source
 # ---------------------------------------------------------------------------
-class _Layout(tuple):
-    """Marker base of the named tuples that stand in for integer-valued dict constants."""
-
-
 _LAYOUT_CLASSES: set = set()
 
 
