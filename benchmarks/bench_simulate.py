@@ -29,19 +29,24 @@ average next to them.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import resource
-import shutil
-import subprocess
-import sys
-import tempfile
-import textwrap
-import time
-from pathlib import Path
 
-import numpy as np
+# One BLAS thread, as .ci/run: the controllers' small matrix exponentials run
+# 100x slower with OpenBLAS threads fighting over 2 cores.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import textwrap  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
