@@ -14,6 +14,7 @@ damper force at every stage -> divergence check -> running metrics.
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -161,6 +162,26 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
 Stepper = Callable[..., None]
 
 
+class _RoadFeeder:
+    """Road samples of every scenario at half plant steps, chunk after chunk."""
+
+    def __init__(self, scenarios, dt: float):
+        self._streams = [sc.road.stream(dt) for sc in scenarios]
+        self._last = np.array([s.next(1)[0] for s in self._streams])
+
+    def chunk(self, m: int) -> np.ndarray:
+        """(m + 1, n) heights: the last sample of the previous chunk, then m new ones."""
+        Z = np.empty((m + 1, self._last.size))
+        Z[0] = self._last
+        for i, s in enumerate(self._streams):
+            Z[1:, i] = s.next(m)
+        bad = ~np.isfinite(Z).all(axis=0)
+        if bad.any():
+            raise ValueError(f"road of scenario {int(np.flatnonzero(bad)[0])} produced non-finite heights")
+        self._last = Z[-1].copy()
+        return Z
+
+
 def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: float = 1e-4,
         control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
         metrics_start: float = 0.0, stepper: Stepper | None = None,
@@ -178,26 +199,22 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     n_rec = grid.n_record
     rec_x = np.zeros((n_rec, 4, b.n)) if record else None
     rec = np.zeros((n_rec, N_REC, b.n)) if record else None
-    streams = [sc.road.stream(0.5 * grid.dt) for sc in scenarios]
-    last = np.array([s.next(1)[0] for s in streams])
+    feeder = _RoadFeeder(scenarios, 0.5 * grid.dt)
     metrics_start_step = int(np.ceil(metrics_start / grid.dt - 1e-9))
     total = grid.n_steps + 1
-    k0 = 0
-    while k0 < total:
-        k1 = min(k0 + CHUNK_STEPS, total)
-        m = 2 * (k1 - k0)
-        Z = np.empty((m + 1, b.n))
-        Z[0] = last
-        for i, s in enumerate(streams):
-            Z[1:, i] = s.next(m)
-        road_bad = ~np.isfinite(Z).all(axis=0)
-        if road_bad.any():
-            raise ValueError(f"road of scenario {int(np.flatnonzero(road_bad)[0])} produced non-finite heights")
-        last = Z[-1].copy()
-        stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec)
-        k0 = k1
-        if progress is not None:
-            progress(min(1.0, k0 / total))
+    bounds = [(k, min(k + CHUNK_STEPS, total)) for k in range(0, total, CHUNK_STEPS)]
+    # The road of the next chunk is generated in a thread while the stepper runs
+    # (the compiled kernel releases the GIL); each stream is still read in order.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = pool.submit(feeder.chunk, 2 * (bounds[0][1] - bounds[0][0]))
+        for c, (k0, k1) in enumerate(bounds):
+            Z = pending.result()
+            if c + 1 < len(bounds):
+                nk0, nk1 = bounds[c + 1]
+                pending = pool.submit(feeder.chunk, 2 * (nk1 - nk0))
+            stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec)
+            if progress is not None:
+                progress(min(1.0, k1 / total))
     return _result(scenarios, grid, b, st, rec_x, rec, engine_name)
 
 
