@@ -14,8 +14,8 @@ Sources of the reference values:
   engines agree bit for bit (:func:`test_engines_bit_identical_with_libm_tanh`).
 * The tolerance of the default comparison, 1e-9 relative to each channel's
   scale: one ulp (1.1e-16) per tanh, amplified by the stable dynamics over a
-  0.3 s run, gives differences of order 1e-13 (observed 2e-13); 1e-9 leaves
-  four decades. Over longer runs an on-off law (skyhook on-off, ADD) or the
+  0.3 s run, gives differences of order 1e-14 (observed 1.8e-14 in the body
+  acceleration); 1e-9 leaves five decades. Over longer runs an on-off law (skyhook on-off, ADD) or the
   passivity clip can switch one sample earlier in one engine than in the
   other when its switching product sits within rounding of zero; that is
   why the bit-identity test, not a looser tolerance, covers long runs.
