@@ -76,6 +76,17 @@ COVERAGE_SOURCE = textwrap.dedent('''
                                 actuator=Actuator.from_response_times(0.021, 0.027, delay=0.01),
                                 ideal_actuator=True, label=f"{name}/ideal"))
         return out
+
+    def odd_grid_batch():
+        return [Scenario(controller=make_controller("dd_smc", design_delay=0.0123), road=Eq22Road(seed=8),
+                         actuator=Actuator(delay=0.0123)),
+                Scenario(controller=make_controller("skyhook"), road=Eq22Road(seed=9),
+                         actuator=Actuator(delay=0.0077, reading="force")),
+                Scenario(controller=make_controller("add"), road=Bump(),
+                         actuator=Actuator(max_delay=0.03),
+                         delay_profile=random_delay_profile(0.03, 0.46, 3e-4, seed=5)),
+                Scenario(controller=make_controller("passive_mr"), road=Eq22Road(seed=10),
+                         actuator=Actuator.from_response_times(0.021, 0.027, delay=0.0049))]
 ''')
 _ns: dict = {}
 exec(COVERAGE_SOURCE, _ns)  # noqa: S102 - our own source, shared with the subprocesses
@@ -149,6 +160,12 @@ def test_engines_bit_identical_with_libm_tanh():
         names = %r
         diff = [n for n in names if not np.array_equal(getattr(r1, n), getattr(r2, n))]
         diff += [k for k in r1.summary if not np.array_equal(r1.summary[k], r2.summary[k])]
+        # A controller sample of 3 plant steps: chunks (4000 steps) start inside a
+        # controller interval; delays that are not whole controller samples.
+        sc2 = odd_grid_batch()
+        r3 = simulate(sc2, t_end=0.45, control_dt=3e-4, engine="numpy")
+        r4 = simulate(sc2, t_end=0.45, control_dt=3e-4, engine="numba")
+        diff += ["odd grid " + n for n in names if not np.array_equal(getattr(r3, n), getattr(r4, n))]
         print(json.dumps({"same_tanh": same_tanh, "differ": diff, "status_equal": r1.status == r2.status,
                           "n": len(sc)}))
     ''' % (CHANNELS,))

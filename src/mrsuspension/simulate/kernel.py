@@ -394,11 +394,14 @@ def select(m, x, y):
 
 def constant(v):
     return _make(({tup("v")}))
+
+def any_positive(v):
+    return {" or ".join(f"_lane(v, {i}) > 0" for i in L)}
 '''
     scope = {"_make": _make, "_lane": _lane}
     exec(src, scope)  # noqa: S102 - generated here
     names = ("lanes_indices", "gather", "gather_row", "gather_col", "from_scratch", "to_scratch",
-             "select", "constant")
+             "select", "constant", "any_positive")
     return {name: numba.njit(inline="always", error_model="numpy")(scope[name]) for name in names}
 
 
@@ -411,6 +414,7 @@ _from_scratch = _H["from_scratch"]
 _to_scratch = _H["to_scratch"]
 _select = _H["select"]
 _constant = _H["constant"]
+_any_positive = _H["any_positive"]
 
 
 @numba.njit(inline="always")
@@ -472,6 +476,10 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
         if force_reading[min(base + lane, n - 1)] > 0:
             any_force = True
     f_del = _constant(0.0)
+    target_lo = _constant(0.0)
+    target_hi = _constant(0.0)
+    switch = _constant(0.0)
+    k_interval = 0
     for k in range(k0, k1):
         local = 2 * (k - k0)
         zr0 = _gather_row(Z, local, idx)
@@ -503,18 +511,29 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
                     sa[1, lane] = oc * _sigmoid_force(y, xl[1], xl[3], pd[i]) + (1.0 - oc) * y
             command = _from_scratch(sa, 0)
             desired = _from_scratch(sa, 1)
-        # Current reading: the command is late by the delay; force reading: the force is.
-        for lane in range(G):
-            i = min(base + lane, n - 1)
-            cur_delay = delay_steps[j, i]
-            if force_reading[i] > 0:
-                cur_delay = 0
-            jd = (k - cur_delay) // sub
-            target = 0.0
-            if jd >= 0:
-                target = cmd_buf[jd % cmd_len, i]
-            sa[2, lane] = target
-        applied = _lag_step(applied, _from_scratch(sa, 2), gr, gf)
+        # Current reading: the command is late by the delay d; force reading: the
+        # force is. The command read at step k is cmd[jd], jd = (k - d) // sub (as
+        # the numpy reference). Within controller interval j (k = j sub + t) that is
+        # cmd[j - q - 1] for t < r and cmd[j - q] for t >= r, d = q sub + r: both
+        # are looked up once per interval (and at the chunk's start).
+        if k % sub == 0 or k == k0:
+            for lane in range(G):
+                i = min(base + lane, n - 1)
+                d = delay_steps[j, i]
+                if force_reading[i] > 0:
+                    d = 0
+                q = d // sub
+                j_lo = j - q - 1
+                j_hi = j - q
+                sa[2, lane] = cmd_buf[j_lo % cmd_len, i] if j_lo >= 0 else 0.0
+                sa[3, lane] = cmd_buf[j_hi % cmd_len, i] if j_hi >= 0 else 0.0
+                sa[4, lane] = d - q * sub
+            target_lo = _from_scratch(sa, 2)
+            target_hi = _from_scratch(sa, 3)
+            switch = _from_scratch(sa, 4)
+            k_interval = j * sub
+        target = _select(_constant(float(k - k_interval)) >= switch, target_hi, target_lo)
+        applied = _lag_step(applied, target, gr, gf)
         if any_force:
             # The force history only matters for the force reading (stage_force
             # multiplies it by force_reading = 0 otherwise, and it is finite).
@@ -574,23 +593,16 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
                     for c in range(7):
                         rec[r, c, i] = sa[c, lane]
         if stepping:
-            _to_scratch(n0, xa, 0)
-            _to_scratch(n1, xa, 1)
-            _to_scratch(n2, xa, 2)
-            _to_scratch(n3, xa, 3)
-            _to_scratch(live, sa, 7)
-            for lane in range(G):
-                i = base + lane
-                ok = True
-                for c in range(4):
-                    v = xa[c, lane]
-                    if not (np.isfinite(v) and np.abs(v) <= limits[c]):
-                        ok = False
-                if not ok and sa[7, lane] > 0:
-                    if i < n:
-                        diverged_at[i] = (k + 1) * h
-                    sa[7, lane] = 0.0
-            live = _from_scratch(sa, 7)
+            # |x| within the limits, lane by lane (NaN and inf fail the comparison).
+            ok = ((np.abs(n0) <= limits[0]) * (np.abs(n1) <= limits[1])
+                  * (np.abs(n2) <= limits[2]) * (np.abs(n3) <= limits[3]))
+            newly = live * (1.0 - ok)
+            if _any_positive(newly):
+                _to_scratch(newly, sa, 5)
+                for lane in range(G):
+                    if sa[5, lane] > 0 and base + lane < n:
+                        diverged_at[base + lane] = (k + 1) * h
+            live = live * ok
             x0 = _select(live, n0, x0)
             x1 = _select(live, n1, x1)
             x2 = _select(live, n2, x2)
