@@ -96,3 +96,19 @@ def test_critical_delay_table(report_dir):
     assert any(r[3] == "32.4" for r in rows[1:])
     assert any(r[0].startswith("simulated degradation") for r in rows[1:])
     assert "## Critical delay" in (report_dir / "report.md").read_text()
+
+
+def test_ideal_actuator_sweep_matches_exact_margins(report_dir):
+    """With an ideal force actuator the simulated sweep degrades where the exact margins say:
+    Controller II's linearised loop loses stability at 31.9 ms (design.loops, Chen-Gu-Nett,
+    cross-checked with python-control in tests/test_design_loops.py), Controller I with
+    tau_d = tau is delay-independent. So between 0 and 45 ms Controller II's RMS must grow
+    well past its 0 ms value and Controller I's must not."""
+    doc = json.loads((report_dir / "results.json").read_text())
+    sw = doc["extra"]["delay_sweep_ideal_actuator"]
+    assert sw["delays"][0] == 0.0 and sw["delays"][-1] == pytest.approx(0.045)
+    smc, ddsmc = sw["smc"]["body_acc_rms"], sw["dd_smc"]["body_acc_rms"]
+    assert smc[-1] > 1.5 * smc[0]
+    assert max(ddsmc) < 1.2 * ddsmc[0]
+    # The semi-active damper is dissipative: no sweep point degrades with it.
+    assert all(s == "ok" for c in ("dd_smc", "smc", "smith") for s in doc["delay_sweep"][c]["status"])

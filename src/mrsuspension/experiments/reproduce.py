@@ -37,6 +37,7 @@ class Reproduction:
     sweep: SweepData
     sweep_eq22: SweepData
     sweep_fixed_design: SweepData
+    sweep_ideal: SweepData
     critical: dict | None
     timings: dict = field(default_factory=dict)
 
@@ -80,7 +81,11 @@ class Reproduction:
                 "delay_sweep_fixed_design_delay": {"design_delay": self.sweep_fixed_design.design_delay,
                                                    "delays": list(self.sweep_fixed_design.delays)} | {
                     c: v for c, v in self.sweep_fixed_design.values.items()},
+                "delay_sweep_ideal_actuator": {"delays": list(self.sweep_ideal.delays)} | {
+                    c: v for c, v in self.sweep_ideal.values.items()},
                 "degradation_delay": {c: degradation_delay(self.sweep, c) for c in self.sweep.values},
+                "degradation_delay_ideal_actuator": {c: degradation_delay(self.sweep_ideal, c)
+                                                     for c in self.sweep_ideal.values},
                 "critical_delay": self.critical,
                 "quick": self.quick,
                 "timings_s": self.timings,
@@ -135,9 +140,11 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
                    lambda: run_delay_sweep(setup.with_(random_road="eq22"), delays=delays, t_end=t_sweep))
     fixed = step("delay sweep with the design delay fixed at 28 ms",
                  lambda: run_delay_sweep(setup, delays=delays, t_end=t_sweep, design_delay=0.028))
+    ideal = step("delay sweep with an ideal force actuator (no damper limits)",
+                 lambda: run_delay_sweep(setup.with_(ideal_actuator=True), delays=delays, t_end=t_sweep))
     critical = step("critical delay (LMI criteria, exact margins)", _critical)
-    return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, sweep, sweep22, fixed, critical,
-                        timings)
+    return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, sweep, sweep22, fixed, ideal,
+                        critical, timings)
 
 
 def _variant(setup: Setup, reading: str, layout: str) -> Setup:

@@ -167,12 +167,28 @@ def _critical_table(rep) -> Table | None:
                 v = f"≥ {v:.4g} (scan end)"
             t.add(r.get("quantity"), r.get("method"), v, r.get("paper_ms"), r.get("status"), r.get("note", ""))
     from ..experiments.delay_sweep import degradation_delay
-    for c in ("dd_smc", "smc", "smith"):
-        d = degradation_delay(rep.sweep, c)
-        t.add(f"simulated degradation, {LABELS[c]}", "first swept delay with a_b RMS > 1.5 × its 0 ms value",
-              None if d is None else 1000 * d, 32.4 if c == "dd_smc" else None,
-              "none" if d is None else "ok", "none within the swept delays" if d is None else "")
+    for sweep, how in ((rep.sweep, "MR damper"), (rep.sweep_ideal, "ideal force actuator")):
+        for c in ("dd_smc", "smc", "smith"):
+            d = degradation_delay(sweep, c)
+            t.add(f"simulated degradation, {LABELS[c]}, {how}",
+                  "first swept delay with a_b RMS > 1.5 × its 0 ms value",
+                  None if d is None else 1000 * d, 32.4 if c == "dd_smc" else None,
+                  "none" if d is None else "ok", "none within the swept delays" if d is None else "")
     return t
+
+
+def _loop_margins_text(rep) -> str:
+    """The exact margins of the controllers' loops, from the critical-delay data."""
+    rows = (rep.critical or {}).get("rows", []) if isinstance(rep.critical, dict) else []
+    parts = []
+    for r in rows:
+        q = r.get("quantity", "")
+        if q.startswith("exact margin of the loop") and "rightmost" not in r.get("method", ""):
+            name = q.split(":", 1)[-1].strip()
+            value = ("delay-independent" if r.get("delay_independent") else
+                     "–" if r.get("ours_ms") is None else f"{r['ours_ms']:.1f} ms")
+            parts.append(f"{name}: {value}")
+    return "; ".join(parts) if parts else "not computed"
 
 
 def _sliding_mode_road_term() -> str:
@@ -233,6 +249,11 @@ def _figures(rep, fig: Path) -> list[Path]:
         out.append(figures.curves(fig / f"fig{num}_{q}_vs_delay.png", rep.sweep.delays, ys, "delay [ms]",
                                   f"{label} [{unit}]", f"Fig. {num} — RMS against delay", paper=paper,
                                   xscale=1000, yscale=scale))
+    ys = {c: rep.sweep_ideal.values[c]["body_acc_rms"] for c in rep.sweep_ideal.values}
+    out.append(figures.curves(fig / "fig14b_body_acc_rms_vs_delay_ideal_actuator.png", rep.sweep_ideal.delays, ys,
+                              "delay [ms]", "sprung mass acceleration RMS [m/s²]",
+                              "RMS against delay with an ideal force actuator", paper={
+                                  c: (pd_["delays"], pd_[c]["body_acc_rms"]) for c in ys}, xscale=1000))
     return out
 
 
@@ -329,6 +350,19 @@ def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
              "zero prediction horizon), as Tables 5–7 do. The paper's sharp rise beyond 30 ms is not reproduced "
              "where the current is saturated: the damper's semi-active limits bound the force whatever the "
              "law asks for, so a delayed command mostly changes *when* the damper switches.\n")
+    ideal = rep.sweep_ideal.values
+    s.append("**Why the semi-active loop cannot blow up, and where the paper's pattern does appear.** The MR "
+             "damper only dissipates (F·Δv ≥ 0 at every step, tested), so with the passive car it can never "
+             "make the loop unstable, whatever the delay: the sharp rise of Tables 5–7 beyond 30 ms cannot "
+             "come from the semi-active system as modelled. With an ideal force actuator (same law, same "
+             "delay, no damper limits) the pattern appears: Controller II's a_b RMS grows from "
+             f"{ideal['smc']['body_acc_rms'][0]:.2f} at 0 ms to {ideal['smc']['body_acc_rms'][-1]:.2f} m/s² at "
+             f"{1000 * rep.sweep_ideal.delays[-1]:.0f} ms, while Controller I stays within "
+             f"{min(ideal['dd_smc']['body_acc_rms']):.2f}–{max(ideal['dd_smc']['body_acc_rms']):.2f} m/s² and Smith within "
+             f"{min(ideal['smith']['body_acc_rms']):.2f}–{max(ideal['smith']['body_acc_rms']):.2f} m/s². This agrees with the exact "
+             f"delay margins of the linearised loops in the critical-delay table ({_loop_margins_text(rep)}). "
+             "The absolute levels are several times passive, as the bump section explains.\n")
+    s.append(fig("fig14b_body_acc_rms_vs_delay_ideal_actuator.png"))
     s.append(fig("fig14_body_acc_rms_vs_delay.png") + fig("fig15_deflection_rms_vs_delay.png")
              + fig("fig16_tire_deflection_rms_vs_delay.png"))
     s.append("## Power spectral densities (simulated counterparts of Figs. 23 and 25)\n")
