@@ -99,6 +99,30 @@ def _timed_run(scenarios, t_end, engine_name, record=False):
                      steps=steps, steps_per_s=steps / wall, stepper_steps_per_s=steps / spent[0])
 
 
+def _kernel_cpu_rate(scenarios) -> float:
+    """Plant steps per CPU-second of the kernel alone, on one thread (best of 3 chunks)."""
+    import numba
+
+    from mrsuspension.simulate import kernel
+    from mrsuspension.simulate.scenario import make_grid, pack_batch
+    steps = engine.CHUNK_STEPS
+    grid = make_grid(steps * DT, DT, 1e-3, 1)
+    b = pack_batch(scenarios, grid)
+    Z = np.stack([sc.road.sample(2 * steps + 1, 0.5 * DT) for sc in scenarios], axis=1)
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        best = np.inf
+        st = engine._new_state(b)
+        for _ in range(3):
+            t = time.thread_time()
+            kernel.step_chunk_numba(0, steps, steps, Z, grid, 0, b, st, None, None)
+            best = min(best, time.thread_time() - t)
+    finally:
+        numba.set_num_threads(before)
+    return len(scenarios) * steps / best
+
+
 def _child(code: str, env: dict | None = None, timeout: float = 900) -> dict:
     full_env = dict(os.environ)
     full_env.update(env or {})
@@ -183,12 +207,17 @@ def main(argv=None) -> int:
     print(f"\n[3] compiled kernel, batch of {len(big)} (delays 0-45 ms x {n_s} seeds, {t_big:g} s, "
           f"Controller I, metrics only), {_load()}")
     print(f"    {k200['steps']:.3g} plant steps in {k200['wall_s']:.2f} s wall "
-          f"(kernel {k200['stepper_s']:.2f} s, driver: packing + road generation "
-          f"{k200['driver_s']:.2f} s)")
+          f"(in the stepper {k200['stepper_s']:.2f} s, outside it {k200['driver_s']:.2f} s; "
+          f"the driver makes the next chunk's road in a thread meanwhile)")
     print(f"    total {k200['steps_per_s']:.3g} steps/s; kernel alone {k200['stepper_steps_per_s']:.3g} "
           f"steps/s; per CPU-second {k200['steps'] / k200['cpu_s']:.3g}")
     print(f"    peak RSS of this process {k200['peak_rss_mb']:.0f} MB "
           f"(before the batch {rss_before:.0f} MB); {k200['ok']}/{len(big)} scenarios ok")
+
+    # Load-robust figure: one thread, CPU time of the kernel alone on one chunk of the batch.
+    out["numba_core"] = core = _kernel_cpu_rate(big)
+    print(f"    one core, kernel alone (thread CPU time, 1 chunk of the batch): {core:.3g} steps/s "
+          f"-> {core * (os.cpu_count() or 1):.3g} on {os.cpu_count()} idle cores")
 
     t_one = 10.0 if not quick else 1.0
     one = _batch(1, 1)[:1]
@@ -290,6 +319,8 @@ def main(argv=None) -> int:
 
     targets = [
         ("batch of 200 >= 1e7 plant steps/s", k200["steps_per_s"], 1e7, k200["steps_per_s"] >= 1e7),
+        ("  (kernel on idle cores, from one core's CPU time)", core * (os.cpu_count() or 1), 1e7,
+         core * (os.cpu_count() or 1) >= 1e7),
         (">= 100x solve_ivp per scenario (single-scenario kernel)", k1["steps_per_s"] / ivp_rate, 100,
          k1["steps_per_s"] / ivp_rate >= 100),
         ("peak RSS of the 200 batch < 500 MB", k200["peak_rss_mb"], 500, k200["peak_rss_mb"] < 500),
