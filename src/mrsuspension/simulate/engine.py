@@ -22,7 +22,6 @@ import numpy as np
 
 from ..actuator import lag_step
 from ..control import laws
-from ..damper import sigmoid_force
 from . import physics
 from .result import SUMMARY_KEYS, SimulationResult
 from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
@@ -102,7 +101,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             cmd = physics.command_from_law(y, x, b.pd, b.outputs_current, b.ideal)
             st.cmd_buf[j % b.cmd_len] = cmd
             st.io[1] = cmd
-            st.io[2] = b.outputs_current * sigmoid_force(y, x[1], x[3], b.pd) + (1.0 - b.outputs_current) * y
+            st.io[2] = physics.desired_force(y, x, b.pd, b.outputs_current)
             delay = b.delay_steps[j]
         else:
             delay = b.delay_steps[k // sub]
@@ -116,7 +115,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
         st.force_buf[k % b.force_len] = fmag
         kd_f = k - delay
         f_del = np.where(kd_f >= 0, st.force_buf[kd_f % b.force_len, cols],
-                         np.abs(sigmoid_force(0.0, x[1], x[3], b.pd)))
+                         physics.delayed_force_magnitude(0.0, x, b.pd))
         stepping = k < n_steps
         if stepping:
             x0n, x1n, x2n, x3n, f1 = physics.rk4_step(

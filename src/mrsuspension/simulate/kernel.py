@@ -161,8 +161,8 @@ def compiled(func):
 
 _apply_law = compiled(laws.apply_law)
 _command_from_law = compiled(physics.command_from_law)
+_desired_force = compiled(physics.desired_force)
 _delayed_force_magnitude = compiled(physics.delayed_force_magnitude)
-_sigmoid_force = compiled(physics.sigmoid_force)
 _stage_force = compiled(physics.stage_force)
 _rk4_step = compiled(physics.rk4_step)
 _outputs = compiled(outputs)
@@ -507,8 +507,7 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
                     c_new = _command_from_law(y, xl, pd[i], oc, ideal[i])
                     cmd_buf[j % cmd_len, i] = c_new
                     sa[0, lane] = c_new
-                    # As the numpy reference: the force a current law's command gives.
-                    sa[1, lane] = oc * _sigmoid_force(y, xl[1], xl[3], pd[i]) + (1.0 - oc) * y
+                    sa[1, lane] = _desired_force(y, xl, pd[i], oc)
             command = _from_scratch(sa, 0)
             desired = _from_scratch(sa, 1)
         # Current reading: the command is late by the delay d; force reading: the

@@ -11,7 +11,7 @@ import numpy as np
 from ..damper import damper_force, inverse_current, sigmoid_force
 from ..model import outputs, rhs
 
-__all__ = ["command_from_law", "stage_force", "rk4_step", "delayed_force_magnitude", "outputs"]
+__all__ = ["command_from_law", "desired_force", "stage_force", "rk4_step", "delayed_force_magnitude", "outputs"]
 
 
 def command_from_law(y, x, pd, outputs_current, ideal):
@@ -23,6 +23,13 @@ def command_from_law(y, x, pd, outputs_current, ideal):
     """
     mapped = inverse_current(y, x[1], x[3], pd)
     return outputs_current * y + (1.0 - outputs_current) * (ideal * y + (1.0 - ideal) * mapped)
+
+
+def desired_force(y, x, pd, outputs_current):
+    """The desired force recorded for a law output ``y``: ``y`` itself for a force
+    law, the Sigmoid force its commanded current gives at the sampled state for a
+    current law."""
+    return outputs_current * sigmoid_force(y, x[1], x[3], pd) + (1.0 - outputs_current) * y
 
 
 def delayed_force_magnitude(current, x, pd):
