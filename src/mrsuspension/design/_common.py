@@ -8,7 +8,8 @@ from scipy.linalg import matrix_balance
 
 from .._validate import finite_array, nonnegative
 
-__all__ = ["square_matrix", "matching_matrix", "delay_terms", "auto_scaling", "json_float"]
+__all__ = ["square_matrix", "matching_matrix", "delay_terms", "auto_scaling", "json_float",
+           "first_boundary"]
 
 
 def square_matrix(name: str, value) -> np.ndarray:
@@ -73,3 +74,67 @@ def json_float(x) -> float | None:
         return None
     x = float(x)
     return x if np.isfinite(x) else None
+
+
+def first_boundary(test, h_max: float, n_scan: int, tol: float):
+    """Scan (0, h_max] and bisect the first feasible -> infeasible boundary.
+
+    The one scan-then-bisect of the package: cvxpy has no gevp, and the
+    quasi-convex GEVP of Eq. 20 (and every criterion's largest certified
+    delay) is found by bisection on feasibility problems. A feasible set in h
+    need not be an interval (NOTES.md section 5), so the scan comes first;
+    when no scan point is feasible the search refines towards zero.
+
+    Parameters
+    ----------
+    test : callable
+        ``test(h)`` returns an object with ``feasible``, ``delay`` and ``margin``.
+    h_max : float
+        Scan end [s].
+    n_scan : int
+        Scan points on (0, h_max].
+    tol : float
+        Bisection tolerance [s].
+
+    Returns
+    -------
+    (good, status, scan)
+        The last feasible result (None if none), ``"ok"``, ``"whole_scan"``
+        (feasible at every scan point) or None, and the scan as (h, margin) pairs.
+    """
+    scan = []
+    good = None
+    grid = np.linspace(h_max / n_scan, h_max, n_scan)
+    bad_h = None
+    for h in grid:
+        c = test(float(h))
+        scan.append((float(h), c.margin))
+        if c.feasible:
+            good = c
+        else:
+            bad_h = float(h)
+            break
+    if good is None:
+        # refine towards zero: the criterion may certify only small delays
+        hi = float(grid[0])
+        for _ in range(6):
+            hi /= 8.0
+            c = test(hi)
+            scan.append((hi, c.margin))
+            if c.feasible:
+                good, bad_h = c, hi * 8.0
+                break
+        if good is None:
+            return None, None, scan
+    if bad_h is None:
+        return good, "whole_scan", scan
+    lo = good.delay
+    hi = bad_h
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        c = test(mid)
+        if c.feasible:
+            good, lo = c, mid
+        else:
+            hi = mid
+    return good, "ok", scan

@@ -54,7 +54,7 @@ import cvxpy as cp
 import numpy as np
 
 from .._validate import finite, positive
-from ._common import auto_scaling, matching_matrix, square_matrix
+from ._common import auto_scaling, first_boundary, matching_matrix, square_matrix
 
 __all__ = ["CRITERIA", "MARGIN_MIN", "SOLVER_OPTIONS", "LmiCertificate", "CertifiedDelayResult",
            "criterion_order", "lmi_stability", "max_certified_delay", "phi_matrix",
@@ -355,50 +355,6 @@ class CertifiedDelayResult:
     message: str
 
 
-def _first_boundary(test, h_max: float, n_scan: int, tol: float):
-    """Scan (0, h_max] and bisect the first certified -> uncertified boundary.
-
-    ``test(h) -> LmiCertificate``. A feasible set in h need not be an
-    interval (NOTES.md section 5), so the scan comes first.
-    """
-    scan = []
-    good = None
-    grid = np.linspace(h_max / n_scan, h_max, n_scan)
-    bad_h = None
-    for h in grid:
-        c = test(float(h))
-        scan.append((float(h), c.margin))
-        if c.feasible:
-            good = c
-        else:
-            bad_h = float(h)
-            break
-    if good is None:
-        # refine towards zero: the criterion may certify only small delays
-        hi = float(grid[0])
-        for _ in range(6):
-            hi /= 8.0
-            c = test(hi)
-            scan.append((hi, c.margin))
-            if c.feasible:
-                good, bad_h = c, hi * 8.0
-                break
-        if good is None:
-            return None, None, scan
-    if bad_h is None:
-        return good, "whole_scan", scan
-    lo = good.delay
-    hi = bad_h
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        c = test(mid)
-        if c.feasible:
-            good, lo = c, mid
-        else:
-            hi = mid
-    return good, "ok", scan
-
-
 def max_certified_delay(A0, A1, *, criterion: str = "wirtinger", order: int | None = None,
                         h_max: float | None = None, tol: float | None = None,
                         n_scan: int = 8) -> CertifiedDelayResult:
@@ -439,7 +395,7 @@ def max_certified_delay(A0, A1, *, criterion: str = "wirtinger", order: int | No
     tol = 1e-4 * h_max if tol is None else positive("tol", tol, "s")
     if not isinstance(n_scan, (int, np.integer)) or n_scan < 1:
         raise ValueError(f"`n_scan` must be a positive integer (got {n_scan!r})")
-    good, status, scan = _first_boundary(prob.solve, h_max, int(n_scan), tol)
+    good, status, scan = first_boundary(prob.solve, h_max, int(n_scan), tol)
     if good is None:
         return CertifiedDelayResult(None, name, N, h_max, None, prob.stats, tuple(scan), True,
                                     "infeasible", "the criterion certifies no delay tried")

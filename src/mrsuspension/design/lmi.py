@@ -59,7 +59,7 @@ import numpy as np
 from .._validate import finite, finite_array, positive
 from ..errors import InfeasibleDesignError
 from ..model import StateSpace, state_space
-from ._common import auto_scaling
+from ._common import auto_scaling, first_boundary
 from .criteria import (SOLVER_OPTIONS, AnalysisProblem, SolveStats, _accept, _blocks,
                        criterion_order)
 from .exact import DelayMarginResult, delay_margin
@@ -543,40 +543,15 @@ def critical_delay(*, criterion: str = "paper", gamma: float | None = None, K=No
         if K.shape != (plant.A.shape[0],):
             raise ValueError(f"`K` must have {plant.A.shape[0]} entries (got {K.size})")
     prob = _criterion_problem(criterion, plant, gamma, K)
-    grid = np.linspace(tau_max / n_scan, tau_max, n_scan)
-    good = None
-    bad = None
-    for tau in grid:
-        s = prob.solve(float(tau))
-        if s.feasible:
-            good = s
-        else:
-            bad = float(tau)
-            break
-    if good is None:
-        hi = float(grid[0])
-        for _ in range(5):
-            hi /= 4.0
-            s = prob.solve(hi)
-            if s.feasible:
-                good, bad = s, hi * 4.0
-                break
+    good, status, _ = first_boundary(prob.solve, tau_max, int(n_scan), tol)
     if good is None:
         return CriticalDelayResult(None, None, criterion, K is not None, K, tau_max, tol,
                                    prob.stats, True, "infeasible",
                                    "the LMI is infeasible at every delay tried")
-    if bad is None:
+    if status == "whole_scan":
         return CriticalDelayResult(good.delay, good.delay * 1e3, criterion, K is not None,
                                    good.K if K is None else K, tau_max, tol, prob.stats, True,
                                    "whole_scan", f"feasible up to tau_max = {tau_max * 1e3:g} ms")
-    lo, hi = good.delay, bad
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        s = prob.solve(mid)
-        if s.feasible:
-            good, lo = s, mid
-        else:
-            hi = mid
     return CriticalDelayResult(good.delay, good.delay * 1e3, criterion, K is not None,
                                good.K if K is None else K, tau_max, tol, prob.stats, True, "ok",
                                f"feasible up to {good.delay * 1e3:.4g} ms (tolerance "
