@@ -22,7 +22,6 @@ Sources of the reference values:
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import subprocess
@@ -32,7 +31,6 @@ import textwrap
 import numpy as np
 import pytest
 
-from mrsuspension.actuator import random_delay_profile
 from mrsuspension.control import CONTROLLER_NAMES, Controller, PackedLaw, laws, make_controller
 from mrsuspension.params import Actuator
 from mrsuspension.roads import Bump, Eq22Road, FilteredNoiseRoad, ISO8608Road, SampledRoad

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import nonnegative, positive
+from ._validate import positive
 
 __all__ = ["lag_gains", "lag_step", "random_delay_profile"]
 

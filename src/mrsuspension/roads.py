@@ -45,13 +45,13 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 from scipy.signal import lfilter
 
-from ._validate import finite, finite_array, nonnegative, positive
+from ._validate import finite_array, nonnegative, positive
 
 __all__ = [
     "RoadStream",

@@ -1,7 +1,6 @@
 """``mrsuspension simulate``: run a batch of scenarios and print metrics."""
 from __future__ import annotations
 
-import argparse
 import itertools
 import sys
 from pathlib import Path

@@ -13,8 +13,8 @@ plant's actual delay lives in :class:`mrsuspension.params.Actuator`.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from scipy.linalg import expm

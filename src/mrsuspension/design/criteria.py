@@ -74,6 +74,25 @@ MARGIN_MIN = 1e-9
 SOLVER_OPTIONS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
                   "tol_ktratio": 1e-8}
 
+
+def timed_solve(problem: cp.Problem, solver: str) -> tuple[str, float]:
+    """Solve ``problem`` with :data:`SOLVER_OPTIONS`; return (cvxpy status, seconds).
+
+    An inaccurate solve is expected next to a feasibility boundary: its
+    UserWarning is silenced, the status is kept in the result, and the numpy
+    eigenvalue re-check of the certificate decides. A solver breakdown
+    becomes the status ``"solver_error: ..."`` instead of an exception.
+    """
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=solver, **SOLVER_OPTIONS)
+        status = problem.status
+    except cp.error.SolverError as exc:  # pragma: no cover - solver breakdown
+        status = f"solver_error: {exc}"
+    return status, time.perf_counter() - t0
+
 #: Margin required when Clarabel stops at its reduced accuracy
 #: (``optimal_inaccurate``, tolerances about 1e-5..1e-8): far above them.
 MARGIN_MIN_INACCURATE = 1e-5
@@ -246,17 +265,7 @@ class AnalysisProblem:
         hs = delay / self.T0
         self.h.value = hs
         self.h2.value = hs * hs
-        t0 = time.perf_counter()
-        try:
-            with warnings.catch_warnings():
-                # an inaccurate solve is expected next to the boundary; the status is kept
-                # in the certificate and the numpy eigenvalue check decides
-                warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver=self.solver, **SOLVER_OPTIONS)
-            status = self.problem.status
-        except cp.error.SolverError as exc:  # pragma: no cover - solver breakdown
-            status = f"solver_error: {exc}"
-        dt = time.perf_counter() - t0
+        status, dt = timed_solve(self.problem, self.solver)
         self.times.append(dt)
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.t.value is None:
             return LmiCertificate(False, float(delay), -math.inf, math.nan, math.nan, status, dt)

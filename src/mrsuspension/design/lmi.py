@@ -48,7 +48,6 @@ criterion's conservatism, not the car. Always read it beside the exact margin
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from dataclasses import dataclass
 from typing import Literal
@@ -60,8 +59,8 @@ from .._validate import finite, finite_array, positive
 from ..errors import InfeasibleDesignError
 from ..model import StateSpace, state_space
 from ._common import auto_scaling, first_boundary
-from .criteria import (SOLVER_OPTIONS, AnalysisProblem, SolveStats, _accept, _blocks,
-                       criterion_order)
+from .criteria import (AnalysisProblem, SolveStats, _accept, _blocks, criterion_order,
+                       timed_solve)
 from .exact import DelayMarginResult, delay_margin
 
 __all__ = ["PAPER_CRITICAL_DELAY", "DesignResult", "CriticalDelayResult", "design_gain",
@@ -115,7 +114,6 @@ def _paper_lmi(A, B, E, C, D, tau, rt, L, M, N, J, S, T, gamma2):
     column are divided by sqrt(tau) (``rt``). ``gamma2`` None = nominal.
     """
     n = A.shape[0]
-    Z = np.zeros((n, n))
     Zc = np.zeros((n, 1))
     phi11 = L @ A.T + A @ L + tau * N + J + J.T + S
     b12 = B @ M - J
@@ -196,15 +194,8 @@ class SynthesisProblem:
         ts = tau / self.sc.T0
         self.tau.value = ts
         self.rt.value = math.sqrt(ts)
-        t0 = time.perf_counter()
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver=self.solver, **SOLVER_OPTIONS)
-            status = self.problem.status
-        except cp.error.SolverError as exc:  # pragma: no cover
-            status = f"solver_error: {exc}"
-        self.times.append(time.perf_counter() - t0)
+        status, seconds = timed_solve(self.problem, self.solver)
+        self.times.append(seconds)
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.t.value is None:
             return _Solution(False, tau, -math.inf, math.nan, math.nan, status, None)
         vals = {k: np.asarray(getattr(self, k).value) for k in ("L", "N", "S", "J")}
@@ -323,15 +314,8 @@ class DescriptorSynthesisProblem:
         best = _Solution(False, tau, -math.inf, math.nan, math.nan, "not_solved", None)
         for e in eps_grid:
             self.eps.value = e * max(hs, 1e-3)
-            t0 = time.perf_counter()
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", UserWarning)
-                    self.problem.solve(solver=self.solver, **SOLVER_OPTIONS)
-                status = self.problem.status
-            except cp.error.SolverError as exc:  # pragma: no cover
-                status = f"solver_error: {exc}"
-            self.times.append(time.perf_counter() - t0)
+            status, seconds = timed_solve(self.problem, self.solver)
+            self.times.append(seconds)
             if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.t.value is None:
                 continue
             t = float(self.t.value)

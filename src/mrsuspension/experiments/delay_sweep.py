@@ -3,8 +3,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..simulate import simulate
 from .random_road import paper_random_road
 from .setup import SMC_FAMILY, Setup, scenario

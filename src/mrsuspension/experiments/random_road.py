@@ -9,7 +9,6 @@ import numpy as np
 from .. import metrics
 from ..roads import Eq22Road, FilteredNoiseRoad
 from ..simulate import simulate
-from ..summary import scenario_metrics
 from .setup import ALL_CONTROLLERS, Setup, scenario
 
 __all__ = ["RandomData", "run_random", "paper_random_road"]

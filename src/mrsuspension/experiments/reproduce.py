@@ -14,7 +14,7 @@ from .bump import BUMP_KEYS, BumpData, run_bump, run_time_varying
 from .delay_sweep import PAPER_DELAYS, SweepData, degradation_delay, run_delay_sweep
 from .paper_values import PAPER
 from .random_road import RandomData, run_random
-from .setup import ALL_CONTROLLERS, PAPER_CONTROLLERS, SMC_FAMILY, Setup, default_engine
+from .setup import ALL_CONTROLLERS, PAPER_CONTROLLERS, Setup, default_engine
 
 __all__ = ["Reproduction", "run_all", "READING_VARIANTS"]
 

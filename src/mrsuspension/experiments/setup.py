@@ -6,7 +6,7 @@ from typing import Literal
 
 from ..control import Controller, make_controller
 from ..params import Actuator, SigmoidDamper
-from ..simulate import Scenario
+from ..simulate import Scenario, kernel_available
 
 __all__ = ["Setup", "PAPER_CONTROLLERS", "BASELINES", "ALL_CONTROLLERS", "controller",
            "default_engine", "scenario"]
@@ -19,11 +19,7 @@ SMC_FAMILY = ("dd_smc", "smc", "smith")
 
 def default_engine() -> str:
     """The compiled kernel when numba imports, else the numpy reference."""
-    try:
-        from ..simulate import kernel  # noqa: F401
-    except Exception:  # pragma: no cover - numba missing or broken
-        return "numpy"
-    return "numba"
+    return "numba" if kernel_available() else "numpy"
 
 
 @dataclass(frozen=True)

@@ -505,7 +505,6 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
     v = finite_array("velocity", velocity)
     f = finite_array("force", force)
     i = finite_array("current", current)
-    n = f.size
     if not (x.shape == v.shape == f.shape == i.shape) or f.ndim != 1:
         raise ValueError("`displacement`, `velocity`, `force` and `current` must be 1-D arrays "
                          f"of one length (got {x.shape}, {v.shape}, {f.shape}, {i.shape})")

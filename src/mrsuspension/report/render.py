@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 
 from ..cli._args import dump_json
-from ..experiments.bump import BUMP_KEYS
 from ..experiments.paper_values import PAPER
 from ..experiments.setup import PAPER_CONTROLLERS
 from . import figures
@@ -275,7 +274,7 @@ def write_report(rep, out: Path) -> dict:
 
 
 def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
-    m, r = rep.bump.metrics, rep.random.metrics
+    m = rep.bump.metrics
     var = {k: table_distance(d.metrics) for k, d in rep.bump_variants.items() if k[0] != "ideal"}
     ideal = rep.bump_variants.get(("ideal", "parallel"))
     best = min(var, key=var.get)

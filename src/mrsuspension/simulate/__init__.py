@@ -5,11 +5,20 @@ from typing import Callable, Sequence
 
 from .engine import run
 from .result import SUMMARY_KEYS, SimulationResult
-from .scenario import Scenario, StepGrid
+from .scenario import Scenario
 
-__all__ = ["Scenario", "simulate", "SimulationResult", "SUMMARY_KEYS", "ENGINES"]
+__all__ = ["Scenario", "simulate", "SimulationResult", "SUMMARY_KEYS", "ENGINES", "kernel_available"]
 
 ENGINES = ("numpy", "numba")
+
+
+def kernel_available() -> bool:
+    """True when the compiled kernel (:mod:`.kernel`, numba) imports."""
+    try:
+        from . import kernel  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def simulate(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: float = 1e-4,

@@ -23,7 +23,7 @@ import numpy as np
 from ..actuator import lag_step
 from ..control import laws
 from . import physics
-from .result import SUMMARY_KEYS, SimulationResult
+from .result import SimulationResult
 from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
 
 __all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS"]

@@ -1,7 +1,7 @@
 """The result of a batched simulation."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -29,6 +29,7 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
+from ..simulate import kernel_available
 from .store import SweepStore, chunk_table
 from .study import Plan, Study
 
@@ -36,12 +37,8 @@ __all__ = ["run_sweep", "run_chunk", "resolve_engine", "SweepResult", "Progress"
 
 
 def numba_available() -> bool:
-    """True when the compiled kernel (:mod:`mrsuspension.simulate.kernel`) imports."""
-    try:
-        import mrsuspension.simulate.kernel  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """True when the compiled kernel imports (:func:`mrsuspension.simulate.kernel_available`)."""
+    return kernel_available()
 
 
 def resolve_engine(option: str) -> str:
@@ -294,8 +291,8 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         manifest = store.open_for_resume(study, plan)
         engine = manifest["engine"]
         if engine == "numba" and not numba_available():
-            raise ValueError(f"`--resume`: this sweep ran on the numba engine, which is not "
-                             f"available now; resume where numba is installed, or use a new --out")
+            raise ValueError("`--resume`: this sweep ran on the numba engine, which is not "
+                             "available now; resume where numba is installed, or use a new --out")
         done = store.completed_chunks(plan)
     else:
         engine = resolve_engine(study.engine)
