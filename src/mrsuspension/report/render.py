@@ -295,7 +295,7 @@ def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
              "- Table 3's 'F0 = 6.99' is read as the offset force f0 = 6.99 N; F0 and C0 follow Eq. 2 (NOTES.md §2).\n"
              f"- The delay acts on the **{rep.setup.reading}** (main reading); the MR damper is "
              f"**{'beside c_s, as Eq. 3 writes it' if rep.setup.layout == 'parallel' else 'in place of c_s'}**. "
-             "All four combinations are run on the bump (table below).\n"
+             "All four combinations, and an ideal force actuator, are run on the bump (table below).\n"
              "- Controller I, II and Smith share the base law of Eq. 5–11 with the paper's H, K, α, β, μ; "
              "the design delay equals the plant delay (28 ms on the bump and random road).\n"
              f"- Random road: **{'ISO-scaled filtered white noise, G_q(n0) = 64e-6 m³ (class B), v = 20 m/s' if rep.setup.random_road == 'iso' else 'Eq. 22 as printed'}** "
