@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # (module, purpose) -- the order is the order of ``mrsuspension --help``.
@@ -48,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (ValueError, TypeError, FileNotFoundError) as exc:
         # Bad input: one clear line, no traceback (the message names the parameter).
+        # MRSUSPENSION_DEBUG=1 shows the traceback instead.
+        if os.environ.get("MRSUSPENSION_DEBUG"):
+            raise
         print(f"mrsuspension {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
