@@ -176,6 +176,13 @@ def _critical_table(rep) -> Table | None:
     return t
 
 
+def _at_limits(rep, controller: str) -> float:
+    """Fraction of the bump run with the applied current at 0 A or at I_max."""
+    current = rep.bump.series[controller]["current_applied"]
+    i_max = rep.setup.damper.max_current
+    return float(np.mean((current <= 1e-9) | (current >= i_max - 1e-9)))
+
+
 def _loop_margins_text(rep) -> str:
     """The exact margins of the controllers' loops, from the critical-delay data."""
     rows = (rep.critical or {}).get("rows", []) if isinstance(rep.critical, dict) else []
@@ -315,8 +322,10 @@ def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
         f"{_pct(m['dd_smc']['body_acc_peak'], m['passive']['body_acc_peak']):+.1f} % (paper text −23.76 %). "
         "The reason is saturation: Eq. 11's feed-forward (H·B)⁻¹·H·E·z_r asks for about 196 kN per metre of road, "
         "about 11.7 kN on the 6 cm bump, while the damper gives at most about 1.4 kN at 2 A and 1 m/s "
-        "(NOTES.md §4). The current sits at 0 or 2 A most of the time, so Controller I, II and Smith differ far "
-        "less than the paper shows. We report this as found and do not rescale gains.\n")
+        "(NOTES.md §4). The applied current sits at 0 A or at I_max for "
+        f"{100 * _at_limits(rep, 'dd_smc'):.1f} % of the run (Controller I; Controller II "
+        f"{100 * _at_limits(rep, 'smc'):.1f} %, Smith {100 * _at_limits(rep, 'smith'):.1f} %), so the three "
+        "differ far less than the paper shows. We report this as found and do not rescale gains.\n")
     if ideal is not None:
         im = ideal.metrics
         s.append(
