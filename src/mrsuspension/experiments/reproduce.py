@@ -34,6 +34,7 @@ class Reproduction:
     time_varying: BumpData
     random: RandomData
     random_eq22: RandomData
+    random_replace: RandomData
     sweep: SweepData
     sweep_eq22: SweepData
     sweep_fixed_design: SweepData
@@ -73,6 +74,10 @@ class Reproduction:
                 "bump_reading_variants": variants,
                 "time_varying_delay": {c: {k: self.time_varying.metrics[c][k] for k in BUMP_KEYS}
                                        for c in self.time_varying.controllers},
+                "random_mr_replacing_cs": {c: {k: self.random_replace.metrics[c][k] for k in
+                                               ("body_acc_rms", "deflection_rms", "tire_load_rms",
+                                                "body_acc_weighted_rms", "first_peak_gain")}
+                                           for c in self.random_replace.controllers},
                 "random_eq22": {c: {k: self.random_eq22.metrics[c][k] for k in
                                     ("body_acc_rms", "deflection_rms", "tire_load_rms", "first_peak_gain")}
                                 for c in self.random_eq22.controllers},
@@ -131,6 +136,9 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
               lambda: run_time_varying(setup, t_end=t_bump))
     rnd = step("random road, every controller (Figs. 11-13, 23, 25; Tables 8-10)",
                lambda: run_random(setup, controllers=ALL_CONTROLLERS, t_end=t_rand))
+    rnd_replace = step("random road, every controller, MR damper replacing c_s",
+                       lambda: run_random(setup.with_(layout="replace"), controllers=ALL_CONTROLLERS,
+                                          t_end=t_rand))
     rnd22 = step("random road as printed in Eq. 22",
                  lambda: run_random(setup.with_(random_road="eq22"), controllers=PAPER_CONTROLLERS,
                                     t_end=t_rand))
@@ -143,8 +151,8 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     ideal = step("delay sweep with an ideal force actuator (no damper limits)",
                  lambda: run_delay_sweep(setup.with_(ideal_actuator=True), delays=delays, t_end=t_sweep))
     critical = step("critical delay (LMI criteria, exact margins)", _critical)
-    return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, sweep, sweep22, fixed, ideal,
-                        critical, timings)
+    return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, rnd_replace, sweep, sweep22, fixed,
+                        ideal, critical, timings)
 
 
 def _variant(setup: Setup, reading: str, layout: str) -> Setup:

@@ -137,6 +137,18 @@ def _roads_table(rep) -> Table:
     return t
 
 
+def _baselines_replace_table(rep) -> Table:
+    t = Table("baselines_mr_replacing_cs",
+              "Every controller at 28 ms on the random road with the MR damper replacing c_s",
+              ["controller", "a_b RMS [m/s²]", "Wk-weighted a_w [m/s²]", "defl. RMS [cm]", "tyre load RMS [N]",
+               "a_b RMS vs passive [%]"])
+    m = rep.random_replace.metrics
+    for c in rep.random_replace.controllers:
+        t.add(LABELS.get(c, c), m[c]["body_acc_rms"], m[c]["body_acc_weighted_rms"], 100 * m[c]["deflection_rms"],
+              m[c]["tire_load_rms"], _pct(m[c]["body_acc_rms"], m["passive"]["body_acc_rms"]))
+    return t
+
+
 def _baselines_table(rep) -> Table:
     t = Table("baselines", "Every controller at 28 ms: bump peaks and random-road RMS, ISO 2631-1 comfort",
               ["controller", "bump a_b peak [m/s²]", "bump defl. peak [cm]", "bump tyre peak [cm]",
@@ -270,7 +282,8 @@ def write_report(rep, out: Path) -> dict:
     doc = rep.results_json()
     (out / "results.json").write_text(dump_json(doc, indent=1))
     tables = [_bump_table(rep), _relative_table(rep), _variants_table(rep), *_sweep_tables(rep),
-              _random_table(rep), _peak_table(rep), _roads_table(rep), _baselines_table(rep)]
+              _random_table(rep), _peak_table(rep), _roads_table(rep), _baselines_table(rep),
+              _baselines_replace_table(rep)]
     crit = _critical_table(rep)
     if crit is not None:
         tables.append(crit)
@@ -377,6 +390,20 @@ def _markdown(rep, T: dict, figs: list[Path], out: Path) -> str:
     s.append(fig("fig23_psd_body_acc.png") + fig("fig25_psd_tire_load.png"))
     s.append("## Where the paper's controller stands among the usual semi-active laws\n")
     s.append(T["baselines"].markdown())
+    pr = rep.random.metrics
+    better = [LABELS.get(c, c) for c in rep.random.controllers
+              if c != "passive" and pr[c]["body_acc_rms"] < pr["passive"]["body_acc_rms"]]
+    s.append("With c_s kept beside the MR damper (Eq. 3), every semi-active law *adds* damping to the passive "
+             "car — at 0 A the damper still gives C0(0) = c2 = 161.85 N·s/m and a pre-yield force "
+             "F0(0) = c1 = 40.78 N. On this road "
+             + ("every law lowers suspension deflection and tyre load against passive, but " if all(
+                 pr[c]["deflection_rms"] < pr["passive"]["deflection_rms"] and
+                 pr[c]["tire_load_rms"] < pr["passive"]["tire_load_rms"]
+                 for c in rep.random.controllers if c != "passive") else "")
+             + ("no law beats passive on body acceleration. " if not better else
+                f"only {', '.join(better)} beat(s) passive on body acceleration. ")
+             + "With the MR damper replacing c_s the usual trade-off appears:\n")
+    s.append(T["baselines_mr_replacing_cs"].markdown())
     s.append(fig("baselines_bump_body_acc.png"))
     if "critical_delay" in T:
         s.append("## Critical delay\n")
