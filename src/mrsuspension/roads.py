@@ -333,8 +333,30 @@ class Bump(Road):
         return _TimeFunctionStream(dt, self.height_at)
 
 
+class _FilteredWhiteNoise(Road):
+    """Base of the first-order filtered-white-noise roads dz = -a z dt + b w dt.
+
+    Subclasses give ``_ab`` = (a [1/s], b [m/sqrt(s)]) and the fields ``seed``
+    and ``initial``; the stream is the exact discretisation of that process.
+    """
+
+    @property
+    def _ab(self) -> tuple[float, float]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    @property
+    def variance(self) -> float:
+        """Stationary variance ``b^2 / (4 a)`` [m^2] (``pi G0 v / (2 g0)`` for Eq. 22)."""
+        a, b = self._ab
+        return b * b / (4 * a)
+
+    def stream(self, dt: float) -> RoadStream:
+        a, b = self._ab
+        return _OUStream(dt, a, b, self.seed, self.initial)
+
+
 @dataclass(frozen=True)
-class Eq22Road(Road):
+class Eq22Road(_FilteredWhiteNoise):
     """The random road of Eq. 22 exactly as printed.
 
     ``dz_r = -2 pi g0 z_r dt + 2 pi sqrt(G0 v) theta dt``, theta white noise of
@@ -384,15 +406,6 @@ class Eq22Road(Road):
         f = _frequency(f)
         return self.G0 * self.speed / (f ** 2 + self.g0 ** 2)
 
-    @property
-    def variance(self) -> float:
-        """Stationary variance ``pi G0 v / (2 g0)`` [m^2]."""
-        a, b = self._ab
-        return b * b / (4 * a)
-
-    def stream(self, dt: float) -> RoadStream:
-        a, b = self._ab
-        return _OUStream(dt, a, b, self.seed, self.initial)
 
 
 def _check_initial(initial) -> None:
@@ -414,7 +427,7 @@ def _resolve_gd(obj, default_class: str) -> None:
 
 
 @dataclass(frozen=True)
-class FilteredNoiseRoad(Road):
+class FilteredNoiseRoad(_FilteredWhiteNoise):
     """ISO-scaled filtered-white-noise road (the standard form of Eq. 22).
 
     ``dz_r = -2 pi n00 v z_r dt + 2 pi n0 sqrt(G_d(n0) v) w dt``, w white noise
@@ -468,15 +481,6 @@ class FilteredNoiseRoad(Road):
         f = _frequency(f)
         return self.n0 ** 2 * self.Gd_n0 * self.speed / (f ** 2 + (self.n00 * self.speed) ** 2)
 
-    @property
-    def variance(self) -> float:
-        """Stationary variance ``b^2 / (4 a)`` [m^2]."""
-        a, b = self._ab
-        return b * b / (4 * a)
-
-    def stream(self, dt: float) -> RoadStream:
-        a, b = self._ab
-        return _OUStream(dt, a, b, self.seed, self.initial)
 
 
 @dataclass(frozen=True)

@@ -418,6 +418,15 @@ _any_positive = _H["any_positive"]
 
 
 @numba.njit(inline="always")
+def _state_to_scratch(x0, x1, x2, x3, xa):  # pragma: no cover - compiled
+    """Rows 0..3 of ``xa`` = the lanes of the four state components."""
+    _to_scratch(x0, xa, 0)
+    _to_scratch(x1, xa, 1)
+    _to_scratch(x2, xa, 2)
+    _to_scratch(x3, xa, 3)
+
+
+@numba.njit(inline="always")
 def _store_lanes(v, arr, row, base, n, scratch):  # pragma: no cover - compiled
     """arr[row, base + lane] = lane of v, for the lanes inside the batch."""
     _to_scratch(v, scratch, 0)
@@ -486,10 +495,7 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
         xs = (x0, x1, x2, x3)
         j = k // sub
         if k % sub == 0:
-            _to_scratch(x0, xa, 0)
-            _to_scratch(x1, xa, 1)
-            _to_scratch(x2, xa, 2)
-            _to_scratch(x3, xa, 3)
+            _state_to_scratch(x0, x1, x2, x3, xa)
             _to_scratch(command, sa, 0)
             _to_scratch(desired, sa, 1)
             for lane in range(G):
@@ -537,10 +543,7 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
             # The force history only matters for the force reading (stage_force
             # multiplies it by force_reading = 0 otherwise, and it is finite).
             _to_scratch(applied, sa, 3)
-            _to_scratch(x0, xa, 0)
-            _to_scratch(x1, xa, 1)
-            _to_scratch(x2, xa, 2)
-            _to_scratch(x3, xa, 3)
+            _state_to_scratch(x0, x1, x2, x3, xa)
             for lane in range(G):
                 i = base + lane
                 fd = 0.0
@@ -573,10 +576,7 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
             a7 = a7 + live
         if do_record and k % record_every == 0:
             r = k // record_every
-            _to_scratch(x0, xa, 0)
-            _to_scratch(x1, xa, 1)
-            _to_scratch(x2, xa, 2)
-            _to_scratch(x3, xa, 3)
+            _state_to_scratch(x0, x1, x2, x3, xa)
             _to_scratch(acc_b, sa, 0)
             _to_scratch(load, sa, 1)
             _to_scratch(zr0, sa, 2)
@@ -606,10 +606,7 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
             x1 = _select(live, n1, x1)
             x2 = _select(live, n2, x2)
             x3 = _select(live, n3, x3)
-    _to_scratch(x0, xa, 0)
-    _to_scratch(x1, xa, 1)
-    _to_scratch(x2, xa, 2)
-    _to_scratch(x3, xa, 3)
+    _state_to_scratch(x0, x1, x2, x3, xa)
     for lane in range(G):
         i = base + lane
         if i < n:
