@@ -128,6 +128,13 @@ def _time_axis(n: int, t, fs) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # peak and adjustment time
 # ---------------------------------------------------------------------------
+def _from_start(y: np.ndarray, t, fs, start: float | None) -> np.ndarray:
+    """The samples of ``y`` (time last) at ``t >= start``; all of them when ``start`` is None."""
+    if start is None:
+        return y
+    return y[..., _start_mask(_time_axis(y.shape[-1], t, fs), start)]
+
+
 def peak(y, *, t=None, fs=None, start: float | None = None):
     """Peak absolute value ``max |y|`` over time [unit of y].
 
@@ -140,9 +147,7 @@ def peak(y, *, t=None, fs=None, start: float | None = None):
     start : float, optional
         Only samples at ``t >= start`` [s] count.
     """
-    y = _signal("y", y)
-    if start is not None:
-        y = y[..., _start_mask(_time_axis(y.shape[-1], t, fs), start)]
+    y = _from_start(_signal("y", y), t, fs, start)
     return _out(np.max(np.abs(y), axis=-1))
 
 
@@ -269,9 +274,7 @@ def rms(y, *, t=None, fs=None, start: float | None = None):
     start : float, optional
         Only samples at ``t >= start`` [s] count.
     """
-    y = _signal("y", y)
-    if start is not None:
-        y = y[..., _start_mask(_time_axis(y.shape[-1], t, fs), start)]
+    y = _from_start(_signal("y", y), t, fs, start)
     return _out(np.sqrt(np.mean(y * y, axis=-1)))
 
 
