@@ -3,8 +3,6 @@ against their simulated replay, Tables 8-10 layout, PSD overlays (Figs. 23, 25).
 from __future__ import annotations
 
 from ..errors import DataFileError
-from ..lab.compare import compare_run, comparison_table, plot_psd
-from ..lab.io import load_damper, parse_assignments, read_record
 from ..params import Actuator
 from ._args import dump_json
 
@@ -42,6 +40,9 @@ def register(subparsers) -> None:
 
 
 def _main(args) -> int:
+    from ..lab.compare import compare_run, comparison_table, plot_psd
+    from ..lab.io import load_damper, parse_assignments, read_record
+
     names = args.controller or ["dd_smc"]
     if len(names) not in (1, len(args.files)):
         raise ValueError(f"`--controller` must be given once or once per file ({len(args.files)}); "

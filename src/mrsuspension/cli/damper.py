@@ -8,10 +8,6 @@ from __future__ import annotations
 import argparse
 
 from ..errors import DataFileError
-from ..lab.identify import JOINT_PARAMETERS, fit_sigmoid, plot_loops
-from ..lab.io import load_damper, parse_assignments, read_record, save_damper
-from ..lab.response import analyze_response, plot_response
-from ..lab.synthetic import PAPER_FALL_T95, PAPER_RISE_T95, PAPER_STEP_CURRENTS
 from ..params import SigmoidDamper
 from ._args import dump_json, parse_values
 
@@ -74,6 +70,8 @@ def register(subparsers) -> None:
 
 
 def _read(args, required, optional):
+    from ..lab.io import parse_assignments, read_record
+
     return read_record(args.file, required=required, optional=optional,
                        column_map=parse_assignments(args.column, "--column"),
                        units=parse_assignments(args.unit, "--unit"))
@@ -89,6 +87,12 @@ def _ms(v):
 
 
 def _response(args) -> int:
+    # The lab (scipy.optimize, scipy.stats) loads only when the command runs,
+    # so `mrsuspension --help` stays fast.
+    from ..lab.io import load_damper
+    from ..lab.response import analyze_response, plot_response
+    from ..lab.synthetic import PAPER_FALL_T95, PAPER_RISE_T95, PAPER_STEP_CURRENTS
+
     rec = _read(args, ("time", "force", "current"), ("displacement", "velocity"))
     settle = parse_values(args.settle_window, "--settle-window")
     if len(settle) != 2:
@@ -150,6 +154,9 @@ def _response(args) -> int:
 
 
 def _fit(args) -> int:
+    from ..lab.identify import JOINT_PARAMETERS, fit_sigmoid, plot_loops
+    from ..lab.io import save_damper
+
     rec = _read(args, ("displacement", "force", "current"), ("velocity", "time"))
     if "velocity" in rec:
         v = rec["velocity"]
