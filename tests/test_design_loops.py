@@ -130,3 +130,19 @@ def test_controller_II_margin_against_python_control():
     assert len(pms) == 1                       # one gain crossover
     ref = math.radians(pms[0]) / wps[0]
     assert controller_margin("smc", **P).margin == pytest.approx(ref, rel=1e-6)
+
+
+def test_controller_object_exports_its_loop():
+    """ARCHITECTURE.md seam: the loop comes from the controller that runs in the simulator."""
+    from mrsuspension.control import make_controller
+    from mrsuspension.control.loops import controller_loop
+    from mrsuspension.control.smc import PAPER_ALPHA, PAPER_BETA, PAPER_H, PAPER_K, PAPER_MU
+
+    ctrl = make_controller("dd_smc", design_delay=0.028)
+    loop = ctrl.linearized_loop(0.03)
+    ref = controller_loop("dd_smc", H=PAPER_H, K=PAPER_K, alpha=PAPER_ALPHA, beta=PAPER_BETA, mu=PAPER_MU,
+                          design_delay=0.028, plant_delay=0.03)
+    np.testing.assert_array_equal(loop.A0, ref.A0)
+    assert [t for _, t in loop.delayed] == [0.03, 0.028]
+    with pytest.raises(TypeError, match="sliding-mode controller"):
+        loop_of(make_controller("skyhook"), 0.03)

@@ -145,6 +145,16 @@ class SlidingMode(Controller):
         p[L["gamma_e"]:L["gamma_e"] + 4] = GammaEN
         return PackedLaw(laws.KIND_SMC, _check_len(p), window=n)
 
+    def linearized_loop(self, plant_delay: float, plant: StateSpace | None = None):
+        """This controller's closed loop inside the boundary layer, with an ideal
+        actuator and ``plant_delay`` [s]: a :class:`.loops.LinearLoop`
+        ``(A0, {A_k, tau_k})`` with the controller's internal states (P, or s)
+        as extra states. Its exact margins are in :mod:`mrsuspension.design.loops`."""
+        from .loops import controller_loop
+        return controller_loop(self.variant, H=self.H, K=self.K, alpha=self.alpha, beta=self.beta,
+                               mu=self.mu, design_delay=self.design_delay, plant_delay=plant_delay,
+                               plant=plant)
+
     def describe(self) -> dict:
         return {"name": self.variant, "H": list(self.H), "K": list(self.K), "alpha": self.alpha,
                 "beta": self.beta, "mu": self.mu, "design_delay": self.design_delay}
