@@ -25,18 +25,19 @@ written in the same operation order so that both engines round alike
 Loop order and lanes
 --------------------
 Scenarios are independent, so inside a chunk the loop is scenario-outer
-(``prange`` over groups of :data:`LANES` = 4 consecutive scenarios) and
+(``prange`` over groups of :data:`LANES` = 8 consecutive scenarios) and
 time-inner, each group's running values in registers for the whole chunk.
 One RK4 step with the Sigmoid damper is a chain of four dependent ``tanh``
-evaluations, so a scenario alone is latency-bound (~200 ns per step here). A
-group therefore advances its four scenarios in lock-step through the *same*
-shared functions, compiled a second time for the :class:`LanesType` numba
-type: four float64 lanes on which every operator and ``np.tanh``/``np.sign``/
-``np.abs``/``np.maximum`` acts lane by lane with the scalar operation. Each
-lane rounds exactly as the scalar code does, and the CPU overlaps the four
-independent chains (~80 ns per step and scenario). Per-scenario work (the
-law at each controller sample, ring buffers, divergence, records) runs lane
-by lane on scalars.
+evaluations, so a scenario alone is latency-bound. A group therefore
+advances its eight scenarios in lock-step through the *same* shared
+functions, compiled a second time for the :class:`LanesType` numba type: an
+LLVM ``<8 x double>`` vector on which every operator is one vector
+instruction and ``np.tanh``/``np.sign``/``np.abs``/``np.maximum`` act lane by
+lane with the scalar rules. Each lane rounds exactly as the scalar code
+does; the plant step, the lag, the road recurrence, the running metrics and
+the divergence test run as vector code, and the CPU overlaps the eight
+independent tanh chains. Per-scenario work (the road draws, the law at each
+controller sample, ring buffers, records) runs lane by lane on scalars.
 
 Roads, variants, scheduling
 ---------------------------
@@ -88,6 +89,7 @@ from __future__ import annotations
 
 import collections
 import hashlib
+import math
 import operator
 import os
 import time
@@ -96,6 +98,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from llvmlite import ir as llvmir
 
 #: numba versions this kernel is tested with: it builds numba types and
 #: intrinsics for its lanes and puts a cache locator in front of numba's
@@ -303,21 +306,26 @@ _CACHE_LOCATOR_INSTALLED = _install_cache_locator()
 # Lanes: G scenarios advanced in lock-step through the same shared functions
 # ---------------------------------------------------------------------------
 #: Scenarios per lane group. One RK4 step is a chain of four dependent tanh
-#: evaluations, so a scenario alone is latency-bound (~200 ns per step on the
-#: 2-core machine); interleaving G independent chains operation by operation
-#: lets the CPU overlap them (~80 ns per step and scenario at G = 4).
-LANES = 4
+#: evaluations, so a scenario alone is latency-bound; a group's G scenarios
+#: share every instruction of the plant step as one LLVM ``<G x double>``
+#: vector (G = 8: one AVX-512 register, two AVX2 ones), and their G
+#: independent tanh chains overlap. A batch is padded to whole groups (the
+#: pad lanes repeat the last scenario and write nothing).
+LANES = 8
 
 
 class LanesType(nbtypes.Type):
     """Numba type of G float64 lanes: one value per scenario of a lane group.
 
     The shared elementwise functions (``rk4_step``, ``stage_force``, ``rhs``,
-    ``outputs``, ``lag_step``) compile unchanged for it: every arithmetic
-    operator, comparison (1.0 / 0.0 lanes, as a bool is in float arithmetic)
-    and ``np.tanh``/``np.sign``/``np.abs``/``np.maximum`` is applied lane by
-    lane with the scalar operation, so each lane rounds exactly as the
-    scalar code (and the numpy reference) does.
+    ``outputs``, ``lag_step``, the running metrics) compile unchanged for it.
+    Its data model is the LLVM vector ``<G x double>``: ``+ - * /`` are one
+    IEEE vector instruction each (``fastmath`` off, so no contraction into
+    FMA), a comparison gives 1.0 / 0.0 lanes (as a bool does in float
+    arithmetic), ``np.maximum``/``np.minimum``/``np.sign``/``np.abs`` are
+    vector selects with numba's scalar NaN rules, and ``np.tanh`` calls the
+    scalar libm tanh lane by lane. Each lane therefore rounds exactly as the
+    scalar code (and the numpy reference with libm's tanh) does.
     """
 
     def __init__(self, g: int):
@@ -335,12 +343,24 @@ def _lanes_type(g: int) -> LanesType:
 
 
 @register_model(LanesType)
-class _LanesModel(models.StructModel):
+class _LanesModel(models.PrimitiveModel):
+    """G lanes as one LLVM vector <G x double>: every lane-wise operation is
+    one vector instruction (the tanh: G scalar calls)."""
+
     def __init__(self, dmm, fe_type):
-        super().__init__(dmm, fe_type, [(f"v{i}", nbtypes.float64) for i in range(fe_type.g)])
+        super().__init__(dmm, fe_type, llvmir.VectorType(llvmir.DoubleType(), fe_type.g))
 
 
 _NUMERIC = (nbtypes.Float, nbtypes.Integer, nbtypes.Boolean)
+
+
+def _splat(context, builder, value, from_type, g):
+    """A scalar (cast to float64) in every lane."""
+    v = context.cast(builder, value, from_type, nbtypes.float64)
+    vec = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), g), llvmir.Undefined)
+    for i in range(g):
+        vec = builder.insert_element(vec, v, llvmir.Constant(llvmir.IntType(32), i))
+    return vec
 
 
 @intrinsic
@@ -351,11 +371,11 @@ def _make(typingctx, values):
     lt = _lanes_type(len(values))
 
     def codegen(context, builder, signature, args):
-        st = cgutils.create_struct_proxy(lt)(context, builder)
+        vec = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), lt.g), llvmir.Undefined)
         for i, t in enumerate(signature.args[0]):
-            v = builder.extract_value(args[0], i)
-            setattr(st, f"v{i}", context.cast(builder, v, t, nbtypes.float64))
-        return st._getvalue()
+            v = context.cast(builder, builder.extract_value(args[0], i), t, nbtypes.float64)
+            vec = builder.insert_element(vec, v, llvmir.Constant(llvmir.IntType(32), i))
+        return vec
 
     return lt(values), codegen
 
@@ -368,70 +388,186 @@ def _lane(typingctx, value, index):
     i = index.literal_value
 
     def codegen(context, builder, signature, args):
-        st = cgutils.create_struct_proxy(signature.args[0])(context, builder, value=args[0])
-        return getattr(st, f"v{i}")
+        return builder.extract_element(args[0], llvmir.Constant(llvmir.IntType(32), i))
 
     return nbtypes.float64(value, index), codegen
 
 
-def _lanewise(g: int, expr: str, args: str):
-    """Compile-time generated ``lambda args: _make((expr(lane 0), ..., expr(lane g-1)))``."""
-    parts = ", ".join(expr.format(i=i) for i in range(g))
-    scope = {"_make": _make, "_lane": _lane, "np": np, "operator": operator}
-    exec(f"def f({args}):\n    return _make(({parts},))\n", scope)  # noqa: S102 - generated here
-    return scope["f"]
+def _operands(context, builder, sig, args, g):
+    """Both operands as <g x double> (a scalar operand splat)."""
+    out = []
+    for t, a in zip(sig.args, args):
+        out.append(a if isinstance(t, LanesType) else _splat(context, builder, a, t, g))
+    return out
 
 
-def _overload_binary(op, symbol: str | None, compare: bool = False) -> None:
-    cache: dict = {}
+def _vector_float(builder, mask, g):
+    """A <g x i1> mask as 1.0 / 0.0 lanes."""
+    return builder.uitofp(mask, llvmir.VectorType(llvmir.DoubleType(), g))
 
-    def expr(left: str, right: str) -> str:
-        body = f"({left} {symbol} {right})" if symbol else f"op({left}, {right})"
-        return f"(1.0 if {body} else 0.0)" if compare else body
+
+def _maximum(builder, a, b, op):
+    # numpy's np.maximum / np.minimum: a NaN operand wins (numba's scalar code).
+    a_nan = builder.fcmp_unordered("uno", a, a)
+    any_nan = builder.fcmp_unordered("uno", a, b)
+    nan_result = builder.select(a_nan, a, b)
+    pick_a = builder.fcmp_ordered(op, a, b)
+    return builder.select(any_nan, nan_result, builder.select(pick_a, a, b))
+
+
+_BINARY = {
+    operator.add: lambda b, x, y: b.fadd(x, y),
+    operator.sub: lambda b, x, y: b.fsub(x, y),
+    operator.mul: lambda b, x, y: b.fmul(x, y),
+    operator.truediv: lambda b, x, y: b.fdiv(x, y),
+    np.maximum: lambda b, x, y: _maximum(b, x, y, ">="),
+    np.minimum: lambda b, x, y: _maximum(b, x, y, "<="),
+}
+_COMPARE = {operator.gt: ">", operator.ge: ">=", operator.lt: "<", operator.le: "<="}
+
+
+def _lanes_signature(x, y):
+    lx, ly = isinstance(x, LanesType), isinstance(y, LanesType)
+    if lx and ly and x.g == y.g:
+        return x
+    if lx and isinstance(y, _NUMERIC):
+        return x
+    if ly and isinstance(x, _NUMERIC):
+        return y
+    return None
+
+
+def _overload_binary(op) -> None:
+    emit = _BINARY.get(op)
+    cmp = _COMPARE.get(op)
+
+    @intrinsic
+    def _vec_op(typingctx, x, y):
+        lt = _lanes_signature(x, y)
+        if lt is None:
+            return None
+
+        def codegen(context, builder, sig, args):
+            a, b = _operands(context, builder, sig, args, lt.g)
+            if cmp is not None:
+                return _vector_float(builder, builder.fcmp_ordered(cmp, a, b), lt.g)
+            return emit(builder, a, b)
+
+        return lt(x, y), codegen
 
     @overload(op)
     def impl(x, y):
-        lx, ly = isinstance(x, LanesType), isinstance(y, LanesType)
-        if lx and ly and x.g == y.g:
-            key = ("LL", x.g)
-        elif lx and isinstance(y, _NUMERIC):
-            key = ("LS", x.g)
-        elif ly and isinstance(x, _NUMERIC):
-            key = ("SL", y.g)
-        else:
+        if _lanes_signature(x, y) is None:
             return None
-        if key not in cache:
-            left = "_lane(x, {i})" if key[0] != "SL" else "x"
-            right = "_lane(y, {i})" if key[0] != "LS" else "y"
-            f = _lanewise(key[1], expr(left, right), "x, y")
-            f.__globals__["op"] = op
-            cache[key] = f
-        return cache[key]
+        return lambda x, y: _vec_op(x, y)
 
 
-for _op, _sym in ((operator.add, "+"), (operator.sub, "-"), (operator.mul, "*"),
-                  (operator.truediv, "/"), (np.maximum, None), (np.minimum, None)):
-    _overload_binary(_op, _sym)
-for _op, _sym in ((operator.gt, ">"), (operator.ge, ">="), (operator.lt, "<"), (operator.le, "<=")):
-    _overload_binary(_op, _sym, compare=True)
+for _op in list(_BINARY) + list(_COMPARE):
+    _overload_binary(_op)
 
 
-def _overload_unary(fn, template: str) -> None:
-    cache: dict = {}
+def _vec_unary(emit):
+    @intrinsic
+    def _op(typingctx, x):
+        if not isinstance(x, LanesType):
+            return None
+
+        def codegen(context, builder, sig, args):
+            return emit(context, builder, args[0], x.g)
+
+        return x(x), codegen
+
+    return _op
+
+
+def _emit_neg(context, builder, a, g):
+    return builder.fneg(a)
+
+
+def _emit_abs(context, builder, a, g):
+    vty = llvmir.VectorType(llvmir.DoubleType(), g)
+    fabs = cgutils.get_or_insert_function(builder.module, llvmir.FunctionType(vty, [vty]), f"llvm.fabs.v{g}f64")
+    return builder.call(fabs, [a])
+
+
+def _emit_sign(context, builder, a, g):
+    # numpy's sign: 1 for x > 0, -1 for x < 0, x itself (0 or NaN) otherwise, as +0.0 for -0.0.
+    vty = llvmir.VectorType(llvmir.DoubleType(), g)
+    zero = llvmir.Constant(vty, [0.0] * g)
+    one = llvmir.Constant(vty, [1.0] * g)
+    mone = llvmir.Constant(vty, [-1.0] * g)
+    nan = builder.fcmp_unordered("uno", a, a)
+    res = builder.select(builder.fcmp_ordered(">", a, zero), one,
+                         builder.select(builder.fcmp_ordered("<", a, zero), mone, zero))
+    return builder.select(nan, a, res)
+
+
+def _emit_tanh(context, builder, a, g):
+    # Lane by lane through numba's scalar tanh (libm), as the scalar code.
+    impl = context.get_function(math.tanh, nbtypes.float64(nbtypes.float64))
+    out = a
+    for i in range(g):
+        idx = llvmir.Constant(llvmir.IntType(32), i)
+        out = builder.insert_element(out, impl(builder, [builder.extract_element(a, idx)]), idx)
+    return out
+
+
+def _overload_unary(fn, emit) -> None:
+    op = _vec_unary(emit)
 
     @overload(fn)
     def impl(x):
         if not isinstance(x, LanesType):
             return None
-        if x.g not in cache:
-            cache[x.g] = _lanewise(x.g, template, "x")
-        return cache[x.g]
+        return lambda x: op(x)
 
 
-_overload_unary(operator.neg, "(-_lane(x, {i}))")
-_overload_unary(np.tanh, "np.tanh(_lane(x, {i}))")
-_overload_unary(np.sign, "np.sign(_lane(x, {i}))")
-_overload_unary(np.abs, "np.abs(_lane(x, {i}))")
+_overload_unary(operator.neg, _emit_neg)
+_overload_unary(np.tanh, _emit_tanh)
+_overload_unary(np.sign, _emit_sign)
+_overload_unary(np.abs, _emit_abs)
+
+
+@intrinsic
+def _vselect(typingctx, m, x, y):
+    """Lane i of x where lane i of m > 0, else lane i of y (one vector select)."""
+    if not (isinstance(m, LanesType) and isinstance(x, LanesType) and isinstance(y, LanesType)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        zero = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), m.g), [0.0] * m.g)
+        return builder.select(builder.fcmp_ordered(">", args[0], zero), args[1], args[2])
+
+    return x(m, x, y), codegen
+
+
+@intrinsic
+def _vany_positive(typingctx, v):
+    """True when some lane of v is > 0."""
+    if not isinstance(v, LanesType):
+        return None
+
+    def codegen(context, builder, sig, args):
+        g = v.g
+        zero = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), g), [0.0] * g)
+        mask = builder.fcmp_ordered(">", args[0], zero)
+        bits = builder.bitcast(mask, llvmir.IntType(g))
+        return builder.icmp_unsigned("!=", bits, llvmir.Constant(llvmir.IntType(g), 0))
+
+    return nbtypes.boolean(v), codegen
+
+
+@intrinsic
+def _vconstant(typingctx, value, g):
+    """``value`` (a number) in every one of the ``g`` (a literal) lanes."""
+    if not isinstance(value, _NUMERIC) or not isinstance(g, nbtypes.IntegerLiteral):
+        return None
+    lt = _lanes_type(g.literal_value)
+
+    def codegen(context, builder, sig, args):
+        return _splat(context, builder, args[0], sig.args[0], lt.g)
+
+    return lt(value, g), codegen
 
 
 class _ConstType(nbtypes.Type):
@@ -533,19 +669,10 @@ def from_scratch(a, r):
 def to_scratch(v, a, r):
 {chr(10).join(f"    a[r, {i}] = _lane(v, {i})" for i in L)}
 
-def select(m, x, y):
-    return _make(({tup("_lane(x, {i}) if _lane(m, {i}) > 0 else _lane(y, {i})")}))
-
-def constant(v):
-    return _make(({tup("v")}))
-
-def any_positive(v):
-    return {" or ".join(f"_lane(v, {i}) > 0" for i in L)}
 '''
     scope = {"_make": _make, "_lane": _lane}
     exec(src, scope)  # noqa: S102 - generated here
-    names = ("lanes_indices", "gather", "gather_index", "gather_row", "gather_col", "from_scratch", "to_scratch",
-             "select", "constant", "any_positive")
+    names = ("lanes_indices", "gather", "gather_index", "gather_row", "gather_col", "from_scratch", "to_scratch")
     return {name: numba.njit(inline="always", error_model="numpy")(scope[name]) for name in names}
 
 
@@ -557,9 +684,14 @@ _gather_row = _H["gather_row"]
 _gather_col = _H["gather_col"]
 _from_scratch = _H["from_scratch"]
 _to_scratch = _H["to_scratch"]
-_select = _H["select"]
-_constant = _H["constant"]
-_any_positive = _H["any_positive"]
+_select = _vselect
+_any_positive = _vany_positive
+
+
+@numba.njit(inline="always")
+def _constant(v):  # pragma: no cover - compiled
+    """``v`` in every lane."""
+    return _vconstant(v, LANES)
 
 
 @numba.njit(inline="always")
