@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import pytest
 
@@ -166,3 +167,17 @@ def test_damper_figures_and_tables_from_the_model(report_dir):
     assert forces[-1]["C0_Ns_per_m"] == pytest.approx(451.67 * 2 + 161.85)
     assert all(a["peak_force_N"] < b["peak_force_N"] for a, b in zip(forces, forces[1:]))
     assert "## The damper alone" in (report_dir / "report.md").read_text()
+
+
+def test_rerun_loads_every_kept_step_and_writes_the_same_results(report_dir, tmp_path, capsys):
+    """A rerun on the steps an identical run kept (OUT/.resume) computes nothing and
+    writes the same results.json."""
+    again = tmp_path / "again"
+    shutil.copytree(report_dir / ".resume", again / ".resume")
+    capsys.readouterr()
+    assert main(["reproduce", "--quick", "--out", str(again)]) == 0
+    err = capsys.readouterr().err
+    kept = len(list((report_dir / ".resume").glob("*.pkl")))
+    assert kept >= 15 and err.count("finished earlier") == kept
+    assert " done in " not in err
+    assert json.loads((again / "results.json").read_text()) == json.loads((report_dir / "results.json").read_text())

@@ -16,6 +16,9 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true", help="short records and a thin delay grid (for tests)")
     p.add_argument("--engine", choices=("numba", "numpy"), default=None,
                    help="simulation engine (default: numba when available)")
+    p.add_argument("--fresh", action="store_true",
+                   help="compute every step again instead of loading the steps an identical earlier "
+                        "run finished (kept in OUT/.resume)")
     p.add_argument("--damper", default=None,
                    help="damper parameter file (JSON/TOML, e.g. from `damper fit`); default Table 3")
     from ._controllers import add_controller_args
@@ -25,6 +28,7 @@ def register(sub) -> None:
 
 def _main(args) -> int:
     from ..experiments.reproduce import run_all
+    from ..experiments.resume import StepStore
     from ..experiments.setup import Setup, default_engine
     from ..report.render import write_report
 
@@ -54,7 +58,11 @@ def _main(args) -> int:
             names = [n for n in names if n not in {load_controller_file(f)[0] for f in args.controller_file}]
         choices = controller_choices(names, args)
         setup = setup.with_(controller_params={c.name: dict(c.params) for c in choices if c.params})
-    rep = run_all(quick=args.quick, setup=setup, progress=say)
+    # Every finished step is kept in OUT/.resume: an interrupted run resumes, and a rerun
+    # with the same inputs and code loads what it finished (--fresh: compute again).
+    store = StepStore(Path(args.out) / ".resume", {"quick": args.quick, "setup": setup.as_dict()}, say,
+                      reuse=not args.fresh)
+    rep = run_all(quick=args.quick, setup=setup, progress=say, store=store)
     paths = write_report(rep, Path(args.out))
     # The clairvoyant bound (layout replace, 28 ms) and the frequency-domain benchmark.
     import json
@@ -62,7 +70,7 @@ def _main(args) -> int:
     from .._jsonutil import dumps
     from ..report.optimal import reproduce_optimal
     say("clairvoyant optimal bound and frequency-domain benchmark ...")
-    op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say)
+    op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store)
     report = Path(paths["report"])
     report.write_text(report.read_text() + "\n" + Path(op["markdown"]).read_text())
     # The best predictor law with sensors and the observer beside the same law with true states.
@@ -75,10 +83,10 @@ def _main(args) -> int:
         body_acc=Sensor(ADXL357_NOISE_DENSITY, 0.07, 1000.0, source="ADXL357 data sheet Rev. A"),
         wheel_acc=Sensor(ADXL357_NOISE_DENSITY, -0.05, 1000.0, source="ADXL357 data sheet Rev. A"),
         deflection=Sensor(5e-7, 0.0, 1000.0, source="12-bit stroke sensor over 150 mm (ours)"))
-    sens = sensing_comparison(("pred_lqr",), sensors=production,
-                              seeds=(100,) if args.quick else tuple(range(100, 105)),
-                              t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
-                              params=setup.controller_params or None)
+    sens = store.run("estimated against true states", lambda: sensing_comparison(
+        ("pred_lqr",), sensors=production, seeds=(100,) if args.quick else tuple(range(100, 105)),
+        t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
+        params=setup.controller_params or None))
     report.write_text(report.read_text() + "\n" + sensing_markdown(sens))
     results = Path(paths["results"])
     doc = json.loads(results.read_text())

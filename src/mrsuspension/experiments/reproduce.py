@@ -6,7 +6,6 @@ readings of the paper's ambiguous points are stated in ``readings``.
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -16,6 +15,7 @@ from .damper_model import DamperModelData, run_damper_model
 from .delay_sweep import PAPER_DELAYS, SweepData, degradation_delay, run_delay_sweep
 from .paper_values import PAPER
 from .random_road import RandomData, run_random
+from .resume import StepStore
 from .setup import ALL_CONTROLLERS, PAPER_CONTROLLERS, Setup, default_engine
 
 __all__ = ["Reproduction", "run_all", "READING_VARIANTS"]
@@ -110,12 +110,14 @@ class Reproduction:
 
 
 def run_all(*, quick: bool = False, setup: Setup | None = None,
-            progress: Callable[[str], None] | None = None) -> Reproduction:
+            progress: Callable[[str], None] | None = None, store: StepStore | None = None) -> Reproduction:
     """Run the paper's simulation section.
 
     ``quick`` shortens records and thins the delay grid (for tests); the
     full run follows Section V: 28 ms on the bump and the random road, delays
-    0-45 ms in 5 ms steps for Tables 5-7.
+    0-45 ms in 5 ms steps for Tables 5-7. ``store`` (a :class:`StepStore`)
+    keeps every finished step and loads the steps an identical earlier run
+    finished; ``timings_s`` are then the times of the original computations.
     """
     setup = setup or Setup(engine=default_engine())
     say = progress or (lambda msg: None)
@@ -125,12 +127,14 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     delays = PAPER_DELAYS[::3] if quick else PAPER_DELAYS
     timings = {}
 
+    store = store or StepStore(None, {})
+
     def step(label, fn):
         say(f"{label} ...")
-        t0 = time.perf_counter()
-        out = fn()
-        timings[label] = round(time.perf_counter() - t0, 3)
-        say(f"{label} done in {timings[label]:.1f} s")
+        out = store.run(label, fn)
+        timings[label] = round(store.compute_s[label], 3)
+        if label not in store.loaded:
+            say(f"{label} done in {timings[label]:.1f} s")
         return out
 
     bump = step("bump, every controller (Table 4, Figs. 6-8)",
