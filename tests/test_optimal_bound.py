@@ -174,3 +174,34 @@ def test_cli_bad_weight_exits_2_before_solving(capsys):
     assert main(["bound", "--weight", "body_acc=-1"]) == 2
     err = capsys.readouterr().err
     assert "weight" in err and err.count("\n") == 1
+
+
+# --- the starts solved side by side in forked workers -------------------------------------------
+
+def test_workers_give_the_same_bound_as_one_process():
+    """The forked workers solve the same NLP: the same history, cost and statuses."""
+    sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
+    one = optimal_bound(sc, t_end=0.2, workers=1, **FAST)
+    two = optimal_bound(sc, t_end=0.2, workers=2, **FAST)
+    assert two.settings["workers"] == 2 and one.settings["workers"] == 1
+    np.testing.assert_array_equal(one.current, two.current)
+    assert [(s.name, s.cost, s.status, s.iterations) for s in one.starts] == \
+        [(s.name, s.cost, s.status, s.iterations) for s in two.starts]
+
+
+def test_failed_worker_is_replaced_by_solving_here():
+    import os
+
+    from mrsuspension.optimal.bound import _map_starts
+    parent = os.getpid()
+
+    def solve(i):
+        if os.getpid() != parent:
+            raise RuntimeError("worker broke")
+        return i * i
+
+    said = []
+    assert _map_starts(solve, list(range(5)), 2, said.append) == [0, 1, 4, 9, 16]
+    assert any("worker broke" in m for m in said)
+    with pytest.raises(ParameterError, match="workers"):
+        optimal_bound(_scenario(make_road("iso-B", seed=100, speed=20.0)), t_end=0.1, workers=0, **FAST)

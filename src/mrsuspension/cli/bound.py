@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample [s]")
     p.add_argument("--substep", type=float, default=5e-4, help="RK4 substep of the transcription [s]")
     p.add_argument("--max-iter", type=int, default=1000, help="IPOPT iterations per start")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes solving the starts side by side (default: one per CPU, at most "
+                        "one per start; the result does not depend on it)")
     p.add_argument("--no-jit", action="store_true",
                    help="interpret the NLP's functions (SX) instead of compiling them with gcc/cc")
     p.add_argument("--no-gap", action="store_true", help="skip the gap table of the controllers")
@@ -79,7 +82,8 @@ def _main(args) -> int:
 
     res = optimal_bound(sc, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
                         substep=args.substep, weights=weights, starts=starts, max_iter=args.max_iter,
-                        jit=False if args.no_jit else None, engine=args.engine, progress=say)
+                        jit=False if args.no_jit else None, engine=args.engine, workers=args.workers,
+                        progress=say)
     paths = res.write(args.out) if args.out else {}
     check = replay(res, engine=args.engine)
     say(f"bound: {check.message}")

@@ -37,7 +37,11 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import pickle
+import select
 import shutil
+import signal
 import tempfile
 import time
 import warnings
@@ -357,7 +361,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                   starts: Sequence[str] | None = None, constant_current: float | None = None,
                   max_iter: int = 1000, tol: float = 1e-6, clip_width: float = 1.0,
                   polish_iter: int = 0, jit: bool | None = None, cost_start: float = 0.0,
-                  engine: str | None = None,
+                  engine: str | None = None, workers: int | None = None,
                   progress: Callable[[str], None] | None = None) -> BoundResult:
     """The best found commanded-current history for ``scenario``'s road, car, damper and actuator.
 
@@ -407,6 +411,12 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         cycles of a sine road.
     engine : {"numpy", "numba"}, optional
         Engine of the start simulations (numba when available).
+    workers : int, optional
+        Processes that solve the starts side by side (default: one per CPU
+        this process may run on, at most one per start). The extra ones are
+        forked after the NLP is built and solve the same NLP, so the result
+        does not depend on ``workers``; where ``os.fork`` is missing, or a
+        worker fails, the starts are solved here one after the other.
     progress : callable, optional
         Called with one line per stage.
 
@@ -440,6 +450,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
             raise ParameterError(f"`{nm}` must be a positive integer (got {v!r})")
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise ParameterError(f"`tol` must be a positive number (got {tol!r})")
+    _workers(workers, 1)   # refuses a bad `workers` before any work
     delay = scenario.actuator.delay
     sub, m, q, N, dq, r = _grid(t_end, dt, control_dt, substep, delay)
     ideal = bool(scenario.ideal_actuator)
@@ -522,9 +533,8 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     say(f"bound: NLP built in {time.perf_counter() - t0:.1f} s; solving from {len(start_data)} start(s)"
         + (f" (smoothed clip, {clip_width:g} W, then {polish_iter} exact iterations)" if smooth else ""))
 
-    records = []
-    candidates = []  # (cost, kind, name, u, status, success, iterations)
-    for name, u, Xs, c0 in start_data:
+    def solve_start(item):
+        name, u, Xs, c0 = item
         ts = time.perf_counter()
         u_opt, status, iters = main.solve(solver, Xs, u, lbu, ubu)
         if polisher is not None:
@@ -534,6 +544,14 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
             # Keep the polish only where it helps the exact cost (it may stop at its limit).
             if float(np.dot(w_tuple, tr.forward(u_pol)[1])) < float(np.dot(w_tuple, tr.forward(u_opt)[1])):
                 u_opt = u_pol
+        return u_opt, status, iters, time.perf_counter() - ts
+
+    n_workers = _workers(workers, len(start_data))
+    settings["workers"] = n_workers
+    solved_starts = _map_starts(solve_start, start_data, n_workers, say)
+    records = []
+    candidates = []  # (cost, kind, name, u, status, success, iterations)
+    for (name, u, Xs, c0), (u_opt, status, iters, solve_s) in zip(start_data, solved_starts):
         if not ideal:
             u_opt = np.clip(u_opt, 0.0, i_max)
         # The certificate: the returned history simulated again in the exact transcription.
@@ -541,7 +559,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         c = float(np.dot(w_tuple, ms))
         ok = status in _SOLVED and np.isfinite(c)
         rec = BoundStart(name=name, start_cost=c0, cost=c, status=status, success=ok,
-                         iterations=iters, solve_s=time.perf_counter() - ts)
+                         iterations=iters, solve_s=solve_s)
         records.append(rec)
         say(f"bound: start {name}: J {c0:.6g} -> {c:.6g} ({status}, {iters} iterations, "
             f"{rec.solve_s:.1f} s)")
@@ -582,6 +600,96 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                        iterations=iters, total_iterations=total_iters,
                        solve_s=time.perf_counter() - t0, weights=weights, scenario=scenario,
                        settings=settings)
+
+
+def _workers(workers: int | None, n_starts: int) -> int:
+    if workers is None:
+        try:
+            cpus = len(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover - not Linux
+            cpus = os.cpu_count() or 1
+        workers = cpus
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"`workers` must be a positive integer (got {workers!r})")
+    return max(1, min(workers, n_starts))
+
+
+def _map_starts(solve, items: list, workers: int, say: Callable[[str], None]) -> list:
+    """``[solve(item) for item in items]``, with the items dealt round-robin to
+    ``workers`` processes: this one and ``workers - 1`` forked children, each
+    returning its results through a pipe. A child that fails, dies or outlasts
+    this process's own share by far is replaced by solving its items here."""
+    if workers <= 1 or not hasattr(os, "fork") or len(items) <= 1:
+        return [solve(item) for item in items]
+    shares = [list(range(w, len(items), workers)) for w in range(workers)]
+    children = []
+    for share in shares[1:]:
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - runs in the child
+            os.close(r)
+            try:
+                payload = pickle.dumps(("ok", [solve(items[i]) for i in share]))
+            except BaseException as exc:  # noqa: BLE001 - reported to the parent
+                payload = pickle.dumps(("error", f"{type(exc).__name__}: {exc}"))
+            with os.fdopen(w, "wb") as fh:
+                fh.write(payload)
+            os._exit(0)
+        os.close(w)
+        children.append((pid, r, share))
+    t0 = time.perf_counter()
+    out: list = [None] * len(items)
+    try:
+        for i in shares[0]:
+            out[i] = solve(items[i])
+    except BaseException:
+        for pid, r, _ in children:   # this process failed: stop the workers, reap them
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            os.close(r)
+        raise
+    own = time.perf_counter() - t0
+    for pid, r, share in children:
+        data = _read_child(r, timeout=3.0 * own + 60.0)
+        if data is None:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        result = None
+        if data:
+            try:
+                kind, value = pickle.loads(data)
+            except Exception:  # noqa: BLE001 - a truncated message: solve here
+                kind, value = "error", "its result was unreadable"
+            if kind == "ok" and len(value) == len(share):
+                result = value
+            else:
+                say(f"bound: a worker process failed ({value}); solving its starts here")
+        elif data is None:
+            say("bound: a worker process gave no result in time; solving its starts here")
+        else:
+            say("bound: a worker process ended without a result; solving its starts here")
+        if result is None:
+            result = [solve(items[i]) for i in share]
+        for i, res in zip(share, result):
+            out[i] = res
+    return out
+
+
+def _read_child(fd: int, timeout: float) -> bytes | None:
+    """Everything the child writes to ``fd`` until it closes it; None after ``timeout`` s."""
+    chunks = []
+    deadline = time.monotonic() + timeout
+    with os.fdopen(fd, "rb", buffering=0) as fh:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([fh], [], [], left)[0]:
+                return None
+            chunk = fh.read(1 << 20)
+            if not chunk:
+                return b"".join(chunks)
+            chunks.append(chunk)
 
 
 def _compiler(jit: bool | None) -> str | None:
