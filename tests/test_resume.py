@@ -52,3 +52,20 @@ def test_damaged_file_is_computed_again(tmp_path):
 
 def test_code_stamp_is_stable():
     assert code_stamp() == code_stamp() and len(code_stamp()) == 64
+
+
+def test_one_kept_result_per_step(tmp_path):
+    StepStore(tmp_path, {"quick": True}).run("step", lambda: 1)
+    StepStore(tmp_path, {"quick": False}).run("step", lambda: 2)
+    StepStore(tmp_path, {"quick": False}).run("step two", lambda: 3)
+    names = sorted(f.name for f in tmp_path.glob("*.pkl"))
+    assert len(names) == 2 and sum(not n.startswith("step-two-") for n in names) == 1
+    assert StepStore(tmp_path, {"quick": False}).run("step", lambda: 9) == 2
+
+
+def test_unwritable_directory_still_returns_the_result(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    said = []
+    assert StepStore(blocker / "sub", {}, said.append).run("s", lambda: 5) == 5
+    assert any("not kept" in m for m in said)

@@ -10,10 +10,12 @@ them again (an interrupted run resumes where it stopped); any change of an
 input, of a source file or of a library version computes afresh. A result
 that cannot be stored (not picklable) is recomputed on the next run, with a
 note; nothing is ever lost or half-written (files are written to a temporary
-name and renamed).
+name and renamed). Each step keeps one result, the latest: a step computed
+with other inputs or code replaces the one kept before.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -108,18 +110,25 @@ class StepStore:
         except Exception as exc:
             self._say(f"{label}: result not kept for resuming ({type(exc).__name__}: {exc})")
             return out
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
+        tmp = None
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
             with os.fdopen(fd, "wb") as fh:
                 fh.write(payload)
             os.replace(tmp, path)
         except OSError as exc:
             self._say(f"{label}: result not kept for resuming ({exc})")
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+            return out
+        # One kept result per step: older ones (other inputs or code) are removed.
+        slug = path.name[:-25]   # "<slug>-<20 hex digits>.pkl"
+        for old in path.parent.glob(slug + "-*.pkl"):
+            if old != path and re.fullmatch(re.escape(slug) + r"-[0-9a-f]{20}\.pkl", old.name):
+                with contextlib.suppress(OSError):
+                    old.unlink()
         return out
 
     def _compute(self, label: str, compute: Callable[[], Any]) -> Any:
