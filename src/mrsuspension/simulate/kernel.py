@@ -348,19 +348,37 @@ class _LanesModel(models.PrimitiveModel):
     one vector instruction (the tanh: G scalar calls)."""
 
     def __init__(self, dmm, fe_type):
-        super().__init__(dmm, fe_type, llvmir.VectorType(llvmir.DoubleType(), fe_type.g))
+        super().__init__(dmm, fe_type, _vec_type(fe_type.g))
 
 
 _NUMERIC = (nbtypes.Float, nbtypes.Integer, nbtypes.Boolean)
 
 
+def _vec_type(g):
+    """The LLVM type of G lanes."""
+    return llvmir.VectorType(llvmir.DoubleType(), g)
+
+
+def _vec_const(g, value):
+    """The constant ``value`` in each of G lanes."""
+    return llvmir.Constant(_vec_type(g), [value] * g)
+
+
+def _i32(i):
+    return llvmir.Constant(llvmir.IntType(32), i)
+
+
+def _vec_from(builder, values):
+    """Lanes holding the float64 LLVM ``values``, one per lane."""
+    vec = llvmir.Constant(_vec_type(len(values)), llvmir.Undefined)
+    for i, v in enumerate(values):
+        vec = builder.insert_element(vec, v, _i32(i))
+    return vec
+
+
 def _splat(context, builder, value, from_type, g):
     """A scalar (cast to float64) in every lane."""
-    v = context.cast(builder, value, from_type, nbtypes.float64)
-    vec = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), g), llvmir.Undefined)
-    for i in range(g):
-        vec = builder.insert_element(vec, v, llvmir.Constant(llvmir.IntType(32), i))
-    return vec
+    return _vec_from(builder, [context.cast(builder, value, from_type, nbtypes.float64)] * g)
 
 
 @intrinsic
@@ -371,11 +389,8 @@ def _make(typingctx, values):
     lt = _lanes_type(len(values))
 
     def codegen(context, builder, signature, args):
-        vec = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), lt.g), llvmir.Undefined)
-        for i, t in enumerate(signature.args[0]):
-            v = context.cast(builder, builder.extract_value(args[0], i), t, nbtypes.float64)
-            vec = builder.insert_element(vec, v, llvmir.Constant(llvmir.IntType(32), i))
-        return vec
+        return _vec_from(builder, [context.cast(builder, builder.extract_value(args[0], i), t, nbtypes.float64)
+                                   for i, t in enumerate(signature.args[0])])
 
     return lt(values), codegen
 
@@ -388,7 +403,7 @@ def _lane(typingctx, value, index):
     i = index.literal_value
 
     def codegen(context, builder, signature, args):
-        return builder.extract_element(args[0], llvmir.Constant(llvmir.IntType(32), i))
+        return builder.extract_element(args[0], _i32(i))
 
     return nbtypes.float64(value, index), codegen
 
@@ -403,10 +418,10 @@ def _operands(context, builder, sig, args, g):
 
 def _vector_float(builder, mask, g):
     """A <g x i1> mask as 1.0 / 0.0 lanes."""
-    return builder.uitofp(mask, llvmir.VectorType(llvmir.DoubleType(), g))
+    return builder.uitofp(mask, _vec_type(g))
 
 
-def _maximum(builder, a, b, op):
+def _extremum(builder, a, b, op):
     # numpy's np.maximum / np.minimum: a NaN operand wins (numba's scalar code).
     a_nan = builder.fcmp_unordered("uno", a, a)
     any_nan = builder.fcmp_unordered("uno", a, b)
@@ -420,8 +435,8 @@ _BINARY = {
     operator.sub: lambda b, x, y: b.fsub(x, y),
     operator.mul: lambda b, x, y: b.fmul(x, y),
     operator.truediv: lambda b, x, y: b.fdiv(x, y),
-    np.maximum: lambda b, x, y: _maximum(b, x, y, ">="),
-    np.minimum: lambda b, x, y: _maximum(b, x, y, "<="),
+    np.maximum: lambda b, x, y: _extremum(b, x, y, ">="),
+    np.minimum: lambda b, x, y: _extremum(b, x, y, "<="),
 }
 _COMPARE = {operator.gt: ">", operator.ge: ">=", operator.lt: "<", operator.le: "<="}
 
@@ -485,17 +500,14 @@ def _emit_neg(context, builder, a, g):
 
 
 def _emit_abs(context, builder, a, g):
-    vty = llvmir.VectorType(llvmir.DoubleType(), g)
+    vty = _vec_type(g)
     fabs = cgutils.get_or_insert_function(builder.module, llvmir.FunctionType(vty, [vty]), f"llvm.fabs.v{g}f64")
     return builder.call(fabs, [a])
 
 
 def _emit_sign(context, builder, a, g):
     # numpy's sign: 1 for x > 0, -1 for x < 0, x itself (0 or NaN) otherwise, as +0.0 for -0.0.
-    vty = llvmir.VectorType(llvmir.DoubleType(), g)
-    zero = llvmir.Constant(vty, [0.0] * g)
-    one = llvmir.Constant(vty, [1.0] * g)
-    mone = llvmir.Constant(vty, [-1.0] * g)
+    zero, one, mone = _vec_const(g, 0.0), _vec_const(g, 1.0), _vec_const(g, -1.0)
     nan = builder.fcmp_unordered("uno", a, a)
     res = builder.select(builder.fcmp_ordered(">", a, zero), one,
                          builder.select(builder.fcmp_ordered("<", a, zero), mone, zero))
@@ -507,8 +519,7 @@ def _emit_tanh(context, builder, a, g):
     impl = context.get_function(math.tanh, nbtypes.float64(nbtypes.float64))
     out = a
     for i in range(g):
-        idx = llvmir.Constant(llvmir.IntType(32), i)
-        out = builder.insert_element(out, impl(builder, [builder.extract_element(a, idx)]), idx)
+        out = builder.insert_element(out, impl(builder, [builder.extract_element(a, _i32(i))]), _i32(i))
     return out
 
 
@@ -529,28 +540,26 @@ _overload_unary(np.abs, _emit_abs)
 
 
 @intrinsic
-def _vselect(typingctx, m, x, y):
+def _select(typingctx, m, x, y):
     """Lane i of x where lane i of m > 0, else lane i of y (one vector select)."""
     if not (isinstance(m, LanesType) and isinstance(x, LanesType) and isinstance(y, LanesType)):
         return None
 
     def codegen(context, builder, sig, args):
-        zero = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), m.g), [0.0] * m.g)
-        return builder.select(builder.fcmp_ordered(">", args[0], zero), args[1], args[2])
+        return builder.select(builder.fcmp_ordered(">", args[0], _vec_const(m.g, 0.0)), args[1], args[2])
 
     return x(m, x, y), codegen
 
 
 @intrinsic
-def _vany_positive(typingctx, v):
+def _any_positive(typingctx, v):
     """True when some lane of v is > 0."""
     if not isinstance(v, LanesType):
         return None
 
     def codegen(context, builder, sig, args):
         g = v.g
-        zero = llvmir.Constant(llvmir.VectorType(llvmir.DoubleType(), g), [0.0] * g)
-        mask = builder.fcmp_ordered(">", args[0], zero)
+        mask = builder.fcmp_ordered(">", args[0], _vec_const(g, 0.0))
         bits = builder.bitcast(mask, llvmir.IntType(g))
         return builder.icmp_unsigned("!=", bits, llvmir.Constant(llvmir.IntType(g), 0))
 
@@ -684,8 +693,6 @@ _gather_row = _H["gather_row"]
 _gather_col = _H["gather_col"]
 _from_scratch = _H["from_scratch"]
 _to_scratch = _H["to_scratch"]
-_select = _vselect
-_any_positive = _vany_positive
 
 
 @numba.njit(inline="always")
