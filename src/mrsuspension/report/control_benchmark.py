@@ -42,9 +42,7 @@ def render_control_benchmark(data, out: Path) -> tuple[str, list[Path], list[Pat
 
 
 def _figure(data, path: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .figures import plt, save_figure  # matplotlib (Agg) on first use
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=True)
     sweep = data.passive_sweep
@@ -68,10 +66,7 @@ def _figure(data, path: Path) -> Path:
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("body acceleration RMS [m/s²]")
     axes[1].legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def _markdown(data) -> str:

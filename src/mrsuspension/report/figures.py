@@ -17,10 +17,12 @@ LABELS = {"passive": "passive", "dd_smc": "Controller I", "smc": "Controller II"
           "hybrid": "hybrid", "add": "ADD", "clipped_lqr": "clipped LQR"}
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path, dpi: int = 110) -> Path:
+    """Lay out ``fig``, write it to ``path`` (its folder created) and close it."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
@@ -37,7 +39,7 @@ def time_series(path: Path, time, series: dict, key: str, ylabel: str, title: st
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def curves(path: Path, x, ys: dict, xlabel: str, ylabel: str, title: str, *, paper: dict | None = None,
@@ -55,7 +57,7 @@ def curves(path: Path, x, ys: dict, xlabel: str, ylabel: str, title: str, *, pap
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def loglog_spectra(path: Path, spectra: dict, fkey: str, key: str, ylabel: str, title: str, *,
@@ -74,7 +76,7 @@ def loglog_spectra(path: Path, spectra: dict, fkey: str, key: str, ylabel: str, 
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def damper_step_response(path: Path, data) -> Path:
@@ -97,7 +99,7 @@ def damper_step_response(path: Path, data) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
     fig.suptitle("Damper response to current steps (model with Tables 1–2's 95 % times)", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def damper_characteristics(path: Path, data) -> Path:
@@ -114,4 +116,4 @@ def damper_characteristics(path: Path, data) -> Path:
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
     fig.suptitle("Sigmoid model (Eq. 1–2, Table 3): 25 mm, 1 Hz sine", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -70,19 +70,12 @@ def gap_markdown(section: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def frequency_figure(bench, path) -> Path:
     """Gains of every controller per delay (two rows: a_b and F_t), log-log.
 
     ``bench`` is a :class:`~mrsuspension.optimal.freq.FrequencyBenchmark` or its ``to_dict()``.
     """
-    plt = _plt()
+    from .figures import plt, save_figure  # matplotlib (Agg) on first use
     doc = bench if isinstance(bench, dict) else bench.to_dict()
     f = np.asarray(doc["frequencies_hz"])
     ctrls = doc["controllers"]
@@ -109,28 +102,18 @@ def frequency_figure(bench, path) -> Path:
         for ax in axes[:, j]:
             ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def bound_figure(section: dict, path) -> Path:
     """The bound's commanded current against time."""
-    plt = _plt()
+    from .figures import plt, save_figure  # matplotlib (Agg) on first use
     fig, ax = plt.subplots(figsize=(8, 3))
     ax.plot(section["time"], section["current"], lw=0.8)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("commanded current [A]")
     ax.set_title("clairvoyant optimal current (best found)")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def write_optimal_section(out, *, bound: dict | None = None, frequency: dict | None = None) -> dict:
