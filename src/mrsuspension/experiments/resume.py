@@ -18,14 +18,14 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import os
 import pickle
 import re
-import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
+
+from .._files import write_atomic
 
 __all__ = ["StepStore", "code_stamp"]
 
@@ -110,18 +110,11 @@ class StepStore:
         except Exception as exc:
             self._say(f"{label}: result not kept for resuming ({type(exc).__name__}: {exc})")
             return out
-        tmp = None
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(payload)
-            os.replace(tmp, path)
+            write_atomic(path, lambda fh: fh.write(payload))
         except OSError as exc:
             self._say(f"{label}: result not kept for resuming ({exc})")
-            if tmp is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(tmp)
             return out
         # One kept result per step: older ones (other inputs or code) are removed.
         slug = path.name[:-25]   # "<slug>-<20 hex digits>.pkl"

@@ -27,6 +27,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import ParameterError
+from .._files import write_atomic
 from .._jsonutil import dumps
 from .study import METRIC_UNITS, Plan, Study
 
@@ -38,12 +39,7 @@ _CHUNK_NAME = "chunk-{:06d}.parquet"
 
 
 def _json_write(path: Path, obj) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(dumps(obj, indent=1))
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    write_atomic(path, lambda fh: fh.write(dumps(obj, indent=1).encode("utf-8")))
 
 
 def chunk_table(study: Study, columns: dict) -> pa.Table:
@@ -163,14 +159,7 @@ class SweepStore:
     # -- chunks ----------------------------------------------------------------
     def write_chunk(self, chunk: int, table: pa.Table) -> Path:
         """Write one chunk atomically (temporary file, fsync, rename)."""
-        path = self.chunk_path(chunk)
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            pq.write_table(table, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        return path
+        return write_atomic(self.chunk_path(chunk), lambda fh: pq.write_table(table, fh))
 
     def completed_chunks(self, plan: Plan) -> set[int]:
         """Chunks whose file holds exactly the plan's scenarios for that chunk.
@@ -202,13 +191,7 @@ class SweepStore:
         scen = table.column("scenario").to_numpy()
         if not np.array_equal(scen, np.arange(plan.n)):
             raise RuntimeError(f"{str(self.directory)!r}: rows are not scenarios 0..{plan.n - 1} once each")
-        tmp = self.results_path.with_name(self.results_path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            pq.write_table(table, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.results_path)
-        return self.results_path
+        return write_atomic(self.results_path, lambda fh: pq.write_table(table, fh))
 
     def read_chunks(self, plan: Plan | None = None) -> pa.Table:
         """Every finished chunk, ordered by scenario (a partial sweep reads too)."""
