@@ -328,7 +328,7 @@ def test_warmup_and_disk_cache():
 def test_cache_stamp_covers_the_shared_sources():
     """An edit of any shared physics file invalidates the cached kernel."""
     names = {os.path.relpath(p, os.path.dirname(kernel.__file__)) for p in kernel.kernel_source_files()}
-    for expected in ("kernel.py", "physics.py", os.path.join("..", "model.py"),
+    for expected in ("kernel.py", "_kernel_body.py", "physics.py", os.path.join("..", "model.py"),
                      os.path.join("..", "damper.py"), os.path.join("..", "actuator.py"),
                      os.path.join("..", "dynamics.py"), os.path.join("..", "counter_rng.py"),
                      os.path.join("..", "control", "laws.py"), os.path.join("..", "control", "predict.py")):
@@ -357,15 +357,17 @@ def test_compiled_function_matches_its_source():
         assert f_lag(cur, tgt, 0.3, 0.1) == lag_step(cur, tgt, 0.3, 0.1)
 
 
-def test_untested_numba_is_refused_with_a_clear_message():
-    """The kernel relies on numba internals (types, intrinsics, cache locators)
-    checked for the versions of ``NUMBA_TESTED`` only."""
-    lo, hi = kernel.NUMBA_TESTED
-    kernel._check_numba_version(f"{lo[0]}.{lo[1]}.0")
-    kernel._check_numba_version(f"{hi[0]}.{hi[1]}.3")
-    for bad in (f"{hi[0]}.{hi[1] + 1}.0", "0.58.1", "nonsense"):
-        with pytest.raises(ImportError, match="tested with numba .* or use engine='numpy'"):
-            kernel._check_numba_version(bad)
+def test_kernels_use_numba_public_api_only():
+    """No numba internals, no functions rebuilt from code objects, no exec of
+    source strings anywhere in the package (the kernels are generated modules
+    imported normally, see mrsuspension.engine.jit)."""
+    from pathlib import Path
+
+    import mrsuspension
+    root = Path(mrsuspension.__file__).parent
+    found = [f"{p.relative_to(root)}: {pattern}" for p in root.rglob("*.py")
+             for pattern in ("numba.core", "FunctionType(", "exec(") if pattern in p.read_text()]
+    assert found == []
 
 
 def test_filtered_roads_run_inside_the_kernel_and_match_their_streams():

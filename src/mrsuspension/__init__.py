@@ -6,11 +6,24 @@ IEEE Access 10 (2022), doi:10.1109/ACCESS.2022.3173605, with the errata of
 ``docs/errata.md`` applied and documented where they act (each with its
 evidence and the test that checks it).
 
-Layers, bottom to top (data flows one way):
-``errors``, ``_validate``, ``_jsonutil`` (the one JSON cleaner) -> ``params``
--> ``model``, ``damper`` -> ``actuator``, ``roads``, ``control`` -> ``simulate``
--> ``metrics``, ``summary`` -> ``design``, ``lab``, ``experiments`` -> ``report``,
-``sweep`` -> ``cli``.
+Layers, bottom to top. A module imports only from layers below its own,
+never from its own layer's other entries or from above, function-level
+imports included; there are no import cycles
+(``tests/test_import_contract.py`` checks both):
+
+1. ``errors``, ``_jsonutil``, ``_files``, ``_layout``, ``counter_rng``
+2. ``_validate``, ``engine`` (the compile machinery of the kernels)
+3. ``params``, ``actuator``, ``roads``
+4. ``model``, ``damper``, ``metrics``, ``records`` (lab CSV and damper files)
+5. ``dynamics``
+6. ``control``
+7. ``simulate``, ``design``
+8. ``summary``, ``sensing``, ``lab``
+9. ``vehicle``, ``runtime``, ``export``, ``sweep``, ``experiments``
+10. ``optimal``
+11. ``report``
+12. ``cli``
+13. ``__main__``
 """
 from __future__ import annotations
 

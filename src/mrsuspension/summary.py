@@ -11,6 +11,7 @@ import numpy as np
 
 from . import metrics
 from .simulate import SimulationResult
+from .simulate.result import RUNNING_METRICS, running_metrics
 
 __all__ = ["scenario_metrics", "running_metrics", "SIGNALS", "RUNNING_METRICS", "METRIC_UNITS",
            "metric_key"]
@@ -22,18 +23,6 @@ SIGNALS = (
     ("tire_deflection", "tire_deflection", "m"),
     ("tire_load", "tire_load", "N"),
 )
-
-#: The one set of metric keys: unit-named key -> key of the engines' running
-#: ``SimulationResult.summary`` (accumulated at every plant step).
-RUNNING_METRICS = {
-    "body_acc_rms_m_s2": "body_acc_rms",
-    "deflection_rms_m": "deflection_rms",
-    "tire_deflection_rms_m": "tire_deflection_rms",
-    "tire_load_rms_N": "tire_load_rms",
-    "body_acc_peak_m_s2": "body_acc_peak",
-    "deflection_peak_m": "deflection_peak",
-    "tire_deflection_peak_m": "tire_deflection_peak",
-}
 
 #: SI unit of each running metric, for tables, plots and Parquet metadata.
 METRIC_UNITS = {"body_acc_rms_m_s2": "m/s^2", "deflection_rms_m": "m", "tire_deflection_rms_m": "m",
@@ -54,16 +43,6 @@ def metric_key(name: str) -> str:
     if name in bare:
         raise ParameterError(f"metric {name!r} needs its unit: write {bare[name]!r}")
     raise ParameterError(f"unknown metric {name!r}; choose from {', '.join(RUNNING_METRICS)}")
-
-
-def running_metrics(result: SimulationResult, i: int) -> dict:
-    """The running metrics of scenario ``i`` under their unit-named keys.
-
-    A diverged scenario gets None for every metric (its partial sums up to
-    the divergence mean nothing).
-    """
-    ok = result.status[i] == "ok"
-    return {k: float(result.summary[v][i]) if ok else None for k, v in RUNNING_METRICS.items()}
 
 
 def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: float = 0.0,

@@ -5,11 +5,16 @@ import math
 import os
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import ParameterError
 from .._jsonutil import dumps
 from ..errors import ParameterError
 
-__all__ = ["parse_values", "dump_json", "output_dir", "output_file"]
+__all__ = ["parse_values", "dump_json", "output_dir", "output_file", "record_plan", "RECORD_BUDGET"]
+
+#: Samples (scenarios x recorded times) the CLI keeps by default: about 350 MB of series.
+RECORD_BUDGET = 4e6
 
 
 def parse_values(text: str, name: str) -> list[float]:
@@ -97,3 +102,32 @@ def output_file(path, option: str, suffixes: tuple[str, ...] = ()) -> Path | Non
         raise ParameterError(f"`{option}` {str(p)!r} is not writable; choose another file")
     _writable_parent(p, option)
     return p
+
+
+def _seeds(text: str | None) -> list[int]:
+    if text is None:
+        return [0]
+    vals = parse_values(text, "--seeds")
+    if len(vals) == 1 and "," not in text:
+        n = int(vals[0])
+        if n < 1 or n != vals[0]:
+            raise ParameterError(f"`--seeds` must be a positive count or a comma list (got {text!r})")
+        return list(range(n))
+    return [int(v) for v in vals]
+
+
+def record_plan(option: str, n_scenarios: int, t_end: float, dt: float) -> tuple[bool, int]:
+    """(record, record_every) for ``--record-every``: an integer, or 'auto' (see the option's help)."""
+    if str(option) != "auto":
+        try:
+            every = int(option)
+        except ValueError:
+            every = 0
+        if every < 1:
+            raise ParameterError(f"`--record-every` must be a positive integer or 'auto' (got {option!r})")
+        return True, every
+    steps = max(1.0, t_end / dt) if dt > 0 else 1.0
+    every = max(1, int(np.ceil(n_scenarios * steps / RECORD_BUDGET)))
+    if every > 1 and every * dt > 1e-3 + 1e-12:  # decimate never below 1 kHz; dt itself may be coarser
+        return False, 1
+    return True, every

@@ -32,7 +32,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ..vehicle.control import VEHICLE_CONTROLLERS
     from ..vehicle.io import load_vehicle
     from ._controllers import _fields, controller_choices
-    from .simulate import _seeds
+    from ._args import _seeds
 
     if args.reading != "current":
         raise ParameterError("`--reading force` is not available with `--vehicle` (the vehicle corners "
@@ -108,7 +108,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
 def main_vehicle(args) -> int:
     """Run the vehicle batch of ``simulate --vehicle`` and print or write its metrics."""
     from ..vehicle import run_vehicles
-    from .simulate import record_plan
+    from ._args import record_plan
 
     from .._validate import plausible_speed
     from ._args import output_dir

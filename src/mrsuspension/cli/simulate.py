@@ -7,14 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import dump_json, parse_values
+from ._args import RECORD_BUDGET, _seeds, dump_json, parse_values, record_plan  # noqa: F401
 from ._controllers import add_controller_args, controller_choices
 from ..errors import ParameterError
 
 __all__ = ["register", "build_scenarios", "record_plan", "RECORD_BUDGET"]
-
-#: Samples (scenarios x recorded times) the CLI keeps by default: about 350 MB of series.
-RECORD_BUDGET = 4e6
 
 
 def register(sub) -> None:
@@ -66,18 +63,6 @@ def _names() -> list[str]:
     return [n for n in controller_names() if n != "python"]
 
 
-def _seeds(text: str | None) -> list[int]:
-    if text is None:
-        return [0]
-    vals = parse_values(text, "--seeds")
-    if len(vals) == 1 and "," not in text:
-        n = int(vals[0])
-        if n < 1 or n != vals[0]:
-            raise ParameterError(f"`--seeds` must be a positive count or a comma list (got {text!r})")
-        return list(range(n))
-    return [int(v) for v in vals]
-
-
 def build_scenarios(args) -> tuple[list, list[dict]]:
     """Scenarios and their labels from parsed arguments (every combination)."""
     from ..params import Actuator, SigmoidDamper
@@ -113,23 +98,6 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
                       | ({"params": dict(choice.params)} if choice.params and name != "open_loop" else {})
                       | ({"controller_file": choice.source} if choice.source else {}))
     return scenarios, labels
-
-
-def record_plan(option: str, n_scenarios: int, t_end: float, dt: float) -> tuple[bool, int]:
-    """(record, record_every) for ``--record-every``: an integer, or 'auto' (see the option's help)."""
-    if str(option) != "auto":
-        try:
-            every = int(option)
-        except ValueError:
-            every = 0
-        if every < 1:
-            raise ParameterError(f"`--record-every` must be a positive integer or 'auto' (got {option!r})")
-        return True, every
-    steps = max(1.0, t_end / dt) if dt > 0 else 1.0
-    every = max(1, int(np.ceil(n_scenarios * steps / RECORD_BUDGET)))
-    if every > 1 and every * dt > 1e-3 + 1e-12:  # decimate never below 1 kHz; dt itself may be coarser
-        return False, 1
-    return True, every
 
 
 def _main(args) -> int:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._layout import Layout
 from ..actuator import lag_step
 from ..damper import inverse_current
 from .predict import PRED_LAYOUT, PRED_RING, PRED_STATE, predict_over_delay, predicted_body_acc
@@ -54,9 +55,9 @@ P_MAX = 80                    # padded parameter-vector length of a batch
 S_MAX = PRED_STATE + PRED_RING  # padded controller-state length of a batch
 
 # Parameter layout of the sliding-mode family (offsets into p).
-SMC_LAYOUT = dict(H=0, K=4, alpha=8, beta=9, mu=10, hb_inv=11, he=12, hb=13, use_comp=14,
-                  use_smith=15, has_window=16, dt=17, hak=18, phin=22, phi=38, gamma=54,
-                  phin_gamma=58, gamma_e=62)
+SMC_LAYOUT = Layout(H=0, K=4, alpha=8, beta=9, mu=10, hb_inv=11, he=12, hb=13, use_comp=14,
+                    use_smith=15, has_window=16, dt=17, hak=18, phin=22, phi=38, gamma=54,
+                    phin_gamma=58, gamma_e=62)
 # State layout: 0 = P (Eq. 6), 1 = sum of the commands in the window, 2..5 = in-flight
 # part of the Smith prediction, 6 = last switching function s (for inspection).
 

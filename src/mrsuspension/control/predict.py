@@ -40,14 +40,15 @@ position).
 """
 from __future__ import annotations
 
+from .._layout import Layout
 from ..actuator import lag_step
 from ..damper import damper_force
 from ..dynamics import rk4_step
 
 __all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predicted_body_acc"]
 
-PRED_LAYOUT = dict(mode=0, g=1, imax=5, n_pred=6, n_sub=7, h=8, gr=9, gf=10, pv=11, pd=16,
-                   beta_v=24, dtc=25, alpha=26)
+PRED_LAYOUT = Layout(mode=0, g=1, imax=5, n_pred=6, n_sub=7, h=8, gr=9, gf=10, pv=11, pd=16,
+                     beta_v=24, dtc=25, alpha=26)
 #: Length of the parameter vector of the predictive laws.
 PRED_N_PARAMS = 27
 #: Offset of the ring buffer in the controller state.

@@ -38,15 +38,9 @@ LONG_CHUNK_STEPS = 50000
 
 N_REC = 7   # recorded channels besides the state
 
-# Rows of the running accumulators (EngineState.acc): 4 sums of squares, 3
-# peaks, the sample count, the Wk-weighted sum of squares, the tyre-load
-# peak, the lift-off count, the Wk filter's 8 states, and 5 settling states
-# for each of the 4 signals (body acceleration, deflection, tyre deflection,
-# tyre load), see simulate.running.
-ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = 8, 9, 10
-ACC_WK_STATE = 11
-ACC_SETTLING = ACC_WK_STATE + 2 * running.WK_SECTIONS
-N_ACC = ACC_SETTLING + 5 * 4
+# Rows of the running accumulators (EngineState.acc): see simulate.running.
+ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = running.ACC_WK_SUM, running.ACC_LOAD_PEAK, running.ACC_LIFT
+ACC_WK_STATE, ACC_SETTLING, N_ACC = running.ACC_WK_STATE, running.ACC_SETTLING, running.N_ACC
 
 #: Band of the running adjustment times, as a fraction of the peak
 #: (metrics.settling's default; summary.scenario_metrics uses it).
@@ -274,7 +268,7 @@ def _scalar_law(kind: int):
 
     Run in Python it costs ~9 ms per controller sample and scenario; so a
     built-in scalar law runs as the numba compilation of the *same* source
-    (:func:`mrsuspension.simulate.kernel.compiled`, no disk cache, compiled
+    (:func:`mrsuspension.engine.jit.compiled`, no disk cache, compiled
     once per process) when numba imports, else in Python. User laws run as
     written.
     """
@@ -282,7 +276,7 @@ def _scalar_law(kind: int):
         step = registry.apply
         if kind in laws.BUILTIN_KINDS:
             try:
-                from .kernel import compiled
+                from ..engine.jit import compiled
                 step = compiled(laws.apply_law)
             except ImportError:  # pragma: no cover - numba missing
                 pass

@@ -7,7 +7,21 @@ import numpy as np
 
 from ..errors import DivergedSimulationError
 
-__all__ = ["SimulationResult", "SUMMARY_KEYS", "RUNNING_KEYS", "ScenarioStatus", "status_messages"]
+__all__ = ["SimulationResult", "SUMMARY_KEYS", "RUNNING_KEYS", "ScenarioStatus", "status_messages",
+           "RUNNING_METRICS", "running_metrics"]
+
+#: The one set of metric keys: unit-named key -> key of the engines' running
+#: ``SimulationResult.summary`` (accumulated at every plant step).
+RUNNING_METRICS = {
+    "body_acc_rms_m_s2": "body_acc_rms",
+    "deflection_rms_m": "deflection_rms",
+    "tire_deflection_rms_m": "tire_deflection_rms",
+    "tire_load_rms_N": "tire_load_rms",
+    "body_acc_peak_m_s2": "body_acc_peak",
+    "deflection_peak_m": "deflection_peak",
+    "tire_deflection_peak_m": "tire_deflection_peak",
+}
+
 
 #: Running metrics every engine accumulates per scenario (SI units).
 SUMMARY_KEYS = ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_load_rms",
@@ -125,11 +139,19 @@ class SimulationResult(ScenarioStatus):
 
     def metrics(self, i: int = 0) -> dict:
         """Summary metrics of scenario ``i`` as a JSON-ready dict under unit-named keys
-        (``body_acc_rms_m_s2``, ...; :data:`mrsuspension.summary.RUNNING_METRICS`);
+        (``body_acc_rms_m_s2``, ...; :data:`RUNNING_METRICS`);
         None for every metric of a diverged scenario."""
-        from ..summary import running_metrics
-
         out = running_metrics(self, i)
         out["status"] = self.status[i]
         out["diverged_at_s"] = None if np.isnan(self.diverged_at[i]) else float(self.diverged_at[i])
         return out
+
+
+def running_metrics(result: "SimulationResult", i: int) -> dict:
+    """The running metrics of scenario ``i`` under their unit-named keys.
+
+    A diverged scenario gets None for every metric (its partial sums up to
+    the divergence mean nothing).
+    """
+    ok = result.status[i] == "ok"
+    return {k: float(result.summary[v][i]) if ok else None for k, v in RUNNING_METRICS.items()}

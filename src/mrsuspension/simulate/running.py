@@ -21,10 +21,28 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["wk_step", "settling_step", "settling_time", "WK_SECTIONS"]
+__all__ = ["wk_step", "settling_step", "settling_time", "WK_SECTIONS", "ACC_BODY_SQ", "ACC_DEFL_SQ",
+           "ACC_TDEFL_SQ", "ACC_LOAD_SQ", "ACC_BODY_PEAK", "ACC_DEFL_PEAK", "ACC_TDEFL_PEAK", "ACC_COUNT",
+           "ACC_WK_SUM", "ACC_LOAD_PEAK", "ACC_LIFT", "ACC_WK_STATE", "ACC_SETTLING", "SETTLING_FIELDS",
+           "SETTLING_SIGNALS", "N_ACC"]
 
 #: Second-order sections of the Wk filter (metrics.wk_sos).
 WK_SECTIONS = 4
+
+# Rows of the quarter car's running accumulators (one column per scenario):
+# sums of squares, peaks, the sample count, the Wk-weighted sum of squares,
+# the tyre-load peak and lift-off count, the Wk filter's states, and the
+# settling states (SETTLING_FIELDS rows per signal, signals in the order of
+# SETTLING_SIGNALS, fields in the order of settling_step's arguments).
+ACC_BODY_SQ, ACC_DEFL_SQ, ACC_TDEFL_SQ, ACC_LOAD_SQ = 0, 1, 2, 3
+ACC_BODY_PEAK, ACC_DEFL_PEAK, ACC_TDEFL_PEAK = 4, 5, 6
+ACC_COUNT = 7
+ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = 8, 9, 10
+ACC_WK_STATE = 11
+ACC_SETTLING = ACC_WK_STATE + 2 * WK_SECTIONS
+SETTLING_FIELDS = 5
+SETTLING_SIGNALS = ("body_acc", "deflection", "tire_deflection", "tire_load")
+N_ACC = ACC_SETTLING + SETTLING_FIELDS * len(SETTLING_SIGNALS)
 
 
 def wk_step(x, z, c):

@@ -31,6 +31,7 @@ from ..model import state_space as quarter_state_space
 from ..simulate import physics as qphysics
 from ..simulate.scenario import make_grid
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
+from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, N_ACC, N_CH, NB_MAX, NC_MAX, acc_index  # noqa: F401
 from .model import corner_quarter_cars, static_equilibrium
 from .params import VehicleModel
 from .physics import N_CP, corner_forces, corner_value, vehicle_rhs, vehicle_rk4
@@ -40,29 +41,9 @@ __all__ = ["VehicleScenario", "VehicleBatch", "pack_vehicles", "run_vehicles", "
            "N_ACC", "acc_index", "N_CH", "CHANNELS", "CHUNK_STEPS"]
 
 CHUNK_STEPS = 4000
-NB_MAX, NC_MAX = 3, 4
-#: Running accumulators: per body DOF (sum of squares, peak), per corner 9, and the count.
-N_ACC = 2 * NB_MAX + 9 * NC_MAX + 1
-ACC_COUNT = N_ACC - 1
-CORNER_ACC = ("acc_sq", "defl_sq", "tdefl_sq", "load_sq", "acc_peak", "defl_peak", "tdefl_peak",
-              "load_peak", "lift_off")
-#: Recorded per-corner channels.
-CHANNELS = ("body_acceleration", "tire_load", "road", "desired_force", "current_command",
-            "current_applied", "damper_force")
-N_CH = len(CHANNELS)
 
 #: |state| beyond these marks divergence: 1 m of travel or stroke, 1 rad, 50 m/s, 50 rad/s.
 _LIMIT_POS, _LIMIT_ANGLE, _LIMIT_VEL = 1.0, 1.0, 50.0
-
-
-def acc_index(kind: str, i: int = 0) -> int:
-    """Index of accumulator ``kind`` ("body_sq", "body_peak" with DOF i, or a
-    :data:`CORNER_ACC` name with corner i) in the (n, N_ACC) array."""
-    if kind == "body_sq":
-        return i
-    if kind == "body_peak":
-        return NB_MAX + i
-    return 2 * NB_MAX + 9 * i + CORNER_ACC.index(kind)
 
 
 @dataclass(frozen=True)

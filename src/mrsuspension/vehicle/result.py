@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..simulate.result import ScenarioStatus, SimulationResult, status_messages
-from .engine import ACC_COUNT, CHANNELS, VehicleBatch, acc_index
+from .layout import ACC_COUNT, CHANNELS, acc_index
 from .model import corner_quarter_cars
 
 __all__ = ["VehicleResult", "build_result"]
@@ -33,7 +33,7 @@ class VehicleResult(ScenarioStatus):
     body_acceleration : ndarray (n, n_times, nb) or None
         Heave [m/s^2], pitch and roll [rad/s^2] accelerations.
     corner_series : dict of ndarray (n, n_times, nc), or None values
-        :data:`.engine.CHANNELS`: body vertical acceleration above the corner
+        :data:`.layout.CHANNELS`: body vertical acceleration above the corner
         [m/s^2], tyre dynamic load k_t (z_t - z_r) [N], road [m], desired force
         [N], current command and applied [A], damper force [N].
     summary : dict
@@ -114,7 +114,7 @@ class VehicleResult(ScenarioStatus):
         return scenario_metrics(self, i, excitation_start=excitation_start)
 
 
-def build_result(scenarios, grid, b: VehicleBatch, st, rec, engine: str) -> VehicleResult:
+def build_result(scenarios, grid, b, st, rec, engine: str) -> VehicleResult:
     veh = scenarios[0].vehicle
     count = np.maximum(st.acc[:, ACC_COUNT], 1.0)
     acc = st.acc
