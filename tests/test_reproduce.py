@@ -177,7 +177,7 @@ def test_rerun_loads_every_kept_step_and_writes_the_same_results(report_dir, tmp
     capsys.readouterr()
     assert main(["reproduce", "--quick", "--out", str(again)]) == 0
     err = capsys.readouterr().err
-    kept = len(list((report_dir / ".resume").glob("*.pkl")))
+    kept = len(list((report_dir / ".resume").glob("*.npz")))
     assert kept >= 15 and err.count("finished earlier") == kept
     assert " done in " not in err
     assert json.loads((again / "results.json").read_text()) == json.loads((report_dir / "results.json").read_text())
