@@ -1,29 +1,120 @@
-"""Writing a file so that no reader, and no interrupted run, ever sees it half-written."""
+"""Writing files so that no reader, no interrupted run and no concurrent run
+ever sees one half-written, and keeping two live runs out of one folder."""
 from __future__ import annotations
 
 import contextlib
 import os
+import tempfile
 from pathlib import Path
 from typing import BinaryIO, Callable
 
-__all__ = ["write_atomic"]
+__all__ = ["write_atomic", "write_text", "read_text", "save_npz", "save_figure_atomic", "DirectoryLock",
+           "LOCK_NAME"]
+
+#: Name of the lock file a run holds in its output folder.
+LOCK_NAME = ".mrsuspension.lock"
 
 
 def write_atomic(path, write: Callable[[BinaryIO], object]) -> Path:
-    """Write ``path`` through ``write(fh)``: into ``<path>.tmp`` beside it (binary),
+    """Write ``path`` through ``write(fh)``: into a temporary file of its own
+    beside it (binary; a unique name, so concurrent writers never share one),
     flushed and synced to disk, then renamed over ``path`` (``os.replace`` is
-    atomic on POSIX). On any failure the temporary file is removed and the
-    error raised; ``path`` is then as it was."""
+    atomic on POSIX: a reader sees the old file or the new one, never a mix).
+    On any failure the temporary file is removed and the error raised; ``path``
+    is then as it was."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     try:
-        with open(tmp, "wb") as fh:
+        with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
-            tmp.unlink()
+            os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_text(path, text: str) -> Path:
+    """``Path.write_text`` (UTF-8) through :func:`write_atomic`."""
+    data = text.encode("utf-8")
+    return write_atomic(path, lambda fh: fh.write(data))
+
+
+def save_npz(path, *, compressed: bool = True, **arrays) -> Path:
+    """``numpy.savez[_compressed]`` through :func:`write_atomic` (no pickled objects)."""
+    import numpy as np
+    save = np.savez_compressed if compressed else np.savez
+    return write_atomic(path, lambda fh: save(fh, **arrays))
+
+
+def save_figure_atomic(fig, path, **kw) -> Path:
+    """``fig.savefig`` through :func:`write_atomic` (format from the suffix)."""
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or None
+    return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **kw))
+
+
+class DirectoryLock:
+    """An exclusive lock on a folder, held by one live run (``flock`` on
+    ``DIR/.mrsuspension.lock``; the kernel drops it when the process ends, so a
+    killed run never leaves a stale lock).
+
+    ``acquire()`` returns False when another live process holds it.
+    """
+
+    def __init__(self, directory):
+        self.directory = Path(directory)
+        self.path = self.directory / LOCK_NAME
+        self._fd: int | None = None
+
+    def acquire(self) -> bool:
+        import fcntl
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            return False
+        except BaseException:
+            os.close(fd)
+            raise
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._fd = fd
+        return True
+
+    def holder(self) -> str:
+        """The pid written by the holder (or '?')."""
+        try:
+            return self.path.read_text().strip() or "?"
+        except OSError:
+            return "?"
+
+    def release(self) -> None:
+        if self._fd is not None:
+            import fcntl
+            with contextlib.suppress(OSError):
+                fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+
+def read_text(path, what: str = "file") -> str:
+    """The UTF-8 text of ``path``; a file that is not UTF-8 raises
+    :class:`~mrsuspension.errors.DataFileError` naming the path and the byte."""
+    from .errors import DataFileError
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFileError(f"{str(path)}: the {what} is not UTF-8 text ({exc.reason} at byte "
+                            f"{exc.start}); save it as UTF-8") from None

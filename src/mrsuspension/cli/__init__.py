@@ -31,7 +31,8 @@ _SUBCOMMAND_MODULES = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from ._args import Parser
+    parser = Parser(
         prog="mrsuspension",
         description="Delay-aware control of MR-damper semi-active suspensions.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -52,8 +53,12 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from ._args import release_outputs
+    failed = True
     try:
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        failed = False
+        return rc
     except KeyboardInterrupt as exc:
         # Ctrl-C: no traceback; a sweep says how to resume (SweepInterruptedError).
         print(f"mrsuspension {args.command}: {_one_line(exc) if str(exc) else 'interrupted'}",
@@ -68,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"mrsuspension {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    finally:
+        release_outputs(failed)
 
 
 def _one_line(exc: BaseException) -> str:

@@ -1,15 +1,69 @@
-"""Argument helpers shared by the subcommands."""
+"""Argument helpers shared by the subcommands: one number parser, one seed
+parser, one output pre-check, one run-size check.
+
+Every check raises :class:`~mrsuspension.errors.ParameterError` naming the
+option, before any computation; ``cli.main`` prints it as one line, exit 2.
+"""
 from __future__ import annotations
 
+import argparse
+import contextlib
 import math
 import os
+import re
+import sys
+import tempfile
 from pathlib import Path
 
-from ..errors import ParameterError
+from .._files import DirectoryLock, LOCK_NAME
 from .._jsonutil import dumps
 from ..errors import ParameterError
 
-__all__ = ["parse_values", "dump_json", "output_dir", "output_file"]
+__all__ = ["Parser", "finite_float", "strict_int", "parse_values", "parse_seeds", "dump_json",
+           "output_dir", "output_file", "plot_file", "plot_suffixes", "add_budget_args",
+           "check_run_size", "parse_bytes", "release_outputs", "DEFAULT_MAX_STEPS",
+           "DEFAULT_MAX_MEMORY"]
+
+#: Plant steps (scenarios x steps) a command runs without ``--max-steps``: about a minute
+#: of the compiled engine on one core.
+DEFAULT_MAX_STEPS = 1e9
+#: Bytes a command may allocate for its series without ``--max-memory`` (4 GiB).
+DEFAULT_MAX_MEMORY = 4 * 2 ** 30
+
+
+# ---------------------------------------------------------------- numbers
+def finite_float(text) -> float:
+    """argparse type of every float option: a finite real number (NaN, inf refused)."""
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"must be a number (got {text!r})") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
+    return v
+
+
+def strict_int(text) -> int:
+    """argparse type of every int option: an integer written as one (1.5, 1e9 refused)."""
+    s = str(text).strip()
+    if not re.fullmatch(r"[+-]?\d+", s):
+        raise argparse.ArgumentTypeError(f"must be an integer (got {text!r})")
+    return int(s)
+
+
+class Parser(argparse.ArgumentParser):
+    """``ArgumentParser`` whose ``type=float`` is :func:`finite_float`, ``type=int``
+    is :func:`strict_int`, and whose errors are one line (exit 2)."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.register("type", float, finite_float)
+        self.register("type", int, strict_int)
+
+    def error(self, message):  # noqa: D102 - argparse API
+        print(f"{self.prog}: error: {' '.join(str(message).split())} (see {self.prog} --help)",
+              file=sys.stderr)
+        raise SystemExit(2)
 
 
 def parse_values(text: str, name: str) -> list[float]:
@@ -24,18 +78,66 @@ def parse_values(text: str, name: str) -> list[float]:
             if len(parts) != 3:
                 raise ValueError
             lo, hi, step = parts
-            if step <= 0 or hi < lo:
+            if not all(math.isfinite(v) for v in parts) or step <= 0 or hi < lo:
                 raise ValueError
             n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+            if n > 100_000:
+                raise ParameterError(f"`{name}` {text!r} has {n} values (at most 100000); "
+                                     "use a coarser step")
             values = [lo + i * step for i in range(n)]
         else:
             values = [float(p) for p in text.split(",") if p.strip()]
-    except ValueError:
+    except ValueError as exc:
+        if isinstance(exc, ParameterError):
+            raise
         raise ParameterError(f"`{name}` must be a number, a comma list or an inclusive range "
-                         f"start:stop:step with step > 0 (got {text!r})") from None
+                             f"start:stop:step with step > 0 (got {text!r})") from None
     if not values or not all(math.isfinite(v) for v in values):
         raise ParameterError(f"`{name}` must contain finite numbers (got {text!r})")
     return values
+
+
+#: Largest number of seeds one command runs.
+MAX_SEEDS = 100_000
+
+
+def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[int]:
+    """The seeds of ``--seeds LIST|N`` (``count``: a single N means seeds 0..N-1) or of
+    ``--seed N`` (``count=False``: one seed, N itself).
+
+    Integers only (``1.5``, ``1e9`` and empty entries are refused), non-negative,
+    at most :data:`MAX_SEEDS`; ranges ``a:b[:step]`` are inclusive.
+    """
+    s = str(text).strip()
+    bad = ParameterError(f"`{option}` must be " + (
+        "a count N (seeds 0..N-1), a comma list of seeds a,b,c or an inclusive range a:b[:step]"
+        if count else "one non-negative integer seed") + f" (got {text!r})")
+    if not count:
+        if not re.fullmatch(r"\d+", s):
+            raise bad
+        return [int(s)]
+    if re.fullmatch(r"\d+", s):
+        n = int(s)
+        if n < 1:
+            raise ParameterError(f"`{option}` count must be at least 1 (got {text!r}); "
+                                 "give a list, e.g. --seeds 0, for seed 0")
+        if n > MAX_SEEDS:
+            raise ParameterError(f"`{option}` {n} seeds is more than {MAX_SEEDS}; run fewer")
+        return list(range(n))
+    m = re.fullmatch(r"(\d+):(\d+)(?::(\d+))?", s)
+    if m:
+        lo, hi, step = int(m[1]), int(m[2]), int(m[3] or 1)
+        if step < 1 or hi < lo:
+            raise bad
+        if (hi - lo) // step + 1 > MAX_SEEDS:
+            raise ParameterError(f"`{option}` {text!r} is more than {MAX_SEEDS} seeds; run fewer")
+        return list(range(lo, hi + 1, step))
+    parts = [p.strip() for p in s.split(",")]
+    if not parts or not all(re.fullmatch(r"\d+", p) for p in parts):
+        raise bad
+    if len(parts) > MAX_SEEDS:
+        raise ParameterError(f"`{option}` lists more than {MAX_SEEDS} seeds; run fewer")
+    return [int(p) for p in parts]
 
 
 def dump_json(obj, **kw) -> str:
@@ -43,47 +145,81 @@ def dump_json(obj, **kw) -> str:
     return dumps(obj, **kw)
 
 
-def _writable_parent(path: Path, option: str) -> None:
-    """The nearest existing ancestor of ``path`` must be a writable directory."""
-    parent = path.parent if str(path.parent) else Path(".")
-    while not parent.exists():
-        if parent.parent == parent:
-            break
-        parent = parent.parent
-    if parent.exists() and not parent.is_dir():
-        raise ParameterError(f"`{option}` {str(path)!r}: {str(parent)!r} is a file, not a directory; "
-                             "choose another path")
-    if parent.exists() and not os.access(parent, os.W_OK | os.X_OK):
-        raise ParameterError(f"`{option}` {str(path)!r}: directory {str(parent)!r} is not writable; "
-                             "choose another path")
+# ---------------------------------------------------------------- output paths
+_CREATED: list[Path] = []          # folders the pre-checks created (removed again on a refusal)
+_LOCKS: list[DirectoryLock] = []   # locks held by this command
 
 
-def output_dir(path, option: str) -> Path | None:
-    """Check an output directory option before any computation.
+def _refuse(option: str, path, why: str) -> ParameterError:
+    return ParameterError(f"`{option}` {str(path)!r}: {why}; choose another path")
 
-    ``path`` may exist as a directory or not exist yet (it is created later);
-    an existing file, or a parent that is a file or not writable, raises
-    :class:`~mrsuspension.errors.ParameterError` naming ``option``.
+
+def _try_directory(d: Path, option: str, shown) -> None:
+    """Create ``d`` (and its parents) and create and remove a probe file in it."""
+    missing = []
+    q = d
+    while not q.exists() and q.parent != q:
+        missing.append(q)
+        q = q.parent
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise _refuse(option, shown, f"{str(d)!r} is a file, not a directory") from None
+    except NotADirectoryError:
+        raise _refuse(option, shown, "a part of it is a file, not a directory") from None
+    except OSError as exc:
+        raise _refuse(option, shown, f"cannot create directory {str(exc.filename or d)!r} "
+                                     f"({exc.strerror or exc})") from None
+    _CREATED.extend(reversed(missing))
+    if not d.is_dir():
+        raise _refuse(option, shown, f"{str(d)!r} is not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".mrsuspension-probe-", dir=d)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise _refuse(option, shown, f"cannot write in directory {str(d)!r} "
+                                     f"({exc.strerror or exc})") from None
+
+
+def output_dir(path, option: str, *, lock: bool = False) -> Path | None:
+    """Check an output directory option before any computation, by trying.
+
+    The directory is created (with its parents) and a probe file created and
+    removed in it (``os.access`` says yes to root, so it is not asked). An
+    existing file, a parent that is a file, or a folder that cannot be written
+    raises :class:`~mrsuspension.errors.ParameterError` naming ``option``.
+    ``lock``: also hold ``DIR/.mrsuspension.lock`` for the rest of the command;
+    another live run holding it is refused in one line.
     """
     if path is None:
         return None
     p = Path(path)
-    if p.exists():
-        if not p.is_dir():
-            raise ParameterError(f"`{option}` {str(p)!r} is an existing file; it must be a directory "
-                                 "(give a new or existing directory)")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise ParameterError(f"`{option}` {str(p)!r} is not writable; choose another directory")
-        return p
-    _writable_parent(p, option)
+    if p.exists() and not p.is_dir():
+        raise ParameterError(f"`{option}` {str(p)!r} is an existing file; it must be a directory "
+                             "(give a new or existing directory)")
+    _try_directory(p, option, p)
+    if lock:
+        lk = DirectoryLock(p)
+        try:
+            ok = lk.acquire()
+        except OSError as exc:
+            raise _refuse(option, p, f"cannot create its lock file ({exc.strerror or exc})") from None
+        if not ok:
+            raise ParameterError(f"`{option}` {str(p)!r} is in use by another live run (pid "
+                                 f"{lk.holder()}, {LOCK_NAME}); wait for it to finish or choose "
+                                 "another directory")
+        _LOCKS.append(lk)
     return p
 
 
 def output_file(path, option: str, suffixes: tuple[str, ...] = ()) -> Path | None:
-    """Check an output file option before any computation.
+    """Check an output file option before any computation, by trying.
 
-    A directory, a suffix not in ``suffixes`` (when given), or a parent that
-    is a file or not writable raises :class:`~mrsuspension.errors.ParameterError`.
+    A directory, a suffix not in ``suffixes`` (when given), a parent that is
+    a file or cannot be written, or an existing file that cannot be opened for
+    writing raises :class:`~mrsuspension.errors.ParameterError` naming ``option``.
+    The parent folder is created; an existing file is left as it is.
     """
     if path is None:
         return None
@@ -93,7 +229,90 @@ def output_file(path, option: str, suffixes: tuple[str, ...] = ()) -> Path | Non
                              f"(e.g. {str(p / ('out' + (suffixes[0] if suffixes else '')))!r})")
     if suffixes and p.suffix.lower() not in suffixes:
         raise ParameterError(f"`{option}` must end in {' or '.join(suffixes)} (got {str(p)!r})")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise ParameterError(f"`{option}` {str(p)!r} is not writable; choose another file")
-    _writable_parent(p, option)
+    _try_directory(p.parent if str(p.parent) else Path("."), option, p)
+    if p.exists():
+        try:
+            with open(p, "ab"):
+                pass
+        except OSError as exc:
+            raise _refuse(option, p, f"cannot be written ({exc.strerror or exc})") from None
     return p
+
+
+def plot_suffixes() -> tuple[str, ...]:
+    """The file suffixes matplotlib can write (``FigureCanvasBase.get_supported_filetypes``)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    return tuple("." + k for k in sorted(FigureCanvasBase.get_supported_filetypes()))
+
+
+def plot_file(path, option: str = "--plot") -> Path | None:
+    """:func:`output_file` for a figure: the suffix must be a format matplotlib writes."""
+    if path is None:
+        return None
+    if Path(path).is_dir():
+        return output_file(path, option)      # refused: a directory
+    sfx = Path(path).suffix.lower()
+    ok = plot_suffixes()
+    if sfx not in ok:
+        raise ParameterError(f"`{option}` {str(path)!r}: matplotlib cannot write "
+                             f"{sfx or 'a file without a suffix'}; end it in one of {', '.join(ok)}")
+    return output_file(path, option)
+
+
+def release_outputs(failed: bool) -> None:
+    """End of a command: drop its locks; after a refusal also remove the empty
+    folders the pre-checks created."""
+    while _LOCKS:
+        lk = _LOCKS.pop()
+        lk.release()
+        if failed:
+            with contextlib.suppress(OSError):
+                lk.path.unlink()
+    while _CREATED:
+        d = _CREATED.pop()
+        if failed:
+            with contextlib.suppress(OSError):
+                d.rmdir()      # only when still empty
+
+
+# ---------------------------------------------------------------- run size
+def parse_bytes(text) -> float:
+    """argparse type of ``--max-memory``: bytes, or a number with K, M, G or T (binary)."""
+    m = re.fullmatch(r"\s*([0-9.eE+]+)\s*([KMGT]?)i?B?\s*", str(text), re.I)
+    try:
+        v = float(m[1]) * 1024 ** " KMGT".index((m[2] or " ").upper()) if m else float("nan")
+    except ValueError:
+        v = float("nan")
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive size such as 8G or 500M (got {text!r})")
+    return v
+
+
+def add_budget_args(p) -> None:
+    """``--max-steps`` and ``--max-memory`` on a subcommand that runs simulations."""
+    p.add_argument("--max-steps", type=float, default=DEFAULT_MAX_STEPS, metavar="N",
+                   help=f"refuse a run of more plant steps (scenarios x steps) than this "
+                        f"(default {DEFAULT_MAX_STEPS:.0e})")
+    p.add_argument("--max-memory", type=parse_bytes, default=DEFAULT_MAX_MEMORY, metavar="SIZE",
+                   help="refuse a run whose arrays need more memory than this, e.g. 16G (default 4G)")
+
+
+def _size(n: float) -> str:
+    for unit, f in (("PiB", 2 ** 50), ("TiB", 2 ** 40), ("GiB", 2 ** 30), ("MiB", 2 ** 20)):
+        if n >= f:
+            return f"{n / f:.3g} {unit}"
+    return f"{n:.3g} B"
+
+
+def check_run_size(what: str, *, steps: float, memory: float = 0.0, args=None,
+                   hint: str = "shorten --t-end, coarsen --dt or run fewer scenarios") -> None:
+    """Refuse a run of more than ``--max-steps`` plant steps or ``--max-memory`` bytes
+    (the estimates ``steps`` and ``memory``), naming the number and the flag."""
+    max_steps = float(getattr(args, "max_steps", None) or DEFAULT_MAX_STEPS)
+    max_mem = float(getattr(args, "max_memory", None) or DEFAULT_MAX_MEMORY)
+    if not math.isfinite(steps) or steps > max_steps:
+        raise ParameterError(f"{what} needs {steps:.3g} plant steps, more than --max-steps "
+                             f"{max_steps:.3g}; {hint}, or raise --max-steps")
+    if not math.isfinite(memory) or memory > max_mem:
+        raise ParameterError(f"{what} needs about {_size(memory)} of memory, more than --max-memory "
+                             f"{_size(max_mem)}; {hint}, or raise --max-memory")

@@ -33,8 +33,11 @@ def build_runtime(args, backend: str = "auto"):
     from ..runtime import Runtime
     from ..sensing import KalmanObserver, SensorSet, load_sensors
 
-    if not math.isfinite(args.delay_ms) or args.delay_ms < 0:
-        raise ValueError(f"`--delay-ms` must be a non-negative number (got {args.delay_ms!r})")
+    from .._validate import plausible, plausible_speed
+    plausible("--delay-ms", args.delay_ms, "delay_ms")
+    plausible_speed("--speed", args.speed)
+    if not args.sample_time > 0:
+        raise ParameterError(f"`--sample-time` must be positive [s] (got {args.sample_time:g})")
     choices = controller_choices([args.controller] if args.controller else [], args)
     if len(choices) != 1:
         raise ParameterError(f"give exactly one controller (--controller NAME or one --controller-file); "

@@ -78,7 +78,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
         raise ParameterError(f"`--delay-ms` must be non-negative (got {args.delay_ms!r})")
     design = (None if args.design_delay_ms is None
               else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
-    seeds = _seeds(args.seeds)
+    seeds = _seeds(args.seeds, getattr(args, "seed", None))
     preview = bool(getattr(args, "preview", False))
     scenarios, labels = [], []
     for (name, choice), delay, dd, seed in itertools.product(entries, delays, design or [None], seeds):
@@ -108,15 +108,11 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
 def main_vehicle(args) -> int:
     """Run the vehicle batch of ``simulate --vehicle`` and print or write its metrics."""
     from ..vehicle import run_vehicles
-    from .simulate import record_plan
+    from .simulate import _say_seeds, precheck, record_plan
 
-    from .._validate import plausible_speed
-    from ._args import output_dir
-
-    output_dir(args.out, "--out")
-    if args.speed is not None:
-        plausible_speed("--speed", args.speed)
+    seeds = precheck(args, corners=4)
     scenarios, labels, vf = build_vehicle_scenarios(args)
+    _say_seeds(seeds)
     nc = scenarios[0].vehicle.n_corners
 
     def progress(frac: float) -> None:
@@ -142,6 +138,7 @@ def main_vehicle(args) -> int:
         v = scenarios[0].vehicle
         print(dump_json({"units": "SI (m, rad, s, m/s^2, rad/s^2, N, A)", "t_end_s": args.t_end,
                          "dt_s": args.dt, "control_dt_s": args.control_dt, "engine": res.engine,
+                         "seeds": sorted({lab["seed"] for lab in labels}),
                          "vehicle": {"file": vf.path, "kind": v.kind, "corners": list(v.corner_names),
                                      "body_dofs": list(v.body_dofs), "wheelbase_m": v.wheelbase,
                                      "track_width_m": v.track_width},
@@ -149,11 +146,12 @@ def main_vehicle(args) -> int:
     else:
         for row in rows:
             m = row["metrics"]
-            extra = "".join(f", {d} acc rms {m[f'{d}_acc_rms_rad_s2']:.3f} rad/s2"
+            from .simulate import _f
+            extra = "".join(f", {d} acc rms {_f(m[f'{d}_acc_rms_rad_s2'])} rad/s2"
                             for d in ("pitch", "roll") if f"{d}_acc_rms_rad_s2" in m)
-            av = f", a_v {m['a_v_m_s2']:.3f} m/s2" if "a_v_m_s2" in m else ""
+            av = f", a_v {_f(m['a_v_m_s2'])} m/s2" if "a_v_m_s2" in m else ""
             print(f"{row['controller']:>14} delay {1000 * row['delay_s']:5.1f} ms seed {row['seed']}: "
-                  f"heave acc rms {m['heave_acc_rms_m_s2']:.3f} m/s2{extra}{av}  [{m['status']}]")
+                  f"heave acc rms {_f(m['heave_acc_rms_m_s2'])} m/s2{extra}{av}  [{m['status']}]")
     return 0 if res.success else 1
 
 
@@ -162,9 +160,11 @@ def _write_out(out: Path, res, labels) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .._files import save_figure_atomic, save_npz
+
     out.mkdir(parents=True, exist_ok=True)
     series = {f"corner_{k}": v for k, v in res.corner_series.items()}
-    np.savez_compressed(out / "vehicle_timeseries.npz", time=res.time, states=res.states,
+    save_npz(out / "vehicle_timeseries.npz", time=res.time, states=res.states,
                         body_acceleration=res.body_acceleration, body_dofs=np.array(res.body_dofs),
                         corner_names=np.array(res.corner_names), status=np.array(res.status),
                         labels=np.array([dump_json(lab) for lab in labels]), **series)
@@ -182,5 +182,5 @@ def _write_out(out: Path, res, labels) -> None:
     axes[nb].set_xlabel("time [s]")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "vehicle.png", dpi=120)
+    save_figure_atomic(fig, out / "vehicle.png", dpi=120)
     plt.close(fig)

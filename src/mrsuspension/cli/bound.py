@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ._args import dump_json
+from ._args import add_budget_args, check_run_size, dump_json, output_dir
 
 __all__ = ["register"]
 
@@ -43,6 +43,7 @@ def register(sub) -> None:
                    help="controllers of the gap table (default: every registered one)")
     p.add_argument("--engine", choices=("numpy", "numba"), default=None)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_budget_args(p)
     p.add_argument("--out", default=None,
                    help="directory for current.csv (time,current: the commanded current), "
                         "bound.npz and bound.json")
@@ -57,6 +58,19 @@ def _main(args) -> int:
     from ..simulate import Scenario
 
     # Everything is validated before the (long) solve.
+    from .._validate import plausible, plausible_speed
+    output_dir(args.out, "--out", lock=True)
+    if args.speed is not None:
+        plausible_speed("--speed", args.speed)
+    plausible("--delay-ms", args.delay_ms, "delay_ms")
+    if args.seed < 0:
+        raise ParameterError(f"`--seed` must be a non-negative integer (got {args.seed})")
+    for opt in ("t_end", "dt", "control_dt", "substep"):
+        if not getattr(args, opt) > 0:
+            raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive [s] (got {getattr(args, opt):g})")
+    check_run_size(f"bound ({args.t_end:g} s at dt {args.dt:g} s)", steps=args.t_end / args.dt * 20,
+                   memory=args.t_end / args.substep * 2e4, args=args,
+                   hint="shorten --t-end or coarsen --dt/--substep")
     weights = CostWeights.parse(args.weight)
     if args.delay_ms < 0:
         raise ParameterError(f"`--delay-ms` must be non-negative (got {args.delay_ms:g})")
@@ -98,7 +112,8 @@ def _main(args) -> int:
            "speed_m_s": getattr(road, "speed", None), **res.to_dict(), **simulated,
            "transcription": res.metrics, "replay": check.to_dict(), "gap": rows, "files": paths}
     if args.out:
-        Path(args.out, "bound.json").write_text(dump_json(doc, indent=1))
+        from .._files import write_text
+        write_text(Path(args.out, "bound.json"), dump_json(doc, indent=1))
     if args.json:
         print(dump_json(doc))
     else:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..errors import DataFileError, ParameterError
 from ..params import Actuator
-from ._args import dump_json, output_file
+from ._args import dump_json, parse_values, plot_file
 
 __all__ = ["register"]
 
@@ -43,7 +43,11 @@ def _main(args) -> int:
     from ..lab.compare import compare_run, comparison_table, plot_psd
     from ..lab.io import load_damper, parse_assignments, read_record
 
-    output_file(args.plot, "--plot", (".png", ".pdf", ".svg"))
+    from .._validate import plausible
+    plot_file(args.plot, "--plot")
+    plausible("--delay-ms", args.delay_ms, "delay_ms")
+    if args.design_delay_ms is not None:
+        plausible("--design-delay-ms", args.design_delay_ms, "delay_ms")
     names = args.controller or ["dd_smc"]
     if len(names) not in (1, len(args.files)):
         raise ParameterError(f"`--controller` must be given once or once per file ({len(args.files)}); "
@@ -51,8 +55,8 @@ def _main(args) -> int:
     if len(names) == 1:
         names = names * len(args.files)
     if args.lag_ms:
-        parts = [float(v) for v in args.lag_ms.split(",")]
-        if len(parts) != 2:
+        parts = parse_values(args.lag_ms, "--lag-ms")
+        if len(parts) != 2 or "," not in args.lag_ms or min(parts) <= 0:
             raise ParameterError(f"`--lag-ms` must be RISE,FALL (got {args.lag_ms!r})")
         actuator = Actuator.from_response_times(parts[0] / 1e3, parts[1] / 1e3)
     else:

@@ -9,7 +9,7 @@ import argparse
 
 from ..errors import DataFileError, ParameterError
 from ..params import SigmoidDamper
-from ._args import dump_json, output_file, parse_values
+from ._args import dump_json, output_file, parse_values, plot_file
 
 __all__ = ["register"]
 
@@ -138,8 +138,17 @@ def _response(args) -> int:
     from ..lab.response import analyze_response, plot_response
     from ..lab.synthetic import PAPER_FALL_T95, PAPER_RISE_T95, PAPER_STEP_CURRENTS
 
-    output_file(args.plot, "--plot", (".png", ".pdf", ".svg"))
+    plot_file(args.plot, "--plot")
+    for opt in ("min_step", "pre_window"):
+        if not getattr(args, opt) > 0:
+            raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive (got {getattr(args, opt):g})")
+    if args.smooth < 0:
+        raise ParameterError(f"`--smooth` must be non-negative [s] (got {args.smooth:g})")
     rec = _read(args, ("time", "force", "current"), ("displacement", "velocity"))
+    span = float(rec["time"][-1] - rec["time"][0]) if len(rec) > 1 else 0.0
+    if args.smooth > 0.1 * span:
+        raise ParameterError(f"`--smooth` {args.smooth:g} s is more than a tenth of the record "
+                             f"{rec.source} ({span:.4g} s); give a width of a few ms, e.g. 0.002")
     settle = parse_values(args.settle_window, "--settle-window")
     if len(settle) != 2:
         raise ParameterError(f"`--settle-window` must be START,END (got {args.settle_window!r})")
@@ -204,7 +213,11 @@ def _fit(args) -> int:
     from ..lab.io import save_damper
 
     output_file(args.save, "--save", (".json", ".toml"))
-    output_file(args.plot, "--plot", (".png", ".pdf", ".svg"))
+    plot_file(args.plot, "--plot")
+    if not 0 < args.confidence < 1:
+        raise ParameterError(f"`--confidence` must lie in (0, 1) (got {args.confidence:g})")
+    if not args.current_tolerance > 0:
+        raise ParameterError(f"`--current-tolerance` must be positive [A] (got {args.current_tolerance:g})")
     import numpy as np
 
     records = [_read(args, ("displacement", "force", "current"), ("velocity", "time"), path=p,

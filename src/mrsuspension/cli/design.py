@@ -130,6 +130,12 @@ def _table_text(t: dict) -> None:
 def _run(args) -> int:
     if args.delay <= 0 or args.delay > 1.0:
         raise ParameterError(f"`--delay` must be in (0, 1] s (got {args.delay:g}); e.g. 0.028")
+    if not 0 < args.tau_max <= 10.0:
+        raise ParameterError(f"`--tau-max` must be in (0, 10] s (got {args.tau_max:g}); e.g. 0.2")
+    if not 0 < args.tol < args.tau_max:
+        raise ParameterError(f"`--tol` must be positive and below --tau-max (got {args.tol:g})")
+    if args.gamma is not None and args.gamma <= 0:
+        raise ParameterError(f"`--gamma` must be positive (got {args.gamma:g})")
     if args.gamma is not None and args.criterion not in ("paper", "paper_eq18"):
         raise ParameterError("`--gamma` needs `--criterion paper` or `paper_eq18`")
     if args.table:

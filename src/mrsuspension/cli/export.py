@@ -2,7 +2,7 @@
 (``mrs_controller.c`` / ``mrs_controller.h``)."""
 from __future__ import annotations
 
-from ._args import dump_json
+from ._args import dump_json, output_dir
 from ._runtime_args import add_runtime_arguments, build_runtime
 
 __all__ = ["register"]
@@ -21,6 +21,7 @@ def register(sub) -> None:
 def _main(args) -> int:
     from ..export import export_c
 
+    output_dir(args.out, "--out", lock=True)
     rt = build_runtime(args, backend="python")
     res = export_c(rt, args.out)
     if args.json:

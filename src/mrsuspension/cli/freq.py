@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from ._args import dump_json, parse_values
+from ._args import add_budget_args, check_run_size, dump_json, parse_values, plot_file
 
 __all__ = ["register"]
 
@@ -34,6 +34,7 @@ def register(sub) -> None:
     p.add_argument("--bound-settle", type=float, default=0.5, help="the bound's transient left out [s]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, help="PNG of the gains")
+    add_budget_args(p)
     p.set_defaults(func=_main)
 
 
@@ -42,11 +43,25 @@ def _main(args) -> int:
     from ..errors import ParameterError
     from ..optimal.freq import frequency_benchmark, frequency_grid
 
+    plot_file(args.plot, "--plot")
+    for opt in ("settle", "window", "dt", "control_dt", "bound_window", "velocity", "f_min", "f_max"):
+        v = getattr(args, opt)
+        if not (v > 0 or (opt in ("settle",) and v == 0)):
+            raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive (got {v:g})")
+    if args.bound_settle < 0:
+        raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
+    if args.n_frequencies < 1:
+        raise ParameterError(f"`--n-frequencies` must be a positive integer (got {args.n_frequencies})")
     names = [c.strip() for c in args.controller.split(",") if c.strip()]
     bad = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
     if bad:
         raise ParameterError(f"`--controller`: {bad[0]!r} is not a registered closed-loop controller")
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
+    n_runs = args.n_frequencies * max(1, len(names)) * len(delays)
+    check_run_size(f"freq ({n_runs} sine runs of {args.settle + args.window:g} s)",
+                   steps=n_runs * (args.settle + args.window) / args.dt,
+                   memory=n_runs * (args.settle + args.window) / args.dt * 8 * 4, args=args,
+                   hint="shorten --settle/--window, coarsen --dt or ask for fewer frequencies")
     f = frequency_grid(args.f_min, args.f_max, args.n_frequencies, window=args.window)
     fb = None
     if args.bound_frequencies:

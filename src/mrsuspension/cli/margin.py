@@ -27,9 +27,9 @@ def read_matrix(text: str, name: str) -> np.ndarray:
             if text.lower().endswith(".csv"):
                 a = np.loadtxt(text, delimiter=",", ndmin=2)
             else:
-                with open(text, encoding="utf-8") as fh:
-                    a = np.asarray(json.load(fh), dtype=float)
-        except (ValueError, OSError) as exc:
+                from .._files import read_text
+                a = np.asarray(json.loads(read_text(text, "matrix file")), dtype=float)
+        except (ValueError, TypeError, OSError) as exc:
             raise ParameterError(f"`{name}`: cannot read a matrix from {text!r} ({exc})") from None
     else:
         if text.lower().endswith((".csv", ".json")):

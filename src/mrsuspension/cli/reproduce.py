@@ -27,14 +27,13 @@ def register(sub) -> None:
 
 
 def _main(args) -> int:
+    from ._args import output_dir
+    output_dir(args.out, "--out", lock=True)      # before the (slow) imports and any step
     from ..experiments.reproduce import run_all
     from ..experiments.resume import StepStore
     from ..experiments.setup import Setup, default_engine
     from ..report.render import write_report
 
-    from ._args import output_dir
-
-    output_dir(args.out, "--out")
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
@@ -72,7 +71,8 @@ def _main(args) -> int:
     say("clairvoyant optimal bound and frequency-domain benchmark ...")
     op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store)
     report = Path(paths["report"])
-    report.write_text(report.read_text() + "\n" + Path(op["markdown"]).read_text())
+    from .._files import write_text
+    write_text(report, report.read_text() + "\n" + Path(op["markdown"]).read_text())
     # The best predictor law with sensors and the observer beside the same law with true states.
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
     from ..sensing.report import sensing_comparison, sensing_markdown
@@ -87,7 +87,7 @@ def _main(args) -> int:
         ("pred_lqr",), sensors=production, seeds=(100,) if args.quick else tuple(range(100, 105)),
         t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
         params=setup.controller_params or None))
-    report.write_text(report.read_text() + "\n" + sensing_markdown(sens))
+    write_text(report, report.read_text() + "\n" + sensing_markdown(sens))
     results = Path(paths["results"])
     doc = json.loads(results.read_text())
     optimal = json.loads(Path(op["json"]).read_text())
@@ -99,7 +99,7 @@ def _main(args) -> int:
         bound["bound"]["weights"]["unit"] = "1 / (signal unit)^2: cost = sum of weight x mean square"
     doc["optimal"] = optimal
     doc["sensing"] = sens
-    results.write_text(dumps(doc, indent=1))
+    write_text(results, dumps(doc, indent=1))
     say("done")
     say(f"wrote {paths['report']}, {paths['results']}, {len(paths['tables'])} tables, "
         f"{len(paths['figures'])} figures")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._args import dump_json
+from ._args import dump_json, output_file
 from ._runtime_args import add_runtime_arguments, build_runtime
 
 __all__ = ["register"]
@@ -31,16 +31,17 @@ def register(sub) -> None:
 def _replay(args) -> int:
     from ..runtime import read_sensor_csv, replay
 
+    from ..errors import ParameterError
+    output_file(args.out, "--out")
+    if not args.sample_time > 0:
+        raise ParameterError(f"`--sample-time` must be positive [s] (got {args.sample_time:g})")
     read_sensor_csv(args.file, sample_time=args.sample_time)     # bad input fails before compiling
     rt = build_runtime(args, backend=args.backend)
     res = replay(args.file, rt)
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with out.open("w", encoding="utf-8") as fh:
-            fh.write("time [s],current [A]\n")
-            for t, c in zip(res.time.tolist(), res.current.tolist()):
-                fh.write(f"{t!r},{c!r}\n")
+        from .._files import write_text
+        write_text(Path(args.out), "time [s],current [A]\n" + "".join(
+            f"{t!r},{c!r}\n" for t, c in zip(res.time.tolist(), res.current.tolist())))
     summary = dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
                    backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay,
                    out=args.out)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import dump_json, parse_values
+from ._args import add_budget_args, check_run_size, dump_json, parse_seeds, parse_values
 from ._controllers import add_controller_args, controller_choices
 from ..errors import ParameterError
 
@@ -30,7 +30,9 @@ def register(sub) -> None:
     p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
     p.add_argument("--design-delay-ms", default=None,
                    help="controller design delay(s) [ms]; default: equal to the actuator delay")
-    p.add_argument("--seeds", default=None, help="number of road seeds (0..N-1), or a list a,b,c")
+    p.add_argument("--seeds", default=None,
+                   help="road seeds: a count N (seeds 0..N-1), a list a,b,c or a range a:b")
+    p.add_argument("--seed", default=None, help="one road seed N (as `bound --seed N`)")
     p.add_argument("--reading", choices=("current", "force"), default="current",
                    help="where the delay acts: the coil current (default) or the force (Eq. 3 literally)")
     p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
@@ -51,6 +53,7 @@ def register(sub) -> None:
     add_controller_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", default=None, help="directory for time series (npz) and a PNG plot")
+    add_budget_args(p)
     # --- vehicle (half/full car): handled by cli/_vehicle.py ---
     p.add_argument("--vehicle", default=None, metavar="FILE.toml",
                    help="simulate the vehicle of this file (kind quarter | half | full) instead of the "
@@ -66,16 +69,48 @@ def _names() -> list[str]:
     return [n for n in controller_names() if n != "python"]
 
 
-def _seeds(text: str | None) -> list[int]:
-    if text is None:
-        return [0]
-    vals = parse_values(text, "--seeds")
-    if len(vals) == 1 and "," not in text:
-        n = int(vals[0])
-        if n < 1 or n != vals[0]:
-            raise ParameterError(f"`--seeds` must be a positive count or a comma list (got {text!r})")
-        return list(range(n))
-    return [int(v) for v in vals]
+def _seeds(text: str | None, one: str | None = None) -> list[int]:
+    """``--seeds LIST|N`` or ``--seed N`` (one seed); default seed 0."""
+    if text is not None and one is not None:
+        raise ParameterError("give `--seed N` (one seed) or `--seeds LIST|N`, not both")
+    if one is not None:
+        return parse_seeds(one, "--seed", count=False)
+    return [0] if text is None else parse_seeds(text, "--seeds")
+
+
+def precheck(args, corners: int = 1) -> list[int]:
+    """Every check of ``simulate`` that needs no model: the output folder (created,
+    probed, locked), speed, seeds and the run's size (``corners`` quarter cars per
+    scenario). Returns the seeds."""
+    from .._validate import plausible_speed
+    from ._args import output_dir
+
+    output_dir(args.out, "--out", lock=True)
+    if args.speed is not None:
+        plausible_speed("--speed", args.speed)
+    seeds = _seeds(args.seeds, getattr(args, "seed", None))
+    if args.t_end <= 0:
+        raise ParameterError(f"`--t-end` must be positive [s] (got {args.t_end:g})")
+    if args.dt <= 0:
+        raise ParameterError(f"`--dt` must be positive [s] (got {args.dt:g})")
+    if args.control_dt <= 0:
+        raise ParameterError(f"`--control-dt` must be positive [s] (got {args.control_dt:g})")
+    delays = parse_values(args.delay_ms, "--delay-ms")
+    design = [None] if args.design_delay_ms is None else parse_values(args.design_delay_ms,
+                                                                      "--design-delay-ms")
+    text = args.controller if args.controller is not None else "passive"
+    n_ctrl = len([c for c in text.split(",") if c.strip()]) + len(getattr(args, "controller_file", []) or [])
+    n = max(1, n_ctrl) * len(delays) * len(design) * len(seeds) * corners
+    steps = n * (args.t_end / args.dt)
+    record = bool(args.out) or str(args.record_every) != "auto"
+    every = 1 if str(args.record_every) == "auto" else max(1, int(args.record_every)
+                                                               if str(args.record_every).isdigit() else 1)
+    samples = n * (args.t_end / args.dt) / every if record else 0.0
+    if str(args.record_every) == "auto":
+        samples = min(samples, 2 * RECORD_BUDGET)
+    check_run_size(f"simulate ({n:g} scenario(s) of {args.t_end:g} s at dt {args.dt:g} s)",
+                   steps=steps, memory=samples * 12 * 8, args=args)
+    return seeds
 
 
 def build_scenarios(args) -> tuple[list, list[dict]]:
@@ -90,7 +125,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
     design = (None if args.design_delay_ms is None
               else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
-    seeds = _seeds(args.seeds)
+    seeds = _seeds(args.seeds, getattr(args, "seed", None))
     damper = SigmoidDamper()
     if args.damper:
         from ..lab import load_damper
@@ -139,13 +174,9 @@ def _main(args) -> int:
     from ..simulate import simulate
     from ..summary import scenario_metrics
 
-    from ._args import output_dir
-
-    output_dir(args.out, "--out")
-    if args.speed is not None:
-        from .._validate import plausible_speed
-        plausible_speed("--speed", args.speed)
+    seeds = precheck(args)
     scenarios, labels = build_scenarios(args)
+    _say_seeds(seeds)
 
     def progress(frac: float) -> None:
         print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
@@ -178,15 +209,29 @@ def _main(args) -> int:
         _write_out(Path(args.out), res, labels)
     if args.json:
         print(dump_json({"units": "SI (m, s, m/s^2, N, A)", "t_end_s": args.t_end, "dt_s": args.dt,
-                         "control_dt_s": args.control_dt, "engine": res.engine, "scenarios": rows}))
+                         "control_dt_s": args.control_dt, "engine": res.engine,
+                         "seeds": sorted({lab["seed"] for lab in labels}), "scenarios": rows}))
     else:
         for row in rows:
             m = row["metrics"]
             print(f"{row['controller']:>12} delay {1000 * row['delay_s']:5.1f} ms seed {row['seed']}: "
-                  f"a_b rms {m['body_acc_rms_m_s2']:.3f} m/s2 peak {m['body_acc_peak_m_s2']:.3f}, "
-                  f"defl rms {100 * m['deflection_rms_m']:.3f} cm, tyre rms "
-                  f"{100 * m['tire_deflection_rms_m']:.3f} cm  [{m['status']}]")
+                  f"a_b rms {_f(m['body_acc_rms_m_s2'])} m/s2 peak {_f(m['body_acc_peak_m_s2'])}, "
+                  f"defl rms {_f(m['deflection_rms_m'], 100)} cm, tyre rms "
+                  f"{_f(m['tire_deflection_rms_m'], 100)} cm  [{m['status']}]")
     return 0 if res.success else 1
+
+
+def _f(value, scale: float = 1.0) -> str:
+    """A metric for the text output: 3 decimals, or n/a for a null (diverged) one."""
+    return "n/a" if value is None else f"{scale * value:.3f}"
+
+
+def _say_seeds(seeds: list[int]) -> None:
+    """Print the road seeds a run uses (stderr)."""
+    contiguous = seeds == list(range(seeds[0], seeds[0] + len(seeds)))
+    which = (f"seed {seeds[0]}" if len(seeds) == 1 else
+             f"seeds {seeds[0]}..{seeds[-1]}" if contiguous else "seeds " + ",".join(map(str, seeds)))
+    print(f"road {which} ({len(seeds)} seed(s))", file=sys.stderr)
 
 
 def _write_out(out: Path, res, labels) -> None:
@@ -194,8 +239,10 @@ def _write_out(out: Path, res, labels) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .._files import save_figure_atomic, save_npz
+
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "timeseries.npz", time=res.time, states=res.states,
+    save_npz(out / "timeseries.npz", time=res.time, states=res.states,
                         body_acceleration=res.body_acceleration,
                         suspension_deflection=res.suspension_deflection,
                         tire_deflection=res.tire_deflection, tire_load=res.tire_load, road=res.road,
@@ -214,5 +261,5 @@ def _write_out(out: Path, res, labels) -> None:
     axes[2].set_xlabel("time [s]")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "simulate.png", dpi=120)
+    save_figure_atomic(fig, out / "simulate.png", dpi=120)
     plt.close(fig)

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 from ..errors import ParameterError
-from ._args import dump_json, output_dir
+from ._args import add_budget_args, check_run_size, dump_json, output_dir
 
 __all__ = ["register"]
 
@@ -33,6 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("--dry-run", action="store_true",
                    help="validate the study and print its plan without running it")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_budget_args(p)
     p.set_defaults(func=_sweep)
 
     r = subparsers.add_parser(
@@ -63,7 +64,14 @@ def _sweep(args: argparse.Namespace) -> int:
     from ..sweep.runner import numba_available, resolve_engine
 
     study = load_study(args.study)
-    output_dir(args.out, "--out")
+    if not args.dry_run:
+        output_dir(args.out, "--out", lock=True)
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"`--workers` must be a positive integer (got {args.workers})")
+    n = study.n_scenarios
+    check_run_size(f"study {study.name!r} ({n:g} scenarios of {study.t_end:g} s at dt {study.dt:g} s)",
+                   steps=n * study.t_end / study.dt, memory=n * (len(study.axes) + 4) * 8 * 4, args=args,
+                   hint="use fewer grid values or samples, or shorten t_end_s")
     if args.dry_run:
         plan = study.plan()
         _print_json({"study": study.name, "n_scenarios": plan.n, "n_chunks": len(plan.chunks),

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from ._args import dump_json
+from ._args import add_budget_args, check_run_size, dump_json, output_dir
 
 __all__ = ["register"]
 
@@ -22,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--population", type=int, default=None, help="override run.population")
     p.add_argument("--t-end", type=float, default=None, help="override run.t_end [s]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_budget_args(p)
     p.set_defaults(func=_main)
 
 
@@ -43,6 +44,19 @@ def _main(args) -> int:
             raise ParameterError("`--t-end` must be positive [s]")
         over["t_end"] = args.t_end
     spec = replace(spec, **over)
+    # Every check before tune.db is created or a scheduler is waited for.
+    for name, v in (("run.t_end", spec.t_end), ("run.dt", spec.dt), ("run.control_dt", spec.control_dt)):
+        if not v > 0:
+            raise ParameterError(f"{args.file}: `{name}` must be positive [s] (got {v!r})")
+    roads = len(spec.training) + len(spec.test)
+    check_run_size(f"tune ({spec.generations} generations x {spec.population} x {roads} roads of "
+                   f"{spec.t_end:g} s)", steps=spec.generations * spec.population * roads
+                   * spec.t_end / spec.dt, args=args, hint="lower run.generations, run.population or "
+                   "run.t_end")
+    output_dir(args.out, "--out", lock=True)
+    if args.scheduler is not None:
+        from ..sweep.runner import _connect
+        _connect(args.scheduler).close()       # an unreachable scheduler fails within seconds
     res = tune(spec, args.out, scheduler=args.scheduler, progress=sys.stderr)
     if args.json:
         print(dump_json(res.to_dict()))

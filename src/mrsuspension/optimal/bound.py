@@ -623,10 +623,13 @@ def _map_starts(solve, items: list, workers: int, say: Callable[[str], None]) ->
         return [solve(item) for item in items]
     shares = [list(range(w, len(items), workers)) for w in range(workers)]
     children = []
+    parent = os.getpid()
     for share in shares[1:]:
         r, w = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - runs in the child
+            from .._process import die_with_parent
+            die_with_parent(parent)     # a SIGKILL of this process ends the worker too
             os.close(r)
             try:
                 payload = pickle.dumps(("ok", [solve(items[i]) for i in share]))
