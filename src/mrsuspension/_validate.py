@@ -30,7 +30,10 @@ def nonnegative(name: str, value: float, unit: str = "") -> float:
 
 
 def finite(name: str, value: float, unit: str = "") -> float:
-    """Return ``value`` as float, or raise if it is NaN, infinite or not a number."""
+    """Return ``value`` as float, or raise if it is NaN, infinite or not a number
+    (a boolean is not a number: ``true`` is refused, not read as 1.0)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ParameterTypeError(f"`{name}` must be a real number, not a boolean (got {value!r})")
     if isinstance(value, (str, bytes)):
         # float("320") would succeed and leave a string in a frozen dataclass
         raise ParameterTypeError(f"`{name}` must be a real number, not a string (got {value!r}); "
@@ -60,12 +63,38 @@ def finite_array(name: str, value, shape: tuple | None = None) -> np.ndarray:
 #: Fastest plausible road speed [m/s] (400 km/h); a larger value is a unit slip.
 MAX_PLAUSIBLE_SPEED = 400.0 / 3.6
 
+#: The one table of plausible road-vehicle quantities, used by ``simulate``, the
+#: vehicle files, the study files and ``bound``/``runtime``/``export``:
+#: kind -> (low, high, unit, low inclusive, hint). Beyond these a value is a unit
+#: slip or a typo (the limits are generous: a 1 kg lab rig to a 100 t truck).
+PLAUSIBLE: dict[str, tuple[float, float, str, bool, str]] = {
+    "speed": (0.0, MAX_PLAUSIBLE_SPEED, "m/s", False, "give metres per second, e.g. 20 for 72 km/h"),
+    "sprung_mass": (0.0, 1e5, "kg", False, "give kilograms, e.g. 1500 for a car body"),
+    "unsprung_mass": (0.0, 1e4, "kg", False, "give kilograms, e.g. 40 for a wheel"),
+    "inertia": (0.0, 1e7, "kg m^2", False, "give kg m^2, e.g. 2500 for a car's pitch inertia"),
+    "stiffness": (0.0, 1e9, "N/m", False, "give newtons per metre, e.g. 20000 for a spring"),
+    "damping": (0.0, 1e7, "N s/m", True, "give N s/m, e.g. 1300"),
+    "length": (0.0, 50.0, "m", False, "give metres, e.g. 1.3 for an axle-to-CG distance"),
+    "position": (-50.0, 50.0, "m", True, "give metres from the centre of gravity, e.g. 0.3"),
+    "delay": (0.0, 1.0, "s", True, "give seconds, e.g. 0.028 for 28 ms"),
+    "delay_ms": (0.0, 1000.0, "ms", True, "give milliseconds, e.g. 28"),
+}
+
+
+def plausible(name: str, value: float, kind: str) -> float:
+    """Return ``value`` as float, or raise unless it lies in the :data:`PLAUSIBLE` range of ``kind``."""
+    lo, hi, unit, lo_ok, hint = PLAUSIBLE[kind]
+    v = finite(name, value, unit)
+    if v < lo or (v == lo and not lo_ok):
+        raise ParameterError(f"`{name}` must be {'at least' if lo_ok else 'above'} {lo:g} {unit} "
+                             f"(got {v:g})")
+    if v > hi:
+        extra = f" ({3.6 * v:.4g} km/h)" if kind == "speed" else ""
+        raise ParameterError(f"`{name}` = {v:g} {unit}{extra} is implausible for a road vehicle "
+                             f"(limit {hi:.4g} {unit}); {hint}")
+    return v
+
 
 def plausible_speed(name: str, value: float) -> float:
     """Return a vehicle speed [m/s], or raise if it is not positive or beyond 400 km/h."""
-    v = positive(name, value, "m/s")
-    if v > MAX_PLAUSIBLE_SPEED:
-        raise ParameterError(f"`{name}` = {v:g} m/s ({3.6 * v:.4g} km/h) is implausible for a road "
-                             f"vehicle (limit {MAX_PLAUSIBLE_SPEED:.4g} m/s); give metres per second, "
-                             "e.g. 20 for 72 km/h")
-    return v
+    return plausible(name, value, "speed")

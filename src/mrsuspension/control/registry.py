@@ -247,8 +247,8 @@ def load_controller_file(path) -> tuple[str, dict]:
     """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        from .._files import read_text
+        data = tomllib.loads(read_text(path, "controller file"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
     extra = sorted(set(data) - {"controller", "params", "source"})

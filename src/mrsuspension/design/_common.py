@@ -111,9 +111,10 @@ def first_boundary(test, h_max: float, n_scan: int, tol: float):
             bad_h = float(h)
             break
     if good is None:
-        # refine towards zero: the criterion may certify only small delays
+        # refine towards zero, geometrically down to the tolerance: the criterion may
+        # certify only small delays, and a wide scan must not lose what a narrow one finds
         hi = float(grid[0])
-        for _ in range(6):
+        while hi / 8.0 >= min(tol, 1e-6 * h_max) and len(scan) < n_scan + 64:
             hi /= 8.0
             c = test(hi)
             scan.append((hi, c.margin))

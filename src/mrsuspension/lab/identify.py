@@ -535,6 +535,11 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
     if np.any(i < 0):
         raise ParameterError("`current` must be non-negative (A); the Sigmoid model's Eq. 2 "
                          "holds for 0-2 A")
+    for name, a in (("force", f), ("velocity", v)):
+        if a.size and float(np.ptp(a)) == 0.0:
+            raise ParameterError(f"`{name}` has zero variance (every sample {a[0]:g}); the fit needs "
+                                 f"a measured {name} that varies over the loops (NRMSE and R^2 would "
+                                 "be undefined)")
     _warn_if_implausible(x, v, f)
     levels, labels = group_currents(i, current_tolerance)
     if levels.size < 2:

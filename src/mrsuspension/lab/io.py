@@ -382,7 +382,8 @@ def load_damper(path: str | Path) -> SigmoidDamper:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"damper file {str(path)!r} does not exist")
-    text = path.read_text(encoding="utf-8")
+    from .._files import read_text
+    text = read_text(path, "damper file")
     try:
         if path.suffix.lower() == ".toml":
             data = tomllib.loads(text)

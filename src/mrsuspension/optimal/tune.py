@@ -130,6 +130,8 @@ def parameter_bounds(controller: str, overrides: Mapping[str, Any] | None = None
         if not isinstance(v, (list, tuple)) or len(v) not in (2, 3):
             raise ParameterError(f"tune file: `params.{name}` must be [lo, hi], [lo, hi, \"log\"] or a "
                                  f"number (got {v!r})")
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v[:2]):
+            raise ParameterError(f"tune file: `params.{name}` bounds must be numbers [lo, hi] (got {v!r})")
         lo, hi = float(v[0]), float(v[1])
         scale = v[2] if len(v) == 3 else "linear"
         bounds[name] = (lo, hi, scale)
@@ -230,8 +232,8 @@ def load_tune_file(path) -> TuneSpec:
     """Read and validate a tune TOML file (see ``examples/tune_pred_lqr.toml``)."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        from .._files import read_text
+        data = tomllib.loads(read_text(path, "tune file"))
     except FileNotFoundError:
         raise
     except tomllib.TOMLDecodeError as exc:

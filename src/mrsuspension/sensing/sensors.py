@@ -181,7 +181,8 @@ def load_sensors(path: str | Path) -> SensorSet:
     if not path.is_file():
         raise FileNotFoundError(f"sensor file {str(path)!r} does not exist")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        from .._files import read_text
+        data = tomllib.loads(read_text(path, "sensor file"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not a valid TOML sensor file ({exc})") from None
     known_top = set(SENSOR_CHANNELS) | {"sample_time", "seed"}

@@ -261,13 +261,31 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+#: (section, parameter) -> kind of the one plausibility table (``_validate.PLAUSIBLE``).
+_PLAUSIBLE_KINDS = {("road", "speed"): "speed", ("vehicle", "sprung_mass"): "sprung_mass",
+                    ("vehicle", "unsprung_mass"): "unsprung_mass",
+                    ("vehicle", "spring_stiffness"): "stiffness",
+                    ("vehicle", "tire_stiffness"): "stiffness",
+                    ("vehicle", "passive_damping"): "damping", ("actuator", "delay"): "delay",
+                    ("actuator", "max_delay"): "delay"}
+
+
 def _to_si(k: _Key, value: Any) -> Any:
     if k.kind in ("text", "bool", "int", "vector"):
         return tuple(value) if k.kind == "vector" else value
     if k.scale == 1:
-        return float(value)
-    # value * num / den, rounded once: 28 ms -> 0.028 exactly as a literal would be.
-    return float(value) * k.scale.numerator / k.scale.denominator
+        v = float(value)
+    else:
+        # value * num / den, rounded once: 28 ms -> 0.028 exactly as a literal would be.
+        v = float(value) * k.scale.numerator / k.scale.denominator
+    kind = _PLAUSIBLE_KINDS.get((k.section, k.param))
+    if kind is not None:
+        from .._validate import PLAUSIBLE
+        lo, hi, unit, lo_ok, _ = PLAUSIBLE[kind]
+        if not (lo <= v <= hi) or (v == lo and not lo_ok):
+            raise _fail(f"`{k.path}` = {value!r} ({v:g} {unit}) is outside the plausible range "
+                        f"{'[' if lo_ok else '('}{lo:g}, {hi:.4g}] {unit} of a road vehicle")
+    return v
 
 
 @dataclass(frozen=True)
@@ -548,7 +566,8 @@ def load_study(path: str | Path) -> Study:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"study file {str(path)!r} not found")
-    text = path.read_text(encoding="utf-8")
+    from .._files import read_text
+    text = read_text(path, "study file")
     return parse_study(text, source_name=str(path))
 
 

@@ -97,15 +97,20 @@ def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
         veh = result.scenarios[i].vehicle
         body.update(vibration_total_value(result.body_acceleration[i], 1.0 / (t[1] - t[0]),
                                           veh.seat_position, result.body_dofs))
+    ok = result.status[i] == "ok"
+    if not ok:
+        # a diverged run has no meaningful metric: null (as the quarter car's), never a
+        # huge number with a comfort class
+        body = dict.fromkeys(body)
     body["status"] = result.status[i]
     body["diverged_at_s"] = None if np.isnan(result.diverged_at[i]) else float(result.diverged_at[i])
     corners = {}
     for c, name in enumerate(result.corner_names):
         q = quarter_metrics(result.corner(c), i, excitation_start=excitation_start)
         s = result.summary["corners"][name]
-        q["tire_load_peak_N"] = float(s["tire_load_peak"][i])
-        q["lift_off_fraction"] = float(s["lift_off_fraction"][i])
-        q["wheel_lift_off"] = bool(s["lift_off_fraction"][i] > 0)
+        q["tire_load_peak_N"] = float(s["tire_load_peak"][i]) if ok else None
+        q["lift_off_fraction"] = float(s["lift_off_fraction"][i]) if ok else None
+        q["wheel_lift_off"] = bool(s["lift_off_fraction"][i] > 0) if ok else None
         q["static_tire_load_N"] = float(result.static_tire_load[i, c])
         q.pop("status", None)
         q.pop("diverged_at_s", None)

@@ -104,6 +104,13 @@ def _number(table: str, key: str, value, *, positive: bool = False) -> float:
     return v
 
 
+def _signed(table: str, key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value \
+            or value in (float("inf"), float("-inf")):
+        raise ParameterError(f"`[{table}] {key}` must be a finite number (got {value!r})")
+    return float(value)
+
+
 def _refuse_unknown(table: str, data: dict, known: tuple) -> None:
     unknown = sorted(set(data) - set(known))
     if unknown:
@@ -179,7 +186,7 @@ def parse_vehicle(data: dict, *, base_dir: str | Path = ".", damper: SigmoidDamp
     def num(key, positive=True):
         return _number("vehicle", key, veh[key], positive=positive) if key in veh else 0.0
 
-    seat = (float(veh.get("seat_x_m", 0.0)), float(veh.get("seat_y_m", 0.0)))
+    seat = tuple(_signed("vehicle", k, veh.get(k, 0.0)) for k in ("seat_x_m", "seat_y_m"))
     vehicle = VehicleModel.from_axles(
         kind, sprung_mass=num("sprung_mass_kg"), front=front, rear=rear,
         pitch_inertia=num("pitch_inertia_kg_m2") if kind != "quarter" else 0.0,
@@ -222,7 +229,11 @@ def load_vehicle(path: str | Path, *, damper: SigmoidDamper | None = None) -> Ve
     if not path.is_file():
         raise FileNotFoundError(f"vehicle file {str(path)!r} does not exist")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        from .._files import read_text
+        data = tomllib.loads(read_text(path, "vehicle file"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not a valid TOML vehicle file ({exc})") from None
-    return parse_vehicle(data, base_dir=path.parent, damper=damper, path=str(path))
+    try:
+        return parse_vehicle(data, base_dir=path.parent, damper=damper, path=str(path))
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") if not str(exc).startswith(str(path)) else exc from None

@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from .._validate import finite, nonnegative, positive
+from .._validate import finite, nonnegative, plausible, positive
 from ..errors import ParameterError
 from ..params import Actuator, SigmoidDamper, Vehicle
 
@@ -80,10 +80,9 @@ class Corner:
     actuator: Actuator = field(default_factory=Actuator)
 
     def __post_init__(self) -> None:
-        for name, unit in (("unsprung_mass", "kg"), ("spring_stiffness", "N/m"),
-                           ("tire_stiffness", "N/m")):
-            _check(positive, name, getattr(self, name), unit)
-        _check(nonnegative, "passive_damping", self.passive_damping, "N s/m")
+        for name, kind in (("unsprung_mass", "unsprung_mass"), ("spring_stiffness", "stiffness"),
+                           ("tire_stiffness", "stiffness"), ("passive_damping", "damping")):
+            _check(plausible, name, getattr(self, name), kind)
         if not isinstance(self.damper, SigmoidDamper):
             raise ParameterError(f"`damper` must be a SigmoidDamper (got {type(self.damper).__name__})")
         if not isinstance(self.actuator, Actuator):
@@ -140,7 +139,7 @@ class VehicleModel:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ParameterError(f"`kind` must be one of {', '.join(KINDS)} (got {self.kind!r})")
-        _check(positive, "sprung_mass", self.sprung_mass, "kg")
+        _check(plausible, "sprung_mass", self.sprung_mass, "sprung_mass")
         corners = tuple(self.corners)
         n = len(CORNER_NAMES[self.kind])
         if len(corners) != n or not all(isinstance(c, Corner) for c in corners):
@@ -148,19 +147,19 @@ class VehicleModel:
                                  f"({', '.join(CORNER_NAMES[self.kind])}); got {len(corners)}")
         object.__setattr__(self, "corners", corners)
         if self.kind in ("half", "full"):
-            _check(positive, "pitch_inertia", self.pitch_inertia, "kg m^2")
-            _check(positive, "front_axle_to_cg", self.front_axle_to_cg, "m")
-            _check(positive, "rear_axle_to_cg", self.rear_axle_to_cg, "m")
+            _check(plausible, "pitch_inertia", self.pitch_inertia, "inertia")
+            _check(plausible, "front_axle_to_cg", self.front_axle_to_cg, "length")
+            _check(plausible, "rear_axle_to_cg", self.rear_axle_to_cg, "length")
         if self.kind == "full":
-            _check(positive, "roll_inertia", self.roll_inertia, "kg m^2")
-            _check(positive, "track_width", self.track_width, "m")
+            _check(plausible, "roll_inertia", self.roll_inertia, "inertia")
+            _check(plausible, "track_width", self.track_width, "length")
         arb = tuple(float(_check(nonnegative, "anti_roll", v, "N/m")) for v in self.anti_roll)
         if len(arb) != 2:
             raise ParameterError("`anti_roll` must be (front, rear) in N/m")
         if self.kind != "full" and any(arb):
             raise ParameterError(f"`anti_roll` needs kind = 'full' (a {self.kind} car has no left/right pair)")
         object.__setattr__(self, "anti_roll", arb)
-        seat = tuple(float(_check(finite, "seat_position", v, "m")) for v in self.seat_position)
+        seat = tuple(float(_check(plausible, "seat_position", v, "position")) for v in self.seat_position)
         if len(seat) != 2:
             raise ParameterError("`seat_position` must be (x, y) in m")
         object.__setattr__(self, "seat_position", seat)
