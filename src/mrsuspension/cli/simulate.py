@@ -7,62 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import RECORD_BUDGET, _seeds, dump_json, parse_values, record_plan  # noqa: F401
-from ._controllers import add_controller_args, controller_choices
-from ..errors import ParameterError
-
-__all__ = ["register", "build_scenarios", "record_plan", "RECORD_BUDGET"]
-
-
-def register(sub) -> None:
-    p = sub.add_parser("simulate", help="simulate scenarios and print their metrics",
-                       description="Simulate the quarter car; batch arguments take comma lists or "
-                                   "inclusive ranges start:stop:step, and every combination is run "
-                                   "as one batch.")
-    p.add_argument("--controller", default=None,
-                   help="controller name(s), comma separated: " + ", ".join(_names())
-                        + " (default passive unless --controller-file is given)")
-    p.add_argument("--road", default="bump", help="bump | random (Eq. 22) | eq22 | iso-A..iso-H[:harmonic|:ifft] | zero")
-    p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: the paper's)")
-    p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
-    p.add_argument("--design-delay-ms", default=None,
-                   help="controller design delay(s) [ms]; default: equal to the actuator delay")
-    p.add_argument("--seeds", default=None, help="number of road seeds (0..N-1), or a list a,b,c")
-    p.add_argument("--reading", choices=("current", "force"), default="current",
-                   help="where the delay acts: the coil current (default) or the force (Eq. 3 literally)")
-    p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
-                   help="MR damper beside c_s (Eq. 3, default) or replacing it")
-    p.add_argument("--damper", default=None, help="damper parameter file (JSON/TOML from `damper fit`)")
-    p.add_argument("--t-end", type=float, default=3.0, help="duration [s]")
-    p.add_argument("--dt", type=float, default=1e-4, help="plant step [s]")
-    p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample time [s]")
-    p.add_argument("--engine", choices=("numpy", "numba"), default="numba")
-    p.add_argument("--record-every", default="auto",
-                   help="keep every N-th plant step of the time series; 'auto' records only for "
-                        f"--out, all steps up to {RECORD_BUDGET:.0e} samples in total, then decimates "
-                        "(never below 1 kHz). Every metric (RMS, peaks, settling, Wk) uses every step.")
-    p.add_argument("--sensing", choices=("true", "estimated"), default="true",
-                   help="laws read the true state and road (simulation idealisation, default) or the "
-                        "Kalman observer's estimates from the sensors (numpy engine)")
-    p.add_argument("--sensors", default=None, help="sensor file for --sensing estimated (TOML)")
-    add_controller_args(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", default=None, help="directory for time series (npz) and a PNG plot")
-    # --- vehicle (half/full car): handled by cli/_vehicle.py ---
-    p.add_argument("--vehicle", default=None, metavar="FILE.toml",
-                   help="simulate the vehicle of this file (kind quarter | half | full) instead of the "
-                        "quarter car of Table 3; see examples/vehicle_full.toml")
-    p.add_argument("--preview", action="store_true",
-                   help="with --vehicle: wheelbase preview of the front road for the rear corners' laws")
-    # --- end vehicle ---
-    p.set_defaults(func=_main)
-
-
-def _names() -> list[str]:
-    from ..control import controller_names
-    return [n for n in controller_names() if n != "python"]
-
-
 def build_scenarios(args) -> tuple[list, list[dict]]:
     """Scenarios and their labels from parsed arguments (every combination)."""
     from ..params import Actuator, SigmoidDamper
@@ -75,7 +19,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
     design = (None if args.design_delay_ms is None
               else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
-    seeds = _seeds(args.seeds)
+    seeds = _seeds(args.seeds, getattr(args, "seed", None))
     damper = SigmoidDamper()
     if args.damper:
         from ..lab import load_damper
@@ -107,13 +51,9 @@ def _main(args) -> int:
     from ..simulate import simulate
     from ..summary import scenario_metrics
 
-    from ._args import output_dir
-
-    output_dir(args.out, "--out")
-    if args.speed is not None:
-        from .._validate import plausible_speed
-        plausible_speed("--speed", args.speed)
+    seeds = precheck(args)
     scenarios, labels = build_scenarios(args)
+    _say_seeds(seeds)
 
     def progress(frac: float) -> None:
         print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
@@ -146,15 +86,22 @@ def _main(args) -> int:
         _write_out(Path(args.out), res, labels)
     if args.json:
         print(dump_json({"units": "SI (m, s, m/s^2, N, A)", "t_end_s": args.t_end, "dt_s": args.dt,
-                         "control_dt_s": args.control_dt, "engine": res.engine, "scenarios": rows}))
+                         "control_dt_s": args.control_dt, "engine": res.engine,
+                         "seeds": sorted({lab["seed"] for lab in labels}), "scenarios": rows}))
     else:
         for row in rows:
             m = row["metrics"]
             print(f"{row['controller']:>12} delay {1000 * row['delay_s']:5.1f} ms seed {row['seed']}: "
-                  f"a_b rms {m['body_acc_rms_m_s2']:.3f} m/s2 peak {m['body_acc_peak_m_s2']:.3f}, "
-                  f"defl rms {100 * m['deflection_rms_m']:.3f} cm, tyre rms "
-                  f"{100 * m['tire_deflection_rms_m']:.3f} cm  [{m['status']}]")
+                  f"a_b rms {_f(m['body_acc_rms_m_s2'])} m/s2 peak {_f(m['body_acc_peak_m_s2'])}, "
+                  f"defl rms {_f(m['deflection_rms_m'], 100)} cm, tyre rms "
+                  f"{_f(m['tire_deflection_rms_m'], 100)} cm  [{m['status']}]")
     return 0 if res.success else 1
+
+
+def _f(value, scale: float = 1.0) -> str:
+    """A metric for the text output: 3 decimals, or n/a for a null (diverged) one."""
+    return "n/a" if value is None else f"{scale * value:.3f}"
+
 
 
 def _write_out(out: Path, res, labels) -> None:
@@ -162,8 +109,10 @@ def _write_out(out: Path, res, labels) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .._files import save_figure_atomic, save_npz
+
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "timeseries.npz", time=res.time, states=res.states,
+    save_npz(out / "timeseries.npz", time=res.time, states=res.states,
                         body_acceleration=res.body_acceleration,
                         suspension_deflection=res.suspension_deflection,
                         tire_deflection=res.tire_deflection, tire_load=res.tire_load, road=res.road,
@@ -182,5 +131,5 @@ def _write_out(out: Path, res, labels) -> None:
     axes[2].set_xlabel("time [s]")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "simulate.png", dpi=120)
+    save_figure_atomic(fig, out / "simulate.png", dpi=120)
     plt.close(fig)
