@@ -391,3 +391,8 @@ def say_seeds(seeds: list[int]) -> None:
     which = (f"seed {seeds[0]}" if len(seeds) == 1 else
              f"seeds {seeds[0]}..{seeds[-1]}" if contiguous else "seeds " + ",".join(map(str, seeds)))
     print(f"road {which} ({len(seeds)} seed(s))", file=sys.stderr)
+
+
+def metric_text(value, scale: float = 1.0) -> str:
+    """A metric for the text output: 3 decimals, or n/a for a null (diverged) one."""
+    return "n/a" if value is None else f"{scale * value:.3f}"

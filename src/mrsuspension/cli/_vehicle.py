@@ -146,7 +146,7 @@ def main_vehicle(args) -> int:
     else:
         for row in rows:
             m = row["metrics"]
-            from .simulate import _f
+            from ._args import metric_text as _f
             extra = "".join(f", {d} acc rms {_f(m[f'{d}_acc_rms_rad_s2'])} rad/s2"
                             for d in ("pitch", "roll") if f"{d}_acc_rms_rad_s2" in m)
             av = f", a_v {_f(m['a_v_m_s2'])} m/s2" if "a_v_m_s2" in m else ""

@@ -98,11 +98,6 @@ def _main(args) -> int:
     return 0 if res.success else 1
 
 
-def _f(value, scale: float = 1.0) -> str:
-    """A metric for the text output: 3 decimals, or n/a for a null (diverged) one."""
-    return "n/a" if value is None else f"{scale * value:.3f}"
-
-
 
 def _write_out(out: Path, res, labels) -> None:
     import matplotlib
