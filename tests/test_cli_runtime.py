@@ -32,7 +32,7 @@ def test_replay_writes_one_current_per_row_and_a_json_summary(run_csv, tmp_path,
     assert summary["rows"] == 60 and summary["status"] == "ok"
     assert summary["controller"]["sky_damping"] == 3000.0 and summary["backend"] == "python"
     lines = out.read_text().splitlines()
-    assert lines[0] == "time [s],current [A]" and len(lines) == 61
+    assert lines[0] == "time [s],current [A],mode" and len(lines) == 61
 
 
 def test_export_writes_source_and_header(tmp_path, capsys):

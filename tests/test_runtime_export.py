@@ -111,7 +111,7 @@ def test_replay_matches_run_and_converts_units(recorded_run, tmp_path):
 @pytest.mark.parametrize("text, message", [
     ("time,body_acc,wheel_acc\n0,1,2\n", r"missing column\(s\) \['deflection'\]"),
     ("time,body_acc,wheel_acc,deflection [mm]\n0,1,2,3\n0.001,1,x,3\n", r"line 3, column 'wheel_acc': 'x' is not a number"),
-    ("time,body_acc,wheel_acc,deflection\n0,1,2,3\n0.001,1,nan,3\n", r"line 3, column 'wheel_acc': value is 'nan'"),
+    ("time,body_acc,wheel_acc,deflection\n0,1,2,3\nnan,1,2,3\n", r"line 3, column 'time': time is 'nan'"),
     ("time,body_acc [furlong],wheel_acc,deflection\n0,1,2,3\n", r"column 'body_acc \[furlong\]' has unit 'furlong'"),
     ("time,body_acc,wheel_acc,deflection\n0,1,2,3\n0.002,1,2,3\n", r"line 3, column 'time': time step 0.002 s differs"),
     ("time,body_acc,wheel_acc,deflection\n0,1,2,3\n0,1,2,3\n", r"line 3, column 'time': time 0 s does not increase"),
@@ -139,7 +139,7 @@ def test_every_registered_law_translates(name):
     code = re.sub(r"/\*.*?\*/", "", source, flags=re.S)
     calls = set(re.findall(r"\b([a-z_][a-z0-9_]*)\s*\(", code)) - set(facts["functions"])
     calls -= {"mrs_min", "mrs_max", "mrs_sign", "mrs_floor", "mrs_fmod", "mrs_imod", "mrs_ifloordiv",
-              "mrs_init", "mrs_step", "if", "for", "return", "double", "int", "sizeof"}
+              "mrs_init", "mrs_step", "mrs_status", "if", "for", "return", "double", "int", "sizeof"}
     assert calls <= {"tanh", "exp", "fabs"}, calls
     assert "malloc" not in source and "mrs_step(mrs_state *s, const double meas[3])" in header
 

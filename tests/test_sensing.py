@@ -21,6 +21,7 @@ from mrsuspension.sensing import (ADXL357_NOISE_DENSITY, Sensor, SensorSet, desi
                                   load_sensors)
 from mrsuspension.sensing import observer as ob
 from mrsuspension.sensing.closed_loop import _batch_functions, simulate_sensed
+from mrsuspension.sensing.observer import observer_correct
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -57,19 +58,27 @@ def _linear_run(d, n_steps, n_runs, rng, x0=None, bias=None):
     return X, Y, u
 
 
+def _correct_rows(op, os, meas, u, w):
+    """The plain Kalman update (every channel in use) for every row: the filter
+    itself, without the plausibility and health checks of the simulator's hook."""
+    for i in range(op.shape[0]):
+        observer_correct(op[i], os[i], meas[i], u[i], w[i])
+
+
 def _tv_functions():
     try:
         from mrsuspension.simulate.kernel import compiled
     except ImportError:
-        return ob.kalman_gain, ob.covariance_predict
-    return compiled(ob.kalman_gain), compiled(ob.covariance_predict)
+        return ob.kalman_gain, ob.covariance_predict, _correct_rows
+    return compiled(ob.kalman_gain), compiled(ob.covariance_predict), compiled(_correct_rows)
 
 
 def _filter(d, Y, u, x0_hat=None, time_varying=False):
     """Run the elementwise observer (compiled batch form of the simulator) over Y; posteriors."""
-    correct, predict = _batch_functions()
-    gain, cov_predict = _tv_functions()
+    _, predict = _batch_functions()
+    gain, cov_predict, correct = _tv_functions()
     n_steps, n_runs, _ = Y.shape
+    w = np.ones((n_runs, 6))
     op = np.tile(d.packed(), (n_runs, 1))
     os = np.zeros((n_runs, ob.OS_LEN))
     if x0_hat is not None:
@@ -81,10 +90,11 @@ def _filter(d, Y, u, x0_hat=None, time_varying=False):
     for k in range(n_steps):
         uk = np.full(n_runs, u[k])
         if time_varying:
-            gain(op[0], cov, cq)
+            gain(op[0], cov, cq, w[0])
             op[:] = op[0]
             Ppost.append(cov[:ob.NX * ob.NX].reshape(ob.NX, ob.NX).copy())
-        correct(op, os, Y[k].copy(), uk)
+        w[:, :3] = 1.0
+        correct(op, os, Y[k].copy(), uk, w)
         post[k] = os[:, :ob.NX]
         predict(op, os, uk)
         if time_varying:

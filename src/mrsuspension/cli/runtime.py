@@ -20,7 +20,7 @@ def register(sub) -> None:
                                     "write time,current.")
     r.add_argument("file", help="sensor CSV file")
     add_runtime_arguments(r)
-    r.add_argument("--out", default=None, help="output CSV of time [s],current [A] (one row per input row)")
+    r.add_argument("--out", default=None, help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
     r.add_argument("--backend", choices=("auto", "numba", "python"), default="auto",
                    help="run the step compiled by numba (auto: when it imports) or as plain Python")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -38,9 +38,9 @@ def _replay(args) -> int:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         with out.open("w", encoding="utf-8") as fh:
-            fh.write("time [s],current [A]\n")
-            for t, c in zip(res.time.tolist(), res.current.tolist()):
-                fh.write(f"{t!r},{c!r}\n")
+            fh.write("time [s],current [A],mode\n")
+            for t, c, m in zip(res.time.tolist(), res.current.tolist(), res.mode.tolist()):
+                fh.write(f"{t!r},{c!r},{m}\n")
     summary = dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
                    backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay,
                    out=args.out)
@@ -50,4 +50,16 @@ def _replay(args) -> int:
         print(f"{summary['rows']} rows, current mean {summary['current_mean_A']:.4f} A, "
               f"rms {summary['current_rms_A']:.4f} A [{res.status}]"
               + (f" -> {args.out}" if args.out else ""))
+        print(_fault_lines(res))
     return 0 if res.success else 1
+
+
+def _fault_lines(res) -> str:
+    """The mode at the end, the fallback spans and every non-zero fault counter."""
+    f = res.faults or {}
+    spans = res.mode_spans()
+    lines = [f"mode at end: {f.get('mode', 'normal')}; fallback spans: "
+             + (", ".join(f"{a:.3f}-{b:.3f} s" for a, b in spans) if spans else "none")]
+    counters = [f"{k} {v}" for k, v in f.items() if k not in ("mode", "fault_flags", "faults") and v]
+    lines.append("fault counters: " + (", ".join(counters) if counters else "none"))
+    return "\n".join(lines)

@@ -5,7 +5,9 @@ header cells may carry a unit in brackets or parentheses (``body_acc [g]``,
 ``deflection (mm)``, ``time [ms]``) and values are converted to SI, with the
 unit spellings of :data:`mrsuspension.lab.io.UNITS`. Lines starting with ``#``
 are comments; comma, semicolon and tab delimiters are recognised. One row per
-controller sample: the time step must equal the runtime's sample time.
+controller sample: the time step must equal the runtime's sample time. A
+sensor cell may read ``nan`` or ``inf`` (a faulty reading: the runtime drops
+and counts it); the time column must be finite.
 
 Every problem raises :class:`~mrsuspension.errors.DataFileError` naming the
 file, the column and the 1-based line.
@@ -127,9 +129,9 @@ def read_sensor_csv(path: str | Path, *, sample_time: float | None = None) -> Se
                 v = float(cell)
             except ValueError:
                 raise DataFileError(f"{src}: line {line_no}, column {header!r}: {cell!r} is not a number") from None
-            if not math.isfinite(v):
-                raise DataFileError(f"{src}: line {line_no}, column {header!r}: value is {cell!r}; "
-                                    "remove or interpolate missing samples")
+            if canon == "time" and not math.isfinite(v):
+                raise DataFileError(f"{src}: line {line_no}, column {header!r}: time is {cell!r}; "
+                                    "every row needs a finite time")
             data[canon][k] = v * factor[canon]
     t = data["time"]
     if n > 1:
@@ -170,7 +172,9 @@ def write_sensor_csv(path: str | Path, time, measurements, *, comments=()) -> Pa
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """Currents of a replay: ``time`` (n,) [s], ``current`` (n,) [A], and status."""
+    """Currents of a replay: ``time`` (n,) [s], ``current`` (n,) [A], ``mode``
+    (n,) (0 normal, 1 fallback), status, and the runtime's fault counters at
+    the end (``faults``, :meth:`~.runtime.Runtime.status`)."""
 
     time: np.ndarray
     current: np.ndarray
@@ -179,10 +183,22 @@ class ReplayResult:
     message: str
     source: str
     max_current: float = float("nan")
+    mode: np.ndarray | None = None
+    faults: dict | None = None
+
+    def mode_spans(self) -> list:
+        """[(start [s], end [s]) of each fallback span]."""
+        if self.mode is None or not self.mode.size:
+            return []
+        m = np.concatenate([[0], self.mode.astype(int), [0]])
+        on, off = np.flatnonzero(np.diff(m) == 1), np.flatnonzero(np.diff(m) == -1)
+        dt = float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
+        return [(float(self.time[a]), float(self.time[b - 1]) + dt) for a, b in zip(on, off)]
 
     def summary(self) -> dict:
         c = self.current
         return {"rows": int(c.size), "source": self.source, "status": self.status, "message": self.message,
+                "faults": self.faults, "fallback_spans_s": [list(s) for s in self.mode_spans()],
                 "duration_s": float(self.time[-1] - self.time[0]) if c.size else 0.0,
                 "current_mean_A": float(np.mean(c)) if c.size else None,
                 "current_rms_A": float(np.sqrt(np.mean(c * c))) if c.size else None,
@@ -199,12 +215,14 @@ def replay(path: str | Path, runtime) -> ReplayResult:
     rec = read_sensor_csv(path, sample_time=runtime.sample_time)
     runtime.reset()
     out = np.empty(rec.time.size)
+    mode = np.zeros(rec.time.size, dtype=np.int8)
     for i in range(rec.time.size):
         c = runtime.step(rec.measurements[i])
+        mode[i] = runtime.mode
         if not math.isfinite(c):
             return ReplayResult(rec.time[:i], out[:i], False, "failed",
                                 f"non-finite current at line {rec.lines[i]} (t = {rec.time[i]:g} s)", rec.source,
-                                runtime.damper.max_current)
+                                runtime.damper.max_current, mode[:i], runtime.status())
         out[i] = c
     return ReplayResult(rec.time, out, True, "ok", f"{out.size} rows replayed", rec.source,
-                        runtime.damper.max_current)
+                        runtime.damper.max_current, mode, runtime.status())

@@ -12,7 +12,9 @@ source to C.
 
 The step allocates nothing: the state lives in arrays made once
 (``hdr`` settings, ``op`` observer, ``os`` estimate, ``p``/``cs`` law, ``pd``
-damper, ``rs`` ring buffers and counters).
+damper, ``rs`` ring buffers and counters, ``fp``/``fs`` plausibility and
+health settings and state, :mod:`mrsuspension.sensing.health`).
+:meth:`Runtime.status` gives the mode and the fault counters by name.
 """
 from __future__ import annotations
 
@@ -26,13 +28,16 @@ import numpy as np
 from ..actuator import lag_gains
 from ..control import Controller, Passive
 from ..control import laws
-from ..control.laws import none_law
+from ..control.laws import linear_law, none_law
 from ..errors import ParameterError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
+from ..sensing import health
+from ..sensing.health import (G_FALLBACK, G_FCURRENT, G_PPOST, G_SKY, S_MASK, S_MODE, S_RESET_NOW, guarded_correct,
+                               health_arrays, measurement_check, status_dict)
 from ..sensing.kalman import KalmanObserver, ObserverDesign, design_observer
-from ..sensing.observer import (NX, OS_LEN, applied_force_estimate, covariance_predict, kalman_gain,
-                                observer_correct, observer_predict)
+from ..sensing.observer import (C_P, NX, OS_LEN, applied_force_estimate, covariance_predict, kalman_gain,
+                                observer_predict)
 from ..sensing.sensors import SensorSet
 from ..simulate.physics import command_from_law
 
@@ -65,17 +70,30 @@ RS_RING = 3
 LAW = none_law
 
 
-def runtime_step(hdr, op, os, p, cs, pd, rs, meas):
+def fallback_command(fp, fs, os, pd, cmd):
+    """The command of the sample: the law's ``cmd`` in normal mode; in the
+    fallback (``fs`` mode 1) the fixed current or the skyhook force on the
+    estimate through the inverse damper model (:mod:`mrsuspension.sensing.health`)."""
+    sky = command_from_law(linear_law(fp[G_SKY:G_SKY + 4], fs, os, 0.0, 0.0), os, pd,
+                           0.0, 0.0)
+    fb = sky if fp[G_FALLBACK] > 0.5 else fp[G_FCURRENT]
+    return fb if fs[S_MODE] > 0.5 else cmd
+
+
+def runtime_step(hdr, op, os, p, cs, pd, rs, meas, fp, fs):
     """One controller sample: measurements [m/s^2, m/s^2, m] -> coil current [A].
 
-    Order: observer update with ``meas`` and the force estimate of the last
-    prediction; law on the estimate (``os[0:4]`` the state, ``os[4]`` the road);
-    inverse damper model at the estimated stroke and rate (Eq. 1-2, 0 A where
-    the force would need energy input); command ring; the delayed command
-    through the lag model; applied force (Sigmoid damper with the semi-active
-    clip) and the observer's prediction over the sample.
+    Order: plausibility of each reading, observer update with the readings in
+    use and the force estimate of the last prediction, observer health and
+    mode (:func:`mrsuspension.sensing.health.guarded_correct`, state and
+    counters in ``fs``); law on the estimate (``os[0:4]`` the state, ``os[4]``
+    the road); inverse damper model at the estimated stroke and rate (Eq. 1-2,
+    0 A where the force would need energy input); in the fallback mode its
+    command instead; command ring; the delayed command through the lag model;
+    applied force (Sigmoid damper with the semi-active clip) and the
+    observer's prediction over the sample.
     """
-    observer_correct(op, os, meas, rs[RS_U])
+    guarded_correct(op, os, meas, rs[RS_U], fp, fs)
     j = rs[RS_J]
     window = hdr[H_WINDOW]
     hist_len = hdr[H_HISTLEN]
@@ -83,7 +101,7 @@ def runtime_step(hdr, op, os, p, cs, pd, rs, meas):
     u_old = (window > 0.0) * (back >= 0.0) * rs[int(hdr[H_HISTOFF] + (back + hist_len) % hist_len)]
     y = LAW(p, cs, os, os[4], u_old)
     rs[int(hdr[H_HISTOFF] + j % hist_len)] = y
-    cmd = command_from_law(y, os, pd, hdr[H_OC], 0.0)
+    cmd = fallback_command(fp, fs, os, pd, command_from_law(y, os, pd, hdr[H_OC], 0.0))
     cmd_len = hdr[H_CMDLEN]
     rs[int(hdr[H_CMDOFF] + j % cmd_len)] = cmd
     jd = j - hdr[H_DELAY]
@@ -96,11 +114,16 @@ def runtime_step(hdr, op, os, p, cs, pd, rs, meas):
     return cmd
 
 
-def runtime_step_tv(hdr, op, os, p, cs, pd, rs, meas, cov, cq):
-    """:func:`runtime_step` with the time-varying gain: Riccati update before,
-    covariance prediction after."""
-    kalman_gain(op, cov, cq)
-    cmd = runtime_step(hdr, op, os, p, cs, pd, rs, meas)
+def runtime_step_tv(hdr, op, os, p, cs, pd, rs, meas, fp, fs, cov, cq):
+    """:func:`runtime_step` with the time-varying gain: plausibility, then the
+    Riccati update of the channels in use, before; covariance prediction after
+    (the steady posterior covariance after an observer reset)."""
+    measurement_check(fp, fs, meas)
+    kalman_gain(op, cov, cq, fs[S_MASK:S_MASK + 3])
+    cmd = runtime_step(hdr, op, os, p, cs, pd, rs, meas, fp, fs)
+    if fs[S_RESET_NOW] > 0.5:
+        for k in range(NX * NX):
+            cov[C_P + k] = fp[G_PPOST + k]
     covariance_predict(op, cov, cq)
     return cmd
 
@@ -153,6 +176,8 @@ class RuntimeLayout:
     cs: np.ndarray
     pd: np.ndarray
     rs: np.ndarray
+    fp: np.ndarray
+    fs: np.ndarray
     cov: np.ndarray | None
     cq: np.ndarray | None
 
@@ -174,7 +199,8 @@ class Runtime:
     passive_damping : bool
         c_s beside the MR damper (True, Eq. 3) or the MR damper replacing it.
     sensors : SensorSet, optional
-        Noise levels for the gain; sample time must equal ``sample_time``.
+        Noise levels for the gain, plausibility limits and the health and
+        fallback settings; sample time must equal ``sample_time``.
     backend : {"auto", "numba", "python"}
         ``"numba"`` compiles the step from its source (the kernel's
         :func:`compiled`), ``"python"`` runs the source as it is, ``"auto"``
@@ -238,6 +264,8 @@ class Runtime:
         self._pd = self.damper.plant_array()
         self._rs_len = RS_RING + cmd_len + hist_len
         self.time_varying = self.observer.kind == "time_varying"
+        self._fp, _ = health_arrays(self.design, self.sensors, self.sample_time,
+                                    time_varying=self.time_varying)
         self._meas = np.zeros(3)
         self._source = specialised_step(packed.kind, self.time_varying)
         self.backend = self._choose_backend(backend)
@@ -271,14 +299,15 @@ class Runtime:
         self._os = np.zeros(OS_LEN)
         self._cs = np.zeros(laws.S_MAX)
         self._rs = np.zeros(self._rs_len)
+        self._fs = np.zeros(health.FS_LEN)
         self._cov = self.design.initial_covariance() if self.time_varying else None
         self._cq = self.design.packed_noise() if self.time_varying else None
         if self.time_varying:
             self._args = (self._hdr, self._op, self._os, self._p, self._cs, self._pd, self._rs,
-                          self._meas, self._cov, self._cq)
+                          self._meas, self._fp, self._fs, self._cov, self._cq)
         else:
             self._args = (self._hdr, self._op, self._os, self._p, self._cs, self._pd, self._rs,
-                          self._meas)
+                          self._meas, self._fp, self._fs)
 
     def set_estimate(self, xi) -> None:
         """Set the observer's estimate (7 values in ``STATE_NAMES`` order)."""
@@ -293,6 +322,18 @@ class Runtime:
         return self._fn(*self._args)
 
     @property
+    def mode(self) -> int:
+        """The mode after the last step: 0 normal, 1 fallback."""
+        return int(self._fs[S_MODE])
+
+    def status(self) -> dict:
+        """Mode (``"normal"``/``"fallback"``), the faults flagged at the last
+        sample (``faults``: ``"<channel>_stuck"``/``"<channel>_missing"``) and
+        the counters by name (:data:`mrsuspension.sensing.health.STATUS_FIELDS`),
+        as ``mrs_status`` reports them in C."""
+        return status_dict(self._fs)
+
+    @property
     def estimate(self) -> np.ndarray:
         """Copy of the observer's prior estimate for the next sample (7,)."""
         return self._os[:NX].copy()
@@ -301,7 +342,6 @@ class Runtime:
     def covariance(self) -> np.ndarray:
         """(7, 7) prior covariance: the running one (time-varying) or the steady one."""
         if self.time_varying:
-            from ..sensing.observer import C_P
             return self._cov[C_P:C_P + NX * NX].reshape(NX, NX).copy()
         return self.design.P_prior.copy()
 
@@ -311,19 +351,23 @@ class Runtime:
         fresh.__dict__.update(self.__dict__)
         Runtime.reset(fresh)
         return RuntimeLayout(hdr=self._hdr.copy(), op=fresh._op, os=fresh._os, p=self._p.copy(),
-                             cs=fresh._cs, pd=self._pd.copy(), rs=fresh._rs, cov=fresh._cov, cq=fresh._cq)
+                             cs=fresh._cs, pd=self._pd.copy(), rs=fresh._rs, fp=self._fp.copy(), fs=fresh._fs,
+                             cov=fresh._cov, cq=fresh._cq)
 
     @property
     def source_function(self):
         """The Python function the step runs (and the C export translates)."""
         return self._source
 
-    def run(self, measurements: np.ndarray) -> np.ndarray:
-        """Step through rows of measurements (n, 3); returns the currents (n,) [A]."""
+    def run(self, measurements: np.ndarray, *, modes: bool = False):
+        """Step through rows of measurements (n, 3); returns the currents (n,) [A]
+        (and, with ``modes``, the mode of each sample (n,): 0 normal, 1 fallback)."""
         meas = np.asarray(measurements, dtype=float)
         if meas.ndim != 2 or meas.shape[1] != 3:
             raise ParameterError(f"`measurements` must have shape (n, 3) (got {meas.shape})")
         out = np.empty(meas.shape[0])
+        mode = np.empty(meas.shape[0], dtype=np.int8)
         for i in range(meas.shape[0]):
             out[i] = self.step(meas[i])
-        return out
+            mode[i] = self._fs[S_MODE]
+        return (out, mode) if modes else out

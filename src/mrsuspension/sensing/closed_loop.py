@@ -15,6 +15,13 @@ latency).
 Supported by the numpy engine (:func:`mrsuspension.simulate.engine.step_chunk_numpy`
 with its ``sensing`` hook); the compiled kernel does not take the hook.
 
+Before the observer sees them, the measurements go through the faults of the
+sensor file's ``[faults]`` table (:mod:`.faults`, when given) and the
+plausibility check, masked update and health check of :mod:`.health` -- the
+same functions the runtime runs. The degraded mode is tracked and reported
+(:attr:`SensedResult.status`), but the engine applies its law's command: the
+fallback law is the runtime's and the exported C's, not the simulator's.
+
 The noise of scenario i comes from ``numpy.random.Generator(PCG64(SeedSequence(
 [sensors.seed, road seed])))`` drawn in order, one vector per controller
 sample: it depends only on (sensor seed, road seed, sample index), so two
@@ -31,7 +38,10 @@ from ..actuator import lag_gains
 from ..errors import ParameterError
 from ..roads import ISO8608_CLASSES
 from . import observer as ob
-from .observer import observer_correct, observer_predict
+from . import health
+from .faults import FaultInjector
+from .health import guarded_correct, health_arrays, status_dict
+from .observer import observer_predict
 from .kalman import KalmanObserver, design_observer
 from .sensors import SensorSet
 
@@ -40,10 +50,10 @@ __all__ = ["SensingHook", "SensedResult", "simulate_sensed"]
 _BLOCK = 1024   # noise samples drawn per scenario at a time
 
 
-def correct_all(op, os, meas, u):
-    """:func:`.observer.observer_correct` for every scenario (rows of ``op``, ``os``, ``meas``)."""
+def correct_all(op, os, meas, u, fp, fs):
+    """:func:`.health.guarded_correct` for every scenario (rows of ``op``, ``os``, ``meas``, ``fp``, ``fs``)."""
     for i in range(op.shape[0]):
-        observer_correct(op[i], os[i], meas[i], u[i])
+        guarded_correct(op[i], os[i], meas[i], u[i], fp[i], fs[i])
 
 
 def predict_all(op, os, u):
@@ -107,10 +117,13 @@ class SensingHook:
         self.gr = np.ones(n)
         self.gf = np.ones(n)
         self.designs = []
+        self.fp = np.zeros((n, health.FP_LEN))
+        self.fs = np.zeros((n, health.FS_LEN))
         for i, sc in enumerate(self.scenarios):
             d = design_observer(sc.plant_vehicle, self.sensors, observer_for(sc, self.observer), T)
             self.designs.append(d)
             self.op[i] = d.packed()
+            self.fp[i], self.fs[i] = health_arrays(d, self.sensors, T)
             self.delay[i] = int(round(sc.actuator.delay / T))
             self.gr[i], self.gf[i] = lag_gains(sc.actuator.rise_time_constant, sc.actuator.fall_time_constant, T)
         self.iapp = np.zeros(n)
@@ -120,14 +133,19 @@ class SensingHook:
         self.filt = np.zeros((3, n))
         self.std = np.array(self.sensors.noise_std())[:, None]
         self.bias = np.array(self.sensors.biases())[:, None]
+        road_seeds = [int(getattr(sc.road, "seed", 0) or 0) for sc in self.scenarios]
         self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(
-            [self.sensors.seed, int(getattr(sc.road, "seed", 0) or 0)]))) for sc in self.scenarios]
+            [self.sensors.seed, rs]))) for rs in road_seeds]
+        faults = self.sensors.faults
+        self.injector = None if faults is None or not faults.events else FaultInjector(
+            faults, T, road_seeds, [s.range_max for s in self.sensors.channels])
         self.noise = np.zeros((_BLOCK, n, 3))
         self._correct, self._predict = _batch_functions()
         self.cols = np.arange(n)
         if self.record:
             self.meas_rec = np.zeros((grid.n_control, 3, n))
             self.est_rec = np.zeros((grid.n_control, ob.NX, n))
+            self.mode_rec = np.zeros((grid.n_control, n), dtype=np.int8)
         self._ready = True
 
     def estimate(self, j: int, st, b, grid):
@@ -146,10 +164,13 @@ class SensingHook:
             for i, g in enumerate(self.rngs):
                 self.noise[:, i, :] = g.standard_normal((_BLOCK, 3))
         meas = (self.filt + self.bias + self.std * self.noise[r].T).T.copy()
-        self._correct(self.op, self.os, meas, self.u)
+        if self.injector is not None:
+            self.injector.apply(meas, j)
+        self._correct(self.op, self.os, meas, self.u, self.fp, self.fs)
         if self.record and j < self.meas_rec.shape[0]:
             self.meas_rec[j] = meas.T
             self.est_rec[j] = self.os[:, :ob.NX].T
+            self.mode_rec[j] = self.fs[:, health.S_MODE]
         return self.os[:, :4].T.copy(), self.os[:, 4].copy()
 
     def sense(self, x, force, zr, b) -> None:
@@ -160,14 +181,18 @@ class SensingHook:
 @dataclass(frozen=True)
 class SensedResult:
     """A simulation with sensing: the plant's result plus, when recorded, the
-    measurements (n, n_control, 3) and the estimates (n, n_control, 7) at the
-    controller samples ``control_time`` (n_control,) [s]."""
+    measurements (n, n_control, 3), the estimates (n, n_control, 7) and the
+    modes (n, n_control; 0 normal, 1 fallback) at the controller samples
+    ``control_time`` (n_control,) [s]; ``status`` the fault counters of each
+    scenario at the end (:meth:`mrsuspension.runtime.Runtime.status` names)."""
 
     result: object
     control_time: np.ndarray | None
     measurements: np.ndarray | None
     estimates: np.ndarray | None
     designs: tuple
+    status: tuple = ()
+    modes: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
@@ -201,8 +226,10 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     res = run(scenarios, t_end=t_end, dt=dt, control_dt=control_dt, record_every=record_every, record=record,
               metrics_start=metrics_start, stepper=partial(step_chunk_numpy, sensing=hook),
               engine_name="numpy+sensing", progress=progress)
+    status = tuple(status_dict(row) for row in hook.fs) if hook._ready else ()
     if record_sensing and hook._ready:
         n_ctrl = hook.meas_rec.shape[0]
         return SensedResult(res, np.arange(n_ctrl) * control_dt, np.transpose(hook.meas_rec, (2, 0, 1)),
-                            np.transpose(hook.est_rec, (2, 0, 1)), tuple(hook.designs))
-    return SensedResult(res, None, None, None, tuple(getattr(hook, "designs", ())))
+                            np.transpose(hook.est_rec, (2, 0, 1)), tuple(hook.designs), status,
+                            hook.mode_rec.T.copy())
+    return SensedResult(res, None, None, None, tuple(getattr(hook, "designs", ())), status)

@@ -45,12 +45,16 @@ Q_R = NX * NX
 CQ_LEN = Q_R + NY
 
 
-def observer_correct(op, os, meas, u):
-    """Measurement update ``xi+ = xi- + K (y - C xi- - D u)`` in place; returns
-    the body-acceleration innovation [m/s^2] (for inspection).
+def observer_correct(op, os, meas, u, w):
+    """Measurement update ``xi+ = xi- + K (y - C xi- - D u)`` in place, on the
+    channels in use; returns the body-acceleration innovation [m/s^2].
 
     ``meas`` = [body acceleration, wheel acceleration, deflection], ``u`` the
-    applied-force estimate [N] at the measurement time.
+    applied-force estimate [N] at the measurement time. ``w[0:3]`` says which
+    channels are used (1.0) or dropped (0.0); a dropped channel's innovation
+    is 0 whatever its reading (NaN included), and ``K`` (in ``op``) must be the
+    gain of the channels in use (:mod:`.health`). The innovations (0 for a
+    dropped channel) are written to ``w[3:6]``.
     """
     e0 = meas[0] - op[O_D] * u
     e1 = meas[1] - op[O_D + 1] * u
@@ -59,8 +63,14 @@ def observer_correct(op, os, meas, u):
         e0 = e0 - op[O_C + k] * os[k]
         e1 = e1 - op[O_C + NX + k] * os[k]
         e2 = e2 - op[O_C + 2 * NX + k] * os[k]
+    e0 = e0 if w[0] > 0.5 else 0.0
+    e1 = e1 if w[1] > 0.5 else 0.0
+    e2 = e2 if w[2] > 0.5 else 0.0
     for i in range(NX):
         os[i] = os[i] + op[O_K + NY * i] * e0 + op[O_K + NY * i + 1] * e1 + op[O_K + NY * i + 2] * e2
+    w[3] = e0
+    w[4] = e1
+    w[5] = e2
     return e0
 
 
@@ -76,16 +86,22 @@ def observer_predict(op, os, u):
         os[i] = 1.0 * os[NX + i]
 
 
-def kalman_gain(op, cov, cq):
+def kalman_gain(op, cov, cq, w):
     """Time-varying filter, before :func:`observer_correct`: the gain
-    ``K = P- C' (C P- C' + R)^-1`` written into ``op`` and the covariance
-    updated to ``P+ = P- - K C P-`` (symmetrised) in ``cov``."""
+    ``K = P- C' (C P- C' + R)^-1`` of the channels in use (``w[0:3]``, 1.0 in
+    use) written into ``op`` and the covariance updated to ``P+ = P- - K C P-``
+    (symmetrised) in ``cov``.
+
+    A dropped channel's column of ``P- C'`` is zeroed and its row and column
+    of ``S = C P- C' + R`` replaced by the identity's, so ``S^-1`` is the
+    inverse of the used channels' block and the dropped channel's gain column
+    is 0: the update of the remaining channels, exactly."""
     for i in range(NX):
         for m in range(NY):
             acc = 0.0 * cov[C_P]
             for k in range(NX):
                 acc = acc + cov[C_P + NX * i + k] * op[O_C + NX * m + k]
-            cov[C_PCT + NY * i + m] = acc
+            cov[C_PCT + NY * i + m] = acc * (w[m] > 0.5)
     for m in range(NY):
         for n in range(NY):
             acc = 0.0 * cov[C_P]
@@ -93,6 +109,10 @@ def kalman_gain(op, cov, cq):
                 acc = acc + op[O_C + NX * m + k] * cov[C_PCT + NY * k + n]
             cov[C_S + NY * m + n] = acc
         cov[C_S + NY * m + m] = cov[C_S + NY * m + m] + cq[Q_R + m]
+    for m in range(NY):
+        for n in range(NY):
+            keep = (w[m] > 0.5) * (w[n] > 0.5)
+            cov[C_S + NY * m + n] = cov[C_S + NY * m + n] * keep + (1.0 - keep) * (m == n)
     # 3 x 3 inverse by cofactors.
     s0 = cov[C_S]
     s1 = cov[C_S + 1]

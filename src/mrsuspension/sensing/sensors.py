@@ -21,10 +21,17 @@ modelled as
 
 All three sensors are sampled at the controller sample time (single-rate).
 
+Each channel also carries its plausibility limits (:mod:`.health`): the
+physical range (a reading at or beyond full scale is saturated), an optional
+rate-of-change limit and a stuck-reading time; the ``[health]`` table sets the
+observer's health check and the law's fallback, and an optional ``[faults]``
+table injects sensor faults into the simulated measurements (:mod:`.faults`).
+
 References
 ----------
 Analog Devices, ADXL356/ADXL357 data sheet, Rev. A (2020): noise spectral
-density 75 ug/sqrt(Hz) on all axes, 0 g offset drift 0.75 mg/degC maximum.
+density 75 ug/sqrt(Hz) on all axes, 0 g offset drift 0.75 mg/degC maximum,
+measurement range selectable +-10 g, +-20 g or +-40 g (ADXL357), 20-bit ADC.
 """
 from __future__ import annotations
 
@@ -35,7 +42,8 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-__all__ = ["Sensor", "SensorSet", "load_sensors", "SENSOR_CHANNELS", "ADXL357_NOISE_DENSITY"]
+__all__ = ["Sensor", "SensorSet", "Health", "load_sensors", "SENSOR_CHANNELS", "ADXL357_NOISE_DENSITY",
+           "DEFAULT_RANGES"]
 
 #: Channel order of every measurement vector: body acceleration [m/s^2],
 #: wheel acceleration [m/s^2], suspension deflection [m].
@@ -46,6 +54,19 @@ SENSOR_CHANNELS = ("body_acc", "wheel_acc", "deflection")
 ADXL357_NOISE_DENSITY = 75e-6 * 9.80665
 
 _UNITS = {"body_acc": "m/s^2", "wheel_acc": "m/s^2", "deflection": "m"}
+
+_G = 9.80665
+#: Default physical range per channel [unit]: the body accelerometer on the
+#: ADXL357's +-10 g range (the body stays well inside it; finest resolution),
+#: the wheel accelerometer on its +-40 g range (unsprung-mass peaks on rough
+#: roads exceed 10 g), the stroke sensor over its 150 mm stroke (+-75 mm, ours).
+DEFAULT_RANGES = {"body_acc": (-10 * _G, 10 * _G), "wheel_acc": (-40 * _G, 40 * _G),
+                  "deflection": (-0.075, 0.075)}
+#: Default stuck time [s]: 20 equal readings at 1 kHz (ours). A working 20-bit
+#: ADXL357 (12800 LSB/g on +-40 g: 7.7e-4 (m/s^2)/LSB, against 0.03 m/s^2 rms
+#: of noise) does not repeat a reading 20 times; a quantised stroke sensor of a
+#: car at rest can, so a parked car may report a stuck stroke sensor.
+DEFAULT_STUCK_TIME = 0.02
 
 
 def _number(where: str, name: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -77,23 +98,106 @@ class Sensor:
         Corner of the first-order output low-pass [Hz]; 0 = none.
     source : str
         Where the numbers come from (data sheet, derivation).
+    range_min, range_max : float, optional
+        Physical range [unit]; a reading outside (range_min, range_max) is
+        dropped. None: the channel's :data:`DEFAULT_RANGES` (set by :class:`SensorSet`).
+    rate_limit : float
+        Largest plausible change [unit/s] from the last used reading (0: no limit).
+    stuck_time : float
+        A reading equal to the previous one (to ``stuck_tolerance``) for this
+        long [s] is stuck (0: no check).
+    stuck_tolerance : float
+        [unit]; 0: exactly equal.
     """
 
     noise_density: float = 0.0
     bias: float = 0.0
     bandwidth: float = 0.0
     source: str = ""
+    range_min: float | None = None
+    range_max: float | None = None
+    rate_limit: float = 0.0
+    stuck_time: float = DEFAULT_STUCK_TIME
+    stuck_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         _number("", "noise_density", self.noise_density, nonneg=True)
         _number("", "bias", self.bias)
         _number("", "bandwidth", self.bandwidth, nonneg=True)
+        for key in ("range_min", "range_max"):
+            if getattr(self, key) is not None:
+                _number("", key, getattr(self, key))
+        if self.range_min is not None and self.range_max is not None and not self.range_min < self.range_max:
+            raise ParameterError(f"`range_min` ({self.range_min:g}) must be below `range_max` "
+                                 f"({self.range_max:g})")
+        _number("", "rate_limit", self.rate_limit, nonneg=True)
+        _number("", "stuck_time", self.stuck_time, nonneg=True)
+        _number("", "stuck_tolerance", self.stuck_tolerance, nonneg=True)
 
     def noise_std(self, sample_time: float) -> float:
         """Standard deviation of one sample's noise [unit] at ``sample_time`` [s]."""
         nyquist = 0.5 / sample_time
         band = nyquist if self.bandwidth <= 0 else min(0.5 * math.pi * self.bandwidth, nyquist)
         return self.noise_density * math.sqrt(band)
+
+
+_FALLBACKS = ("skyhook", "fixed")
+
+
+@dataclass(frozen=True)
+class Health:
+    """Observer health and degraded-mode settings (the ``[health]`` table).
+
+    Parameters
+    ----------
+    innovation_sigma : float
+        Innovation bound N [standard deviations of the steady innovation].
+    innovation_samples : int
+        M: an innovation beyond N sigma on M consecutive samples resets the observer.
+    hold_time : float
+        A channel unused for longer than this [s] is missing (fallback).
+    recovery_samples : int
+        K: consecutive samples with every channel in use back to normal.
+    fallback : {"skyhook", "fixed"}
+        The law in degraded mode: continuous skyhook on the estimate (which
+        then rests on the remaining channels) with ``sky_damping`` [N s/m]
+        (default: :class:`mrsuspension.control.Skyhook`'s), or the fixed
+        current ``fallback_current`` [A], whose ``fallback_source`` must say
+        where it comes from.
+
+    Notes
+    -----
+    Defaults (ours): N = 6, M = 20 -- a healthy filter's innovation is
+    Gaussian; six sigma twenty times running does not happen by chance;
+    hold time 20 ms and K = 20 samples at 1 kHz -- a 10 ms gap is bridged by the
+    observer's prediction without leaving the normal law.
+    """
+
+    innovation_sigma: float = 6.0
+    innovation_samples: int = 20
+    hold_time: float = 0.02
+    recovery_samples: int = 20
+    fallback: str = "skyhook"
+    sky_damping: float = 2500.0
+    fallback_current: float | None = None
+    fallback_source: str = ""
+
+    def __post_init__(self) -> None:
+        _number("", "innovation_sigma", self.innovation_sigma, positive=True)
+        _number("", "hold_time", self.hold_time, nonneg=True)
+        _number("", "sky_damping", self.sky_damping, nonneg=True)
+        for key in ("innovation_samples", "recovery_samples"):
+            v = getattr(self, key)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ParameterError(f"`{key}` must be a positive integer (got {v!r})")
+        if self.fallback not in _FALLBACKS:
+            raise ParameterError(f"`fallback` must be one of {list(_FALLBACKS)} (got {self.fallback!r})")
+        if self.fallback == "fixed":
+            if self.fallback_current is None or not str(self.fallback_source).strip():
+                raise ParameterError("`fallback` 'fixed' needs `fallback_current` [A] and a "
+                                     "`fallback_source` saying where the current comes from")
+        if self.fallback_current is not None:
+            _number("", "fallback_current", self.fallback_current, nonneg=True)
 
 
 @dataclass(frozen=True)
@@ -113,6 +217,11 @@ class SensorSet:
     seed : int
         Seed of the noise stream; the simulator combines it with the road seed,
         so a noise sample depends only on (seed, road seed, sample index).
+    health : Health
+        Observer health check and the law's fallback.
+    faults : FaultSchedule, optional
+        Faults injected into the simulated measurements (:mod:`.faults`);
+        ignored by the runtime, which reads real (or recorded) measurements.
     """
 
     body_acc: Sensor = field(default_factory=lambda: Sensor(ADXL357_NOISE_DENSITY, 0.0, 1000.0))
@@ -120,11 +229,22 @@ class SensorSet:
     deflection: Sensor = field(default_factory=lambda: Sensor(5e-7, 0.0, 1000.0))
     sample_time: float = 1e-3
     seed: int = 0
+    health: Health = field(default_factory=Health)
+    faults: object = None
 
     def __post_init__(self) -> None:
+        from dataclasses import replace
         for name in SENSOR_CHANNELS:
-            if not isinstance(getattr(self, name), Sensor):
-                raise ParameterError(f"`{name}` must be a Sensor (got {type(getattr(self, name)).__name__})")
+            s = getattr(self, name)
+            if not isinstance(s, Sensor):
+                raise ParameterError(f"`{name}` must be a Sensor (got {type(s).__name__})")
+            lo, hi = DEFAULT_RANGES[name]
+            if s.range_min is None or s.range_max is None:
+                object.__setattr__(self, name, replace(
+                    s, range_min=lo if s.range_min is None else s.range_min,
+                    range_max=hi if s.range_max is None else s.range_max))
+        if not isinstance(self.health, Health):
+            raise ParameterError(f"`health` must be a Health (got {type(self.health).__name__})")
         _number("", "sample_time", self.sample_time, positive=True)
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ParameterError(f"`seed` must be a non-negative integer (got {self.seed!r})")
@@ -156,8 +276,19 @@ class SensorSet:
         out = {"sample_time_s": self.sample_time, "seed": self.seed}
         for name, s, std in zip(SENSOR_CHANNELS, self.channels, self.noise_std()):
             unit = "m_s2" if _UNITS[name] == "m/s^2" else "m"
+            per_s = "m_s3" if unit == "m_s2" else "m_s"
             out[name] = {f"noise_density_{unit}_per_sqrt_hz": s.noise_density, f"bias_{unit}": s.bias,
-                         "bandwidth_hz": s.bandwidth, f"noise_std_{unit}": std, "source": s.source}
+                         "bandwidth_hz": s.bandwidth, f"noise_std_{unit}": std, "source": s.source,
+                         f"range_min_{unit}": s.range_min, f"range_max_{unit}": s.range_max,
+                         f"rate_limit_{per_s}": s.rate_limit, "stuck_time_s": s.stuck_time,
+                         f"stuck_tolerance_{unit}": s.stuck_tolerance}
+        h = self.health
+        out["health"] = {"innovation_sigma": h.innovation_sigma, "innovation_samples": h.innovation_samples,
+                         "hold_time_s": h.hold_time, "recovery_samples": h.recovery_samples,
+                         "fallback": h.fallback, "sky_damping_n_s_m": h.sky_damping,
+                         "fallback_current_a": h.fallback_current, "fallback_source": h.fallback_source}
+        if self.faults is not None:
+            out["faults"] = self.faults.describe()
         return out
 
 
@@ -165,9 +296,12 @@ def load_sensors(path: str | Path) -> SensorSet:
     """Read a sensor file (TOML).
 
     Layout: top-level ``sample_time`` [s] and ``seed``; one table per channel
-    of :data:`SENSOR_CHANNELS` with ``noise_density``, ``bias``, ``bandwidth``
-    and an optional ``source``. Missing channels take the defaults of
-    :class:`SensorSet`.
+    of :data:`SENSOR_CHANNELS` with ``noise_density``, ``bias``, ``bandwidth``,
+    an optional ``source`` and the plausibility limits ``range_min``,
+    ``range_max``, ``rate_limit``, ``stuck_time``, ``stuck_tolerance``; an
+    optional ``[health]`` table (:class:`Health`) and ``[faults]`` table
+    (:func:`mrsuspension.sensing.faults.parse_faults`). Missing channels take
+    the defaults of :class:`SensorSet`; missing limits the channel's defaults.
 
     Raises
     ------
@@ -184,7 +318,7 @@ def load_sensors(path: str | Path) -> SensorSet:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not a valid TOML sensor file ({exc})") from None
-    known_top = set(SENSOR_CHANNELS) | {"sample_time", "seed"}
+    known_top = set(SENSOR_CHANNELS) | {"sample_time", "seed", "health", "faults"}
     unknown = sorted(set(data) - known_top)
     if unknown:
         raise ParameterError(f"{path}: unknown key(s) {unknown}; known: {sorted(known_top)}")
@@ -204,13 +338,41 @@ def load_sensors(path: str | Path) -> SensorSet:
         if bad:
             raise ParameterError(f"{path}: [{name}] has unknown key(s) {bad}; known: {sorted(sensor_keys)}")
         values = {}
-        for key in ("noise_density", "bias", "bandwidth"):
+        for key in sorted(sensor_keys - {"source"}):
             if key in table:
                 values[key] = _number(f"{path}: [{name}] ", key, table[key],
-                                      nonneg=key != "bias")
+                                      nonneg=key not in ("bias", "range_min", "range_max"))
         values["source"] = str(table.get("source", ""))
-        kw[name] = Sensor(**values)
+        try:
+            kw[name] = Sensor(**values)
+        except ParameterError as exc:
+            raise ParameterError(f"{path}: [{name}] {exc}") from None
+    if "health" in data:
+        kw["health"] = _load_health(path, data["health"])
+    if "faults" in data:
+        from .faults import parse_faults
+        kw["faults"] = parse_faults(data["faults"], where=f"{path}: [faults]")
     try:
         return SensorSet(**kw)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {exc}") from None
+
+
+def _load_health(path, table) -> Health:
+    if not isinstance(table, dict):
+        raise ParameterError(f"{path}: `health` must be a table [health]")
+    known = {f.name for f in fields(Health)}
+    bad = sorted(set(table) - known)
+    if bad:
+        raise ParameterError(f"{path}: [health] has unknown key(s) {bad}; known: {sorted(known)}")
+    values = dict(table)
+    for key in ("innovation_sigma", "hold_time", "sky_damping", "fallback_current"):
+        if key in values:
+            values[key] = _number(f"{path}: [health] ", key, values[key])
+    for key in ("fallback", "fallback_source"):
+        if key in values and not isinstance(values[key], str):
+            raise ParameterError(f"{path}: [health] `{key}` must be a string (got {values[key]!r})")
+    try:
+        return Health(**values)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: [health] {exc}") from None
