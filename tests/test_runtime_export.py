@@ -23,6 +23,7 @@ from mrsuspension.runtime import Runtime, read_sensor_csv, replay
 from mrsuspension.runtime.replay import write_sensor_csv
 from mrsuspension.sensing import KalmanObserver, design_observer, load_sensors
 from mrsuspension.sensing import observer as ob
+from mrsuspension.sensing.faults import linear_car_record
 
 ROOT = Path(__file__).resolve().parents[1]
 CC = shutil.which("cc")
@@ -40,20 +41,8 @@ def recorded_run(tmp_path_factory):
     force of a skyhook-like 1.5 kN s/m on the true body velocity) on an ISO 8608 class B road
     at 20 m/s, with the sensors of examples/sensors.toml (noise and bias)."""
     sens = load_sensors(ROOT / "examples" / "sensors.toml")
-    d = design_observer(Vehicle(passive_damping=0.0), sens)
-    rng = np.random.default_rng(2024)
     n = 20001
-    w, V = np.linalg.eigh(d.Q)
-    Lq = V * np.sqrt(np.clip(w, 0, None))
-    xi = np.zeros(ob.NX)
-    xi[5:7] = [s.bias for s in (sens.body_acc, sens.wheel_acc)]
-    meas = np.empty((n, 3))
-    for k in range(n):
-        u = max(0.0, 1500.0 * xi[2] * np.sign(xi[3])) * np.sign(xi[3])
-        meas[k] = d.C @ xi + d.D * u + rng.standard_normal(3) * np.sqrt(d.R)
-        step = rng.standard_normal(ob.NX) @ Lq.T
-        step[5:7] = 0.0
-        xi = d.Phi @ xi + d.Gamma * u + step
+    meas = linear_car_record(sens, n, seed=2024)
     path = tmp_path_factory.mktemp("run") / "run.csv"
     write_sensor_csv(path, np.arange(n) * 1e-3, meas, comments=["linear car, ISO B, 20 m/s"])
     return path, sens

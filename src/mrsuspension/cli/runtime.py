@@ -16,11 +16,13 @@ def register(sub) -> None:
     rsub = p.add_subparsers(dest="runtime_command", metavar="ACTION")
     r = rsub.add_parser("replay", help="replay a sensor CSV (time,body_acc,wheel_acc,deflection)",
                         description="Feed every row of FILE.csv (one row per controller sample; units "
-                                    "in brackets accepted, e.g. 'body_acc [g]') to the runtime and "
-                                    "write time,current.")
+                                    "in brackets accepted, e.g. 'body_acc [g]'; nan/inf cells are faulty "
+                                    "readings the runtime drops and counts) to the runtime, write "
+                                    "time,current,mode and print the fault counters and fallback spans.")
     r.add_argument("file", help="sensor CSV file")
     add_runtime_arguments(r)
-    r.add_argument("--out", default=None, help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
+    r.add_argument("--out", default=None,
+                   help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
     r.add_argument("--backend", choices=("auto", "numba", "python"), default="auto",
                    help="run the step compiled by numba (auto: when it imports) or as plain Python")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
