@@ -23,6 +23,7 @@ from mrsuspension.runtime import Runtime, read_sensor_csv, replay
 from mrsuspension.runtime.replay import write_sensor_csv
 from mrsuspension.sensing import KalmanObserver, design_observer, load_sensors
 from mrsuspension.sensing import observer as ob
+from mrsuspension.sensing.faults import linear_car_record
 
 ROOT = Path(__file__).resolve().parents[1]
 CC = shutil.which("cc")
@@ -40,20 +41,8 @@ def recorded_run(tmp_path_factory):
     force of a skyhook-like 1.5 kN s/m on the true body velocity) on an ISO 8608 class B road
     at 20 m/s, with the sensors of examples/sensors.toml (noise and bias)."""
     sens = load_sensors(ROOT / "examples" / "sensors.toml")
-    d = design_observer(Vehicle(passive_damping=0.0), sens)
-    rng = np.random.default_rng(2024)
     n = 20001
-    w, V = np.linalg.eigh(d.Q)
-    Lq = V * np.sqrt(np.clip(w, 0, None))
-    xi = np.zeros(ob.NX)
-    xi[5:7] = [s.bias for s in (sens.body_acc, sens.wheel_acc)]
-    meas = np.empty((n, 3))
-    for k in range(n):
-        u = max(0.0, 1500.0 * xi[2] * np.sign(xi[3])) * np.sign(xi[3])
-        meas[k] = d.C @ xi + d.D * u + rng.standard_normal(3) * np.sqrt(d.R)
-        step = rng.standard_normal(ob.NX) @ Lq.T
-        step[5:7] = 0.0
-        xi = d.Phi @ xi + d.Gamma * u + step
+    meas = linear_car_record(sens, n, seed=2024)
     path = tmp_path_factory.mktemp("run") / "run.csv"
     write_sensor_csv(path, np.arange(n) * 1e-3, meas, comments=["linear car, ISO B, 20 m/s"])
     return path, sens
@@ -111,7 +100,7 @@ def test_replay_matches_run_and_converts_units(recorded_run, tmp_path):
 @pytest.mark.parametrize("text, message", [
     ("time,body_acc,wheel_acc\n0,1,2\n", r"missing column\(s\) \['deflection'\]"),
     ("time,body_acc,wheel_acc,deflection [mm]\n0,1,2,3\n0.001,1,x,3\n", r"line 3, column 'wheel_acc': 'x' is not a number"),
-    ("time,body_acc,wheel_acc,deflection\n0,1,2,3\n0.001,1,nan,3\n", r"line 3, column 'wheel_acc': value is 'nan'"),
+    ("time,body_acc,wheel_acc,deflection\n0,1,2,3\nnan,1,2,3\n", r"line 3, column 'time': time is 'nan'"),
     ("time,body_acc [furlong],wheel_acc,deflection\n0,1,2,3\n", r"column 'body_acc \[furlong\]' has unit 'furlong'"),
     ("time,body_acc,wheel_acc,deflection\n0,1,2,3\n0.002,1,2,3\n", r"line 3, column 'time': time step 0.002 s differs"),
     ("time,body_acc,wheel_acc,deflection\n0,1,2,3\n0,1,2,3\n", r"line 3, column 'time': time 0 s does not increase"),
@@ -139,7 +128,7 @@ def test_every_registered_law_translates(name):
     code = re.sub(r"/\*.*?\*/", "", source, flags=re.S)
     calls = set(re.findall(r"\b([a-z_][a-z0-9_]*)\s*\(", code)) - set(facts["functions"])
     calls -= {"mrs_min", "mrs_max", "mrs_sign", "mrs_floor", "mrs_fmod", "mrs_imod", "mrs_ifloordiv",
-              "mrs_init", "mrs_step", "if", "for", "return", "double", "int", "sizeof"}
+              "mrs_init", "mrs_step", "mrs_status", "if", "for", "return", "double", "int", "sizeof"}
     assert calls <= {"tanh", "exp", "fabs"}, calls
     assert "malloc" not in source and "mrs_step(mrs_state *s, const double meas[3])" in header
 

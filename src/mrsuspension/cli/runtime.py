@@ -16,11 +16,13 @@ def register(sub) -> None:
     rsub = p.add_subparsers(dest="runtime_command", metavar="ACTION")
     r = rsub.add_parser("replay", help="replay a sensor CSV (time,body_acc,wheel_acc,deflection)",
                         description="Feed every row of FILE.csv (one row per controller sample; units "
-                                    "in brackets accepted, e.g. 'body_acc [g]') to the runtime and "
-                                    "write time,current.")
+                                    "in brackets accepted, e.g. 'body_acc [g]'; nan/inf cells are faulty "
+                                    "readings the runtime drops and counts) to the runtime, write "
+                                    "time,current,mode and print the fault counters and fallback spans.")
     r.add_argument("file", help="sensor CSV file")
     add_runtime_arguments(r)
-    r.add_argument("--out", default=None, help="output CSV of time [s],current [A] (one row per input row)")
+    r.add_argument("--out", default=None,
+                   help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
     r.add_argument("--backend", choices=("auto", "numba", "python"), default="auto",
                    help="run the step compiled by numba (auto: when it imports) or as plain Python")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -40,8 +42,11 @@ def _replay(args) -> int:
     res = replay(args.file, rt)
     if args.out:
         from .._files import write_text
-        write_text(Path(args.out), "time [s],current [A]\n" + "".join(
-            f"{t!r},{c!r}\n" for t, c in zip(res.time.tolist(), res.current.tolist())))
+        write_text(Path(args.out), "time [s],current [A],mode
+" + "".join(
+            f"{t!r},{c!r},{m}
+" for t, c, m in zip(res.time.tolist(), res.current.tolist(),
+                                                    res.mode.tolist())))
     summary = dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
                    backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay,
                    out=args.out)
@@ -51,4 +56,16 @@ def _replay(args) -> int:
         print(f"{summary['rows']} rows, current mean {summary['current_mean_A']:.4f} A, "
               f"rms {summary['current_rms_A']:.4f} A [{res.status}]"
               + (f" -> {args.out}" if args.out else ""))
+        print(_fault_lines(res))
     return 0 if res.success else 1
+
+
+def _fault_lines(res) -> str:
+    """The mode at the end, the fallback spans and every non-zero fault counter."""
+    f = res.faults or {}
+    spans = res.mode_spans()
+    lines = [f"mode at end: {f.get('mode', 'normal')}; fallback spans: "
+             + (", ".join(f"{a:.3f}-{b:.3f} s" for a, b in spans) if spans else "none")]
+    counters = [f"{k} {v}" for k, v in f.items() if k not in ("mode", "fault_flags", "faults") and v]
+    lines.append("fault counters: " + (", ".join(counters) if counters else "none"))
+    return "\n".join(lines)
