@@ -42,10 +42,8 @@ def _replay(args) -> int:
     res = replay(args.file, rt)
     if args.out:
         from .._files import write_text
-        write_text(Path(args.out), "time [s],current [A],mode
-" + "".join(
-            f"{t!r},{c!r},{m}
-" for t, c, m in zip(res.time.tolist(), res.current.tolist(),
+        write_text(Path(args.out), "time [s],current [A],mode\n" + "".join(
+            f"{t!r},{c!r},{m}\n" for t, c, m in zip(res.time.tolist(), res.current.tolist(),
                                                     res.mode.tolist())))
     summary = dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
                    backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay,
