@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from .base import Controller, PackedLaw
 from .lqr import ClippedLQR, lqr_gain
+from .mpc import MPC
 from .openloop import OpenLoop, PythonLaw
 from .passive import Passive, PassiveMR
 from .predictive import PredictiveLQR, PredictiveSkyhook, PredictiveSkyhookADD, SkyhookADD
@@ -17,7 +18,7 @@ __all__ = ["Controller", "PackedLaw", "make_controller", "CONTROLLER_NAMES", "co
            "controller_class", "register_law", "register_controller", "law_spec", "LawSpec",
            "parse_param", "load_controller_file", "Passive", "PassiveMR", "SlidingMode", "Skyhook",
            "SkyhookOnOff", "Groundhook", "Hybrid", "ADD", "ClippedLQR", "lqr_gain", "SkyhookADD",
-           "PredictiveLQR", "PredictiveSkyhook", "PredictiveSkyhookADD", "OpenLoop", "PythonLaw", "ComfortSlidingMode",
+           "PredictiveLQR", "MPC", "PredictiveSkyhook", "PredictiveSkyhookADD", "OpenLoop", "PythonLaw", "ComfortSlidingMode",
            "PAPER_H", "PAPER_K", "PAPER_ALPHA", "PAPER_BETA", "PAPER_MU"]
 
 
@@ -43,6 +44,7 @@ for _name, _builder, _cls in (
         ("pred_lqr", PredictiveLQR, None),
         ("pred_skyhook", PredictiveSkyhook, None),
         ("pred_sh_add", PredictiveSkyhookADD, None),
+        ("mpc", MPC, None),
         ("dd_smc_comfort", ComfortSlidingMode, None),
         ("open_loop", OpenLoop, None),
         ("python", PythonLaw, None)):

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..actuator import lag_step
 from ..damper import inverse_current
-from .predict import PRED_LAYOUT, PRED_RING, PRED_STATE, predict_over_delay, predicted_body_acc
+from .predict import (PRED_LAYOUT, PRED_RING, PRED_STATE, predict_over_delay, predicted_body_acc,
+                      push_command, road_velocity_update)
 
 __all__ = ["KIND_NONE", "KIND_FIXED_CURRENT", "KIND_SMC", "KIND_LINEAR", "KIND_ONOFF_SKYHOOK",
            "KIND_ADD", "KIND_PREDICTIVE", "KIND_SH_ADD", "KIND_OPEN_LOOP", "KIND_PYTHON",
@@ -50,8 +50,10 @@ OUTPUTS_CURRENT = (False, True, False, False, True, True, True, True, True, Fals
 #: them scenario by scenario on scalars instead of on batch rows.
 SCALAR_KINDS = (KIND_PREDICTIVE,)
 
-P_MAX = 80                    # padded parameter-vector length of a batch
-S_MAX = PRED_STATE + PRED_RING  # padded controller-state length of a batch
+# Padded parameter- and state-vector lengths of a batch. The mpc law's condensed
+# QP (control/mpc.py: MPC_N_PARAMS, MPC_N_STATE) sets them; it checks them at import.
+P_MAX = 352
+S_MAX = PRED_STATE + PRED_RING + 120
 
 # Parameter layout of the sliding-mode family (offsets into p).
 SMC_LAYOUT = dict(H=0, K=4, alpha=8, beta=9, mu=10, hb_inv=11, he=12, hb=13, use_comp=14,
@@ -186,12 +188,7 @@ def predictive_law(p, cs, x, zr, u_old):
     later, when the car is (as predicted) in x^.
     """
     L = PRED_LAYOUT
-    dtc = p[L["dtc"]]
-    # Road-velocity estimate: first-order low-pass of the backward difference.
-    raw = (zr - cs[3]) / dtc * cs[4]
-    cs[2] = cs[2] + p[L["beta_v"]] * (raw - cs[2])
-    cs[3] = zr + 0.0 * cs[3]
-    cs[4] = 1.0 + 0.0 * cs[4]
+    road_velocity_update(p, cs, zr)
     xh0, xh1, xh2, xh3, cur, i_next = predict_over_delay(p, cs, x, zr)
     pd = p[L["pd"]:L["pd"] + 8]
     f_lin = p[L["g"]] * xh0 + p[L["g"] + 1] * xh1 + p[L["g"] + 2] * xh2 + p[L["g"] + 3] * xh3
@@ -200,18 +197,7 @@ def predictive_law(p, cs, x, zr, u_old):
     i_sw = p[L["imax"]] * sh_add_switch(xh2, acc, xh3, p[L["alpha"]])
     mode = p[L["mode"]]
     current = (mode == 0.0) * i_lin + (mode != 0.0) * i_sw
-    n_pred = int(p[L["n_pred"]])
-    if n_pred > 0:
-        pos = int(cs[0])
-        cs[PRED_STATE + pos] = current
-        cs[0] = float((pos + 1) % n_pred)
-        cs[1] = i_next
-    else:
-        # No delay: the new current acts from now on; advance the lag over one sample.
-        c = cs[1]
-        for s in range(int(p[L["n_sub"]])):
-            c = lag_step(c, current, p[L["gr"]], p[L["gf"]])
-        cs[1] = c
+    push_command(p, cs, current, i_next)
     return current
 
 

@@ -44,7 +44,8 @@ from ..actuator import lag_step
 from ..damper import damper_force
 from ..dynamics import rk4_step
 
-__all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predicted_body_acc"]
+__all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predicted_body_acc",
+           "road_velocity_update", "push_command"]
 
 PRED_LAYOUT = dict(mode=0, g=1, imax=5, n_pred=6, n_sub=7, h=8, gr=9, gf=10, pv=11, pd=16,
                    beta_v=24, dtc=25, alpha=26)
@@ -117,3 +118,38 @@ def predicted_body_acc(p, stroke, rate, current):
     pd = p[L["pd"]:L["pd"] + 8]
     f = damper_force(current, stroke, rate, pd)
     return -(pv[2] * stroke + pv[4] * rate + f) / pv[0]
+
+
+def road_velocity_update(p, cs, zr):
+    """Advance the road-velocity estimate by one sample (state in ``cs[2:5]``).
+
+    First-order low-pass (gain ``beta_v`` per sample) of the backward
+    difference of the road height; the first sample only stores the height.
+    """
+    L = PRED_LAYOUT
+    raw = (zr - cs[3]) / p[L["dtc"]] * cs[4]
+    cs[2] = cs[2] + p[L["beta_v"]] * (raw - cs[2])
+    cs[3] = zr + 0.0 * cs[3]
+    cs[4] = 1.0 + 0.0 * cs[4]
+
+
+def push_command(p, cs, current, i_next):
+    """Enter a new commanded current into the law's ring of in-flight currents.
+
+    With a delay (``n_pred`` > 0) the current joins the ring and the
+    applied-current estimate becomes ``i_next`` (the predictor's value one
+    sample on); without one it acts at once and the lag is advanced over one
+    sample.
+    """
+    L = PRED_LAYOUT
+    n_pred = int(p[L["n_pred"]])
+    if n_pred > 0:
+        pos = int(cs[0])
+        cs[PRED_STATE + pos] = current
+        cs[0] = float((pos + 1) % n_pred)
+        cs[1] = i_next
+    else:
+        c = cs[1]
+        for s in range(int(p[L["n_sub"]])):
+            c = lag_step(c, current, p[L["gr"]], p[L["gf"]])
+        cs[1] = c

@@ -276,14 +276,21 @@ def _scalar_law(kind: int):
     built-in scalar law runs as the numba compilation of the *same* source
     (:func:`mrsuspension.simulate.kernel.compiled`, no disk cache, compiled
     once per process) when numba imports, else in Python. User laws run as
-    written.
+    written; a law the package itself registers (the ``mpc`` law) is compiled
+    like the built-ins.
     """
     if kind not in _SCALAR_LAW:
         step = registry.apply
-        if kind in laws.BUILTIN_KINDS:
+        func = law_spec(kind).func
+        own = kind not in laws.BUILTIN_KINDS and func.__module__.split(".")[0] == __name__.split(".")[0]
+        if kind in laws.BUILTIN_KINDS or own:
             try:
                 from .kernel import compiled
-                step = compiled(laws.apply_law)
+                if own:
+                    law = compiled(func)
+                    step = lambda kd, p, cs, x, zr, u_old: law(p, cs, x, zr, u_old)  # noqa: E731
+                else:
+                    step = compiled(laws.apply_law)
             except ImportError:  # pragma: no cover - numba missing
                 pass
         _SCALAR_LAW[kind] = step

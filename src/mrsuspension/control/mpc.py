@@ -1,0 +1,344 @@
+"""Model predictive control of the semi-active damper on the predicted state (``mpc``).
+
+At every controller sample the law
+
+1. advances the filtered road-velocity estimate and predicts the state one
+   actuator delay ahead with the nonlinear car and damper, the in-flight
+   currents and the lag (:func:`.predict.predict_over_delay`, the predictor of
+   ``pred_lqr``): x^ is the state when the current commanded now acts;
+2. solves, from x^, a receding-horizon problem over ``horizon_s``: the cost of
+   ``pred_lqr`` (:mod:`.lqr`) summed over the horizon on the controller grid,
+
+       J = sum_k dt (q_a ddz_b,k^2 + q_d (z_b - z_t)_k^2 + q_t (z_t - z_r)_k^2 + r F_k^2)
+           + x_N' X x_N,
+
+   with the terminal cost X the Riccati solution of the LQR with the same
+   weights (its r no lower than ``terminal_r``: with a cost on ddz_b alone the
+   unconstrained optimum cancels the spring, X is about zero and a short
+   horizon turns myopic), x_N taken relative to the road height then;
+3. the decision is the damper force, held over ``n_moves`` blocks (the first
+   one sample, the rest splitting the horizon evenly: move blocking), each
+   block boxed to the force range the damper has at its predicted stroke and
+   stroke rate, F(0 A, x, w) .. F(I_max, x, w) (Eq. 1-2 with the semi-active
+   clip). The stroke and rate come from the linear prediction at the block's
+   middle sample with the last solution (real-time iteration: the box is
+   re-linearised each sample about the previous solution; ``rti_passes`` > 1
+   re-solves with the box at the new solution's rates);
+4. the road over the horizon is the shaping-filter forecast: the road-velocity
+   estimate decaying with time constant ``road_forecast_tau`` (a first-order
+   model of the road velocity; the ISO 8608 road by the filtered method has a
+   first-order height spectrum) and the height its integral;
+5. the box-QP (:mod:`.boxqp`, projected Newton, ``qp_iterations`` cap) gives
+   the first force, which goes through the inverse damper model at x^ as in
+   ``pred_lqr``.
+
+The dynamics are linear in the force, so the condensed Hessian, the maps from
+the predicted state to the linear term and to the blocks' strokes and rates
+are fixed: :meth:`MPC.pack` builds them once (exact zero-order-hold
+discretisation of Eq. 4 augmented with the road model) and the law only does
+O(n_moves^2) work per sample besides the predictor.
+
+Simulation idealisation: like ``pred_lqr`` the law reads the full state and
+the road height now from the simulator (with ``--sensing estimated`` the
+observer's estimates take their place); it uses the nominal model unless
+``model_vehicle``/``model_damper`` are given. It has no preview of the road.
+
+The law is registered in :mod:`.registry` as a compiled law of its own kind
+(:func:`.registry.register_law`), so the kernel compiles it only for batches
+that use it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.linalg import expm
+
+from .._validate import positive
+from ..damper import damper_force, inverse_current
+from ..errors import ParameterError
+from ..model import StateSpace, state_space
+from ..params import SigmoidDamper
+from . import laws
+from .base import PackedLaw
+from .boxqp import boxqp_solve, workspace_size
+from .lqr import check_lqr_weights, lqr_solution
+from .predict import (PRED_LAYOUT, PRED_N_PARAMS, PRED_RING, PRED_STATE, predict_over_delay,
+                      push_command, road_velocity_update)
+from .predictive import _Predictive
+from .registry import register_law
+
+__all__ = ["MPC", "mpc_law", "MPC_LAYOUT", "MPC_STATE", "MAX_MOVES", "KIND_MPC", "MPC_N_PARAMS",
+           "MPC_N_STATE"]
+
+#: Most force blocks (decision variables) of the QP.
+MAX_MOVES = 8
+#: Length of the predicted-state vector the condensed maps act on:
+#: [z_b - z_r, z_b - z_t, dz_b, dz_b - dz_t, road velocity] at the end of the delay.
+_NQ = 5
+#: Force unit of the QP [N] (decision variables in kN keep H near 1).
+_F_SCALE = 1000.0
+
+_MM = MAX_MOVES * MAX_MOVES
+_O = PRED_N_PARAMS
+#: Parameter layout after the predictor's (:data:`.predict.PRED_LAYOUT`): number of moves,
+#: QP iterations, RTI passes, QP tolerance [kN], then the condensed maps, row-major with
+#: the actual number of moves as stride: H (m x m), fq (m x 5) linear term, sq/su the
+#: blocks' strokes, wq/wu their rates (x 5 predicted state, x m forces [kN]).
+MPC_LAYOUT = dict(m=_O, n_iter=_O + 1, n_rti=_O + 2, tol=_O + 3, fscale=_O + 4,
+                  H=_O + 5, fq=_O + 5 + _MM, sq=_O + 5 + _MM + 5 * MAX_MOVES,
+                  su=_O + 5 + _MM + 10 * MAX_MOVES, wq=_O + 5 + 2 * _MM + 10 * MAX_MOVES,
+                  wu=_O + 5 + 2 * _MM + 15 * MAX_MOVES)
+MPC_N_PARAMS = _O + 5 + 3 * _MM + 15 * MAX_MOVES
+#: Controller-state layout after the predictor's ring: solution (warm start) [kN], linear
+#: term, lower and upper bounds [kN], solver scratch. cs[5] and cs[6] hold the last
+#: solve's iterations and projected-gradient residual (for inspection).
+_S = PRED_STATE + PRED_RING
+MPC_STATE = dict(u=_S, q=_S + MAX_MOVES, lo=_S + 2 * MAX_MOVES, hi=_S + 3 * MAX_MOVES,
+                 work=_S + 4 * MAX_MOVES)
+MPC_N_STATE = _S + 4 * MAX_MOVES + workspace_size(MAX_MOVES)
+
+if MPC_N_PARAMS > laws.P_MAX or MPC_N_STATE > laws.S_MAX:  # pragma: no cover - layout guard
+    raise ImportError(f"laws.P_MAX/S_MAX ({laws.P_MAX}/{laws.S_MAX}) are below the mpc law's "
+                      f"{MPC_N_PARAMS}/{MPC_N_STATE}")
+
+
+def mpc_law(p, cs, x, zr, u_old):
+    """The receding-horizon law of this module, one controller sample.
+
+    Parameters and state as every law of :mod:`.laws` (layouts
+    :data:`.predict.PRED_LAYOUT` + :data:`MPC_LAYOUT`, :data:`MPC_STATE`);
+    returns the coil current [A].
+    """
+    L = PRED_LAYOUT
+    M = MPC_LAYOUT
+    S = MPC_STATE
+    road_velocity_update(p, cs, zr)
+    xh0, xh1, xh2, xh3, cur, i_next = predict_over_delay(p, cs, x, zr)
+    vr = cs[2]
+    # The predictor's road over the delay: the height extrapolated with the velocity estimate.
+    zr_tau = zr + vr * p[L["n_pred"]] * p[L["dtc"]]
+    q0 = xh0 - zr_tau
+    pd = p[L["pd"]:L["pd"] + 8]
+    imax = p[L["imax"]]
+    fs = p[M["fscale"]]
+    m = int(p[M["m"]])
+    fq = M["fq"]
+    for i in range(m):
+        cs[S["q"] + i] = (p[fq + 5 * i] * q0 + p[fq + 5 * i + 1] * xh1 + p[fq + 5 * i + 2] * xh2
+                          + p[fq + 5 * i + 3] * xh3 + p[fq + 5 * i + 4] * vr)
+    sq = M["sq"]
+    su = M["su"]
+    wq = M["wq"]
+    wu = M["wu"]
+    ou = S["u"]
+    for r in range(int(p[M["n_rti"]])):
+        # Force box of each block at the stroke and rate the last solution predicts there.
+        for i in range(m):
+            stroke = (p[sq + 5 * i] * q0 + p[sq + 5 * i + 1] * xh1 + p[sq + 5 * i + 2] * xh2
+                      + p[sq + 5 * i + 3] * xh3 + p[sq + 5 * i + 4] * vr)
+            rate = (p[wq + 5 * i] * q0 + p[wq + 5 * i + 1] * xh1 + p[wq + 5 * i + 2] * xh2
+                    + p[wq + 5 * i + 3] * xh3 + p[wq + 5 * i + 4] * vr)
+            for j in range(m):
+                stroke = stroke + p[su + m * i + j] * cs[ou + j]
+                rate = rate + p[wu + m * i + j] * cs[ou + j]
+            f_soft = damper_force(0.0, stroke, rate, pd) / fs
+            f_hard = damper_force(imax, stroke, rate, pd) / fs
+            cs[S["lo"] + i] = np.minimum(f_soft, f_hard)
+            cs[S["hi"] + i] = np.maximum(f_soft, f_hard)
+        it, res = boxqp_solve(p[M["H"]:M["H"] + m * m], cs[S["q"]:S["q"] + m], cs[S["lo"]:S["lo"] + m],
+                              cs[S["hi"]:S["hi"] + m], cs[ou:ou + m], cs[S["work"]:S["work"] + m * m + 3 * m],
+                              m, int(p[M["n_iter"]]), p[M["tol"]])
+        cs[5] = it
+        cs[6] = res
+    current = inverse_current(fs * cs[ou], xh1, xh3, pd)
+    push_command(p, cs, current, i_next)
+    return current
+
+
+#: The law's kind (a compiled law of its own, registered like a user's law so that
+#: the kernel compiles it only for the batches that use it).
+KIND_MPC = register_law("mpc", mpc_law, outputs_current=True, scalar=True)
+
+
+def _blocks(n_steps: int, n_moves: int) -> list[tuple[int, int]]:
+    """(start, length) of each force block: the first one sample, the rest even."""
+    m = max(1, min(n_moves, n_steps))
+    if m == 1:
+        return [(0, n_steps)]
+    edges = np.round(np.linspace(1, n_steps, m)).astype(int)
+    return [(0, 1)] + [(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_moves: int,
+                 q_body_acc: float, q_deflection: float, q_tire: float, r: float, terminal_r: float,
+                 road_forecast_tau: float) -> dict:
+    """The fixed matrices of the law's QP (force in kN), from Eq. 4 and the road model.
+
+    Returns a dict with ``H`` (m, m), ``fq`` (m, 5) (linear term = fq @ q0),
+    ``sq``/``su`` and ``wq``/``wu`` (m, 5)/(m, m) (stroke and rate at the
+    blocks' middle samples), ``blocks`` [(start, length)], ``X`` (the terminal
+    Riccati solution) and the stacked residual maps ``Rq``/``Ru`` (J = |Rq q0 +
+    Ru u|^2, for tests).
+    """
+    A, B, E = plant.A, plant.B[:, 0], plant.E[:, 0]
+    n = 6
+    Aa = np.zeros((n, n))
+    Aa[:4, :4] = A
+    Aa[:4, 4] = E
+    Aa[4, 5] = 1.0
+    Aa[5, 5] = -1.0 / road_forecast_tau
+    Ba = np.zeros(n)
+    Ba[:4] = B * _F_SCALE
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n] = Aa
+    big[:n, n] = Ba
+    ed = expm(big * control_dt)
+    Phi, Gam = ed[:n, :n], ed[:n, n]
+    blocks = _blocks(horizon_steps, n_moves)
+    m = len(blocks)
+    T = np.zeros((horizon_steps, m))
+    for b, (s0, ln) in enumerate(blocks):
+        T[s0:s0 + ln, b] = 1.0
+    # q0 = [z_b - z_r, def, dz_b, ddef, v_r] -> s0 (z_r measured from its value then).
+    S0 = np.zeros((n, _NQ))
+    S0[0, 0] = S0[1, 1] = S0[2, 2] = S0[3, 3] = S0[5, 4] = 1.0
+    C1, D1 = plant.C[0], plant.D[0, 0] * _F_SCALE
+    Xq, Xu = S0.copy(), np.zeros((n, m))
+    rows_q, rows_u, mid_q, mid_u = [], [], {}, {}
+    w = np.sqrt(control_dt * np.array([q_body_acc, q_deflection, q_tire]))
+    mids = {s0 + (ln - 1) // 2: b for b, (s0, ln) in enumerate(blocks)}
+    for k in range(horizon_steps):
+        if k in mids:
+            mid_q[mids[k]] = Xq.copy()
+            mid_u[mids[k]] = Xu.copy()
+        tk = T[k]
+        rows_q.append(w[0] * (C1 @ Xq[:4]))
+        rows_u.append(w[0] * (C1 @ Xu[:4] + D1 * tk))
+        rows_q.append(w[1] * Xq[1])
+        rows_u.append(w[1] * Xu[1])
+        rows_q.append(w[2] * (Xq[0] - Xq[1] - Xq[4]))
+        rows_u.append(w[2] * (Xu[0] - Xu[1] - Xu[4]))
+        rows_q.append(np.zeros(_NQ))
+        rows_u.append(np.sqrt(control_dt * r) * _F_SCALE * tk)
+        Xq = Phi @ Xq
+        Xu = Phi @ Xu + np.outer(Gam, tk)
+    _, X = lqr_solution(plant, q_body_acc, q_deflection, q_tire, max(r, terminal_r))
+    # Terminal state relative to the road then: [z_b - z_r, def, dz_b, ddef].
+    Rel = np.zeros((4, n))
+    Rel[0, 0], Rel[0, 4] = 1.0, -1.0
+    Rel[1, 1] = Rel[2, 2] = Rel[3, 3] = 1.0
+    Lx = np.linalg.cholesky(0.5 * (X + X.T) + 1e-12 * np.eye(4) * np.abs(X).max())
+    rows_q.extend(Lx.T @ Rel @ Xq)
+    rows_u.extend(Lx.T @ Rel @ Xu)
+    Rq, Ru = np.array(rows_q), np.array(rows_u)
+    H = 2.0 * Ru.T @ Ru
+    fq = 2.0 * Ru.T @ Rq
+    sq = np.array([mid_q[b][1] for b in range(m)])
+    su = np.array([mid_u[b][1] for b in range(m)])
+    wq = np.array([mid_q[b][3] for b in range(m)])
+    wu = np.array([mid_u[b][3] for b in range(m)])
+    return dict(H=0.5 * (H + H.T), fq=fq, sq=sq, su=su, wq=wq, wu=wu, blocks=blocks, X=X, Rq=Rq, Ru=Ru)
+
+
+@dataclass(frozen=True)
+class MPC(_Predictive):
+    """Receding-horizon control on the state predicted over the delay (``mpc``).
+
+    Parameters
+    ----------
+    horizon_s : float
+        Horizon of the QP [s] after the delay, on the controller grid (default
+        0.1 s).
+    n_moves : int
+        Force blocks (decision variables), 1..8: the first block is one
+        sample, the others split the rest of the horizon (default 8).
+    q_body_acc, q_deflection, q_tire, r : float
+        Weights of the cost of ``pred_lqr`` (:mod:`.lqr`), same units; the
+        defaults are those of :class:`.predictive.PredictiveLQR` except r =
+        1e-6 1/N^2.
+    terminal_r : float
+        Floor on the r of the terminal LQR [1/N^2] (default 1e-5: a
+        regularised LQR, see the module docstring; it trades body acceleration
+        for tyre load: 3e-6 .. 3e-5 moves a_b RMS by +1.2 % and tyre-load RMS by
+        -2.8 % on the tuning roads).
+    road_forecast_tau : float
+        Time constant [s] with which the road-velocity estimate decays over
+        the horizon (default 0.02 s).
+    road_velocity_tau : float
+        As for ``pred_lqr``, but default 0.05 s.
+
+    The defaults marked "ours" (r, terminal_r, road_forecast_tau,
+    road_velocity_tau, horizon_s) were set by a grid search on ISO-B road
+    seeds 0-4 (5 s records), 20 m/s, 28 ms, layout replace; the other
+    settings within the grid changed the a_b RMS by less than 1 %.
+    qp_iterations : int
+        Projected-Newton iteration cap per solve (default 8).
+    rti_passes : int
+        Box re-linearisations (and solves) per sample (default 1).
+    horizon, substeps, model_vehicle, model_damper
+        The predictor's, as for ``pred_lqr`` (``horizon``: the prediction over the
+        delay, not the QP's).
+    """
+
+    horizon_s: float = 0.1
+    n_moves: int = 8
+    q_body_acc: float = 1.0
+    q_deflection: float = 36.0
+    q_tire: float = 350.0
+    r: float = 1e-6
+    terminal_r: float = 1e-5
+    road_forecast_tau: float = 0.02
+    road_velocity_tau: float = 0.05
+    qp_iterations: int = 8
+    rti_passes: int = 1
+    name: ClassVar[str] = "mpc"
+    TUNABLE: ClassVar[dict] = {"q_deflection": (1.0, 1e6, "log"), "q_tire": (1.0, 1e7, "log"),
+                               "r": (1e-9, 1e-4, "log"), "road_velocity_tau": (0.002, 0.2, "log"),
+                               "road_forecast_tau": (0.002, 1.0, "log"), "terminal_r": (1e-7, 1e-3, "log")}
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_lqr_weights(self)
+        positive("horizon_s", self.horizon_s, "s")
+        positive("terminal_r", self.terminal_r, "1/N^2")
+        positive("road_forecast_tau", self.road_forecast_tau, "s")
+        for name, lo, hi in (("n_moves", 1, MAX_MOVES), ("qp_iterations", 1, 100), ("rti_passes", 1, 10)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not lo <= v <= hi:
+                raise ParameterError(f"`{name}` must be an integer in {lo}..{hi} (got {v!r})")
+
+    def _base(self, plant):
+        return 0.0, np.zeros(4), 0.0
+
+    def qp(self, plant: StateSpace, control_dt: float) -> dict:
+        """The condensed QP matrices for ``plant`` (see :func:`condensed_qp`)."""
+        veh = self.model_vehicle or plant.vehicle
+        model = state_space(veh) if self.model_vehicle is not None else plant
+        n_steps = max(1, int(round(self.horizon_s / control_dt)))
+        if n_steps > 10000:
+            raise ParameterError(f"`horizon_s` = {self.horizon_s:g} s is {n_steps} controller samples; "
+                                 "keep it below 10000 samples")
+        return condensed_qp(model, control_dt, n_steps, self.n_moves, self.q_body_acc, self.q_deflection,
+                            self.q_tire, self.r, self.terminal_r, self.road_forecast_tau)
+
+    def pack(self, plant: StateSpace, damper: SigmoidDamper, control_dt: float,
+             actuator=None) -> PackedLaw:
+        base = super().pack(plant, damper, control_dt, actuator)
+        qp = self.qp(plant, control_dt)
+        m = len(qp["blocks"])
+        M = MPC_LAYOUT
+        p = np.zeros(MPC_N_PARAMS)
+        p[:PRED_N_PARAMS] = base.params
+        p[M["m"]] = m
+        p[M["n_iter"]] = self.qp_iterations
+        p[M["n_rti"]] = self.rti_passes
+        p[M["tol"]] = 1e-9
+        p[M["fscale"]] = _F_SCALE
+        for key in ("H", "su", "wu"):
+            p[M[key]:M[key] + m * m] = qp[key].ravel()
+        for key in ("fq", "sq", "wq"):
+            p[M[key]:M[key] + 5 * m] = qp[key].ravel()
+        return PackedLaw(KIND_MPC, p, outputs_current=True)
+

@@ -1,0 +1,122 @@
+"""The ``mpc`` law (control/mpc.py): its condensed QP, both engines, passivity,
+the runtime and the C export.
+
+References:
+* the condensed cost against an independent computation: the continuous
+  augmented model (Eq. 4 with the road model) integrated by
+  scipy.integrate.solve_ivp at tight tolerances with the blocked force, the
+  stage cost summed on the controller grid and the LQR terminal cost added;
+* the compiled kernel against the numpy reference engine (same source);
+* the exported C against the Python runtime (same source), at 1e-9 A.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from mrsuspension.control import MPC, make_controller
+from mrsuspension.control.mpc import KIND_MPC, MPC_LAYOUT, _blocks, condensed_qp
+from mrsuspension.control.registry import law_spec
+from mrsuspension.errors import ParameterError
+from mrsuspension.model import state_space
+from mrsuspension.params import Actuator, SigmoidDamper, Vehicle
+from mrsuspension.roads import Bump, make_road
+from mrsuspension.simulate import Scenario, simulate
+
+DT = 1e-3
+
+
+def test_blocks_cover_the_horizon_first_block_one_sample():
+    for n, m in [(100, 8), (7, 8), (1, 8), (50, 1), (9, 3)]:
+        b = _blocks(n, m)
+        assert b[0][0] == 0 and sum(ln for _, ln in b) == n
+        assert all(s1 == s0 + l0 for (s0, l0), (s1, _) in zip(b, b[1:]))
+        if m > 1 and n > 1:
+            assert b[0][1] == 1
+        assert len(b) <= min(n, m)
+
+
+def test_condensed_cost_equals_the_cost_along_an_integrated_trajectory():
+    """J(u) = 1/2 u'Hu + fq q0 . u + const, and |Rq q0 + Ru u|^2 equals the cost summed
+    along the trajectory solve_ivp gives for the same blocked force and road model."""
+    veh = Vehicle().with_(passive_damping=0.0)
+    plant = state_space(veh)
+    n_steps, tau_f = 30, 0.04
+    w = dict(q_body_acc=1.0, q_deflection=36.0, q_tire=350.0, r=1e-6)
+    qp = condensed_qp(plant, DT, n_steps, 5, **w, terminal_r=1e-5, road_forecast_tau=tau_f)
+    rng = np.random.default_rng(1)
+    q0 = np.array([0.01, -0.004, 0.08, -0.3, 0.2])     # z_b - z_r, def, dz_b, ddef, road velocity
+    u = rng.uniform(-1.0, 1.0, len(qp["blocks"]))        # kN
+    force = np.concatenate([np.full(ln, 1000.0 * u[b]) for b, (_, ln) in enumerate(qp["blocks"])])
+    A, B, E = plant.A, plant.B[:, 0], plant.E[:, 0]
+
+    def rhs(t, s):
+        k = min(int(t / DT + 1e-9), n_steps - 1)
+        ds = np.zeros(6)
+        ds[:4] = A @ s[:4] + B * force[k] + E * s[4]
+        ds[4] = s[5]
+        ds[5] = -s[5] / tau_f
+        return ds
+
+    s = np.array([q0[0], q0[1], q0[2], q0[3], 0.0, q0[4]])
+    cost = 0.0
+    rates = []
+    for k in range(n_steps):
+        x = s[:4]
+        acc = plant.C[0] @ x + plant.D[0, 0] * force[k]
+        tyre = x[0] - x[1] - s[4]
+        cost += DT * (w["q_body_acc"] * acc ** 2 + w["q_deflection"] * x[1] ** 2 + w["q_tire"] * tyre ** 2
+                      + w["r"] * force[k] ** 2)
+        rates.append(x[3])
+        s = solve_ivp(rhs, (k * DT, (k + 1) * DT), s, rtol=1e-12, atol=1e-14, method="DOP853").y[:, -1]
+    rel = np.array([s[0] - s[4], s[1], s[2], s[3]])
+    cost += rel @ qp["X"] @ rel
+    direct = np.sum((qp["Rq"] @ q0 + qp["Ru"] @ u) ** 2)
+    assert direct == pytest.approx(cost, rel=1e-7)
+    const = np.sum((qp["Rq"] @ q0) ** 2)
+    assert 0.5 * u @ qp["H"] @ u + (qp["fq"] @ q0) @ u + const == pytest.approx(cost, rel=1e-7)
+    mids = [s0 + (ln - 1) // 2 for s0, ln in qp["blocks"]]
+    np.testing.assert_allclose(qp["wq"] @ q0 + qp["wu"] @ u, np.array(rates)[mids], rtol=1e-7, atol=1e-10)
+    assert np.all(np.linalg.eigvalsh(qp["H"]) > 0)        # strictly convex: the solver's assumption
+
+
+def test_packs_within_the_padded_vectors_and_validates():
+    c = make_controller("mpc")
+    packed = c.pack(state_space(Vehicle().with_(passive_damping=0.0)), SigmoidDamper(), DT, Actuator(delay=0.028))
+    assert packed.kind == KIND_MPC and packed.outputs_current
+    assert law_spec(KIND_MPC).name == "mpc" and law_spec(KIND_MPC).scalar
+    assert packed.params[MPC_LAYOUT["m"]] == 8
+    assert set(MPC.TUNABLE) <= {f for f in MPC.__dataclass_fields__}
+    with pytest.raises(ParameterError, match="`n_moves` must be an integer in 1..8"):
+        MPC(n_moves=9)
+    with pytest.raises(ParameterError, match="`horizon_s`"):
+        MPC(horizon_s=0.0)
+    with pytest.raises(ParameterError, match="`road_forecast_tau`"):
+        MPC(road_forecast_tau=-1.0)
+
+
+def _scenarios():
+    return [Scenario(controller=make_controller("mpc"), road=make_road("iso-B", speed=20.0, seed=3),
+                     actuator=Actuator(delay=0.028), passive_damping=False),
+            Scenario(controller=make_controller("mpc", horizon_s=0.03, n_moves=3, rti_passes=2),
+                     road=Bump(start=0.02), actuator=Actuator.from_response_times(0.021, 0.027, delay=0.01)),
+            Scenario(controller=make_controller("mpc"), road=make_road("iso-C", speed=20.0, seed=4),
+                     actuator=Actuator(delay=0.0), passive_damping=False)]
+
+
+@pytest.mark.slow
+def test_kernel_matches_numpy_engine_and_stays_semi_active():
+    """One compile of the kernel variant with the mpc law (~40 s from a cold cache)."""
+    scs = _scenarios()
+    ref = simulate(scs, t_end=0.25, engine="numpy")
+    fast = simulate(scs, t_end=0.25, engine="numba")
+    assert all(s == "ok" for s in ref.status) and all(s == "ok" for s in fast.status)
+    for i in range(len(scs)):
+        a, b = ref.states[i], fast.states[i]
+        assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(a)), i
+        cur = ref.current_command[i]
+        assert cur.min() >= 0.0 and cur.max() <= SigmoidDamper().max_current
+        assert cur.std() > 0.01                       # the law acts
+        # A semi-active damper only dissipates: F (dz_b - dz_t) >= 0.
+        assert np.all(ref.damper_force[i] * ref.states[i][:, 3] >= -1e-9)
