@@ -7,17 +7,18 @@ Measures, in one process:
 1. ``Runtime.step`` (numba backend: the step compiled from its Python source)
    per call: median and 99th percentile of ``time.perf_counter_ns`` around each
    call over ``--steps`` steps of a recorded-like sensor stream, for a simple law
-   (skyhook), the paper's Controller I (dd_smc), the predictor-based LQR (pred_lqr) and Smith with the time-varying
-   Kalman gain; targets 50 us median and 200 us p99;
-2. the same with the pure-Python backend (the source run by the interpreter, 500 steps),
-   for scale;
+   (skyhook), the paper's Controller I (dd_smc), the predictor-based LQR (pred_lqr), Smith with the time-varying
+   Kalman gain and the receding-horizon box-QP law (mpc, defaults); targets 50 us median and 200 us p99
+   (mpc: 300 us);
+2. the same with the pure-Python backend (the source run by the interpreter, 500 steps;
+   50 for mpc), for scale;
 3. the baseline in the same process: a compiled function of eight array
    arguments that does nothing (numba's dispatch cost), so the ratio says how
    much of a step is the call itself;
 4. the exported C ``mrs_step`` compiled with ``cc -O2``: the mean over 10^6
    calls timed as one loop (``clock_gettime``), and the median and p99 of
    blocks of 100 calls, and the fastest block (a bound that other processes on
-   the machine cannot inflate); target 2 us. Skipped when no ``cc`` is found.
+   the machine cannot inflate); target 2 us (mpc: 100 us). Skipped when no ``cc`` is found.
 """
 from __future__ import annotations
 
@@ -37,7 +38,10 @@ from mrsuspension.params import Actuator
 from mrsuspension.runtime import Runtime
 from mrsuspension.sensing import KalmanObserver, SensorSet
 
-CASES = (("skyhook", "steady"), ("dd_smc", "steady"), ("pred_lqr", "steady"), ("smith", "time_varying"))
+CASES = (("skyhook", "steady"), ("dd_smc", "steady"), ("pred_lqr", "steady"), ("smith", "time_varying"),
+         ("mpc", "steady"))
+#: Steps of the pure-Python backend per case (the mpc law's QP is slow in the interpreter).
+PYTHON_STEPS = {"mpc": 50}
 
 C_BENCH = r"""
 #include <stdio.h>
@@ -131,7 +135,7 @@ def main() -> None:
         row.update(numba_median_s=float(np.median(t)), numba_p99_s=float(np.percentile(t, 99)),
                    numba_ratio_to_noop=float(np.median(t) / np.median(base)))
         rp = _runtime(name, kind, "python")
-        tp = _time_steps(rp, meas[: min(500, args.steps)])
+        tp = _time_steps(rp, meas[: min(PYTHON_STEPS.get(name, 500), args.steps)])
         row.update(python_median_s=float(np.median(tp)), python_p99_s=float(np.percentile(tp, 99)))
         line = (f"{name:>8} {kind:>12}: Runtime.step numba median {row['numba_median_s'] * 1e6:6.2f} us, "
                 f"p99 {row['numba_p99_s'] * 1e6:6.2f} us ({row['numba_ratio_to_noop']:.2f} x no-op); "

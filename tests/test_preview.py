@@ -1,0 +1,118 @@
+"""The preview sensor model (sensing/preview.py).
+
+References: the window of a noise-free sensor is the road record itself,
+shifted (exact, by construction of the sampling); noise and dropout statistics
+against their defining distributions with binomial / chi-square tolerances.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrsuspension.errors import ParameterError
+from mrsuspension.sensing.preview import (PreviewSensor, load_preview_sensor, parse_preview_sensor,
+                                          preview_windows)
+
+ROOT = Path(__file__).resolve().parents[1]
+DT = 1e-3
+
+
+def _road(n=3000, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.cumsum(rng.normal(0.0, 1e-4, n))
+
+
+def test_noise_free_window_is_the_road_ahead():
+    z = _road()
+    w = preview_windows(z, DT, PreviewSensor(lookahead_s=0.25))
+    n = 250
+    assert w.heights_m.shape == (z.size, n + 1) and w.n_ahead == n
+    k = np.arange(n, z.size - n)
+    np.testing.assert_array_equal(w.heights_m[k], z[k[:, None] + np.arange(n + 1)])
+    assert w.fresh[n:].all()
+    # Before the sensor has scanned a point (it starts at t = 0, 250 ms ahead) the point is
+    # not fresh and holds 0 m.
+    assert not w.fresh[0, :n].any() and w.fresh[0, n]
+    assert np.all(w.heights_m[0, :n] == 0.0)
+
+
+def test_latency_holds_the_last_arrived_scan():
+    z = _road()
+    w = preview_windows(z, DT, PreviewSensor(lookahead_s=0.1, latency_s=0.01))
+    k = 500
+    np.testing.assert_array_equal(w.heights_m[k, :91], z[k:k + 91])
+    assert w.fresh[k, :91].all() and not w.fresh[k, 91:].any()
+    assert np.all(w.heights_m[k, 91:] == z[k + 90])
+
+
+def test_scan_period_gives_a_spatial_sample_and_hold():
+    z = _road()
+    w = preview_windows(z, DT, PreviewSensor(lookahead_s=0.1, sample_time_s=0.005))
+    k = 1000                                         # a scan instant
+    row = w.heights_m[k]
+    # Point i takes the scan of road sample 100 + 5 floor((k + i - 100) / 5).
+    idx = 100 + 5 * ((k + np.arange(101) - 100) // 5)
+    np.testing.assert_array_equal(row, z[idx])
+
+
+def test_noise_and_bias_statistics():
+    z = _road(20000)
+    s = PreviewSensor(lookahead_s=0.05, height_noise_rms_m=1e-3, bias_m=2e-3, seed=7)
+    w = preview_windows(z, DT, s, road_seed=3)
+    err = w.heights_m[1000:19000, -1] - z[1050:19050]     # one fresh value per scan
+    # Mean of 18000 draws: bias +- 5 sigma / sqrt(n); RMS within 5 % (chi-square, 18000 dof).
+    assert abs(err.mean() - 2e-3) < 5 * 1e-3 / np.sqrt(err.size)
+    assert err.std() == pytest.approx(1e-3, rel=0.05)
+
+
+def test_dropouts_are_flagged_and_held():
+    z = _road(20000)
+    s = PreviewSensor(lookahead_s=0.05, dropout_rate_per_s=50.0, seed=1)
+    w = preview_windows(z, DT, s)
+    p = 1.0 - np.exp(-50.0 * DT)
+    n = w.scan_lost.size
+    assert abs(w.scan_lost.mean() - p) < 5 * np.sqrt(p * (1 - p) / n)
+    j = int(np.flatnonzero(w.scan_lost[100:])[0]) + 100   # a lost scan, read at sample j
+    k = j + 5
+    i = j + 50 - k                                        # its point in the window at k
+    assert not w.fresh[k, i]
+    assert w.heights_m[k, i] == w.heights_m[k, i - 1]      # held from the scan before
+
+
+def test_seeded_streams_are_reproducible_and_prefix_stable():
+    z = _road(4000)
+    s = PreviewSensor(lookahead_s=0.05, height_noise_rms_m=1e-3, dropout_rate_per_s=20.0, seed=2)
+    a = preview_windows(z, DT, s, road_seed=5)
+    b = preview_windows(z[:2000], DT, s, road_seed=5)
+    c = preview_windows(z, DT, s, road_seed=6)
+    np.testing.assert_array_equal(a.heights_m[:1900], b.heights_m[:1900])
+    np.testing.assert_array_equal(a.scan_lost[:2000], b.scan_lost)
+    assert not np.array_equal(a.heights_m, c.heights_m)
+
+
+def test_example_files_load():
+    clean = load_preview_sensor(ROOT / "examples" / "preview_250ms.toml")
+    lidar = load_preview_sensor(ROOT / "examples" / "preview_lidar.toml")
+    assert clean == PreviewSensor(lookahead_s=0.25)
+    assert lidar.height_noise_rms_m == 1e-3 and lidar.latency_s == 0.01 and lidar.lookahead_s == 0.25
+
+
+@pytest.mark.parametrize("doc, match", [
+    ({"preview": {"lookahead_s": 0.2, "range_m": 5.0}}, r"unknown key `preview.range_m`; known: lookahead_s"),
+    ({"preview": {"lookahead_s": 0.2}, "sensor": {}}, r"unknown key 'sensor'"),
+    ({}, r"missing \[preview\] table"),
+    ({"preview": {"lookahead_s": 0.2, "latency_s": 0.2}}, r"`latency_s` = 0.2 s must be below `lookahead_s`"),
+    ({"preview": {"lookahead_s": 250.0}}, r"`lookahead_s` = 250 s exceeds 2 s"),
+    ({"preview": {"lookahead_s": 0.2, "height_noise_rms_m": -1.0}}, r"`height_noise_rms_m` must be non-negative"),
+    ({"preview": {"lookahead_s": 0.2, "seed": 1.5}}, r"`seed` must be a non-negative integer"),
+])
+def test_bad_files_are_refused_by_name(doc, match):
+    with pytest.raises(ParameterError, match=match):
+        parse_preview_sensor(doc, source="p.toml")
+
+
+def test_times_off_the_controller_grid_are_refused():
+    with pytest.raises(ParameterError, match=r"`lookahead_s` = 0.2505 s is not a whole number"):
+        preview_windows(_road(100), DT, PreviewSensor(lookahead_s=0.2505))
