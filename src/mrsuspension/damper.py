@@ -37,7 +37,7 @@ def sigmoid_force(current, x, v, pd):
 
 def sigmoid_force_exp(current, x, v, pd):
     """Eq. 1 exactly as printed, with exponentials. Overflows to NaN for
-    |w| beyond about 0.84 m/s; kept only to test the tanh form against it."""
+    ``|w|`` beyond about 0.84 m/s; kept only to test the tanh form against it."""
     w = v + pd[1] * x
     e = np.exp(-pd[0] * w)
     return (pd[3] * current + pd[5]) * (1.0 - e) / (1.0 + e) + (pd[4] * current + pd[6]) * w + pd[2]

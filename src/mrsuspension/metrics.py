@@ -1,4 +1,4 @@
-"""Response metrics: peak and adjustment time, RMS, PSD, |a_b/z_r|, ISO 2631-1
+"""Response metrics: peak and adjustment time, RMS, PSD, ``|a_b/z_r|``, ISO 2631-1
 Wk-weighted comfort, tyre-load indices.
 
 Every function is pure and works on arrays whose **last axis is time**; any
@@ -12,8 +12,7 @@ Definitions
 -----------
 Peak
     ``max |y|`` over the record (or from ``start`` on).
-Adjustment (settling) time -- the paper's "adjustment time", which it does not
-define (docs/errata.md §7)
+Adjustment (settling) time -- the paper's "adjustment time", which it does not define (docs/errata.md §7)
     Measured **from the excitation start** ``start`` given by the caller (the
     bump's ``Bump.start``; not from t = 0). The band is
     ``max(rel_band * peak, abs_band)`` around ``final_value`` (default 0, the
@@ -453,7 +452,7 @@ def first_mode_peak(response, band: tuple[float, float] = (0.5, 3.0), *, f=None)
 
     Notes
     -----
-    The paper reports the first-order peak of |a_b/z_r| cut by 56.8 % by
+    The paper reports the first-order peak of ``|a_b/z_r|`` cut by 56.8 % by
     Controller I at 28 ms (Section VI); compare ``value`` between controllers.
     """
     if isinstance(response, FrequencyResponse):
@@ -542,7 +541,7 @@ def wk_analog() -> tuple[np.ndarray, np.ndarray]:
 
 
 def wk_response(f) -> np.ndarray:
-    """Magnitude |Wk(j 2 pi f)| of the analogue weighting at ``f`` [Hz]."""
+    """Magnitude ``|Wk(j 2 pi f)|`` of the analogue weighting at ``f`` [Hz]."""
     f = finite_array("f", f)
     if np.any(f < 0):
         raise ParameterError("`f` must be non-negative frequencies [Hz]")

@@ -12,7 +12,7 @@ and reads the gain from the output's RMS over whole settled cycles:
     G_a(f) = rms(a_b) / rms(z_r)  [1/s^2],   G_F(f) = rms(F_t) / rms(z_r)  [N/m],
 
 with F_t = k_t (z_t - z_r) the tyre dynamic load. For the linear passive car
-the gains are |H(j 2 pi f)| of Eq. 4 exactly (``tests/test_optimal_freq.py``
+the gains are ``|H(j 2 pi f)|`` of Eq. 4 exactly (``tests/test_optimal_freq.py``
 checks it). The comfort and road-holding indices integrate the squared
 gains over a band, and are normalised so that the MR damper held at 0 A
 (soft) reads 0 and at I_max (hard) reads 1.

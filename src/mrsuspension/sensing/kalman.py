@@ -132,7 +132,7 @@ class ObserverDesign:
         (7, 7) initial covariance of the time-varying filter.
     settings : KalmanObserver
     dare_residual : float
-        Max |DARE residual| of ``P_prior`` re-checked with numpy (the certificate).
+        Max ``|DARE residual|`` of ``P_prior`` re-checked with numpy (the certificate).
     spectral_radius : float
         Of the estimator error map ``(I - K C) Phi`` (< 1: the error converges).
     """

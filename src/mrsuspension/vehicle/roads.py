@@ -70,7 +70,7 @@ def isotropic_coherence(n, track_width: float, waviness: float = 2.0) -> np.ndar
     -------
     ndarray
         gamma(n) in (0, 1]; 1 at n = 0. Its square is the (squared) coherence
-        |G_LR|^2 / (G_LL G_RR).
+        ``|G_LR|^2 / (G_LL G_RR)``.
     """
     n = np.asarray(n, dtype=float)
     nu = 0.5 * waviness

@@ -1,0 +1,43 @@
+"""The parser of the ``mrsuspension`` command, for sphinx-argparse.
+
+The help texts are plain text written for ``--help``; sphinx-argparse reads
+them as reStructuredText, where ``|x|`` is a substitution and a lone ``*``
+starts emphasis. :func:`parser` returns the package's own parser
+(:func:`mrsuspension.cli.build_parser`) with those characters escaped in
+every description and help string, so the page shows what ``--help`` prints.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+
+from mrsuspension.cli import build_parser
+
+_SPECIAL = re.compile(r"([|*\\])")
+
+
+def _escape(text):
+    return _SPECIAL.sub(r"\\\1", text) if isinstance(text, str) else text
+
+
+def _walk(p: argparse.ArgumentParser, seen: set) -> None:
+    if id(p) in seen:
+        return
+    seen.add(id(p))
+    p.description = _escape(p.description)
+    p.epilog = _escape(p.epilog)
+    for action in p._actions:
+        if action.help is not argparse.SUPPRESS:
+            action.help = _escape(action.help)
+        if isinstance(action, argparse._SubParsersAction):
+            for choice in action._choices_actions:
+                choice.help = _escape(choice.help)
+            for sub in action.choices.values():
+                _walk(sub, seen)
+
+
+def parser() -> argparse.ArgumentParser:
+    """:func:`mrsuspension.cli.build_parser` with its help texts escaped for reST."""
+    p = build_parser()
+    _walk(p, set())
+    return p
