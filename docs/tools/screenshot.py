@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("site", nargs="?", default="docs/_build/html")
     ap.add_argument("--page", action="append", help="page to screenshot, relative to SITE (repeatable)")
-    ap.add_argument("--out", default=None, help="folder of the PNGs (default SITE/../screenshots)")
+    ap.add_argument("--out", default=None, help="folder of the PNGs (default: screenshots beside SITE)")
     ap.add_argument("--size", default="1280,1600", help="window size W,H in pixels")
     args = ap.parse_args(argv)
     site = Path(args.site).resolve()
