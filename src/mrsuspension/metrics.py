@@ -34,7 +34,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from .errors import ParameterError, ParameterTypeError
 from ._validate import finite, finite_array, nonnegative, positive
@@ -335,6 +334,7 @@ def psd(y, fs: float, *, nperseg: int | None = None, resolution: float | None = 
     fs = _fs(fs)
     y = _signal("y", y, 8)
     nps = _nperseg(y.shape[-1], fs, nperseg, resolution)
+    from scipy import signal  # scipy.signal loads on first use
     f, p = signal.welch(y, fs=fs, nperseg=nps, window=window, detrend=detrend, axis=-1)
     return Spectrum(f=f, pxx=p, nperseg=nps)
 
@@ -396,6 +396,7 @@ def transfer_h1(x, y, fs: float, *, nperseg: int | None = None, resolution: floa
         raise ParameterError(f"`x` {x.shape} and `y` {y.shape} batch shapes do not broadcast") from None
     nps = _nperseg(x.shape[-1], fs, nperseg, resolution)
     kw = dict(fs=fs, nperseg=nps, window=window, detrend=detrend, axis=-1)
+    from scipy import signal  # scipy.signal loads on first use
     f, pxx = signal.welch(x, **kw)
     _, pyy = signal.welch(y, **kw)
     _, pxy = signal.csd(x, y, **kw)
@@ -586,6 +587,32 @@ def _wk_sos_cached(fs: float, weighting: str = "wk") -> np.ndarray:
     return _sos_design(fs, WE_PARAMETERS if weighting == "we" else WK_PARAMETERS)
 
 
+def _bilinear(b, a, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.signal.bilinear(b, a, fs)``: s = 2 fs (z - 1) / (z + 1) in ``b(s) / a(s)``.
+
+    The same substitution as scipy's (coefficients highest power first, both
+    divided by the digital denominator's leading one), written out so that a
+    simulation, which designs the Wk filter of its running metrics, does not
+    load ``scipy.signal`` (about half a second of start-up);
+    ``tests/test_startup.py`` checks it against scipy.
+    """
+    b = np.atleast_1d(np.asarray(b, dtype=float))
+    a = np.atleast_1d(np.asarray(a, dtype=float))
+    n = max(b.size, a.size) - 1
+    k = 2.0 * fs
+
+    def digital(p):
+        out = np.zeros(n + 1)
+        for i, c in enumerate(p[::-1]):          # c multiplies s**i
+            term = np.polymul(np.polynomial.polynomial.polypow([-k, k], i)[::-1],
+                              np.polynomial.polynomial.polypow([1.0, 1.0], n - i)[::-1])
+            out += c * term
+        return out
+
+    bz, az = digital(b), digital(a)
+    return bz / az[0], az / az[0]
+
+
 def _sos_design(fs: float, p: dict) -> np.ndarray:
     if fs <= 2 * WK_PARAMETERS["f2"]:
         raise ParameterError(f"`fs` must exceed 2 f2 = {2 * WK_PARAMETERS['f2']:g} Hz for the Wk "
@@ -594,7 +621,7 @@ def _sos_design(fs: float, p: dict) -> np.ndarray:
     for b, a, wp in _wk_sections(p):
         # Prewarped bilinear: analogue wp lands exactly on digital wp.
         fs_w = wp / (2.0 * math.tan(wp / (2.0 * fs)))
-        bz, az = signal.bilinear(b, a, fs=fs_w)
+        bz, az = _bilinear(b, a, fs_w)
         sos.append(np.concatenate([np.pad(bz, (3 - bz.size, 0)), np.pad(az, (3 - az.size, 0))]) / az[0])
     sos = np.array(sos)
     sos[0, :3] *= p["K"]
@@ -604,12 +631,14 @@ def _sos_design(fs: float, p: dict) -> np.ndarray:
 def wk_filter(a, fs: float) -> np.ndarray:
     """Wk-weighted acceleration (causal IIR, :func:`wk_sos`), time last [m/s^2]."""
     a = _signal("a", a)
+    from scipy import signal  # scipy.signal loads on first use
     return signal.sosfilt(wk_sos(fs), a, axis=-1)
 
 
 def we_filter(a, fs: float) -> np.ndarray:
     """We-weighted rotational acceleration (ISO 2631-1 Table A.2), time last [rad/s^2]."""
     a = _signal("a", a)
+    from scipy import signal  # scipy.signal loads on first use
     return signal.sosfilt(wk_sos(fs, WE_PARAMETERS), a, axis=-1)
 
 

@@ -52,7 +52,6 @@ from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ._validate import finite_array, nonnegative, positive
 from .counter_rng import standard_normals, stream_base
@@ -265,6 +264,7 @@ class _OUStream:
         e = self._sigma * standard_normals(self._base, self._j, n)
         self._j += n
         # y_i = phi y_{i-1} + e_i with y_{-1} = z_j, so y_i = z_{j+i+1}.
+        from scipy.signal import lfilter  # scipy.signal loads on first use
         y, _ = lfilter([1.0], [1.0, -self._phi], e, zi=[self._phi * self._z])
         out[0] = self._z
         out[1:] = y[:-1]

@@ -48,7 +48,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.linalg import expm
 
 from .._validate import finite_array, nonnegative, positive
 from ..model import StateSpace, state_space
@@ -219,6 +218,7 @@ def smith_loop(H, K, alpha: float, beta: float, mu: float, design_delay: float,
     tau = nonnegative("plant_delay", plant_delay, "s")
     tau_d = nonnegative("design_delay", design_delay, "s")
     m = 2 * n + 1
+    from scipy.linalg import expm  # scipy.linalg loads on first use
     Ad_b = expm(A * tau_d) @ b0
     g = np.concatenate([np.zeros(n), K - (c / hb) * H, [-(c / hb)]])  # u = K xhat - (c/hb) s
     A0 = np.zeros((m, m))

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
 from .._validate import nonnegative, positive
 from ..model import StateSpace
@@ -38,6 +37,7 @@ def lqr_solution(plant: StateSpace, q_body_acc: float, q_deflection: float, q_ti
     Q = q_body_acc * C1.T @ C1 + q_deflection * c2.T @ c2 + q_tire * c3.T @ c3
     N = q_body_acc * C1.T @ D1
     R = q_body_acc * D1.T @ D1 + r
+    from scipy.linalg import solve_continuous_are  # scipy.linalg loads on first design
     X = solve_continuous_are(plant.A, plant.B, Q, R, s=N)
     return np.linalg.solve(R, plant.B.T @ X + N.T), X
 

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.linalg import expm
 
 from .._validate import finite_array, nonnegative, positive
 from ..model import StateSpace
@@ -51,6 +50,7 @@ def discretize_prediction(A: np.ndarray, B: np.ndarray, E: np.ndarray, dt: float
     M[:nx, :nx] = A
     M[:nx, nx] = B[:, 0]
     M[:nx, nx + 1] = E[:, 0]
+    from scipy.linalg import expm  # scipy.linalg loads on first use
     F = expm(M * dt)
     Phi, Gamma = F[:nx, :nx], F[:nx, nx]
     Fn = expm(M * dt * n)
