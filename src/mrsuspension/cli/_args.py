@@ -355,7 +355,7 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
     probed, locked), speed, seeds and the run's size (``corners`` quarter cars per
     scenario). Returns the seeds."""
     from .._validate import plausible_speed
-    from ._args import output_dir
+
 
     output_dir(args.out, "--out", lock=True)
     if args.speed is not None:

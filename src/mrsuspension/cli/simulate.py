@@ -7,6 +7,70 @@ from pathlib import Path
 
 import numpy as np
 
+from ._args import (RECORD_BUDGET, add_budget_args, dump_json, parse_values,  # noqa: F401
+                    metric_text as _f, precheck_simulate as precheck, record_plan,
+                    say_seeds as _say_seeds, simulate_seeds as _seeds)
+from ._controllers import add_controller_args, controller_choices
+from ..errors import ParameterError
+
+__all__ = ["register", "build_scenarios", "record_plan", "RECORD_BUDGET"]
+
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate scenarios and print their metrics",
+                       description="Simulate the quarter car; batch arguments take comma lists or "
+                                   "inclusive ranges start:stop:step, and every combination is run "
+                                   "as one batch.")
+    p.add_argument("--controller", default=None,
+                   help="controller name(s), comma separated: " + ", ".join(_names())
+                        + " (default passive unless --controller-file is given)")
+    p.add_argument("--road", default="bump", help="bump | random (Eq. 22) | eq22 | iso-A..iso-H[:harmonic|:ifft] | zero")
+    p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: the paper's)")
+    p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
+    p.add_argument("--design-delay-ms", default=None,
+                   help="controller design delay(s) [ms]; default: equal to the actuator delay")
+    p.add_argument("--seeds", default=None,
+                   help="road seeds: a count N (seeds 0..N-1), a list a,b,c or a range a:b")
+    p.add_argument("--seed", default=None, help="one road seed N (as `bound --seed N`)")
+    p.add_argument("--reading", choices=("current", "force"), default="current",
+                   help="where the delay acts: the coil current (default) or the force (Eq. 3 literally)")
+    p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
+                   help="MR damper beside c_s (Eq. 3, default) or replacing it")
+    p.add_argument("--damper", default=None, help="damper parameter file (JSON/TOML from `damper fit`)")
+    p.add_argument("--t-end", type=float, default=3.0, help="duration [s]")
+    p.add_argument("--dt", type=float, default=1e-4, help="plant step [s]")
+    p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample time [s]")
+    p.add_argument("--engine", choices=("numpy", "numba"), default="numba")
+    p.add_argument("--record-every", default="auto",
+                   help="keep every N-th plant step of the time series; 'auto' records only for "
+                        f"--out, all steps up to {RECORD_BUDGET:.0e} samples in total, then decimates "
+                        "(never below 1 kHz). Every metric (RMS, peaks, settling, Wk) uses every step.")
+    p.add_argument("--sensing", choices=("true", "estimated"), default="true",
+                   help="laws read the true state and road (simulation idealisation, default) or the "
+                        "Kalman observer's estimates from the sensors (numpy engine)")
+    p.add_argument("--sensors", default=None, help="sensor file for --sensing estimated (TOML)")
+    add_controller_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", default=None, help="directory for time series (npz) and a PNG plot")
+    add_budget_args(p)
+    # --- vehicle (half/full car): handled by cli/_vehicle.py ---
+    p.add_argument("--vehicle", default=None, metavar="FILE.toml",
+                   help="simulate the vehicle of this file (kind quarter | half | full) instead of the "
+                        "quarter car of Table 3; see examples/vehicle_full.toml")
+    p.add_argument("--preview", action="store_true",
+                   help="with --vehicle: wheelbase preview of the front road for the rear corners' laws")
+    # --- end vehicle ---
+    p.set_defaults(func=_main)
+
+
+def _names() -> list[str]:
+    from ..control import controller_names
+    return [n for n in controller_names() if n != "python"]
+
+
+
+
 def build_scenarios(args) -> tuple[list, list[dict]]:
     """Scenarios and their labels from parsed arguments (every combination)."""
     from ..params import Actuator, SigmoidDamper
@@ -42,6 +106,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
                       | ({"params": dict(choice.params)} if choice.params and name != "open_loop" else {})
                       | ({"controller_file": choice.source} if choice.source else {}))
     return scenarios, labels
+
 
 
 def _main(args) -> int:
@@ -96,6 +161,7 @@ def _main(args) -> int:
                   f"defl rms {_f(m['deflection_rms_m'], 100)} cm, tyre rms "
                   f"{_f(m['tire_deflection_rms_m'], 100)} cm  [{m['status']}]")
     return 0 if res.success else 1
+
 
 
 

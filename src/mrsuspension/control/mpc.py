@@ -55,6 +55,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.linalg import expm
 
+from .._layout import Layout
 from .._validate import positive
 from ..damper import damper_force, inverse_current
 from ..errors import ParameterError
@@ -86,7 +87,7 @@ _O = PRED_N_PARAMS
 #: QP iterations, RTI passes, QP tolerance [kN], then the condensed maps, row-major with
 #: the actual number of moves as stride: H (m x m), fq (m x 5) linear term, sq/su the
 #: blocks' strokes, wq/wu their rates (x 5 predicted state, x m forces [kN]).
-MPC_LAYOUT = dict(m=_O, n_iter=_O + 1, n_rti=_O + 2, tol=_O + 3, fscale=_O + 4,
+MPC_LAYOUT = Layout(m=_O, n_iter=_O + 1, n_rti=_O + 2, tol=_O + 3, fscale=_O + 4,
                   H=_O + 5, fq=_O + 5 + _MM, sq=_O + 5 + _MM + 5 * MAX_MOVES,
                   su=_O + 5 + _MM + 10 * MAX_MOVES, wq=_O + 5 + 2 * _MM + 10 * MAX_MOVES,
                   wu=_O + 5 + 2 * _MM + 15 * MAX_MOVES)
@@ -95,7 +96,7 @@ MPC_N_PARAMS = _O + 5 + 3 * _MM + 15 * MAX_MOVES
 #: term, lower and upper bounds [kN], solver scratch. cs[5] and cs[6] hold the last
 #: solve's iterations and projected-gradient residual (for inspection).
 _S = PRED_STATE + PRED_RING
-MPC_STATE = dict(u=_S, q=_S + MAX_MOVES, lo=_S + 2 * MAX_MOVES, hi=_S + 3 * MAX_MOVES,
+MPC_STATE = Layout(u=_S, q=_S + MAX_MOVES, lo=_S + 2 * MAX_MOVES, hi=_S + 3 * MAX_MOVES,
                  work=_S + 4 * MAX_MOVES)
 MPC_N_STATE = _S + 4 * MAX_MOVES + workspace_size(MAX_MOVES)
 
