@@ -342,7 +342,7 @@ class _RoadFeeder:
             Z[1:, i] = s.next(m)
         bad = ~np.isfinite(Z).all(axis=0)
         if bad.any():
-            raise ValueError(f"road of scenario {int(np.flatnonzero(bad)[0])} produced non-finite heights")
+            raise ParameterError(f"road of scenario {int(np.flatnonzero(bad)[0])} produced non-finite heights")
         self._last = Z[-1].copy()
         return Z
 
@@ -357,7 +357,7 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     scenarios = tuple(scenarios)
     grid = make_grid(t_end, dt, control_dt, record_every)
     if not np.isfinite(metrics_start) or metrics_start < 0:
-        raise ValueError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
+        raise ParameterError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
     b = pack_batch(scenarios, grid)
     stepper = stepper or step_chunk_numpy
     plan, ou_z = _road_plan(scenarios, 0.5 * grid.dt, bool(getattr(stepper, "steps_filtered_roads", False)))

@@ -242,6 +242,17 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
         if use != threads:
             numba.set_num_threads(threads)
     st.cs[...] = cs.T
+    _check_law_outputs(st.hist_buf, k0, k1, grid.dt)
+
+
+def _check_law_outputs(hist_buf: np.ndarray, k0: int, k1: int, dt: float) -> None:
+    """ParameterError when a law output of the chunk is non-finite (as the numpy
+    engine raises at the sample itself; here the chunk's time span is named)."""
+    bad = ~np.isfinite(hist_buf)
+    if bad.any():
+        i = int(np.flatnonzero(bad.any(axis=0))[0])
+        raise ParameterError(f"the controller of scenario {i} returned a non-finite output "
+                             f"between t = {k0 * dt:g} s and {k1 * dt:g} s")
 
 
 #: The engine runs every filtered-noise road inside this stepper.

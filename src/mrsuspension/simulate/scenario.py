@@ -19,7 +19,7 @@ from ..actuator import lag_gains
 from ..control import Controller, Passive
 from ..control import laws
 from ..control.registry import law_spec
-from ..errors import ParameterError
+from ..errors import ParameterError, ParameterTypeError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 
@@ -74,9 +74,9 @@ class Scenario:
             from ..roads import Bump
             object.__setattr__(self, "road", Bump())
         if not hasattr(self.road, "stream"):
-            raise TypeError(f"`road` must be a road from mrsuspension.roads (got {type(self.road).__name__})")
+            raise ParameterTypeError(f"`road` must be a road from mrsuspension.roads (got {type(self.road).__name__})")
         if not hasattr(self.controller, "pack"):
-            raise TypeError(f"`controller` must be a Controller (got {type(self.controller).__name__})")
+            raise ParameterTypeError(f"`controller` must be a Controller (got {type(self.controller).__name__})")
         if self.x0 is not None:
             object.__setattr__(self, "x0", tuple(finite_array("x0", self.x0, (4,)).tolist()))
         if self.delay_profile is not None:
@@ -184,7 +184,7 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
     python_laws: list = [None] * n
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
-            raise TypeError(f"`scenarios[{i}]` must be a Scenario (got {type(sc).__name__})")
+            raise ParameterTypeError(f"`scenarios[{i}]` must be a Scenario (got {type(sc).__name__})")
         veh = sc.plant_vehicle
         pv[:, i] = veh.as_array()
         pd[:, i] = sc.damper.plant_array()  # f0 at rest: docs/errata.md §2

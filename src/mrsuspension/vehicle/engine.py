@@ -323,6 +323,10 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                         y[idx] = registry.apply(kd, b.params[idx, i, :].T, csv, tuple(c[idx] for c in xi),
                                                 zl[idx], u_old[idx])
                         st.cs[idx, i, :] = csv.T
+                if not np.all(np.isfinite(y)):
+                    s_bad = int(np.flatnonzero(~np.isfinite(y))[0])
+                    raise ParameterError(f"the controller of scenario {s_bad} (corner {i}) returned a "
+                                         f"non-finite output at t = {k * h:g} s")
                 st.hist_buf[:, i, j % b.hist_len] = y
                 cmd = qphysics.command_from_law(y, xi, pd[i], oc[i], ideal[i])
                 st.cmd_buf[:, i, j % b.cmd_len] = cmd

@@ -142,3 +142,8 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec) -
     finally:
         if use != threads:
             numba.set_num_threads(threads)
+    bad = ~np.isfinite(st.hist_buf)
+    if bad.any():
+        s_bad, corner = (int(v[0]) for v in np.nonzero(bad.any(axis=2)))
+        raise ParameterError(f"the controller of scenario {s_bad} (corner {corner}) returned a non-finite "
+                             f"output between t = {k0 * grid.dt:g} s and {k1 * grid.dt:g} s")
