@@ -66,8 +66,9 @@ def test_edit_of_a_dependency_recompiles(tmp_path):
 
 def test_kernel_modules_follow_every_source_file(tmp_path):
     """In a temporary copy of the package, an edit of a file the kernels use
-    (simulate/physics.py, dynamics.py, control/predict.py, vehicle/model.py)
-    changes the generated module of the quarter-car and the vehicle kernel (so
+    (simulate/physics.py, dynamics.py, control/predict.py, model.py; for the
+    vehicle also vehicle/physics.py) changes the generated module of the
+    quarter-car and the vehicle kernel (so
     numba's cache of the old one no longer applies); an edit elsewhere (cli)
     does not. Nothing is compiled here."""
     copy = tmp_path / "pkg"
@@ -80,7 +81,7 @@ def test_kernel_modules_follow_every_source_file(tmp_path):
         from mrsuspension.vehicle.io import load_vehicle
         q = kernel._variant_kernel(True, True, True, ())
         veh = load_vehicle({toml!r})
-        v = vkernel._kernel_for(3, 4, veh.partners())
+        v = vkernel._kernel_for(3, 4, veh.vehicle.partners())
         print(json.dumps([q.py_func.__code__.co_filename, v.py_func.__code__.co_filename]))
     '''.format(toml=str(PACKAGE.parents[1] / "examples" / "vehicle_full.toml"))
     env = _env(tmp_path, str(copy))
@@ -96,8 +97,9 @@ def test_kernel_modules_follow_every_source_file(tmp_path):
         finally:
             path.write_text(original)
 
-    for rel in ("simulate/physics.py", "dynamics.py", "control/predict.py"):
+    for rel in ("simulate/physics.py", "dynamics.py", "control/predict.py", "model.py"):
         after = edited(rel)
-        assert after[0] != base[0] and after[1] != base[1], rel
-    assert edited("vehicle/model.py")[1] != base[1]
+        assert after[0] != base[0], rel
+        assert after[1] != base[1], rel
+    assert edited("vehicle/physics.py")[1] != base[1]
     assert edited("cli/simulate.py") == base

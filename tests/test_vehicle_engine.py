@@ -240,3 +240,32 @@ def test_simulate_vehicle_params_route_to_the_right_controller(capsys):
                  ["--controller", "modal_skyhook", "--param", "roll_sky=-1"]):
         assert main(["simulate", "--vehicle", str(EXAMPLES / "vehicle_full.toml"), *argv, "--t-end", "0.01"]) == 2
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+class _NaNLaw:
+    """A linear law with a NaN gain: its output is NaN at the first sample (test-only)."""
+
+    @staticmethod
+    def controller():
+        from mrsuspension.control import Controller, PackedLaw, laws
+
+        class NaNGain(Controller):
+            name = "nan_gain"
+
+            def pack(self, plant, damper, control_dt, actuator=None):
+                return PackedLaw(laws.KIND_LINEAR, np.array([0.0, 0.0, np.nan, 0.0]))
+
+        return NaNGain()
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_non_finite_law_output_is_refused_on_every_path(engine):
+    """A law returning NaN raises ParameterError naming the scenario on the quarter
+    car and on the vehicle, on both backends (numpy at the sample, the kernels
+    after the chunk), instead of a silent NaN or a divergence."""
+    ctrl = _NaNLaw.controller()
+    with pytest.raises(ParameterError, match="scenario 0 .*non-finite output"):
+        simulate(Scenario(controller=ctrl, road=Bump()), t_end=0.01, engine=engine)
+    with pytest.raises(ParameterError, match=r"scenario 0 \(corner 0\) returned a non-finite output"):
+        run_vehicles(VehicleScenario(vehicle=FULL, controller=ctrl, road=VehicleRoad(Bump())),
+                     t_end=0.01, engine=engine)
