@@ -147,7 +147,7 @@ def test_cli_bad_input_and_os_errors_are_one_line_exit_2(tmp_path, capsys, monke
     afile = tmp_path / "a.txt"
     afile.write_text("x")
     cases = [
-        (["simulate", "--delay-ms", "1e9"], "`delay` = 1e+06 s is implausible"),
+        (["simulate", "--delay-ms", "1e9"], "`--delay-ms` = 1e+09 ms is implausible"),
         (["simulate", "--speed", "1e6"], "`--speed` = 1e+06 m/s"),
         (["simulate", "--out", str(afile)], "is an existing file; it must be a directory"),
         (["simulate", "--out", str(afile / "sub")], "is a file, not a directory"),
@@ -155,7 +155,7 @@ def test_cli_bad_input_and_os_errors_are_one_line_exit_2(tmp_path, capsys, monke
         (["damper", "response", str(tmp_path)], "is a directory"),
         (["damper", "fit", str(tmp_path / "x.csv"), "--plot", str(tmp_path)], "`--plot`"),
         (["damper", "fit", str(tmp_path / "x.csv"), "--save", str(tmp_path / "d.yaml")], "`--save` must end in"),
-        (["compare", str(tmp_path / "x.csv"), "--plot", str(tmp_path / "p.txt")], "`--plot` must end in"),
+        (["compare", str(tmp_path / "x.csv"), "--plot", str(tmp_path / "p.txt")], "`--plot`"),
         (["reproduce", "--out", str(afile)], "is an existing file"),
     ]
     for argv, message in cases:

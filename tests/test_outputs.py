@@ -148,3 +148,19 @@ def test_forked_worker_dies_with_its_killed_parent():
     while not _dead(worker) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _dead(worker)
+
+
+def test_figures_go_through_the_atomic_writer_in_their_format(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mrsuspension._files import save_figure_atomic
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    png = save_figure_atomic(fig, tmp_path / "a.png", dpi=50)
+    svg = save_figure_atomic(fig, tmp_path / "a.svg")
+    plt.close(fig)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and b"<svg" in svg.read_bytes()[:400]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "a.svg"]

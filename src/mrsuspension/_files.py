@@ -44,9 +44,9 @@ def _umask() -> int:
     return mask
 
 
-def write_text(path, text: str) -> Path:
-    """``Path.write_text`` (UTF-8) through :func:`write_atomic`."""
-    data = text.encode("utf-8")
+def write_text(path, text: str, encoding: str = "utf-8") -> Path:
+    """``Path.write_text`` through :func:`write_atomic`."""
+    data = text.encode(encoding)
     return write_atomic(path, lambda fh: fh.write(data))
 
 

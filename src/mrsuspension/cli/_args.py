@@ -132,7 +132,7 @@ def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[in
         if (hi - lo) // step + 1 > MAX_SEEDS:
             raise ParameterError(f"`{option}` {text!r} is more than {MAX_SEEDS} seeds; run fewer")
         return list(range(lo, hi + 1, step))
-    parts = [p.strip() for p in s.split(",")]
+    parts = [p.strip() for p in s.split(",") if p.strip()]     # "100," is the list [100]
     if not parts or not all(re.fullmatch(r"\d+", p) for p in parts):
         raise bad
     if len(parts) > MAX_SEEDS:

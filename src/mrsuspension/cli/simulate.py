@@ -98,6 +98,11 @@ def precheck(args, corners: int = 1) -> list[int]:
     delays = parse_values(args.delay_ms, "--delay-ms")
     design = [None] if args.design_delay_ms is None else parse_values(args.design_delay_ms,
                                                                       "--design-delay-ms")
+    from .._validate import plausible
+    for opt, values in (("--delay-ms", delays), ("--design-delay-ms", design)):
+        for d in values:
+            if d is not None:
+                plausible(opt, d, "delay_ms")
     text = args.controller if args.controller is not None else "passive"
     n_ctrl = len([c for c in text.split(",") if c.strip()]) + len(getattr(args, "controller_file", []) or [])
     n = max(1, n_ctrl) * len(delays) * len(design) * len(seeds) * corners

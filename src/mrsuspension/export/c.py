@@ -18,6 +18,8 @@ allocated; the only C library functions called are ``tanh``, ``exp`` and
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -224,6 +226,6 @@ def export_c(runtime, out_dir: str | Path) -> ExportResult:
     out.mkdir(parents=True, exist_ok=True)
     source, header, facts = generate_c(runtime)
     c_path, h_path = out / C_NAME, out / H_NAME
-    c_path.write_text(source, encoding="utf-8")
-    h_path.write_text(header, encoding="utf-8")
+    _write_text(c_path, source, encoding="utf-8")
+    _write_text(h_path, header, encoding="utf-8")
     return ExportResult(c_path, h_path, facts["functions"], facts["state_doubles"], facts["libm_calls"])

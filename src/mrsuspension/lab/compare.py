@@ -24,6 +24,8 @@ Conventions (stated because a rig's offsets are unknown):
 """
 from __future__ import annotations
 
+from .._files import save_figure_atomic as _save_figure_atomic
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -274,7 +276,7 @@ def plot_psd(runs, path, *, f_max: float = 25.0):
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
+    _save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)
     return path
 

@@ -33,6 +33,8 @@ inflation factor sqrt((1 + rho1) / (1 - rho1)) for the intervals.
 """
 from __future__ import annotations
 
+from .._files import save_figure_atomic as _save_figure_atomic
+
 import math
 from dataclasses import dataclass, field
 
@@ -620,6 +622,6 @@ def plot_loops(result: IdentificationResult, path, *, title: str | None = None):
     ax1.legend(fontsize=8)
     ax2.legend(fontsize=7)
     fig.suptitle(title or f"Sigmoid model Eq. 1-2, {fit.method} fit (NRMSE {fit.nrmse:.3f})")
-    fig.savefig(path, dpi=110)
+    _save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -18,6 +18,8 @@ Canonical quantity names (and the header spellings recognised for them) are in
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import csv
 import json
 import math
@@ -361,7 +363,7 @@ def save_damper(damper: SigmoidDamper, path: str | Path) -> Path:
         text = dumps(data, indent=2) + "\n"
     else:
         raise ParameterError(f"`path` must end in .json or .toml (got {path.name!r})")
-    path.write_text(text, encoding="utf-8")
+    _write_text(path, text, encoding="utf-8")
     return path
 
 

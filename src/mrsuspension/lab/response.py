@@ -50,6 +50,8 @@ response time of MR dampers", Smart Mater. Struct. 15(2), 351-358, 2006.
 """
 from __future__ import annotations
 
+from .._files import save_figure_atomic as _save_figure_atomic
+
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -542,6 +544,6 @@ def plot_response(result: ResponseAnalysis, path, *, window: float = 0.12):
         ax.legend(fontsize=8, loc="lower right")
     axes[0].set_ylabel("normalised response (0 = before, 1 = settled)")
     fig.suptitle(f"Damper response ({result.method} method); dashed: fitted lag with dead time")
-    fig.savefig(path, dpi=110)
+    _save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -281,11 +281,12 @@ class BoundResult:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         csv = out / "current.csv"
-        np.savetxt(csv, np.column_stack([self.time, self.current]), delimiter=",",
-                   header="time,current", comments="", fmt="%.10g")
+        from .._files import save_npz, write_atomic
+        write_atomic(csv, lambda fh: np.savetxt(fh, np.column_stack([self.time, self.current]),
+                                                delimiter=",", header="time,current", comments="",
+                                                fmt="%.10g"))
         npz = out / "bound.npz"
-        np.savez_compressed(npz, time=self.time, current=self.current, applied=self.applied,
-                            states=self.states)
+        save_npz(npz, time=self.time, current=self.current, applied=self.applied, states=self.states)
         return {"current_csv": str(csv), "npz": str(npz)}
 
 

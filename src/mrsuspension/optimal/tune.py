@@ -19,6 +19,8 @@ again.
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import math
 import sys
 import time
@@ -339,7 +341,7 @@ def write_controller_file(path, controller: str, params: Mapping, source: Mappin
     if source:
         lines += ["", "[source]"] + [f"{k} = {val(v)}" for k, v in source.items()]
     path = Path(path)
-    path.write_text("\n".join(lines) + "\n")
+    _write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -515,7 +517,7 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                      plant_steps_per_s=steps / elapsed if elapsed > 0 else 0.0,
                      controller_file=cfile, executor=executor)
     from .._jsonutil import dumps as dump_json
-    (out / "pareto.json").write_text(dump_json({**res.to_dict(), "objectives_unit":
+    _write_text((out / "pareto.json"), dump_json({**res.to_dict(), "objectives_unit":
                                                 "metric / passive car's metric on the same road, "
                                                 "mean over the roads"}, indent=1))
     return res

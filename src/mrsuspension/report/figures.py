@@ -2,6 +2,8 @@
 Figs. 6-16 and 23/25 that a simulation can produce."""
 from __future__ import annotations
 
+from .._files import save_figure_atomic as _save_figure_atomic
+
 from pathlib import Path
 
 import matplotlib
@@ -22,7 +24,7 @@ def save_figure(fig, path, dpi: int = 110) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    _save_figure_atomic(fig, path, dpi=dpi)
     plt.close(fig)
     return path
 

@@ -4,6 +4,8 @@ frequency-domain figure, as plain data (:func:`bound_section`,
 :func:`frequency_figure`, :func:`bound_figure`, :func:`write_optimal_section`)."""
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 from pathlib import Path
 
 import numpy as np
@@ -141,8 +143,8 @@ def write_optimal_section(out, *, bound: dict | None = None, frequency: dict | N
         s = frequency["settings"]
         md += ["", f"Indices: band integrals of the squared gains over {s['comfort_band_hz']} Hz "
                f"(comfort) and {s['road_holding_band_hz']} Hz (road holding); {s['normalisation']}.", ""]
-    (out / "optimal.md").write_text("\n".join(md))
-    (out / "optimal.json").write_text(dump_json({"bound": bound, "frequency": frequency}, indent=1))
+    _write_text((out / "optimal.md"), "\n".join(md))
+    _write_text((out / "optimal.json"), dump_json({"bound": bound, "frequency": frequency}, indent=1))
     paths["markdown"] = str(out / "optimal.md")
     paths["json"] = str(out / "optimal.json")
     return paths

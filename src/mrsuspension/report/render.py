@@ -2,6 +2,8 @@
 ``results.json``, ``tables/*.csv``, ``figures/*.png`` and ``report.md``."""
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import json
 import math
 from pathlib import Path
@@ -380,7 +382,7 @@ def write_report(rep, out: Path) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     doc = rep.results_json()
-    (out / "results.json").write_text(dump_json(doc, indent=1))
+    _write_text((out / "results.json"), dump_json(doc, indent=1))
     tables = [_bump_table(rep), _relative_table(rep), _variants_table(rep), *_sweep_tables(rep),
               _random_table(rep), _peak_table(rep), _roads_table(rep), _baselines_table(rep),
               _baselines_replace_table(rep)]
@@ -395,7 +397,7 @@ def write_report(rep, out: Path) -> dict:
         from .control_benchmark import render_control_benchmark
         section, cb_figs, cb_csvs = render_control_benchmark(rep.control_benchmark, out)
         text, figs, csvs = text + "\n" + section, figs + cb_figs, csvs + cb_csvs
-    (out / "report.md").write_text(text)
+    _write_text((out / "report.md"), text)
     return {"results": out / "results.json", "tables": csvs, "figures": figs, "report": out / "report.md"}
 
 

@@ -27,6 +27,8 @@ Links (``same_as``) follow their axis and are not ranked separately.
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text, save_figure_atomic as _save_figure_atomic
+
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -217,7 +219,7 @@ def make_report(directory: str | Path, *, out: str | Path | None = None, metric:
         path = repro_dir / f"scenario-{int(cols['scenario'][i])}.toml"
         header = (f"# Reproduces scenario {int(cols['scenario'][i])} of sweep {study.name!r} "
                   f"({directory}):\n#   mrsuspension sweep {path.name} --out <dir>\n")
-        path.write_text(header + study_to_toml(conf), encoding="utf-8")
+        _write_text(path, header + study_to_toml(conf), encoding="utf-8")
         return str(path)
 
     # sensitivity
@@ -258,11 +260,11 @@ def make_report(directory: str | Path, *, out: str | Path | None = None, metric:
                    "max": _clean(np.max(cols[m][ok])) if ok.any() else None} for m in metrics}
 
     md = out / "report.md"
-    md.write_text(_markdown(study, manifest, directory, n, state, metric, metrics, summary, ranking,
+    _write_text(md, _markdown(study, manifest, directory, n, state, metric, metrics, summary, ranking,
                             sensitivity, ranked_axes, worst, diverged, figures, out, top),
                   encoding="utf-8")
     js = out / "report.json"
-    js.write_text(dumps({"study": study.name, "state": state, "n_rows": n,
+    _write_text(js, dumps({"study": study.name, "state": state, "n_rows": n,
                               "n_scenarios": manifest["n_scenarios"], "engine": manifest["engine"],
                               "metric": metric, "summary": summary, "ranking": ranking,
                               "sensitivity": sensitivity, "worst": worst, "diverged": diverged,
@@ -320,7 +322,7 @@ def _plots(study: Study, cols: dict, ok: np.ndarray, metrics: Sequence[str], axe
             axs[-1].set_xticks(range(len(ticks)), ticks)
         fig.suptitle(f"{study.name}: metrics against {a.key}", fontsize=10)
         p = out / f"axis-{a.key.replace('.', '_')}.png"
-        fig.savefig(p, dpi=110)
+        _save_figure_atomic(fig, p, dpi=110)
         paths.append(p)
     if axes:
         fig = Figure(figsize=(6.4, 0.5 * len(axes) * len(metrics) ** 0.5 + 1.8), layout="constrained")
@@ -337,7 +339,7 @@ def _plots(study: Study, cols: dict, ok: np.ndarray, metrics: Sequence[str], axe
         ax.invert_yaxis()
         fig.suptitle(f"{study.name}: sensitivity", fontsize=10)
         p = out / "sensitivity.png"
-        fig.savefig(p, dpi=110)
+        _save_figure_atomic(fig, p, dpi=110)
         paths.append(p)
     return paths
 

@@ -16,6 +16,8 @@ rewritten after each chunk.
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import json
 import os
 from dataclasses import dataclass
@@ -125,7 +127,7 @@ class SweepStore:
             raise ParameterError(f"`--out` {str(self.directory)!r} already holds a sweep; pass --resume to "
                              "continue it, or choose another directory")
         self.chunk_dir.mkdir(parents=True, exist_ok=True)
-        (self.directory / "study.toml").write_text(study.source, encoding="utf-8")
+        _write_text((self.directory / "study.toml"), study.source, encoding="utf-8")
         manifest = {
             "format": FORMAT, "study": study.name, "study_sha256": study.digest,
             "n_scenarios": plan.n, "chunk_size": study.chunk_size, "n_chunks": len(plan.chunks),

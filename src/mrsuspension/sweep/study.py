@@ -132,6 +132,8 @@ UNITS: dict[str, dict[str, Fraction]] = {
 _PLAIN = ("number", "int", "text", "bool", "vector")   # kinds without a unit
 
 ENGINE_OPTIONS = ("auto", "numba", "numpy")
+#: Most values one grid axis may hold (the whole grid is bounded by ``--max-steps``).
+MAX_AXIS_VALUES = 1_000_000
 DEFAULT_CHUNK_SIZE = 16
 
 
@@ -855,6 +857,9 @@ def _parse_axis(k: _Key, path: str, spec: Any) -> Axis:
         num = spec["num"]
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise _fail(f"`{where}.num` must be a positive integer (got {num!r}); an axis cannot be empty")
+        if num > MAX_AXIS_VALUES:
+            raise _fail(f"`{where}.num` = {num} values is more than {MAX_AXIS_VALUES} on one axis; "
+                        "use fewer (a sweep of that size would not finish)")
         for p in ("start", "stop"):
             if not _is_number(spec[p]) or not math.isfinite(float(spec[p])):
                 raise _fail(f"`{where}.{p}` must be a finite number (got {spec[p]!r})")

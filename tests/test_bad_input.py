@@ -1,0 +1,384 @@
+"""The bad-input table: every subcommand and file format, each defect refused
+by name (exit 2, one line naming the option or the file and the fix) before
+any computation, within a time limit.
+
+Every row runs in process through ``mrsuspension.cli.main`` (stderr captured,
+``SystemExit`` caught), so the whole table costs seconds. The heavy imports
+(casadi, scipy, matplotlib, the engines) are made once by the ``warm`` fixture
+so that a row's time limit measures the refusal, not an import.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from mrsuspension.cli import main
+
+UNWRITABLE = "/proc/nonexistent/out"     # creating it fails, also for root
+
+VEHICLE = """\
+[vehicle]
+kind = "half"
+sprung_mass_kg = {mass}
+pitch_inertia_kg_m2 = 2400.0
+front_axle_to_cg_m = {front}
+rear_axle_to_cg_m = 1.5
+seat_x_m = {seat}
+
+[front]
+unsprung_mass_kg = 40.0
+spring_N_m = {spring}
+damping_N_s_m = 1500.0
+tire_N_m = 200000.0
+
+[rear]
+unsprung_mass_kg = 35.0
+spring_N_m = 25000.0
+damping_N_s_m = 1400.0
+tire_N_m = 200000.0
+"""
+
+STUDY = """\
+[study]
+name = "bad"
+t_end_s = {t_end}
+dt_ms = 1.0
+control_dt_ms = 1.0
+
+[base.controller]
+name = "passive"
+
+[base.road]
+type = "bump"
+speed_km_per_h = {speed}
+
+[base.vehicle]
+sprung_mass_kg = {mass}
+
+[axes]
+actuator.delay_ms = {delays}
+"""
+
+TUNE = """\
+controller = "skyhook"
+objectives = ["body_acc", "tire_load"]
+
+[params]
+sky_damping = {bounds}
+
+[training]
+roads = ["iso-B"]
+speeds = [20.0]
+seeds = [0]
+
+[test]
+roads = ["iso-B"]
+speeds = [20.0]
+seeds = [100]
+
+[run]
+generations = 1
+population = 2
+t_end = {t_end}
+dt = {dt}
+"""
+
+
+def _vehicle(mass=1400.0, front=1.2, seat=0.1, spring=25000.0) -> str:
+    return VEHICLE.format(mass=mass, front=front, seat=seat, spring=spring)
+
+
+def _study(t_end=1.0, speed=72, mass=320, delays="[0, 28]") -> str:
+    return STUDY.format(t_end=t_end, speed=speed, mass=mass, delays=delays)
+
+
+def _tune(bounds="[100.0, 5000.0]", t_end=1.0, dt=1e-4) -> str:
+    return TUNE.format(bounds=bounds, t_end=t_end, dt=dt)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """Every file a row refers to, by name."""
+    d = tmp_path_factory.mktemp("bad")
+    latin1 = "# caf\xe9\n".encode("latin-1")      # not UTF-8
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 1.0, 1e-3)
+    f = {}
+
+    def put(name, text):
+        p = d / name
+        p.write_bytes(text if isinstance(text, bytes) else text.encode())
+        f[name.replace(".", "_")] = str(p)
+
+    put("blocker", "a file where a directory is wanted\n")
+    put("latin1.toml", latin1 + b'controller = "skyhook"\n')
+    put("latin1.json", latin1)
+    put("latin1.csv", latin1 + b"time,force,current\n0,1,0\n")
+    put("broken.toml", 'controller = "skyhook"\n[params\nsky_damping = 1\n')
+    put("vehicle_ok.toml", _vehicle())
+    put("vehicle_mass.toml", _vehicle(mass=1e12))
+    put("vehicle_front.toml", _vehicle(front=1e6))
+    put("vehicle_seat.toml", _vehicle(seat=1e9))
+    put("vehicle_seat_text.toml", _vehicle(seat='"abc"'))
+    put("vehicle_spring.toml", _vehicle(spring=1e15))
+    put("study_ok.toml", _study())
+    put("study_speed.toml", _study(speed=3.6e9))
+    put("study_mass.toml", _study(mass=1e12))
+    put("study_long.toml", _study(t_end=1e9))
+    put("study_huge.toml", _study(delays="{start = 0, stop = 40, num = 100000000}"))
+    put("study_grid.toml", _study(delays="{start = 0, stop = 40, num = 10000}").replace(
+        "[axes]\n", "[axes]\nvehicle.sprung_mass_kg = {start = 200, stop = 400, num = 10000}\n"))
+    put("tune_ok.toml", _tune())
+    put("tune_text_bounds.toml", _tune(bounds='["a", "b"]'))
+    put("tune_t_end0.toml", _tune(t_end=0.0))
+    put("tune_dt_neg.toml", _tune(dt=-1e-4))
+    put("tune_long.toml", _tune(t_end=1e7))
+    put("sensors_latin1.toml", latin1)
+    put("damper_latin1.json", latin1)
+    put("damper_broken.toml", "[damper\nb1 = 1\n")
+    put("matrix_object.json", '{"a": 1}')
+    lines = "\n".join(f"{x:.3f},{0.0},{0.0},{0.0},3500.0" for x in t)
+    put("rig.csv", "time [s],road [m],body_acceleration [m/s^2],suspension_deflection [m],tire_load [N]\n"
+        + lines + "\n")
+    put("steps.csv", "time [s],force [N],current [A]\n" + "\n".join(
+        f"{x:.3f},{100 + 300 * (x > 0.5):.1f},{2.0 * (x > 0.5):.1f}" for x in t) + "\n")
+    x = 0.025 * np.sin(2 * np.pi * t)
+    put("loops_zero.csv", "time [s],displacement [m],current [A],force [N]\n" + "\n".join(
+        f"{a:.4f},{b:.6f},{c:.1f},0.0" for a, b, c in zip(t, x, np.repeat([0.0, 1.0], t.size // 2))) + "\n")
+    put("loops.csv", "time [s],displacement [m],current [A],force [N]\n" + "\n".join(
+        f"{a:.4f},{b:.6f},{c:.1f},{e:.3f}" for a, b, c, e in
+        zip(t, x, np.repeat([0.0, 1.0], t.size // 2), 500 * np.sign(np.cos(2 * np.pi * t))
+            + rng.normal(0, 5, t.size))) + "\n")
+    put("sensors.csv", "time,body_acc,wheel_acc,deflection\n" + "\n".join(
+        f"{a:.3f},0.0,0.0,0.0" for a in t[:50]) + "\n")
+    (d / "sweep_dir").mkdir()
+    f["sweep_dir"] = str(d / "sweep_dir")
+    f["dir"] = str(d)
+    return f
+
+
+@pytest.fixture(scope="module")
+def warm():
+    """Import what the subcommands import, once (a row's limit is for its refusal)."""
+    import importlib
+    for m in ("mrsuspension.simulate", "mrsuspension.vehicle", "mrsuspension.optimal.bound",
+              "mrsuspension.optimal.freq", "mrsuspension.optimal.tune", "mrsuspension.lab",
+              "mrsuspension.lab.identify", "mrsuspension.lab.response", "mrsuspension.lab.compare",
+              "mrsuspension.sweep", "mrsuspension.runtime", "mrsuspension.export",
+              "mrsuspension.sensing", "matplotlib.backend_bases", "mrsuspension.experiments.reproduce", "mrsuspension.report.render"):
+        importlib.import_module(m)
+
+
+# ----------------------------------------------------------------------------- the table
+# (argv, expected exit code, words the message must contain, time limit [s]);
+# "{name}" in argv is a file of the `files` fixture.
+ROWS: list[tuple[list[str], int, tuple[str, ...], float]] = []
+
+
+def row(argv, words, rc=2, limit=5.0):
+    ROWS.append((argv.split() if isinstance(argv, str) else argv, rc, tuple(words), limit))
+
+
+# 1. Every float option: NaN, inf and text refused by the one number parser, option named.
+FLOAT_OPTIONS = [
+    ("simulate", ["--t-end", "--dt", "--control-dt", "--speed"]),
+    ("bound", ["--t-end", "--dt", "--control-dt", "--substep", "--speed", "--delay-ms"]),
+    ("freq", ["--settle", "--window", "--velocity", "--f-min", "--f-max", "--dt", "--bound-window"]),
+    ("design", ["--delay", "--tau-max", "--tol", "--gamma"]),
+    ("margin --A [[-1]] --Ad [[0]]", ["--tau"]),
+    ("compare {rig_csv}", ["--start", "--delay-ms", "--design-delay-ms"]),
+    ("damper response {steps_csv}", ["--min-step", "--pre-window", "--smooth"]),
+    ("damper fit {loops_csv}", ["--confidence", "--current-tolerance"]),
+    ("runtime replay {sensors_csv} --controller skyhook", ["--sample-time", "--speed", "--delay-ms"]),
+    ("export --controller skyhook --out {dir}/exp", ["--sample-time", "--speed", "--delay-ms"]),
+    ("tune {tune_ok_toml} --out {dir}/t", ["--t-end"]),
+]
+for cmd, options in FLOAT_OPTIONS:
+    for opt in options:
+        for bad, word in (("nan", "finite"), ("inf", "finite"), ("abc", "number")):
+            row(f"{cmd} {opt} {bad}", (opt, word))
+
+# 2. Every int option: integers stay integers (1.5 and 1e3 refused, option named).
+INT_OPTIONS = [("bound", "--seed"), ("bound", "--max-iter"), ("bound", "--workers"),
+               ("freq", "--n-frequencies"), ("sweep {study_ok_toml} --out {dir}/s", "--workers"),
+               ("sweep-report {sweep_dir}", "--top"), ("tune {tune_ok_toml} --out {dir}/t", "--generations"),
+               ("tune {tune_ok_toml} --out {dir}/t", "--population")]
+for cmd, opt in INT_OPTIONS:
+    for bad in ("1.5", "1e3"):
+        row(f"{cmd} {opt} {bad}", (opt, "integer"))
+
+# 3. One output pre-check that really tries: unwritable, a file where a directory is
+#    wanted, a bad plot suffix; every subcommand with --out, --save or --plot.
+OUT_DIRS = ["simulate", "simulate --vehicle {vehicle_ok_toml}", "reproduce --quick", "bound",
+            "sweep {study_ok_toml}", "tune {tune_ok_toml}", "export --controller skyhook"]
+for cmd in OUT_DIRS:
+    row(f"{cmd} --out {UNWRITABLE}", ("--out", "/proc/nonexistent", "cannot create"))
+    row(f"{cmd} --out {{blocker}}", ("--out", "existing file"))
+    row(f"{cmd} --out {{blocker}}/sub", ("--out", "not a directory"))
+row(f"sweep-report {{sweep_dir}} --out {UNWRITABLE}", ("--out", "cannot create"))
+row("sweep-report {sweep_dir} --out {blocker}", ("--out", "existing file"))
+OUT_FILES = [("runtime replay {sensors_csv} --controller skyhook --out", ".csv"),
+             ("damper fit {loops_csv} --save", ".json")]
+PLOTS = ["compare {rig_csv}", "freq", "damper response {steps_csv}", "damper fit {loops_csv}"]
+for cmd, sfx in OUT_FILES + [(p + " --plot", ".png") for p in PLOTS]:
+    opt = cmd.split()[-1]
+    row(f"{cmd} {UNWRITABLE}/x{sfx}", (opt, "cannot create"))
+    row(f"{cmd} {{blocker}}/x{sfx}", (opt, "not a directory"))
+    row(f"{cmd} {{dir}}", (opt, "is a directory"))
+for cmd in PLOTS:
+    row(f"{cmd} --plot {{dir}}/plot.txt", ("--plot", "matplotlib cannot write", ".png"))
+    row(f"{cmd} --plot {{dir}}/plot", ("--plot", "without a suffix"))
+row("damper fit {loops_csv} --save {dir}/model.yaml", ("--save", ".json", ".toml"))
+
+# 4. Resource bounds before allocation: the number and the flag that raises it.
+row("simulate --t-end 1e9", ("1e+13 plant steps", "--max-steps"))
+row("simulate --dt 1e-9", ("plant steps", "--max-steps"))
+row("simulate --t-end 100 --seeds 100000", ("plant steps", "--max-steps"))
+row("simulate --t-end 1e9 --vehicle {vehicle_ok_toml}", ("plant steps", "--max-steps"))
+row("simulate --t-end 300 --seeds 200 --record-every 1 --max-steps 1e12", ("memory", "--max-memory"))
+row("simulate --t-end 1 --max-memory 0", ("--max-memory", "positive size"))
+row("simulate --max-steps nan", ("--max-steps", "finite"))
+row("simulate --seeds 1e9", ("--seeds", "count N"))
+row("simulate --seeds 1000000000", ("--seeds", "100000"))
+row("freq --settle 1e9", ("plant steps", "--max-steps"))
+row("freq --window 1e9", ("plant steps", "--max-steps"))
+row("bound --t-end 1e9", ("plant steps", "--max-steps"))
+row("sweep {study_long_toml} --out {dir}/sl", ("plant steps", "--max-steps"))
+row("sweep {study_huge_toml} --out {dir}/sh --dry-run", ("axes.actuator.delay_ms.num", "values"))
+row("sweep {study_grid_toml} --out {dir}/sg --dry-run", ("1e+08 scenarios", "plant steps", "--max-steps"))
+row("tune {tune_long_toml} --out {dir}/tl", ("plant steps", "--max-steps"))
+row("tune {tune_ok_toml} --out {dir}/tl --t-end 1e7", ("plant steps", "--max-steps"))
+
+# 5. Plausibility from one table (simulate, vehicle files, studies, bound, runtime, export).
+for cmd in ("simulate", "bound", "runtime replay {sensors_csv} --controller skyhook",
+            "export --controller skyhook --out {dir}/e2"):
+    row(f"{cmd} --speed 1e6", ("--speed", "implausible", "km/h"))
+    row(f"{cmd} --speed -3", ("--speed", "above 0"))
+for cmd in ("bound", "compare {rig_csv}", "runtime replay {sensors_csv} --controller skyhook",
+            "export --controller skyhook --out {dir}/e3"):
+    row(f"{cmd} --delay-ms 28000", ("--delay-ms", "28000 ms", "milliseconds"))
+row("simulate --delay-ms 28000", ("--delay-ms", "28000 ms", "milliseconds"))
+row("simulate --design-delay-ms 28000", ("--design-delay-ms", "milliseconds"))
+row("simulate --delay-ms -5", ("--delay-ms", "at least 0"))
+row("simulate --vehicle {vehicle_mass_toml}", ("vehicle_mass.toml", "sprung_mass", "implausible"))
+row("simulate --vehicle {vehicle_front_toml}", ("vehicle_front.toml", "front_axle_to_cg", "implausible"))
+row("simulate --vehicle {vehicle_seat_toml}", ("vehicle_seat.toml", "seat_position", "implausible"))
+row("simulate --vehicle {vehicle_spring_toml}", ("vehicle_spring.toml", "spring_stiffness", "implausible"))
+row("simulate --vehicle {vehicle_seat_text_toml}", ("vehicle_seat_text.toml", "seat_x_m", "number"))
+row("sweep {study_speed_toml} --out {dir}/s1", ("speed_km_per_h", "plausible range"))
+row("sweep {study_mass_toml} --out {dir}/s2 --dry-run", ("sprung_mass_kg", "plausible range"))
+row("design --tau-max 1e9", ("--tau-max", "(0, 10]"))
+row("design --tau-max 0", ("--tau-max",))
+row("design --tol 1", ("--tol",))
+row("design --delay 5", ("--delay",))
+
+# 6. Every error names its source: files carry the path (and the TOML line), options the option.
+row("simulate --controller-file {latin1_toml}", ("latin1.toml", "UTF-8"))
+row("simulate --vehicle {latin1_toml}", ("latin1.toml", "UTF-8"))
+row("simulate --sensing estimated --sensors {sensors_latin1_toml}", ("sensors_latin1.toml", "UTF-8"))
+row("simulate --damper {damper_latin1_json}", ("damper_latin1.json", "UTF-8"))
+row("simulate --damper {damper_broken_toml}", ("damper_broken.toml", "line 1"))
+row("sweep {latin1_toml} --out {dir}/s3", ("latin1.toml", "UTF-8"))
+row("tune {latin1_toml} --out {dir}/t3", ("latin1.toml", "UTF-8"))
+row("tune {broken_toml} --out {dir}/t3", ("broken.toml", "line 2"))
+row("simulate --controller-file {broken_toml}", ("broken.toml", "line 2"))
+row("simulate --vehicle {broken_toml}", ("broken.toml", "line 2"))
+row("sweep {broken_toml} --out {dir}/s4", ("broken.toml", "line 2"))
+row("margin --A {latin1_json} --Ad [[0]]", ("--A", "latin1.json", "UTF-8"))
+row("margin --A {matrix_object_json} --Ad [[0]]", ("--A", "matrix_object.json"))
+row(["margin", "--A", '{{"a": 1}}', "--Ad", "[[0]]"], ("--A", "JSON matrix"))
+row("compare {latin1_csv}", ("latin1.csv", "UTF-8"))
+row("damper response {latin1_csv}", ("latin1.csv", "UTF-8"))
+row("damper fit {latin1_csv}", ("latin1.csv", "UTF-8"))
+row("runtime replay {latin1_csv} --controller skyhook", ("latin1.csv", "UTF-8"))
+row("tune {tune_text_bounds_toml} --out {dir}/t4", ("params.sky_damping", "numbers"))
+row("compare {rig_csv} --lag-ms abc", ("--lag-ms",))
+row("compare {rig_csv} --lag-ms 21", ("--lag-ms", "RISE,FALL"))
+row("runtime replay {sensors_csv} --controller skyhook --sample-time 0", ("--sample-time", "positive"))
+row("export --controller skyhook --out {dir}/e4 --sample-time 0", ("--sample-time", "positive"))
+row("freq --bound-window 0", ("--bound-window", "positive"))
+row("freq --settle -1", ("--settle",))
+row("freq --n-frequencies 0", ("--n-frequencies",))
+row("damper response {steps_csv} --smooth 1e6", ("--smooth", "steps.csv"))
+row("damper response {steps_csv} --smooth -1", ("--smooth", "non-negative"))
+row("damper fit {loops_csv} --confidence 1.5", ("--confidence", "(0, 1)"))
+row("damper fit {loops_zero_csv}", ("loops_zero.csv", "force", "variance"))
+row("simulate --param sky_damping=true --controller skyhook", ("sky_damping", "boolean"))
+row("simulate --t-end 0", ("--t-end", "positive"))
+row("simulate --dt=-1e-4", ("--dt", "positive"))
+row("simulate --control-dt 0", ("--control-dt", "positive"))
+row("simulate --delay-ms abc", ("--delay-ms",))
+row("simulate --delay-ms 0:1e9:1e-3", ("--delay-ms", "values"))
+row("simulate --sensors {latin1_toml}", ("--sensors", "--sensing estimated"))
+row("tune {tune_t_end0_toml} --out {dir}/t5", ("run.t_end", "positive"))
+row("tune {tune_dt_neg_toml} --out {dir}/t6", ("run.dt", "positive"))
+row("tune {tune_ok_toml} --out {dir}/t7 --generations 0", ("--generations",))
+row("sweep {study_ok_toml} --out {dir}/s5 --workers 0", ("--workers",))
+row("sweep-report {sweep_dir} --top 0", ("--top",))
+row("bound --seed -1", ("--seed",))
+row("bound --t-end 0", ("--t-end", "positive"))
+row("bound --gap-controllers nosuch", ("--gap-controllers", "nosuch"))
+
+# 7. One seed vocabulary.
+row("simulate --seeds 1.5,", ("--seeds", "1.5,"))
+row("simulate --seeds 0", ("--seeds", "at least 1"))
+row("simulate --seeds 2,-1", ("--seeds",))
+row("simulate --seeds 5:2", ("--seeds",))
+row("simulate --seed 1.5", ("--seed", "integer seed"))
+row("simulate --seed 3 --seeds 2", ("--seed", "--seeds", "not both"))
+row("bound --seed 1.5", ("--seed", "integer"))
+
+# 8. Unknown options and subcommands are one line too.
+row("simulate --no-such-option", ("unrecognized arguments",))
+row("nosuch", ("invalid choice",))
+row("simulate --engine fortran", ("--engine", "invalid choice"))
+
+
+@pytest.mark.parametrize("argv, rc, words, limit", ROWS,
+                         ids=[" ".join(r[0])[:80] for r in ROWS])
+def test_bad_input_is_refused_by_name(argv, rc, words, limit, files, warm, capsys):
+    argv = [a.format(**files) for a in argv]
+    t0 = time.perf_counter()
+    try:
+        got = main(argv)
+    except SystemExit as exc:
+        got = exc.code
+    elapsed = time.perf_counter() - t0
+    err = capsys.readouterr().err
+    assert got == rc, err
+    last = err.strip().splitlines()[-1] if err.strip() else ""
+    assert "Traceback" not in err
+    for w in words:
+        assert w.format(**files) in last, f"{w!r} not in {last!r}"
+    assert elapsed < limit, f"took {elapsed:.1f} s"
+
+
+def test_the_table_is_large():
+    assert len(ROWS) >= 150
+
+
+def test_a_refusal_leaves_no_empty_output_folder(files, warm, capsys):
+    from pathlib import Path
+    out = Path(files["dir"]) / "fresh" / "sub"
+    assert main(["simulate", "--t-end", "0", "--out", str(out)]) == 2
+    assert not out.exists() and not out.parent.exists()
+
+
+def test_tune_refuses_without_creating_its_database(files, warm, capsys):
+    from pathlib import Path
+    out = Path(files["dir"]) / "tune_refused"
+    assert main(["tune", files["tune_t_end0_toml"], "--out", str(out)]) == 2
+    assert not (out / "tune.db").exists()
+
+
+def test_unreachable_scheduler_is_refused_within_seconds(files, warm, capsys):
+    pytest.importorskip("distributed")
+    from pathlib import Path
+    out = Path(files["dir"]) / "tune_sched"
+    t0 = time.perf_counter()
+    assert main(["tune", files["tune_ok_toml"], "--out", str(out), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert time.perf_counter() - t0 < 15.0
+    assert "--scheduler" in capsys.readouterr().err
+    assert not (out / "tune.db").exists()
