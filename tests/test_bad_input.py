@@ -128,6 +128,8 @@ def files(tmp_path_factory):
     put("study_mass.toml", _study(mass=1e12))
     put("study_long.toml", _study(t_end=1e9))
     put("study_huge.toml", _study(delays="{start = 0, stop = 40, num = 100000000}"))
+    put("study_wide.toml", _study(t_end=200.0, delays="{start = 0, stop = 40, num = 100}").replace(
+        "[axes]\n", "[axes]\nvehicle.sprung_mass_kg = {start = 200, stop = 400, num = 100}\n"))
     put("study_grid.toml", _study(delays="{start = 0, stop = 40, num = 10000}").replace(
         "[axes]\n", "[axes]\nvehicle.sprung_mass_kg = {start = 200, stop = 400, num = 10000}\n"))
     put("tune_ok.toml", _tune())
@@ -247,7 +249,9 @@ row("freq --window 1e9", ("plant steps", "--max-steps"))
 row("bound --t-end 1e9", ("plant steps", "--max-steps"))
 row("sweep {study_long_toml} --out {dir}/sl", ("plant steps", "--max-steps"))
 row("sweep {study_huge_toml} --out {dir}/sh --dry-run", ("axes.actuator.delay_ms.num", "values"))
-row("sweep {study_grid_toml} --out {dir}/sg --dry-run", ("1e+08 scenarios", "plant steps", "--max-steps"))
+row("sweep {study_grid_toml} --out {dir}/sg --dry-run", ("1e+08 scenarios", "more than"))
+row("sweep {study_wide_toml} --out {dir}/sw --dry-run", ("10000 scenarios", "plant steps", "--max-steps"),
+    limit=15.0)
 row("tune {tune_long_toml} --out {dir}/tl", ("plant steps", "--max-steps"))
 row("tune {tune_ok_toml} --out {dir}/tl --t-end 1e7", ("plant steps", "--max-steps"))
 
@@ -267,8 +271,8 @@ row("simulate --vehicle {vehicle_front_toml}", ("vehicle_front.toml", "front_axl
 row("simulate --vehicle {vehicle_seat_toml}", ("vehicle_seat.toml", "seat_position", "implausible"))
 row("simulate --vehicle {vehicle_spring_toml}", ("vehicle_spring.toml", "spring_stiffness", "implausible"))
 row("simulate --vehicle {vehicle_seat_text_toml}", ("vehicle_seat_text.toml", "seat_x_m", "number"))
-row("sweep {study_speed_toml} --out {dir}/s1", ("speed_km_per_h", "plausible range"))
-row("sweep {study_mass_toml} --out {dir}/s2 --dry-run", ("sprung_mass_kg", "plausible range"))
+row("sweep {study_speed_toml} --out {dir}/s1", ("speed_km_per_h", "implausible"))
+row("sweep {study_mass_toml} --out {dir}/s2 --dry-run", ("sprung_mass_kg", "implausible"))
 row("design --tau-max 1e9", ("--tau-max", "(0, 10]"))
 row("design --tau-max 0", ("--tau-max",))
 row("design --tol 1", ("--tol",))
@@ -382,3 +386,30 @@ def test_unreachable_scheduler_is_refused_within_seconds(files, warm, capsys):
     assert time.perf_counter() - t0 < 15.0
     assert "--scheduler" in capsys.readouterr().err
     assert not (out / "tune.db").exists()
+
+
+def test_diverged_vehicle_run_has_null_metrics(files, warm, tmp_path, capsys):
+    """A vehicle whose wheel mode is far beyond the RK4 step (0.01 kg on a 1e9 N/m tyre:
+    omega dt = 32) diverges; its body and corner metrics are null, with no comfort class."""
+    import json
+    text = _vehicle().replace("unsprung_mass_kg = 40.0", "unsprung_mass_kg = 0.01").replace(
+        "tire_N_m = 200000.0", "tire_N_m = 1e9")
+    path = tmp_path / "wild.toml"
+    path.write_text(text)
+    rc = main(["simulate", "--vehicle", str(path), "--engine", "numpy", "--t-end", "0.05", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    row = doc["scenarios"][0]
+    assert rc == 1 and row["metrics"]["status"] == "diverged"
+    assert all(v is None for k, v in row["metrics"].items() if k not in ("status", "diverged_at_s"))
+    assert all(v is None for c in row["corners"].values() for k, v in c.items()
+               if k not in ("static_tire_load_N",))
+
+
+def test_wide_tau_max_keeps_the_margin_a_narrow_one_finds(warm):
+    """The LMI critical delay with --tau-max 10 s equals the one of the default 0.2 s scan
+    within the bisection tolerance (the wide scan used to find nothing)."""
+    from mrsuspension.design.lmi import critical_delay
+    narrow = critical_delay(tau_max=0.2, tol=1e-4)
+    wide = critical_delay(tau_max=10.0, tol=1e-4)
+    assert narrow.status == wide.status == "ok"
+    assert abs(wide.delay_ms - narrow.delay_ms) <= 2 * 0.1      # 2 x tol, in ms

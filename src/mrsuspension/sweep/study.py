@@ -268,8 +268,7 @@ _PLAUSIBLE_KINDS = {("road", "speed"): "speed", ("vehicle", "sprung_mass"): "spr
                     ("vehicle", "unsprung_mass"): "unsprung_mass",
                     ("vehicle", "spring_stiffness"): "stiffness",
                     ("vehicle", "tire_stiffness"): "stiffness",
-                    ("vehicle", "passive_damping"): "damping", ("actuator", "delay"): "delay",
-                    ("actuator", "max_delay"): "delay"}
+                    ("vehicle", "passive_damping"): "damping"}   # (the actuator checks its delays)
 
 
 def _to_si(k: _Key, value: Any) -> Any:
@@ -283,10 +282,10 @@ def _to_si(k: _Key, value: Any) -> Any:
     kind = _PLAUSIBLE_KINDS.get((k.section, k.param))
     if kind is not None:
         from .._validate import PLAUSIBLE
-        lo, hi, unit, lo_ok, _ = PLAUSIBLE[kind]
-        if not (lo <= v <= hi) or (v == lo and not lo_ok):
-            raise _fail(f"`{k.path}` = {value!r} ({v:g} {unit}) is outside the plausible range "
-                        f"{'[' if lo_ok else '('}{lo:g}, {hi:.4g}] {unit} of a road vehicle")
+        hi, unit = PLAUSIBLE[kind][1], PLAUSIBLE[kind][2]
+        if v > hi:       # (the model refuses values below its range, per scenario)
+            raise _fail(f"`{k.path}` = {value!r} ({v:g} {unit}) is implausible for a road vehicle "
+                        f"(limit {hi:.4g} {unit})")
     return v
 
 
@@ -905,13 +904,27 @@ def _check_link(a: Axis, axes: list, base: dict, params_of: dict) -> Axis:
                 arguments=(("section", section), ("param", src.param)))
 
 
+#: Most scenarios one study may hold (split a larger one into several studies).
+MAX_SCENARIOS = 1_000_000
+#: Studies up to this size have every scenario built at load; larger ones an evenly spaced subset.
+_CHECK_ALL = 20_000
+
+
 def _check_scenarios(study: Study) -> None:
-    """Build every scenario once, so a bad combination fails before any run."""
+    """Build every scenario once (an evenly spaced subset, first and last included, of a
+    study over :data:`_CHECK_ALL`), so a bad combination fails before any run. A study
+    over :data:`MAX_SCENARIOS` is refused before its plan is built."""
+    n = study.n_scenarios
+    if n > MAX_SCENARIOS:
+        raise _fail(f"the study has {n:.3g} scenarios, more than the {MAX_SCENARIOS:.0e} a study may "
+                    "hold; use fewer grid values or samples, or split it into several studies")
     plan = study.plan()
     cols = plan.columns
+    rows = range(plan.n) if plan.n <= _CHECK_ALL else np.unique(
+        np.linspace(0, plan.n - 1, _CHECK_ALL).round().astype(np.int64))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for i in range(plan.n):
+        for i in rows:
             study.build_scenario({k: v[i] for k, v in cols.items()})
 
 
