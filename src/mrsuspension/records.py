@@ -361,7 +361,8 @@ def save_damper(damper: SigmoidDamper, path: str | Path) -> Path:
         text = dumps(data, indent=2) + "\n"
     else:
         raise ParameterError(f"`path` must end in .json or .toml (got {path.name!r})")
-    path.write_text(text, encoding="utf-8")
+    from ._files import write_text
+    write_text(path, text, encoding="utf-8")
     return path
 
 

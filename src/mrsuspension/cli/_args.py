@@ -137,7 +137,7 @@ def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[in
         if (hi - lo) // step + 1 > MAX_SEEDS:
             raise ParameterError(f"`{option}` {text!r} is more than {MAX_SEEDS} seeds; run fewer")
         return list(range(lo, hi + 1, step))
-    parts = [p.strip() for p in s.split(",")]
+    parts = [p.strip() for p in s.split(",") if p.strip()]     # "100," is the list [100]
     if not parts or not all(re.fullmatch(r"\d+", p) for p in parts):
         raise bad
     if len(parts) > MAX_SEEDS:
@@ -370,6 +370,11 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
     delays = parse_values(args.delay_ms, "--delay-ms")
     design = [None] if args.design_delay_ms is None else parse_values(args.design_delay_ms,
                                                                       "--design-delay-ms")
+    from .._validate import plausible
+    for opt, values in (("--delay-ms", delays), ("--design-delay-ms", design)):
+        for d in values:
+            if d is not None:
+                plausible(opt, d, "delay_ms")
     text = args.controller if args.controller is not None else "passive"
     n_ctrl = len([c for c in text.split(",") if c.strip()]) + len(getattr(args, "controller_file", []) or [])
     n = max(1, n_ctrl) * len(delays) * len(design) * len(seeds) * corners
