@@ -156,7 +156,7 @@ def test_python_and_sanitized_c_agree_on_the_faulted_record(records, c_replay):
     # mrs_status reports the same counters (printed by examples/mrs_replay_main.c).
     assert (f"nonfinite {st['body_acc_nonfinite']}/{st['wheel_acc_nonfinite']}/{st['deflection_nonfinite']}"
             in stderr)
-    assert f"missing 1/1/1" in stderr and "observer_resets" in stderr
+    assert "missing 1/1/1" in stderr and "observer_resets" in stderr
     # The fallback covers the dropout only: from its detection to K samples after its end.
     on = np.flatnonzero(mode)
     assert on[0] >= 2000 and on[-1] < 2100 + 2 * SENS.health.recovery_samples
