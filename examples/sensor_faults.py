@@ -16,7 +16,7 @@ next fault (or the end), the share of samples with a non-zero current is
 compared with the same window of the unfaulted record.
 
 Simulate: ``--sensing estimated`` on ISO 8608 class B at 20 m/s, road seeds
-100-109, 10 s, with and without one 10-sample NaN burst per second on the body
+100-109, 10 s, plant step 0.5 ms (the numpy engine runs the sensed loop), with and without one 10-sample NaN burst per second on the body
 accelerometer (first at 0.5 s, each delayed by up to 0.4 s, seeded); the body
 acceleration RMS of each seed, faulted over unfaulted.
 """
@@ -120,7 +120,7 @@ def nan_burst_schedule() -> FaultSchedule:
     return FaultSchedule((FaultEvent("nan", "body_acc", 0.5, 0.010, period=1.0, jitter=0.4),), seed=7)
 
 
-def run_simulation(t_end: float = 10.0, dt: float = 1e-4, seeds=range(100, 110)) -> dict:
+def run_simulation(t_end: float = 10.0, dt: float = 5e-4, seeds=range(100, 110)) -> dict:
     from mrsuspension.roads import make_road
     from mrsuspension.sensing.closed_loop import simulate_sensed
     from mrsuspension.simulate import Scenario

@@ -21,7 +21,7 @@ from mrsuspension.control import make_controller
 from mrsuspension.errors import ParameterError
 from mrsuspension.export import export_c
 from mrsuspension.params import Actuator
-from mrsuspension.runtime import Runtime, replay
+from mrsuspension.runtime import Runtime
 from mrsuspension.runtime.replay import write_sensor_csv
 from mrsuspension.sensing import KalmanObserver, SensorSet, load_sensors
 from mrsuspension.sensing import health as h

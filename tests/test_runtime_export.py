@@ -18,11 +18,10 @@ import pytest
 from mrsuspension.control import CONTROLLER_NAMES, make_controller
 from mrsuspension.errors import DataFileError, ParameterError
 from mrsuspension.export import TranslationError, Translator, export_c, generate_c
-from mrsuspension.params import Actuator, Vehicle
+from mrsuspension.params import Actuator
 from mrsuspension.runtime import Runtime, read_sensor_csv, replay
 from mrsuspension.runtime.replay import write_sensor_csv
-from mrsuspension.sensing import KalmanObserver, design_observer, load_sensors
-from mrsuspension.sensing import observer as ob
+from mrsuspension.sensing import KalmanObserver, load_sensors
 from mrsuspension.sensing.faults import linear_car_record
 
 ROOT = Path(__file__).resolve().parents[1]

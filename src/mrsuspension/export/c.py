@@ -72,6 +72,27 @@ def _op_labels() -> list[str]:
     return lab
 
 
+def _fp_labels() -> list[str]:
+    lab = [""] * health.FP_LEN
+    for name in ("G_TV", "G_HOLD", "G_RECOVER", "G_NSIG", "G_MSAMP", "G_FALLBACK", "G_FCURRENT"):
+        lab[getattr(health, name)] = name[2:].lower()
+    for i in range(4):
+        lab[health.G_SKY + i] = f"skyhook gain[{i}]"
+    for c, ch in enumerate(("body_acc", "wheel_acc", "deflection")):
+        for name in ("L_LO", "L_HI", "L_RATE", "L_STUCK", "L_TOL", "L_SIGMA"):
+            lab[health.G_CH0 + health.GC_STRIDE * c + getattr(health, name)] = f"{ch} {name[2:].lower()}"
+    for m in range(8):
+        for i in range(ob.NX):
+            for c in range(ob.NY):
+                lab[health.G_GAINS + ob.NX * ob.NY * m + ob.NY * i + c] = f"K(mask {m})[{i}][{c}]"
+    for i in range(ob.NX):
+        for c in range(ob.NY):
+            lab[health.G_RESET + ob.NY * i + c] = f"reset[{i}][{c}]"
+        for k in range(ob.NX):
+            lab[health.G_PPOST + ob.NX * i + k] = f"P_post[{i}][{k}]"
+    return lab
+
+
 def _law_labels(kind: int, n: int) -> list[str]:
     lab = [f"p[{i}]" for i in range(n)]
     if kind == laws.KIND_SMC:
@@ -89,7 +110,7 @@ def _limits(sensors) -> str:
 
 def _health_text(h) -> str:
     fb = (f"fallback skyhook {h.sky_damping:g} N s/m" if h.fallback == "skyhook" else
-          f"fallback fixed {h.fallback_current:g} A ({h.fallback_source})")
+          f"fallback fixed {h.fallback_current:g} A ({h.fallback_source.replace('*/', '* /')})")
     return (f"innovation bound {h.innovation_sigma:g} sigma for {h.innovation_samples} samples, hold "
             f"{h.hold_time:g} s, back to normal after {h.recovery_samples} good samples, {fb}")
 
@@ -170,7 +191,7 @@ def generate_c(runtime) -> tuple[str, str, dict]:
         "cov": "Initial covariance P0 = diag(initial_std^2) and scratch (C_* layout).",
         "cq": "Process noise Q (Van Loan discretisation) and the diagonal of R (sensor noise^2).",
     }
-    labels = {"hdr": list(_HDR_LABELS), "op": _op_labels(), "pd": list(DAMPER_FIELDS),
+    labels = {"hdr": list(_HDR_LABELS), "op": _op_labels(), "pd": list(DAMPER_FIELDS), "fp": _fp_labels(),
               "p": _law_labels(runtime.packed.kind, lay.p.size)}
     body = tr.source()
     libm = sorted(set(re.findall(r"\b(tanh|exp|fabs|sqrt|pow|log|sin|cos|floor|ceil|fmod|fmin|fmax)\s*\(", body)))
