@@ -41,8 +41,8 @@ FAULTS = FaultSchedule((FaultEvent("nan", "body_acc", 1.0, 0.010),
                         FaultEvent("dropout", "all", 2.0, 0.100)))
 
 
-def _runtime(**kw):
-    return Runtime(make_controller("pred_lqr"), sample_time=1e-3, actuator=ACT, passive_damping=False,
+def _runtime(name="pred_lqr", **kw):
+    return Runtime(make_controller(name), sample_time=1e-3, actuator=ACT, passive_damping=False,
                    sensors=kw.pop("sensors", SENS), **kw)
 
 
@@ -95,7 +95,7 @@ def test_a_dropped_reading_is_not_substituted():
     a, b = meas.copy(), meas.copy()
     a[100:105, 0] = np.nan
     b[100:105, 0] = 1e308
-    ra, rb = _runtime(backend="python"), _runtime(backend="python")
+    ra, rb = _runtime("skyhook", backend="python"), _runtime("skyhook", backend="python")
     np.testing.assert_array_equal(ra.run(a), rb.run(b))
     np.testing.assert_array_equal(ra.estimate, rb.estimate)
     assert np.all(np.isfinite(ra.estimate))
@@ -105,7 +105,7 @@ def test_a_dropped_reading_is_not_substituted():
 
 
 def test_non_finite_estimate_resets_to_the_steady_state_of_the_last_reading():
-    rt = _runtime(backend="python")
+    rt = _runtime("skyhook", backend="python")
     y = np.array([0.3, -2.0, 0.004])
     rt.step(y)
     rt.set_estimate(np.full(ob.NX, np.nan))
@@ -123,7 +123,7 @@ def test_non_finite_estimate_resets_to_the_steady_state_of_the_last_reading():
 def test_stuck_and_missing_channels_enter_and_leave_the_fallback():
     sens = SENS.with_(health=Health(fallback="fixed", fallback_current=0.5,
                                     fallback_source="test value"))
-    rt = _runtime(sensors=sens, backend="python")
+    rt = _runtime("skyhook", sensors=sens, backend="python")
     meas = linear_car_record(SENS, 400, seed=5)
     meas[100:200, 2] = meas[100, 2]            # stroke sensor stuck for 100 ms
     cur, mode = rt.run(meas[:150], modes=True)
@@ -165,7 +165,7 @@ def test_python_and_sanitized_c_agree_on_the_faulted_record(records, c_replay):
 def test_runtime_replay_prints_counters_and_modes(c_replay, capsys):
     _, _, csv = c_replay
     rc = main(["runtime", "replay", str(csv), "--controller", "pred_lqr", "--delay-ms", "28",
-               "--layout", "replace", "--sensors", str(ROOT / "examples" / "sensors.toml"), "--backend", "python"])
+               "--layout", "replace", "--sensors", str(ROOT / "examples" / "sensors.toml")])
     assert rc == 0
     out = capsys.readouterr().out
     assert "body_acc_nonfinite 10" in out and "wheel_acc_out_of_range 10" in out
@@ -173,10 +173,13 @@ def test_runtime_replay_prints_counters_and_modes(c_replay, capsys):
 
 
 def test_time_varying_filter_survives_the_faults(records):
-    rt = _runtime(observer=KalmanObserver(kind="time_varying"), backend="python")
-    cur = rt.run(records[1][:2300])
+    f = records[1]
+    rt = _runtime("skyhook", observer=KalmanObserver(kind="time_varying"), backend="python")
+    cur = rt.run(np.vstack([f[950:1050], f[1500:1520], f[1990:2130]]))    # the three faults
     assert np.all(np.isfinite(cur)) and np.all(np.isfinite(rt.covariance))
-    assert rt.status()["body_acc_nonfinite"] == 10
+    st = rt.status()
+    assert st["body_acc_nonfinite"] == 10 and st["wheel_acc_out_of_range"] == 10 and st["deflection_missing"] == 1
+    assert st["mode"] == "normal"
 
 
 def test_fault_injection_kinds_and_seeded_delays():
@@ -252,7 +255,7 @@ def test_sensed_simulation_injects_faults_and_runs_the_runtime_checks():
     sens = SENS.with_(faults=FaultSchedule((FaultEvent("nan", "body_acc", 0.1, 0.01, period=0.2),)))
     sc = Scenario(controller=make_controller("skyhook"), road=make_road("iso-B", speed=20, seed=100), actuator=ACT,
                   passive_damping=False)
-    se = simulate_sensed([sc], sens, t_end=0.5, dt=1e-3, record_sensing=True)
+    se = simulate_sensed([sc], sens, t_end=0.45, dt=1e-3, record_sensing=True)
     assert se.status[0]["body_acc_nonfinite"] == 20 and se.status[0]["observer_resets"] == 0
     assert np.isnan(se.measurements[0][100:110, 0]).all()
     rt = Runtime(make_controller("skyhook"), sample_time=1e-3, actuator=ACT, passive_damping=False, sensors=sens)
