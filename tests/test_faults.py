@@ -261,3 +261,17 @@ def test_sensed_simulation_injects_faults_and_runs_the_runtime_checks():
     rt = Runtime(make_controller("skyhook"), sample_time=1e-3, actuator=ACT, passive_damping=False, sensors=sens)
     np.testing.assert_allclose(rt.run(se.measurements[0]), se.result.current_command[0], rtol=0, atol=1e-12)
     assert np.all(np.isfinite(se.result.current_command[0]))
+
+
+def test_rate_limit_drops_a_jump_and_allows_the_change_over_a_gap():
+    """rate_limit [unit/s]: a reading further than rate_limit * dt * (samples since the last
+    used reading) from that reading is dropped."""
+    from dataclasses import replace
+    sens = SENS.with_(body_acc=replace(SENS.body_acc, rate_limit=1000.0))      # 1 m/s^2 per 1 ms sample
+    rt = _runtime("skyhook", sensors=sens, backend="python")
+    for y0 in (0.0, 0.5, 0.9):
+        rt.step([y0, 0.0, 0.0])
+    rt.step([5.0, 0.0, 0.0])               # 4.1 m/s^2 in one sample: dropped
+    assert rt.status()["body_acc_rate"] == 1
+    rt.step([2.5, 0.0, 0.0])               # 1.6 m/s^2 over two samples since 0.9: used
+    assert rt.status()["body_acc_rate"] == 1 and rt.status()["body_acc_nonfinite"] == 0
