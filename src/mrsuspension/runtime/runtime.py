@@ -366,8 +366,12 @@ class Runtime:
         if meas.ndim != 2 or meas.shape[1] != 3:
             raise ParameterError(f"`measurements` must have shape (n, 3) (got {meas.shape})")
         out = np.empty(meas.shape[0])
+        if not modes:
+            for i in range(meas.shape[0]):
+                out[i] = self.step(meas[i])
+            return out
         mode = np.empty(meas.shape[0], dtype=np.int8)
         for i in range(meas.shape[0]):
             out[i] = self.step(meas[i])
             mode[i] = self._fs[S_MODE]
-        return (out, mode) if modes else out
+        return out, mode
