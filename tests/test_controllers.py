@@ -163,7 +163,8 @@ def test_smith_prediction_is_the_future_state():
 # passivity of every semi-active law
 # ---------------------------------------------------------------------------
 SEMI_ACTIVE = ("passive_mr", "dd_smc", "smc", "smith", "skyhook", "skyhook_onoff", "groundhook", "hybrid",
-               "add", "clipped_lqr", "sh_add", "pred_lqr", "pred_skyhook", "pred_sh_add", "dd_smc_comfort")
+               "add", "clipped_lqr", "sh_add", "pred_lqr", "pred_skyhook", "pred_sh_add", "dd_smc_comfort",
+               "mpc")
 
 
 def test_every_semi_active_law_respects_passivity():

@@ -100,14 +100,17 @@ def _scenarios():
     return [Scenario(controller=make_controller("mpc"), road=make_road("iso-B", speed=20.0, seed=3),
                      actuator=Actuator(delay=0.028), passive_damping=False),
             Scenario(controller=make_controller("mpc", horizon_s=0.03, n_moves=3, rti_passes=2),
-                     road=Bump(start=0.02), actuator=Actuator.from_response_times(0.021, 0.027, delay=0.01)),
+                     road=Bump(start=0.02),
+                     actuator=Actuator.from_response_times(0.021, 0.027, delay=0.01, reading="force")),
             Scenario(controller=make_controller("mpc"), road=make_road("iso-C", speed=20.0, seed=4),
                      actuator=Actuator(delay=0.0), passive_damping=False)]
 
 
 @pytest.mark.slow
 def test_kernel_matches_numpy_engine_and_stays_semi_active():
-    """One compile of the kernel variant with the mpc law (~40 s from a cold cache)."""
+    """One compile of the kernel variant with the mpc law (~40 s from a cold cache; the
+    batch has the features of tests/test_kernel.py's coverage batch -- fed and filtered
+    roads, the force reading -- so both use one variant)."""
     scs = _scenarios()
     ref = simulate(scs, t_end=0.25, engine="numpy")
     fast = simulate(scs, t_end=0.25, engine="numba")
@@ -120,3 +123,12 @@ def test_kernel_matches_numpy_engine_and_stays_semi_active():
         assert cur.std() > 0.01                       # the law acts
         # A semi-active damper only dissipates: F (dz_b - dz_t) >= 0.
         assert np.all(ref.damper_force[i] * ref.states[i][:, 3] >= -1e-9)
+
+
+def test_tune_sees_the_tunable_gains_and_the_defaults_lie_inside():
+    from mrsuspension.optimal.tune import parameter_bounds
+    bounds, fixed = parameter_bounds("mpc", {"horizon_s": 0.05})
+    assert set(bounds) == set(MPC.TUNABLE) and fixed == {"horizon_s": 0.05}
+    c = MPC()
+    for name, (lo, hi, _) in bounds.items():
+        assert lo <= getattr(c, name) <= hi, name

@@ -170,7 +170,7 @@ def _compile_and_replay(rt, csv_path, out_dir) -> np.ndarray:
 
 @pytest.mark.skipif(CC is None, reason="no C compiler `cc` on this machine")
 @pytest.mark.parametrize("name, kind", [("skyhook", "steady"), ("dd_smc", "steady"), ("sh_add", "steady"),
-                                        ("pred_lqr", "steady"), ("skyhook", "time_varying")])
+                                        ("pred_lqr", "steady"), ("mpc", "steady"), ("skyhook", "time_varying")])
 def test_exported_c_matches_the_python_runtime_on_every_step(recorded_run, tmp_path, name, kind):
     path, sens = recorded_run
     rt = Runtime(_controller(name), KalmanObserver(kind=kind), 1e-3, actuator=ACT, passive_damping=False,

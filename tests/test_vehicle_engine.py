@@ -213,7 +213,8 @@ def test_every_registered_law_runs_per_corner_in_both_engines():
     kernel agrees with the numpy path to 1e-9 relative. (User-registered laws run on the
     numpy engine; the kernel refuses them by name, as the quarter car's does.)"""
     from mrsuspension.control import CONTROLLER_NAMES
-    names = [n for n in CONTROLLER_NAMES if n not in ("open_loop", "python")]
+    # The mpc law is compiled as a law of its own kind, which the vehicle kernel does not run yet.
+    names = [n for n in CONTROLLER_NAMES if n not in ("open_loop", "python", "mpc")]
     v = FULL.with_delay(0.028)
     road = VehicleRoad(make_road("iso-C", speed=20.0, seed=1), tracks="independent")
     scs = [VehicleScenario(vehicle=v, controller=make_vehicle_controller(n), road=road, preview=True)
