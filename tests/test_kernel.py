@@ -51,8 +51,10 @@ COVERAGE_SOURCE = textwrap.dedent('''
     from mrsuspension.roads import Bump, Eq22Road, FilteredNoiseRoad, ISO8608Road, SampledRoad
     from mrsuspension.simulate import Scenario
 
-    # Every controller the kernel runs (the plain-Python law runs on numpy only).
-    KERNEL_NAMES = [n for n in CONTROLLER_NAMES if n != "python"]
+    # Every controller the kernel runs (the plain-Python law runs on numpy only). The mpc
+    # law compiles into a kernel variant of its own; tests/test_mpc.py compares it there,
+    # so that this batch keeps to the built-in variant (one compile less in CI).
+    KERNEL_NAMES = [n for n in CONTROLLER_NAMES if n not in ("python", "mpc")]
 
     def build(name):
         if name == "open_loop":   # a commanded-current sequence covering the whole range
@@ -128,7 +130,7 @@ def coverage_results():
 def test_coverage_batch_covers_everything(coverage_results):
     scenarios, _, _ = coverage_results
     names = {sc.controller.name for sc in scenarios}
-    assert names == set(CONTROLLER_NAMES) - {"python"}
+    assert names == set(CONTROLLER_NAMES) - {"python", "mpc"}
     assert {sc.actuator.reading for sc in scenarios} == {"current", "force"}
     assert any(sc.delay_profile is not None for sc in scenarios)
     assert any(sc.actuator.rise_time_constant != sc.actuator.fall_time_constant for sc in scenarios)
