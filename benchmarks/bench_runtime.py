@@ -18,7 +18,9 @@ Measures, in one process:
 4. the exported C ``mrs_step`` compiled with ``cc -O2``: the mean over 10^6
    calls timed as one loop (``clock_gettime``), and the median and p99 of
    blocks of 100 calls, and the fastest block (a bound that other processes on
-   the machine cannot inflate); target 2 us (mpc: 100 us). Skipped when no ``cc`` is found.
+   the machine cannot inflate), and the loop's mean CPU time per call (``CLOCK_PROCESS_CPUTIME_ID``:
+   time the process ran, not time it waited for a core); target 2 us (mpc: 100 us). Skipped when
+   no ``cc`` is found.
 """
 from __future__ import annotations
 
@@ -48,6 +50,7 @@ C_BENCH = r"""
 #include <time.h>
 #include "mrs_controller.h"
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+static double cpu(void) { struct timespec t; clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
 static int cmp(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
 #include <stdlib.h>
 int main(int argc, char **argv) {
@@ -58,13 +61,14 @@ int main(int argc, char **argv) {
     fclose(f);
     mrs_state s; mrs_init(&s);
     volatile double sink = 0.0;
-    double t0 = now();
+    double t0 = now(), c0 = cpu();
     for (i = 0; i < n; ++i) sink += mrs_step(&s, meas[i & 4095]);
-    double loop = (now() - t0) / n;
+    double loop = (now() - t0) / n, loop_cpu = (cpu() - c0) / n;
     int nb = n / 100; double *blk = malloc(sizeof(double) * nb);
     for (b = 0; b < nb; ++b) { double t = now(); for (i = 0; i < 100; ++i) sink += mrs_step(&s, meas[(b * 100 + i) & 4095]); blk[b] = (now() - t) / 100; }
     qsort(blk, nb, sizeof(double), cmp);
-    printf("%.6e %.6e %.6e %.6e %g\n", loop, blk[nb / 2], blk[(int)(0.99 * nb)], blk[0], (double)sink);
+    printf("%.6e %.6e %.6e %.6e %.6e %g\n", loop, blk[nb / 2], blk[(int)(0.99 * nb)], blk[0], loop_cpu,
+           (double)sink);
     return 0;
 }
 """
@@ -151,10 +155,11 @@ def main() -> None:
                                check=True)
                 out = subprocess.run([str(d / "bench"), "1000000", str(d / "meas.txt")], check=True,
                                      capture_output=True, text=True).stdout.split()
-            loop, med, p99, fastest = (float(v) for v in out[:4])
-            row.update(c_mean_s=loop, c_block_median_s=med, c_block_p99_s=p99, c_block_min_s=fastest)
-            line += (f"; C mrs_step mean {loop * 1e9:.0f} ns, median {med * 1e9:.0f} ns, p99 {p99 * 1e9:.0f} ns, "
-                     f"fastest block {fastest * 1e9:.0f} ns")
+            loop, med, p99, fastest, loop_cpu = (float(v) for v in out[:5])
+            row.update(c_mean_s=loop, c_block_median_s=med, c_block_p99_s=p99, c_block_min_s=fastest,
+                       c_mean_cpu_s=loop_cpu)
+            line += (f"; C mrs_step mean {loop * 1e9:.0f} ns (CPU time {loop_cpu * 1e9:.0f} ns), "
+                     f"median {med * 1e9:.0f} ns, p99 {p99 * 1e9:.0f} ns, fastest block {fastest * 1e9:.0f} ns")
         print(line)
         results["cases"].append(row)
     if args.json:
