@@ -205,3 +205,30 @@ def test_failed_worker_is_replaced_by_solving_here():
     assert any("worker broke" in m for m in said)
     with pytest.raises(ParameterError, match="workers"):
         optimal_bound(_scenario(make_road("iso-B", seed=100, speed=20.0)), t_end=0.1, workers=0, **FAST)
+
+
+# --- FATROP (the same NLP in stage form) against IPOPT, the reference -------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label, road, t_end", RECORDS, ids=[r[0] for r in RECORDS])
+def test_fatrop_matches_ipopt_and_replays(label, road, t_end):
+    """Reference: IPOPT on the same transcription (the bound's reference solver).
+
+    FATROP solves the same NLP ordered stage by stage, so from the same start its
+    cost lies within 0.5 % of IPOPT's; its history replays through the simulator
+    within 1 %, like IPOPT's."""
+    sc = _scenario(road)
+    # 0.2 ms substeps: on records this short the default 0.5 ms replays within 0.1-1.1 %.
+    kw = dict(t_end=t_end, substep=2e-4, starts=["constant", "skyhook"], workers=1, **FAST)
+    ref = optimal_bound(sc, solver="ipopt", **kw)
+    res = optimal_bound(sc, solver="fatrop", **kw)
+    assert res.success and res.settings["solver"] == "fatrop"
+    assert abs(res.cost - ref.cost) <= 0.005 * ref.cost, (res.cost, ref.cost)
+    assert res.cost <= min(s.start_cost for s in res.starts) + 1e-12   # never above its starts
+    check = replay(res, engine="numba")
+    assert check.success and abs(check.relative_error["cost"]) < 0.01, check.message
+
+
+def test_bad_solver_is_named():
+    with pytest.raises(ParameterError, match="`solver` must be one of"):
+        optimal_bound(_scenario(Bump()), t_end=0.2, solver="snopt", **FAST)

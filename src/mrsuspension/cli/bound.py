@@ -28,11 +28,14 @@ def register(sub) -> None:
                         "tire_load, body_acc_wk (each times the mean square of its signal, SI)")
     p.add_argument("--starts", default=None,
                    help="comma list of starts: constant and controller names "
-                        "(default constant,skyhook,clipped_lqr,pred_lqr)")
+                        "(default constant,skyhook,clipped_lqr,pred_lqr), or all")
+    p.add_argument("--solver", choices=("ipopt", "fatrop"), default="ipopt",
+                   help="NLP solver: IPOPT (default, the reference) or FATROP (the same NLP in stage "
+                        "form, Riccati linear algebra)")
     p.add_argument("--dt", type=float, default=1e-4, help="plant step of the simulator [s]")
     p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample [s]")
     p.add_argument("--substep", type=float, default=5e-4, help="RK4 substep of the transcription [s]")
-    p.add_argument("--max-iter", type=int, default=1000, help="IPOPT iterations per start")
+    p.add_argument("--max-iter", type=int, default=1000, help="solver iterations per start")
     p.add_argument("--workers", type=int, default=None,
                    help="processes solving the starts side by side (default: one per CPU, at most "
                         "one per start; the result does not depend on it)")
@@ -69,6 +72,8 @@ def _main(args) -> int:
     sc = Scenario(road=road, damper=damper, passive_damping=args.layout == "parallel",
                   actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
     starts = None if args.starts is None else [s.strip() for s in args.starts.split(",") if s.strip()]
+    if starts == ["all"]:
+        starts = "all"
     gap_names = None if args.gap_controllers is None else [
         s.strip() for s in args.gap_controllers.split(",") if s.strip()]
     if gap_names is not None:
@@ -83,6 +88,7 @@ def _main(args) -> int:
     res = optimal_bound(sc, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
                         substep=args.substep, weights=weights, starts=starts, max_iter=args.max_iter,
                         jit=False if args.no_jit else None, engine=args.engine, workers=args.workers,
+                        solver=args.solver,
                         progress=say)
     paths = res.write(args.out) if args.out else {}
     check = replay(res, engine=args.engine)

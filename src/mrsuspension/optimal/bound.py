@@ -361,7 +361,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                   starts: Sequence[str] | None = None, constant_current: float | None = None,
                   max_iter: int = 1000, tol: float = 1e-6, clip_width: float = 1.0,
                   polish_iter: int = 0, jit: bool | None = None, cost_start: float = 0.0,
-                  engine: str | None = None, workers: int | None = None,
+                  engine: str | None = None, workers: int | None = None, solver: str = "ipopt",
                   progress: Callable[[str], None] | None = None) -> BoundResult:
     """The best found commanded-current history for ``scenario``'s road, car, damper and actuator.
 
@@ -382,9 +382,11 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         multiple of ``dt``, and divides the delay.
     weights : CostWeights or str, optional
         Default ``body_acc=1``.
-    starts : sequence of str, optional
+    starts : sequence of str or "all", optional
         "constant" and controller names (:data:`DEFAULT_STARTS`; names not
-        registered are skipped). With an ideal actuator only force laws fit.
+        registered are skipped); "all": "constant" and every registered
+        controller that runs with its defaults. With an ideal actuator only
+        force laws fit.
     constant_current : float, optional
         Current of the "constant" start [A]; default I_max / 4 (0 N with an
         ideal actuator).
@@ -417,6 +419,11 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         forked after the NLP is built and solve the same NLP, so the result
         does not depend on ``workers``; where ``os.fork`` is missing, or a
         worker fails, the starts are solved here one after the other.
+    solver : {"ipopt", "fatrop"}
+        NLP solver of every start. "fatrop" solves the same NLP ordered stage by
+        stage (:class:`_StageSolver`); measured on the 5 s ISO-B record of the
+        README it took more iterations and stopped at a local optimum 3.5 %
+        above IPOPT's, so IPOPT stays the default.
     progress : callable, optional
         Called with one line per stage.
 
@@ -451,6 +458,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise ParameterError(f"`tol` must be a positive number (got {tol!r})")
     _workers(workers, 1)   # refuses a bad `workers` before any work
+    solver = _check_solver(solver)
     delay = scenario.actuator.delay
     sub, m, q, N, dq, r = _grid(t_end, dt, control_dt, substep, delay)
     ideal = bool(scenario.ideal_actuator)
@@ -462,6 +470,10 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         raise ParameterError(f"`constant_current` must lie in [0, {i_max:g}] A (got {constant_current!r})")
     engine = engine or ("numba" if kernel_available() else "numpy")
     known = set(builtin_controllers())
+    if isinstance(starts, str) and starts == "all":
+        starts = ["constant", *sorted(known)]
+    elif isinstance(starts, str):
+        raise ParameterError(f"`starts` must be a list of names or 'all' (got {starts!r})")
     names = list(DEFAULT_STARTS if starts is None else starts)
     if not names:
         raise ParameterError("`starts` is empty; give at least 'constant'")
@@ -527,7 +539,11 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                           count, mask) if smooth else tr
     compiler = _compiler(jit)
     settings["jit"] = compiler is not None
-    solver = main.solver(j_ref, {"max_iter": max_iter, "tol": tol}, "exact", compiler)
+    settings["solver"] = solver
+    if solver == "fatrop":
+        nlp_solver = main.stage_solver(j_ref, {"max_iter": max_iter, "tol": tol}, compiler)
+    else:
+        nlp_solver = main.solver(j_ref, {"max_iter": max_iter, "tol": tol}, "exact", compiler)
     polisher = (tr.solver(j_ref, {"max_iter": polish_iter, "tol": tol}, "limited-memory", compiler)
                 if smooth and polish_iter > 0 else None)
     say(f"bound: NLP built in {time.perf_counter() - t0:.1f} s; solving from {len(start_data)} start(s)"
@@ -536,7 +552,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     def solve_start(item):
         name, u, Xs, c0 = item
         ts = time.perf_counter()
-        u_opt, status, iters = main.solve(solver, Xs, u, lbu, ubu)
+        u_opt, status, iters = main.solve(nlp_solver, Xs, u, lbu, ubu)
         if polisher is not None:
             Xp, _ = tr.forward(u_opt)
             u_pol, st_pol, it_pol = tr.solve(polisher, Xp, u_opt, lbu, ubu)
@@ -587,11 +603,11 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     total_iters = sum(rc.iterations for rc in records)
     if any_solved:
         msg = (f"best found: J = {cost:.6g} from start {best_name!r} "
-               f"({'IPOPT ' + status if kind == 'ipopt' else 'its own history beat every IPOPT result'}); "
+               f"({solver.upper() + ' ' + status if kind == 'ipopt' else 'its own history beat every ' + solver.upper() + ' result'}); "
                f"{sum(rc.success for rc in records)}/{len(records)} starts solved, "
                f"{total_iters} iterations in all")
     else:
-        msg = (f"IPOPT solved no start (statuses: {', '.join(sorted({rc.status for rc in records}))}); "
+        msg = (f"{solver.upper()} solved no start (statuses: {', '.join(sorted({rc.status for rc in records}))}); "
                f"the best iterate (J = {cost:.6g}, start {best_name!r}) is kept but carries no "
                "optimality certificate: raise `max_iter`, loosen `tol` or shorten the record")
     return BoundResult(success=any_solved, status=status, message=msg, cost=cost, metrics=metrics,
@@ -600,6 +616,21 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                        iterations=iters, total_iterations=total_iters,
                        solve_s=time.perf_counter() - t0, weights=weights, scenario=scenario,
                        settings=settings)
+
+
+#: NLP solvers of the bound: IPOPT (the default and the reference) and FATROP (the same NLP
+#: in stage form, a Riccati recursion per Newton step; see :class:`_StageSolver`).
+SOLVERS = ("fatrop", "ipopt")
+
+
+def _check_solver(solver: str) -> str:
+    if solver not in SOLVERS:
+        raise ParameterError(f"`solver` must be one of {', '.join(SOLVERS)} (got {solver!r})")
+    if solver == "fatrop":
+        from ._symbolic import _ca
+        if not _ca().has_nlpsol("fatrop"):
+            raise ParameterError("`solver`: this CasADi build has no FATROP plugin; pass solver='ipopt'")
+    return solver
 
 
 def _workers(workers: int | None, n_starts: int) -> int:
@@ -708,6 +739,7 @@ class _Transcription:
     def __init__(self, spec: IntervalSpec, N: int, dq: int, Z: np.ndarray, z_last: float,
                  x0: np.ndarray, weights: tuple, count: int, mask: np.ndarray):
         self.spec, self.N, self.dq, self.x0, self.count, self.mask = spec, N, dq, x0, count, mask
+        self.weights = weights
         self.nfree = N - dq
         self.nX = spec.nx * (N + 1)
         with casadi_numpy() as ca:
@@ -742,27 +774,20 @@ class _Transcription:
             # The interval function stays one SX function mapped over the record; with
             # a C compiler the NLP's functions are generated once (the map is a loop)
             # and compiled, else they are expanded to one SX graph.
-            jit = {"jit": True, "compiler": "shell", "jit_name": "bound", "jit_cleanup": False,
-                   "jit_options": {"compiler": compiler, "flags": ["-O1"], "verbose": False,
-                                   "cleanup": False}} if compiler else {"expand": True}
-            opts = {**jit, "print_time": False,
+            opts = {**_jit_options(compiler), "print_time": False,
                     "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
                               "hessian_approximation": hessian, **ipopt}}
             nlp = {"x": self.w, "f": self.J / j_ref, "g": self.g}
-            if not compiler:
-                return ca.nlpsol("bound", "ipopt", nlp, opts)
-            # CasADi writes the generated C source and the shared object into the working
-            # directory: build them in a private temporary one, removed once loaded (the
-            # change of directory is process-wide: one bound at a time per process).
-            tmp = tempfile.mkdtemp(prefix="mrsuspension_jit_")
-            try:
-                with contextlib.chdir(tmp):
-                    return ca.nlpsol("bound", "ipopt", nlp, opts)
-            finally:
-                shutil.rmtree(tmp, ignore_errors=True)
+            return _nlpsol(ca, "ipopt", nlp, opts, compiler)
+
+    def stage_solver(self, j_ref: float, fatrop: dict, compiler: str | None) -> "_StageSolver":
+        """The same NLP ordered stage by stage and solved by FATROP (see :class:`_StageSolver`)."""
+        return _StageSolver(self, j_ref, fatrop, compiler)
 
     def solve(self, solver, Xs: np.ndarray, u: np.ndarray, lbu: float, ubu: float):
         """(u, IPOPT status, iterations) from the warm start (Xs, u)."""
+        if isinstance(solver, _StageSolver):
+            return solver.solve(Xs, u, lbu, ubu)
         nx = self.spec.nx
         lbx = np.full(self.nX + self.nfree, -np.inf)
         ubx = np.full(self.nX + self.nfree, np.inf)
@@ -773,6 +798,102 @@ class _Transcription:
         st = solver.stats()
         return (np.asarray(sol["x"]).ravel()[self.nX:], str(st.get("return_status", "unknown")),
                 int(st.get("iter_count", 0)))
+
+
+def _jit_options(compiler: str | None) -> dict:
+    """CasADi's options for the NLP's functions: compiled by ``compiler``, or expanded to SX."""
+    if not compiler:
+        return {"expand": True}
+    return {"jit": True, "compiler": "shell", "jit_name": "bound", "jit_cleanup": False,
+            "jit_options": {"compiler": compiler, "flags": ["-O1"], "verbose": False, "cleanup": False}}
+
+
+def _nlpsol(ca, plugin: str, nlp: dict, opts: dict, compiler: str | None):
+    """``casadi.nlpsol`` built, with a compiler, in a private temporary directory.
+
+    CasADi writes the generated C source and the shared object into the working
+    directory: build them in a private temporary one, removed once loaded (the
+    change of directory is process-wide: one bound at a time per process).
+    """
+    if not compiler:
+        return ca.nlpsol("bound", plugin, nlp, opts)
+    tmp = tempfile.mkdtemp(prefix="mrsuspension_jit_")
+    try:
+        with contextlib.chdir(tmp):
+            return ca.nlpsol("bound", plugin, nlp, opts)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+class _StageSolver:
+    """The transcription's NLP in the stage form of an optimal-control solver (FATROP).
+
+    FATROP (Vanroye et al., "FATROP: A Fast Constrained Optimal Control Problem
+    Solver for Robot Trajectory Optimization and Control", IROS 2023) is an
+    interior-point method like IPOPT whose Newton step is a Riccati recursion
+    over the stages instead of a sparse LDL^T of the whole KKT matrix. CasADi's
+    ``fatrop`` plugin detects the stages from the sparsity
+    (``structure_detection="auto"``) when the variables are ordered
+    ``s_0, v_0, s_1, v_1, ..., s_n`` and every equality ``s_{i+1} - F(s_i, v_i)``
+    follows its stage. The delay makes the NLP of :class:`_Transcription` not
+    of that form (interval ``k`` sees the command of ``k - dq``), so here:
+
+    * the ``dq`` intervals before the first free command arrives are simulated
+      once (their commands are 0; their cost is a constant);
+    * stage ``i`` is interval ``dq + i``, its control ``v_i`` the free command
+      ``U[i]`` that reaches the actuator in it, its state the node state and the
+      previous command (``u_prev`` of the delay's switch and the terminal cost).
+
+    The cost, dynamics and bounds are the same functions, so the optimum is the
+    same NLP's; only the linear algebra differs.
+    """
+
+    def __init__(self, tr: _Transcription, j_ref: float, fatrop: dict, compiler: str | None):
+        self.tr = tr
+        with casadi_numpy() as ca:
+            N, dq, nx, n = tr.N, tr.dq, tr.spec.nx, tr.nfree
+            x = ca.DM(tr.x0)
+            pre = np.zeros(5)
+            for k in range(dq):          # the intervals before any free command arrives
+                x, sq = tr.F(x, 0.0, 0.0, tr.Z[:, k])
+                pre += tr.mask[k] * np.asarray(sq).ravel()
+            self.s_init = np.concatenate([np.asarray(x).ravel(), [0.0]])
+            ns = nx + 1
+            self.ns, self.n = ns, n
+            W = ca.MX.sym("w", (ns + 1) * n + ns)
+            M = ca.reshape(W[:(ns + 1) * n], ns + 1, n)
+            S = ca.horzcat(M[:ns, :], W[(ns + 1) * n:])
+            V = M[ns, :]
+            Xn, SQ = tr.F.map(n, "serial")(S[:nx, :n], S[nx, :n], V, tr.Z[:, dq:])
+            sq = (ca.mtimes(SQ, ca.DM(tr.mask[dq:])) + tr.G(S[:nx, n], S[nx, n], tr.z_last)
+                  + ca.DM(pre))
+            J = ca.dot(ca.DM(tr.weights), sq) / tr.count
+            g = ca.vertcat(S[:, 0] - ca.DM(self.s_init), ca.vec(S[:, 1:] - ca.vertcat(Xn, V)))
+            opts = {**_jit_options(compiler), "print_time": False, "structure_detection": "auto",
+                    "equality": [True] * g.shape[0],
+                    "fatrop": {"print_level": 0, **fatrop}}
+            self.solver = _nlpsol(ca, "fatrop", {"x": W, "f": J / j_ref, "g": g}, opts, compiler)
+        self.v_index = (ns + 1) * np.arange(n) + ns
+
+    def solve(self, Xs: np.ndarray, u: np.ndarray, lbu: float, ubu: float):
+        """(u, status, iterations) from the warm start (Xs, u) of :meth:`_Transcription.forward`."""
+        tr, ns, n = self.tr, self.ns, self.n
+        u = np.clip(u, lbu, ubu)
+        S = np.vstack([Xs[:, tr.dq:], np.concatenate([[0.0], u])[None, :]])   # (ns, n + 1)
+        w0 = np.concatenate([np.vstack([S[:, :n], u[None, :]]).ravel(order="F"), S[:, n]])
+        lbx = np.full(w0.size, -np.inf)
+        ubx = np.full(w0.size, np.inf)
+        lbx[self.v_index], ubx[self.v_index] = lbu, ubu
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                sol = self.solver(x0=w0, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+            except RuntimeError as exc:   # FATROP raised (e.g. a failed restoration): keep the start
+                return u, f"fatrop_error: {' '.join(str(exc).split())[-120:]}", 0
+        st = self.solver.stats()
+        status = "Solve_Succeeded" if st.get("success") else str(st.get("unified_return_status",
+                                                                        st.get("return_status")))
+        return np.asarray(sol["x"]).ravel()[self.v_index], status, int(st.get("iter_count", 0))
 
 
 def _start_histories(scenario: Scenario, names, t_end, dt, control_dt, sub, constant_current,

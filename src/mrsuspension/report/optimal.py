@@ -54,7 +54,7 @@ def frequency_section(controllers=("passive", "skyhook", "clipped_lqr", "pred_lq
 def gap_markdown(section: dict) -> str:
     """The gap table of :func:`bound_section` as a Markdown table (numbers from the data)."""
     b, rec, rep = section["bound"], section["record"], section["replay"]
-    lines = [f"Bound ({b['label']}, IPOPT {b['status']}, best of {len(b['starts'])} starts, "
+    lines = [f"Bound ({b['label']}, {b.get('solver', 'ipopt').upper()} {b['status']}, best of {len(b['starts'])} starts, "
              f"{b['iterations']} iterations) on {rec['road']} at {rec['speed_m_s']:g} m/s, seed "
              f"{rec['seed']}, {rec['t_end_s']:g} s, layout {rec['layout']}, delay "
              f"{1000 * rec['delay_s']:g} ms: a_b RMS {b['body_acc_rms_m_s2']:.4f} m/s^2 in the "
