@@ -89,6 +89,17 @@ def test_report_and_figures(report_dir):
         assert f"figures/{fig}.png" in text
 
 
+def test_report_ends_with_the_time_of_every_section(report_dir):
+    text = (report_dir / "report.md").read_text()
+    doc = json.loads((report_dir / "results.json").read_text())
+    table = text[text.index("## Run times"):]
+    times = doc["extra"]["timings_s"]
+    for label in ("clairvoyant optimal bound", "frequency-domain benchmark", "estimated against true states",
+                  "delay sweep (Tables 5-7, Figs. 14-16)"):
+        assert f"| {label} | {times[label]:.1f} |" in table
+    assert "| whole command, start-up and report writing included |" in table
+
+
 def test_critical_delay_table(report_dir):
     """The report has a critical-delay table beside the paper's 32.4 ms (Section III-C)."""
     with open(report_dir / "tables" / "critical_delay.csv") as fh:

@@ -99,7 +99,14 @@ def _main(args) -> int:
         bound["bound"]["weights"]["unit"] = "1 / (signal unit)^2: cost = sum of weight x mean square"
     doc["optimal"] = optimal
     doc["sensing"] = sens
+    from ..report.timings import timings_markdown
+    doc.setdefault("extra", {})["timings_s"] = {k: round(v, 3) for k, v in store.compute_s.items()}
     results.write_text(dumps(doc, indent=1))
+    table = timings_markdown(store.compute_s, store.loaded, total_s=time.perf_counter() - t0,
+                             first_kernel_step=next(iter(store.compute_s), None)
+                             if setup.engine == "numba" else None)
+    report.write_text(report.read_text() + "\n" + table)
+    print(table, file=sys.stderr)
     say("done")
     say(f"wrote {paths['report']}, {paths['results']}, {len(paths['tables'])} tables, "
         f"{len(paths['figures'])} figures")

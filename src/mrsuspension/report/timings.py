@@ -1,0 +1,28 @@
+"""The run-time table that ends the ``reproduce`` report (plain Markdown from the step times)."""
+from __future__ import annotations
+
+__all__ = ["timings_markdown"]
+
+
+def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, first_kernel_step: str | None = None) -> str:
+    """One row per section: its wall time [s] and whether it was computed or loaded.
+
+    ``compute_s`` maps a section's label to the wall time it took when it was
+    computed (:attr:`mrsuspension.experiments.resume.StepStore.compute_s`);
+    sections in ``loaded`` were finished by an earlier identical run and only
+    loaded now (their time is the original one). The compiled kernel is built
+    on first use, so on a first run its compile time (each variant once) sits
+    in the first section that simulates with it (``first_kernel_step``).
+    """
+    loaded = set(loaded)
+    lines = ["## Run times", "",
+             "| section | wall time [s] | this run |", "|---|---:|---|"]
+    for label, s in compute_s.items():
+        how = "loaded (time of the earlier run)" if label in loaded else "computed"
+        if label == first_kernel_step and label not in loaded:
+            how += "; includes the kernel's compile on a first run"
+        lines.append(f"| {label} | {s:.1f} | {how} |")
+    computed = sum(s for label, s in compute_s.items() if label not in loaded)
+    lines += [f"| sections computed in this run, sum | {computed:.1f} | |",
+              f"| whole command, start-up and report writing included | {total_s:.1f} | |", ""]
+    return "\n".join(lines)
