@@ -3,6 +3,8 @@
     python benchmarks/bench_optimal.py bound [bump,2,5]     # bound on the bump, 2 s and 5 s ISO-B
     python benchmarks/bench_optimal.py freq [N_CONTROLLERS]  # 40 frequencies x N controllers, 1 delay
     python benchmarks/bench_optimal.py tune [GENERATIONS]    # pred_lqr, 32 candidates x 10 roads x 10 s
+    python benchmarks/bench_optimal.py solvers [T_END]       # IPOPT and FATROP on ISO-B seeds 100-102
+    python benchmarks/bench_optimal.py starts [T_END]        # which start wins, ISO-B seeds 0-9
 
 Every number printed is measured here, in this process: wall time, this
 process's CPU time (the machine may be shared: the load average is printed),
@@ -111,6 +113,51 @@ def bench_tune(generations: int) -> None:
           f"{wall / generations / bwall:.2f} x the baseline")
 
 
+def _iso_b(seed: int):
+    from mrsuspension.params import Actuator
+    from mrsuspension.roads import make_road
+    from mrsuspension.simulate import Scenario
+    return Scenario(road=make_road("iso-B", speed=20.0, seed=seed), actuator=Actuator(delay=0.028),
+                    passive_damping=False)
+
+
+def bench_solvers(t_end: float) -> None:
+    """IPOPT (the reference) and FATROP on the same three records, each from the same starts."""
+    from mrsuspension.optimal.bound import optimal_bound, replay
+    for seed in (100, 101, 102):
+        sc = _iso_b(seed)
+        ref = None
+        for solver in ("ipopt", "fatrop"):
+            t = _clock()
+            res = optimal_bound(sc, t_end=t_end, engine="numba", solver=solver)
+            wall, cpu = _since(t)
+            check = replay(res, engine="numba")
+            ref = ref or res.cost
+            print(f"bound ISO-B seed {seed}, {t_end:g} s, {solver}: wall {wall:.1f} s, process CPU "
+                  f"{cpu:.1f} s (the compiler and worker processes not counted), load "
+                  f"{os.getloadavg()[0]:.1f}; cost {res.cost:.6g} ({100 * (res.cost / ref - 1):+.2f} % "
+                  f"against IPOPT), best start {res.best_start}, "
+                  f"{', '.join(f'{s.name} {s.cost:.5g} {s.iterations} it {s.solve_s:.1f} s' for s in res.starts)}; "
+                  f"replay {100 * check.relative_error['cost']:+.2f} %", flush=True)
+
+
+def bench_starts(t_end: float) -> None:
+    """How often each start of the multi-start gives the kept result, on training seeds 0-9."""
+    from collections import Counter
+    from mrsuspension.optimal.bound import optimal_bound
+    wins = Counter()
+    for seed in range(10):
+        t = _clock()
+        res = optimal_bound(_iso_b(seed), t_end=t_end, engine="numba", starts="all")
+        wall, _ = _since(t)
+        best = min(res.starts, key=lambda s: s.cost)
+        wins[best.name] += 1
+        print(f"seed {seed}: best {best.name} {best.cost:.6g}; "
+              + ", ".join(f"{s.name} {100 * (s.cost / best.cost - 1):+.2f} %" for s in res.starts)
+              + f" ({wall:.1f} s)", flush=True)
+    print("wins:", dict(wins))
+
+
 def main() -> None:
     what = sys.argv[1] if len(sys.argv) > 1 else "bound"
     arg = sys.argv[2] if len(sys.argv) > 2 else None
@@ -120,8 +167,12 @@ def main() -> None:
         bench_freq(int(arg or 10))
     elif what == "tune":
         bench_tune(int(arg or 3))
+    elif what == "solvers":
+        bench_solvers(float(arg or 5.0))
+    elif what == "starts":
+        bench_starts(float(arg or 2.0))
     else:
-        raise SystemExit("usage: bench_optimal.py bound|freq|tune [ARG]")
+        raise SystemExit("usage: bench_optimal.py bound|freq|tune|solvers|starts [ARG]")
 
 
 if __name__ == "__main__":
