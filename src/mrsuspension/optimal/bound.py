@@ -32,6 +32,10 @@ same transcription and competes too, so the bound is never above the
 controllers it started from (up to the transcription's discretisation,
 which :func:`replay` measures by running the commanded history through the
 simulator at its plant step).
+
+``solver="fatrop"`` solves the same NLP with FATROP instead (Vanroye et al.,
+IROS 2023; CasADi's ``fatrop`` plugin), reordered into stages
+(:class:`_StageSolver`); IPOPT stays the default and the reference.
 """
 from __future__ import annotations
 
@@ -422,8 +426,9 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     solver : {"ipopt", "fatrop"}
         NLP solver of every start. "fatrop" solves the same NLP ordered stage by
         stage (:class:`_StageSolver`); measured on the 5 s ISO-B record of the
-        README it took more iterations and stopped at a local optimum 3.5 %
-        above IPOPT's, so IPOPT stays the default.
+        README from the constant start it took more iterations (294 against
+        219) and stopped at a local optimum 3.5 % above IPOPT's, so IPOPT
+        stays the default.
     progress : callable, optional
         Called with one line per stage.
 
