@@ -95,7 +95,7 @@ def write_api_pages(folder: Path) -> list[str]:
         title = f"``{top}``"
         lines = [title, "=" * len(title), "", f".. automodule:: {top}", "   :no-members:", ""]
         lines += _autosummary(top, names[top], "-")
-        for sub in (m for m in names if m.startswith(top + ".") and m not in API_MODULES):
+        for sub in (m for m in names if m.rpartition(".")[0] == top and m not in API_MODULES):
             subtitle = f"``{sub}``"
             lines += [subtitle, "-" * len(subtitle), "", f".. automodule:: {sub}", "   :no-members:", ""]
             lines += _autosummary(sub, names[sub], "~")
