@@ -3,7 +3,7 @@ estimates a law reads in place of the truth."""
 from __future__ import annotations
 
 from .kalman import KalmanObserver, ObserverDesign, STATE_NAMES, design_observer, road_shaping_filter
-from .sensors import ADXL357_NOISE_DENSITY, SENSOR_CHANNELS, Sensor, SensorSet, load_sensors
+from .sensors import ADXL357_NOISE_DENSITY, SENSOR_CHANNELS, Health, Sensor, SensorSet, load_sensors
 
-__all__ = ["Sensor", "SensorSet", "load_sensors", "SENSOR_CHANNELS", "ADXL357_NOISE_DENSITY",
+__all__ = ["Sensor", "SensorSet", "Health", "load_sensors", "SENSOR_CHANNELS", "ADXL357_NOISE_DENSITY",
            "KalmanObserver", "ObserverDesign", "design_observer", "road_shaping_filter", "STATE_NAMES"]

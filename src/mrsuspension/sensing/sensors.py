@@ -245,6 +245,10 @@ class SensorSet:
                     range_max=hi if s.range_max is None else s.range_max))
         if not isinstance(self.health, Health):
             raise ParameterError(f"`health` must be a Health (got {type(self.health).__name__})")
+        if self.faults is not None:
+            from .faults import FaultSchedule
+            if not isinstance(self.faults, FaultSchedule):
+                raise ParameterError(f"`faults` must be a FaultSchedule or None (got {type(self.faults).__name__})")
         _number("", "sample_time", self.sample_time, positive=True)
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ParameterError(f"`seed` must be a non-negative integer (got {self.seed!r})")
