@@ -275,3 +275,20 @@ def test_rate_limit_drops_a_jump_and_allows_the_change_over_a_gap():
     assert rt.status()["body_acc_rate"] == 1
     rt.step([2.5, 0.0, 0.0])               # 1.6 m/s^2 over two samples since 0.9: used
     assert rt.status()["body_acc_rate"] == 1 and rt.status()["body_acc_nonfinite"] == 0
+
+
+def test_persistent_innovation_beyond_the_bound_resets_the_observer():
+    """The car at rest (sensor noise only), then a plausible but wrong wheel reading (a
+    200 m/s^2 step, inside +-40 g): the innovation stays beyond 6 sigma and the 20th such
+    sample in a row resets the observer."""
+    rt = _runtime("skyhook", backend="python")
+    meas = np.random.default_rng(8).standard_normal((200, 3)) * np.sqrt(rt.design.R)
+    meas[100:160, 1] += 200.0
+    resets = []
+    for row in meas:
+        rt.step(row)
+        resets.append(rt.status()["observer_resets"])
+    resets = np.array(resets)
+    assert resets[99] == 0 and resets[-1] >= 1
+    assert int(np.argmax(resets > 0)) == 100 + SENS.health.innovation_samples - 1
+    assert np.all(np.isfinite(rt.estimate))
