@@ -26,7 +26,8 @@ from mrsuspension.runtime.replay import write_sensor_csv
 from mrsuspension.sensing import KalmanObserver, SensorSet, load_sensors
 from mrsuspension.sensing import health as h
 from mrsuspension.sensing import observer as ob
-from mrsuspension.sensing.faults import (FaultEvent, FaultInjector, FaultSchedule, inject, linear_car_record,
+from mrsuspension.sensing.synthetic import linear_car_record
+from mrsuspension.sensing.faults import (FaultEvent, FaultInjector, FaultSchedule, inject,
                                          parse_faults)
 from mrsuspension.sensing.sensors import Health
 

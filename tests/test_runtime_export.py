@@ -22,7 +22,7 @@ from mrsuspension.params import Actuator
 from mrsuspension.runtime import Runtime, read_sensor_csv, replay
 from mrsuspension.runtime.replay import write_sensor_csv
 from mrsuspension.sensing import KalmanObserver, load_sensors
-from mrsuspension.sensing.faults import linear_car_record
+from mrsuspension.sensing.synthetic import linear_car_record
 
 ROOT = Path(__file__).resolve().parents[1]
 CC = shutil.which("cc")

@@ -13,7 +13,7 @@ recorded streams (:func:`inject`). Kinds:
 * ``dropout`` -- the reading is ``value`` (default 0);
 * ``bias`` -- ``value`` is added to the reading.
 
-Each event acts on one channel of :data:`~.sensors.SENSOR_CHANNELS` or on
+Each event acts on one channel of :data:`~.channels.SENSOR_CHANNELS` or on
 ``"all"``, from ``start`` [s] for ``duration`` [s]; with ``period`` > 0 it
 repeats every ``period`` seconds, each repetition delayed by a random
 ``[0, jitter]`` seconds drawn from ``SeedSequence([seed, road seed, event,
@@ -39,9 +39,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ParameterError
-from .sensors import SENSOR_CHANNELS
+from .channels import SENSOR_CHANNELS
 
-__all__ = ["FaultEvent", "FaultSchedule", "FaultInjector", "parse_faults", "inject", "linear_car_record",
+__all__ = ["FaultEvent", "FaultSchedule", "FaultInjector", "parse_faults", "inject",
            "FAULT_KINDS"]
 
 FAULT_KINDS = ("nan", "saturate", "stuck", "dropout", "bias")
@@ -228,35 +228,3 @@ def inject(measurements, schedule: FaultSchedule, sample_time: float, *, road_se
     for j in range(out.shape[0]):
         inj.apply(out[j:j + 1], j)
     return out
-
-
-def linear_car_record(sensors, n: int, *, seed: int = 2024, sky_damping: float = 1500.0,
-                      vehicle=None) -> np.ndarray:
-    """A synthetic sensor record (n, 3) at the sensors' sample time: the linear
-    car of Eq. 4 (MR damper replacing c_s by default) driven by the observer's
-    own process noise (ISO 8608 class B at 20 m/s, :class:`~.kalman.KalmanObserver`
-    defaults) under a semi-active skyhook-like force ``sky_damping`` [N s/m] on
-    the true body velocity, measured with the sensors' noise and bias.
-
-    Drawn from ``numpy.random.default_rng(seed)``; the observer is exact for
-    this car, so the record tests the runtime's handling of the measurements,
-    not the model.
-    """
-    from ..params import Vehicle
-    from .kalman import design_observer
-    from .observer import NX
-
-    d = design_observer(vehicle or Vehicle(passive_damping=0.0), sensors)
-    rng = np.random.default_rng(seed)
-    w, V = np.linalg.eigh(d.Q)
-    Lq = V * np.sqrt(np.clip(w, 0, None))
-    xi = np.zeros(NX)
-    xi[5:7] = [s.bias for s in (sensors.body_acc, sensors.wheel_acc)]
-    meas = np.empty((n, 3))
-    for k in range(n):
-        u = max(0.0, sky_damping * xi[2] * np.sign(xi[3])) * np.sign(xi[3])
-        meas[k] = d.C @ xi + d.D * u + rng.standard_normal(3) * np.sqrt(d.R)
-        step = rng.standard_normal(NX) @ Lq.T
-        step[5:7] = 0.0
-        xi = d.Phi @ xi + d.Gamma * u + step
-    return meas

@@ -41,13 +41,11 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..errors import ParameterError
+from .channels import SENSOR_CHANNELS
 
 __all__ = ["Sensor", "SensorSet", "Health", "load_sensors", "SENSOR_CHANNELS", "ADXL357_NOISE_DENSITY",
            "DEFAULT_RANGES"]
 
-#: Channel order of every measurement vector: body acceleration [m/s^2],
-#: wheel acceleration [m/s^2], suspension deflection [m].
-SENSOR_CHANNELS = ("body_acc", "wheel_acc", "deflection")
 
 #: ADXL357 noise spectral density, 75 ug/sqrt(Hz) (data sheet Rev. A), in
 #: (m/s^2)/sqrt(Hz) with g = 9.80665 m/s^2.
