@@ -27,14 +27,13 @@ def register(sub) -> None:
 
 
 def _main(args) -> int:
+    from ._args import output_dir
+    output_dir(args.out, "--out", lock=True)      # before the (slow) imports and any step
     from ..experiments.reproduce import run_all
     from ..experiments.resume import StepStore
     from ..experiments.setup import Setup, default_engine
     from ..report.render import write_report
 
-    from ._args import output_dir
-
-    output_dir(args.out, "--out")
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
@@ -72,7 +71,8 @@ def _main(args) -> int:
     say("clairvoyant optimal bound and frequency-domain benchmark ...")
     op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store)
     report = Path(paths["report"])
-    report.write_text(report.read_text() + "\n" + Path(op["markdown"]).read_text())
+    from .._files import write_text
+    write_text(report, report.read_text() + "\n" + Path(op["markdown"]).read_text())
     # The best predictor law with sensors and the observer beside the same law with true states.
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
     from ..sensing.report import sensing_comparison, sensing_markdown
@@ -87,7 +87,7 @@ def _main(args) -> int:
         ("pred_lqr",), sensors=production, seeds=(100,) if args.quick else tuple(range(100, 105)),
         t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
         params=setup.controller_params or None))
-    report.write_text(report.read_text() + "\n" + sensing_markdown(sens))
+    write_text(report, report.read_text() + "\n" + sensing_markdown(sens))
     results = Path(paths["results"])
     doc = json.loads(results.read_text())
     optimal = json.loads(Path(op["json"]).read_text())
@@ -101,11 +101,11 @@ def _main(args) -> int:
     doc["sensing"] = sens
     from ..report.timings import timings_markdown
     doc.setdefault("extra", {})["timings_s"] = {k: round(v, 3) for k, v in store.compute_s.items()}
-    results.write_text(dumps(doc, indent=1))
+    write_text(results, dumps(doc, indent=1))
     table = timings_markdown(store.compute_s, store.loaded, total_s=time.perf_counter() - t0,
                              first_kernel_step=next(iter(store.compute_s), None)
                              if setup.engine == "numba" else None)
-    report.write_text(report.read_text() + "\n" + table)
+    write_text(report, report.read_text() + "\n" + table)
     print(table, file=sys.stderr)
     say("done")
     say(f"wrote {paths['report']}, {paths['results']}, {len(paths['tables'])} tables, "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._args import dump_json
+from ._args import dump_json, output_file
 from ._runtime_args import add_runtime_arguments, build_runtime
 
 __all__ = ["register"]
@@ -16,11 +16,13 @@ def register(sub) -> None:
     rsub = p.add_subparsers(dest="runtime_command", metavar="ACTION")
     r = rsub.add_parser("replay", help="replay a sensor CSV (time,body_acc,wheel_acc,deflection)",
                         description="Feed every row of FILE.csv (one row per controller sample; units "
-                                    "in brackets accepted, e.g. 'body_acc [g]') to the runtime and "
-                                    "write time,current.")
+                                    "in brackets accepted, e.g. 'body_acc [g]'; nan/inf cells are faulty "
+                                    "readings the runtime drops and counts) to the runtime, write "
+                                    "time,current,mode and print the fault counters and fallback spans.")
     r.add_argument("file", help="sensor CSV file")
     add_runtime_arguments(r)
-    r.add_argument("--out", default=None, help="output CSV of time [s],current [A] (one row per input row)")
+    r.add_argument("--out", default=None,
+                   help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
     r.add_argument("--backend", choices=("auto", "numba", "python"), default="auto",
                    help="run the step compiled by numba (auto: when it imports) or as plain Python")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -31,16 +33,18 @@ def register(sub) -> None:
 def _replay(args) -> int:
     from ..runtime import read_sensor_csv, replay
 
+    from ..errors import ParameterError
+    output_file(args.out, "--out")
+    if not args.sample_time > 0:
+        raise ParameterError(f"`--sample-time` must be positive [s] (got {args.sample_time:g})")
     read_sensor_csv(args.file, sample_time=args.sample_time)     # bad input fails before compiling
     rt = build_runtime(args, backend=args.backend)
     res = replay(args.file, rt)
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with out.open("w", encoding="utf-8") as fh:
-            fh.write("time [s],current [A]\n")
-            for t, c in zip(res.time.tolist(), res.current.tolist()):
-                fh.write(f"{t!r},{c!r}\n")
+        from .._files import write_text
+        write_text(Path(args.out), "time [s],current [A],mode\n" + "".join(
+            f"{t!r},{c!r},{m}\n" for t, c, m in zip(res.time.tolist(), res.current.tolist(),
+                                                    res.mode.tolist())))
     summary = dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
                    backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay,
                    out=args.out)
@@ -50,4 +54,16 @@ def _replay(args) -> int:
         print(f"{summary['rows']} rows, current mean {summary['current_mean_A']:.4f} A, "
               f"rms {summary['current_rms_A']:.4f} A [{res.status}]"
               + (f" -> {args.out}" if args.out else ""))
+        print(_fault_lines(res))
     return 0 if res.success else 1
+
+
+def _fault_lines(res) -> str:
+    """The mode at the end, the fallback spans and every non-zero fault counter."""
+    f = res.faults or {}
+    spans = res.mode_spans()
+    lines = [f"mode at end: {f.get('mode', 'normal')}; fallback spans: "
+             + (", ".join(f"{a:.3f}-{b:.3f} s" for a, b in spans) if spans else "none")]
+    counters = [f"{k} {v}" for k, v in f.items() if k not in ("mode", "fault_flags", "faults") and v]
+    lines.append("fault counters: " + (", ".join(counters) if counters else "none"))
+    return "\n".join(lines)

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import dump_json, parse_values
+from ._args import (RECORD_BUDGET, add_budget_args, dump_json, parse_values,  # noqa: F401
+                    metric_text as _f, precheck_simulate as precheck, record_plan,
+                    say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import add_controller_args, controller_choices
 from ..errors import ParameterError
 
 __all__ = ["register", "build_scenarios", "record_plan", "RECORD_BUDGET"]
 
-#: Samples (scenarios x recorded times) the CLI keeps by default: about 350 MB of series.
-RECORD_BUDGET = 4e6
 
 
 def register(sub) -> None:
@@ -30,7 +30,9 @@ def register(sub) -> None:
     p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
     p.add_argument("--design-delay-ms", default=None,
                    help="controller design delay(s) [ms]; default: equal to the actuator delay")
-    p.add_argument("--seeds", default=None, help="number of road seeds (0..N-1), or a list a,b,c")
+    p.add_argument("--seeds", default=None,
+                   help="road seeds: a count N (seeds 0..N-1), a list a,b,c or a range a:b")
+    p.add_argument("--seed", default=None, help="one road seed N (as `bound --seed N`)")
     p.add_argument("--reading", choices=("current", "force"), default="current",
                    help="where the delay acts: the coil current (default) or the force (Eq. 3 literally)")
     p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
@@ -51,6 +53,7 @@ def register(sub) -> None:
     add_controller_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", default=None, help="directory for time series (npz) and a PNG plot")
+    add_budget_args(p)
     # --- vehicle (half/full car): handled by cli/_vehicle.py ---
     p.add_argument("--vehicle", default=None, metavar="FILE.toml",
                    help="simulate the vehicle of this file (kind quarter | half | full) instead of the "
@@ -66,16 +69,6 @@ def _names() -> list[str]:
     return [n for n in controller_names() if n != "python"]
 
 
-def _seeds(text: str | None) -> list[int]:
-    if text is None:
-        return [0]
-    vals = parse_values(text, "--seeds")
-    if len(vals) == 1 and "," not in text:
-        n = int(vals[0])
-        if n < 1 or n != vals[0]:
-            raise ParameterError(f"`--seeds` must be a positive count or a comma list (got {text!r})")
-        return list(range(n))
-    return [int(v) for v in vals]
 
 
 def build_scenarios(args) -> tuple[list, list[dict]]:
@@ -90,7 +83,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
     design = (None if args.design_delay_ms is None
               else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
-    seeds = _seeds(args.seeds)
+    seeds = _seeds(args.seeds, getattr(args, "seed", None))
     damper = SigmoidDamper()
     if args.damper:
         from ..lab import load_damper
@@ -115,22 +108,6 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     return scenarios, labels
 
 
-def record_plan(option: str, n_scenarios: int, t_end: float, dt: float) -> tuple[bool, int]:
-    """(record, record_every) for ``--record-every``: an integer, or 'auto' (see the option's help)."""
-    if str(option) != "auto":
-        try:
-            every = int(option)
-        except ValueError:
-            every = 0
-        if every < 1:
-            raise ParameterError(f"`--record-every` must be a positive integer or 'auto' (got {option!r})")
-        return True, every
-    steps = max(1.0, t_end / dt) if dt > 0 else 1.0
-    every = max(1, int(np.ceil(n_scenarios * steps / RECORD_BUDGET)))
-    if every > 1 and every * dt > 1e-3 + 1e-12:  # decimate never below 1 kHz; dt itself may be coarser
-        return False, 1
-    return True, every
-
 
 def _main(args) -> int:
     if getattr(args, "vehicle", None):  # --- vehicle: the half/full car engine ---
@@ -139,13 +116,9 @@ def _main(args) -> int:
     from ..simulate import simulate
     from ..summary import scenario_metrics
 
-    from ._args import output_dir
-
-    output_dir(args.out, "--out")
-    if args.speed is not None:
-        from .._validate import plausible_speed
-        plausible_speed("--speed", args.speed)
+    seeds = precheck(args)
     scenarios, labels = build_scenarios(args)
+    _say_seeds(seeds)
 
     def progress(frac: float) -> None:
         print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
@@ -178,15 +151,18 @@ def _main(args) -> int:
         _write_out(Path(args.out), res, labels)
     if args.json:
         print(dump_json({"units": "SI (m, s, m/s^2, N, A)", "t_end_s": args.t_end, "dt_s": args.dt,
-                         "control_dt_s": args.control_dt, "engine": res.engine, "scenarios": rows}))
+                         "control_dt_s": args.control_dt, "engine": res.engine,
+                         "seeds": sorted({lab["seed"] for lab in labels}), "scenarios": rows}))
     else:
         for row in rows:
             m = row["metrics"]
             print(f"{row['controller']:>12} delay {1000 * row['delay_s']:5.1f} ms seed {row['seed']}: "
-                  f"a_b rms {m['body_acc_rms_m_s2']:.3f} m/s2 peak {m['body_acc_peak_m_s2']:.3f}, "
-                  f"defl rms {100 * m['deflection_rms_m']:.3f} cm, tyre rms "
-                  f"{100 * m['tire_deflection_rms_m']:.3f} cm  [{m['status']}]")
+                  f"a_b rms {_f(m['body_acc_rms_m_s2'])} m/s2 peak {_f(m['body_acc_peak_m_s2'])}, "
+                  f"defl rms {_f(m['deflection_rms_m'], 100)} cm, tyre rms "
+                  f"{_f(m['tire_deflection_rms_m'], 100)} cm  [{m['status']}]")
     return 0 if res.success else 1
+
+
 
 
 def _write_out(out: Path, res, labels) -> None:
@@ -194,8 +170,10 @@ def _write_out(out: Path, res, labels) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .._files import save_figure_atomic, save_npz
+
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "timeseries.npz", time=res.time, states=res.states,
+    save_npz(out / "timeseries.npz", time=res.time, states=res.states,
                         body_acceleration=res.body_acceleration,
                         suspension_deflection=res.suspension_deflection,
                         tire_deflection=res.tire_deflection, tire_load=res.tire_load, road=res.road,
@@ -214,5 +192,5 @@ def _write_out(out: Path, res, labels) -> None:
     axes[2].set_xlabel("time [s]")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "simulate.png", dpi=120)
+    save_figure_atomic(fig, out / "simulate.png", dpi=120)
     plt.close(fig)

@@ -6,7 +6,12 @@
   zero estimate, empty rings);
 * ``double mrs_step(mrs_state *s, const double meas[3])`` -- one controller
   sample: meas = {body acceleration [m/s^2], wheel acceleration [m/s^2],
-  suspension deflection [m]}, returns the coil current [A].
+  suspension deflection [m]}, returns the coil current [A]; any reading may be
+  NaN, infinite or out of range (it is dropped and counted);
+* ``void mrs_status(const mrs_state *s, mrs_status_t *out)`` -- the mode
+  (0 normal, 1 fallback), the faults flagged at the last sample and the fault
+  counters (:data:`mrsuspension.sensing.health.STATUS_FIELDS`, the fields
+  :meth:`mrsuspension.runtime.Runtime.status` names).
 
 ``mrs_controller.c`` holds the translation (:mod:`.translate`) of the runtime's
 step function -- :func:`mrsuspension.runtime.runtime.runtime_step` with the
@@ -18,6 +23,8 @@ allocated; the only C library functions called are ``tanh``, ``exp`` and
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +34,7 @@ import numpy as np
 from ..control import laws
 from ..damper import DAMPER_FIELDS
 from ..errors import ParameterError
+from ..sensing import health
 from ..sensing import observer as ob
 from ..sensing.kalman import STATE_NAMES
 from .translate import C_HELPERS, LIBM_ALLOWED, Translator
@@ -66,6 +74,27 @@ def _op_labels() -> list[str]:
     return lab
 
 
+def _fp_labels() -> list[str]:
+    lab = [""] * health.FP_LEN
+    for name in ("G_TV", "G_HOLD", "G_RECOVER", "G_NSIG", "G_MSAMP", "G_FALLBACK", "G_FCURRENT"):
+        lab[getattr(health, name)] = name[2:].lower()
+    for i in range(4):
+        lab[health.G_SKY + i] = f"skyhook gain[{i}]"
+    for c, ch in enumerate(("body_acc", "wheel_acc", "deflection")):
+        for name in ("L_LO", "L_HI", "L_RATE", "L_STUCK", "L_TOL", "L_SIGMA"):
+            lab[health.G_CH0 + health.GC_STRIDE * c + getattr(health, name)] = f"{ch} {name[2:].lower()}"
+    for m in range(8):
+        for i in range(ob.NX):
+            for c in range(ob.NY):
+                lab[health.G_GAINS + ob.NX * ob.NY * m + ob.NY * i + c] = f"K(mask {m})[{i}][{c}]"
+    for i in range(ob.NX):
+        for c in range(ob.NY):
+            lab[health.G_RESET + ob.NY * i + c] = f"reset[{i}][{c}]"
+        for k in range(ob.NX):
+            lab[health.G_PPOST + ob.NX * i + k] = f"P_post[{i}][{k}]"
+    return lab
+
+
 def _law_labels(kind: int, n: int) -> list[str]:
     lab = [f"p[{i}]" for i in range(n)]
     if kind == laws.KIND_SMC:
@@ -74,6 +103,18 @@ def _law_labels(kind: int, n: int) -> list[str]:
             for i in range(off, min(nxt[1], n)):
                 lab[i] = name if nxt[1] - off == 1 else f"{name}[{i - off}]"
     return lab
+
+
+def _limits(sensors) -> str:
+    return "; ".join(f"{n} ({s.range_min:g}, {s.range_max:g}), rate {s.rate_limit:g}/s, stuck {s.stuck_time:g} s"
+                     for n, s in zip(("body_acc", "wheel_acc", "deflection"), sensors.channels))
+
+
+def _health_text(h) -> str:
+    fb = (f"fallback skyhook {h.sky_damping:g} N s/m" if h.fallback == "skyhook" else
+          f"fallback fixed {h.fallback_current:g} A ({h.fallback_source.replace('*/', '* /')})")
+    return (f"innovation bound {h.innovation_sigma:g} sigma for {h.innovation_samples} samples, hold "
+            f"{h.hold_time:g} s, back to normal after {h.recovery_samples} good samples, {fb}")
 
 
 def _array(name: str, values, labels, comment: str) -> str:
@@ -114,10 +155,10 @@ def generate_c(runtime) -> tuple[str, str, dict]:
     lay = runtime.layout()
     tv = runtime.time_varying
     tr = Translator()
-    kinds = ["array"] * (10 if tv else 8)
+    kinds = ["array"] * (12 if tv else 10)
     entry = tr.entry(runtime.source_function, kinds)
     fields = [("hdr", lay.hdr), ("op", lay.op), ("os", lay.os), ("p", lay.p), ("cs", lay.cs), ("pd", lay.pd),
-              ("rs", lay.rs)]
+              ("rs", lay.rs), ("fp", lay.fp), ("fs", lay.fs)]
     if tv:
         fields += [("cov", lay.cov), ("cq", lay.cq)]
     ctrl = runtime.controller.describe()
@@ -144,10 +185,15 @@ def generate_c(runtime) -> tuple[str, str, dict]:
         "pd": "Sigmoid damper, Eq. 1-2 (Table 3 unless a damper file was given), DAMPER_FIELDS order, as the\n"
               "simulator uses it (SigmoidDamper.plant_array: f0 per the damper's offset reading).",
         "rs": "Counters and rings (RS_* layout), initially zero.",
+        "fp": "Plausibility, observer-health and fallback settings (mrsuspension.sensing.health G_* layout):\n"
+              "per channel range, rate limit, stuck samples and tolerance, steady innovation std; the Kalman\n"
+              "gains of the 8 sets of channels in use; the reset map; the steady posterior covariance.\n"
+              f"Limits: {_limits(runtime.sensors)}; health: {_health_text(runtime.sensors.health)}.",
+        "fs": "Mode, fault counters and per-channel check state (S_* / K_* layout), initially zero.",
         "cov": "Initial covariance P0 = diag(initial_std^2) and scratch (C_* layout).",
         "cq": "Process noise Q (Van Loan discretisation) and the diagonal of R (sensor noise^2).",
     }
-    labels = {"hdr": list(_HDR_LABELS), "op": _op_labels(), "pd": list(DAMPER_FIELDS),
+    labels = {"hdr": list(_HDR_LABELS), "op": _op_labels(), "pd": list(DAMPER_FIELDS), "fp": _fp_labels(),
               "p": _law_labels(runtime.packed.kind, lay.p.size)}
     body = tr.source()
     libm = sorted(set(re.findall(r"\b(tanh|exp|fabs|sqrt|pow|log|sin|cos|floor|ceil|fmod|fmin|fmax)\s*\(", body)))
@@ -158,6 +204,8 @@ def generate_c(runtime) -> tuple[str, str, dict]:
     banner = (f"Generated by mrsuspension: controller {ctrl_name!s}, Kalman observer "
               f"({'time-varying' if tv else 'steady-state'} gain), sample time {runtime.sample_time:g} s.\n"
               "Translated from the Python source the simulator and the runtime run; do not edit by hand.")
+    status_struct = "\n".join(f"    long {name};" for name, _ in health.STATUS_FIELDS)
+    status_copy = "\n".join(f"    out->{name} = (long)s->fs[{i}];" for name, i in health.STATUS_FIELDS)
     struct = "\n".join(f"    double {n}[{np.asarray(v).size}];" for n, v in fields)
     n_doubles = int(sum(np.asarray(v).size for _, v in fields))
     header = f"""/* {banner} */
@@ -177,8 +225,21 @@ typedef struct {{
 void mrs_init(mrs_state *s);
 
 /* One controller sample. meas = {{body acceleration [m/s^2], wheel acceleration [m/s^2],
-   suspension deflection [m]}}; returns the coil current [A]. */
+   suspension deflection [m]}}; returns the coil current [A]. A NaN, infinite, out-of-range,
+   too fast or stuck reading is dropped (the observer runs on the other channels) and counted. */
 double mrs_step(mrs_state *s, const double meas[3]);
+
+/* Mode and fault counters after the last mrs_step. mode: 0 normal, 1 fallback law.
+   fault_flags: sum over channels c (0 body_acc, 1 wheel_acc, 2 deflection) of
+   4^c (stuck) + 2 * 4^c (missing: unused longer than the hold time), at the last sample.
+   <channel>_nonfinite/_out_of_range/_rate/_stuck: readings dropped for that cause;
+   <channel>_missing: times the channel went missing; observer_resets: resets of the
+   estimate (non-finite, or innovations beyond the bound); fallback_entries/_samples. */
+typedef struct {{
+{status_struct}
+}} mrs_status_t;
+
+void mrs_status(const mrs_state *s, mrs_status_t *out);
 
 #ifdef __cplusplus
 }}
@@ -189,7 +250,8 @@ double mrs_step(mrs_state *s, const double meas[3]);
     copies = "\n".join(f"    for (i = 0; i < {np.asarray(v).size}; ++i) s->{n}[i] = mrs_init_{n}[i];"
                        for n, v in fields)
     call_args = ", ".join(f"s->{n}" if n != "meas" else "m" for n in
-                          ["hdr", "op", "os", "p", "cs", "pd", "rs", "meas"] + (["cov", "cq"] if tv else []))
+                          ["hdr", "op", "os", "p", "cs", "pd", "rs", "meas", "fp", "fs"]
+                          + (["cov", "cq"] if tv else []))
     source = f"""/* {banner} */
 #include <math.h>
 #include "{H_NAME}"
@@ -212,6 +274,11 @@ double mrs_step(mrs_state *s, const double meas[3])
     m[2] = meas[2];
     return {entry.name}({call_args});
 }}
+
+void mrs_status(const mrs_state *s, mrs_status_t *out)
+{{
+{status_copy}
+}}
 """
     facts = {"functions": tuple(f.name for f in tr._order), "state_doubles": n_doubles,
              "libm_calls": tuple(libm)}
@@ -224,6 +291,6 @@ def export_c(runtime, out_dir: str | Path) -> ExportResult:
     out.mkdir(parents=True, exist_ok=True)
     source, header, facts = generate_c(runtime)
     c_path, h_path = out / C_NAME, out / H_NAME
-    c_path.write_text(source, encoding="utf-8")
-    h_path.write_text(header, encoding="utf-8")
+    _write_text(c_path, source, encoding="utf-8")
+    _write_text(h_path, header, encoding="utf-8")
     return ExportResult(c_path, h_path, facts["functions"], facts["state_doubles"], facts["libm_calls"])

@@ -33,6 +33,8 @@ inflation factor sqrt((1 + rho1) / (1 - rho1)) for the intervals.
 """
 from __future__ import annotations
 
+from .._files import save_figure_atomic as _save_figure_atomic
+
 import math
 from dataclasses import dataclass, field
 
@@ -535,6 +537,11 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
     if np.any(i < 0):
         raise ParameterError("`current` must be non-negative (A); the Sigmoid model's Eq. 2 "
                          "holds for 0-2 A")
+    for name, a in (("force", f), ("velocity", v)):
+        if a.size and float(np.ptp(a)) == 0.0:
+            raise ParameterError(f"`{name}` has zero variance (every sample {a[0]:g}); the fit needs "
+                                 f"a measured {name} that varies over the loops (NRMSE and R^2 would "
+                                 "be undefined)")
     _warn_if_implausible(x, v, f)
     levels, labels = group_currents(i, current_tolerance)
     if levels.size < 2:
@@ -615,6 +622,6 @@ def plot_loops(result: IdentificationResult, path, *, title: str | None = None):
     ax1.legend(fontsize=8)
     ax2.legend(fontsize=7)
     fig.suptitle(title or f"Sigmoid model Eq. 1-2, {fit.method} fit (NRMSE {fit.nrmse:.3f})")
-    fig.savefig(path, dpi=110)
+    _save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -285,11 +285,12 @@ class BoundResult:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         csv = out / "current.csv"
-        np.savetxt(csv, np.column_stack([self.time, self.current]), delimiter=",",
-                   header="time,current", comments="", fmt="%.10g")
+        from .._files import save_npz, write_atomic
+        write_atomic(csv, lambda fh: np.savetxt(fh, np.column_stack([self.time, self.current]),
+                                                delimiter=",", header="time,current", comments="",
+                                                fmt="%.10g"))
         npz = out / "bound.npz"
-        np.savez_compressed(npz, time=self.time, current=self.current, applied=self.applied,
-                            states=self.states)
+        save_npz(npz, time=self.time, current=self.current, applied=self.applied, states=self.states)
         return {"current_csv": str(csv), "npz": str(npz)}
 
 
@@ -659,10 +660,13 @@ def _map_starts(solve, items: list, workers: int, say: Callable[[str], None]) ->
         return [solve(item) for item in items]
     shares = [list(range(w, len(items), workers)) for w in range(workers)]
     children = []
+    parent = os.getpid()
     for share in shares[1:]:
         r, w = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - runs in the child
+            from .._process import die_with_parent
+            die_with_parent(parent)     # a SIGKILL of this process ends the worker too
             os.close(r)
             try:
                 payload = pickle.dumps(("ok", [solve(items[i]) for i in share]))

@@ -19,6 +19,8 @@ again.
 """
 from __future__ import annotations
 
+from .._files import write_text as _write_text
+
 import math
 import sys
 import time
@@ -130,6 +132,8 @@ def parameter_bounds(controller: str, overrides: Mapping[str, Any] | None = None
         if not isinstance(v, (list, tuple)) or len(v) not in (2, 3):
             raise ParameterError(f"tune file: `params.{name}` must be [lo, hi], [lo, hi, \"log\"] or a "
                                  f"number (got {v!r})")
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v[:2]):
+            raise ParameterError(f"tune file: `params.{name}` bounds must be numbers [lo, hi] (got {v!r})")
         lo, hi = float(v[0]), float(v[1])
         scale = v[2] if len(v) == 3 else "linear"
         bounds[name] = (lo, hi, scale)
@@ -230,8 +234,8 @@ def load_tune_file(path) -> TuneSpec:
     """Read and validate a tune TOML file (see ``examples/tune_pred_lqr.toml``)."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        from .._files import read_text
+        data = tomllib.loads(read_text(path, "tune file"))
     except FileNotFoundError:
         raise
     except tomllib.TOMLDecodeError as exc:
@@ -337,7 +341,7 @@ def write_controller_file(path, controller: str, params: Mapping, source: Mappin
     if source:
         lines += ["", "[source]"] + [f"{k} = {val(v)}" for k, v in source.items()]
     path = Path(path)
-    path.write_text("\n".join(lines) + "\n")
+    _write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -513,7 +517,7 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                      plant_steps_per_s=steps / elapsed if elapsed > 0 else 0.0,
                      controller_file=cfile, executor=executor)
     from .._jsonutil import dumps as dump_json
-    (out / "pareto.json").write_text(dump_json({**res.to_dict(), "objectives_unit":
+    _write_text((out / "pareto.json"), dump_json({**res.to_dict(), "objectives_unit":
                                                 "metric / passive car's metric on the same road, "
                                                 "mean over the roads"}, indent=1))
     return res

@@ -38,15 +38,9 @@ LONG_CHUNK_STEPS = 50000
 
 N_REC = 7   # recorded channels besides the state
 
-# Rows of the running accumulators (EngineState.acc): 4 sums of squares, 3
-# peaks, the sample count, the Wk-weighted sum of squares, the tyre-load
-# peak, the lift-off count, the Wk filter's 8 states, and 5 settling states
-# for each of the 4 signals (body acceleration, deflection, tyre deflection,
-# tyre load), see simulate.running.
-ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = 8, 9, 10
-ACC_WK_STATE = 11
-ACC_SETTLING = ACC_WK_STATE + 2 * running.WK_SECTIONS
-N_ACC = ACC_SETTLING + 5 * 4
+# Rows of the running accumulators (EngineState.acc): see simulate.running.
+ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = running.ACC_WK_SUM, running.ACC_LOAD_PEAK, running.ACC_LIFT
+ACC_WK_STATE, ACC_SETTLING, N_ACC = running.ACC_WK_STATE, running.ACC_SETTLING, running.N_ACC
 
 #: Band of the running adjustment times, as a fraction of the peak
 #: (metrics.settling's default; summary.scenario_metrics uses it).
@@ -274,16 +268,23 @@ def _scalar_law(kind: int):
 
     Run in Python it costs ~9 ms per controller sample and scenario; so a
     built-in scalar law runs as the numba compilation of the *same* source
-    (:func:`mrsuspension.simulate.kernel.compiled`, no disk cache, compiled
+    (:func:`mrsuspension.engine.jit.compiled`, no disk cache, compiled
     once per process) when numba imports, else in Python. User laws run as
-    written.
+    written; a law the package itself registers (the ``mpc`` law) is compiled
+    like the built-ins.
     """
     if kind not in _SCALAR_LAW:
         step = registry.apply
-        if kind in laws.BUILTIN_KINDS:
+        func = law_spec(kind).func
+        own = kind not in laws.BUILTIN_KINDS and func.__module__.split(".")[0] == __name__.split(".")[0]
+        if kind in laws.BUILTIN_KINDS or own:
             try:
-                from .kernel import compiled
-                step = compiled(laws.apply_law)
+                from ..engine.jit import compiled
+                if own:
+                    law = compiled(func)
+                    step = lambda kd, p, cs, x, zr, u_old: law(p, cs, x, zr, u_old)  # noqa: E731
+                else:
+                    step = compiled(laws.apply_law)
             except ImportError:  # pragma: no cover - numba missing
                 pass
         _SCALAR_LAW[kind] = step
@@ -348,7 +349,7 @@ class _RoadFeeder:
             Z[1:, i] = s.next(m)
         bad = ~np.isfinite(Z).all(axis=0)
         if bad.any():
-            raise ValueError(f"road of scenario {int(np.flatnonzero(bad)[0])} produced non-finite heights")
+            raise ParameterError(f"road of scenario {int(np.flatnonzero(bad)[0])} produced non-finite heights")
         self._last = Z[-1].copy()
         return Z
 
@@ -363,7 +364,7 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     scenarios = tuple(scenarios)
     grid = make_grid(t_end, dt, control_dt, record_every)
     if not np.isfinite(metrics_start) or metrics_start < 0:
-        raise ValueError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
+        raise ParameterError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
     b = pack_batch(scenarios, grid)
     stepper = stepper or step_chunk_numpy
     plan, ou_z = _road_plan(scenarios, 0.5 * grid.dt, bool(getattr(stepper, "steps_filtered_roads", False)))
