@@ -413,3 +413,23 @@ def test_wide_tau_max_keeps_the_margin_a_narrow_one_finds(warm):
     wide = critical_delay(tau_max=10.0, tol=1e-4)
     assert narrow.status == wide.status == "ok"
     assert abs(wide.delay_ms - narrow.delay_ms) <= 2 * 0.1      # 2 x tol, in ms
+
+
+def test_one_seed_vocabulary(warm, capsys):
+    """`--seed N` is the one seed N (as in `bound --seed N`); `--seeds N` is N seeds 0..N-1
+    and `--seeds a,b` a list. The JSON records the seeds used; stderr prints them."""
+    import json
+    base = ["simulate", "--road", "iso-B", "--t-end", "0.05", "--engine", "numpy", "--json"]
+
+    def run(*extra):
+        assert main(base + list(extra)) == 0
+        out = capsys.readouterr()
+        return json.loads(out.out), out.err
+
+    one, err = run("--seed", "7")
+    assert one["seeds"] == [7] and "road seed 7 (1 seed(s))" in err
+    listed, _ = run("--seeds", "7,")
+    count, err = run("--seeds", "3")
+    assert count["seeds"] == [0, 1, 2] and "road seeds 0..2 (3 seed(s))" in err
+    rms = lambda doc: [s["metrics"]["body_acc_rms_m_s2"] for s in doc["scenarios"]]
+    assert rms(one) == rms(listed) and rms(one)[0] not in rms(count)

@@ -49,10 +49,10 @@ def test_simulate_json_batch(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["--delay-ms", "-5"], "`delay` must be non-negative"),
+    (["--delay-ms", "-5"], "`--delay-ms` must be at least 0"),
     (["--road", "iso-Z"], "road"),
     (["--controller", "fuzzy"], "unknown `controller`"),
-    (["--dt", "0"], "`dt` must be a positive"),
+    (["--dt", "0"], "`--dt` must be positive"),
     (["--seeds", "0"], "`--seeds`"),
     (["--control-dt", "0.00015"], "whole multiple"),
 ])

@@ -112,7 +112,6 @@ def main_vehicle(args) -> int:
 
     seeds = precheck(args, corners=4)
     scenarios, labels, vf = build_vehicle_scenarios(args)
-    _say_seeds(seeds)
     nc = scenarios[0].vehicle.n_corners
 
     def progress(frac: float) -> None:
@@ -122,6 +121,7 @@ def main_vehicle(args) -> int:
     record, every = record_plan(args.record_every, len(scenarios) * nc, args.t_end, args.dt)
     if args.out and not record:
         raise ParameterError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
+    _say_seeds(seeds)
     res = run_vehicles(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
                        engine=args.engine, progress=progress, record=record, record_every=every)
     print(file=sys.stderr)

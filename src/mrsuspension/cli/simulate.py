@@ -180,8 +180,9 @@ def _main(args) -> int:
     from ..summary import scenario_metrics
 
     seeds = precheck(args)
+    if args.sensors and args.sensing != "estimated":
+        raise ParameterError("`--sensors` needs `--sensing estimated`")
     scenarios, labels = build_scenarios(args)
-    _say_seeds(seeds)
 
     def progress(frac: float) -> None:
         print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
@@ -192,6 +193,7 @@ def _main(args) -> int:
     record = record and (bool(args.out) or str(args.record_every) != "auto")
     if args.out and not record:
         raise ParameterError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
+    _say_seeds(seeds)
     if args.sensing == "estimated":
         from ..sensing import SensorSet, load_sensors
         from ..sensing.closed_loop import simulate_sensed
