@@ -123,7 +123,9 @@ def test_bad_input_is_named():
     with pytest.raises(ValueError, match=r"one length"):
         fit_sigmoid([0, 1], [1, 0, -1], [1, 2, 3], [0, 0, 1])
     with pytest.raises(ValueError, match=r"fewer than 20 samples"):
-        fit_sigmoid(np.zeros(30), np.linspace(-1, 1, 30), np.ones(30), np.r_[np.zeros(25), np.ones(5)])
+        fit_sigmoid(np.zeros(30), np.linspace(-1, 1, 30), np.linspace(0, 1, 30), np.r_[np.zeros(25), np.ones(5)])
+    with pytest.raises(ValueError, match=r"`force` has zero variance"):     # NRMSE, R^2 undefined
+        fit_sigmoid(np.zeros(30), np.linspace(-1, 1, 30), np.zeros(30), np.r_[np.zeros(15), np.ones(15)])
 
 
 def test_group_currents_clusters_levels():
