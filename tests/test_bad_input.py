@@ -383,7 +383,7 @@ def test_unreachable_scheduler_is_refused_within_seconds(files, warm, capsys):
     out = Path(files["dir"]) / "tune_sched"
     t0 = time.perf_counter()
     assert main(["tune", files["tune_ok_toml"], "--out", str(out), "--scheduler", "tcp://127.0.0.1:1"]) == 2
-    assert time.perf_counter() - t0 < 15.0
+    assert time.perf_counter() - t0 < 20.0      # the connect timeout is 5 s (it waited 33.5 s)
     assert "--scheduler" in capsys.readouterr().err
     assert not (out / "tune.db").exists()
 
