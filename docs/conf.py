@@ -124,6 +124,7 @@ sphinx_gallery_conf = {
     "image_scrapers": ("matplotlib",),
     "show_memory": False,
     "write_computation_times": False,
+    "capture_repr": (),  # printed output only, not the repr of a last expression
     "abort_on_example_error": False,
     "only_warn_on_example_error": False,
 }

@@ -35,7 +35,8 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
     errors: list = []
 
     def log_message(self, fmt, *args):  # quiet, but keep the failures
-        if len(args) >= 2 and str(args[1]).startswith(("4", "5")):
+        # Chromium asks for /favicon.ico by itself; no page links it.
+        if len(args) >= 2 and str(args[1]).startswith(("4", "5")) and self.path != "/favicon.ico":
             self.errors.append(f"{args[1]} {self.path}")
 
 

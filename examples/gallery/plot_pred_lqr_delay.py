@@ -24,7 +24,7 @@ from mrsuspension.roads import ISO8608Road
 from mrsuspension.simulate import Scenario, simulate
 
 FAST = bool(os.environ.get("MRSUSPENSION_GALLERY_FAST"))
-T_END = 0.3 if FAST else 1.0  # record length [s]
+T_END = 0.15 if FAST else 1.0  # record length [s]
 road = ISO8608Road(road_class="B", speed=20.0, seed=100)
 cases = [("passive", 0.0), ("skyhook", 0.0), ("skyhook", 0.028), ("pred_lqr", 0.028)]
 scenarios = [Scenario(controller=make_controller(n), road=road, passive_damping=(n == "passive"),
