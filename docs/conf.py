@@ -54,6 +54,11 @@ from api_pages import write_api_pages  # noqa: E402
 
 write_api_pages(HERE / "api")
 
+# The CLI reference's parser, built before the gallery runs (cli_parser.snapshot).
+import cli_parser  # noqa: E402
+
+cli_parser.snapshot()
+
 autosummary_generate = True
 autosummary_imported_members = True
 autodoc_default_options = {"members": False}

@@ -16,7 +16,6 @@ Skipped when Sphinx and its extensions (the ``docs`` extra) are not installed.
 from __future__ import annotations
 
 import argparse
-import os
 import runpy
 import sys
 from pathlib import Path
@@ -41,6 +40,17 @@ def test_gallery_script_runs(script, monkeypatch, capsys):
 
     monkeypatch.setenv("MRSUSPENSION_GALLERY_FAST", "1")
     monkeypatch.chdir(GALLERY)  # where sphinx-gallery runs them
+    if "register_" in script.read_text(encoding="utf-8"):
+        # A script that registers a law of its own runs in a process of its
+        # own: the registry of this one (other tests, the site's CLI page)
+        # must not see the example's name.
+        import subprocess
+        code = ("import runpy, matplotlib; matplotlib.use('Agg'); import matplotlib.pyplot as plt; "
+                f"runpy.run_path({str(script)!r}, run_name='__main__'); "
+                "assert plt.get_fignums(), 'no figure'")
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0, run.stderr[-2000:]
+        return
     plt.close("all")
     try:
         runpy.run_path(str(script), run_name="__main__")
@@ -107,6 +117,8 @@ def test_cli_page_lists_every_subcommand_and_option(site):
     # sphinx-argparse writes "--" as "--" inside <kbd>/<span> of the option list.
     missing = [(p, o) for p, o in options if o not in page]
     assert not missing, missing
+    # the gallery's own example law is not a controller of the package
+    assert "sky_ground_blend" not in page
 
 
 def test_no_broken_local_link(site):

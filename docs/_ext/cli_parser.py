@@ -36,8 +36,26 @@ def _walk(p: argparse.ArgumentParser, seen: set) -> None:
                 _walk(sub, seen)
 
 
-def parser() -> argparse.ArgumentParser:
-    """:func:`mrsuspension.cli.build_parser` with its help texts escaped for reST."""
+def _build() -> argparse.ArgumentParser:
     p = build_parser()
     _walk(p, set())
     return p
+
+
+_SNAPSHOT: argparse.ArgumentParser | None = None
+
+
+def snapshot() -> None:
+    """Build the parser now, before the gallery runs.
+
+    ``conf.py`` calls this: a gallery example that registers a controller of
+    its own would otherwise add it to the parser's list of controllers, and the
+    reference would list a name the package does not have.
+    """
+    global _SNAPSHOT
+    _SNAPSHOT = _build()
+
+
+def parser() -> argparse.ArgumentParser:
+    """:func:`mrsuspension.cli.build_parser` with its help texts escaped for reST."""
+    return _SNAPSHOT if _SNAPSHOT is not None else _build()
