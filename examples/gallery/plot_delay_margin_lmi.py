@@ -12,10 +12,10 @@ each bound lies below the exact margin.
 
 The system is the benchmark of Gu, Kharitonov and Chen (*Stability of
 Time-Delay Systems*, Birkhäuser 2003), ``A0 = [[-2, 0], [0, -0.9]]``,
-``A1 = [[-1, 0], [-1, -1]]``. The literature gives an exact margin of
-6.1725 s and bounds of 4.472 s (Jensen), 6.059 s (Wirtinger, Seuret and
-Gouaisbaut 2013) and 6.165 s (Bessel-Legendre N = 2, Seuret and Gouaisbaut
-2015).
+``A1 = [[-1, 0], [-1, -1]]``, with an exact margin of 6.17258 s there. The
+literature's LMI bounds for it: 4.472 s (Jensen) and 6.059 s (Wirtinger),
+Seuret and Gouaisbaut, Automatica 2013, Table 1; 6.165 s (Bessel-Legendre,
+N = 2), Seuret and Gouaisbaut, Systems & Control Letters 2015, Table 1.
 """
 import matplotlib.pyplot as plt
 import numpy as np
@@ -33,19 +33,12 @@ for c, b in bounds.items():
     print(f"{c:18s} {b.delay:.5g} s = {100 * b.delay / exact.margin:.1f} % of the margin ({b.status})")
 
 # %%
-# Left: each criterion's certified delay against the exact margin. Right: the
-# LMI's normalised feasibility margin at the scan points (positive:
-# certified); each curve leaves the positive side before the exact margin.
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
-ax1.barh(criteria, [bounds[c].delay for c in criteria], color="C0")
-ax1.axvline(exact.margin, color="k", ls="--", label=f"exact margin {exact.margin:.4f} s")
-ax1.set_xlabel("largest certified delay [s]")
-ax1.legend(loc="lower left")
-for j, c in enumerate(criteria):
-    h, m = np.array(bounds[c].scan, dtype=float).T
-    ax2.plot(h, m, "o-", color=f"C{j}", label=c)
-ax2.axhline(0.0, color="grey", lw=0.8)
-ax2.axvline(exact.margin, color="k", ls="--")
-ax2.set_xlabel("delay h [s]")
-ax2.set_ylabel("LMI margin (normalised)")
-ax2.legend()
+# Each criterion's certified delay (bars) against the exact margin (dashed)
+# and the values the literature reports for the same system (crosses).
+literature = {"jensen": 4.472, "wirtinger": 6.059, "bessel_legendre_2": 6.165}
+fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
+ax.barh(criteria, [bounds[c].delay for c in criteria], color="C0", label="certified here")
+ax.plot([literature[c] for c in criteria], criteria, "x", color="C3", ms=10, mew=2, label="literature")
+ax.axvline(exact.margin, color="k", ls="--", label=f"exact margin {exact.margin:.4f} s")
+ax.set_xlabel("largest certified delay [s]")
+ax.legend(loc="lower left")
