@@ -23,7 +23,7 @@ import numpy as np
 
 from .params import Vehicle
 
-__all__ = ["StateSpace", "state_space", "printed_matrices", "rhs", "outputs",
+__all__ = ["StateSpace", "state_space", "printed_matrices", "rhs", "outputs", "accelerations",
            "VEHICLE_FIELDS"]
 
 #: Row order of the vehicle parameter vector used by :func:`rhs` (``Vehicle.as_array``).
@@ -111,15 +111,16 @@ def rhs(x, u, zr, pv):
     tuple of 4
         dX/dt.
     """
-    mb = pv[0]
-    mt = pv[1]
-    kb = pv[2]
-    kt = pv[3]
-    cs = pv[4]
-    fs = kb * x[1] + cs * x[3] + u          # suspension force on the body, downwards
-    ft = kt * (x[0] - x[1] - zr)            # tyre force k_t (z_t - z_r)
-    acc_b = -fs / mb
-    acc_t = (fs - ft) / mt
+    fs = pv[2] * x[1] + pv[4] * x[3] + u    # suspension force on the body, downwards
+    ft = pv[3] * (x[0] - x[1] - zr)         # tyre force k_t (z_t - z_r)
+    return accelerations(x, fs, ft, pv)
+
+
+def accelerations(x, fs, ft, pv):
+    """dX/dt of Eq. 4 from the suspension force ``fs`` on the body (downwards) and
+    the dynamic tyre load ``ft`` (pulling the wheel down), elementwise."""
+    acc_b = -fs / pv[0]
+    acc_t = (fs - ft) / pv[1]
     return x[2], x[3], acc_b, acc_b - acc_t
 
 

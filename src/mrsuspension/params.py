@@ -20,10 +20,18 @@ import numpy as np
 from .errors import ParameterError, ParameterTypeError
 from ._validate import finite, nonnegative, positive
 
-__all__ = ["Vehicle", "SigmoidDamper", "Actuator", "LN20", "SIGMOID_FIELDS"]
+__all__ = ["Vehicle", "TravelStops", "SigmoidDamper", "Actuator", "LN20", "SIGMOID_FIELDS", "TIRE_CONTACTS",
+           "GRAVITY"]
 
 _VEHICLE_UNITS = {"sprung_mass": "kg", "unsprung_mass": "kg", "spring_stiffness": "N_per_m",
-                  "tire_stiffness": "N_per_m", "passive_damping": "Ns_per_m"}
+                  "tire_stiffness": "N_per_m", "passive_damping": "Ns_per_m", "tire_damping": "Ns_per_m"}
+#: Standard gravity [m/s^2] of the static loads.
+GRAVITY = 9.81
+#: Tyre readings: ``linear`` (the paper's Eq. 3: the tyre also pulls) and
+#: ``unilateral`` (the tyre only pushes: the wheel flies when its force reaches zero).
+TIRE_CONTACTS = ("linear", "unilateral")
+_STOP_KEYS = {"free_travel_compression_m": "free_travel_compression", "free_travel_rebound_m": "free_travel_rebound",
+              "stiffness_N_m": "stiffness", "progression_N_m3": "progression"}
 #: Unit suffix of each Eq. 1-2 parameter in JSON, damper files and study files.
 SIGMOID_UNITS = {"a": "s_per_m", "k0": "per_s", "f0": "N", "b1": "N_per_A", "b2": "Ns_per_m_per_A",
                  "c1": "N", "c2": "Ns_per_m", "max_current": "A"}
@@ -37,6 +45,63 @@ SIGMOID_FIELDS = ("a", "k0", "f0", "b1", "b2", "c1", "c2", "max_current")
 
 #: ln 20: a first-order lag reaches 95 % of a step after T * ln 20 (docs/errata.md §3).
 LN20 = math.log(20.0)
+
+
+@dataclass(frozen=True)
+class TravelStops:
+    """Compression and rebound stops of the suspension, SI units.
+
+    The suspension travels freely for ``free_travel_compression`` (towards
+    the wheel) and ``free_travel_rebound`` (away from it) from the static
+    equilibrium; beyond, an elastomer stop adds the progressive force
+    ``stiffness d + progression d^3`` at the penetration ``d`` [m],
+    resisting the motion (compression stop: pushes the body up; rebound
+    stop: pulls it down).
+
+    Parameters
+    ----------
+    free_travel_compression, free_travel_rebound : float
+        Free travel [m] from the static equilibrium (> 0).
+    stiffness : float
+        Initial stop stiffness [N/m] (>= 0).
+    progression : float
+        Cubic progression [N/m^3] (>= 0).
+    """
+
+    free_travel_compression: float
+    free_travel_rebound: float
+    stiffness: float
+    progression: float = 0.0
+
+    def __post_init__(self) -> None:
+        positive("free_travel_compression", self.free_travel_compression, "m")
+        positive("free_travel_rebound", self.free_travel_rebound, "m")
+        nonnegative("stiffness", self.stiffness, "N/m")
+        nonnegative("progression", self.progression, "N/m^3")
+        if self.free_travel_compression > 1.0 or self.free_travel_rebound > 1.0:
+            raise ParameterError("stop free travel beyond 1 m is a unit slip: give metres, e.g. 0.07 for 70 mm")
+
+    def to_dict(self) -> dict:
+        """The ``[stops]`` table: unit-named keys (``free_travel_compression_m``, ...)."""
+        return {key: getattr(self, name) for key, name in _STOP_KEYS.items()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TravelStops":
+        """Build from a ``[stops]`` table (:meth:`to_dict` keys), refusing unknown or missing keys by name."""
+        if not isinstance(data, dict):
+            raise ParameterTypeError(f"`stops` must be a table of {sorted(_STOP_KEYS)} (got {data!r})")
+        unknown = sorted(set(data) - set(_STOP_KEYS))
+        if unknown:
+            raise ParameterError(f"unknown [stops] key(s) {unknown}; known: {sorted(_STOP_KEYS)}")
+        missing = [k for k in _STOP_KEYS if k not in data and k != "progression_N_m3"]
+        if missing:
+            raise ParameterError(f"[stops] is missing {', '.join(missing)}")
+        kw = {}
+        for key, value in data.items():
+            if isinstance(value, (str, bool)) or not isinstance(value, (int, float)):
+                raise ParameterTypeError(f"[stops] `{key}` must be a number (got {value!r})")
+            kw[_STOP_KEYS[key]] = float(value)
+        return cls(**kw)
 
 
 @dataclass(frozen=True)
@@ -55,6 +120,20 @@ class Vehicle:
         k_t [N/m]. Table 3: 220 kN/m.
     passive_damping : float
         c_s [N s/m]. Table 3: 1317 N s/m. May be zero (MR damper alone).
+    tire_damping : float
+        c_t [N s/m] of the tyre. Table 3 has none: 0.
+    tire_contact : {"linear", "unilateral"}
+        ``"linear"`` (the paper's Eq. 3, default): the tyre force
+        k_t (z_r - z_t) acts with either sign, so the tyre also pulls the
+        wheel down. ``"unilateral"``: the total tyre force
+        max(0, F_static + k_t (z_r - z_t) + c_t (dz_r - dz_t)); the wheel
+        flies when it reaches zero and lands again.
+    stops : TravelStops, optional
+        Compression and rebound stops; none in the paper (default).
+
+    The plant steps :meth:`plant_array`; the laws' models (LQR gain,
+    observer, Eq. 3 outputs) read only the first five fields
+    (:meth:`as_array`).
     """
 
     sprung_mass: float = 320.0
@@ -62,29 +141,55 @@ class Vehicle:
     spring_stiffness: float = 20_000.0
     tire_stiffness: float = 220_000.0
     passive_damping: float = 1317.0
+    tire_damping: float = 0.0
+    tire_contact: Literal["linear", "unilateral"] = "linear"
+    stops: TravelStops | None = None
 
     def __post_init__(self) -> None:
         for name, unit in (("sprung_mass", "kg"), ("unsprung_mass", "kg"),
                            ("spring_stiffness", "N/m"), ("tire_stiffness", "N/m")):
             positive(name, getattr(self, name), unit)
         nonnegative("passive_damping", self.passive_damping, "N s/m")
+        nonnegative("tire_damping", self.tire_damping, "N s/m")
+        if self.tire_contact not in TIRE_CONTACTS:
+            raise ParameterError(f"`tire_contact` (tyre) must be 'linear' or 'unilateral' (got {self.tire_contact!r})")
+        if self.stops is not None and not isinstance(self.stops, TravelStops):
+            if isinstance(self.stops, dict):
+                object.__setattr__(self, "stops", TravelStops.from_dict(self.stops))
+            else:
+                raise ParameterTypeError(f"`stops` must be TravelStops or a [stops] table (got {self.stops!r})")
 
     @property
     def static_tire_load(self) -> float:
         """Static tyre load (m_b + m_t) g [N], g = 9.81 m/s^2."""
-        return (self.sprung_mass + self.unsprung_mass) * 9.81
+        return (self.sprung_mass + self.unsprung_mass) * GRAVITY
 
     def to_dict(self) -> dict:
         """Parameters under unit-named keys (``sprung_mass_kg``, ...), as in JSON and study files."""
-        return {f"{f.name}_{_VEHICLE_UNITS[f.name]}": getattr(self, f.name) for f in fields(self)}
+        out = {f"{name}_{unit}": getattr(self, name) for name, unit in _VEHICLE_UNITS.items()}
+        out["tire_contact"] = self.tire_contact
+        out["stops"] = None if self.stops is None else self.stops.to_dict()
+        return out
 
     def with_(self, **changes) -> "Vehicle":
         """Return a copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
     def as_array(self) -> np.ndarray:
-        """Parameters as a float vector in field order (for compiled kernels)."""
-        return np.array([getattr(self, f.name) for f in fields(self)], dtype=float)
+        """The five parameters of Eq. 3 (``model.VEHICLE_FIELDS`` order): what the laws' models read."""
+        return np.array([self.sprung_mass, self.unsprung_mass, self.spring_stiffness, self.tire_stiffness,
+                         self.passive_damping], dtype=float)
+
+    def plant_array(self) -> np.ndarray:
+        """The vector the plant steps (``dynamics.PLANT_FIELDS`` order): :meth:`as_array`,
+        then c_t, the unilateral flag (0/1), the static tyre load [N] and the stops
+        (free travel in compression and rebound [m], stiffness [N/m], progression
+        [N/m^3]; zero stiffness and 1 m free travel without stops)."""
+        st = self.stops
+        stop = (1.0, 1.0, 0.0, 0.0) if st is None else (
+            st.free_travel_compression, st.free_travel_rebound, st.stiffness, st.progression)
+        return np.concatenate((self.as_array(), [self.tire_damping, float(self.tire_contact == "unilateral"),
+                                                 self.static_tire_load, *stop]))
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ import numpy as np
 
 from . import metrics
 from .simulate import SimulationResult
+from .simulate.result import PLANT_METRICS
 
 __all__ = ["scenario_metrics", "running_metrics", "SIGNALS", "RUNNING_METRICS", "METRIC_UNITS",
            "metric_key"]
@@ -63,7 +64,13 @@ def running_metrics(result: SimulationResult, i: int) -> dict:
     the divergence mean nothing).
     """
     ok = result.status[i] == "ok"
-    return {k: float(result.summary[v][i]) if ok else None for k, v in RUNNING_METRICS.items()}
+    out = {k: float(result.summary[v][i]) if ok else None for k, v in RUNNING_METRICS.items()}
+    # Tyre contact and travel stops (simulate.result.PLANT_METRICS), where the engine accumulates them.
+    for k in PLANT_METRICS:
+        if k in result.running:
+            v = float(result.running[k][i])
+            out[k] = (int(v) if k == "lift_off_count" else v) if ok and np.isfinite(v) else None
+    return out
 
 
 def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: float = 0.0,

@@ -11,7 +11,7 @@ from ._args import dump_json, parse_values
 from ._controllers import add_controller_args, controller_choices
 from ..errors import ParameterError
 
-__all__ = ["register", "build_scenarios", "record_plan", "RECORD_BUDGET"]
+__all__ = ["register", "build_scenarios", "record_plan", "load_stops", "quarter_vehicle", "RECORD_BUDGET"]
 
 #: Samples (scenarios x recorded times) the CLI keeps by default: about 350 MB of series.
 RECORD_BUDGET = 4e6
@@ -36,6 +36,20 @@ def register(sub) -> None:
     p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
                    help="MR damper beside c_s (Eq. 3, default) or replacing it")
     p.add_argument("--damper", default=None, help="damper parameter file (JSON/TOML from `damper fit`)")
+    p.add_argument("--tyre", choices=("linear", "unilateral"), default="linear",
+                   help="tyre contact: linear (Eq. 3, the tyre also pulls; default) or unilateral "
+                        "(the wheel lifts off when the tyre force reaches zero)")
+    p.add_argument("--tire-damping", type=float, default=0.0,
+                   help="tyre damping c_t [N s/m] (default 0, as Table 3)")
+    p.add_argument("--stops", default=None, metavar="FILE.toml",
+                   help="travel stops: a TOML file with [stops] free_travel_compression_m, "
+                        "free_travel_rebound_m, stiffness_N_m, progression_N_m3 (default: none)")
+    p.add_argument("--model-vehicle", default=None, metavar="FILE.toml",
+                   help="the car the laws are designed and predict with (a vehicle file of kind "
+                        "'quarter'); the plant stays as given: model mismatch")
+    p.add_argument("--model-damper", default=None, metavar="FILE",
+                   help="the damper model of the laws (gain, predictor, inverse model, observer); "
+                        "the plant keeps --damper")
     p.add_argument("--t-end", type=float, default=3.0, help="duration [s]")
     p.add_argument("--dt", type=float, default=1e-4, help="plant step [s]")
     p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample time [s]")
@@ -78,6 +92,49 @@ def _seeds(text: str | None) -> list[int]:
     return [int(v) for v in vals]
 
 
+def load_stops(path: str | Path):
+    """The :class:`~mrsuspension.params.TravelStops` of a TOML file's ``[stops]`` table."""
+    import tomllib
+
+    from ..params import TravelStops
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"`--stops`: file {str(path)!r} does not exist; give a TOML file with a [stops] table")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"`--stops`: {path} is not valid TOML ({exc})") from None
+    if set(data) != {"stops"}:
+        raise ParameterError(f"`--stops`: {path} must hold one [stops] table (found {sorted(data)})")
+    return TravelStops.from_dict(data["stops"])
+
+
+def quarter_vehicle(path: str | Path, option: str = "--model-vehicle"):
+    """The quarter car (:class:`~mrsuspension.params.Vehicle`) of a vehicle file of kind 'quarter'."""
+    from ..params import Vehicle
+    from ..vehicle.io import load_vehicle
+    vf = load_vehicle(path)
+    if vf.vehicle.kind != "quarter":
+        raise ParameterError(f"`{option}` needs a vehicle file of kind 'quarter' for the quarter car "
+                             f"(got kind {vf.vehicle.kind!r})")
+    c = vf.vehicle.corners[0]
+    extra = getattr(vf, "plant", None) or {}
+    return Vehicle(sprung_mass=vf.vehicle.sprung_mass, unsprung_mass=c.unsprung_mass,
+                   spring_stiffness=c.spring_stiffness, tire_stiffness=c.tire_stiffness,
+                   passive_damping=c.passive_damping, **extra)
+
+
+def plant_vehicle(args):
+    """The quarter car of ``--tyre``, ``--tire-damping`` and ``--stops`` (Table 3 otherwise)."""
+    from ..params import Vehicle
+    stops = load_stops(args.stops) if getattr(args, "stops", None) else None
+    try:
+        return Vehicle(tire_contact=getattr(args, "tyre", "linear"),
+                       tire_damping=getattr(args, "tire_damping", 0.0), stops=stops)
+    except ValueError as exc:
+        raise ParameterError(f"`--tire-damping`: {exc}") from None
+
+
 def build_scenarios(args) -> tuple[list, list[dict]]:
     """Scenarios and their labels from parsed arguments (every combination)."""
     from ..params import Actuator, SigmoidDamper
@@ -95,6 +152,12 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     if args.damper:
         from ..lab import load_damper
         damper = load_damper(args.damper)
+    vehicle = plant_vehicle(args)
+    model_vehicle = quarter_vehicle(args.model_vehicle) if getattr(args, "model_vehicle", None) else None
+    model_damper = None
+    if getattr(args, "model_damper", None):
+        from ..lab import load_damper
+        model_damper = load_damper(args.model_damper)
     max_delay = max(0.1, max(delays) + 0.01)
     scenarios, labels = [], []
     for choice, delay, dd, seed in itertools.product(choices, delays, design or [None], seeds):
@@ -106,10 +169,15 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
         road = make_road(args.road, speed=args.speed, seed=seed)
         act = Actuator(delay=delay, reading=args.reading, max_delay=max_delay)
         scenarios.append(Scenario(controller=ctrl, road=road, actuator=act, damper=damper,
-                                  passive_damping=args.layout == "parallel"))
+                                  passive_damping=args.layout == "parallel", vehicle=vehicle,
+                                  model_vehicle=model_vehicle, model_damper=model_damper))
         labels.append({"controller": choice.label, "delay_s": delay,
                        "design_delay_s": params.get("design_delay"), "seed": seed, "road": args.road,
-                       "reading": args.reading, "layout": args.layout}
+                       "reading": args.reading, "layout": args.layout,
+                       "tyre": vehicle.tire_contact}
+                      | ({"stops": vehicle.stops.to_dict()} if vehicle.stops is not None else {})
+                      | ({"model_vehicle": str(args.model_vehicle)} if model_vehicle is not None else {})
+                      | ({"model_damper": str(args.model_damper)} if model_damper is not None else {})
                       | ({"params": dict(choice.params)} if choice.params and name != "open_loop" else {})
                       | ({"controller_file": choice.source} if choice.source else {}))
     return scenarios, labels
@@ -172,7 +240,7 @@ def _main(args) -> int:
                        engine=args.engine, progress=progress, record=record, record_every=every)
     print(file=sys.stderr)
     start = getattr(scenarios[0].road, "start", 0.0)
-    rows = [dict(lab, metrics=scenario_metrics(res, i, excitation_start=start))
+    rows = [dict(lab, metrics=scenario_metrics(res, i, excitation_start=start), message=res.message[i])
             for i, lab in enumerate(labels)]
     if args.out:
         _write_out(Path(args.out), res, labels)
@@ -185,7 +253,8 @@ def _main(args) -> int:
             print(f"{row['controller']:>12} delay {1000 * row['delay_s']:5.1f} ms seed {row['seed']}: "
                   f"a_b rms {m['body_acc_rms_m_s2']:.3f} m/s2 peak {m['body_acc_peak_m_s2']:.3f}, "
                   f"defl rms {100 * m['deflection_rms_m']:.3f} cm, tyre rms "
-                  f"{100 * m['tire_deflection_rms_m']:.3f} cm  [{m['status']}]")
+                  f"{100 * m['tire_deflection_rms_m']:.3f} cm  [{m['status']}]"
+                  + ("" if row["message"] == "completed" else f" {row['message']}"))
     return 0 if res.success else 1
 
 

@@ -26,7 +26,8 @@ Parameter layout (offsets into the law's parameter vector ``p``)
 ``mode`` (0: linear force law, 1: mixed skyhook-ADD), ``g`` (4 gains of
 the force law), ``imax`` [A], ``n_pred`` (horizon in controller samples),
 ``n_sub`` (RK4 substeps per sample), ``h`` (substep [s]), ``gr``/``gf``
-(lag gains per substep), ``pv`` (5 vehicle parameters of the model),
+(lag gains per substep), ``pv`` (the model's plant vector,
+:data:`mrsuspension.dynamics.PLANT_FIELDS`: its tyre contact and stops included),
 ``pd`` (8 damper parameters of the model), ``beta_v`` (road-velocity filter
 gain per sample), ``dtc`` (sample time [s]), ``alpha`` (skyhook-ADD
 crossover [s]).
@@ -42,14 +43,16 @@ from __future__ import annotations
 
 from ..actuator import lag_step
 from ..damper import damper_force
-from ..dynamics import rk4_step
+from ..dynamics import PLANT_FIELDS, rk4_step
 
 __all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predicted_body_acc"]
 
-PRED_LAYOUT = dict(mode=0, g=1, imax=5, n_pred=6, n_sub=7, h=8, gr=9, gf=10, pv=11, pd=16,
-                   beta_v=24, dtc=25, alpha=26)
+#: Rows of the model's plant vector in the parameters.
+PRED_NPV = len(PLANT_FIELDS)
+PRED_LAYOUT = dict(mode=0, g=1, imax=5, n_pred=6, n_sub=7, h=8, gr=9, gf=10, pv=11, pd=11 + PRED_NPV,
+                   beta_v=19 + PRED_NPV, dtc=20 + PRED_NPV, alpha=21 + PRED_NPV)
 #: Length of the parameter vector of the predictive laws.
-PRED_N_PARAMS = 27
+PRED_N_PARAMS = 22 + PRED_NPV
 #: Offset of the ring buffer in the controller state.
 PRED_STATE = 8
 #: Longest horizon in controller samples (120 ms at the default 1 ms sample).
@@ -83,7 +86,7 @@ def predict_over_delay(p, cs, x, zr):
     h = p[L["h"]]
     gr = p[L["gr"]]
     gf = p[L["gf"]]
-    pv = p[L["pv"]:L["pv"] + 5]
+    pv = p[L["pv"]:L["pd"]]
     pd = p[L["pd"]:L["pd"] + 8]
     vr = cs[2]
     pos = int(cs[0])

@@ -27,7 +27,7 @@ import numpy as np
 from .._validate import nonnegative, positive
 from ..actuator import lag_gains
 from ..errors import ParameterError
-from ..model import StateSpace
+from ..model import StateSpace, state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 from . import laws
 from .base import Controller, PackedLaw
@@ -104,8 +104,10 @@ class _Predictive(Controller):
         but it lags the bump's slope and raises the bump's a_b peak from 4.2
         to 7.5 m/s^2).
     model_vehicle, model_damper : optional
-        The car and damper the predictor assumes; default: the scenario's
-        (a perfect model). Give others to study model mismatch.
+        The car and damper the law designs its gain with and the predictor
+        steps; default: the scenario's model (``Scenario.model_vehicle``/
+        ``model_damper``, else the plant: a perfect model). Give others to
+        study model mismatch.
     """
 
     horizon: float | None = None
@@ -150,7 +152,10 @@ class _Predictive(Controller):
         dmp = self.model_damper or damper
         h = control_dt / self.substeps
         gr, gf = lag_gains(act.rise_time_constant, act.fall_time_constant, h)
-        mode, g, alpha = self._base(plant)
+        # The gain is designed on the model the predictor steps (the plant's when
+        # no `model_vehicle` is given: then state_space(veh) equals `plant`).
+        model = plant if self.model_vehicle is None else state_space(veh)
+        mode, g, alpha = self._base(model)
         L = PRED_LAYOUT
         p = np.zeros(PRED_N_PARAMS)
         p[L["mode"]] = mode
@@ -161,7 +166,7 @@ class _Predictive(Controller):
         p[L["h"]] = h
         p[L["gr"]] = gr
         p[L["gf"]] = gf
-        p[L["pv"]:L["pv"] + 5] = veh.as_array()
+        p[L["pv"]:L["pd"]] = veh.plant_array()
         p[L["pd"]:L["pd"] + 8] = dmp.plant_array()  # the plant's reading of f0 (docs/errata.md §2)
         p[L["beta_v"]] = -math.expm1(-control_dt / self.road_velocity_tau)
         p[L["dtc"]] = control_dt

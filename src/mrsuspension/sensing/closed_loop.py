@@ -108,7 +108,7 @@ class SensingHook:
         self.gf = np.ones(n)
         self.designs = []
         for i, sc in enumerate(self.scenarios):
-            d = design_observer(sc.plant_vehicle, self.sensors, observer_for(sc, self.observer), T)
+            d = design_observer(sc.design_vehicle, self.sensors, observer_for(sc, self.observer), T)
             self.designs.append(d)
             self.op[i] = d.packed()
             self.delay[i] = int(round(sc.actuator.delay / T))
@@ -139,7 +139,7 @@ class SensingHook:
             jd = j - 1 - self.delay
             target = np.where(jd >= 0, st.cmd_buf[jd % b.cmd_len, self.cols], 0.0)
             self.iapp, self.u = ob.applied_force_estimate(self.iapp, target, self.gr, self.gf, self.os[:, 1],
-                                                          self.os[:, 3], b.pd, b.uses_damper)
+                                                          self.os[:, 3], b.pd[8:], b.uses_damper)
             self._predict(self.op, self.os, self.u)
         r = j % _BLOCK
         if r == 0:

@@ -25,7 +25,7 @@ from ..control.registry import law_spec
 from ..errors import ParameterError
 from ..roads import ou_parameters
 from . import physics, running
-from .result import SimulationResult, status_messages
+from .result import PLANT_METRICS, SimulationResult, status_messages
 from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
 
 __all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS"]
@@ -42,11 +42,13 @@ N_REC = 7   # recorded channels besides the state
 # peaks, the sample count, the Wk-weighted sum of squares, the tyre-load
 # peak, the lift-off count, the Wk filter's 8 states, and 5 settling states
 # for each of the 4 signals (body acceleration, deflection, tyre deflection,
-# tyre load), see simulate.running.
+# tyre load), then the contact state (flights, stops: running.contact_step),
+# see simulate.running.
 ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = 8, 9, 10
 ACC_WK_STATE = 11
 ACC_SETTLING = ACC_WK_STATE + 2 * running.WK_SECTIONS
-N_ACC = ACC_SETTLING + 5 * 4
+ACC_CONTACT = ACC_SETTLING + 5 * 4
+N_ACC = ACC_CONTACT + running.N_CONTACT
 
 #: Band of the running adjustment times, as a fraction of the peak
 #: (metrics.settling's default; summary.scenario_metrics uses it).
@@ -191,10 +193,10 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             xl, zl = (x, zr0) if sensing is None else sensing.estimate(j, st, b, grid)
             y = _law_outputs(group_params, b, st, xl, zl, u_old, j, k * h)
             st.hist_buf[j % b.hist_len] = y
-            cmd = physics.command_from_law(y, xl, b.pd, b.outputs_current, b.ideal)
+            cmd = physics.command_from_law(y, xl, b.pd[8:], b.outputs_current, b.ideal)
             st.cmd_buf[j % b.cmd_len] = cmd
             st.io[1] = cmd
-            st.io[2] = physics.desired_force(y, xl, b.pd, b.outputs_current)
+            st.io[2] = physics.desired_force(y, xl, b.pd[8:], b.outputs_current)
             delay = b.delay_steps[j]
         else:
             delay = b.delay_steps[k // sub]
@@ -218,7 +220,8 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             f1 = physics.stage_force(applied, f_del, x[1], x[3], b.pd, b.uses_damper, b.ideal,
                                      b.force_reading)
         # Outputs and running metrics at t_k.
-        acc_b, defl, tdefl, load = physics.outputs(x, f1, zr0, b.pv)
+        acc_b, defl, tdefl, load, lift, f_stop = physics.plant_outputs(
+            x, f1, zr0, (Z[local + 1] - zr0) / (0.5 * h), b.pv)
         if sensing is not None:
             sensing.sense(x, f1, zr0, b)
         a = st.acc
@@ -228,7 +231,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
         a[ACC_WK_STATE:ACC_SETTLING] = wz
         m = live * (k >= mp.settle_start)
         # The 4 signals' settling states at once: (signal, field, n) view of the rows.
-        sst = a[ACC_SETTLING:].reshape(4, 5, n)
+        sst = a[ACC_SETTLING:ACC_CONTACT].reshape(4, 5, n)
         new = running.settling_step(sst[:, 0], sst[:, 1], sst[:, 2], sst[:, 3], sst[:, 4],
                                     np.stack((acc_b, defl, tdefl, load)), float(k), m, mp.rel_band)
         for f in range(5):
@@ -245,6 +248,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             a[ACC_WK_SUM] += live * aw * aw
             a[ACC_LOAD_PEAK] = np.maximum(a[ACC_LOAD_PEAK], live * np.abs(load))
             a[ACC_LIFT] += live * (load >= mp.static_load)
+            a[ACC_CONTACT:] = running.contact_step(*a[ACC_CONTACT:], lift, load, f_stop, k * h, h, live)
         if rec is not None and k % grid.record_every == 0:
             r = k // grid.record_every
             rec_x[r] = x
@@ -307,7 +311,7 @@ def _law_outputs(group_params, b: Batch, st: EngineState, x, zr0, u_old, j: int,
             for i in cols:
                 v = float(b.python_laws[i](t, x[:, i].copy(), float(zr0[i]), st.py_memory[i]))
                 # A current law's output is clipped to the damper's range like the built-ins'.
-                y[i] = min(max(v, 0.0), b.pd[7, i]) if b.outputs_current[i] else v
+                y[i] = min(max(v, 0.0), b.pd[15, i]) if b.outputs_current[i] else v
         elif law_spec(kd).scalar:
             step = _scalar_law(kd)
             for c, i in enumerate(cols):
@@ -409,8 +413,11 @@ def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult
         r = ACC_SETTLING + 5 * c
         running_metrics[f"{key}_settling_time"] = running.settling_time(
             *st.acc[r:r + 5], mp.rel_band, grid.dt, mp.settle_start, mp.start_s)
+    plant = running.flight_totals(st.acc[ACC_CONTACT:], grid.n_steps * grid.dt, mp.static_load, grid.dt)
+    running_metrics |= dict(zip(PLANT_METRICS, plant))
     status, message = status_messages(
-        st.diverged_at, f"|z_b|, |z_b - z_t| <= {b.limits[0]:g} m, |velocities| <= {b.limits[2]:g} m/s")
+        st.diverged_at, f"|z_b|, |z_b - z_t| <= {b.limits[0]:g} m, |velocities| <= {b.limits[2]:g} m/s",
+        stop_times=(plant[6], plant[7], plant[5]))
     time = np.arange(grid.n_record) * grid.dt * grid.record_every
     if rec is None:
         series = dict.fromkeys(("states", "body_acceleration", "suspension_deflection", "tire_deflection",

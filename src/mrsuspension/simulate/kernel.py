@@ -13,7 +13,7 @@ elementwise functions -- :func:`.physics.rk4_step` (Eq. 3-4 by RK4 with the
 Sigmoid damper of Eq. 1-2 at every stage), :func:`.physics.command_from_law`
 (the inverse damper model), :func:`mrsuspension.actuator.lag_step`,
 :func:`mrsuspension.control.laws.apply_law` (every controller),
-:func:`mrsuspension.model.outputs` -- compiled by :func:`compiled` from their
+:func:`mrsuspension.dynamics.plant_outputs` -- compiled by :func:`compiled` from their
 Python source: each function is rebuilt from its code object with its global
 helpers replaced by their compiled forms, recursively, and handed to
 ``numba.njit``. What the kernel adds is only the bookkeeping that
@@ -132,7 +132,6 @@ from ..actuator import lag_step  # noqa: E402
 from ..control import laws  # noqa: E402
 from ..control.registry import USER_KIND_BASE, law_spec  # noqa: E402
 from ..errors import ParameterError  # noqa: E402
-from ..model import outputs  # noqa: E402
 from . import physics, running  # noqa: E402
 
 __all__ = ["step_chunk_numba", "compiled", "warmup", "KernelWarmup", "kernel_source_files",
@@ -227,11 +226,12 @@ _desired_force = compiled(physics.desired_force)
 _delayed_force_magnitude = compiled(physics.delayed_force_magnitude)
 _stage_force = compiled(physics.stage_force)
 _rk4_step = compiled(physics.rk4_step)
-_outputs = compiled(outputs)
+_plant_outputs = compiled(physics.plant_outputs)
 _lag_step = compiled(lag_step)
 _standard_normal = compiled(counter_rng.standard_normal)
 _wk_step = compiled(running.wk_step)
 _settling_step = compiled(running.settling_step)
+_contact_step = compiled(running.contact_step)
 
 
 _BASE_FILES = tuple(sorted({os.path.abspath(__file__)}
@@ -791,7 +791,9 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
     idl = _flag_lanes(ideal, idx)
     fr = _flag_lanes(force_reading, idx)
     pvl = (_gather_col(pv, 0, idx), _gather_col(pv, 1, idx), _gather_col(pv, 2, idx),
-           _gather_col(pv, 3, idx), _gather_col(pv, 4, idx))
+           _gather_col(pv, 3, idx), _gather_col(pv, 4, idx), _gather_col(pv, 5, idx),
+           _gather_col(pv, 6, idx), _gather_col(pv, 7, idx), _gather_col(pv, 8, idx),
+           _gather_col(pv, 9, idx), _gather_col(pv, 10, idx), _gather_col(pv, 11, idx))
     pdl = (_gather_col(pd, 0, idx), _gather_col(pd, 1, idx), _gather_col(pd, 2, idx),
            _gather_col(pd, 3, idx), _gather_col(pd, 4, idx), _gather_col(pd, 5, idx),
            _gather_col(pd, 6, idx), _gather_col(pd, 7, idx))
@@ -816,6 +818,10 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
     st2 = _settling_gather(acc, 29, idx)
     st3 = _settling_gather(acc, 34, idx)
     static_l = _gather(static_load, idx)
+    ct = (_gather_row(acc, 39, idx), _gather_row(acc, 40, idx), _gather_row(acc, 41, idx),
+          _gather_row(acc, 42, idx), _gather_row(acc, 43, idx), _gather_row(acc, 44, idx),
+          _gather_row(acc, 45, idx), _gather_row(acc, 46, idx), _gather_row(acc, 47, idx),
+          _gather_row(acc, 48, idx))
     sstart = _gather(settle_start, idx)
     f_del = _flag_lanes(force_reading, idx) * 0.0
     target_lo = _constant(0.0)
@@ -869,10 +875,10 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
                         y = _apply_law(kind[i], params[i], cs[i], xl, sa[2, lane], u_old)
                     hist_buf[j % hist_len, i] = y
                     oc = outputs_current[i]
-                    c_new = _command_from_law(y, xl, pd[i], oc, ideal[i])
+                    c_new = _command_from_law(y, xl, pd[i, 8:], oc, ideal[i])
                     cmd_buf[j % cmd_len, i] = c_new
                     sa[0, lane] = c_new
-                    sa[1, lane] = _desired_force(y, xl, pd[i], oc)
+                    sa[1, lane] = _desired_force(y, xl, pd[i, 8:], oc)
             command = _from_scratch(sa, 0)
             desired = _from_scratch(sa, 1)
         # Current reading: the command is late by the delay d; force reading: the
@@ -922,7 +928,7 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
         else:
             n0, n1, n2, n3 = x0, x1, x2, x3
             f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
-        acc_b, defl, tdefl, load = _outputs(xs, f1, zr0, pvl)
+        acc_b, defl, tdefl, load, lift, f_stop = _plant_outputs(xs, f1, zr0, (zrm - zr0) / (0.5 * h), pvl)
         aw, wz = _wk_step(acc_b, wz, wkc)
         k_f = float(k)
         ms = live * (_constant(k_f) >= sstart)
@@ -942,6 +948,8 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
             a8 = a8 + live * aw * aw
             a9 = np.maximum(a9, live * np.abs(load))
             a10 = a10 + live * (load >= static_l)
+            ct = _contact_step(ct[0], ct[1], ct[2], ct[3], ct[4], ct[5], ct[6], ct[7], ct[8], ct[9],
+                               lift, load, f_stop, k_f * h, h, live)
         if do_record and k % record_every == 0:
             r = k // record_every
             _state_to_scratch(x0, x1, x2, x3, xa)
@@ -1005,6 +1013,8 @@ def _group_chunk(grp, k0, k1, n_steps, Z, h, sub, record_every, metrics_start_st
         _store_lanes(st1[c], acc, 24 + c, base, n, sa)
         _store_lanes(st2[c], acc, 29 + c, base, n, sa)
         _store_lanes(st3[c], acc, 34 + c, base, n, sa)
+    for c in range(10):
+        _store_lanes(ct[c], acc, 39 + c, base, n, sa)
     _to_scratch(zou, sa, 0)
     for lane in range(G):
         if base + lane < n:

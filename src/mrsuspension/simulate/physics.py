@@ -9,10 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..damper import inverse_current, sigmoid_force
-from ..dynamics import rk4_step, stage_force
+from ..dynamics import plant_outputs, rk4_step, stage_force
 from ..model import outputs
 
-__all__ = ["command_from_law", "desired_force", "stage_force", "rk4_step", "delayed_force_magnitude", "outputs"]
+__all__ = ["command_from_law", "desired_force", "stage_force", "rk4_step", "delayed_force_magnitude", "outputs",
+           "plant_outputs"]
 
 
 def command_from_law(y, x, pd, outputs_current, ideal):

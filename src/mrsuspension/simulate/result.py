@@ -7,7 +7,8 @@ import numpy as np
 
 from ..errors import DivergedSimulationError
 
-__all__ = ["SimulationResult", "SUMMARY_KEYS", "RUNNING_KEYS", "ScenarioStatus", "status_messages"]
+__all__ = ["SimulationResult", "SUMMARY_KEYS", "RUNNING_KEYS", "PLANT_METRICS", "ScenarioStatus",
+           "status_messages"]
 
 #: Running metrics every engine accumulates per scenario (SI units).
 SUMMARY_KEYS = ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_load_rms",
@@ -17,20 +18,38 @@ SUMMARY_KEYS = ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_l
 RUNNING_KEYS = ("tire_load_peak", "body_acc_weighted_rms", "lift_off_fraction", "body_acc_settling_time",
                 "deflection_settling_time", "tire_deflection_settling_time", "tire_load_settling_time")
 
+#: Tyre-contact and travel-stop metrics every engine accumulates (in ``running``,
+#: unit-named): the wheel's time off the road (flight ends interpolated between
+#: plant steps), number of flights, longest flight, the smallest total tyre force
+#: (static load included), the time on either stop, the stops' force peak, and
+#: the time on the compression and on the rebound stop.
+PLANT_METRICS = ("lift_off_time_s", "lift_off_count", "longest_flight_s", "tire_force_min_N",
+                 "stop_contact_time_s", "stop_force_peak_N", "compression_stop_time_s", "rebound_stop_time_s")
 
-def status_messages(diverged_at: np.ndarray, bounds: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+
+def status_messages(diverged_at: np.ndarray, bounds: str, stop_times=None) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(status, message) per scenario from its divergence time (NaN: completed);
-    ``bounds`` names the bounds the state left, for the message."""
+    ``bounds`` names the bounds the state left, for the message; ``stop_times``
+    (time on the compression stop [s], on the rebound stop [s], stop-force peak
+    [N], each (n,)) adds to a completed run's message that it hit the stops."""
     status, message = [], []
-    for t in diverged_at:
+    for i, t in enumerate(diverged_at):
         if np.isnan(t):
             status.append("ok")
-            message.append("completed")
+            message.append("completed" + ("" if stop_times is None else _stop_note(stop_times, i)))
         else:
             status.append("diverged")
             message.append(f"diverged at t = {t:.4f} s: the state left the bounds {bounds} or became "
                            "non-finite; later samples hold the last bounded state")
     return tuple(status), tuple(message)
+
+
+def _stop_note(stop_times, i: int) -> str:
+    comp, reb, peak = (float(np.asarray(v)[i]) for v in stop_times)
+    hit = [f"{name} stop for {tt:.4f} s" for name, tt in (("compression", comp), ("rebound", reb)) if tt > 0]
+    if not hit:
+        return ""
+    return f"; hit the travel stops ({', '.join(hit)}; peak stop force {peak:.0f} N)"
 
 
 class ScenarioStatus:

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["wk_step", "settling_step", "settling_time", "WK_SECTIONS"]
+__all__ = ["wk_step", "settling_step", "settling_time", "contact_step", "flight_totals", "WK_SECTIONS",
+           "N_CONTACT"]
 
 #: Second-order sections of the Wk filter (metrics.wk_sos).
 WK_SECTIONS = 4
@@ -72,3 +73,56 @@ def settling_time(peak, last, e_last, e_next, was_out, rel, dt, start_step, star
     at = (last + frac) * dt
     at = np.where(peak > 0, at, start_step * dt)
     return np.where(was_out > 0, np.nan, at - start)
+
+
+#: Rows of the contact state of :func:`contact_step`: previous margin, started,
+#: flight start [s], flights, flight time [s], longest flight [s], largest
+#: dynamic tyre load [N], compression-stop steps, rebound-stop steps, stop-force peak [N].
+N_CONTACT = 10
+
+
+def contact_step(c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, g, load, f_stop, t, dt, m):
+    """Update the contact state with the sample at time ``t`` where ``m`` is 1.
+
+    ``g`` the lift-off margin [N] (airborne where g >= 0), ``load`` the
+    dynamic tyre load [N], ``f_stop`` the stops' force [N] (negative:
+    compression stop). A flight starts (or ends) at ``t - dt (1 - s)``,
+    ``s = -g_prev / (g - g_prev)`` the zero of the margin's linear
+    interpolation; a flight under way at the first sample starts there.
+    """
+    air = 1.0 * (g >= 0.0)
+    was = 1.0 * (c0 >= 0.0)
+    up = m * c1 * (1.0 - was) * air
+    down = m * c1 * was * (1.0 - air)
+    first = m * (1.0 - c1) * air
+    cross = up + down
+    # the zero of the interpolated margin (denominator 1 where no crossing)
+    s = -c0 * cross / ((g - c0) * cross + (1.0 - cross))
+    tc = t - dt + dt * s
+    dur = down * (tc - c2)
+    # largest load: the first sample's, then the running maximum (held where m = 0)
+    f0 = m * (1.0 - c1)
+    mm = m * c1
+    return (m * g + (1.0 - m) * c0,
+            m + (1.0 - m) * c1,
+            up * tc + first * t + (1.0 - up - first) * c2,
+            c3 + up + first,
+            c4 + dur,
+            np.maximum(c5, dur),
+            f0 * load + (1.0 - f0) * np.maximum(c6, mm * load + (1.0 - mm) * c6),
+            c7 + m * (f_stop < 0.0),
+            c8 + m * (f_stop > 0.0),
+            np.maximum(c9, m * np.abs(f_stop)))
+
+
+def flight_totals(c, t_end, static_load, dt):
+    """(lift_off_time_s, lift_off_count, longest_flight_s, tire_force_min_N,
+    stop_contact_time_s, stop_force_peak_N, compression_stop_time_s,
+    rebound_stop_time_s) from the contact state rows ``c`` (numpy), a flight
+    still under way at ``t_end`` ending there."""
+    open_ = (c[1] > 0) & (c[0] >= 0)
+    tail = np.where(open_, t_end - c[2], 0.0)
+    started = c[1] > 0
+    return (c[4] + tail, c[3].copy(), np.maximum(c[5], tail),
+            np.where(started, static_load - c[6], np.nan),
+            (c[7] + c[8]) * dt, c[9].copy(), c[7] * dt, c[8] * dt)

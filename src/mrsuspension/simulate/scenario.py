@@ -19,6 +19,7 @@ from ..actuator import lag_gains
 from ..control import Controller, Passive
 from ..control import laws
 from ..control.registry import law_spec
+from ..dynamics import PLANT_FIELDS
 from ..errors import ParameterError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
@@ -56,6 +57,11 @@ class Scenario:
         Initial state [m, m, m/s, m/s]; zero by default.
     label : str
         Free text carried to the result.
+    model_vehicle, model_damper : optional
+        The model the law is designed and predicts with (its gain, predictor,
+        inverse damper model) when it differs from the plant: model mismatch.
+        Default: the plant's own ``vehicle`` and ``damper``. The layout rule
+        (c_s dropped when the MR damper replaces it) applies to the model too.
     """
 
     controller: Controller = field(default_factory=Passive)
@@ -68,8 +74,14 @@ class Scenario:
     ideal_actuator: bool = False
     x0: Any = None
     label: str = ""
+    model_vehicle: Vehicle | None = None
+    model_damper: SigmoidDamper | None = None
 
     def __post_init__(self) -> None:
+        if self.model_vehicle is not None and not isinstance(self.model_vehicle, Vehicle):
+            raise TypeError(f"`model_vehicle` must be a Vehicle (got {type(self.model_vehicle).__name__})")
+        if self.model_damper is not None and not isinstance(self.model_damper, SigmoidDamper):
+            raise TypeError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
         if self.road is None:
             from ..roads import Bump
             object.__setattr__(self, "road", Bump())
@@ -93,9 +105,23 @@ class Scenario:
     @property
     def plant_vehicle(self) -> Vehicle:
         """The car the plant integrates: c_s dropped when the MR damper replaces it."""
+        return self._layout(self.vehicle)
+
+    @property
+    def design_vehicle(self) -> Vehicle:
+        """The car the law is designed with: :attr:`plant_vehicle`, or ``model_vehicle``
+        under the same layout."""
+        return self.plant_vehicle if self.model_vehicle is None else self._layout(self.model_vehicle)
+
+    @property
+    def design_damper(self) -> SigmoidDamper:
+        """The damper model of the law: ``model_damper``, else the plant's."""
+        return self.damper if self.model_damper is None else self.model_damper
+
+    def _layout(self, vehicle: Vehicle) -> Vehicle:
         if self.passive_damping or isinstance(self.controller, Passive):
-            return self.vehicle
-        return self.vehicle.with_(passive_damping=0.0)
+            return vehicle
+        return vehicle.with_(passive_damping=0.0)
 
 
 @dataclass(frozen=True)
@@ -140,8 +166,8 @@ class Batch:
     """Arrays of a packed batch (batch on the last axis)."""
 
     n: int
-    pv: np.ndarray            # (5, n) vehicle of the plant
-    pd: np.ndarray            # (8, n) damper
+    pv: np.ndarray            # (len(PLANT_FIELDS), n) vehicle of the plant (Vehicle.plant_array)
+    pd: np.ndarray            # (16, n) damper of the plant (rows 0-7), of the law's model (8-15)
     kind: np.ndarray          # (n,) int64 law kind
     params: np.ndarray        # (P_MAX, n) law parameters
     window: np.ndarray        # (n,) int64
@@ -166,8 +192,8 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
     n = len(scenarios)
     if n == 0:
         raise ParameterError("`scenarios` is empty; give at least one Scenario")
-    pv = np.empty((5, n))
-    pd = np.empty((8, n))
+    pv = np.empty((len(PLANT_FIELDS), n))
+    pd = np.empty((16, n))
     kind = np.empty(n, dtype=np.int64)
     params = np.zeros((laws.P_MAX, n))
     window = np.zeros(n, dtype=np.int64)
@@ -186,9 +212,10 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
         if not isinstance(sc, Scenario):
             raise TypeError(f"`scenarios[{i}]` must be a Scenario (got {type(sc).__name__})")
         veh = sc.plant_vehicle
-        pv[:, i] = veh.as_array()
-        pd[:, i] = sc.damper.plant_array()  # f0 at rest: docs/errata.md §2
-        packed = _pack(sc, state_space(veh), grid.control_dt)
+        pv[:, i] = veh.plant_array()
+        pd[:8, i] = sc.damper.plant_array()  # f0 at rest: docs/errata.md §2
+        pd[8:, i] = sc.design_damper.plant_array()
+        packed = _pack(sc, state_space(sc.design_vehicle), grid.control_dt)
         law_spec(packed.kind)  # unknown kinds are refused here, never run as a 0 A damper
         kind[i] = packed.kind
         if packed.kind == laws.KIND_OPEN_LOOP:
@@ -239,8 +266,8 @@ def _pack(sc: Scenario, plant, control_dt: float):
     before the actuator argument existed take three arguments)."""
     pack = sc.controller.pack
     if "actuator" in inspect.signature(pack).parameters:
-        return pack(plant, sc.damper, control_dt, actuator=sc.actuator)
-    return pack(plant, sc.damper, control_dt)
+        return pack(plant, sc.design_damper, control_dt, actuator=sc.actuator)
+    return pack(plant, sc.design_damper, control_dt)
 
 
 def _profile_array(profiles: dict, n_control: int, n: int) -> np.ndarray:
