@@ -129,3 +129,23 @@ def test_predictor_model_mismatch_is_a_parameter():
 def test_horizon_beyond_the_ring_is_refused():
     with pytest.raises(ValueError, match="horizon"):
         make_controller("pred_lqr", horizon=0.5).pack(state_space(), SigmoidDamper(), 1e-3, Actuator())
+
+
+def test_default_predictor_substep_is_not_exact():
+    """The default (one RK4 substep per 1 ms sample) is not the plant's step, so
+    the prediction is only close: the README's exactness condition. Same free
+    response as above, same check, predictor with substeps = 1."""
+    act = Actuator.from_response_times(0.021, 0.027, delay=TAU)
+    ctrl = make_controller("pred_lqr")
+    assert ctrl.substeps == 1
+    sc = Scenario(controller=ctrl, road=roads.ZeroRoad(), actuator=act, passive_damping=False,
+                  x0=(0.03, 0.02, 0.0, 0.0))
+    res = simulate(sc, t_end=0.4, dt=DT, control_dt=CDT, engine="numpy")
+    packed = ctrl.pack(state_space(sc.plant_vehicle), sc.damper, CDT, act)
+    scale = np.abs(res.states[0]).max(axis=0)
+    worst = 0.0
+    for j in range(N + 1, 300, 7):
+        xp, _ = _predict_at(res, packed, j, 0.0)
+        worst = max(worst, float(np.max(np.abs(xp - res.states[0, (j + N) * SUB]) / scale)))
+    print(f"worst relative prediction error with 1 substep: {worst:.3g}")
+    assert 1e-3 < worst < 1e-2, worst

@@ -13,19 +13,67 @@ def register(sub) -> None:
                        description="Generate mrs_controller.c/.h (mrs_init, mrs_step) from the same law, "
                                    "damper and observer definitions the simulator runs.")
     add_runtime_arguments(p)
+    # A delay-aware law is exported for a delay and a layout that must be stated (no silent defaults).
+    p.set_defaults(delay_ms=None, layout=None)
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=_main)
 
 
+#: Parameters that make a law delay-aware (its design delay or prediction horizon).
+_DELAY_FIELDS = ("design_delay", "horizon")
+
+
+def _file_settings(args) -> dict:
+    """Top-level ``delay_ms`` / ``layout`` of the controller file(s), if any."""
+    import tomllib
+    out: dict = {}
+    for f in getattr(args, "controller_file", []) or []:
+        try:
+            with open(f, "rb") as fh:
+                data = tomllib.load(fh)
+        except (OSError, tomllib.TOMLDecodeError):
+            continue  # controller_choices reports the file
+        out |= {k: data[k] for k in ("delay_ms", "layout") if k in data}
+    return out
+
+
+def _delay_and_layout(args) -> None:
+    """Fill ``--delay-ms`` / ``--layout`` from the controller file or the defaults
+    (0 ms, parallel); a delay-aware law must have both stated."""
+    from dataclasses import fields
+
+    from ..control import controller_class
+    from ..errors import ParameterError
+    from ._controllers import controller_choices
+    choices = controller_choices([args.controller] if args.controller else [], args)
+    name = choices[0].name if len(choices) == 1 else None
+    cls = controller_class(name) if name else None
+    aware = cls is not None and any(f.name in _DELAY_FIELDS for f in fields(cls))
+    given = _file_settings(args)
+    if args.delay_ms is None and "delay_ms" in given:
+        args.delay_ms = float(given["delay_ms"])
+    if args.layout is None and "layout" in given:
+        if given["layout"] not in ("parallel", "replace"):
+            raise ParameterError(f"controller file: `layout` must be 'parallel' or 'replace' (got {given['layout']!r})")
+        args.layout = given["layout"]
+    missing = [opt for opt, v in (("--delay-ms", args.delay_ms), ("--layout", args.layout)) if v is None]
+    if aware and missing:
+        raise ParameterError(f"`{name}` is delay-aware: give {' and '.join(missing)} (e.g. --delay-ms 28 "
+                             "--layout replace, as benchmarked) or `delay_ms`/`layout` in the controller file")
+    args.delay_ms = 0.0 if args.delay_ms is None else args.delay_ms
+    args.layout = "parallel" if args.layout is None else args.layout
+
+
 def _main(args) -> int:
     from ..export import export_c
 
+    _delay_and_layout(args)
     rt = build_runtime(args, backend="python")
     res = export_c(rt, args.out)
     if args.json:
         print(dump_json(dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
-                             sample_time_s=rt.sample_time, delay_s=rt.actuator.delay)))
+                             sample_time_s=rt.sample_time, delay_s=rt.actuator.delay, layout=args.layout)))
     else:
         print(f"wrote {res.c_path} and {res.h_path} ({res.state_doubles} doubles of state, "
               f"{len(res.functions)} functions)")

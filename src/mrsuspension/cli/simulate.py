@@ -202,6 +202,12 @@ def record_plan(option: str, n_scenarios: int, t_end: float, dt: float) -> tuple
 
 def _main(args) -> int:
     if getattr(args, "vehicle", None):  # --- vehicle: the half/full car engine ---
+        plant = [opt for opt, on in (("--tyre unilateral", args.tyre != "linear"), ("--tire-damping", args.tire_damping),
+                                     ("--stops", args.stops), ("--model-vehicle", args.model_vehicle),
+                                     ("--model-damper", args.model_damper)) if on]
+        if plant:
+            raise ParameterError(f"{', '.join(plant)}: on the quarter car only (the half/full car engine has the "
+                                 "linear tyre and no stops); drop --vehicle or the option")
         from ._vehicle import main_vehicle
         return main_vehicle(args)
     from ..simulate import simulate

@@ -243,7 +243,9 @@ def load_controller_file(path) -> tuple[str, dict]:
         [params]
         q_deflection = 300.0
 
-    Unknown top-level keys and parameter names are refused by name.
+    Unknown top-level keys and parameter names are refused by name. Optional
+    top-level ``delay_ms`` and ``layout`` state what ``mrsuspension export``
+    builds the law for (the simulator takes them from its own options).
     """
     path = Path(path)
     try:
@@ -251,10 +253,11 @@ def load_controller_file(path) -> tuple[str, dict]:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
-    extra = sorted(set(data) - {"controller", "params", "source"})
+    extra = sorted(set(data) - {"controller", "params", "source", "delay_ms", "layout"})
     if extra:
         raise ParameterError(f"{path}: unknown key {extra[0]!r}; a controller file has "
-                             "`controller`, `[params]` and an optional `[source]`")
+                             "`controller`, `[params]`, an optional `[source]` and, for `export`, "
+                             "optional `delay_ms` and `layout`")
     name = data.get("controller")
     if not isinstance(name, str):
         raise ParameterError(f"{path}: `controller` must name a controller, e.g. controller = \"pred_lqr\"")

@@ -20,20 +20,21 @@ height (the predictor laws use the road only through its filtered velocity).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .. import metrics
 from ..control import make_controller
-from ..params import Actuator, Vehicle
+from ..params import Actuator, SigmoidDamper, TravelStops, Vehicle
 from ..roads import Bump, FilteredNoiseRoad
 from ..simulate import Scenario, simulate
 from .setup import Setup
 from ..errors import ParameterError
 
 __all__ = ["BenchmarkData", "run_control_benchmark", "BENCHMARK_CONTROLLERS", "DELAY_AWARE",
-           "ROADHOLDING_PRED_LQR"]
+           "ROADHOLDING_PRED_LQR", "run_robustness", "run_plant_fidelity", "ROBUSTNESS_CASES",
+           "ROBUSTNESS_CONTROLLERS", "BENCHMARK_STOPS"]
 
 #: Controllers of the benchmark (``passive_mr`` at its best fixed current).
 BENCHMARK_CONTROLLERS = ("passive", "passive_mr", "skyhook", "clipped_lqr", "sh_add", "dd_smc",
@@ -51,6 +52,20 @@ ROADS = (("B", 20.0), ("C", 15.0))
 DELAYS = (0.0, 0.028, 0.045)
 LAYOUTS = ("replace", "parallel")
 METRICS = ("body_acc_rms_m_s2", "body_acc_weighted_rms_m_s2", "deflection_rms_m", "tire_load_rms_N")
+#: Travel stops of the plant-fidelity runs: examples/stops.toml (compression stop fitted to
+#: the DYNA4 database's XC90 front jounce bumper; the rebound free travel is our assumption).
+BENCHMARK_STOPS = TravelStops(free_travel_compression=0.0243, free_travel_rebound=0.08, stiffness=0.0,
+                              progression=1.94e8)
+#: Where the robustness and plant-fidelity runs are made: ISO C at 15 m/s, 28 ms, MR damper replacing c_s.
+FIDELITY_ROAD = ("C", 15.0)
+DESIGN_DELAY = 0.028
+ROBUSTNESS_CONTROLLERS = ("passive", "skyhook", "pred_lqr")
+#: (case, sprung-mass factor, damper-force factor, plant delay [s]); the laws keep the
+#: nominal model (Table 3 car, the setup's damper) and the 28 ms design delay.
+ROBUSTNESS_CASES = (("nominal", 1.0, 1.0, 0.028), ("sprung mass x0.8", 0.8, 1.0, 0.028),
+                    ("sprung mass x1.2", 1.2, 1.0, 0.028), ("damper force x0.8", 1.0, 0.8, 0.028),
+                    ("damper force x1.2", 1.0, 1.2, 0.028), ("plant delay 20 ms", 1.0, 1.0, 0.020),
+                    ("plant delay 35 ms", 1.0, 1.0, 0.035), ("plant delay 45 ms", 1.0, 1.0, 0.045))
 
 
 @dataclass
@@ -75,6 +90,8 @@ class BenchmarkData:
     controllers: tuple = BENCHMARK_CONTROLLERS
     comfort_smc_margins: dict | None = None
     timings: dict = field(default_factory=dict)
+    robustness: list = field(default_factory=list)
+    plant_fidelity: list = field(default_factory=list)
 
     def row(self, controller: str, layout: str, road: str, delay: float) -> dict:
         for r in self.rows:
@@ -109,6 +126,7 @@ class BenchmarkData:
             "body_acc_rms_over_passive": mean(best) / passive,
             "body_acc_rms_over_skyhook": mean(best) / sky,
             "tire_load_rms_over_skyhook": mean(best, m="tire_load_rms_N") / mean("skyhook", m="tire_load_rms_N"),
+            "tire_load_rms_over_passive": mean(best, m="tire_load_rms_N") / mean("passive", m="tire_load_rms_N"),
             "bump_peak_over_passive": self.bump_peak(best, "replace", 0.028) / self.bump_peak("passive", "replace", 0.028),
             "delay_cost_28ms": self.delay_cost(best, "replace", road),
             "roadholding_variant": rh,
@@ -122,7 +140,7 @@ class BenchmarkData:
                  "delay_cost_28ms": ("<=", 0.10), "roadholding_tire_load_rms_over_passive": ("<=", 1.2),
                  "roadholding_deflection_rms_over_passive": ("<=", 1.1),
                  "roadholding_body_acc_rms_over_passive": ("<=", 0.90)}
-        out["met"] = {k: bool(out[k] <= v) for k, (_, v) in goals.items()}
+        out["met"] = {k: bool(out[k] <= v) for k, (_, v) in goals.items()}  # tyre load / passive: reported, no goal
         out["met"]["best_never_worse_than_skyhook_0_45ms"] = bool(never_worse)
         out["goals"] = {"unit": "as the measured value"} | {k: v for k, (_, v) in goals.items()}
         out["unit"] = "ratios of like quantities; delay_cost_28ms = a_b RMS at 28 ms / at 0 ms - 1"
@@ -134,9 +152,24 @@ class BenchmarkData:
                 "fixed_current_A": self.fixed_current_A, "rows": self.rows, "bump": self.bump,
                 "passive_sweep": self.passive_sweep, "targets": self.targets(),
                 "dd_smc_comfort_margins": self.comfort_smc_margins,
+                "tire_load_rms_over_passive_and_skyhook": self.tire_load_costs(),
+                "robustness": self.robustness, "plant_fidelity": self.plant_fidelity,
                 "delay_cost_28ms": {"unit": "fraction: a_b RMS at 28 ms / at 0 ms - 1"} | {
                     f"{lay}/{road}": {"unit": "fraction"} | {c: self.delay_cost(c, lay, road) for c in self.controllers}
                     for lay in LAYOUTS for road in sorted({r["road"] for r in self.rows})}}
+
+
+    def tire_load_costs(self, layout: str = "replace", delay: float = 0.028) -> dict:
+        """Tyre-load RMS of every law over passive's and over skyhook's, per road."""
+        out = {"unit": "ratio of tyre-load RMS", "layout": layout, "delay_s": delay}
+        for road in sorted({r["road"] for r in self.rows}):
+            ref = {c: self.row(c, layout, road, delay)["tire_load_rms_N"]["mean"] for c in ("passive", "skyhook")
+                   if c in self.controllers}
+            out[road] = {}
+            for c in self.controllers:
+                v = self.row(c, layout, road, delay)["tire_load_rms_N"]["mean"]
+                out[road][c] = {f"over_{k}": (v / r if v is not None and r else None) for k, r in ref.items()}
+        return out
 
 
 def comfort_smc_margins(design_delay: float = 0.028) -> dict:
@@ -184,6 +217,94 @@ def _best_fixed_current(setup: Setup, layout: str, seeds, t_end: float, metrics_
     return float(FIXED_CURRENTS[int(np.argmin(a))])
 
 
+def _scaled_damper(damper: SigmoidDamper, k: float) -> SigmoidDamper:
+    """The damper whose force (Eq. 1-2) is ``k`` times ``damper``'s at every state and current."""
+    return replace(damper, f0=k * damper.f0, b1=k * damper.b1, b2=k * damper.b2, c1=k * damper.c1,
+                   c2=k * damper.c2)
+
+
+def _metric_rows(res, names, n, extra) -> list:
+    ok = np.array([s == "ok" for s in res.status])
+    values = {"body_acc_rms_m_s2": res.summary["body_acc_rms"], "deflection_rms_m": res.summary["deflection_rms"],
+              "tire_load_rms_N": res.summary["tire_load_rms"]}
+    rows = []
+    for k, c in enumerate(names):
+        sl = slice(k * n, (k + 1) * n)
+        row = dict(extra, controller=c, n_ok=int(ok[sl].sum()), n_seeds=n)
+        for m, v in values.items():
+            row[m] = _stats(v[sl], ok[sl])
+        rows.append((row, sl, ok))
+    return rows
+
+
+def run_robustness(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_end: float = 20.0,
+                   metrics_start: float = 1.0, controllers=ROBUSTNESS_CONTROLLERS, cases=ROBUSTNESS_CASES) -> list:
+    """Model mismatch on held-out seeds (ISO C at 15 m/s, MR damper replacing c_s).
+
+    The plant's sprung mass, damper force or delay departs from the model
+    the laws are designed and predict with (Table 3 car, the setup's damper,
+    28 ms: ``Scenario.model_vehicle`` / ``model_damper`` and the predictor's
+    horizon). One row per (case, controller): metrics mean/std over the seeds
+    and ``body_acc_rms_over_nominal`` (same law, nominal plant)."""
+    cls, speed = FIDELITY_ROAD
+    nominal = Vehicle()
+    rows = []
+    for case, mass, force, delay in cases:
+        act = Actuator(delay=delay, reading=setup.reading, max_delay=max(0.1, delay + 0.01))
+        plant = nominal.with_(sprung_mass=mass * nominal.sprung_mass)
+        damper = _scaled_damper(setup.damper, force)
+        scs = [Scenario(controller=(make_controller(c, horizon=DESIGN_DELAY) if c.startswith("pred_")
+                                    else make_controller(c)),
+                        road=_road(cls, speed, s), actuator=act, damper=damper, vehicle=plant,
+                        passive_damping=False, model_vehicle=nominal, model_damper=setup.damper)
+               for c in controllers for s in seeds]
+        res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt, engine=setup.engine,
+                       record=False, metrics_start=metrics_start)
+        for row, _, _ in _metric_rows(res, controllers, len(seeds),
+                                      {"case": case, "sprung_mass_factor": mass, "damper_force_factor": force,
+                                       "plant_delay_s": delay, "design_delay_s": DESIGN_DELAY,
+                                       "road": f"iso-{cls}@{speed:g}", "layout": "replace"}):
+            rows.append(row)
+    for r in rows:
+        ref = next(q for q in rows if q["case"] == cases[0][0] and q["controller"] == r["controller"])
+        a, b = r["body_acc_rms_m_s2"]["mean"], ref["body_acc_rms_m_s2"]["mean"]
+        r["body_acc_rms_over_nominal"] = a / b if a is not None and b else None
+    return rows
+
+
+def run_plant_fidelity(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_end: float = 20.0,
+                       metrics_start: float = 1.0, controllers=BENCHMARK_CONTROLLERS,
+                       fixed_current: float = 0.0, stops: TravelStops | None = BENCHMARK_STOPS) -> list:
+    """Every law under both tyre readings, with travel stops (ISO C at 15 m/s, 28 ms,
+    MR damper replacing c_s, held-out seeds): metrics plus the wheel's time off the
+    road and the time on the stops, as fractions of the measured time."""
+    cls, speed = FIDELITY_ROAD
+    act = Actuator(delay=DESIGN_DELAY, reading=setup.reading, max_delay=0.1)
+    span = t_end - metrics_start
+    rows = []
+    for tyre in ("linear", "unilateral"):
+        veh = Vehicle(tire_contact=tyre, stops=stops)
+        scs = [Scenario(controller=_build(c, DESIGN_DELAY, fixed_current, setup.controller_params.get(c)),
+                        road=_road(cls, speed, s), actuator=act, damper=setup.damper, vehicle=veh,
+                        passive_damping=False)
+               for c in controllers for s in seeds]
+        res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt, engine=setup.engine,
+                       record=False, metrics_start=metrics_start)
+        rn = res.running
+        for row, sl, ok in _metric_rows(res, controllers, len(seeds),
+                                        {"tyre": tyre, "stops": None if stops is None else stops.to_dict(),
+                                         "road": f"iso-{cls}@{speed:g}", "layout": "replace",
+                                         "delay_s": DESIGN_DELAY}):
+            row["lift_off_time_fraction"] = _stats(rn["lift_off_time_s"][sl] / span, ok[sl])
+            row["lift_off_count"] = _stats(rn["lift_off_count"][sl], ok[sl])
+            row["longest_flight_s"] = _stats(rn["longest_flight_s"][sl], ok[sl])
+            row["tire_force_min_N"] = _stats(rn["tire_force_min_N"][sl], ok[sl])
+            row["stop_contact_time_fraction"] = _stats(rn["stop_contact_time_s"][sl] / span, ok[sl])
+            row["stop_force_peak_N"] = _stats(rn["stop_force_peak_N"][sl], ok[sl])
+            rows.append(row)
+    return rows
+
+
 def _stats(values: np.ndarray, ok: np.ndarray) -> dict:
     v = values[ok]
     if v.size == 0:
@@ -195,7 +316,7 @@ def _stats(values: np.ndarray, ok: np.ndarray) -> dict:
 def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)),
                           training_seeds=tuple(range(5)), t_end: float = 20.0,
                           metrics_start: float = 1.0, controllers=BENCHMARK_CONTROLLERS,
-                          progress=None) -> BenchmarkData:
+                          progress=None, robustness: bool = True, plant_fidelity: bool = True) -> BenchmarkData:
     """Run the benchmark (see the module docstring).
 
     Parameters
@@ -207,6 +328,9 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
         Held-out seeds reported, seeds the fixed current is chosen on.
     t_end, metrics_start : float
         Record length and start of the metrics [s].
+    robustness, plant_fidelity : bool
+        Also run :func:`run_robustness` (the laws of :data:`ROBUSTNESS_CONTROLLERS`
+        that are benchmarked) and :func:`run_plant_fidelity`.
     """
     seeds, training_seeds = tuple(int(s) for s in seeds), tuple(int(s) for s in training_seeds)
     if set(seeds) & set(training_seeds):
@@ -262,6 +386,16 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
               "deflection_rms_m": float(sres.summary["deflection_rms"][k * n:(k + 1) * n].mean())}
              for k, c in enumerate(PASSIVE_SWEEP)]
     margins = comfort_smc_margins() if "dd_smc_comfort" in names else None
+    robust_names = tuple(c for c in ROBUSTNESS_CONTROLLERS if c in names)
+    robust = (run_robustness(setup, seeds=seeds, t_end=t_end, metrics_start=metrics_start,
+                             controllers=robust_names) if robustness and robust_names else [])
+    if robust:
+        say("control benchmark: robustness to model mismatch")
+    fidelity = (run_plant_fidelity(setup, seeds=seeds, t_end=t_end, metrics_start=metrics_start,
+                                   controllers=names, fixed_current=fixed["replace"]) if plant_fidelity else [])
+    if fidelity:
+        say("control benchmark: unilateral tyre and travel stops")
     return BenchmarkData(seeds=seeds, training_seeds=training_seeds, t_end=t_end,
                          metrics_start=metrics_start, rows=rows, bump=bump, fixed_current_A=fixed,
-                         passive_sweep=sweep, controllers=names, comfort_smc_margins=margins)
+                         passive_sweep=sweep, controllers=names, comfort_smc_margins=margins,
+                         robustness=robust, plant_fidelity=fidelity)

@@ -60,6 +60,13 @@ def _figure(data, path: Path) -> Path:
                 ax.plot(r["tire_load_rms_N"]["mean"], r["body_acc_rms_m_s2"]["mean"], marker,
                         color=f"C{k % 10}", label=_LABEL.get(c, c) if delay == 0.028 else None,
                         alpha=1.0 if delay == 0.028 else 0.45)
+        if "passive" in data.controllers:  # the reference every law is compared with
+            r = data.row("passive", lay, "iso-B@20", 0.0)
+            if r["body_acc_rms_m_s2"]["mean"] is not None:
+                xy = (r["tire_load_rms_N"]["mean"], r["body_acc_rms_m_s2"]["mean"])
+                ax.plot(*xy, "*", ms=16, mfc="none", mec="k", mew=1.5, zorder=5)
+                ax.annotate("passive (Table 3 c_s)", xy, fontsize=8, fontweight="bold", xytext=(8, -12),
+                            textcoords="offset points")
         ax.set_title(f"MR damper {'replacing' if lay == 'replace' else 'beside'} c_s — ISO B, 20 m/s "
                      "(o 0 ms, ■ 28 ms, ▲ 45 ms)", fontsize=9)
         ax.set_xlabel("tyre dynamic load RMS [N]")
@@ -149,6 +156,11 @@ def _markdown(data) -> str:
         s.append("")
     s.append("![comfort vs road holding](figures/control_tradeoff.png)")
     s.append("")
+    s.append("The star marks passive (c_s of Table 3), the reference of every ratio.")
+    s.append("")
+    s.extend(_tire_load_costs(data))
+    s.extend(_robustness(data))
+    s.extend(_fidelity(data))
     s.append("Why the delay still costs: the predictor integrates the nonlinear car and damper over the "
              "delay with the currents in flight and the lag (exact to rounding when the road's velocity "
              "is known, see tests/test_predict.py), but the road over the next 28 ms is not known: on an "
@@ -160,3 +172,90 @@ def _markdown(data) -> str:
              "delay, and every reaching-law gain tried made it worse.")
     s.append("")
     return "\n".join(s)
+
+
+def _ratio(v) -> str:
+    return "–" if v is None else f"{v:.2f}"
+
+
+def _tire_load_costs(data) -> list:
+    costs = data.tire_load_costs()
+    s = ["### Tyre-load cost of each law (layout replace, 28 ms)", "",
+         "Tyre dynamic load RMS over passive's and over skyhook's (above 1: the law loads the tyre more, "
+         "road holding is worse).", "",
+         "| controller | " + " | ".join(f"{road}: / passive | {road}: / skyhook"
+                                        for road in costs if road.startswith("iso")) + " |",
+         "|---|" + "---:|---:|" * sum(1 for road in costs if road.startswith("iso"))]
+    for c in data.controllers:
+        cells = []
+        for road, per in costs.items():
+            if road.startswith("iso"):
+                cells += [_ratio(per[c].get("over_passive")), _ratio(per[c].get("over_skyhook"))]
+        s.append(f"| {_LABEL.get(c, c)} | " + " | ".join(cells) + " |")
+    s.append("")
+    return s
+
+
+def _robustness(data) -> list:
+    rows = data.robustness
+    if not rows:
+        return []
+    laws = list(dict.fromkeys(r["controller"] for r in rows))
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    get = {(r["case"], r["controller"]): r for r in rows}
+    r0 = rows[0]
+    s = [f"### Robustness to model mismatch ({r0['road'].replace('@', ' at ')} m/s, layout replace, "
+         "held-out seeds)", "",
+         "The plant departs from the model the laws are designed and predict with (Table 3 car, the "
+         f"nominal damper, a {1000 * r0['design_delay_s']:.0f} ms design delay): a_b RMS [m/s²], "
+         "in brackets over the same law on the nominal plant; tyre-load RMS [N].", "",
+         "| plant | " + " | ".join(f"{_LABEL.get(c, c)} a_b | tyre load" for c in laws) + " |",
+         "|---|" + "---:|---:|" * len(laws)]
+    for case in cases:
+        cells = []
+        for c in laws:
+            r = get[(case, c)]
+            a = r["body_acc_rms_m_s2"]["mean"]
+            cells.append("diverged" if a is None else f"{a:.3f} ({_ratio(r['body_acc_rms_over_nominal'])})")
+            t = r["tire_load_rms_N"]["mean"]
+            cells.append("–" if t is None else f"{t:.0f}")
+        s.append(f"| {case} | " + " | ".join(cells) + " |")
+    s.append("")
+    return s
+
+
+def _fidelity(data) -> list:
+    rows = data.plant_fidelity
+    if not rows:
+        return []
+    r0 = rows[0]
+    st = r0["stops"]
+    s = [f"### Plant fidelity: tyre contact and travel stops ({r0['road'].replace('@', ' at ')} m/s, "
+         f"{1000 * r0['delay_s']:.0f} ms, layout replace, held-out seeds)", "",
+         "The same laws with travel stops"
+         + (f" (free travel {1000 * st['free_travel_compression_m']:.1f} mm in compression, "
+            f"{1000 * st['free_travel_rebound_m']:.0f} mm in rebound, examples/stops.toml)" if st else "")
+         + " under the linear tyre of Eq. 3 (it also pulls the wheel down) and the unilateral tyre "
+           "(the wheel lifts off). Lift-off and stop contact are fractions of the measured time; "
+           "the smallest total tyre force is over the seeds (negative: the linear tyre pulled).", "",
+         "| controller | tyre | a_b RMS [m/s²] | tyre load RMS [N] | lift-off [%] | longest flight [ms] "
+         "| min tyre force [N] | stop contact [%] | stop force peak [N] |",
+         "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        if r["body_acc_rms_m_s2"]["mean"] is None:
+            s.append(f"| {_LABEL.get(r['controller'], r['controller'])} | {r['tyre']} | diverged |||||||")
+            continue
+        s.append(f"| {_LABEL.get(r['controller'], r['controller'])} | {r['tyre']} | "
+                 f"{_fmt(r['body_acc_rms_m_s2'])} | {_fmt(r['tire_load_rms_N'], 1, 0)} | "
+                 f"{100 * r['lift_off_time_fraction']['mean']:.2f} | {1000 * r['longest_flight_s']['max']:.1f} | "
+                 f"{r['tire_force_min_N']['min']:.0f} | {100 * r['stop_contact_time_fraction']['mean']:.2f} | "
+                 f"{r['stop_force_peak_N']['max']:.0f} |")
+    s.append("")
+    uni = {r["controller"]: r["body_acc_rms_m_s2"]["mean"] for r in rows
+           if r["tyre"] == "unilateral" and r["body_acc_rms_m_s2"]["mean"] is not None}
+    if uni:
+        order = sorted(uni, key=uni.get)
+        s.append("Ranking on a_b RMS with the unilateral tyre and stops, as measured: "
+                 + ", ".join(f"`{c}` {uni[c]:.3f}" for c in order) + " m/s².")
+        s.append("")
+    return s

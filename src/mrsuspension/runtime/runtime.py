@@ -207,6 +207,7 @@ class Runtime:
         plant_vehicle = vehicle if (passive_damping or isinstance(controller, Passive)) \
             else vehicle.with_(passive_damping=0.0)
         self.vehicle = plant_vehicle
+        self.passive_damping = bool(passive_damping)
         packed = controller.pack(state_space(plant_vehicle), self.damper, self.sample_time, self.actuator)
         self.packed = packed
         self.design: ObserverDesign = design_observer(plant_vehicle, self.sensors, self.observer,
