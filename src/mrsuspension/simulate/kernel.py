@@ -13,7 +13,7 @@ elementwise functions -- :func:`.physics.rk4_step` (Eq. 3-4 by RK4 with the
 Sigmoid damper of Eq. 1-2 at every stage), :func:`.physics.command_from_law`
 (the inverse damper model), :func:`mrsuspension.actuator.lag_step`,
 :func:`mrsuspension.control.laws.apply_law` (every controller),
-:func:`mrsuspension.model.outputs` -- registered for compiled callers by
+:func:`mrsuspension.dynamics.plant_outputs` -- registered for compiled callers by
 :func:`mrsuspension.engine.jit.jitable` (``numba.extending.register_jitable``):
 numba compiles them from their own source. What the kernel adds
 (:mod:`._kernel_body`) is only the bookkeeping that
@@ -88,7 +88,6 @@ from ..engine import jit
 from ..engine.jit import compiled
 from ..engine.lanes import LANES, LanesType
 from ..errors import ParameterError
-from ..model import outputs
 from . import physics, running
 
 __all__ = ["step_chunk_numba", "compiled", "warmup", "KernelWarmup", "kernel_source_files",
@@ -114,8 +113,8 @@ KernelRecord = namedtuple("KernelRecord", "do_record rec_x rec")
 
 # The shared functions the kernel calls, registered for compiled callers.
 _SHARED = (laws.apply_law, physics.command_from_law, physics.desired_force, physics.delayed_force_magnitude,
-           physics.stage_force, physics.rk4_step, outputs, lag_step, counter_rng.standard_normal,
-           running.wk_step, running.settling_step)
+           physics.stage_force, physics.rk4_step, physics.plant_outputs, lag_step, counter_rng.standard_normal,
+           running.wk_step, running.settling_step, running.contact_step)
 for _f in _SHARED:
     jit.jitable(_f)
 
