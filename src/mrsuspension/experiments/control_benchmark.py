@@ -261,7 +261,7 @@ def run_robustness(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_en
         res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt, engine=setup.engine,
                        record=False, metrics_start=metrics_start)
         for row, _, _ in _metric_rows(res, controllers, len(seeds),
-                                      {"case": case, "sprung_mass_factor": mass, "damper_force_factor": force,
+                                      {"case": case, "sprung_mass_ratio": mass, "damper_force_ratio": force,
                                        "plant_delay_s": delay, "design_delay_s": DESIGN_DELAY,
                                        "road": f"iso-{cls}@{speed:g}", "layout": "replace"}):
             rows.append(row)
@@ -296,7 +296,7 @@ def run_plant_fidelity(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), 
                                          "road": f"iso-{cls}@{speed:g}", "layout": "replace",
                                          "delay_s": DESIGN_DELAY}):
             row["lift_off_time_fraction"] = _stats(rn["lift_off_time_s"][sl] / span, ok[sl])
-            row["lift_off_count"] = _stats(rn["lift_off_count"][sl], ok[sl])
+            row["lift_off_count"] = _stats(rn["lift_off_count"][sl], ok[sl]) | {"unit": "flights per record"}
             row["longest_flight_s"] = _stats(rn["longest_flight_s"][sl], ok[sl])
             row["tire_force_min_N"] = _stats(rn["tire_force_min_N"][sl], ok[sl])
             row["stop_contact_time_fraction"] = _stats(rn["stop_contact_time_s"][sl] / span, ok[sl])

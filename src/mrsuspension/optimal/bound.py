@@ -472,6 +472,9 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     names = [n for n in names if n == "constant" or n in known]
 
     vehicle = scenario.vehicle if scenario.passive_damping else scenario.vehicle.with_(passive_damping=0.0)
+    if vehicle.tire_contact != "linear" or vehicle.stops is not None or vehicle.tire_damping:
+        raise ParameterError("the bound is transcribed for the linear undamped tyre of Eq. 3 without travel "
+                             "stops; give a Vehicle with tire_contact='linear', tire_damping=0, stops=None")
     lag = None
     act = scenario.actuator
     if act.has_lag:
@@ -479,7 +482,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         pw = lambda g, k: 1.0 - (1.0 - g) ** k  # noqa: E731 - k plant steps of the exact lag
         lag = (pw(g_rise, q), pw(g_fall, q), pw(g_rise, 0.5 * (q + 1)), pw(g_fall, 0.5 * (q + 1)))
     w_tuple = weights.as_tuple()
-    spec = IntervalSpec(h=substep, substeps=m, switch=r, pv=vehicle.as_array(), pd=damper.as_array(),
+    spec = IntervalSpec(h=substep, substeps=m, switch=r, pv=vehicle.plant_array(), pd=damper.as_array(),
                         ideal=ideal, lag_gains=lag,
                         wk=wk_sections(1.0 / substep) if w_tuple[4] > 0 else None)
     settings = {"t_end_s": float(t_end), "dt_s": float(dt), "control_dt_s": float(control_dt),
