@@ -100,3 +100,28 @@ def test_stops_and_tyre_validation():
                                "stiffness_N_m": 1e5, "progression_N_m": 1.0})
     with pytest.raises(ParameterError, match="free travel"):
         TravelStops(free_travel_compression=70.0, free_travel_rebound=0.05, stiffness=1e5)
+
+
+def test_cli_tyre_stops_and_model_vehicle(tmp_path, capsys):
+    import json
+
+    from mrsuspension.cli import main
+    car = tmp_path / "car.toml"
+    car.write_text('[vehicle]\nkind = "quarter"\nsprung_mass_kg = 384.0\n[front]\nunsprung_mass_kg = 40.0\n'
+                   'spring_N_m = 20000.0\ndamping_N_s_m = 1317.0\ntire_N_m = 220000.0\n')
+    rc = main(["simulate", "--controller", "passive_mr,skyhook", "--layout", "replace", "--tyre", "unilateral",
+               "--stops", str(EXAMPLES / "stops.toml"), "--model-vehicle", str(car), "--t-end", "0.3",
+               "--json"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    for row in doc["scenarios"]:
+        assert row["tyre"] == "unilateral" and row["stops"]["free_travel_compression_m"] == 0.0243
+        assert row["model_vehicle"] == str(car)
+        for key in PLANT_METRICS:
+            assert key in row["metrics"]
+        assert row["metrics"]["tire_force_min_N"] >= 0.0
+    assert main(["simulate", "--vehicle", str(EXAMPLES / "vehicle_half.toml"), "--tyre", "unilateral"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--tyre unilateral" in err[0]
+    assert main(["simulate", "--model-vehicle", str(EXAMPLES / "vehicle_half.toml")]) == 2
+    assert "kind 'quarter'" in capsys.readouterr().err
