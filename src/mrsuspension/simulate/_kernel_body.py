@@ -38,7 +38,7 @@ from mrsuspension.engine.lanes import gather_row as _gather_row
 from mrsuspension.engine.lanes import lanes_indices as _lanes_indices
 from mrsuspension.engine.lanes import select as _select
 from mrsuspension.engine.lanes import to_scratch as _to_scratch
-from mrsuspension.model import outputs as _outputs
+from mrsuspension.simulate.physics import plant_outputs as _plant_outputs
 from mrsuspension.simulate.physics import command_from_law as _command_from_law
 from mrsuspension.simulate.physics import delayed_force_magnitude as _delayed_force_magnitude
 from mrsuspension.simulate.physics import desired_force as _desired_force
@@ -47,7 +47,8 @@ from mrsuspension.simulate.physics import stage_force as _stage_force
 from mrsuspension.simulate.running import (ACC_BODY_PEAK, ACC_BODY_SQ, ACC_COUNT, ACC_DEFL_PEAK,
                                            ACC_DEFL_SQ, ACC_LIFT, ACC_LOAD_PEAK, ACC_LOAD_SQ,
                                            ACC_SETTLING, ACC_TDEFL_PEAK, ACC_TDEFL_SQ, ACC_WK_STATE,
-                                           ACC_WK_SUM, SETTLING_FIELDS)
+                                           ACC_WK_SUM, SETTLING_FIELDS, ACC_CONTACT, N_CONTACT)
+from mrsuspension.simulate.running import contact_step as _contact_step
 from mrsuspension.simulate.running import settling_step as _settling_step
 from mrsuspension.simulate.running import wk_step as _wk_step
 
@@ -140,7 +141,9 @@ def _group_chunk(grp, G_, B, S, R, M, REC):  # pragma: no cover - compiled
     idl = _gather(ideal, idx)
     fr = _gather(force_reading, idx)
     pvl = (_gather_col(pv, 0, idx), _gather_col(pv, 1, idx), _gather_col(pv, 2, idx),
-           _gather_col(pv, 3, idx), _gather_col(pv, 4, idx))
+           _gather_col(pv, 3, idx), _gather_col(pv, 4, idx), _gather_col(pv, 5, idx),
+           _gather_col(pv, 6, idx), _gather_col(pv, 7, idx), _gather_col(pv, 8, idx),
+           _gather_col(pv, 9, idx), _gather_col(pv, 10, idx), _gather_col(pv, 11, idx))
     pdl = (_gather_col(pd, 0, idx), _gather_col(pd, 1, idx), _gather_col(pd, 2, idx),
            _gather_col(pd, 3, idx), _gather_col(pd, 4, idx), _gather_col(pd, 5, idx),
            _gather_col(pd, 6, idx), _gather_col(pd, 7, idx))
@@ -165,6 +168,11 @@ def _group_chunk(grp, G_, B, S, R, M, REC):  # pragma: no cover - compiled
     st1 = _settling_gather(acc, _SETTLE_DEFL, idx)
     st2 = _settling_gather(acc, _SETTLE_TDEFL, idx)
     st3 = _settling_gather(acc, _SETTLE_LOAD, idx)
+    ct = (_gather_row(acc, ACC_CONTACT, idx), _gather_row(acc, ACC_CONTACT + 1, idx),
+          _gather_row(acc, ACC_CONTACT + 2, idx), _gather_row(acc, ACC_CONTACT + 3, idx),
+          _gather_row(acc, ACC_CONTACT + 4, idx), _gather_row(acc, ACC_CONTACT + 5, idx),
+          _gather_row(acc, ACC_CONTACT + 6, idx), _gather_row(acc, ACC_CONTACT + 7, idx),
+          _gather_row(acc, ACC_CONTACT + 8, idx), _gather_row(acc, ACC_CONTACT + 9, idx))
     static_l = _gather(static_load, idx)
     sstart = _gather(settle_start, idx)
     f_del = fr * 0.0
@@ -219,10 +227,10 @@ def _group_chunk(grp, G_, B, S, R, M, REC):  # pragma: no cover - compiled
                         y = _apply_law(kind[i], params[i], cs[i], xl, sa[2, lane], u_old)
                     hist_buf[j % hist_len, i] = y
                     oc = outputs_current[i]
-                    c_new = _command_from_law(y, xl, pd[i], oc, ideal[i])
+                    c_new = _command_from_law(y, xl, pd[i, 8:], oc, ideal[i])
                     cmd_buf[j % cmd_len, i] = c_new
                     sa[0, lane] = c_new
-                    sa[1, lane] = _desired_force(y, xl, pd[i], oc)
+                    sa[1, lane] = _desired_force(y, xl, pd[i, 8:], oc)
             command = _from_scratch(sa, 0)
             desired = _from_scratch(sa, 1)
         # Current reading: the command is late by the delay d; force reading: the
@@ -272,7 +280,7 @@ def _group_chunk(grp, G_, B, S, R, M, REC):  # pragma: no cover - compiled
         else:
             n0, n1, n2, n3 = x0, x1, x2, x3
             f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
-        acc_b, defl, tdefl, load = _outputs(xs, f1, zr0, pvl)
+        acc_b, defl, tdefl, load, lift, f_stop = _plant_outputs(xs, f1, zr0, (zrm - zr0) / (0.5 * h), pvl)
         aw, wz = _wk_step(acc_b, wz, wkc)
         k_f = float(k)
         ms = live * (_constant(k_f) >= sstart)
@@ -292,6 +300,8 @@ def _group_chunk(grp, G_, B, S, R, M, REC):  # pragma: no cover - compiled
             a8 = a8 + live * aw * aw
             a9 = np.maximum(a9, live * np.abs(load))
             a10 = a10 + live * (load >= static_l)
+            ct = _contact_step(ct[0], ct[1], ct[2], ct[3], ct[4], ct[5], ct[6], ct[7], ct[8], ct[9],
+                               lift, load, f_stop, k_f * h, h, live)
         if do_record and k % record_every == 0:
             r = k // record_every
             _state_to_scratch(x0, x1, x2, x3, xa)
@@ -355,6 +365,8 @@ def _group_chunk(grp, G_, B, S, R, M, REC):  # pragma: no cover - compiled
         _store_lanes(st1[c], acc, _SETTLE_DEFL + c, base, n, sa)
         _store_lanes(st2[c], acc, _SETTLE_TDEFL + c, base, n, sa)
         _store_lanes(st3[c], acc, _SETTLE_LOAD + c, base, n, sa)
+    for c in range(N_CONTACT):
+        _store_lanes(ct[c], acc, ACC_CONTACT + c, base, n, sa)
     _to_scratch(zou, sa, 0)
     for lane in range(G):
         if base + lane < n:

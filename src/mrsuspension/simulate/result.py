@@ -8,7 +8,7 @@ import numpy as np
 from ..errors import DivergedSimulationError
 
 __all__ = ["SimulationResult", "SUMMARY_KEYS", "RUNNING_KEYS", "ScenarioStatus", "status_messages",
-           "RUNNING_METRICS", "running_metrics"]
+           "RUNNING_METRICS", "running_metrics", "PLANT_METRICS"]
 
 #: The one set of metric keys: unit-named key -> key of the engines' running
 #: ``SimulationResult.summary`` (accumulated at every plant step).
@@ -31,20 +31,38 @@ SUMMARY_KEYS = ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_l
 RUNNING_KEYS = ("tire_load_peak", "body_acc_weighted_rms", "lift_off_fraction", "body_acc_settling_time",
                 "deflection_settling_time", "tire_deflection_settling_time", "tire_load_settling_time")
 
+#: Tyre-contact and travel-stop metrics every engine accumulates (in ``running``,
+#: unit-named): the wheel's time off the road (flight ends interpolated between
+#: plant steps), number of flights, longest flight, the smallest total tyre force
+#: (static load included), the time on either stop, the stops' force peak, and
+#: the time on the compression and on the rebound stop.
+PLANT_METRICS = ("lift_off_time_s", "lift_off_count", "longest_flight_s", "tire_force_min_N",
+                 "stop_contact_time_s", "stop_force_peak_N", "compression_stop_time_s", "rebound_stop_time_s")
 
-def status_messages(diverged_at: np.ndarray, bounds: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+
+def status_messages(diverged_at: np.ndarray, bounds: str, stop_times=None) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(status, message) per scenario from its divergence time (NaN: completed);
-    ``bounds`` names the bounds the state left, for the message."""
+    ``bounds`` names the bounds the state left, for the message; ``stop_times``
+    (time on the compression stop [s], on the rebound stop [s], stop-force peak
+    [N], each (n,)) adds to a completed run's message that it hit the stops."""
     status, message = [], []
-    for t in diverged_at:
+    for i, t in enumerate(diverged_at):
         if np.isnan(t):
             status.append("ok")
-            message.append("completed")
+            message.append("completed" + ("" if stop_times is None else _stop_note(stop_times, i)))
         else:
             status.append("diverged")
             message.append(f"diverged at t = {t:.4f} s: the state left the bounds {bounds} or became "
                            "non-finite; later samples hold the last bounded state")
     return tuple(status), tuple(message)
+
+
+def _stop_note(stop_times, i: int) -> str:
+    comp, reb, peak = (float(np.asarray(v)[i]) for v in stop_times)
+    hit = [f"{name} stop for {tt:.4f} s" for name, tt in (("compression", comp), ("rebound", reb)) if tt > 0]
+    if not hit:
+        return ""
+    return f"; hit the travel stops ({', '.join(hit)}; peak stop force {peak:.0f} N)"
 
 
 class ScenarioStatus:
@@ -115,7 +133,8 @@ class SimulationResult(ScenarioStatus):
         (ISO 2631-1 Wk at the plant rate, from ``metrics_start``; NaN when
         1/dt <= 200 Hz) [m/s^2], ``lift_off_fraction``, and
         ``<signal>_settling_time`` [s] from the road's excitation start (NaN
-        where the response did not settle in the +-5 % band of its peak).
+        where the response did not settle in the +-5 % band of its peak),
+        and the tyre-contact and travel-stop metrics of :data:`PLANT_METRICS`.
     """
 
     time: np.ndarray
@@ -154,4 +173,10 @@ def running_metrics(result: "SimulationResult", i: int) -> dict:
     the divergence mean nothing).
     """
     ok = result.status[i] == "ok"
-    return {k: float(result.summary[v][i]) if ok else None for k, v in RUNNING_METRICS.items()}
+    out = {k: float(result.summary[v][i]) if ok else None for k, v in RUNNING_METRICS.items()}
+    # Tyre contact and travel stops (PLANT_METRICS), where the engine accumulates them.
+    for k in PLANT_METRICS:
+        if k in result.running:
+            v = float(result.running[k][i])
+            out[k] = (int(v) if k == "lift_off_count" else v) if ok and np.isfinite(v) else None
+    return out
