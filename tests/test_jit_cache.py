@@ -16,6 +16,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 import mrsuspension
 
 PACKAGE = Path(mrsuspension.__file__).resolve().parent
@@ -34,6 +36,7 @@ def _env(tmp_path, pythonpath: str) -> dict:
     return env
 
 
+@pytest.mark.slow
 def test_edit_of_a_dependency_recompiles(tmp_path):
     """A tiny generated kernel calling a shared function of another file: a second
     process loads it from numba's disk cache; after an edit of the other file a
@@ -64,6 +67,7 @@ def test_edit_of_a_dependency_recompiles(tmp_path):
     assert third["file"] != first["file"]
 
 
+@pytest.mark.slow
 def test_kernel_modules_follow_every_source_file(tmp_path):
     """In a temporary copy of the package, an edit of a file the kernels use
     (simulate/physics.py, dynamics.py, control/predict.py, model.py; for the
