@@ -267,5 +267,5 @@ def test_non_finite_law_output_is_refused_on_every_path(engine):
     with pytest.raises(ParameterError, match="scenario 0 .*non-finite output"):
         simulate(Scenario(controller=ctrl, road=Bump()), t_end=0.01, engine=engine)
     with pytest.raises(ParameterError, match=r"scenario 0 \(corner 0\) returned a non-finite output"):
-        run_vehicles(VehicleScenario(vehicle=FULL, controller=ctrl, road=VehicleRoad(Bump())),
+        run_vehicles(VehicleScenario(vehicle=FULL.vehicle, controller=ctrl, road=VehicleRoad(Bump())),
                      t_end=0.01, engine=engine)
