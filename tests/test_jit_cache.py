@@ -87,7 +87,7 @@ def test_kernel_modules_follow_every_source_file(tmp_path):
         veh = load_vehicle({toml!r})
         v = vkernel._kernel_for(3, 4, veh.vehicle.partners())
         print(json.dumps([q.py_func.__code__.co_filename, v.py_func.__code__.co_filename]))
-    '''.format(toml=str(PACKAGE.parents[1] / "examples" / "vehicle_full.toml"))
+    '''.format(toml=str(Path(__file__).resolve().parents[1] / "examples" / "vehicle_full.toml"))
     env = _env(tmp_path, str(copy))
     base = _child(code, env)
     assert all(str(tmp_path / "kernels") in f for f in base)

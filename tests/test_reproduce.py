@@ -94,9 +94,12 @@ def test_report_ends_with_the_time_of_every_section(report_dir):
     doc = json.loads((report_dir / "results.json").read_text())
     table = text[text.index("## Run times"):]
     times = doc["extra"]["timings_s"]
+    rows = {cells[0]: cells[1] for cells in (
+        [c.strip() for c in line.strip("|").split("|")] for line in table.splitlines() if line.startswith("| "))}
     for label in ("clairvoyant optimal bound", "frequency-domain benchmark", "estimated against true states",
                   "delay sweep (Tables 5-7, Figs. 14-16)"):
-        assert f"| {label} | {times[label]:.1f} |" in table
+        # the table prints 0.1 s, results.json keeps 1 ms: the two agree to the table's rounding
+        assert abs(float(rows[label]) - times[label]) <= 0.05 + 1e-3, label
     assert "| whole command, start-up and report writing included |" in table
 
 

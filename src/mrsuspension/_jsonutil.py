@@ -51,7 +51,7 @@ def dumps(obj, **kw) -> str:
 
 
 #: Unit suffixes of JSON and Parquet keys (SI, plus ms/cm/kN where a table prints them).
-UNIT_SUFFIXES = ("_s", "_ms", "_m", "_cm", "_mm", "_m_s2", "_m_s", "_N", "_kN", "_hz", "_Hz", "_A", "_kg",
+UNIT_SUFFIXES = ("_s", "_ms", "_m", "_cm", "_mm", "_m_s3", "_m_s2", "_m_s", "_N", "_kN", "_hz", "_Hz", "_A", "_kg",
                  "_N_per_m", "_kN_per_m", "_Ns_per_m", "_N_per_A", "_Ns_per_m_per_A", "_s_per_m",
                  "_per_s", "_per_s2", "_per_m", "_rad_s", "_m3", "_m_per_s", "_km_per_h",
                  "_1_s2", "_N_m", "_W",
@@ -66,7 +66,9 @@ DIMENSIONLESS_KEYS = frozenset({"r2", "nrmse", "rho1", "ci_inflation", "gamma", 
                                 # optimal bound: the cost is the weighted sum of mean squares (its
                                 # unit is set by the weights); gap_cost is a ratio minus one;
                                 # solver tolerances are relative
-                                "cost", "start_cost", "gap_cost", "tol", "rtol"})
+                                "cost", "start_cost", "gap_cost", "tol", "rtol",
+                                # sensor health: the innovation bound in standard deviations
+                                "innovation_sigma"})
 
 
 def bare_numeric_keys(doc, path: str = "") -> list[str]:
