@@ -53,6 +53,7 @@ def delayed_skyhook():
     return delays, simulate(sc, t_end=0.3, **KW)
 
 
+@pytest.mark.slow
 def test_transport_delay_shifts_applied_current_by_d_within_one_step(delayed_skyhook):
     delays, res = delayed_skyhook
     assert res.success
@@ -66,6 +67,7 @@ def test_transport_delay_shifts_applied_current_by_d_within_one_step(delayed_sky
             assert matching[0] == round(d / DT)                  # exact for whole steps
 
 
+@pytest.mark.slow
 def test_time_varying_delay_profile_is_honoured():
     """Fig. 9: a random delay up to 30 ms, held 10 ms, one value per controller sample.
     At plant step k the command issued tau(t_k) earlier is applied."""
@@ -137,6 +139,7 @@ def test_lag_rise_reaches_95_percent_at_t95():
     np.testing.assert_allclose(app, 2.0 * -np.expm1(-(k + 1) * DT / act.rise_time_constant), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_lag_rise_and_fall_in_switching_commands_with_a_delay():
     """On-off skyhook through 10 ms of delay and the asymmetric lag (21 / 27 ms): every
     clean step of the delayed command reaches 95 % after its own t95, within a step."""

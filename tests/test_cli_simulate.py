@@ -24,6 +24,7 @@ def test_dump_json_has_no_nan():
     assert json.loads(text) == {"a": None, "b": 1.5, "c": [0, 1]}
 
 
+@pytest.mark.slow
 def test_simulate_json_batch(capsys, tmp_path):
     code = main(["simulate", "--controller", "passive,dd_smc", "--road", "iso-C", "--delay-ms", "0,28",
                  "--seeds", "2", "--t-end", "0.5", "--engine", "numpy", "--json", "--out", str(tmp_path)])

@@ -242,6 +242,7 @@ def test_the_unit_key_check_flags_bare_numbers():
                               "rows": [{"unit": "N", "test": 1.0}], "gain": [1.0, 2.0]}) == ["margin", "gain"]
 
 
+@pytest.mark.slow
 def test_every_subcommand_json_names_its_units(tmp_path, capsys):
     """Walk the JSON of every subcommand (and the sweep's files) for bare numeric keys."""
     import json

@@ -117,6 +117,7 @@ def _reaching_law_run(dt, tau=0.028, t_end=0.2):
     return s, err
 
 
+@pytest.mark.slow
 def test_controller_I_switching_function_obeys_reaching_law():
     """Eq. 7-8 hold for Controller I up to its discretisation, which is first order in
     the sample time (forward-Euler compensator P, Eq. 6): halving dt halves the error."""
@@ -229,6 +230,7 @@ def test_modal_frequencies_are_where_the_roads_excite():
     assert f[0] == pytest.approx(1.2, abs=0.05) and f[-1] == pytest.approx(12.2, abs=0.1)
 
 
+@pytest.mark.slow
 def test_skyhook_lowers_body_acceleration_at_body_resonance(resonance_runs):
     """At the body resonance the body's absolute velocity is large and in phase with
     the force that would damp it; skyhook asks for -c_sky dz_b on the body, which raises

@@ -8,6 +8,7 @@ import pytest
 from mrsuspension.design.summary import critical_delay_table
 
 
+@pytest.mark.slow
 def test_critical_delay_table_is_plain_consistent_data():
     t = critical_delay_table()
     json.dumps(t, allow_nan=False)           # plain data: the report renders it as is

@@ -142,6 +142,7 @@ def test_stuck_and_missing_channels_enter_and_leave_the_fallback():
     assert back == 200 + sens.health.recovery_samples - 1
 
 
+@pytest.mark.slow
 def test_python_and_sanitized_c_agree_on_the_faulted_record(records, c_replay):
     clean, faulted = records
     rt = _runtime()

@@ -156,6 +156,7 @@ def test_compiled_matches_numpy_reference(coverage_results):
         assert rel.max() <= 1e-9, key
 
 
+@pytest.mark.slow
 def test_engines_bit_identical_with_libm_tanh():
     """With numpy's SIMD tanh off, the engines agree to the last bit over a
     longer run, on-off laws and passivity clip included."""

@@ -60,6 +60,7 @@ RECORDS = [("bump", Bump(speed=20.0, start=0.05), 0.3),
            ("iso-C seed 101", make_road("iso-C", speed=15.0, seed=101), 0.3)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label, road, t_end", RECORDS, ids=[r[0] for r in RECORDS])
 def test_bound_is_below_every_builtin_controller_and_replays(label, road, t_end):
     sc = _scenario(road)
@@ -148,6 +149,7 @@ def test_ideal_force_actuator_without_delay_equals_the_lq_optimum():
     assert np.max(np.abs(u - u_ref)) < 1e-2 * np.max(np.abs(u_ref))
 
 
+@pytest.mark.slow
 def test_cli_bound_then_simulate_open_loop_reproduces_the_metrics(tmp_path, capsys):
     import json
     from mrsuspension.cli import main
@@ -178,6 +180,7 @@ def test_cli_bad_weight_exits_2_before_solving(capsys):
 
 # --- the starts solved side by side in forked workers -------------------------------------------
 
+@pytest.mark.slow
 def test_workers_give_the_same_bound_as_one_process():
     """The forked workers solve the same NLP: the same history, cost and statuses."""
     sc = _scenario(make_road("iso-B", speed=20.0, seed=100))

@@ -91,6 +91,7 @@ def test_readme_optimal_commands_parse():
         assert callable(parser.parse_args(shlex.split(cmd)[1:]).func), cmd
 
 
+@pytest.mark.slow
 def test_report_section_writes_markdown_json_and_figures(tmp_path):
     from mrsuspension.report.optimal import bound_section, frequency_section, write_optimal_section
     b = bound_section(t_end=0.1, controllers=["skyhook", "passive"], engine="numpy")

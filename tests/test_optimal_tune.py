@@ -58,6 +58,7 @@ def test_resume_keeps_finished_generations(tmp_path):
         tune(other, tmp_path, evaluate=quadratic, progress=None)
 
 
+@pytest.mark.slow
 def test_simulated_tuning_in_process_and_on_dask(tmp_path):
     distributed = pytest.importorskip("distributed")
     doc = {**BASE, "objectives": ["body_acc", "tire_load"],

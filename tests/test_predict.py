@@ -48,6 +48,7 @@ def _predict_at(res, packed, j, road_velocity):
     return np.array(out[:4]), x
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_prediction_equals_the_plant_one_delay_later_free_response(engine):
     """Flat road, body displaced: the law commands currents that are in flight
@@ -66,6 +67,7 @@ def test_prediction_equals_the_plant_one_delay_later_free_response(engine):
     assert worst <= 1e-9, worst
 
 
+@pytest.mark.slow
 def test_prediction_with_a_constant_velocity_road():
     """A ramp z_r = v t: the extrapolation z_r + v s is exact."""
     t = np.arange(0.0, 0.6, 1e-4)
@@ -78,6 +80,7 @@ def test_prediction_with_a_constant_velocity_road():
         assert np.all(np.abs(xp - future) <= 1e-9 * scale)
 
 
+@pytest.mark.slow
 def test_ignoring_the_in_flight_currents_is_visibly_wrong():
     """The same prediction with the ring buffer emptied misses by far more than
     rounding: the test above would catch a predictor that forgot them."""
@@ -92,6 +95,7 @@ def test_ignoring_the_in_flight_currents_is_visibly_wrong():
     assert np.max(np.abs(np.array(out[:4]) - future) / scale) > 1e-4
 
 
+@pytest.mark.slow
 def test_law_tracks_the_applied_current():
     """The law's own estimate of the applied current (its state cs[1]) equals
     the engine's lagged current, so the prediction starts from the truth."""
@@ -111,6 +115,7 @@ def test_law_tracks_the_applied_current():
     assert abs(st.cs[1, 0] - st.io[0, 0]) <= 1e-12 * max(1.0, abs(st.io[0, 0]))
 
 
+@pytest.mark.slow
 def test_predictor_model_mismatch_is_a_parameter():
     """The predictor's car and damper are the controller's own (model_vehicle,
     model_damper): a 20 % heavier model body changes the commands."""

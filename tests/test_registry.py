@@ -53,6 +53,7 @@ class MySkyhook(Controller):
         return PackedLaw(MY_KIND, np.array([self.sky_damping]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_user_law_equals_the_builtin_skyhook(engine):
     a = simulate(Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=ACT), t_end=0.5,
@@ -64,6 +65,7 @@ def test_user_law_equals_the_builtin_skyhook(engine):
     np.testing.assert_array_equal(a.current_command, b.current_command)
 
 
+@pytest.mark.slow
 def test_python_law_equals_the_builtin_skyhook():
     def skyhook(t, state, road, memory):
         memory["calls"] = memory.get("calls", 0) + 1
@@ -94,6 +96,7 @@ def test_unknown_law_kind_is_refused():
             simulate(Scenario(controller=Ghost(), road=BUMP), t_end=0.01, engine=engine)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_open_loop_replays_a_run_exactly(engine):
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
@@ -133,6 +136,7 @@ def _json(capsys, argv):
     return rc, (json.loads(out) if out.strip() else None)
 
 
+@pytest.mark.slow
 def test_cli_param_and_controller_file(tmp_path, capsys):
     f = tmp_path / "soft_sky.toml"
     f.write_text('controller = "skyhook"\n[params]\nsky_damping = 1200.0\n')
@@ -174,6 +178,7 @@ def test_cli_controller_file_errors(tmp_path, capsys):
     assert "unknown key 'gains'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_open_loop_current_file(tmp_path, capsys):
     ref = simulate(Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=ACT), t_end=0.5,
                    engine="numpy")

@@ -18,6 +18,9 @@ from mrsuspension.experiments.paper_values import PAPER
 CONTROLLERS = ("passive", "dd_smc", "smc", "smith", "skyhook", "groundhook", "hybrid", "add",
                "clipped_lqr")
 
+# One `reproduce --quick` (about 90 s) serves the module: run with `-m slow` or `-m ""`.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory):

@@ -30,6 +30,7 @@ def _batch():
                      actuator=Actuator(delay=0.02))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine, t_end", [("numpy", 0.7), ("numba", 1.5)])
 def test_metrics_only_equals_series_metrics(engine, t_end):
     sc = _batch()

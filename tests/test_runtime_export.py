@@ -47,6 +47,7 @@ def recorded_run(tmp_path_factory):
     return path, sens
 
 
+@pytest.mark.slow
 def test_python_and_numba_backends_run_the_same_source(recorded_run):
     path, sens = recorded_run
     rec = read_sensor_csv(path)
@@ -156,6 +157,7 @@ def _compile_and_replay(rt, csv_path, out_dir) -> np.ndarray:
     return np.loadtxt(out.splitlines()[1:], delimiter=",", ndmin=2)[:, 1]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CC is None, reason="no C compiler `cc` on this machine")
 @pytest.mark.parametrize("name, kind", [("skyhook", "steady"), ("dd_smc", "steady"), ("sh_add", "steady"),
                                         ("pred_lqr", "steady"), ("mpc", "steady"), ("skyhook", "time_varying")])

@@ -130,6 +130,7 @@ def test_sensor_file_errors_name_the_key(tmp_path):
         design_observer(Vehicle(), load_sensors(p), sample_time=1e-3)
 
 
+@pytest.mark.slow
 def test_steady_covariance_is_the_limit_of_the_riccati_recursion(design):
     d = design
     assert d.dare_residual < 1e-9 and d.spectral_radius < 1.0
@@ -220,6 +221,7 @@ def test_constant_accelerometer_bias_is_estimated_and_removed(design):
     assert np.all(e < 4 * sd[:5])
 
 
+@pytest.mark.slow
 def test_closed_loop_sensing_is_seeded_and_tracks_the_stroke():
     from mrsuspension.control import make_controller
     from mrsuspension.roads import make_road

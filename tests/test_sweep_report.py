@@ -56,6 +56,7 @@ def test_main_effect_matches_anova_of_a_factorial():
     assert main_effect(x, x) == pytest.approx(0.99, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_report_lists_worst_cases_and_reproducible_diverged_runs(tmp_path):
     path = tmp_path / "diverging.toml"
     path.write_text(DIVERGING)

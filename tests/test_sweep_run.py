@@ -90,6 +90,7 @@ def test_in_process_rows_match_direct_simulation(tmp_path):
     assert table.schema.field("body_acc_rms_m_s2").metadata == {b"unit": b"m/s^2"}
 
 
+@pytest.mark.slow
 def test_local_cluster_is_bit_identical_to_in_process(tmp_path):
     from distributed import LocalCluster
 
@@ -107,6 +108,7 @@ def test_local_cluster_is_bit_identical_to_in_process(tmp_path):
     assert ref.results_path.read_bytes() == res.results_path.read_bytes()
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_to_the_same_file(tmp_path):
     study_path = tiny(tmp_path, t_end=0.5, chunk=2, samples=3)   # 6 chunks of 2 scenarios
     study = load_study(study_path)
@@ -221,6 +223,7 @@ def test_cli_sweep_prints_json_summary_and_warnings(tmp_path):
     assert "sweep: 2/2 scenarios (100.0 %)" in err.getvalue()
 
 
+@pytest.mark.slow
 def test_example_study_runs_shortened(tmp_path):
     # The example as shipped, cut to 0.2 s and pinned to the numpy engine to keep the test short.
     import tomllib

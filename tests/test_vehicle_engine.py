@@ -30,6 +30,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 FULL = load_vehicle(EXAMPLES / "vehicle_full.toml")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 @pytest.mark.parametrize("name", ["passive", "skyhook", "dd_smc", "skyhook_onoff"])
 def test_quarter_kind_is_the_quarter_car_engine(name, engine):
@@ -167,6 +168,7 @@ CLI_KEYS_CORNER = ("body_acc_rms_m_s2", "body_acc_peak_m_s2", "deflection_rms_m"
                    "wheel_lift_off", "lift_off_fraction")
 
 
+@pytest.mark.slow
 def test_simulate_vehicle_full_json(capsys):
     """The command of the vehicle section of the README, as written (9 scenarios x 10 s)."""
     code = main(["simulate", "--vehicle", str(EXAMPLES / "vehicle_full.toml"), "--controller",

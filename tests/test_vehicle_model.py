@@ -137,6 +137,7 @@ def _values(vehicle: VehicleModel, syms) -> dict:
     return {k: sp.nsimplify(v) for k, v in vals.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["half", "full"])
 def test_matrices_follow_from_the_lagrangian(kind):
     """A, B, E of model.state_space equal the Lagrangian's to 1e-12 relative (the
