@@ -32,7 +32,6 @@ def test_there_are_gallery_scripts():
     assert 8 <= len(SCRIPTS) <= 12, [p.name for p in SCRIPTS]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.stem)
 def test_gallery_script_runs(script, monkeypatch, capsys):
     import matplotlib
