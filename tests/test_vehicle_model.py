@@ -188,6 +188,7 @@ def _rel_err(got, ref):
     return np.abs(got - ref).max() / np.abs(ref).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", [Passive(), PassiveMR(current=1.0)])
 def test_half_car_with_dynamic_index_one_splits_into_two_quarter_cars(controller):
     """I_y = m a b: front and rear body accelerations equal the quarter cars of
@@ -215,6 +216,7 @@ def test_half_car_with_dynamic_index_one_splits_into_two_quarter_cars(controller
         assert _rel_err(res.corner_series["tire_load"][0, :, i], quarter[i].tire_load[0]) <= 1e-9
 
 
+@pytest.mark.slow
 def test_full_car_on_identical_tracks_has_no_roll_and_is_the_lumped_half_car():
     """Identical left and right tracks: roll and roll rate stay exactly 0 and the full
     car equals the half car with each axle's two corners lumped (k, c_s, k_t, m_t and
