@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from mrsuspension.control import make_controller
-from mrsuspension.control.lqr import lqr_gain
 from mrsuspension.control.predict import PRED_LAYOUT
 from mrsuspension.damper import damper_force
 from mrsuspension.experiments import control_benchmark as cb

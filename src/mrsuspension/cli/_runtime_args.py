@@ -2,8 +2,6 @@
 the controller, its parameters, the observer, the car and the sensors."""
 from __future__ import annotations
 
-import math
-
 from ._controllers import add_controller_args, controller_choices
 
 __all__ = ["add_runtime_arguments", "build_runtime"]

@@ -863,7 +863,7 @@ class _StageSolver:
     def __init__(self, tr: _Transcription, j_ref: float, fatrop: dict, compiler: str | None):
         self.tr = tr
         with casadi_numpy() as ca:
-            N, dq, nx, n = tr.N, tr.dq, tr.spec.nx, tr.nfree
+            dq, nx, n = tr.dq, tr.spec.nx, tr.nfree
             x = ca.DM(tr.x0)
             pre = np.zeros(5)
             for k in range(dq):          # the intervals before any free command arrives
@@ -889,7 +889,7 @@ class _StageSolver:
 
     def solve(self, Xs: np.ndarray, u: np.ndarray, lbu: float, ubu: float):
         """(u, status, iterations) from the warm start (Xs, u) of :meth:`_Transcription.forward`."""
-        tr, ns, n = self.tr, self.ns, self.n
+        tr, n = self.tr, self.n
         u = np.clip(u, lbu, ubu)
         S = np.vstack([Xs[:, tr.dq:], np.concatenate([[0.0], u])[None, :]])   # (ns, n + 1)
         w0 = np.concatenate([np.vstack([S[:, :n], u[None, :]]).ravel(order="F"), S[:, n]])

@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from .._validate import finite, nonnegative, plausible, positive
+from .._validate import nonnegative, plausible
 from ..errors import ParameterError
 from ..params import Actuator, SigmoidDamper, Vehicle
 
