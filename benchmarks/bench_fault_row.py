@@ -1,7 +1,6 @@
 """What the control benchmark's faulted row adds to ``reproduce``.
 
-``reproduce`` runs ``pred_lqr`` with estimated states (numpy engine, the sensed
-loop) on ISO B at 20 m/s, 28 ms, MR damper replacing c_s, seeds 100-109, 8 s at a
+``reproduce`` runs ``pred_lqr`` with estimated states (the sensed loop) on ISO B at 20 m/s, 28 ms, MR damper replacing c_s, seeds 100-109, 8 s at a
 0.1 ms plant step. The faulted row puts the same scenarios with one 10-sample NaN
 burst per second on the body accelerometer into that batch. This script times, in
 one process and alternately, the sensed batch without the faulted copies (10
@@ -38,10 +37,10 @@ def _batch(seeds):
                      actuator=act, passive_damping=False) for s in seeds]
 
 
-def _timed(scs, faults, t_end):
+def _timed(scs, faults, t_end, engine="numba"):
     w, c = time.perf_counter(), time.process_time()
-    simulate_sensed(scs, SENSORS, t_end=t_end, dt=1e-4, control_dt=1e-3, record=False, metrics_start=2.0,
-                    faults=faults)
+    simulate_sensed(scs, SENSORS, t_end=t_end, dt=1e-4, control_dt=1e-3, record=False, metrics_start=min(2.0, t_end / 2),
+                    faults=faults, engine=engine)
     return time.perf_counter() - w, time.process_time() - c
 
 
@@ -54,7 +53,7 @@ def main() -> None:
     clean = _batch(range(100, 110))
     both = clean + _batch(range(100, 110))
     faults = [None] * len(clean) + [BENCHMARK_FAULTS] * len(clean)
-    _timed(clean[:1], None, 0.05)                      # warm-up: compile the observer functions
+    _timed(clean[:1], None, 0.05)                      # warm-up: compile (or load) the sensed kernel
     runs = {"without_faulted_row": [], "with_faulted_row": []}
     for _ in range(args.repeat):
         runs["without_faulted_row"].append(_timed(clean, [None] * len(clean), args.t_end))

@@ -24,8 +24,8 @@ from mrsuspension.params import Actuator
 from mrsuspension.runtime import Runtime
 from mrsuspension.runtime.replay import write_sensor_csv
 from mrsuspension.sensing import KalmanObserver, SensorSet, load_sensors
-from mrsuspension.sensing import health as h
-from mrsuspension.sensing import observer as ob
+from mrsuspension.estimation import health as h
+from mrsuspension.estimation import observer as ob
 from mrsuspension.sensing.synthetic import linear_car_record
 from mrsuspension.sensing.faults import (FaultEvent, FaultInjector, FaultSchedule, inject,
                                          parse_faults)

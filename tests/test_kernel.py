@@ -334,7 +334,9 @@ def test_cache_stamp_covers_the_shared_sources():
     for expected in ("kernel.py", "_kernel_body.py", "physics.py", os.path.join("..", "model.py"),
                      os.path.join("..", "damper.py"), os.path.join("..", "actuator.py"),
                      os.path.join("..", "dynamics.py"), os.path.join("..", "counter_rng.py"),
-                     os.path.join("..", "control", "laws.py"), os.path.join("..", "control", "predict.py")):
+                     os.path.join("..", "control", "laws.py"), os.path.join("..", "control", "predict.py"),
+                     os.path.join("..", "estimation", "sample.py"), os.path.join("..", "estimation", "observer.py"),
+                     os.path.join("..", "estimation", "health.py"), os.path.join("..", "estimation", "faults.py")):
         assert expected in names
 
 

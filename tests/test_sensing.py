@@ -19,9 +19,9 @@ from mrsuspension.errors import ParameterError
 from mrsuspension.params import Actuator, Vehicle
 from mrsuspension.sensing import (ADXL357_NOISE_DENSITY, Sensor, SensorSet, design_observer,
                                   load_sensors)
-from mrsuspension.sensing import observer as ob
+from mrsuspension.estimation import observer as ob
 from mrsuspension.sensing.closed_loop import _batch_functions, simulate_sensed
-from mrsuspension.sensing.observer import observer_correct
+from mrsuspension.estimation.observer import observer_correct
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -261,3 +261,67 @@ def test_report_data_puts_estimated_beside_true():
     g_true = row["true"]["gain_over_passive_fraction"]
     a_pass = out["passive"]["body_acc_rms_m_s2"]
     assert g_true == pytest.approx((a_pass - row["true"]["body_acc_rms_m_s2"]) / a_pass)
+
+
+def test_sensed_kernel_matches_the_numpy_reference_with_faults_and_fallback():
+    """The sensed variant of the compiled kernel against the numpy reference
+    (one definition of the sensed sample, two drivers): a current law, a force
+    law and a predictor law on ISO B, one copy of each with a NaN burst, a stuck
+    stroke sensor (fallback entered and left) and a bias step. The engines agree
+    to rounding on the plant, the readings, the estimates, the modes and the
+    fault counters."""
+    from mrsuspension.control import make_controller
+    from mrsuspension.roads import make_road
+    from mrsuspension.sensing.faults import FaultEvent, FaultSchedule
+    from mrsuspension.simulate import Scenario
+
+    sens = load_sensors(EXAMPLES / "sensors.toml")
+    act = Actuator(delay=0.028, max_delay=0.1)
+    scs = [Scenario(controller=make_controller(c), road=make_road("iso-B", speed=20, seed=s), actuator=act,
+                    passive_damping=False)
+           for c in ("skyhook_onoff", "skyhook", "pred_lqr") for s in (100, 101)]
+    sched = FaultSchedule((FaultEvent("nan", "body_acc", start=0.1, duration=0.01, period=0.2),
+                           FaultEvent("stuck", "deflection", start=0.25, duration=0.15),
+                           FaultEvent("bias", "wheel_acc", start=0.3, duration=0.1, value=0.5)))
+    faults = [None] * len(scs) + [sched] * len(scs)
+    kw = dict(t_end=0.6, record_sensing=True, faults=faults, record_every=10)
+    a = simulate_sensed(scs + scs, sens, engine="numpy", **kw)
+    b = simulate_sensed(scs + scs, sens, engine="numba", **kw)
+    assert a.result.engine == "numpy+sensing" and b.result.engine == "numba+sensing"
+    np.testing.assert_allclose(b.result.body_acceleration, a.result.body_acceleration, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.result.current_command, a.result.current_command, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(np.isnan(b.measurements), np.isnan(a.measurements))
+    np.testing.assert_allclose(np.nan_to_num(b.measurements), np.nan_to_num(a.measurements), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.estimates, a.estimates, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(b.modes, a.modes)
+    assert b.status == a.status
+    faulted = a.status[len(scs):]
+    assert all(s["body_acc_nonfinite"] == 30 and s["fallback_entries"] == 1 for s in faulted)
+    assert a.modes[len(scs):].any() and not a.modes[:len(scs)].any()
+
+
+def test_sensor_noise_is_a_function_of_the_seeds_only():
+    """The readings' noise of a scenario does not depend on the engine, on the
+    batch it shares or on the chunks: the same road seed alone and beside other
+    scenarios reads the same stream; another sensor seed reads another. At rest
+    (a flat road), a reading is the bias plus noise of the channel's standard
+    deviation (sample statistics over 2000 samples: 4 standard errors)."""
+    from mrsuspension.roads import Bump, make_road
+    from mrsuspension.simulate import Scenario
+
+    sens = SensorSet(body_acc=Sensor(1e-3, 0.07, 1000.0), wheel_acc=Sensor(1e-3, -0.05, 1000.0),
+                     deflection=Sensor(1e-5, 0.0, 1000.0))
+    flat = Scenario(road=Bump(start=10.0))   # flat until 10 s
+    other = Scenario(road=make_road("iso-C", speed=10, seed=3))
+    kw = dict(t_end=2.0, dt=1e-3, record_sensing=True, record=False)
+    alone = simulate_sensed([flat], sens, engine="numpy", **kw)
+    shared = simulate_sensed([other, flat], sens, engine="numba", **kw)
+    np.testing.assert_allclose(shared.measurements[1], alone.measurements[0], rtol=0, atol=1e-12)
+    m = alone.measurements[0, 1:]
+    std = np.array(sens.noise_std())
+    bias = np.array(sens.biases())
+    n = m.shape[0]
+    assert np.all(np.abs(m.mean(axis=0) - bias) < 4 * std / np.sqrt(n))
+    assert np.all(np.abs(m.std(axis=0) / std - 1) < 4 / np.sqrt(2 * n))
+    reseeded = simulate_sensed([flat], sens.with_(seed=sens.seed + 1), engine="numpy", **kw)
+    assert not np.allclose(reseeded.measurements[0, 1:], m)

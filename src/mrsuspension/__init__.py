@@ -17,13 +17,14 @@ imports included; there are no import cycles
 4. ``model``, ``damper``, ``metrics``, ``records`` (lab CSV and damper files)
 5. ``dynamics``
 6. ``control``
-7. ``simulate``, ``design``
-8. ``summary``, ``sensing``, ``lab``
-9. ``vehicle``, ``runtime``, ``export``, ``sweep``, ``experiments``
-10. ``optimal``
-11. ``report``
-12. ``cli``
-13. ``__main__``
+7. ``estimation`` (the observer, health and fault steps both engines run)
+8. ``simulate``, ``design``
+9. ``summary``, ``sensing``, ``lab``
+10. ``vehicle``, ``runtime``, ``export``, ``sweep``, ``experiments``
+11. ``optimal``
+12. ``report``
+13. ``cli``
+14. ``__main__``
 """
 from __future__ import annotations
 

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .damper import damper_force
+from .damper import damper_force, inverse_current, sigmoid_force
 from .model import VEHICLE_FIELDS, accelerations
 
 __all__ = ["stage_force", "rk4_step", "tire_force", "stop_force", "plant_rhs", "plant_outputs",
-           "PLANT_FIELDS"]
+           "command_from_law", "desired_force", "delayed_force_magnitude", "PLANT_FIELDS"]
 
 #: Rows of the plant's vehicle vector (``Vehicle.plant_array``): Eq. 3's five,
 #: then the tyre damping c_t, the unilateral-tyre flag (0/1), the static tyre
@@ -125,3 +125,26 @@ def rk4_step(x, h, applied, f_delayed, zr0, zrm, zr1, pv, pd, uses_damper, ideal
             x[2] + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
             x[3] + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
             f1)
+
+
+def command_from_law(y, x, pd, outputs_current, ideal):
+    """What goes into the actuator's delay line for a law output ``y``.
+
+    A current law's output is the current; a force law's output goes through
+    the inverse damper model (clipped to [0, I_max], 0 A where it would need
+    energy input); with an ideal actuator the force itself is the command.
+    """
+    mapped = inverse_current(y, x[1], x[3], pd)
+    return outputs_current * y + (1.0 - outputs_current) * (ideal * y + (1.0 - ideal) * mapped)
+
+
+def desired_force(y, x, pd, outputs_current):
+    """The desired force recorded for a law output ``y``: ``y`` itself for a force
+    law, the Sigmoid force its commanded current gives at the sampled state for a
+    current law."""
+    return outputs_current * sigmoid_force(y, x[1], x[3], pd) + (1.0 - outputs_current) * y
+
+
+def delayed_force_magnitude(current, x, pd):
+    """|F_MRD| now, stored for the delayed-force reading of Eq. 3."""
+    return np.abs(sigmoid_force(current, x[1], x[3], pd))

@@ -210,10 +210,8 @@ def _main(args) -> int:
         from ..sensing.closed_loop import simulate_sensed
         sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.control_dt)
         sensors.check_sample_time(args.control_dt)
-        if args.engine == "numba":
-            print("note: --sensing estimated runs on the numpy engine", file=sys.stderr)
         res = simulate_sensed(scenarios, sensors, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
-                              progress=progress, record=record, record_every=every).result
+                              progress=progress, record=record, record_every=every, engine=args.engine).result
     elif args.sensors:
         raise ParameterError("`--sensors` needs `--sensing estimated`")
     else:

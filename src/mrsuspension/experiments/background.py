@@ -3,7 +3,7 @@
 On two cores most sections of ``reproduce`` keep both busy (the kernel runs
 a batch on every core, the bound solves its starts side by side), but some
 run on one core only: the kernel's first compile, the LMI criteria, the
-estimated-state section on the numpy engine. :class:`Background` runs such
+serial parts of the estimated-state and preview sections. :class:`Background` runs such
 work in one spawned worker process while the main process goes on, so the
 one-core phases of both overlap. A background task is an importable
 function with picklable arguments; its result comes back with its own wall

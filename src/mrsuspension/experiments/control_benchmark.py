@@ -18,8 +18,7 @@ Protocol
   :data:`BENCHMARK_FAULTS`, beside the same law with estimated states and no
   faults. ``reproduce`` runs it in the batch of its sensing section
   (:func:`mrsuspension.sensing.report.sensing_comparison` with ``faults``),
-  whose unfaulted estimated run is the reference; the numpy engine that runs
-  the sensed loop costs per step, not per scenario, so the row adds little.
+  whose unfaulted estimated run is the reference.
 
 Simulation idealisation: every law reads the simulator's true state and road
 height (the predictor laws use the road only through its filtered velocity).

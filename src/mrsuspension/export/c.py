@@ -10,7 +10,7 @@
   NaN, infinite or out of range (it is dropped and counted);
 * ``void mrs_status(const mrs_state *s, mrs_status_t *out)`` -- the mode
   (0 normal, 1 fallback), the faults flagged at the last sample and the fault
-  counters (:data:`mrsuspension.sensing.health.STATUS_FIELDS`, the fields
+  counters (:data:`mrsuspension.estimation.health.STATUS_FIELDS`, the fields
   :meth:`mrsuspension.runtime.Runtime.status` names).
 
 ``mrs_controller.c`` holds the translation (:mod:`.translate`) of the runtime's
@@ -37,9 +37,9 @@ from ..control.predict import PRED_LAYOUT
 from ..control.preview import PREVIEW_AT, load_window
 from ..damper import DAMPER_FIELDS
 from ..errors import ParameterError
-from ..sensing import health
+from ..estimation import health
 from ..params import SigmoidDamper
-from ..sensing import observer as ob
+from ..estimation import observer as ob
 from ..sensing.kalman import STATE_NAMES
 from .translate import C_HELPERS, LIBM_ALLOWED, Translator
 
@@ -198,7 +198,7 @@ def generate_c(runtime) -> tuple[str, str, dict]:
         "hdr": "Runtime settings (mrsuspension.runtime.runtime H_* layout): from Controller.pack and the\n"
                f"actuator the controller assumes: delay {runtime.actuator.delay:g} s, rise/fall time constants "
                f"{runtime.actuator.rise_time_constant:g}/{runtime.actuator.fall_time_constant:g} s.",
-        "op": "Kalman observer (mrsuspension.sensing.observer O_* layout), sample time "
+        "op": "Kalman observer (mrsuspension.estimation.observer O_* layout), sample time "
               f"{design.sample_time:g} s: Phi = expm(A T), Gamma = ZOH input of the augmented Eq. 4 model\n"
               f"(states {', '.join(STATE_NAMES)}), C/D the sensor rows, K the "
               + ("initial steady-state gain (overwritten by the Riccati recursion)" if tv else
@@ -214,7 +214,7 @@ def generate_c(runtime) -> tuple[str, str, dict]:
         "pd": "Sigmoid damper, Eq. 1-2 (Table 3 unless a damper file was given), DAMPER_FIELDS order, as the\n"
               "simulator uses it (SigmoidDamper.plant_array: f0 per the damper's offset reading).",
         "rs": "Counters and rings (RS_* layout), initially zero.",
-        "fp": "Plausibility, observer-health and fallback settings (mrsuspension.sensing.health G_* layout):\n"
+        "fp": "Plausibility, observer-health and fallback settings (mrsuspension.estimation.health G_* layout):\n"
               "per channel range, rate limit, stuck samples and tolerance, steady innovation std; the Kalman\n"
               "gains of the 8 sets of channels in use; the reset map; the steady posterior covariance.\n"
               f"Limits: {_limits(runtime.sensors)}; health: {_health_text(runtime.sensors.health)}.",

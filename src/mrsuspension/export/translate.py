@@ -2,7 +2,7 @@
 
 The laws (:mod:`mrsuspension.control.laws`), the damper model
 (:mod:`mrsuspension.damper`), the actuator lag, the observer
-(:mod:`mrsuspension.sensing.observer`) and the runtime step
+(:mod:`mrsuspension.estimation.observer`) and the runtime step
 (:mod:`mrsuspension.runtime.runtime`) are written in a restricted subset of
 Python so that one source runs on numpy rows and on numba scalars. This module
 reads that source (``inspect.getsource`` + ``ast``) and writes C with the same

@@ -13,7 +13,7 @@ source to C.
 The step allocates nothing: the state lives in arrays made once
 (``hdr`` settings, ``op`` observer, ``os`` estimate, ``p``/``cs`` law, ``pd``
 damper, ``rs`` ring buffers and counters, ``fp``/``fs`` plausibility and
-health settings and state, :mod:`mrsuspension.sensing.health`).
+health settings and state, :mod:`mrsuspension.estimation.health`).
 :meth:`Runtime.status` gives the mode and the fault counters by name.
 """
 from __future__ import annotations
@@ -34,14 +34,14 @@ from ..control.preview import PREVIEW_AT, load_window
 from ..errors import ParameterError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
-from ..sensing import health
-from ..sensing.health import (G_PPOST, S_MASK, S_MODE, S_RESET_NOW, fallback_command, guarded_correct,
+from ..estimation import health
+from ..estimation.health import (G_PPOST, S_MASK, S_MODE, S_RESET_NOW, fallback_command, guarded_correct,
                                health_arrays, measurement_check, status_dict)
 from ..sensing.kalman import KalmanObserver, ObserverDesign, design_observer
-from ..sensing.observer import (C_P, NX, OS_LEN, applied_force_estimate, covariance_predict, kalman_gain,
+from ..estimation.observer import (C_P, NX, OS_LEN, applied_force_estimate, covariance_predict, kalman_gain,
                                 observer_predict)
 from ..sensing.sensors import SensorSet
-from ..simulate.physics import command_from_law
+from ..dynamics import command_from_law
 
 __all__ = ["Runtime", "runtime_step", "runtime_step_tv", "RuntimeLayout", "LAW",
            "H_OC", "H_UD", "H_DELAY", "H_CMDLEN", "H_HISTLEN", "H_WINDOW", "H_GR", "H_GF",
@@ -80,11 +80,11 @@ def runtime_step(hdr, op, os, p, cs, pd, rs, meas, fp, fs):
 
     Order: plausibility of each reading, observer update with the readings in
     use and the force estimate of the last prediction, observer health and
-    mode (:func:`mrsuspension.sensing.health.guarded_correct`, state and
+    mode (:func:`mrsuspension.estimation.health.guarded_correct`, state and
     counters in ``fs``); law on the estimate (``os[0:4]`` the state, ``os[4]``
     the road); inverse damper model at the estimated stroke and rate (Eq. 1-2,
     0 A where the force would need energy input); in the fallback mode the
-    fallback's command instead (:func:`mrsuspension.sensing.health.fallback_command`,
+    fallback's command instead (:func:`mrsuspension.estimation.health.fallback_command`,
     which the sensed simulation calls too); command ring; the delayed
     command through the lag model; applied force (Sigmoid damper with the
     semi-active clip) and the observer's prediction over the sample.
@@ -370,7 +370,7 @@ class Runtime:
     def status(self) -> dict:
         """Mode (``"normal"``/``"fallback"``), the faults flagged at the last
         sample (``faults``: ``"<channel>_stuck"``/``"<channel>_missing"``) and
-        the counters by name (:data:`mrsuspension.sensing.health.STATUS_FIELDS`),
+        the counters by name (:data:`mrsuspension.estimation.health.STATUS_FIELDS`),
         as ``mrs_status`` reports them in C."""
         return status_dict(self._fs)
 

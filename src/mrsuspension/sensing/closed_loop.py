@@ -12,8 +12,11 @@ estimated state and road instead of the truth. The sensors see the plant up
 to the previous plant step (one plant step, 0.1 ms by default, of conversion
 latency).
 
-Supported by the numpy engine (:func:`mrsuspension.simulate.engine.step_chunk_numpy`
-with its ``sensing`` hook); the compiled kernel does not take the hook.
+Both engines run it: the numpy reference
+(:func:`mrsuspension.simulate.engine.step_chunk_numpy` with its ``sensing``
+hook) and the compiled kernel (:func:`mrsuspension.simulate.kernel.step_chunk_numba`
+with the same hook), through one definition of the sensed sample
+(:mod:`mrsuspension.estimation.sample`), so they agree to rounding.
 
 Before the observer sees them, the measurements go through the faults of the
 sensor file's ``[faults]`` table (:mod:`.faults`, when given) and the
@@ -26,10 +29,13 @@ commands what the simulation commanded, fallback spans included. The recorded
 desired force and the law's output history stay the law's. Mode and counters
 are reported (:attr:`SensedResult.status`, :attr:`SensedResult.modes`).
 
-The noise of scenario i comes from ``numpy.random.Generator(PCG64(SeedSequence(
-[sensors.seed, road seed])))`` drawn in order, one vector per controller
-sample: it depends only on (sensor seed, road seed, sample index), so two
-controllers on the same road see the same noise.
+The noise of channel c at controller sample j of scenario i is draw
+``3 j + c`` of the counter-based normal stream
+``counter_rng.stream_base(road seed, SENSOR_NOISE_KEY + sensors.seed)``
+(:mod:`mrsuspension.counter_rng`; the road's own streams use keys 0 and 1):
+it depends only on (sensor seed, road seed, sample index, channel), so two
+controllers on the same road see the same noise, whatever the engine, the
+chunks or the batch.
 """
 from __future__ import annotations
 
@@ -41,34 +47,38 @@ import numpy as np
 from ..actuator import lag_gains
 from ..errors import ParameterError
 from ..roads import ISO8608_CLASSES
-from . import observer as ob
-from . import health
+from ..counter_rng import stream_base
+from ..estimation import health
+from ..estimation import observer as ob
+from ..estimation import sample as sm
+from ..estimation.health import fallback_command, guarded_correct, health_arrays, status_dict
+from ..estimation.observer import observer_predict, sensor_lowpass_step
 from .faults import FaultInjector, FaultSchedule
-from .health import fallback_command, guarded_correct, health_arrays, status_dict
-from .observer import observer_predict
 from .kalman import KalmanObserver, design_observer
 from .sensors import SensorSet
 
-__all__ = ["SensingHook", "SensedResult", "simulate_sensed"]
+__all__ = ["SensingHook", "SensedResult", "simulate_sensed", "SENSOR_NOISE_KEY", "AUTO_NUMPY_STEPS"]
 
-_BLOCK = 1024   # noise samples drawn per scenario at a time
-
-
-def correct_all(op, os, meas, u, fp, fs):
-    """:func:`.health.guarded_correct` for every scenario (rows of ``op``, ``os``, ``meas``, ``fp``, ``fs``)."""
-    for i in range(op.shape[0]):
-        guarded_correct(op[i], os[i], meas[i], u[i], fp[i], fs[i])
+#: Key offset of the sensor-noise streams (:func:`mrsuspension.counter_rng.stream_base`).
+SENSOR_NOISE_KEY = 1 << 32
+_ACT_BLOCK = 1000   # controller samples of fault activity computed at a time (numpy engine)
 
 
 def predict_all(op, os, u):
-    """:func:`.observer.observer_predict` for every scenario."""
+    """:func:`mrsuspension.estimation.observer.observer_predict` for every scenario."""
     for i in range(op.shape[0]):
         observer_predict(op[i], os[i], u[i])
 
 
+def correct_all(op, os, meas, u, fp, fs):
+    """:func:`mrsuspension.estimation.health.guarded_correct` for every scenario."""
+    for i in range(op.shape[0]):
+        guarded_correct(op[i], os[i], meas[i], u[i], fp[i], fs[i])
+
+
 def fallback_all(fp, fs, os, pd, cmd):
-    """:func:`.health.fallback_command` for every scenario, in place on ``cmd``
-    (``pd`` one damper row per scenario)."""
+    """:func:`mrsuspension.estimation.health.fallback_command` for every scenario, in
+    place on ``cmd`` (``pd`` one damper row per scenario)."""
     for i in range(cmd.shape[0]):
         cmd[i] = fallback_command(fp[i], fs[i], os[i], pd[i], cmd[i])
 
@@ -77,9 +87,9 @@ _BATCH_FNS: dict = {}
 
 
 def _batch_function(fn):
-    """``fn`` (one of the batch loops above) compiled by the kernel's :func:`compiled`
-    when numba imports (one call per controller sample), else as Python; each
-    compiled on its first use."""
+    """``fn`` (a batch loop: :func:`mrsuspension.estimation.sample.estimate_all`,
+    the ones above) compiled by the kernel's :func:`compiled` when numba imports
+    (one call per controller sample), else as Python; each compiled on its first use."""
     if fn not in _BATCH_FNS:
         try:
             from ..simulate.kernel import compiled
@@ -106,7 +116,13 @@ def observer_for(scenario, settings: KalmanObserver) -> KalmanObserver:
 
 
 class SensingHook:
-    """The sensing hook of the numpy engine for a batch of scenarios.
+    """The sensors and the observer of a batch of scenarios, for either engine.
+
+    Holds the per-scenario arrays of :mod:`mrsuspension.estimation.sample`
+    (observer, health, sensor parameters and state, noise streams, the fault
+    event table); the numpy engine calls :meth:`estimate`, :meth:`command` and
+    :meth:`sense`, the compiled kernel reads the arrays (:meth:`prepare`,
+    :meth:`activity`).
 
     Parameters
     ----------
@@ -133,85 +149,98 @@ class SensingHook:
                                  f"({len(self.scenarios)}; got {len(self.faults)})")
         self._ready = False
 
-    def _setup(self, b, grid) -> None:
+    def prepare(self, b, grid) -> None:
+        """Design the observers and allocate the arrays (once, on the first chunk)."""
+        if self._ready:
+            return
         n = b.n
         T = grid.control_dt
         self.sensors.check_sample_time(T)
         self.op = np.zeros((n, ob.OP_LEN))
         self.os = np.zeros((n, ob.OS_LEN))
-        self.delay = np.zeros(n, dtype=np.int64)
-        self.gr = np.ones(n)
-        self.gf = np.ones(n)
-        self.designs = []
         self.fp = np.zeros((n, health.FP_LEN))
         self.fs = np.zeros((n, health.FS_LEN))
+        self.sp = np.zeros((n, sm.SP_LEN))
+        self.ss = np.zeros((n, sm.SS_LEN))
+        self.designs = []
+        bw = np.array([s.bandwidth for s in self.sensors.channels])
+        gain = np.where(bw > 0, -np.expm1(-2 * math.pi * bw * grid.dt), 1.0)
+        self.gain = np.ascontiguousarray(np.tile(gain, (n, 1)))
         for i, sc in enumerate(self.scenarios):
             d = design_observer(sc.design_vehicle, self.sensors, observer_for(sc, self.observer), T)
             self.designs.append(d)
             self.op[i] = d.packed()
             self.fp[i], self.fs[i] = health_arrays(d, self.sensors, T)
-            self.delay[i] = int(round(sc.actuator.delay / T))
-            self.gr[i], self.gf[i] = lag_gains(sc.actuator.rise_time_constant, sc.actuator.fall_time_constant, T)
-        self.iapp = np.zeros(n)
-        self.u = np.zeros(n)
-        bw = np.array([s.bandwidth for s in self.sensors.channels])
-        self.gain = np.where(bw > 0, -np.expm1(-2 * math.pi * bw * grid.dt), 1.0)[:, None]
-        self.filt = np.zeros((3, n))
-        self.std = np.array(self.sensors.noise_std())[:, None]
-        self.bias = np.array(self.sensors.biases())[:, None]
+            self.sp[i, sm.SP_DELAY] = int(round(sc.actuator.delay / T))
+            self.sp[i, sm.SP_GR], self.sp[i, sm.SP_GF] = lag_gains(sc.actuator.rise_time_constant,
+                                                                   sc.actuator.fall_time_constant, T)
+        self.sp[:, sm.SP_UD] = b.uses_damper
+        self.sp[:, sm.SP_BIAS:sm.SP_BIAS + 3] = np.array(self.sensors.biases())
+        self.sp[:, sm.SP_STD:sm.SP_STD + 3] = np.array(self.sensors.noise_std())
         road_seeds = [int(getattr(sc.road, "seed", 0) or 0) for sc in self.scenarios]
-        self.rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(
-            [self.sensors.seed, rs]))) for rs in road_seeds]
-        # One injector per schedule, on the rows of the scenarios it faults.
+        self.nbase = np.array([stream_base(rs, SENSOR_NOISE_KEY + self.sensors.seed) for rs in road_seeds],
+                              dtype=np.uint64)
+        # One event table for the batch: each schedule's events in their own columns.
         full_scale = [s.range_max for s in self.sensors.channels]
         self.injectors = []
+        kinds, cols, values = [], [], []
         for sched in dict.fromkeys(f for f in self.faults if f is not None and f.events):
             rows = np.array([i for i, f in enumerate(self.faults) if f == sched])
-            self.injectors.append((None if rows.size == n else rows,
-                                   FaultInjector(sched, T, [road_seeds[i] for i in rows], full_scale)))
-        self.noise = np.zeros((_BLOCK, n, 3))
-        self._correct, self._predict = _batch_functions()
+            inj = FaultInjector(sched, T, [road_seeds[i] for i in rows], full_scale)
+            self.injectors.append((rows, len(kinds), inj))
+            kinds += list(inj.kinds)
+            cols += list(inj.cols)
+            values += list(inj.values)
+        n_ev = len(kinds)
+        self.kinds = np.array(kinds, dtype=np.int64)
+        self.cols = np.array(cols, dtype=float).reshape(n_ev, 3)
+        self.values = np.array(values, dtype=float).reshape(n_ev, 3)
+        self.held = np.zeros((n, n_ev, 3))
+        self.meas = np.zeros((n, 3))
+        self._act = (0, np.zeros((0, n, n_ev), dtype=np.int8))
+        self._estimate_all = _batch_function(sm.estimate_all)
         self._fallback = None       # compiled on the first sample in the fallback
         self.pd_rows = np.ascontiguousarray(np.asarray(b.pd[8:], dtype=float).T)
-        self.cols = np.arange(n)
-        if self.record:
-            self.meas_rec = np.zeros((grid.n_control, 3, n))
-            self.est_rec = np.zeros((grid.n_control, ob.NX, n))
-            self.mode_rec = np.zeros((grid.n_control, n), dtype=np.int8)
+        n_ctrl = grid.n_control if self.record else 0
+        self.meas_rec = np.zeros((n_ctrl, 3, n))
+        self.est_rec = np.zeros((n_ctrl, ob.NX, n))
+        self.mode_rec = np.zeros((n_ctrl, n), dtype=np.int8)
         self._ready = True
 
-    def estimate(self, j: int, st, b, grid):
-        """At controller sample ``j``: predict with the last command, correct with
-        the new measurements; returns (state estimate (4, n), road estimate (n,))."""
-        if not self._ready:
-            self._setup(b, grid)
-        if j > 0:
-            jd = j - 1 - self.delay
-            target = np.where(jd >= 0, st.cmd_buf[jd % b.cmd_len, self.cols], 0.0)
-            self.iapp, self.u = ob.applied_force_estimate(self.iapp, target, self.gr, self.gf, self.os[:, 1],
-                                                          self.os[:, 3], b.pd[8:], b.uses_damper)
-            self._predict(self.op, self.os, self.u)
-        r = j % _BLOCK
-        if r == 0:
-            for i, g in enumerate(self.rngs):
-                self.noise[:, i, :] = g.standard_normal((_BLOCK, 3))
-        meas = (self.filt + self.bias + self.std * self.noise[r].T).T.copy()
-        for rows, inj in self.injectors:
-            if rows is None:
-                inj.apply(meas, j)
-            else:
-                meas[rows] = inj.apply(meas[rows], j)
-        self._correct(self.op, self.os, meas, self.u, self.fp, self.fs)
-        if self.record and j < self.meas_rec.shape[0]:
-            self.meas_rec[j] = meas.T
+    def activity(self, j0: int, j1: int) -> np.ndarray:
+        """(j1 - j0, n, events) int8 fault activity of controller samples ``j0 .. j1 - 1``
+        (:meth:`mrsuspension.sensing.faults.FaultInjector.activity`, every schedule in its columns)."""
+        out = np.zeros((max(j1 - j0, 0), len(self.scenarios), self.kinds.size), dtype=np.int8)
+        for rows, col0, inj in self.injectors:
+            a = inj.activity(j0, j1)
+            out[:, rows, col0:col0 + a.shape[2]] = a
+        return out
+
+    def _record(self, j: int) -> None:
+        if j < self.meas_rec.shape[0]:
+            self.meas_rec[j] = self.meas.T
             self.est_rec[j] = self.os[:, :ob.NX].T
             self.mode_rec[j] = self.fs[:, health.S_MODE]
+
+    def estimate(self, j: int, st, b, grid):
+        """At controller sample ``j``: predict with the last command, measure, correct
+        (:func:`mrsuspension.estimation.sample.estimate_all`); returns (state
+        estimate (4, n), road estimate (n,))."""
+        self.prepare(b, grid)
+        a0, act = self._act
+        if not a0 <= j < a0 + act.shape[0]:
+            self._act = (j, self.activity(j, j + _ACT_BLOCK))
+            a0, act = self._act
+        self._estimate_all(j, st.cmd_buf, self.op, self.os, self.fp, self.fs, self.sp, self.ss, self.pd_rows,
+                           self.nbase, act[j - a0], self.kinds, self.cols, self.values, self.held, self.meas)
+        if self.record:
+            self._record(j)
         return self.os[:, :4].T.copy(), self.os[:, 4].copy()
 
     def command(self, cmd):
         """The commands (n,) [A] of this controller sample: the law's ``cmd``, with
-        the fallback's (:func:`.health.fallback_command`) for the scenarios in
-        the fallback mode. Call after :meth:`estimate` of the same sample."""
+        the fallback's (:func:`mrsuspension.estimation.health.fallback_command`) for
+        the scenarios in the fallback mode. Call after :meth:`estimate` of the same sample."""
         if not self.fs[:, health.S_MODE].any():
             return cmd            # fallback_command returns cmd itself in the normal mode
         if self._fallback is None:
@@ -222,7 +251,10 @@ class SensingHook:
 
     def sense(self, x, force, zr, b) -> None:
         """After plant step outputs: low-pass the true signals at this step."""
-        ob.sensor_lowpass(self.filt, self.gain, x, force, zr, b.pv)
+        f = sensor_lowpass_step(self.ss[:, sm.SS_FILT], self.ss[:, sm.SS_FILT + 1], self.ss[:, sm.SS_FILT + 2],
+                                self.gain[:, 0], self.gain[:, 1], self.gain[:, 2], x, force, zr, b.pv)
+        for c in range(3):
+            self.ss[:, sm.SS_FILT + c] = f[c]
 
 
 @dataclass(frozen=True)
@@ -246,23 +278,33 @@ class SensedResult:
         return self.result.success
 
 
+#: ``engine="auto"`` runs a sensed batch of at most this many scenario-steps on the
+#: numpy reference (the sensed kernel variant costs a compile on a first run).
+AUTO_NUMPY_STEPS = 50_000
+
+
 def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | None = None, *,
                     t_end: float = 3.0, dt: float = 1e-4, control_dt: float = 1e-3, record_every: int = 1,
                     record: bool = True, metrics_start: float = 0.0, record_sensing: bool = False,
-                    progress=None, faults=None) -> SensedResult:
-    """Simulate with the laws reading the observer's estimates (numpy engine).
+                    progress=None, faults=None, engine: str = "auto") -> SensedResult:
+    """Simulate with the laws reading the observer's estimates.
 
     Parameters as :func:`mrsuspension.simulate.simulate`, plus the sensors and
     observer settings; ``record_sensing`` keeps measurements and estimates;
     ``faults`` one :class:`~.faults.FaultSchedule` or None per scenario (default:
     the sensors' ``[faults]`` table for every scenario), so faulted and
-    unfaulted runs share a batch (and, per road seed, the noise).
+    unfaulted runs share a batch (and, per road seed, the noise). ``engine``:
+    "numba" (the sensed variant of the compiled kernel), "numpy" (the
+    reference) or "auto" (numpy for at most :data:`AUTO_NUMPY_STEPS`
+    scenario-steps, else numba); both run the same sensed sample and agree to
+    rounding.
 
     Raises
     ------
     ParameterError
         If the sensors' sample time is not the controller sample time, a
-        scenario has the ideal actuator, or the observer cannot be designed.
+        scenario has the ideal actuator, ``engine`` is unknown, or the observer
+        cannot be designed.
     """
     from ..simulate import Scenario
     from ..simulate.engine import run, step_chunk_numpy
@@ -271,14 +313,24 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
         scenarios = [scenarios]
     if not isinstance(sensors, SensorSet):
         raise ParameterError(f"`sensors` must be a SensorSet (got {type(sensors).__name__})")
+    if engine not in ("auto", "numpy", "numba"):
+        raise ParameterError(f"`engine` must be 'auto', 'numpy' or 'numba' (got {engine!r})")
     sensors.check_sample_time(control_dt)
     if any(getattr(sc, "ideal_actuator", False) for sc in scenarios):
         raise ParameterError("`ideal_actuator` cannot run with sensing: the sensed controller (and its "
                              "fallback) commands a coil current; use the damper (ideal_actuator=False)")
     hook = SensingHook(scenarios, sensors, observer or KalmanObserver(), record=record_sensing, faults=faults)
+    if engine == "auto":
+        steps = len(scenarios) * (t_end / dt)
+        engine = "numpy" if steps <= AUTO_NUMPY_STEPS else "numba"
+    if engine == "numba":
+        from ..simulate.kernel import step_chunk_numba
+        stepper = partial(step_chunk_numba, sensing=hook)
+        stepper.steps_filtered_roads = True
+    else:
+        stepper = partial(step_chunk_numpy, sensing=hook)
     res = run(scenarios, t_end=t_end, dt=dt, control_dt=control_dt, record_every=record_every, record=record,
-              metrics_start=metrics_start, stepper=partial(step_chunk_numpy, sensing=hook),
-              engine_name="numpy+sensing", progress=progress)
+              metrics_start=metrics_start, stepper=stepper, engine_name=f"{engine}+sensing", progress=progress)
     status = tuple(status_dict(row) for row in hook.fs) if hook._ready else ()
     if record_sensing and hook._ready:
         n_ctrl = hook.meas_rec.shape[0]

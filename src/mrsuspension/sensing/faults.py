@@ -39,6 +39,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ParameterError
+from ..estimation.faults import ACT_ON, ACT_ONSET, F_ADD, F_HOLD, F_SET, apply_faults
 from .channels import SENSOR_CHANNELS
 
 __all__ = ["FaultEvent", "FaultSchedule", "FaultInjector", "parse_faults", "inject",
@@ -160,6 +161,11 @@ def parse_faults(table, where: str = "[faults]") -> FaultSchedule:
 class FaultInjector:
     """Apply a :class:`FaultSchedule` to the measurements of ``n`` scenarios.
 
+    The schedule becomes an event table (:attr:`kinds`, :attr:`cols`,
+    :attr:`values`) and, per controller sample, an activity code per event and
+    scenario (:meth:`activity`); :func:`mrsuspension.estimation.faults.apply_faults`
+    transforms the readings, in both engines and in :meth:`apply`.
+
     Parameters
     ----------
     schedule : FaultSchedule
@@ -175,14 +181,23 @@ class FaultInjector:
         self.schedule = schedule
         self.road_seeds = [int(s) for s in road_seeds]
         self.full_scale = tuple(float(v) for v in full_scale)
-        n = len(self.road_seeds)
+        n, n_ev = len(self.road_seeds), len(schedule.events)
         self._ev = []
-        for e in schedule.events:
+        self.kinds = np.zeros(n_ev, dtype=np.int64)
+        self.cols = np.zeros((n_ev, 3))
+        self.values = np.zeros((n_ev, 3))
+        for k, e in enumerate(schedule.events):
             cols = list(range(3)) if e.channel == "all" else [SENSOR_CHANNELS.index(e.channel)]
-            self._ev.append((e, cols, int(round(e.start / sample_time)), max(1, int(round(e.duration / sample_time))),
+            self.cols[k, cols] = 1.0
+            for c in range(3):
+                self.values[k, c] = {"nan": np.nan, "saturate": self.full_scale[c] if e.value is None else e.value,
+                                     "dropout": 0.0 if e.value is None else e.value,
+                                     "bias": e.value, "stuck": 0.0}[e.kind]
+            self.kinds[k] = {"bias": F_ADD, "stuck": F_HOLD}.get(e.kind, F_SET)
+            self._ev.append((int(round(e.start / sample_time)), max(1, int(round(e.duration / sample_time))),
                              int(round(e.period / sample_time)), int(round(e.jitter / sample_time))))
         self._onsets: dict = {}
-        self._held = [np.zeros((n, 3)) for _ in schedule.events]
+        self.held = np.zeros((n, n_ev, 3))
 
     def _onset(self, k: int, i: int, r: int, s0: int, per: int, jit: int) -> int:
         if jit <= 0:
@@ -194,29 +209,32 @@ class FaultInjector:
             self._onsets[key] = s0 + r * per + int(g.integers(0, jit + 1))
         return self._onsets[key]
 
+    def activity(self, j0: int, j1: int) -> np.ndarray:
+        """(j1 - j0, n, events) int8 codes of samples ``j0 .. j1 - 1``: 0 inactive,
+        :data:`~mrsuspension.estimation.faults.ACT_ON` active,
+        :data:`~mrsuspension.estimation.faults.ACT_ONSET` active from this sample on."""
+        j = np.arange(j0, j1)
+        n = len(self.road_seeds)
+        out = np.zeros((j.size, n, len(self._ev)), dtype=np.int8)
+        for k, (s0, dur, per, jit) in enumerate(self._ev):
+            after = j >= s0
+            if not after.any():
+                continue
+            r = np.where(after, (j - s0) // per if per > 0 else 0, -1)
+            for i in range(n):
+                on = np.full(j.size, -1, dtype=np.int64)
+                for rr in np.unique(r[after]):
+                    sel = r == rr
+                    on[sel] = self._onset(k, i, int(rr), s0, per, jit)
+                active = after & (on <= j) & (j < on + dur)
+                out[:, i, k] = np.where(active, np.where(j == on, ACT_ONSET, ACT_ON), 0)
+        return out
+
     def apply(self, meas: np.ndarray, j: int) -> np.ndarray:
         """Faults of sample ``j`` applied in place to ``meas`` (n, 3); returns it."""
-        for k, (e, cols, s0, dur, per, jit) in enumerate(self._ev):
-            if j < s0:
-                continue
-            r = (j - s0) // per if per > 0 else 0
-            for i in range(meas.shape[0]):
-                on = self._onset(k, i, r, s0, per, jit)
-                if not on <= j < on + dur:
-                    continue
-                for c in cols:
-                    if e.kind == "nan":
-                        meas[i, c] = np.nan
-                    elif e.kind == "saturate":
-                        meas[i, c] = self.full_scale[c] if e.value is None else e.value
-                    elif e.kind == "dropout":
-                        meas[i, c] = 0.0 if e.value is None else e.value
-                    elif e.kind == "bias":
-                        meas[i, c] = meas[i, c] + e.value
-                    else:  # stuck
-                        if j == on:
-                            self._held[k][i, c] = meas[i, c]
-                        meas[i, c] = self._held[k][i, c]
+        act = self.activity(j, j + 1)[0]
+        for i in range(meas.shape[0]):
+            apply_faults(meas[i], act[i], self.kinds, self.cols, self.values, self.held[i])
         return meas
 
 

@@ -46,7 +46,7 @@ from ..errors import ParameterError
 from ..model import state_space
 from ..params import Vehicle
 from ..roads import ISO8608_CLASSES
-from . import observer as ob
+from ..estimation import observer as ob
 from .sensors import SensorSet
 
 __all__ = ["KalmanObserver", "ObserverDesign", "design_observer", "road_shaping_filter",

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .faults import FaultSchedule
-from .health import STATUS_FIELDS
+from ..estimation.health import STATUS_FIELDS
 from .kalman import KalmanObserver
 from .sensors import SensorSet
 
@@ -40,12 +40,11 @@ def sensing_comparison(controllers: Sequence[str] = ("skyhook", "clipped_lqr", "
     sensors, observer : optional
         Default :class:`SensorSet` (ADXL357 noise) and :class:`KalmanObserver`.
     engine : {"auto", "numpy", "numba"}
-        For the true-state runs; the estimated runs use the numpy engine.
+        Of the true-state and the estimated runs alike.
     faults : FaultSchedule, optional
         Also run every controller with estimated states and these sensor
         faults, in the batch of the unfaulted estimated runs (same roads, same
-        sensor noise per seed; the numpy engine's cost is per step, so the
-        faulted copies add little time): the result's ``faults`` entry.
+        sensor noise per seed): the result's ``faults`` entry.
 
     Returns
     -------
@@ -94,7 +93,7 @@ def sensing_comparison(controllers: Sequence[str] = ("skyhook", "clipped_lqr", "
         raise ParameterError(f"`faults` must be a FaultSchedule (got {type(faults).__name__})")
     sensed = simulate_sensed(batch + (batch if faults is not None else []), sensors, observer,
                              faults=[None] * len(batch) + ([faults] * len(batch) if faults is not None else []),
-                             **kw)
+                             engine=engine, **kw)
     est = sensed.result
     ns = len(seeds)
     a_pass = float(np.mean(true.summary["body_acc_rms"][len(batch):]))
@@ -119,7 +118,7 @@ def sensing_comparison(controllers: Sequence[str] = ("skyhook", "clipped_lqr", "
     return extra | {
         "settings": {"road": road, "speed_m_s": speed, "delay_s": delay, "layout": layout, "seeds": seeds,
                      "t_end_s": t_end, "metrics_start_s": metrics_start, "dt_s": dt, "control_dt_s": control_dt,
-                     "sensors": sensors.describe(), "engine_true": engine, "engine_estimated": "numpy+sensing",
+                     "sensors": sensors.describe(), "engine_true": engine, "engine_estimated": est.engine,
                      "observer": "Kalman, steady-state gain" if observer is None or observer.kind == "steady"
                      else "Kalman, time-varying gain"},
         "passive": {"body_acc_rms_m_s2": a_pass},

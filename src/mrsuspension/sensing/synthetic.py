@@ -10,7 +10,7 @@ import numpy as np
 
 from ..params import Vehicle
 from .kalman import design_observer
-from .observer import NX
+from ..estimation.observer import NX
 
 __all__ = ["linear_car_record"]
 

@@ -52,6 +52,12 @@ from mrsuspension.simulate.running import (ACC_BODY_PEAK, ACC_BODY_SQ, ACC_COUNT
 from mrsuspension.simulate.running import contact_step as _contact_step
 from mrsuspension.simulate.running import settling_step as _settling_step
 from mrsuspension.control.preview import write_window as _write_window
+from mrsuspension.estimation.health import S_MODE as _S_MODE
+from mrsuspension.estimation.health import fallback_command as _fallback_command
+from mrsuspension.estimation.observer import NX as _NX
+from mrsuspension.estimation.observer import sensor_lowpass_step as _sensor_lowpass_step
+from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
+from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.simulate.running import wk_step as _wk_step
 
 # Settling-state rows of the four signals (body acceleration, deflection,
@@ -65,6 +71,7 @@ _SETTLE_LOAD = ACC_SETTLING + 3 * SETTLING_FIELDS
 _HAS_FED = True
 _HAS_OU = True
 _HAS_FORCE = True
+_HAS_SENSING = True
 _apply_law = _builtin_law
 
 
@@ -94,7 +101,7 @@ def _store_lanes(v, arr, row, base, n, scratch):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
+def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of the lane groups ``g0 .. g1 - 1``: one
     iteration of :func:`mrsuspension.simulate.engine.step_chunk_numpy` per
     step, in the same operation order.
@@ -107,7 +114,14 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
     end repeat its last scenario and write nothing. ``nogil``: the engine
     runs group blocks on worker threads (:mod:`mrsuspension.engine.threads`).
 
-    ``_HAS_FED``, ``_HAS_OU``, ``_HAS_FORCE`` and ``_apply_law`` are globals
+    ``SE`` holds the sensors and the observer of a sensed batch
+    (:class:`mrsuspension.sensing.closed_loop.SensingHook`'s arrays): with
+    ``_HAS_SENSING`` the law reads the observer's estimates
+    (:func:`mrsuspension.estimation.sample.sensed_estimate` at each controller
+    sample, the sensors' low-pass at each plant step) and the fallback's
+    command replaces its own in the degraded mode.
+
+    ``_HAS_FED``, ``_HAS_OU``, ``_HAS_FORCE``, ``_HAS_SENSING`` and ``_apply_law`` are globals
     of the variant (:func:`mrsuspension.simulate.kernel._variant_kernel`):
     constants at compile time, so the code of an absent feature is not
     compiled in."""
@@ -191,6 +205,20 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
         static_l = _gather(static_load, idx)
         sstart = _gather(settle_start, idx)
         f_del = fr * 0.0
+        # The sensors' low-passed signals (sensed batches).
+        sf0 = fr * 0.0
+        sf1 = fr * 0.0
+        sf2 = fr * 0.0
+        sg0 = fr * 0.0
+        sg1 = fr * 0.0
+        sg2 = fr * 0.0
+        if _HAS_SENSING:
+            sf0 = _gather_col(SE.ss, _SS_FILT, idx)
+            sf1 = _gather_col(SE.ss, _SS_FILT + 1, idx)
+            sf2 = _gather_col(SE.ss, _SS_FILT + 2, idx)
+            sg0 = _gather_col(SE.gain, 0, idx)
+            sg1 = _gather_col(SE.gain, 1, idx)
+            sg2 = _gather_col(SE.gain, 2, idx)
         target_lo = _constant(0.0)
         target_hi = _constant(0.0)
         switch = _constant(0.0)
@@ -231,10 +259,30 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
                 _to_scratch(command, sa, 0)
                 _to_scratch(desired, sa, 1)
                 _to_scratch(zr0, sa, 2)
+                if _HAS_SENSING:
+                    _to_scratch(sf0, sa, 3)
+                    _to_scratch(sf1, sa, 4)
+                    _to_scratch(sf2, sa, 5)
                 for lane in range(G):
                     i = base + lane
                     if i < n:
                         xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
+                        zl = sa[2, lane]
+                        if _HAS_SENSING:
+                            se_os = SE.os[i]
+                            for c in range(3):
+                                SE.ss[i, _SS_FILT + c] = sa[3 + c, lane]
+                            _sensed_estimate(j, cmd_buf, i, SE.op[i], se_os, SE.fp[i], SE.fs[i], SE.sp[i],
+                                             SE.ss[i], pd[i, 8:], SE.nbase[i], SE.act[j - SE.j0[0], i],
+                                             SE.kinds, SE.cols, SE.values, SE.held[i], SE.meas[i])
+                            if j < SE.meas_rec.shape[0]:
+                                for c in range(3):
+                                    SE.meas_rec[j, c, i] = SE.meas[i, c]
+                                for c in range(_NX):
+                                    SE.est_rec[j, c, i] = se_os[c]
+                                SE.mode_rec[j, i] = np.int8(SE.fs[i, _S_MODE])
+                            xl = (se_os[0], se_os[1], se_os[2], se_os[3])
+                            zl = se_os[4]
                         win = window[i]
                         back = j - win
                         u_old = 0.0
@@ -246,10 +294,12 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
                         if kind[i] == _KIND_OPEN_LOOP:
                             y = profile[j, i]
                         else:
-                            y = _apply_law(kind[i], params[i], cs[i], xl, sa[2, lane], u_old)
+                            y = _apply_law(kind[i], params[i], cs[i], xl, zl, u_old)
                         hist_buf[j % hist_len, i] = y
                         oc = outputs_current[i]
                         c_new = _command_from_law(y, xl, pd[i, 8:], oc, ideal[i])
+                        if _HAS_SENSING:   # the fallback's command in the degraded mode
+                            c_new = _fallback_command(SE.fp[i], SE.fs[i], SE.os[i], pd[i, 8:], c_new)
                         cmd_buf[j % cmd_len, i] = c_new
                         sa[0, lane] = c_new
                         sa[1, lane] = _desired_force(y, xl, pd[i, 8:], oc)
@@ -303,6 +353,8 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
                 n0, n1, n2, n3 = x0, x1, x2, x3
                 f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
             acc_b, defl, tdefl, load, lift, f_stop = _plant_outputs(xs, f1, zr0, (zrm - zr0) / (0.5 * h), pvl)
+            if _HAS_SENSING:
+                sf0, sf1, sf2 = _sensor_lowpass_step(sf0, sf1, sf2, sg0, sg1, sg2, xs, f1, zr0, pvl)
             aw, wz = _wk_step(acc_b, wz, wkc)
             k_f = float(k)
             ms = live * (_constant(k_f) >= sstart)
@@ -393,3 +445,11 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC):  # pragma: no cover - compiled
         for lane in range(G):
             if base + lane < n:
                 ou_z[base + lane] = sa[0, lane]
+        if _HAS_SENSING:
+            _to_scratch(sf0, sa, 0)
+            _to_scratch(sf1, sa, 1)
+            _to_scratch(sf2, sa, 2)
+            for lane in range(G):
+                if base + lane < n:
+                    for c in range(3):
+                        SE.ss[base + lane, _SS_FILT + c] = sa[c, lane]

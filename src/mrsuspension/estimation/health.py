@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.laws import linear_law
-from ..simulate.physics import command_from_law
+from ..dynamics import command_from_law
 from .observer import NX, NY, O_K, observer_correct
 
 __all__ = ["guarded_correct", "measurement_check", "select_gain", "observer_health", "degraded_mode",
@@ -256,7 +256,7 @@ def innovation_std(design) -> np.ndarray:
 def health_arrays(design, sensors, sample_time: float, *, time_varying: bool = False,
                   sky_gains=None) -> tuple[np.ndarray, np.ndarray]:
     """(``fp``, initial ``fs``) for an observer ``design`` and a
-    :class:`~.sensors.SensorSet` (its channel limits and ``health`` settings)."""
+    :class:`mrsuspension.sensing.SensorSet` (its channel limits and ``health`` settings)."""
     h = sensors.health
     fp = np.zeros(FP_LEN)
     fp[G_TV] = float(time_varying)

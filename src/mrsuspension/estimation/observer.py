@@ -4,7 +4,7 @@ exported C (translated from this source by :mod:`mrsuspension.export`) run.
 
 Observer state ``xi = [z_b, z_b - z_t, dz_b, dz_b - dz_t, z_r, b_body, b_wheel]``
 (Eq. 4 with the road height and the two accelerometer biases appended; see
-:mod:`.kalman` for the model). Parameter vector ``op`` (layout ``O_*``):
+:mod:`mrsuspension.sensing.kalman` for the model). Parameter vector ``op`` (layout ``O_*``):
 ``Phi`` (7 x 7, row-major), ``Gamma`` (7), ``C`` (3 x 7), ``D`` (3) and the
 gain ``K`` (7 x 3). State vector ``os``: the estimate (7) and a scratch copy
 (7), so no step allocates.
@@ -20,7 +20,7 @@ from ..model import rhs
 
 __all__ = ["NX", "NY", "O_PHI", "O_GAMMA", "O_C", "O_D", "O_K", "OP_LEN", "OS_LEN",
            "C_P", "C_PCT", "C_S", "C_SINV", "C_T", "COV_LEN", "Q_Q", "Q_R", "CQ_LEN",
-           "observer_correct", "observer_predict", "kalman_gain", "covariance_predict",
+           "observer_correct", "observer_predict", "sensor_lowpass_step", "kalman_gain", "covariance_predict",
            "applied_force_estimate", "sensor_lowpass"]
 
 NX = 7   # observer states
@@ -181,11 +181,16 @@ def applied_force_estimate(i_app, target, gain_rise, gain_fall, stroke, rate, pd
     return i_new, uses_damper * damper_force(i_new, stroke, rate, pd)
 
 
-def sensor_lowpass(filt, gain, x, force, zr, pv):
+def sensor_lowpass_step(f0, f1, f2, g0, g1, g2, x, force, zr, pv):
     """One plant step of the sensors' first-order low-pass on the true body
-    acceleration, wheel acceleration (Eq. 3 with the applied force) and deflection;
-    ``gain`` = 1 - exp(-2 pi f_c dt) per channel (1: no filter). In place."""
+    acceleration, wheel acceleration (Eq. 3 with the applied force) and
+    deflection; ``g*`` = 1 - exp(-2 pi f_c dt) per channel (1: no filter).
+    Returns the three filtered signals (scalars, rows or lanes alike)."""
     _, _, acc_b, acc_rel = rhs(x, force, zr, pv)
-    filt[0] = filt[0] + gain[0] * (acc_b - filt[0])
-    filt[1] = filt[1] + gain[1] * (acc_b - acc_rel - filt[1])
-    filt[2] = filt[2] + gain[2] * (x[1] - filt[2])
+    return (f0 + g0 * (acc_b - f0), f1 + g1 * (acc_b - acc_rel - f1), f2 + g2 * (x[1] - f2))
+
+
+def sensor_lowpass(filt, gain, x, force, zr, pv):
+    """:func:`sensor_lowpass_step` in place on the rows of ``filt`` (3, ...)."""
+    filt[0], filt[1], filt[2] = sensor_lowpass_step(filt[0], filt[1], filt[2], gain[0], gain[1], gain[2],
+                                                    x, force, zr, pv)

@@ -1,0 +1,17 @@
+"""State estimation in the loop, elementwise: the Kalman observer's step, the
+measurement plausibility and health checks with their degraded mode, the
+sensor-fault transformation and one controller sample of the sensed loop.
+
+Every function here is written elementwise (arithmetic, row indexing,
+``range`` loops), so one source runs in both simulation engines (the numpy
+reference calls it compiled per scenario; the compiled kernels inline it), in
+the runtime (numba or Python scalars) and, translated, in the exported C. The
+set-up -- sensor models, observer design, fault schedules -- is
+:mod:`mrsuspension.sensing`'s.
+
+* :mod:`.observer` -- predict and correct of the Kalman observer.
+* :mod:`.health` -- plausibility, masked update, observer health, fallback.
+* :mod:`.faults` -- fault events applied to one sample's measurements.
+* :mod:`.sample` -- one controller sample of the sensed loop (the sensors'
+  low-pass, the measurement with its noise and faults, the observer).
+"""

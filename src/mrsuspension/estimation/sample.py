@@ -1,0 +1,86 @@
+"""One controller sample of the sensed loop, elementwise per scenario.
+
+Both simulation engines run the loop of :mod:`mrsuspension.sensing.closed_loop`
+through these functions: the numpy reference calls :func:`estimate_all`
+(compiled) once per controller sample, the compiled kernel calls
+:func:`sensed_estimate` lane by lane, and both filter the true signals with
+:func:`mrsuspension.estimation.observer.sensor_lowpass_step` at every plant
+step, so the two engines cannot disagree about the sensors or the observer.
+
+At controller sample ``j`` of a scenario, :func:`sensed_estimate`
+
+1. (``j`` > 0) predicts with the observer's input over the last sample: the
+   current commanded one delay ago (the engine's command ring ``cmd_buf``,
+   column ``col``) through the lag model, the Sigmoid damper at the
+   estimated stroke and rate
+   (:func:`~mrsuspension.estimation.observer.applied_force_estimate`);
+2. samples the sensors: low-passed true signal + bias + noise, the noise of
+   channel ``c`` being draw ``3 j + c`` of the scenario's counter-based
+   normal stream ``nbase`` (:mod:`mrsuspension.counter_rng`: a function of
+   (sensor seed, road seed, j, c) only, so two laws on one road see one noise
+   and chunks, threads and batch do not change it);
+3. applies the sensor faults active at ``j``
+   (:func:`~mrsuspension.estimation.faults.apply_faults`);
+4. corrects with the plausibility check, masked update, health check and
+   mode (:func:`~mrsuspension.estimation.health.guarded_correct`).
+
+The estimate is then ``os[0:4]`` (state) and ``os[4]`` (road); in the
+fallback mode the law's command is replaced by
+:func:`~mrsuspension.estimation.health.fallback_command`'s.
+
+Per-scenario parameters ``sp`` (``SP_*``): delay [controller samples], lag
+gains per controller sample (rise, fall), damper flag, then bias (3) and
+noise standard deviation (3) per channel. State ``ss`` (``SS_*``): the
+applied-current and force estimates, then the three low-passed signals.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..counter_rng import standard_normal
+from .faults import apply_faults
+from .health import guarded_correct
+from .observer import applied_force_estimate, observer_predict
+
+__all__ = ["sensed_estimate", "estimate_all", "SP_DELAY", "SP_GR", "SP_GF", "SP_UD", "SP_BIAS", "SP_STD",
+           "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN"]
+
+SP_DELAY = 0
+SP_GR = 1
+SP_GF = 2
+SP_UD = 3
+SP_BIAS = 4
+SP_STD = 7
+SP_LEN = 10
+SS_IAPP = 0
+SS_U = 1
+SS_FILT = 2
+SS_LEN = 5
+
+
+def sensed_estimate(j, cmd_buf, col, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
+    """Controller sample ``j`` of one scenario: predict, measure, fault, correct
+    (the module docstring); ``meas`` (3) receives the readings the observer saw."""
+    if j > 0:
+        jd = j - 1 - int(sp[SP_DELAY])
+        target = 0.0
+        if jd >= 0:
+            target = cmd_buf[jd % cmd_buf.shape[0], col]
+        i_new, u = applied_force_estimate(ss[SS_IAPP], target, sp[SP_GR], sp[SP_GF], os[1], os[3], pd,
+                                          sp[SP_UD])
+        ss[SS_IAPP] = i_new
+        ss[SS_U] = u
+        observer_predict(op, os, u)
+    for c in range(3):
+        meas[c] = ss[SS_FILT + c] + sp[SP_BIAS + c] + sp[SP_STD + c] * standard_normal(
+            nbase, np.uint64(3 * j + c))
+    apply_faults(meas, act, kinds, cols, values, held)
+    guarded_correct(op, os, meas, ss[SS_U], fp, fs)
+
+
+def estimate_all(j, cmd_buf, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
+    """:func:`sensed_estimate` for every scenario (one per row of ``op`` ... ``meas``;
+    ``pd`` one damper row per scenario, ``act`` (n, events) this sample's)."""
+    for i in range(op.shape[0]):
+        sensed_estimate(j, cmd_buf, i, op[i], os[i], fp[i], fs[i], sp[i], ss[i], pd[i], nbase[i], act[i],
+                        kinds, cols, values, held[i], meas[i])
