@@ -63,7 +63,7 @@ def _main(args) -> int:
                       reuse=not args.fresh)
     # One-core work runs beside the rest in a background process, in this order: the
     # compile of the mpc law's kernel variant (while this process compiles the variant
-    # of the built-in laws), then the estimated-state section (numpy engine).
+    # of the built-in laws), then the estimated-state section (the sensed kernel variant).
     from ..experiments.background import Background
     from ..experiments.reproduce import BENCHMARK_STEP
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
@@ -81,11 +81,16 @@ def _main(args) -> int:
     sensing_kw = dict(sensors=production, seeds=(100,) if args.quick else tuple(range(100, 110)),
                       t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
                       params=setup.controller_params or None, faults=BENCHMARK_FAULTS)
+    from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section
     with Background() as bg:
-        warm = sensing_job = None
+        warm = sensing_job = bound_job = None
         if setup.engine == "numba" and not store.has(BENCHMARK_STEP):
             from ..simulate.kernel import warmup
             warm = bg.submit(warmup, "mpc")
+        # The bound (NLP build and IPOPT starts on worker processes of its own) next,
+        # beside the paper's sections and the control benchmark here.
+        if not store.has(BOUND_STEP):
+            bound_job = bg.submit(bound_section, **bound_kwargs(args.quick, setup.engine))
         if not store.has(sensing_label):
             sensing_job = bg.submit(sensing_comparison, ("pred_lqr",), **sensing_kw)
         # The preview benchmark (quarter car, compiled engine) after it.
@@ -105,23 +110,6 @@ def _main(args) -> int:
                 say(f"mpc kernel variant: the background compile failed ({type(exc).__name__}: {exc}); "
                     "compiling it here")
 
-        rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
-                      before_benchmark=wait_for_mpc_variant if warm is not None else None)
-        paths = write_report(rep, Path(args.out))
-        # The clairvoyant bound (layout replace, 28 ms) and the frequency-domain benchmark.
-        import json
-
-        from .._jsonutil import dumps
-        from ..report.optimal import reproduce_optimal
-        say("clairvoyant optimal bound and frequency-domain benchmark ...")
-        op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store)
-        report = Path(paths["report"])
-        from .._files import write_text
-        write_text(report, report.read_text() + "\n" + Path(op["markdown"]).read_text())
-        # The best predictor law with sensors and the observer beside the same law with true states,
-        # and (the control benchmark's faulted row) with sensor faults, in the batch of the estimated run.
-        say("estimated against true states (sensors, Kalman observer), and with sensor faults ...")
-
         beside = []   # steps computed in the background process
 
         def beside_step(job, label, compute):
@@ -136,6 +124,25 @@ def _main(args) -> int:
                         "computing it here")
             t = time.perf_counter()
             return compute(), time.perf_counter() - t
+
+        rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
+                      before_benchmark=wait_for_mpc_variant if warm is not None else None)
+        paths = write_report(rep, Path(args.out))
+        # The clairvoyant bound (layout replace, 28 ms) and the frequency-domain benchmark.
+        import json
+
+        from .._jsonutil import dumps
+        from ..report.optimal import reproduce_optimal
+        say("clairvoyant optimal bound and frequency-domain benchmark ...")
+        op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store,
+                               bound_step=lambda: beside_step(bound_job, BOUND_STEP, lambda: bound_section(
+                                   **bound_kwargs(args.quick, setup.engine), progress=say)))
+        report = Path(paths["report"])
+        from .._files import write_text
+        write_text(report, report.read_text() + "\n" + Path(op["markdown"]).read_text())
+        # The best predictor law with sensors and the observer beside the same law with true states,
+        # and (the control benchmark's faulted row) with sensor faults, in the batch of the estimated run.
+        say("estimated against true states (sensors, Kalman observer), and with sensor faults ...")
 
         sens = store.run(sensing_label, lambda: beside_step(
             sensing_job, sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)), timed=True)

@@ -150,17 +150,30 @@ def write_optimal_section(out, *, bound: dict | None = None, frequency: dict | N
     return paths
 
 
+#: The step label of the bound in ``reproduce``'s resume store.
+BOUND_STEP = "clairvoyant optimal bound"
+
+
+def bound_kwargs(quick: bool, engine: str | None) -> dict:
+    """The arguments of :func:`bound_section` in ``reproduce``."""
+    return dict(t_end=0.5 if quick else 5.0, engine=engine)
+
+
 def reproduce_optimal(out, *, quick: bool = False, engine: str | None = None, progress=None,
-                      store=None) -> dict:
+                      store=None, bound_step=None) -> dict:
     """The one call ``reproduce`` makes: the bound and gap table on ISO-B (seed 100, 20 m/s,
     layout replace, 28 ms) and the frequency benchmark at 0 and 28 ms, written by
     :func:`write_optimal_section` into ``out``. ``quick``: a 0.5 s record and 8 frequencies.
-    ``store`` (:class:`mrsuspension.experiments.resume.StepStore`) keeps and reloads both steps."""
+    ``store`` (:class:`mrsuspension.experiments.resume.StepStore`) keeps and reloads both steps;
+    ``bound_step`` (optional) returns (bound, seconds) instead of computing it here (the
+    result of a background process)."""
     from ..experiments.resume import StepStore
     store = store or StepStore(None, {})
     kw = dict(settle=1.0, window=4.0, frequencies=np.array([0.5, 1.0, 1.5, 2.5, 4.0, 7.0, 12.0, 20.0])) \
         if quick else {}
-    bound = store.run("clairvoyant optimal bound", lambda: bound_section(
-        t_end=0.5 if quick else 5.0, engine=engine, progress=progress))
+    if bound_step is not None:
+        bound = store.run(BOUND_STEP, bound_step, timed=True)
+    else:
+        bound = store.run(BOUND_STEP, lambda: bound_section(**bound_kwargs(quick, engine), progress=progress))
     frequency = store.run("frequency-domain benchmark", lambda: frequency_section(engine=engine, **kw))
     return write_optimal_section(out, bound=bound, frequency=frequency)
