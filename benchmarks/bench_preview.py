@@ -3,6 +3,7 @@ wheelbase preview.
 
     python benchmarks/bench_preview.py quarter [T_END]   # ISO-B, 20 m/s, 28 ms, replace; bound on seeds 100-102
     python benchmarks/bench_preview.py full [T_END]      # ISO-C:harmonic, coherent tracks, 20 m/s, 28 ms
+    python benchmarks/bench_preview.py full-estimated [T_END]   # the same with sensors and observers
 
 ``quarter``: the preview benchmark of ``reproduce``
 (:func:`mrsuspension.experiments.preview_benchmark.run_preview_benchmark`) on
@@ -13,7 +14,11 @@ seeds 100, 101 and 102 and every law's gap to it on those records. ``full``:
 without preview, with the wheelbase preview (the rear laws' window is the true
 front road: a simulation idealisation) and with the lidar of
 ``examples/preview_lidar.toml`` ahead of the front axle (every corner). Gains are the registered defaults (set
-on seeds 0-4, without preview). Every number printed is measured here.
+on seeds 0-4, without preview). ``full-estimated``: the same car, road and laws
+with the sensors of ``examples/sensors.toml`` and a Kalman observer at every
+corner (every law reads its corner's estimates), without preview and with the
+wheelbase preview from the front observers' estimated road (no true road
+anywhere in the loop). Every number printed is measured here.
 """
 from __future__ import annotations
 
@@ -64,7 +69,7 @@ def quarter(t_end: float) -> None:
                                               for g in gaps[s][law][variant]))
 
 
-def full(t_end: float) -> None:
+def full(t_end: float, estimated: bool = False) -> None:
     from mrsuspension.roads import make_road
     from mrsuspension.vehicle import VehicleRoad, VehicleScenario, make_vehicle_controller
     from mrsuspension.vehicle.engine import run_vehicles
@@ -76,14 +81,20 @@ def full(t_end: float) -> None:
     lidar = load_preview_sensor(ROOT / "examples" / "preview_lidar.toml")
     laws = ("skyhook", "pred_lqr", "mpc")
     # p: None no preview, "wheelbase" the rear laws read the front road passed, "sensor" the lidar.
-    cases = [(law, p) for law in laws for p in (None, "wheelbase", "sensor")]
+    variants = (None, "wheelbase") if estimated else (None, "wheelbase", "sensor")
+    cases = [(law, p) for law in laws for p in variants]
+    sensors = None
+    if estimated:
+        from mrsuspension.sensing import load_sensors
+        sensors = load_sensors(ROOT / "examples" / "sensors.toml")
     scs = [VehicleScenario(vehicle=car, controller=make_vehicle_controller(law), passive_damping=False,
                            road=VehicleRoad(make_road("iso-C:harmonic", speed=20.0, seed=s), tracks="coherent"),
                            preview=p == "wheelbase", preview_sensor=lidar if p == "sensor" else None)
            for law, p in cases for s in SEEDS]
     t0 = time.perf_counter()
-    res = run_vehicles(scs, t_end=t_end, engine="numba", record=False, metrics_start=1.0)
-    print(f"full car: {len(scs)} scenarios x {t_end:g} s in {time.perf_counter() - t0:.1f} s")
+    res = run_vehicles(scs, t_end=t_end, engine="numba", record=False, metrics_start=1.0, sensors=sensors)
+    print(f"full car{' (sensors and observers)' if estimated else ''}: {len(scs)} scenarios x {t_end:g} s in "
+          f"{time.perf_counter() - t0:.1f} s")
     n = len(SEEDS)
     corners = res.summary["corners"]
     rear = [c for c in corners if c.startswith("rear")]
@@ -105,7 +116,7 @@ def full(t_end: float) -> None:
               f"{r['rear_load']:.1f} N")
     for law in laws:
         a = rows[law, None]
-        for p in ("wheelbase", "sensor"):
+        for p in variants[1:]:
             b = rows[law, p]
             print(f"{law:9s} {p} / none: front a_b {b['front_ab'] / a['front_ab']:.3f}x, rear a_b "
                   f"{b['rear_ab'] / a['rear_ab']:.3f}x, rear tyre load {b['rear_load'] / a['rear_load']:.3f}x, "
@@ -115,4 +126,4 @@ def full(t_end: float) -> None:
 if __name__ == "__main__":
     which = sys.argv[1] if len(sys.argv) > 1 else "quarter"
     t = float(sys.argv[2]) if len(sys.argv) > 2 else (5.0 if which == "quarter" else 10.0)
-    {"quarter": quarter, "full": full}[which](t)
+    {"quarter": quarter, "full": full, "full-estimated": lambda t: full(t, estimated=True)}[which](t)

@@ -146,6 +146,13 @@ def main_vehicle(args) -> int:
     from ._args import precheck_simulate as precheck, record_plan, say_seeds as _say_seeds
 
     seeds = precheck(args, corners=4)
+    if args.sensors and args.sensing != "estimated":
+        raise ParameterError("`--sensors` needs `--sensing estimated`")
+    sensors = None
+    if args.sensing == "estimated":
+        from ..sensing import SensorSet, load_sensors
+        sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.control_dt)
+        sensors.check_sample_time(args.control_dt)
     scenarios, labels, vf = build_vehicle_scenarios(args)
     nc = scenarios[0].vehicle.n_corners
 
@@ -159,7 +166,7 @@ def main_vehicle(args) -> int:
     _say_seeds(seeds)
     res = run_vehicles(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
                        engine="numba" if args.engine == "auto" else args.engine, progress=progress,
-                       record=record, record_every=every)
+                       record=record, record_every=every, sensors=sensors)
     print(file=sys.stderr)
     start = scenarios[0].road.start
     rows = []

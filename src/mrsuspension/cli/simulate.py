@@ -67,7 +67,7 @@ def register(sub) -> None:
                         "(never below 1 kHz). Every metric (RMS, peaks, settling, Wk) uses every step.")
     p.add_argument("--sensing", choices=("true", "estimated"), default="true",
                    help="laws read the true state and road (simulation idealisation, default) or the "
-                        "Kalman observer's estimates from the sensors (numpy engine)")
+                        "Kalman observer's estimates from the sensors (with --vehicle: at every corner)")
     p.add_argument("--sensors", default=None, help="sensor file for --sensing estimated (TOML)")
     add_controller_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")

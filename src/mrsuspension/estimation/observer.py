@@ -20,7 +20,7 @@ from ..model import rhs
 
 __all__ = ["NX", "NY", "O_PHI", "O_GAMMA", "O_C", "O_D", "O_K", "OP_LEN", "OS_LEN",
            "C_P", "C_PCT", "C_S", "C_SINV", "C_T", "COV_LEN", "Q_Q", "Q_R", "CQ_LEN",
-           "observer_correct", "observer_predict", "sensor_lowpass_step", "kalman_gain", "covariance_predict",
+           "observer_correct", "observer_predict", "sensor_lowpass_step", "sensor_lowpass_signals", "kalman_gain", "covariance_predict",
            "applied_force_estimate", "sensor_lowpass"]
 
 NX = 7   # observer states
@@ -181,13 +181,20 @@ def applied_force_estimate(i_app, target, gain_rise, gain_fall, stroke, rate, pd
     return i_new, uses_damper * damper_force(i_new, stroke, rate, pd)
 
 
+def sensor_lowpass_signals(f0, f1, f2, g0, g1, g2, acc_b, acc_rel, defl):
+    """One plant step of the sensors' first-order low-pass on the body
+    acceleration ``acc_b``, the wheel acceleration ``acc_b - acc_rel`` and the
+    deflection ``defl`` (true signals); ``g*`` = 1 - exp(-2 pi f_c dt) per
+    channel (1: no filter). Returns the three filtered signals (scalars, rows
+    or lanes alike). The vehicles call it with each corner's signals."""
+    return (f0 + g0 * (acc_b - f0), f1 + g1 * (acc_b - acc_rel - f1), f2 + g2 * (defl - f2))
+
+
 def sensor_lowpass_step(f0, f1, f2, g0, g1, g2, x, force, zr, pv):
-    """One plant step of the sensors' first-order low-pass on the true body
-    acceleration, wheel acceleration (Eq. 3 with the applied force) and
-    deflection; ``g*`` = 1 - exp(-2 pi f_c dt) per channel (1: no filter).
-    Returns the three filtered signals (scalars, rows or lanes alike)."""
+    """:func:`sensor_lowpass_signals` on the quarter car's signals (Eq. 3 with the
+    applied force ``force`` at the state ``x``)."""
     _, _, acc_b, acc_rel = rhs(x, force, zr, pv)
-    return (f0 + g0 * (acc_b - f0), f1 + g1 * (acc_b - acc_rel - f1), f2 + g2 * (x[1] - f2))
+    return sensor_lowpass_signals(f0, f1, f2, g0, g1, g2, acc_b, acc_rel, x[1])
 
 
 def sensor_lowpass(filt, gain, x, force, zr, pv):

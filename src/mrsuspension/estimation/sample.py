@@ -10,9 +10,9 @@ step, so the two engines cannot disagree about the sensors or the observer.
 At controller sample ``j`` of a scenario, :func:`sensed_estimate`
 
 1. (``j`` > 0) predicts with the observer's input over the last sample: the
-   current commanded one delay ago (the engine's command ring ``cmd_buf``,
-   column ``col``) through the lag model, the Sigmoid damper at the
-   estimated stroke and rate
+   current commanded one delay ago (``target``: the engine reads it from its
+   command ring at sample ``j - 1 - sp[SP_DELAY]``, 0 before the first) through
+   the lag model, the Sigmoid damper at the estimated stroke and rate
    (:func:`~mrsuspension.estimation.observer.applied_force_estimate`);
 2. samples the sensors: low-passed true signal + bias + noise, the noise of
    channel ``c`` being draw ``3 j + c`` of the scenario's counter-based
@@ -58,14 +58,10 @@ SS_FILT = 2
 SS_LEN = 5
 
 
-def sensed_estimate(j, cmd_buf, col, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
+def sensed_estimate(j, target, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
     """Controller sample ``j`` of one scenario: predict, measure, fault, correct
     (the module docstring); ``meas`` (3) receives the readings the observer saw."""
     if j > 0:
-        jd = j - 1 - int(sp[SP_DELAY])
-        target = 0.0
-        if jd >= 0:
-            target = cmd_buf[jd % cmd_buf.shape[0], col]
         i_new, u = applied_force_estimate(ss[SS_IAPP], target, sp[SP_GR], sp[SP_GF], os[1], os[3], pd,
                                           sp[SP_UD])
         ss[SS_IAPP] = i_new
@@ -78,9 +74,9 @@ def sensed_estimate(j, cmd_buf, col, op, os, fp, fs, sp, ss, pd, nbase, act, kin
     guarded_correct(op, os, meas, ss[SS_U], fp, fs)
 
 
-def estimate_all(j, cmd_buf, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
-    """:func:`sensed_estimate` for every scenario (one per row of ``op`` ... ``meas``;
-    ``pd`` one damper row per scenario, ``act`` (n, events) this sample's)."""
+def estimate_all(j, targets, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
+    """:func:`sensed_estimate` for every row (one per row of ``targets``, ``op`` ...
+    ``meas``; ``pd`` one damper row each, ``act`` (rows, events) this sample's)."""
     for i in range(op.shape[0]):
-        sensed_estimate(j, cmd_buf, i, op[i], os[i], fp[i], fs[i], sp[i], ss[i], pd[i], nbase[i], act[i],
+        sensed_estimate(j, targets[i], op[i], os[i], fp[i], fs[i], sp[i], ss[i], pd[i], nbase[i], act[i],
                         kinds, cols, values, held[i], meas[i])

@@ -31,8 +31,9 @@ are reported (:attr:`SensedResult.status`, :attr:`SensedResult.modes`).
 
 The noise of channel c at controller sample j of scenario i is draw
 ``3 j + c`` of the counter-based normal stream
-``counter_rng.stream_base(road seed, SENSOR_NOISE_KEY + sensors.seed)``
-(:mod:`mrsuspension.counter_rng`; the road's own streams use keys 0 and 1):
+``counter_rng.stream_base(road seed, SENSOR_NOISE_KEY + (corner << 24) + sensors.seed)``
+(:mod:`mrsuspension.counter_rng`; corner 0 for the quarter car, each vehicle
+corner its own; the road's own streams use keys 0 and 1):
 it depends only on (sensor seed, road seed, sample index, channel), so two
 controllers on the same road see the same noise, whatever the engine, the
 chunks or the batch.
@@ -52,12 +53,12 @@ from ..estimation import health
 from ..estimation import observer as ob
 from ..estimation import sample as sm
 from ..estimation.health import fallback_command, guarded_correct, health_arrays, status_dict
-from ..estimation.observer import observer_predict, sensor_lowpass_step
+from ..estimation.observer import observer_predict, sensor_lowpass_signals, sensor_lowpass_step
 from .faults import FaultInjector, FaultSchedule
 from .kalman import KalmanObserver, design_observer
 from .sensors import SensorSet
 
-__all__ = ["SensingHook", "SensedResult", "simulate_sensed", "SENSOR_NOISE_KEY", "AUTO_NUMPY_STEPS"]
+__all__ = ["SensingHook", "SensedCorner", "SensedResult", "simulate_sensed", "SENSOR_NOISE_KEY", "AUTO_NUMPY_STEPS"]
 
 #: Key offset of the sensor-noise streams (:func:`mrsuspension.counter_rng.stream_base`).
 SENSOR_NOISE_KEY = 1 << 32
@@ -115,6 +116,19 @@ def observer_for(scenario, settings: KalmanObserver) -> KalmanObserver:
     return settings
 
 
+@dataclass(frozen=True)
+class SensedCorner:
+    """One vehicle corner with its own sensors and observer (a row of a
+    :class:`SensingHook`): the corner's quarter car the observer is designed
+    on, its actuator, the road (class, speed and seed) and the corner's index
+    (its noise stream)."""
+
+    design_vehicle: object
+    actuator: object
+    road: object
+    corner: int = 0
+
+
 class SensingHook:
     """The sensors and the observer of a batch of scenarios, for either engine.
 
@@ -126,7 +140,8 @@ class SensingHook:
 
     Parameters
     ----------
-    scenarios : sequence of Scenario
+    scenarios : sequence of Scenario or SensedCorner
+        One row each (a vehicle batch: one :class:`SensedCorner` per corner).
     sensors : SensorSet
     observer : KalmanObserver
     record : bool
@@ -150,10 +165,15 @@ class SensingHook:
         self._ready = False
 
     def prepare(self, b, grid) -> None:
-        """Design the observers and allocate the arrays (once, on the first chunk)."""
+        """Design the observers and allocate the arrays (once, on the first chunk) of a
+        quarter-car batch ``b``."""
+        self.prepare_rows(b.uses_damper, np.asarray(b.pd[8:], dtype=float).T, grid)
+
+    def prepare_rows(self, uses_damper, damper_rows, grid) -> None:
+        """:meth:`prepare` from the rows' damper flags (n,) and damper parameters (n, 8)."""
         if self._ready:
             return
-        n = b.n
+        n = len(self.scenarios)
         T = grid.control_dt
         self.sensors.check_sample_time(T)
         self.op = np.zeros((n, ob.OP_LEN))
@@ -174,12 +194,13 @@ class SensingHook:
             self.sp[i, sm.SP_DELAY] = int(round(sc.actuator.delay / T))
             self.sp[i, sm.SP_GR], self.sp[i, sm.SP_GF] = lag_gains(sc.actuator.rise_time_constant,
                                                                    sc.actuator.fall_time_constant, T)
-        self.sp[:, sm.SP_UD] = b.uses_damper
+        self.sp[:, sm.SP_UD] = uses_damper
         self.sp[:, sm.SP_BIAS:sm.SP_BIAS + 3] = np.array(self.sensors.biases())
         self.sp[:, sm.SP_STD:sm.SP_STD + 3] = np.array(self.sensors.noise_std())
         road_seeds = [int(getattr(sc.road, "seed", 0) or 0) for sc in self.scenarios]
-        self.nbase = np.array([stream_base(rs, SENSOR_NOISE_KEY + self.sensors.seed) for rs in road_seeds],
-                              dtype=np.uint64)
+        corners = [int(getattr(sc, "corner", 0)) for sc in self.scenarios]
+        self.nbase = np.array([stream_base(rs, SENSOR_NOISE_KEY + (c << 24) + self.sensors.seed)
+                               for rs, c in zip(road_seeds, corners)], dtype=np.uint64)
         # One event table for the batch: each schedule's events in their own columns.
         full_scale = [s.range_max for s in self.sensors.channels]
         self.injectors = []
@@ -200,7 +221,7 @@ class SensingHook:
         self._act = (0, np.zeros((0, n, n_ev), dtype=np.int8))
         self._estimate_all = _batch_function(sm.estimate_all)
         self._fallback = None       # compiled on the first sample in the fallback
-        self.pd_rows = np.ascontiguousarray(np.asarray(b.pd[8:], dtype=float).T)
+        self.pd_rows = np.ascontiguousarray(damper_rows, dtype=float)
         n_ctrl = grid.n_control if self.record else 0
         self.meas_rec = np.zeros((n_ctrl, 3, n))
         self.est_rec = np.zeros((n_ctrl, ob.NX, n))
@@ -223,31 +244,52 @@ class SensingHook:
             self.mode_rec[j] = self.fs[:, health.S_MODE]
 
     def estimate(self, j: int, st, b, grid):
-        """At controller sample ``j``: predict with the last command, measure, correct
-        (:func:`mrsuspension.estimation.sample.estimate_all`); returns (state
-        estimate (4, n), road estimate (n,))."""
+        """At controller sample ``j`` of a quarter-car batch: predict with the last
+        command, measure, correct (:func:`mrsuspension.estimation.sample.estimate_all`);
+        returns (state estimate (4, n), road estimate (n,))."""
         self.prepare(b, grid)
+        jd = j - 1 - self.sp[:, sm.SP_DELAY].astype(np.int64)
+        targets = np.where(jd >= 0, st.cmd_buf[jd % b.cmd_len, np.arange(b.n)], 0.0)
+        self.estimate_rows(j, targets)
+        return self.os[:, :4].T.copy(), self.os[:, 4].copy()
+
+    def estimate_rows(self, j: int, targets) -> None:
+        """:meth:`estimate` on the prepared rows, given each row's command of one delay
+        ago ``targets`` (n,); the estimates are in ``os``."""
         a0, act = self._act
         if not a0 <= j < a0 + act.shape[0]:
             self._act = (j, self.activity(j, j + _ACT_BLOCK))
             a0, act = self._act
-        self._estimate_all(j, st.cmd_buf, self.op, self.os, self.fp, self.fs, self.sp, self.ss, self.pd_rows,
-                           self.nbase, act[j - a0], self.kinds, self.cols, self.values, self.held, self.meas)
+        self._estimate_all(j, np.ascontiguousarray(targets, dtype=float), self.op, self.os, self.fp, self.fs,
+                           self.sp, self.ss, self.pd_rows, self.nbase, act[j - a0], self.kinds, self.cols,
+                           self.values, self.held, self.meas)
         if self.record:
             self._record(j)
-        return self.os[:, :4].T.copy(), self.os[:, 4].copy()
 
-    def command(self, cmd):
-        """The commands (n,) [A] of this controller sample: the law's ``cmd``, with
-        the fallback's (:func:`mrsuspension.estimation.health.fallback_command`) for
-        the scenarios in the fallback mode. Call after :meth:`estimate` of the same sample."""
-        if not self.fs[:, health.S_MODE].any():
+    def command(self, cmd, rows=None):
+        """The commands [A] of this controller sample: the law's ``cmd`` (one per row,
+        or one per row of ``rows``), with the fallback's
+        (:func:`mrsuspension.estimation.health.fallback_command`) for the rows in the
+        fallback mode. Call after :meth:`estimate` of the same sample."""
+        sel = slice(None) if rows is None else rows
+        if not self.fs[sel, health.S_MODE].any():
             return cmd            # fallback_command returns cmd itself in the normal mode
         if self._fallback is None:
             self._fallback = _batch_function(fallback_all)
         out = np.array(cmd, dtype=float)
-        self._fallback(self.fp, self.fs, self.os, self.pd_rows, out)
+        if rows is None:
+            self._fallback(self.fp, self.fs, self.os, self.pd_rows, out)
+        else:
+            self._fallback(self.fp[rows], self.fs[rows], self.os[rows], self.pd_rows[rows], out)
         return out
+
+    def sense_signals(self, acc_b, acc_rel, defl) -> None:
+        """After a plant step's outputs: low-pass each row's true body acceleration,
+        relative acceleration and deflection (n,) at this step (the vehicles' corners)."""
+        f = sensor_lowpass_signals(self.ss[:, sm.SS_FILT], self.ss[:, sm.SS_FILT + 1], self.ss[:, sm.SS_FILT + 2],
+                                   self.gain[:, 0], self.gain[:, 1], self.gain[:, 2], acc_b, acc_rel, defl)
+        for c in range(3):
+            self.ss[:, sm.SS_FILT + c] = f[c]
 
     def sense(self, x, force, zr, b) -> None:
         """After plant step outputs: low-pass the true signals at this step."""

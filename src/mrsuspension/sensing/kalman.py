@@ -82,6 +82,14 @@ class KalmanObserver:
         sample of lag and a 10 % model error at 1 kN).
     bias_walk : float
         Intensity of the bias random walks [(m/s^2)/sqrt(s)]. Default 0.01.
+    body_acc_model_std : float
+        Standard deviation [m/s^2] of the model's error in the body acceleration,
+        added in quadrature to the body accelerometer's noise in the design only
+        (R of the filter and the innovation bound of the health check; the
+        simulated readings keep the sensor's noise). Default 0: the quarter
+        car, whose model is the plant. A vehicle corner's quarter car misses
+        the other corners' forces on the rigid body (about 0.5-1 m/s^2 on ISO C
+        at 20 m/s); :func:`mrsuspension.vehicle.run_vehicles` sets its own default.
     initial_std : 7 floats
         Standard deviations of the initial estimate (zero) in the order of
         :data:`STATE_NAMES` [m, m, m/s, m/s, m, m/s^2, m/s^2]; the
@@ -93,13 +101,14 @@ class KalmanObserver:
     speed: float = 20.0
     force_noise: float = 100.0
     bias_walk: float = 0.01
+    body_acc_model_std: float = 0.0
     initial_std: tuple = (0.02, 0.02, 0.1, 0.1, 0.02, 0.5, 0.5)
 
     def __post_init__(self) -> None:
         if self.kind not in ("steady", "time_varying"):
             raise ParameterError(f"`kind` must be 'steady' or 'time_varying' (got {self.kind!r})")
         road_shaping_filter(self.road_class, 1.0)
-        for name in ("speed", "force_noise", "bias_walk"):
+        for name in ("speed", "force_noise", "bias_walk", "body_acc_model_std"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (name == "speed" and v == 0):
                 raise ParameterError(f"`{name}` must be a {'positive' if name == 'speed' else 'non-negative'} "
@@ -243,6 +252,7 @@ def design_observer(vehicle: Vehicle, sensors: SensorSet, settings: KalmanObserv
     Gamma = expm(Mb * T)[:n, n]
     Qd = 0.5 * (Qd + Qd.T) + settings.force_noise ** 2 * np.outer(Gamma, Gamma)
     R = np.array(sensors.noise_std()) ** 2
+    R[0] = R[0] + settings.body_acc_model_std ** 2
     if np.any(R <= 0):
         zero = [c for c, r in zip(("body_acc", "wheel_acc", "deflection"), R) if r <= 0]
         raise ParameterError(f"sensor(s) {zero} have zero noise; give each a positive `noise_density` "

@@ -56,6 +56,7 @@ from mrsuspension.estimation.health import S_MODE as _S_MODE
 from mrsuspension.estimation.health import fallback_command as _fallback_command
 from mrsuspension.estimation.observer import NX as _NX
 from mrsuspension.estimation.observer import sensor_lowpass_step as _sensor_lowpass_step
+from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
 from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.simulate.running import wk_step as _wk_step
@@ -272,7 +273,9 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                             se_os = SE.os[i]
                             for c in range(3):
                                 SE.ss[i, _SS_FILT + c] = sa[3 + c, lane]
-                            _sensed_estimate(j, cmd_buf, i, SE.op[i], se_os, SE.fp[i], SE.fs[i], SE.sp[i],
+                            jd = j - 1 - int(SE.sp[i, _SP_DELAY])
+                            target_est = cmd_buf[jd % cmd_len, i] if jd >= 0 else 0.0
+                            _sensed_estimate(j, target_est, SE.op[i], se_os, SE.fp[i], SE.fs[i], SE.sp[i],
                                              SE.ss[i], pd[i, 8:], SE.nbase[i], SE.act[j - SE.j0[0], i],
                                              SE.kinds, SE.cols, SE.values, SE.held[i], SE.meas[i])
                             if j < SE.meas_rec.shape[0]:

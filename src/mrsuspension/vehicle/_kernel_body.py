@@ -11,7 +11,10 @@ cache stamps each structure with its own file.
 Arguments are named tuples (:mod:`mrsuspension.vehicle.kernel`): ``G_`` the
 step range, grid and structure, ``B`` the packed batch, ``S`` the state,
 ``Z`` (n, 2 nc, 2 m + 1) the road chunk (wheel tracks, then the laws'
-preview tracks), ``REC`` the records. Scenario first on every array.
+preview tracks), ``W`` the corners' preview tracks, ``REC`` the records,
+``SE`` the sensors and observers of a sensed batch (one row per corner,
+``s * nc + i``; ``SE.on[0]`` 0: the laws read the true states). Scenario
+first on every array.
 """
 import numba
 import numpy as np
@@ -26,6 +29,13 @@ from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
 from mrsuspension.engine.jit import NJIT
+from mrsuspension.estimation.health import S_MODE as _S_MODE
+from mrsuspension.estimation.health import fallback_command as _fallback_command
+from mrsuspension.estimation.observer import NX as _NX
+from mrsuspension.estimation.observer import sensor_lowpass_signals as _sensor_lowpass_signals
+from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
+from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
+from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.simulate.physics import command_from_law as _command_from_law
 from mrsuspension.simulate.physics import desired_force as _desired_force
 from mrsuspension.simulate.running import contact_step as _contact_step
@@ -51,7 +61,7 @@ _STATIC = PLANT_FIELDS.index("static_tire_load")
 
 
 @numba.njit(nogil=True, **NJIT)
-def _scenario_chunk(s, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
+def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of scenario ``s``: one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, in the same order."""
     k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
@@ -85,6 +95,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
     zrm = np.empty(nc)
     zr1 = np.empty(nc)
     live = alive[s]
+    sensed = SE.on[0] > 0
     for k in range(k0, k1):
         local = 2 * (k - k0)
         for i in range(nc):
@@ -93,9 +104,38 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
             zr1[i] = Z[s, i, local + 2]
         if k % sub == 0:
             j = k // sub
+            if sensed:
+                # Every corner's observer (its command of one delay ago), then the
+                # estimated wheelbase tracks' point j (the front observer's road).
+                for i in range(nc):
+                    r = s * nc + i
+                    jd = j - 1 - int(SE.sp[r, _SP_DELAY])
+                    target = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                    _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
+                                     pds[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
+                                     SE.values, SE.held[r], SE.meas[r])
+                    if j < SE.meas_rec.shape[0]:
+                        for c in range(3):
+                            SE.meas_rec[j, c, r] = SE.meas[r, c]
+                        for c in range(_NX):
+                            SE.est_rec[j, c, r] = SE.os[r, c]
+                        SE.mode_rec[j, r] = np.int8(SE.fs[r, _S_MODE])
+                for i in range(nc):
+                    f = W.source[s, i]
+                    if f >= 0 and j < W.heights.shape[2]:
+                        if SE.fs[s * nc + f, _S_MODE] < 0.5 or j == 0:
+                            W.heights[s, i, j] = SE.os[s * nc + f, 4]
+                        else:
+                            W.heights[s, i, j] = W.heights[s, i, j - 1]
+                        W.good[s, i, j] = 1.0 if SE.fs[s * nc + f, _S_MODE] < 0.5 else 0.0
             for i in range(nc):
                 xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i),
                       X[nv + nb + i])
+                zl = Z[s, nc + i, local]
+                if sensed:
+                    r = s * nc + i
+                    xl = (SE.os[r, 0], SE.os[r, 1], SE.os[r, 2], SE.os[r, 3])
+                    zl = SE.os[r, 4]
                 win = window[s, i]
                 back = j - win
                 u_old = 0.0
@@ -110,9 +150,12 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
                 elif kd == _KIND_OPEN_LOOP:
                     y = B.profile[s, i, j]
                 else:
-                    y = _apply_law(kd, params[s, i], cs[s, i], xl, Z[s, nc + i, local], u_old)
+                    y = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
                 hist_buf[s, i, j % hist_len] = y
                 c_new = _command_from_law(y, xl, pds[i], oc[s, i], ids[i])
+                if sensed:   # the fallback's command in the degraded mode
+                    c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i], pds[i],
+                                              c_new)
                 cmd_buf[s, i, j % cmd_len] = c_new
                 io[s, 1, i] = c_new
                 io[s, 2, i] = _desired_force(y, xl, pds[i], oc[s, i])
@@ -132,6 +175,15 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
         stepping = k < n_steps
         # The last recorded step only needs d0 and f1 (its xn is not committed).
         _rk4_step(X, h, applied, zr0, zrm, zr1, Ps, xn, f1, d0)
+        if sensed:   # the sensors see each corner's true signals at t_k
+            for i in range(nc):
+                r = s * nc + i
+                sf = _sensor_lowpass_signals(SE.ss[r, _SS_FILT], SE.ss[r, _SS_FILT + 1], SE.ss[r, _SS_FILT + 2],
+                                             SE.gain[r, 0], SE.gain[r, 1], SE.gain[r, 2],
+                                             _corner_value(d0, nv, Ts, nb, i), d0[nv + nb + i], X[nb + i])
+                SE.ss[r, _SS_FILT] = sf[0]
+                SE.ss[r, _SS_FILT + 1] = sf[1]
+                SE.ss[r, _SS_FILT + 2] = sf[2]
         if k >= metrics_start_step:
             for jb in range(nb):
                 aj = d0[nv + jb]
@@ -196,11 +248,11 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(s0, s1, G_, B, S, Z, W, REC):  # pragma: no cover - compiled
+def _chunk_kernel(s0, s1, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     """Scenarios ``s0 .. s1 - 1`` of the batch (scenario-outer, time-inner). ``nogil``:
     the engine runs scenario blocks on worker threads (:mod:`mrsuspension.engine.threads`)."""
     for s in range(s0, s1):
-        _scenario_chunk(s, G_, B, S, Z, W, REC)
+        _scenario_chunk(s, G_, B, S, Z, W, REC, SE)
 
 
 # ---- the structure's RK4 step (generated by mrsuspension.vehicle.kernel) ----

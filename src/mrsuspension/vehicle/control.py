@@ -26,8 +26,10 @@ and the other predictor laws over the delay, ``mpc`` over its horizon)
 use it; the others are unchanged. The window covers the delay when
 L / v >= tau (the result's ``preview_covers_delay``); above v = L / tau
 it is shorter than the delay and the predictor goes on past its end with its
-road-velocity estimate. Simulation idealisation: the window is the true
-front road (the vehicles have no observer yet).
+road-velocity estimate. Without sensors the window is the true front road (a
+simulation idealisation); with sensors in the loop
+(:func:`mrsuspension.vehicle.run_vehicles` ``sensors``) it is the front
+corner's observer's road estimate.
 """
 from __future__ import annotations
 

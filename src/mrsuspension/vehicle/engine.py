@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -47,6 +48,14 @@ __all__ = ["VehicleScenario", "VehicleBatch", "pack_vehicles", "run_vehicles", "
            "N_ACC", "acc_index", "N_CH", "CHANNELS", "CHUNK_STEPS"]
 
 CHUNK_STEPS = 4000
+
+#: Default model error [m/s^2] of a half/full-car corner observer's body acceleration
+#: (:class:`mrsuspension.sensing.KalmanObserver` ``body_acc_model_std``): the corner's
+#: quarter car misses the other corners' forces on the rigid body. Set on road seeds 0-4
+#: (examples/vehicle_full.toml, ISO C, 20 m/s, 28 ms, MR dampers replacing c_s, 5 s): the
+#: smallest of 0.1 / 0.3 / 1 / 3 m/s^2 with no observer reset from the innovation check
+#: (0.1: 2046-2302 resets in 25 corner-records; 0.3: 259-443; 1 and 3: none, the same a_b).
+VEHICLE_BODY_ACC_MODEL_STD = 1.0
 
 #: |state| beyond these marks divergence: 1 m of travel or stroke, 1 rad, 50 m/s, 50 rad/s.
 _LIMIT_POS, _LIMIT_ANGLE, _LIMIT_VEL = 1.0, 1.0, 50.0
@@ -341,20 +350,31 @@ class CornerPreview:
     lat: np.ndarray        # (n, nc) int64
     ts: np.ndarray         # (n, nc) int64
     width: int
+    source: np.ndarray = None  # (n, nc) int64: the front corner whose observer fills the track, -1: given
 
 
-def corner_preview(scenarios, b: VehicleBatch, grid) -> CornerPreview:
+def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) -> CornerPreview:
     """Each corner's window (look-ahead ``b.preview_samples`` on the controller grid).
 
     Wheelbase preview: the road under each rear wheel over the next L / v, which
-    the front wheel on its side has already passed (the true front road: a
-    simulation idealisation, the vehicles have no observer yet), as a noise-free
-    source. A preview sensor: its scans, on every corner."""
-    from ..preview_sensor import PreviewSensor, preview_track, road_seed, stack_tracks
+    the front wheel on its side has already passed. Without sensors it is the
+    true front road, as a noise-free source (a simulation idealisation); with
+    sensors in the loop (``estimated``) it is the front corner's observer's road
+    estimate of each sample, one controller sample late, written by the engine
+    as the run goes (``source``). A preview sensor: its scans, on every corner."""
+    from ..preview_sensor import PreviewSensor, PreviewTrack, preview_track, road_seed, stack_tracks
     n, nc = b.n, b.nc
     tracks = {}
+    source = np.full((n, nc), -1, dtype=np.int64)
     for s, sc in enumerate(scenarios):
         if not (b.preview_samples[s] >= 0).any():
+            continue
+        if estimated and sc.preview:
+            n_front = int(sc.vehicle.is_front().sum())
+            for i in np.flatnonzero(b.preview_samples[s] >= 0):
+                source[s, i] = int(i) - n_front          # the front corner on the rear corner's side
+                tracks[s, int(i)] = PreviewTrack(np.zeros(grid.n_control), np.zeros(grid.n_control),
+                                                 int(b.preview_samples[s, i]), 1, 1)
             continue
         v = sc.vehicle
         roads = TrackFeeder(sc.road, v.kind, v.wheelbase, v.track_width, 0.5 * grid.dt).next(2 * grid.n_steps + 1)
@@ -368,26 +388,30 @@ def corner_preview(scenarios, b: VehicleBatch, grid) -> CornerPreview:
             src = (PreviewSensor(lookahead_s=look, sample_time_s=grid.control_dt) if sensor is None
                    else replace(sensor, lookahead_s=look))
             tracks[s, int(i)] = preview_track(roads[i, ::2 * grid.substeps], grid.control_dt, src, seed)
-    return CornerPreview(*stack_tracks(tracks, (n, nc)))
+    return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source)
 
 
 def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> VehicleState:
     n, nc = b.n, b.nc
     if preview is None:
         preview = CornerPreview(np.zeros((n, nc, 1)), np.zeros((n, nc, 1)), np.full((n, nc), -1, dtype=np.int64),
-                                np.zeros((n, nc), dtype=np.int64), np.ones((n, nc), dtype=np.int64), 0)
+                                np.zeros((n, nc), dtype=np.int64), np.ones((n, nc), dtype=np.int64), 0,
+                                np.full((n, nc), -1, dtype=np.int64))
     return VehicleState(preview=preview, x=b.x0.copy(), cs=np.zeros((n, nc, laws.S_MAX + 2 * preview.width)), cmd_buf=np.zeros((n, nc, b.cmd_len)),
                         hist_buf=np.zeros((n, nc, b.hist_len)), io=np.zeros((n, 3, nc)), alive=np.ones(n),
                         diverged_at=np.full(n, np.nan), acc=np.zeros((n, N_ACC)))
 
 
 def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metrics_start_step: int,
-                     b: VehicleBatch, st: VehicleState, rec) -> None:
+                     b: VehicleBatch, st: VehicleState, rec, sensing=None) -> None:
     """Advance plant steps k0 .. k1-1 (recording step k1-1 = n_steps without stepping).
 
     ``Z`` (n, 2 nc, 2 (k1 - k0) + 1): plant road per corner, then the road each
     corner's law reads, at half steps from t = k0 dt. ``rec`` is None or a
     tuple (rec_x (n, n_rec, nx), rec_b (n, n_rec, nb), rec_c (n, n_rec, N_CH, nc)).
+    ``sensing`` (a :class:`mrsuspension.sensing.closed_loop.SensingHook` with one
+    row per corner, row ``s * nc + i``): each corner's law reads its observer's
+    estimates, the fallback's command replaces its own in the degraded mode.
     """
     n, nb, nc = b.n, b.nb, b.nc
     nv = nb + nc
@@ -419,11 +443,17 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
         zr0 = Z[:, :nc, local].T
         if k % sub == 0:
             j = k // sub
+            if sensing is not None:
+                est = _sensed_sample(sensing, st, b, j)
             if st.preview.width:
                 _write_windows(st, j)
             for i in range(nc):
-                xi = corner_state(X, T, nb, nc, i)
-                zl = Z[:, nc + i, local]
+                if sensing is None:
+                    xi = corner_state(X, T, nb, nc, i)
+                    zl = Z[:, nc + i, local]
+                else:
+                    xi = tuple(np.ascontiguousarray(est[:, i, c]) for c in range(4))
+                    zl = np.ascontiguousarray(est[:, i, 4])
                 back = j - b.window[:, i]
                 u_old = np.where((b.window[:, i] > 0) & (back >= 0),
                                  st.hist_buf[cols, i, back % b.hist_len], 0.0)
@@ -449,6 +479,8 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                                          f"non-finite output at t = {k * h:g} s")
                 st.hist_buf[:, i, j % b.hist_len] = y
                 cmd = qphysics.command_from_law(y, xi, pd[i], oc[i], ideal[i])
+                if sensing is not None:
+                    cmd = sensing.command(cmd, np.arange(n) * nc + i)
                 st.cmd_buf[:, i, j % b.cmd_len] = cmd
                 st.io[:, 1, i] = cmd
                 st.io[:, 2, i] = qphysics.desired_force(y, xi, pd[i], oc[i])
@@ -466,6 +498,9 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
             corner_forces(applied, X, pd, ud, ideal, nb, nc, f1)
             vehicle_rhs(X, f1, zr0, [(Z[:, i, local + 1] - zr0[i]) / (0.5 * h) for i in range(nc)], T, mass,
                         cp, pc, b.partner, nb, nc, fs, w[0])
+        if sensing is not None:   # the sensors see each corner's true signals at t_k
+            sensing.sense_signals(np.stack([corner_value(w[0], nv, T, nb, i) for i in range(nc)], axis=1).ravel(),
+                                  w[0, nv + nb:nv + nb + nc].T.ravel(), X[nb:nb + nc].T.ravel())
         live = st.alive
         # Per corner at t_k: the tyre load with contact (dynamic part), the linear
         # load's margin above the static load (>= 0: airborne) and the stops' force.
@@ -527,6 +562,27 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     st.io[:, 0, :] = applied.T
 
 
+def _sensed_sample(hook, st: VehicleState, b: VehicleBatch, j: int) -> np.ndarray:
+    """Every corner's observer at controller sample ``j`` (its command of one delay
+    ago from the corner's ring) and the estimated wheelbase tracks' point ``j``;
+    returns the estimates (n, nc, OS_LEN)."""
+    from ..estimation.health import S_MODE
+    from ..estimation.sample import SP_DELAY
+    n, nc = b.n, b.nc
+    jd = j - 1 - hook.sp[:, SP_DELAY].astype(np.int64).reshape(n, nc)
+    ring = st.cmd_buf[np.arange(n)[:, None], np.arange(nc)[None, :], jd % b.cmd_len]
+    hook.estimate_rows(j, np.where(jd >= 0, ring, 0.0).ravel())
+    est = hook.os.reshape(n, nc, -1)
+    pv = st.preview
+    if j < pv.heights.shape[2]:
+        for s, i in zip(*np.nonzero(pv.source >= 0)):
+            f = pv.source[s, i]
+            good = hook.fs[s * nc + f, S_MODE] < 0.5   # in the fallback the last height is held
+            pv.heights[s, i, j] = est[s, f, 4] if good or j == 0 else pv.heights[s, i, j - 1]
+            pv.good[s, i, j] = 1.0 if good else 0.0
+    return est
+
+
 def _write_windows(st: VehicleState, j: int) -> None:
     """Every previewing corner's window of sample ``j`` into its law's state (the
     compiled writer of the kernel, :func:`mrsuspension.control.preview.write_window`)."""
@@ -562,7 +618,8 @@ class _Feeders:
 def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_end: float = 3.0,
                  dt: float = 1e-4, control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
                  metrics_start: float = 0.0, engine: str = "numpy",
-                 progress: Callable[[float], None] | None = None):
+                 progress: Callable[[float], None] | None = None, sensors=None, observer=None,
+                 record_sensing: bool = False, faults=None):
     """Simulate a batch of vehicle scenarios on one fixed grid.
 
     Parameters
@@ -573,6 +630,20 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     engine : {"numpy", "numba"}
         The numpy reference (:func:`step_chunk_numpy`) or the compiled kernel
         (:func:`.kernel.step_chunk_numba`); same elementwise physics.
+    sensors : SensorSet, optional
+        Sensors and an observer in the loop at every corner, as the quarter
+        car's :func:`mrsuspension.sensing.closed_loop.simulate_sensed`: each
+        corner has its body and wheel accelerometers and stroke sensor (its own
+        noise stream) and a Kalman observer designed on the corner's quarter car
+        (``observer``, default :class:`~mrsuspension.sensing.KalmanObserver`,
+        on a half or full car with ``body_acc_model_std`` =
+        :data:`VEHICLE_BODY_ACC_MODEL_STD`; with the road class and speed of an
+        ISO road); each corner's law reads
+        its estimates and, in the degraded mode, its fallback commands. With
+        ``preview`` the rear corners' wheelbase window is the front observer's
+        road estimate. ``record_sensing`` keeps readings, estimates and modes
+        (:attr:`VehicleResult.sensing`); ``faults`` one FaultSchedule or None
+        per scenario (every corner), default the sensors' ``[faults]``.
 
     Returns
     -------
@@ -595,7 +666,10 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     else:
         raise ParameterError(f"`engine` must be 'numpy' or 'numba' (got {engine!r})")
     b = pack_vehicles(scenarios, grid)
-    st = _new_state(b, corner_preview(scenarios, b, grid))
+    hook = None if sensors is None else _sensing_hook(scenarios, b, grid, sensors, observer, record_sensing, faults)
+    if hook is not None:
+        stepper = partial(stepper, sensing=hook)
+    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None))
     rec = None
     if record:
         nr = grid.n_record
@@ -615,4 +689,36 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
             stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec)
             if progress is not None:
                 progress(min(1.0, k1 / total))
-    return build_result(scenarios, grid, b, st, rec, engine)
+    return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
+
+
+def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: bool, faults):
+    """The sensing hook of a vehicle batch: one row per corner (``s * nc + i``), each
+    with the corner's quarter car, actuator and the scenario's road."""
+    from ..sensing import KalmanObserver, SensorSet
+    from ..sensing.closed_loop import SensedCorner, SensingHook
+    if not isinstance(sensors, SensorSet):
+        raise ParameterError(f"`sensors` must be a SensorSet (got {type(sensors).__name__})")
+    sensors.check_sample_time(grid.control_dt)
+    for s, sc in enumerate(scenarios):
+        if sc.ideal_actuator:
+            raise ParameterError("`ideal_actuator` cannot run with sensing: the sensed controller (and its "
+                                 "fallback) commands a coil current; use the damper (ideal_actuator=False)")
+        if isinstance(sc.controller, ModalSkyhook):
+            raise ParameterError(f"scenario {s}: the modal skyhook reads the body's true modal velocities; "
+                                 "with `sensors` give a per-corner law (each corner reads its observer)")
+    n_sc = len(scenarios)
+    faults = (sensors.faults,) * n_sc if faults is None else tuple(faults)
+    if len(faults) != n_sc:
+        raise ParameterError(f"`faults` must hold one FaultSchedule or None per scenario ({n_sc}; got {len(faults)})")
+    rows, row_faults = [], []
+    for s, sc in enumerate(scenarios):
+        qcars = corner_quarter_cars(sc.vehicle, passive_damping=sc.keeps_passive_damping)
+        for i, c in enumerate(sc.vehicle.corners):
+            rows.append(SensedCorner(qcars[i], c.actuator, sc.road.base, corner=i))
+            row_faults.append(faults[s])
+    if observer is None:
+        observer = KalmanObserver(body_acc_model_std=0.0 if b.kind == "quarter" else VEHICLE_BODY_ACC_MODEL_STD)
+    hook = SensingHook(rows, sensors, observer, record=record, faults=row_faults)
+    hook.prepare_rows(b.ud.reshape(-1), b.pd.reshape(-1, 8), grid)
+    return hook

@@ -50,6 +50,9 @@ from ..engine import jit
 from ..engine.threads import run_groups
 from ..control.registry import law_spec
 from ..errors import ParameterError
+from ..estimation.health import fallback_command
+from ..estimation.observer import sensor_lowpass_signals
+from ..estimation.sample import sensed_estimate
 from ..simulate import physics as qphysics
 from ..simulate.running import contact_step
 from . import codegen, physics
@@ -67,12 +70,16 @@ VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd static_load 
 #: The engine state, mutated in place.
 VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc")
 #: The corners' preview tracks (:class:`.engine.CornerPreview`).
-VehicleKernelPreview = namedtuple("VehicleKernelPreview", "heights good look lat ts")
+VehicleKernelPreview = namedtuple("VehicleKernelPreview", "heights good look lat ts source")
+#: The sensors and observers of a sensed batch (one row per corner; ``on[0]`` 0: none).
+VehicleKernelSensing = namedtuple("VehicleKernelSensing", "on op os fp fs sp ss gain nbase act j0 kinds cols values "
+                                                          "held meas meas_rec est_rec mode_rec")
 #: The records (empty arrays and ``do_record`` False for metrics only).
 VehicleKernelRecord = namedtuple("VehicleKernelRecord", "do_record rec_x rec_b rec_c")
 
 _SHARED = (physics.corner_value, laws.apply_law, modal_law, qphysics.command_from_law,
-           qphysics.desired_force, lag_step, tire_force, stop_force, contact_step, write_window)
+           qphysics.desired_force, lag_step, tire_force, stop_force, contact_step, write_window, sensed_estimate,
+           sensor_lowpass_signals, fallback_command)
 for _f in _SHARED:
     jit.jitable(_f)
 
@@ -135,7 +142,28 @@ def _c(a, dtype=np.float64):
 _EMPTY_RECORD = VehicleKernelRecord(False, np.zeros((0, 0, 0)), np.zeros((0, 0, 0)), np.zeros((0, 0, 0, 0)))
 
 
-def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec) -> None:
+def _no_sensing() -> VehicleKernelSensing:
+    f2 = np.zeros((0, 0))
+    return VehicleKernelSensing(np.zeros(1), f2, f2, f2, f2, f2, f2, f2, np.zeros(0, np.uint64),
+                                np.zeros((0, 0, 0), np.int8), np.zeros(1, np.int64), np.zeros(0, np.int64), f2, f2,
+                                np.zeros((0, 0, 0)), f2, np.zeros((0, 0, 0)), np.zeros((0, 0, 0)),
+                                np.zeros((0, 0), np.int8))
+
+
+_EMPTY_SENSING = _no_sensing()
+
+
+def _sensing_args(hook, k0: int, k1: int, grid) -> VehicleKernelSensing:
+    """The hook's arrays (prepared rows) and the fault activity of the chunk's controller samples."""
+    sub = int(grid.substeps)
+    j0 = k0 // sub
+    j1 = (k1 - 1) // sub + 1
+    return VehicleKernelSensing(np.ones(1), hook.op, hook.os, hook.fp, hook.fs, hook.sp, hook.ss, hook.gain,
+                                hook.nbase, hook.activity(j0, j1), np.array([j0], np.int64), hook.kinds, hook.cols,
+                                hook.values, hook.held, hook.meas, hook.meas_rec, hook.est_rec, hook.mode_rec)
+
+
+def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, sensing=None) -> None:
     """Compiled drop-in for :func:`.engine.step_chunk_numpy` (same arguments, same effect)."""
     user = []
     for k in np.unique(b.lkind):
@@ -162,9 +190,9 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec) -
             VehicleKernelState(st.x, st.cs, st.cmd_buf, st.hist_buf, st.io, st.alive, st.diverged_at,
                                st.acc),
             _c(Z),
-            VehicleKernelPreview(_c(st.preview.heights), _c(st.preview.good), _c(st.preview.look, i64),
-                                 _c(st.preview.lat, i64), _c(st.preview.ts, i64)),
-            record)
+            VehicleKernelPreview(st.preview.heights, st.preview.good, _c(st.preview.look, i64),
+                                 _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64)),
+            record, _EMPTY_SENSING if sensing is None else _sensing_args(sensing, k0, k1, grid))
     run_groups(kernel, b.n, args)
     bad = ~np.isfinite(st.hist_buf)
     if bad.any():

@@ -57,6 +57,17 @@ class VehicleResult(ScenarioStatus):
         Where the rear corner's wheelbase window (L / v, whole controller
         samples) reaches past its actuator delay (True also where no preview
         is used).
+    sensing : dict or None
+        With sensors in the loop (``run_vehicles(sensors=...)``): ``status``,
+        per scenario a tuple of each corner's mode and fault counters
+        (:mod:`mrsuspension.estimation.health` names, as the quarter car's
+        :class:`~mrsuspension.sensing.closed_loop.SensedResult`); with
+        ``record_sensing`` also ``control_time_s`` (n_control,),
+        ``measurements`` (n, nc, n_control, 3), ``estimates`` (n, nc,
+        n_control, 7) and ``modes`` (n, nc, n_control), and with the wheelbase
+        preview ``wheelbase_track_m`` (n, nc, n_control): the road height each
+        rear corner's window holds for each sample (the front observer's
+        estimate; 0 for the corners without one). None without sensors.
     """
 
     time: np.ndarray
@@ -76,6 +87,7 @@ class VehicleResult(ScenarioStatus):
     wheelbase_delay_s: np.ndarray
     wheelbase_delay_applied_s: np.ndarray
     preview_covers_delay: np.ndarray
+    sensing: dict | None = None
 
     def corner(self, c: int | str) -> SimulationResult:
         """Corner ``c`` (index or name) of every scenario as a quarter-car result."""
@@ -137,7 +149,7 @@ def _stop_note(corners: dict, i: int) -> str:
     return f"; hit the travel stops ({', '.join(hit)}; peak stop force {peak:.3g} N)" if hit else ""
 
 
-def build_result(scenarios, grid, b, st, rec, engine: str) -> VehicleResult:
+def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> VehicleResult:
     veh = scenarios[0].vehicle
     count = np.maximum(st.acc[:, ACC_COUNT], 1.0)
     acc = st.acc
@@ -180,4 +192,23 @@ def build_result(scenarios, grid, b, st, rec, engine: str) -> VehicleResult:
         body_dofs=veh.body_dofs, corner_names=veh.corner_names, static_tire_load=b.static_load.copy(),
         wheelbase_delay_s=b.wheelbase_delay_s.copy(),
         wheelbase_delay_applied_s=b.wheelbase_delay_samples * ds,
-        preview_covers_delay=b.preview_covers.copy())
+        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st))
+
+
+def _sensing(hook, b, grid, st) -> dict | None:
+    """The ``sensing`` entry of a vehicle result from the batch's sensing hook (rows s * nc + i)."""
+    if hook is None or not hook._ready:
+        return None
+    from ..estimation.health import status_dict
+    n, nc = b.n, b.nc
+    status = tuple(tuple(status_dict(hook.fs[s * nc + i]) for i in range(nc)) for s in range(n))
+    out = {"status": status}
+    if hook.record:
+        n_ctrl = hook.meas_rec.shape[0]
+        out |= {"control_time_s": np.arange(n_ctrl) * grid.control_dt,
+                "measurements": np.transpose(hook.meas_rec, (2, 0, 1)).reshape(n, nc, n_ctrl, 3),
+                "estimates": np.transpose(hook.est_rec, (2, 0, 1)).reshape(n, nc, n_ctrl, -1),
+                "modes": hook.mode_rec.T.reshape(n, nc, n_ctrl).copy()}
+        if (st.preview.source >= 0).any():
+            out["wheelbase_track_m"] = np.where((st.preview.source >= 0)[:, :, None], st.preview.heights, 0.0)
+    return out
