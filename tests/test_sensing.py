@@ -263,13 +263,16 @@ def test_report_data_puts_estimated_beside_true():
     assert g_true == pytest.approx((a_pass - row["true"]["body_acc_rms_m_s2"]) / a_pass)
 
 
+@pytest.mark.slow
 def test_sensed_kernel_matches_the_numpy_reference_with_faults_and_fallback():
     """The sensed variant of the compiled kernel against the numpy reference
     (one definition of the sensed sample, two drivers): a current law, a force
     law and a predictor law on ISO B, one copy of each with a NaN burst, a stuck
     stroke sensor (fallback entered and left) and a bias step. The engines agree
     to rounding on the plant, the readings, the estimates, the modes and the
-    fault counters."""
+    fault counters. Slow: it compiles the sensed kernel variant (about 20 s from a cold
+    cache); the default suite checks the sensed vehicle kernel
+    (tests/test_vehicle_sensing.py), which runs the same sensed sample."""
     from mrsuspension.control import make_controller
     from mrsuspension.roads import make_road
     from mrsuspension.sensing.faults import FaultEvent, FaultSchedule
@@ -301,9 +304,10 @@ def test_sensed_kernel_matches_the_numpy_reference_with_faults_and_fallback():
 
 
 def test_sensor_noise_is_a_function_of_the_seeds_only():
-    """The readings' noise of a scenario does not depend on the engine, on the
-    batch it shares or on the chunks: the same road seed alone and beside other
-    scenarios reads the same stream; another sensor seed reads another. At rest
+    """The readings' noise of a scenario does not depend on the batch it shares or
+    on the chunks: the same road seed alone and beside another scenario reads the
+    same stream; another sensor seed reads another (the engines' agreement is the
+    slow test above's). At rest
     (a flat road), a reading is the bias plus noise of the channel's standard
     deviation (sample statistics over 2000 samples: 4 standard errors)."""
     from mrsuspension.roads import Bump, make_road
@@ -315,7 +319,7 @@ def test_sensor_noise_is_a_function_of_the_seeds_only():
     other = Scenario(road=make_road("iso-C", speed=10, seed=3))
     kw = dict(t_end=2.0, dt=1e-3, record_sensing=True, record=False)
     alone = simulate_sensed([flat], sens, engine="numpy", **kw)
-    shared = simulate_sensed([other, flat], sens, engine="numba", **kw)
+    shared = simulate_sensed([other, flat], sens, engine="numpy", **kw)
     np.testing.assert_allclose(shared.measurements[1], alone.measurements[0], rtol=0, atol=1e-12)
     m = alone.measurements[0, 1:]
     std = np.array(sens.noise_std())

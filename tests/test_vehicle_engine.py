@@ -232,9 +232,45 @@ def test_every_registered_law_runs_per_corner_in_both_engines():
     assert a.success and b.success
     for s in range(len(scs)):
         assert np.abs(a.states[s] - b.states[s]).max() <= 1e-9 * np.abs(a.states[s]).max(), names[s]
-    with pytest.raises(ParameterError, match="quarter car only"):
+    with pytest.raises(ParameterError, match="plain Python and runs on the numpy engine only"):
         run_vehicles(VehicleScenario(vehicle=v, controller=make_vehicle_controller("python", func=lambda *a: 0.0)),
-                     t_end=0.01)
+                     t_end=0.01, engine="numba")
+
+
+def test_plain_python_law_runs_per_corner_on_the_numpy_engine():
+    """A plain-Python law per corner (numpy engine; ``engine="auto"`` picks it):
+    on kind = "quarter" it reproduces the quarter car with the same law
+    (mrsuspension.simulate, to 1e-12 of scale), and on the full car a Python
+    skyhook force ``c dz_b`` commands what the built-in skyhook (the same
+    force through the same inverse damper model) commands, to 1e-12 A. Its
+    ``memory`` is kept per corner."""
+    from mrsuspension.control import PythonLaw, Skyhook
+    act = Actuator(delay=0.028, max_delay=0.1)
+    road = make_road("iso-C", speed=20.0, seed=4)
+    calls = []
+
+    def sky(t, state, zr, memory):
+        memory["n"] = memory.get("n", 0) + 1
+        calls.append(memory["n"])
+        return 2500.0 * state[2]
+
+    law = PythonLaw(func=sky, output="force")
+    ref = simulate(Scenario(controller=law, road=road, actuator=act), t_end=0.2, engine="numpy")
+    res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=law, road=road),
+                       t_end=0.2, engine="auto")
+    assert res.engine == "numpy"
+    c = res.corner(0)
+    for attr in ("states", "current_command", "damper_force"):
+        got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
+        assert np.abs(got - want).max() <= 1e-12 * max(np.abs(want).max(), 1e-300), attr
+    calls.clear()
+    v = FULL.with_delay(0.028)
+    vroad = VehicleRoad(road, tracks="independent")
+    py = run_vehicles(VehicleScenario(vehicle=v, controller=law, road=vroad), t_end=0.1)
+    assert max(calls) == 101                  # 101 controller samples, one memory per corner
+    built = run_vehicles(VehicleScenario(vehicle=v, controller=Skyhook(sky_damping=2500.0), road=vroad),
+                         t_end=0.1, engine="numpy")
+    assert np.abs(py.corner_series["current_command"] - built.corner_series["current_command"]).max() <= 1e-12
 
 
 def test_simulate_vehicle_params_route_to_the_right_controller(capsys):

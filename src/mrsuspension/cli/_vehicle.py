@@ -165,7 +165,7 @@ def main_vehicle(args) -> int:
         raise ParameterError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
     _say_seeds(seeds)
     res = run_vehicles(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
-                       engine="numba" if args.engine == "auto" else args.engine, progress=progress,
+                       engine=args.engine, progress=progress,
                        record=record, record_every=every, sensors=sensors)
     print(file=sys.stderr)
     start = scenarios[0].road.start

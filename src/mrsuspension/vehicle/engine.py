@@ -177,6 +177,7 @@ class VehicleBatch:
     wheelbase_delay_s: np.ndarray  # (n,) exact L / v
     wheelbase_delay_samples: np.ndarray  # (n,) int
     profile: np.ndarray = None  # (n, nc, n_control) open-loop currents [A] ((1, 1, 1) zeros when none)
+    python_laws: dict = field(default_factory=dict)  # (s, i) -> a plain-Python law (numpy engine)
     delay_tv: np.ndarray = None  # (n_control or 1, n) int64 delay [plant steps] of each sample, -1: the corner's own
 
     @property
@@ -221,6 +222,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     max_delay = 0.0
     used = 1
     profiles: dict = {}
+    python_laws: dict = {}
     tv: dict = {}
     ds = 0.5 * grid.dt
     for s, sc in enumerate(scenarios):
@@ -256,8 +258,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
                 packed = cc.pack(quarter_state_space(qcars[i]), c.damper, grid.control_dt, c.actuator)
                 law_spec(packed.kind)        # unknown kinds are refused here
                 if packed.kind == laws.KIND_PYTHON:
-                    raise ParameterError(f"controller {cc.name!r} (a plain-Python law) runs on the quarter car "
-                                         "only, not per vehicle corner")
+                    python_laws[s, i] = packed.python_law
                 if packed.kind == laws.KIND_OPEN_LOOP:
                     profiles[s, i] = open_loop_profile(packed, grid, s)
                 lkind[s, i] = packed.kind
@@ -305,7 +306,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         cmd_len=int(math.ceil(max_delay / grid.control_dt)) + 2, hist_len=int(window.max()) + 1,
         limits=limits, preview_samples=prev, preview_covers=covers, wheelbase_delay_s=wb_s,
         wheelbase_delay_samples=wb_d, profile=_profiles(profiles, n, nc, grid.n_control),
-        delay_tv=_delay_rows(tv, n, grid.n_control))
+        delay_tv=_delay_rows(tv, n, grid.n_control), python_laws=python_laws)
 
 
 def _delay_rows(tv: dict, n: int, n_control: int) -> np.ndarray:
@@ -337,6 +338,7 @@ class VehicleState:
     diverged_at: np.ndarray  # (n,)
     acc: np.ndarray        # (n, N_ACC)
     preview: "CornerPreview"  # the rear corners' windows (wheelbase preview)
+    py_memory: dict = field(default_factory=dict)  # (s, i) -> the dict a plain-Python law keeps its state in
 
 
 @dataclass(frozen=True)
@@ -463,6 +465,14 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                         y[idx] = modal_law(b.params[idx, i, :].T, X[:, idx], nb, nv)
                     elif kd == laws.KIND_OPEN_LOOP:
                         y[idx] = b.profile[idx, i, j]
+                    elif kd == laws.KIND_PYTHON:
+                        # A plain-Python law on the corner's states (as the quarter car calls it); a
+                        # current law's output is clipped to the damper's range like the built-ins'.
+                        for s_ in idx:
+                            mem = st.py_memory.setdefault((int(s_), i), {})
+                            v = float(b.python_laws[int(s_), i](k * h, np.array([c[s_] for c in xi]), float(zl[s_]),
+                                                                mem))
+                            y[s_] = min(max(v, 0.0), b.pd[s_, i, 7]) if b.oc[s_, i] else v
                     elif law_spec(kd).scalar:
                         # Laws that loop over integers (the predictor) run scenario by scenario.
                         for s_ in idx:
@@ -627,9 +637,11 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     scenarios : VehicleScenario or sequence of them (one vehicle kind per batch)
     t_end, dt, control_dt, record_every, record, metrics_start, progress
         As for :func:`mrsuspension.simulate.simulate`.
-    engine : {"numpy", "numba"}
+    engine : {"numpy", "numba", "auto"}
         The numpy reference (:func:`step_chunk_numpy`) or the compiled kernel
-        (:func:`.kernel.step_chunk_numba`); same elementwise physics.
+        (:func:`.kernel.step_chunk_numba`); same elementwise physics. "auto":
+        the kernel, or numpy when a corner runs a plain-Python law
+        (:class:`mrsuspension.control.PythonLaw`, numpy only).
     sensors : SensorSet, optional
         Sensors and an observer in the loop at every corner, as the quarter
         car's :func:`mrsuspension.sensing.closed_loop.simulate_sensed`: each
@@ -659,13 +671,15 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         raise ParameterError(str(exc)) from None
     if not np.isfinite(metrics_start) or metrics_start < 0:
         raise ParameterError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
+    if engine not in ("numpy", "numba", "auto"):
+        raise ParameterError(f"`engine` must be 'numpy', 'numba' or 'auto' (got {engine!r})")
+    b = pack_vehicles(scenarios, grid)
+    if engine == "auto":
+        engine = "numpy" if b.python_laws else "numba"
     if engine == "numpy":
         stepper = step_chunk_numpy
-    elif engine == "numba":
-        from .kernel import step_chunk_numba as stepper
     else:
-        raise ParameterError(f"`engine` must be 'numpy' or 'numba' (got {engine!r})")
-    b = pack_vehicles(scenarios, grid)
+        from .kernel import step_chunk_numba as stepper
     hook = None if sensors is None else _sensing_hook(scenarios, b, grid, sensors, observer, record_sensing, faults)
     if hook is not None:
         stepper = partial(stepper, sensing=hook)
