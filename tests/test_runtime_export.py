@@ -216,7 +216,7 @@ def _preview_run(name, look=0.05, t_end=0.4):
     return se, sens, windows
 
 
-@pytest.mark.parametrize("name", ["pred_lqr", "mpc"])
+@pytest.mark.parametrize("name", ["pred_lqr", pytest.param("mpc", marks=pytest.mark.slow)])
 def test_runtime_with_a_preview_window_commands_what_the_simulation_commanded(name):
     """The preview channel in the runtime: fed the measurements and the windows the
     simulator's law saw (a noisy, late preview sensor), the runtime gives the

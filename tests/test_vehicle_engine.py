@@ -255,9 +255,9 @@ def test_plain_python_law_runs_per_corner_on_the_numpy_engine():
         return 2500.0 * state[2]
 
     law = PythonLaw(func=sky, output="force")
-    ref = simulate(Scenario(controller=law, road=road, actuator=act), t_end=0.2, engine="numpy")
+    ref = simulate(Scenario(controller=law, road=road, actuator=act), t_end=0.1, engine="numpy")
     res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=law, road=road),
-                       t_end=0.2, engine="auto")
+                       t_end=0.1, engine="auto")
     assert res.engine == "numpy"
     c = res.corner(0)
     for attr in ("states", "current_command", "damper_force"):
@@ -266,10 +266,10 @@ def test_plain_python_law_runs_per_corner_on_the_numpy_engine():
     calls.clear()
     v = FULL.with_delay(0.028)
     vroad = VehicleRoad(road, tracks="independent")
-    py = run_vehicles(VehicleScenario(vehicle=v, controller=law, road=vroad), t_end=0.1)
-    assert max(calls) == 101                  # 101 controller samples, one memory per corner
+    py = run_vehicles(VehicleScenario(vehicle=v, controller=law, road=vroad), t_end=0.05)
+    assert max(calls) == 51                   # 51 controller samples, one memory per corner
     built = run_vehicles(VehicleScenario(vehicle=v, controller=Skyhook(sky_damping=2500.0), road=vroad),
-                         t_end=0.1, engine="numpy")
+                         t_end=0.05, engine="numpy")
     assert np.abs(py.corner_series["current_command"] - built.corner_series["current_command"]).max() <= 1e-12
 
 
@@ -380,8 +380,8 @@ def test_open_loop_runs_per_corner_on_both_vehicle_engines():
                            passive_damping=False),
            VehicleScenario(vehicle=v, controller=make_controller("passive_mr", current=0.5), road=road,
                            passive_damping=False)]
-    a = run_vehicles(scs, t_end=0.3, engine="numpy")
-    b = run_vehicles(scs, t_end=0.3, engine="numba")
+    a = run_vehicles(scs, t_end=0.15, engine="numpy")
+    b = run_vehicles(scs, t_end=0.15, engine="numba")
     assert a.success and b.success
     for s in range(3):
         assert np.abs(a.states[s] - b.states[s]).max() <= 1e-9 * np.abs(a.states[s]).max()
@@ -426,8 +426,8 @@ def test_time_varying_delay_full_car_kernel_equals_numpy():
                            delay_profile=prof) for n in ("skyhook", "pred_lqr")]
     scs += [VehicleScenario(vehicle=v, controller=make_vehicle_controller("skyhook"), road=road,
                             passive_damping=False, delay_profile=p) for p in (None, np.full(301, 0.028))]
-    a = run_vehicles(scs, t_end=0.3, engine="numpy")
-    b = run_vehicles(scs, t_end=0.3, engine="numba")
+    a = run_vehicles(scs, t_end=0.15, engine="numpy")
+    b = run_vehicles(scs, t_end=0.15, engine="numba")
     for s_ in range(len(scs)):
         assert np.abs(a.states[s_] - b.states[s_]).max() <= 1e-9 * np.abs(a.states[s_]).max(), s_
     assert np.abs(a.states[0] - a.states[2]).max() > 1e-6

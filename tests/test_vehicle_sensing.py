@@ -31,6 +31,8 @@ SENS = load_sensors(EXAMPLES / "sensors.toml")
 FULL = load_vehicle(EXAMPLES / "vehicle_full.toml").with_delay(0.028)
 FAULTS = FaultSchedule((FaultEvent("nan", "body_acc", start=0.1, duration=0.01, period=0.2),
                         FaultEvent("stuck", "deflection", start=0.25, duration=0.15)))
+FAULTS_EARLY = FaultSchedule((FaultEvent("nan", "body_acc", start=0.05, duration=0.01),
+                              FaultEvent("stuck", "deflection", start=0.08, duration=0.05)))
 
 
 @pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
@@ -70,7 +72,7 @@ def test_full_car_sensed_kernel_equals_the_numpy_reference():
                            passive_damping=False),
            VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=road,
                            passive_damping=False)]
-    kw = dict(t_end=0.3, dt=2e-4, sensors=SENS, record_sensing=True, faults=[FAULTS, None])
+    kw = dict(t_end=0.16, dt=2e-4, sensors=SENS, record_sensing=True, faults=[FAULTS_EARLY, None])
     a = run_vehicles(scs, engine="numpy", **kw)
     b = run_vehicles(scs, engine="numba", **kw)
     for ch, v in a.corner_series.items():
@@ -79,6 +81,7 @@ def test_full_car_sensed_kernel_equals_the_numpy_reference():
     np.testing.assert_array_equal(b.sensing["modes"], a.sensing["modes"])
     assert b.sensing["status"] == a.sensing["status"]
     np.testing.assert_allclose(b.sensing["wheelbase_track_m"], a.sensing["wheelbase_track_m"], rtol=0, atol=1e-12)
+    assert a.sensing["status"][0][0]["fallback_entries"] == 1 and a.sensing["modes"][0].any()
 
 
 def test_rear_wheelbase_track_is_the_front_observers_road():

@@ -24,6 +24,7 @@ API_MODULES = (
     "mrsuspension.lab",
     "mrsuspension.sweep",
     "mrsuspension.optimal",
+    "mrsuspension.estimation",
     "mrsuspension.sensing",
     "mrsuspension.runtime",
     "mrsuspension.export",

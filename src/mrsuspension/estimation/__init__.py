@@ -15,3 +15,6 @@ set-up -- sensor models, observer design, fault schedules -- is
 * :mod:`.sample` -- one controller sample of the sensed loop (the sensors'
   low-pass, the measurement with its noise and faults, the observer).
 """
+from . import faults, health, observer, sample
+
+__all__ = ["observer", "health", "faults", "sample"]

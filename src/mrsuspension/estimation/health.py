@@ -213,7 +213,7 @@ def guarded_correct(op, os, meas, u, fp, fs):
 def fallback_command(fp, fs, os, pd, cmd):
     """The command of the sample: the law's ``cmd`` in normal mode; in the
     fallback (``fs`` mode 1) the fixed current ``fp[G_FCURRENT]`` [A] or the
-    skyhook force ``fp[G_SKY:G_SKY + 4] . os[0:4]`` on the estimate through the
+    skyhook force (the dot product of ``fp[G_SKY:G_SKY + 4]`` and ``os[0:4]``) on the estimate through the
     inverse damper model (``pd``: :meth:`~mrsuspension.params.SigmoidDamper.plant_array`;
     0 A where the force would need energy input)."""
     sky = command_from_law(linear_law(fp[G_SKY:G_SKY + 4], fs, os, 0.0, 0.0), os, pd,
