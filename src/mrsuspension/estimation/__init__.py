@@ -15,6 +15,10 @@ set-up -- sensor models, observer design, fault schedules -- is
 * :mod:`.sample` -- one controller sample of the sensed loop (the sensors'
   low-pass, the measurement with its noise and faults, the observer).
 """
-from . import faults, health, observer, sample
+from .faults import apply_faults
+from .health import fallback_command, guarded_correct
+from .observer import applied_force_estimate, observer_correct, observer_predict, sensor_lowpass_signals
+from .sample import estimate_all, sensed_estimate
 
-__all__ = ["observer", "health", "faults", "sample"]
+__all__ = ["sensed_estimate", "estimate_all", "sensor_lowpass_signals", "observer_predict", "observer_correct",
+           "applied_force_estimate", "guarded_correct", "fallback_command", "apply_faults"]
