@@ -81,6 +81,8 @@ def _parser_options(parser: argparse.ArgumentParser, prefix=()) -> list[tuple[tu
     return found
 
 
+# The site build (about 35 s on the 2-core machine) is shared by the four tests that read
+# the built site; they are slow tests (python -m pytest -m slow), outside the 5-minute CI run.
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
     pytest.importorskip("sphinx")
@@ -95,11 +97,13 @@ def site(tmp_path_factory):
     return code, out
 
 
+@pytest.mark.slow
 def test_site_builds_without_warnings(site):
     code, _ = site
     assert code == 0, "sphinx -W --keep-going reported warnings (they are printed above)"
 
 
+@pytest.mark.slow
 def test_every_public_name_has_a_page(site):
     _, out = site
     missing = [f"{mod}.{n}" for mod, names in _api_names().items() for n in names
@@ -107,6 +111,7 @@ def test_every_public_name_has_a_page(site):
     assert not missing, missing
 
 
+@pytest.mark.slow
 def test_cli_page_lists_every_subcommand_and_option(site):
     from mrsuspension.cli import build_parser
 
@@ -121,6 +126,7 @@ def test_cli_page_lists_every_subcommand_and_option(site):
     assert "sky_ground_blend" not in page
 
 
+@pytest.mark.slow
 def test_no_broken_local_link(site):
     sys.path.insert(0, str(DOCS / "tools"))
     try:
