@@ -1,0 +1,21 @@
+"""How the suite is shared among the pytest-xdist workers (``--dist loadgroup``).
+
+Each test file is one group (as ``--dist loadfile`` would have it: a module's
+fixtures are computed once), except the vehicle files (``test_vehicle*.py``),
+which form one group: they compile the half and full cars' kernels, and two
+workers starting two of those files at once compiled the same kernel twice
+(about 25 s each, cold). In one group the first file compiles and the others
+load from the disk cache, while the other worker runs the rest of the suite.
+"""
+from __future__ import annotations
+
+import os
+
+import pytest
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        path = item.nodeid.split("::", 1)[0]
+        name = os.path.basename(path)
+        item.add_marker(pytest.mark.xdist_group("vehicle-kernels" if name.startswith("test_vehicle") else path))
