@@ -94,7 +94,7 @@ def kernel_source_files() -> tuple[str, ...]:
     from .. import dynamics, model
     from ..control import predict
     from . import layout
-    mods = (physics, codegen, layout, model, dynamics, predict)
+    mods = (physics, codegen, layout, model, dynamics, predict, qphysics)   # the body imports through qphysics
     files = set(jit.source_files(*_SHARED)) | {os.path.abspath(m.__file__) for m in mods}
     files |= {_BODY_FILE, os.path.abspath(__file__), os.path.abspath(jit.__file__)}
     return tuple(sorted(files))
