@@ -11,6 +11,12 @@ tyre contact and travel stops), running metrics (with each corner's flights
 and stop contact, :func:`mrsuspension.simulate.running.contact_step`) and the
 divergence check.
 
+With sensors in the loop (:func:`run_vehicles` ``sensors``) each corner's
+law reads its own observer's estimates instead of the true corner state
+(:func:`mrsuspension.estimation.sample.sensed_estimate`, the quarter car's
+sensed sample, one row per corner), and the rear corners' wheelbase window is
+the front observers' road estimate.
+
 The stepper of the compiled kernel (:mod:`.kernel`) has the signature of
 :func:`step_chunk_numpy` and runs the same elementwise functions. A quarter
 car is the one-corner case: the arithmetic is that of
