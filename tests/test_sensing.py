@@ -20,7 +20,7 @@ from mrsuspension.params import Actuator, Vehicle
 from mrsuspension.sensing import (ADXL357_NOISE_DENSITY, Sensor, SensorSet, design_observer,
                                   load_sensors)
 from mrsuspension.estimation import observer as ob
-from mrsuspension.sensing.closed_loop import _batch_functions, simulate_sensed
+from mrsuspension.sensing.closed_loop import simulate_sensed
 from mrsuspension.estimation.observer import observer_correct
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -65,18 +65,24 @@ def _correct_rows(op, os, meas, u, w):
         observer_correct(op[i], os[i], meas[i], u[i], w[i])
 
 
+def _predict_rows(op, os, u):
+    """The observer's time update for every row."""
+    for i in range(op.shape[0]):
+        ob.observer_predict(op[i], os[i], u[i])
+
+
 def _tv_functions():
     try:
         from mrsuspension.simulate.kernel import compiled
     except ImportError:
-        return ob.kalman_gain, ob.covariance_predict, _correct_rows
-    return compiled(ob.kalman_gain), compiled(ob.covariance_predict), compiled(_correct_rows)
+        return ob.kalman_gain, ob.covariance_predict, _correct_rows, _predict_rows
+    return (compiled(ob.kalman_gain), compiled(ob.covariance_predict), compiled(_correct_rows),
+            compiled(_predict_rows))
 
 
 def _filter(d, Y, u, x0_hat=None, time_varying=False):
     """Run the elementwise observer (compiled batch form of the simulator) over Y; posteriors."""
-    _, predict = _batch_functions()
-    gain, cov_predict, correct = _tv_functions()
+    gain, cov_predict, correct, predict = _tv_functions()
     n_steps, n_runs, _ = Y.shape
     w = np.ones((n_runs, 6))
     op = np.tile(d.packed(), (n_runs, 1))

@@ -21,7 +21,7 @@ from ..model import rhs
 __all__ = ["NX", "NY", "O_PHI", "O_GAMMA", "O_C", "O_D", "O_K", "OP_LEN", "OS_LEN",
            "C_P", "C_PCT", "C_S", "C_SINV", "C_T", "COV_LEN", "Q_Q", "Q_R", "CQ_LEN",
            "observer_correct", "observer_predict", "sensor_lowpass_step", "sensor_lowpass_signals", "kalman_gain", "covariance_predict",
-           "applied_force_estimate", "sensor_lowpass"]
+           "applied_force_estimate"]
 
 NX = 7   # observer states
 NY = 3   # measurements: body acceleration, wheel acceleration, deflection
@@ -196,8 +196,3 @@ def sensor_lowpass_step(f0, f1, f2, g0, g1, g2, x, force, zr, pv):
     _, _, acc_b, acc_rel = rhs(x, force, zr, pv)
     return sensor_lowpass_signals(f0, f1, f2, g0, g1, g2, acc_b, acc_rel, x[1])
 
-
-def sensor_lowpass(filt, gain, x, force, zr, pv):
-    """:func:`sensor_lowpass_step` in place on the rows of ``filt`` (3, ...)."""
-    filt[0], filt[1], filt[2] = sensor_lowpass_step(filt[0], filt[1], filt[2], gain[0], gain[1], gain[2],
-                                                    x, force, zr, pv)

@@ -39,10 +39,10 @@ import numpy as np
 
 from ..counter_rng import standard_normal
 from .faults import apply_faults
-from .health import guarded_correct
-from .observer import applied_force_estimate, observer_predict
+from .health import S_MODE, guarded_correct
+from .observer import NX, applied_force_estimate, observer_predict
 
-__all__ = ["sensed_estimate", "estimate_all", "SP_DELAY", "SP_GR", "SP_GF", "SP_UD", "SP_BIAS", "SP_STD",
+__all__ = ["sensed_estimate", "estimate_all", "record_sample", "track_point", "SP_DELAY", "SP_GR", "SP_GF", "SP_UD", "SP_BIAS", "SP_STD",
            "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN"]
 
 SP_DELAY = 0
@@ -80,3 +80,26 @@ def estimate_all(j, targets, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols
     for i in range(op.shape[0]):
         sensed_estimate(j, targets[i], op[i], os[i], fp[i], fs[i], sp[i], ss[i], pd[i], nbase[i], act[i],
                         kinds, cols, values, held[i], meas[i])
+
+
+def record_sample(j, col, meas, os, fs, meas_rec, est_rec, mode_rec):
+    """Keep sample ``j`` of row ``col`` (readings, estimate, mode) in the records
+    ``meas_rec`` (n_control, 3, n), ``est_rec`` (n_control, NX, n), ``mode_rec``
+    (n_control, n); nothing when ``j`` is past them (the records are empty
+    without ``record_sensing``)."""
+    if j < meas_rec.shape[0]:
+        for c in range(3):
+            meas_rec[j, c, col] = meas[c]
+        for c in range(NX):
+            est_rec[j, c, col] = os[c]
+        mode_rec[j, col] = 1 if fs[S_MODE] > 0.5 else 0
+
+
+def track_point(heights, good, j, os, fs):
+    """Point ``j`` of a preview track taken from an observer's road estimate
+    (``os[4]``): the estimate and flag 1.0 in the normal mode; in the fallback
+    the height of point ``j - 1`` held and flag 0.0 (point 0: the estimate)."""
+    if j < heights.shape[0]:
+        normal = fs[S_MODE] < 0.5
+        heights[j] = os[4] if normal or j == 0 else heights[j - 1]
+        good[j] = 1.0 if normal else 0.0

@@ -52,8 +52,9 @@ from ..counter_rng import stream_base
 from ..estimation import health
 from ..estimation import observer as ob
 from ..estimation import sample as sm
-from ..estimation.health import fallback_command, guarded_correct, health_arrays, status_dict
-from ..estimation.observer import observer_predict, sensor_lowpass_signals, sensor_lowpass_step
+from ..estimation.health import fallback_command, health_arrays, status_dict
+from ..estimation.observer import sensor_lowpass_signals
+from ..model import rhs
 from .faults import FaultInjector, FaultSchedule
 from .kalman import KalmanObserver, design_observer
 from .sensors import SensorSet
@@ -63,18 +64,6 @@ __all__ = ["SensingHook", "SensedCorner", "SensedResult", "simulate_sensed", "SE
 #: Key offset of the sensor-noise streams (:func:`mrsuspension.counter_rng.stream_base`).
 SENSOR_NOISE_KEY = 1 << 32
 _ACT_BLOCK = 1000   # controller samples of fault activity computed at a time (numpy engine)
-
-
-def predict_all(op, os, u):
-    """:func:`mrsuspension.estimation.observer.observer_predict` for every scenario."""
-    for i in range(op.shape[0]):
-        observer_predict(op[i], os[i], u[i])
-
-
-def correct_all(op, os, meas, u, fp, fs):
-    """:func:`mrsuspension.estimation.health.guarded_correct` for every scenario."""
-    for i in range(op.shape[0]):
-        guarded_correct(op[i], os[i], meas[i], u[i], fp[i], fs[i])
 
 
 def fallback_all(fp, fs, os, pd, cmd):
@@ -89,7 +78,7 @@ _BATCH_FNS: dict = {}
 
 def _batch_function(fn):
     """``fn`` (a batch loop: :func:`mrsuspension.estimation.sample.estimate_all`,
-    the ones above) compiled by the kernel's :func:`compiled` when numba imports
+    :func:`fallback_all`) compiled by the kernel's :func:`compiled` when numba imports
     (one call per controller sample), else as Python; each compiled on its first use."""
     if fn not in _BATCH_FNS:
         try:
@@ -98,11 +87,6 @@ def _batch_function(fn):
         except ImportError:
             _BATCH_FNS[fn] = fn
     return _BATCH_FNS[fn]
-
-
-def _batch_functions():
-    """(correct_all, predict_all), as :func:`_batch_function` gives them."""
-    return _batch_function(correct_all), _batch_function(predict_all)
 
 
 def observer_for(scenario, settings: KalmanObserver) -> KalmanObserver:
@@ -292,11 +276,11 @@ class SensingHook:
             self.ss[:, sm.SS_FILT + c] = f[c]
 
     def sense(self, x, force, zr, b) -> None:
-        """After plant step outputs: low-pass the true signals at this step."""
-        f = sensor_lowpass_step(self.ss[:, sm.SS_FILT], self.ss[:, sm.SS_FILT + 1], self.ss[:, sm.SS_FILT + 2],
-                                self.gain[:, 0], self.gain[:, 1], self.gain[:, 2], x, force, zr, b.pv)
-        for c in range(3):
-            self.ss[:, sm.SS_FILT + c] = f[c]
+        """After a quarter-car plant step's outputs: low-pass the true signals at this
+        step (Eq. 3 with the applied force, as
+        :func:`mrsuspension.estimation.observer.sensor_lowpass_step`)."""
+        _, _, acc_b, acc_rel = rhs(x, force, zr, b.pv)
+        self.sense_signals(acc_b, acc_rel, x[1])
 
 
 @dataclass(frozen=True)

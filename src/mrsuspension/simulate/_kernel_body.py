@@ -52,12 +52,11 @@ from mrsuspension.simulate.running import (ACC_BODY_PEAK, ACC_BODY_SQ, ACC_COUNT
 from mrsuspension.simulate.running import contact_step as _contact_step
 from mrsuspension.simulate.running import settling_step as _settling_step
 from mrsuspension.control.preview import write_window as _write_window
-from mrsuspension.estimation.health import S_MODE as _S_MODE
 from mrsuspension.estimation.health import fallback_command as _fallback_command
-from mrsuspension.estimation.observer import NX as _NX
 from mrsuspension.estimation.observer import sensor_lowpass_step as _sensor_lowpass_step
 from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
 from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
+from mrsuspension.estimation.sample import record_sample as _record_sample
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.simulate.running import wk_step as _wk_step
 
@@ -278,12 +277,8 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                             _sensed_estimate(j, target_est, SE.op[i], se_os, SE.fp[i], SE.fs[i], SE.sp[i],
                                              SE.ss[i], pd[i, 8:], SE.nbase[i], SE.act[j - SE.j0[0], i],
                                              SE.kinds, SE.cols, SE.values, SE.held[i], SE.meas[i])
-                            if j < SE.meas_rec.shape[0]:
-                                for c in range(3):
-                                    SE.meas_rec[j, c, i] = SE.meas[i, c]
-                                for c in range(_NX):
-                                    SE.est_rec[j, c, i] = se_os[c]
-                                SE.mode_rec[j, i] = np.int8(SE.fs[i, _S_MODE])
+                            _record_sample(j, i, SE.meas[i], se_os, SE.fs[i], SE.meas_rec, SE.est_rec,
+                                           SE.mode_rec)
                             xl = (se_os[0], se_os[1], se_os[2], se_os[3])
                             zl = se_os[4]
                         win = window[i]

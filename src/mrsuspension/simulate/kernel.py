@@ -94,7 +94,7 @@ from ..errors import ParameterError
 from ..control.preview import write_window
 from ..estimation.health import fallback_command
 from ..estimation.observer import sensor_lowpass_step
-from ..estimation.sample import sensed_estimate
+from ..estimation.sample import record_sample, sensed_estimate
 from . import physics, running
 
 __all__ = ["step_chunk_numba", "compiled", "warmup", "KernelWarmup", "kernel_source_files",
@@ -126,7 +126,7 @@ KernelSensing = namedtuple("KernelSensing", "op os fp fs sp ss gain nbase act j0
 _SHARED = (laws.apply_law, physics.command_from_law, physics.desired_force, physics.delayed_force_magnitude,
            physics.stage_force, physics.rk4_step, physics.plant_outputs, lag_step, counter_rng.standard_normal,
            running.wk_step, running.settling_step, running.contact_step, write_window, sensed_estimate,
-           sensor_lowpass_step, fallback_command)
+           sensor_lowpass_step, fallback_command, record_sample)
 for _f in _SHARED:
     jit.jitable(_f)
 

@@ -29,13 +29,13 @@ from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
 from mrsuspension.engine.jit import NJIT
-from mrsuspension.estimation.health import S_MODE as _S_MODE
 from mrsuspension.estimation.health import fallback_command as _fallback_command
-from mrsuspension.estimation.observer import NX as _NX
 from mrsuspension.estimation.observer import sensor_lowpass_signals as _sensor_lowpass_signals
 from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
 from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
+from mrsuspension.estimation.sample import record_sample as _record_sample
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
+from mrsuspension.estimation.sample import track_point as _track_point
 from mrsuspension.simulate.physics import command_from_law as _command_from_law
 from mrsuspension.simulate.physics import desired_force as _desired_force
 from mrsuspension.simulate.running import contact_step as _contact_step
@@ -114,20 +114,11 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                     _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
                                      pds[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
                                      SE.values, SE.held[r], SE.meas[r])
-                    if j < SE.meas_rec.shape[0]:
-                        for c in range(3):
-                            SE.meas_rec[j, c, r] = SE.meas[r, c]
-                        for c in range(_NX):
-                            SE.est_rec[j, c, r] = SE.os[r, c]
-                        SE.mode_rec[j, r] = np.int8(SE.fs[r, _S_MODE])
+                    _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
                 for i in range(nc):
                     f = W.source[s, i]
-                    if f >= 0 and j < W.heights.shape[2]:
-                        if SE.fs[s * nc + f, _S_MODE] < 0.5 or j == 0:
-                            W.heights[s, i, j] = SE.os[s * nc + f, 4]
-                        else:
-                            W.heights[s, i, j] = W.heights[s, i, j - 1]
-                        W.good[s, i, j] = 1.0 if SE.fs[s * nc + f, _S_MODE] < 0.5 else 0.0
+                    if f >= 0:
+                        _track_point(W.heights[s, i], W.good[s, i], j, SE.os[s * nc + f], SE.fs[s * nc + f])
             for i in range(nc):
                 xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i),
                       X[nv + nb + i])

@@ -582,20 +582,16 @@ def _sensed_sample(hook, st: VehicleState, b: VehicleBatch, j: int) -> np.ndarra
     """Every corner's observer at controller sample ``j`` (its command of one delay
     ago from the corner's ring) and the estimated wheelbase tracks' point ``j``;
     returns the estimates (n, nc, OS_LEN)."""
-    from ..estimation.health import S_MODE
-    from ..estimation.sample import SP_DELAY
+    from ..estimation.sample import SP_DELAY, track_point
     n, nc = b.n, b.nc
     jd = j - 1 - hook.sp[:, SP_DELAY].astype(np.int64).reshape(n, nc)
     ring = st.cmd_buf[np.arange(n)[:, None], np.arange(nc)[None, :], jd % b.cmd_len]
     hook.estimate_rows(j, np.where(jd >= 0, ring, 0.0).ravel())
     est = hook.os.reshape(n, nc, -1)
     pv = st.preview
-    if j < pv.heights.shape[2]:
-        for s, i in zip(*np.nonzero(pv.source >= 0)):
-            f = pv.source[s, i]
-            good = hook.fs[s * nc + f, S_MODE] < 0.5   # in the fallback the last height is held
-            pv.heights[s, i, j] = est[s, f, 4] if good or j == 0 else pv.heights[s, i, j - 1]
-            pv.good[s, i, j] = 1.0 if good else 0.0
+    for s, i in zip(*np.nonzero(pv.source >= 0)):
+        f = s * nc + pv.source[s, i]
+        track_point(pv.heights[s, i], pv.good[s, i], j, hook.os[f], hook.fs[f])
     return est
 
 

@@ -52,7 +52,7 @@ from ..control.registry import law_spec
 from ..errors import ParameterError
 from ..estimation.health import fallback_command
 from ..estimation.observer import sensor_lowpass_signals
-from ..estimation.sample import sensed_estimate
+from ..estimation.sample import record_sample, sensed_estimate, track_point
 from ..simulate import physics as qphysics
 from ..simulate.running import contact_step
 from . import codegen, physics
@@ -79,7 +79,7 @@ VehicleKernelRecord = namedtuple("VehicleKernelRecord", "do_record rec_x rec_b r
 
 _SHARED = (physics.corner_value, laws.apply_law, modal_law, qphysics.command_from_law,
            qphysics.desired_force, lag_step, tire_force, stop_force, contact_step, write_window, sensed_estimate,
-           sensor_lowpass_signals, fallback_command)
+           sensor_lowpass_signals, fallback_command, record_sample, track_point)
 for _f in _SHARED:
     jit.jitable(_f)
 
