@@ -38,6 +38,7 @@ from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
+from ..estimation.sample import SP_DELAY, track_point
 from ..model import state_space as quarter_state_space
 from ..simulate import physics as qphysics
 from ..simulate.running import N_CONTACT, contact_step
@@ -582,7 +583,6 @@ def _sensed_sample(hook, st: VehicleState, b: VehicleBatch, j: int) -> np.ndarra
     """Every corner's observer at controller sample ``j`` (its command of one delay
     ago from the corner's ring) and the estimated wheelbase tracks' point ``j``;
     returns the estimates (n, nc, OS_LEN)."""
-    from ..estimation.sample import SP_DELAY, track_point
     n, nc = b.n, b.nc
     jd = j - 1 - hook.sp[:, SP_DELAY].astype(np.int64).reshape(n, nc)
     ring = st.cmd_buf[np.arange(n)[:, None], np.arange(nc)[None, :], jd % b.cmd_len]
