@@ -208,7 +208,6 @@ def test_simulate_vehicle_half_out_and_bad_input(capsys, tmp_path):
     assert data["states"].shape[-1] == 8 and data["corner_tire_load"].shape[-1] == 2
     assert (tmp_path / "vehicle.png").is_file()
     for argv, match in ((["--vehicle", str(tmp_path / "none.toml")], "does not exist"),
-                        (["--vehicle", str(EXAMPLES / "vehicle_full.toml"), "--reading", "force"], "--reading"),
                         (["--vehicle", str(EXAMPLES / "vehicle_full.toml"), "--controller", "nope"], "nope")):
         assert main(["simulate", *argv, "--t-end", "0.01"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
@@ -434,3 +433,51 @@ def test_time_varying_delay_full_car_kernel_equals_numpy():
     # A profile holding the corners' own delay changes nothing, on both engines.
     np.testing.assert_array_equal(a.states[2], a.states[3])
     np.testing.assert_array_equal(b.states[2], b.states[3])
+
+
+@pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
+def test_force_reading_on_the_vehicle_is_the_quarter_cars(engine):
+    """The force reading of Eq. 3 (``|F_MRD|(t - tau) sgn(ds)``) on a kind = "quarter"
+    vehicle reproduces mrsuspension.simulate with the same actuator (numpy reference)
+    to 1e-12 relative, with the lag of Tables 1-2, a constant delay and a delay
+    profile; it differs from the current reading."""
+    act = Actuator.from_response_times(0.021, 0.027, delay=0.028, reading="force")
+    road = make_road("iso-C", speed=20.0, seed=4)
+    prof = 0.0175 + 0.0125 * np.sin(np.arange(201) * 0.07)
+    ctrl = make_controller("skyhook")
+    for profile in (None, prof):
+        ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=profile), t_end=0.2)
+        res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ctrl, road=road,
+                                           delay_profile=profile), t_end=0.2, engine=engine)
+        c = res.corner(0)
+        for attr in ("states", "current_applied", "damper_force"):
+            got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
+            assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), (attr, profile is None)
+    cur = simulate(Scenario(controller=ctrl, road=road, actuator=Actuator.from_response_times(
+        0.021, 0.027, delay=0.028)), t_end=0.2)
+    assert np.abs(cur.states[0] - ref.states[0]).max() > 1e-6           # the reading matters
+
+
+@pytest.mark.slow
+def test_force_reading_full_car_kernel_equals_numpy(capsys):
+    """``simulate --vehicle ... --reading force`` runs on the compiled default engine,
+    and a full car with some corners on the force reading (one with a time-varying
+    delay) agrees between the kernel and the numpy path to 1e-9 relative."""
+    v = FULL.with_delay(0.028, reading="force")
+    mixed = v.with_(corners=tuple(c if i % 2 else c.with_(actuator=Actuator(delay=0.02)) for i, c in
+                                  enumerate(v.corners)))
+    road = VehicleRoad(make_road("iso-C", speed=20.0, seed=3))
+    prof = 0.0175 + 0.0125 * np.sin(np.arange(301) * 0.07)
+    scs = [VehicleScenario(vehicle=v, controller=make_vehicle_controller("skyhook"), road=road,
+                           passive_damping=False),
+           VehicleScenario(vehicle=mixed, controller=make_vehicle_controller("pred_lqr"), road=road),
+           VehicleScenario(vehicle=v, controller=make_vehicle_controller("skyhook"), road=road,
+                           passive_damping=False, delay_profile=prof)]
+    a = run_vehicles(scs, t_end=0.15, engine="numpy")
+    b = run_vehicles(scs, t_end=0.15, engine="numba")
+    for s_ in range(len(scs)):
+        assert np.abs(a.states[s_] - b.states[s_]).max() <= 1e-9 * np.abs(a.states[s_]).max(), s_
+    assert main(["simulate", "--vehicle", str(EXAMPLES / "vehicle_full.toml"), "--controller", "skyhook",
+                 "--reading", "force", "--delay-ms", "28", "--road", "iso-C", "--t-end", "0.2", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["scenarios"][0]["reading"] == "force"

@@ -413,14 +413,17 @@ def test_passive_car_matches_lsim(make):
     assert np.all(err <= tol), (err / np.maximum(scale, 1e-300)).max()
 
 
+@pytest.mark.parametrize("force", [False, True])
 @pytest.mark.parametrize("contact", [False, True])
 @pytest.mark.parametrize("make", [_half, _full])
-def test_traced_rk4_is_the_elementwise_rk4_bit_for_bit(make, contact):
+def test_traced_rk4_is_the_elementwise_rk4_bit_for_bit(make, contact, force):
     """The straight-line step the kernel compiles (codegen, traced from physics.vehicle_rk4)
     run in plain Python gives the elementwise function's numbers exactly, with a
     working MR damper (current 0.7 A on a moving state); ``contact``: the plant
     variant with a unilateral damped tyre and stops, on a state where some
-    wheels are off the road and some strokes are on a stop."""
+    wheels are off the road and some strokes are on a stop; ``force``: the
+    variant with the force reading, the first corner reading the delayed force
+    (a magnitude of 400 N) and the others the current."""
     from mrsuspension.dynamics import stop_force, tire_force
     from mrsuspension.params import TravelStops
     from mrsuspension.vehicle import codegen
@@ -446,17 +449,24 @@ def test_traced_rk4_is_the_elementwise_rk4_bit_for_bit(make, contact):
         zrd = (zr[1] - zr[0]) / 0.5e-4
         lin = [tire_force(corner_state(x, T, nb, nc, i), zr[0][i], zrd[i], pc[i])[1] - pc[i, 7] for i in range(nc)]
         assert max(lin) >= 0 and any(stop_force(x[nb + i], pc[i]) != 0 for i in range(nc))
+    fd, fr = np.full(nc, 400.0), np.zeros(nc)
+    if force:
+        fr[0] = 1.0
     w, u, fs, f1, xn = np.empty((5, nx)), np.empty(nc), np.empty(nc), np.empty(nc), np.empty(nx)
-    vehicle_rk4(x, 1e-4, applied, *zr, T, mass, cp, pc, pd, ud, ideal, veh.partners(), nb, nc, w, u, fs, f1, xn)
+    vehicle_rk4(x, 1e-4, applied, fd, *zr, T, mass, cp, pc, pd, ud, ideal, fr, veh.partners(), nb, nc, w, u, fs,
+                f1, xn)
     scope = {"np": np, "_tire_force": tire_force, "_stop_force": stop_force}
-    exec(codegen.rk4_source(nb, nc, veh.partners(), contact=contact), scope)
-    P = codegen.pack_params(*(a[None] for a in (T, mass, cp, pd, ud, ideal)), pc[None] if contact else None)[0]
+    exec(codegen.rk4_source(nb, nc, veh.partners(), contact=contact, force=force), scope)
+    P = codegen.pack_params(*(a[None] for a in (T, mass, cp, pd, ud, ideal)), pc[None] if contact else None,
+                            fr[None] if force else None)[0]
     xg, fg, dg = np.empty(nx), np.empty(nc), np.empty(nx)
-    scope["rk4"](x, 1e-4, applied, *zr, P, xg, fg, dg)
+    scope["rk4"](x, 1e-4, applied, fd, *zr, P, xg, fg, dg)
     np.testing.assert_array_equal(xg, xn)
     np.testing.assert_array_equal(fg, f1)
     np.testing.assert_array_equal(dg, w[0])
     assert np.count_nonzero(f1) >= nc // 2          # the dampers act (some may be clipped to 0)
+    if force:   # Eq. 3 literally on corner 0: |F| = 400 N with the sign of the stroke rate
+        assert abs(f1[0]) == 400.0 * ud[0] or f1[0] == 0.0
 
 
 def test_front_preview_sensor_reaches_the_rear_corners_a_wheelbase_later():

@@ -37,9 +37,6 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ._controllers import _fields, controller_choices
     from ._args import simulate_seeds as _seeds
 
-    if args.reading != "current":
-        raise ParameterError("`--reading force` is not available with `--vehicle` (the vehicle corners "
-                             "delay the coil current); drop it")
     damper = SigmoidDamper()
     if args.damper:
         from ..lab import load_damper
@@ -105,7 +102,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
         # A deterministic road (bump, zero) has one profile: "independent" tracks are the same profile.
         tracks = vf.tracks if hasattr(base, "seed") or vf.tracks != "independent" else "identical"
         road = VehicleRoad(base, tracks=tracks, side=vf.side)
-        vehicle = vf.with_delay(delay)
+        vehicle = vf.with_delay(delay, reading=args.reading)
         if plant:
             vehicle = vehicle.with_plant(**plant)
         scenarios.append(VehicleScenario(vehicle=vehicle, controller=ctrl, road=road,
@@ -114,7 +111,8 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
         labels.append({"controller": name, "delay_s": delay, "design_delay_s": dd, "seed": seed,
                        **({"params": dict(choice.params)} if choice is not None and choice.params else {}),
                        **({"params": dict(vehicle_params[name])} if choice is None and vehicle_params[name] else {}),
-                       "road": args.road, "layout": args.layout, "tracks": tracks, "side": vf.side,
+                       "road": args.road, "layout": args.layout, "reading": args.reading, "tracks": tracks,
+                       "side": vf.side,
                        "corner_delay_s": {c: float(k.actuator.delay)
                                           for c, k in zip(vehicle.corner_names, vehicle.corners)},
                        "corner_plant": {c: {"tyre": k.tire_contact, "tire_damping_N_s_m": k.tire_damping,

@@ -37,6 +37,7 @@ from mrsuspension.estimation.sample import record_sample as _record_sample
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.estimation.sample import track_point as _track_point
 from mrsuspension.simulate.physics import command_from_law as _command_from_law
+from mrsuspension.simulate.physics import delayed_force_magnitude as _delayed_force_magnitude
 from mrsuspension.simulate.physics import desired_force as _desired_force
 from mrsuspension.simulate.running import contact_step as _contact_step
 from mrsuspension.vehicle.control import KIND_MODAL
@@ -47,6 +48,9 @@ from mrsuspension.vehicle.physics import corner_value as _corner_value
 # The law dispatcher: the built-in laws (a variant with registered laws redefines it
 # after this text, mrsuspension.engine.jit.law_dispatcher_source).
 _apply_law = _builtin_law
+# The force reading's ring of |F| (True in the variant of a batch with a corner on the
+# force reading, whose RK4 step reads the flags and the delayed forces).
+_HAS_FORCE = False
 
 # Accumulator columns (mrsuspension.vehicle.layout.acc_index): per body DOF the
 # sum of squares and the peak, then per corner the CORNER_ACC fields.
@@ -69,13 +73,15 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     T, P, cp, pc, pd, static, lkind, params, window, oc, ideal, delay, gain_rise, gain_fall, limits = (
         B.T, B.P, B.cp, B.pc, B.pd, B.static_load, B.lkind, B.params, B.window, B.oc, B.ideal, B.delay_steps,
         B.gain_rise, B.gain_fall, B.limits)
-    x, cs, cmd_buf, hist_buf, io, alive, diverged_at, acc = (
-        S.x, S.cs, S.cmd_buf, S.hist_buf, S.io, S.alive, S.diverged_at, S.acc)
+    x, cs, cmd_buf, hist_buf, io, alive, diverged_at, acc, force_buf = (
+        S.x, S.cs, S.cmd_buf, S.hist_buf, S.io, S.alive, S.diverged_at, S.acc, S.force_buf)
+    fr = B.force_reading
     do_record, rec_x, rec_b, rec_c = REC.do_record, REC.rec_x, REC.rec_b, REC.rec_c
     nv = nb + nc
     nx = 2 * nv
     hist_len = hist_buf.shape[2]
     cmd_len = cmd_buf.shape[2]
+    force_len = force_buf.shape[2]
     X = x[s].copy()
     Ts = T[s]
     Ps = P[s]
@@ -87,9 +93,13 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     d0 = np.empty(nx)
     f1 = np.empty(nc)
     targets = np.zeros(nc)
+    fdel = np.zeros(nc)
+    # The command's delay: the corner's own, 0 under the force reading (the force is late).
+    cmd_delay = np.empty(nc, dtype=np.int64)
     phase = np.empty(nc, dtype=np.int64)
     for i in range(nc):
-        phase[i] = delay[s, i] % sub
+        cmd_delay[i] = 0 if fr[s, i] > 0 else delay[s, i]
+        phase[i] = cmd_delay[i] % sub
     xn = np.empty(nx)
     zr0 = np.empty(nc)
     zrm = np.empty(nc)
@@ -157,15 +167,20 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
         dtv = B.delay_tv[min(k // sub, B.delay_tv.shape[0] - 1), s]
         for i in range(nc):
             if dtv >= 0:
-                jd = (k - dtv) // sub
+                jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
                 targets[i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
             elif k == k0 or r_k == phase[i]:
-                jd = (k - delay[s, i]) // sub
+                jd = (k - cmd_delay[i]) // sub
                 targets[i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
             applied[i] = _lag_step(applied[i], targets[i], gain_rise[s, i], gain_fall[s, i])
+            if _HAS_FORCE:
+                xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i), X[nv + nb + i])
+                force_buf[s, i, k % force_len] = _delayed_force_magnitude(applied[i], xl, pds[i])
+                kf = k - (dtv if dtv >= 0 else delay[s, i])
+                fdel[i] = force_buf[s, i, kf % force_len] if kf >= 0 else _delayed_force_magnitude(0.0, xl, pds[i])
         stepping = k < n_steps
         # The last recorded step only needs d0 and f1 (its xn is not committed).
-        _rk4_step(X, h, applied, zr0, zrm, zr1, Ps, xn, f1, d0)
+        _rk4_step(X, h, applied, fdel, zr0, zrm, zr1, Ps, xn, f1, d0)
         if sensed:   # the sensors see each corner's true signals at t_k
             for i in range(nc):
                 r = s * nc + i

@@ -8,7 +8,7 @@ runs about ten times slower than register code. :func:`rk4_source` therefore
 :class:`Sym` values, whose arithmetic, comparisons and ``np.tanh``/``np.sign``/
 ``np.abs``/``np.maximum``/``np.minimum`` record one assignment each, and
 emits the recorded tape as one straight-line Python function
-``rk4(x, h, applied, zr0, zrm, zr1, P, xn, f1, d0)`` for numba. The loops
+``rk4(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0)`` for numba. The loops
 unroll, the array traffic disappears, and every floating-point operation is
 the one the numpy path performs, in the same order (identical sub-expressions
 are computed once; ``x * 1.0``, ``x + 0.0`` and ``0.0 * x`` of the traced
@@ -28,7 +28,11 @@ from their own source: the same operations as inlined, at about a fifth less
 compile time of the full car's kernel. ``contact=False`` traces the linear
 corner of Eq. 3 alone (those rows as the constants of a linear undamped tyre
 without stops, which fold away: the linear step operation for operation), for
-checks. Assignments whose value nothing uses are dropped from the emitted code.
+checks. ``force=True`` traces the force reading of Eq. 3 as well (each corner's
+flag from ``P``, the delayed force magnitudes from ``fd``); without it the flags
+are the constant 0 and ``fd`` is not read, so the current reading's step is the
+one it always was. Assignments whose value nothing uses are dropped from the
+emitted code.
 """
 from __future__ import annotations
 
@@ -185,12 +189,15 @@ _LINEAR_ROWS = {"tire_damping": 0.0, "unilateral": 0.0, "static_tire_load": 0.0,
                 "stop_progression": 0.0}
 
 
-def param_layout(nb: int, nc: int, contact: bool = True) -> dict:
+def param_layout(nb: int, nc: int, contact: bool = True, force: bool = False) -> dict:
     """Offsets of the flat parameter vector: T (nc nb), mass (nb), cp (nc 5), pd (nc 8), ud, ideal (nc),
-    and with ``contact`` pc (nc len(CONTACT_ROWS)): the plant rows :data:`CONTACT_ROWS` of every corner."""
+    with ``contact`` pc (nc len(CONTACT_ROWS)): the plant rows :data:`CONTACT_ROWS` of every corner,
+    and with ``force`` fr (nc): the corners' force-reading flags."""
     sizes = (("T", nc * nb), ("mass", nb), ("cp", nc * physics.N_CP), ("pd", nc * 8), ("ud", nc), ("ideal", nc))
     if contact:
         sizes += (("pc", nc * len(CONTACT_ROWS)),)
+    if force:
+        sizes += (("fr", nc),)
     out, off = {}, 0
     for name, size in sizes:
         out[name] = (off, size)
@@ -199,12 +206,13 @@ def param_layout(nb: int, nc: int, contact: bool = True) -> dict:
     return out
 
 
-def pack_params(T, mass, cp, pd, ud, ideal, pc=None) -> np.ndarray:
+def pack_params(T, mass, cp, pd, ud, ideal, pc=None, fr=None) -> np.ndarray:
     """(n, size) flat parameter vectors from the batch arrays (scenario first); ``pc``
     (n, nc, len(PLANT_FIELDS)) the corners' plant vectors (None: the linear layout,
-    ``contact=False``)."""
+    ``contact=False``); ``fr`` (n, nc) the force-reading flags (None: ``force=False``)."""
     n = T.shape[0]
     parts = [T, mass, cp, pd, ud, ideal] + ([] if pc is None else [pc[:, :, list(CONTACT_ROWS)]])
+    parts += [] if fr is None else [fr]
     return np.ascontiguousarray(np.concatenate([a.reshape(n, -1) for a in parts], axis=1))
 
 
@@ -243,13 +251,14 @@ def _call_stop(tape):
     return stop
 
 
-def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = True) -> str:
+def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = True, force: bool = False) -> str:
     """Source of the straight-line RK4 step of a vehicle with ``nb`` body coordinates,
     ``nc`` corners and anti-roll partners ``partner`` (traced from :func:`.physics.vehicle_rk4`);
-    ``contact``: with every corner's tyre contact, tyre damping and stops (module docstring)."""
+    ``contact``: with every corner's tyre contact, tyre damping and stops; ``force``: with
+    the force reading (module docstring)."""
     tape = _Tape()
     nx = 2 * (nb + nc)
-    lay = param_layout(nb, nc, contact)
+    lay = param_layout(nb, nc, contact, force)
     head = []
 
     def leaves(prefix, count, src):
@@ -262,6 +271,7 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
 
     x = leaves("x", nx, "x")
     applied = leaves("a", nc, "applied")
+    fd = leaves("fd", nc, "fd") if force else [0.0] * nc
     zr0 = leaves("za", nc, "zr0")
     zrm = leaves("zb", nc, "zrm")
     zr1 = leaves("zc", nc, "zr1")
@@ -281,6 +291,7 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
     pd = block("pd", (nc, 8))
     ud = block("ud", (nc,))
     ideal = block("ideal", (nc,))
+    fr = block("fr", (nc,)) if force else [0.0] * nc
     # Each corner's plant vector: the tyre stiffness of cp, the contact rows from P
     # (contact variant) or the linear corner's constants; rows nothing reads are 0.
     pc = np.zeros((nc, len(PLANT_FIELDS)), dtype=object)
@@ -296,7 +307,7 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
     if contact:
         physics.tire_force, physics.stop_force = _call_tire(tape), _call_stop(tape)
     try:
-        physics.vehicle_rk4(x, h, applied, zr0, zrm, zr1, T, mass, cp, pc, pd, ud, ideal,
+        physics.vehicle_rk4(x, h, applied, fd, zr0, zrm, zr1, T, mass, cp, pc, pd, ud, ideal, fr,
                             np.asarray(partner, dtype=np.int64), nb, nc, w, u, fs, f1, xn)
     finally:
         physics.tire_force, physics.stop_force = real
@@ -307,8 +318,8 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
     for line in tail:
         used.update(_WORD.findall(line.split(" = ", 1)[1]))
     body = _live_lines(head + tape.lines, used)
-    lines = [f"def {name}(x, h, applied, zr0, zrm, zr1, P, xn, f1, d0):",
+    lines = [f"def {name}(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0):",
              f'    """RK4 step traced from physics.vehicle_rk4 (nb={nb}, nc={nc}, partner={list(partner)}, '
-             f'contact={contact})."""',
+             f'contact={contact}, force={force})."""',
              *body, *tail]
     return "\n".join(lines) + "\n"

@@ -186,6 +186,8 @@ class VehicleBatch:
     profile: np.ndarray = None  # (n, nc, n_control) open-loop currents [A] ((1, 1, 1) zeros when none)
     python_laws: dict = field(default_factory=dict)  # (s, i) -> a plain-Python law (numpy engine)
     delay_tv: np.ndarray = None  # (n_control or 1, n) int64 delay [plant steps] of each sample, -1: the corner's own
+    force_reading: np.ndarray = None  # (n, nc) float 0/1: the corner's delay acts on the force (Eq. 3 literally)
+    force_len: int = 1      # length of the per-step ring of |F| (force reading)
 
     @property
     def nx(self) -> int:
@@ -219,6 +221,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     ud = np.zeros((n, nc))
     ideal = np.zeros((n, nc))
     delay = np.zeros((n, nc), dtype=np.int64)
+    force = np.zeros((n, nc))
     gr = np.ones((n, nc))
     gf = np.ones((n, nc))
     x0 = np.zeros((n, nx))
@@ -244,6 +247,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
                         c.tire_stiffness, arb[i])
             pd[s, i] = c.damper.plant_array()      # f0 at rest as the quarter car reads it
             delay[s, i] = int(round(c.actuator.delay / grid.dt))
+            force[s, i] = float(c.actuator.reading == "force")
             gr[s, i], gf[s, i] = lag_gains(c.actuator.rise_time_constant, c.actuator.fall_time_constant,
                                            grid.dt)
             max_delay = max(max_delay, c.actuator.max_delay)
@@ -313,7 +317,8 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         cmd_len=int(math.ceil(max_delay / grid.control_dt)) + 2, hist_len=int(window.max()) + 1,
         limits=limits, preview_samples=prev, preview_covers=covers, wheelbase_delay_s=wb_s,
         wheelbase_delay_samples=wb_d, profile=_profiles(profiles, n, nc, grid.n_control),
-        delay_tv=_delay_rows(tv, n, grid.n_control), python_laws=python_laws)
+        delay_tv=_delay_rows(tv, n, grid.n_control), python_laws=python_laws, force_reading=force,
+        force_len=int(math.ceil(max_delay / grid.dt)) + 2 if force.any() else 1)
 
 
 def _delay_rows(tv: dict, n: int, n_control: int) -> np.ndarray:
@@ -341,6 +346,7 @@ class VehicleState:
     cmd_buf: np.ndarray    # (n, nc, cmd_len)
     hist_buf: np.ndarray   # (n, nc, hist_len)
     io: np.ndarray         # (n, 3, nc): applied, command, desired
+    force_buf: np.ndarray  # (n, nc, force_len): |F| per plant step (force reading)
     alive: np.ndarray      # (n,)
     diverged_at: np.ndarray  # (n,)
     acc: np.ndarray        # (n, N_ACC)
@@ -407,7 +413,8 @@ def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> Vehicle
                                 np.zeros((n, nc), dtype=np.int64), np.ones((n, nc), dtype=np.int64), 0,
                                 np.full((n, nc), -1, dtype=np.int64))
     return VehicleState(preview=preview, x=b.x0.copy(), cs=np.zeros((n, nc, laws.S_MAX + 2 * preview.width)), cmd_buf=np.zeros((n, nc, b.cmd_len)),
-                        hist_buf=np.zeros((n, nc, b.hist_len)), io=np.zeros((n, 3, nc)), alive=np.ones(n),
+                        hist_buf=np.zeros((n, nc, b.hist_len)), io=np.zeros((n, 3, nc)),
+                        force_buf=np.zeros((n, nc, b.force_len)), alive=np.ones(n),
                         diverged_at=np.full(n, np.nan), acc=np.zeros((n, N_ACC)))
 
 
@@ -437,6 +444,9 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     static_row = PLANT_FIELDS.index("static_tire_load")
     ud, ideal, oc = b.ud.T, b.ideal.T, b.oc.T
     applied = np.ascontiguousarray(st.io[:, 0, :].T)     # (nc, n)
+    fr = b.force_reading.T                               # (nc, n)
+    any_force = bool(fr.any())
+    fd = np.zeros((nc, n))                               # delayed |F| (read under the force reading only)
     w = np.empty((5, nx, n))
     u = np.empty((nc, n))
     fs = np.empty((nc, n))
@@ -504,15 +514,22 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
         row = b.delay_tv[min(k // sub, b.delay_tv.shape[0] - 1)]
         for i in range(nc):
             d = np.where(row >= 0, row, b.delay_steps[:, i])
-            jd = (k - d) // sub
+            # Current reading: the command is late by d; force reading: the force is.
+            jd = (k - np.where(fr[i] > 0, 0, d)) // sub
             target = np.where(jd >= 0, st.cmd_buf[cols, i, jd % b.cmd_len], 0.0)
             applied[i] = lag_step(applied[i], target, b.gain_rise[:, i], b.gain_fall[:, i])
+            if any_force:
+                xi = corner_state(X, T, nb, nc, i)
+                st.force_buf[:, i, k % b.force_len] = qphysics.delayed_force_magnitude(applied[i], xi, pd[i])
+                kf = k - d
+                fd[i] = np.where(kf >= 0, st.force_buf[cols, i, kf % b.force_len],
+                                 qphysics.delayed_force_magnitude(0.0, xi, pd[i]))
         stepping = k < n_steps
         if stepping:
-            vehicle_rk4(X, h, applied, zr0, Z[:, :nc, local + 1].T, Z[:, :nc, local + 2].T, T, mass, cp, pc,
-                        pd, ud, ideal, b.partner, nb, nc, w, u, fs, f1, xn)
+            vehicle_rk4(X, h, applied, fd, zr0, Z[:, :nc, local + 1].T, Z[:, :nc, local + 2].T, T, mass, cp, pc,
+                        pd, ud, ideal, fr, b.partner, nb, nc, w, u, fs, f1, xn)
         else:
-            corner_forces(applied, X, pd, ud, ideal, nb, nc, f1)
+            corner_forces(applied, fd, X, pd, ud, ideal, fr, nb, nc, f1)
             vehicle_rhs(X, f1, zr0, [(Z[:, i, local + 1] - zr0[i]) / (0.5 * h) for i in range(nc)], T, mass,
                         cp, pc, b.partner, nb, nc, fs, w[0])
         if sensing is not None:   # the sensors see each corner's true signals at t_k

@@ -99,15 +99,16 @@ class VehicleFile:
         c = self.vehicle.corners[0]
         return {"tire_contact": c.tire_contact, "tire_damping": c.tire_damping, "stops": c.stops}
 
-    def with_delay(self, delay: float, *, max_delay: float = 0.1) -> VehicleModel:
-        """The vehicle with ``delay`` [s] on every axle whose delay the file does not fix."""
+    def with_delay(self, delay: float, *, max_delay: float = 0.1, reading: str = "current") -> VehicleModel:
+        """The vehicle with ``delay`` [s] on every axle whose delay the file does not fix,
+        read as ``reading`` (:class:`~mrsuspension.params.Actuator`: "current" or "force")."""
         v = self.vehicle
         corners = []
         for name, c in zip(v.corner_names, v.corners):
             fixed = self.axle_delay_s["front" if name.startswith("front") else "rear"]
             d = delay if fixed is None else fixed
             md = max(max_delay, d + 0.01)
-            corners.append(c.with_(actuator=Actuator(delay=d, max_delay=md,
+            corners.append(c.with_(actuator=Actuator(delay=d, max_delay=md, reading=reading,
                                                      rise_time_constant=c.actuator.rise_time_constant,
                                                      fall_time_constant=c.actuator.fall_time_constant)))
         return v.with_(corners=tuple(corners))

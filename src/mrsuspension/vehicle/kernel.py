@@ -27,6 +27,13 @@ and time-inner; one scenario's state and parameters stay in L1
 for a whole chunk, and the four corners' damper evaluations of an RK4 stage
 give the CPU four independent ``tanh`` chains.
 
+A batch with a corner on the force reading (Eq. 3 read literally: the
+magnitude of the damper force of one delay ago, with the present stroke
+rate's sign) runs a variant of its own, whose traced step reads each
+corner's flag and delayed force and whose body keeps the ring of |F| per
+plant step, as the quarter car's does; the current reading's variant is
+unchanged by it to the bit.
+
 Compile cache: each vehicle structure (quarter, half, full) is the kernel
 body plus its traced RK4 step, written to a module file of its own whose
 name holds a hash of that text, of every source file it uses
@@ -66,9 +73,9 @@ VehicleKernelGrid = namedtuple("VehicleKernelGrid", "k0 k1 n_steps h sub record_
 #: The packed batch (:class:`.engine.VehicleBatch`), scenario first, C-contiguous;
 #: ``P`` the flat RK4 parameters (:func:`.codegen.pack_params`).
 VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd static_load lkind params window oc ideal "
-                                                      "delay_steps gain_rise gain_fall limits profile delay_tv")
+                                                      "delay_steps gain_rise gain_fall limits profile delay_tv force_reading")
 #: The engine state, mutated in place.
-VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc")
+VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc force_buf")
 #: The corners' preview tracks (:class:`.engine.CornerPreview`).
 VehicleKernelPreview = namedtuple("VehicleKernelPreview", "heights good look lat ts source")
 #: The sensors and observers of a sensed batch (one row per corner; ``on[0]`` 0: none).
@@ -78,7 +85,7 @@ VehicleKernelSensing = namedtuple("VehicleKernelSensing", "on op os fp fs sp ss 
 VehicleKernelRecord = namedtuple("VehicleKernelRecord", "do_record rec_x rec_b rec_c")
 
 _SHARED = (physics.corner_value, laws.apply_law, modal_law, qphysics.command_from_law,
-           qphysics.desired_force, lag_step, tire_force, stop_force, contact_step, write_window, sensed_estimate,
+           qphysics.desired_force, qphysics.delayed_force_magnitude, lag_step, tire_force, stop_force, contact_step, write_window, sensed_estimate,
            sensor_lowpass_signals, fallback_command, record_sample, track_point)
 for _f in _SHARED:
     jit.jitable(_f)
@@ -103,9 +110,10 @@ def kernel_source_files() -> tuple[str, ...]:
 _KERNELS: dict = {}
 
 
-def _kernel_for(nb: int, nc: int, partner, user_kinds: tuple[int, ...] = ()) -> object:
+def _kernel_for(nb: int, nc: int, partner, user_kinds: tuple[int, ...] = (), force: bool = False) -> object:
     """The chunk kernel of one vehicle structure (body DOFs, corners, anti-roll
-    partners) and set of registered laws.
+    partners), set of registered laws and reading (``force``: some corner's
+    delay acts on the force, Eq. 3 read literally).
 
     The RK4 step is :func:`.codegen.rk4_source` traced from
     :func:`.physics.vehicle_rk4`, appended to the text of :mod:`._kernel_body`
@@ -116,14 +124,16 @@ def _kernel_for(nb: int, nc: int, partner, user_kinds: tuple[int, ...] = ()) -> 
     disk-cache entry, per structure and set of registered laws).
     """
     laws_key = tuple((int(k), law_spec(k).func) for k in user_kinds)
-    key = (int(nb), int(nc), tuple(int(p) for p in partner), laws_key)
+    key = (int(nb), int(nc), tuple(int(p) for p in partner), laws_key, bool(force))
     if key in _KERNELS:
         return _KERNELS[key]
-    tag = f"nb{key[0]}_nc{key[1]}_p{''.join(str(p) for p in key[2])}" + ("_u" if user_kinds else "")
+    tag = (f"nb{key[0]}_nc{key[1]}_p{''.join(str(p) for p in key[2])}" + ("_u" if user_kinds else "")
+           + ("_force" if force else ""))
     with open(_BODY_FILE, encoding="utf-8") as fh:
         text = fh.read()
-    rk4 = codegen.rk4_source(*key[:3], name="_rk4_py")
-    text += ("\n\n" + rk4 + "\n\n_rk4_step = register_jitable(**NJIT)(_rk4_py)\n")
+    rk4 = codegen.rk4_source(*key[:3], name="_rk4_py", force=bool(force))
+    text += ("\n\n" + rk4 + "\n\n_rk4_step = register_jitable(**NJIT)(_rk4_py)\n"
+             + ("_HAS_FORCE = True\n" if force else ""))
     text += jit.law_dispatcher_source(user_kinds)
     inject, files = {}, set(kernel_source_files())
     for k in user_kinds:
@@ -177,18 +187,19 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
         user.append(k)
     record = _EMPTY_RECORD if rec is None else VehicleKernelRecord(True, *rec)
     i64 = np.int64
-    for name in ("x", "cs", "cmd_buf", "hist_buf", "io", "alive", "diverged_at", "acc"):
+    for name in ("x", "cs", "cmd_buf", "hist_buf", "io", "alive", "diverged_at", "acc", "force_buf"):
         setattr(st, name, _c(getattr(st, name)))
-    kernel = _kernel_for(b.nb, b.nc, b.partner, tuple(user))
-    P = codegen.pack_params(b.T, b.mass, b.cp, b.pd, b.ud, b.ideal, b.pc)
+    force = bool(b.force_reading.any())
+    kernel = _kernel_for(b.nb, b.nc, b.partner, tuple(user), force)
+    P = codegen.pack_params(b.T, b.mass, b.cp, b.pd, b.ud, b.ideal, b.pc, b.force_reading if force else None)
     args = (VehicleKernelGrid(int(k0), int(k1), int(n_steps), float(grid.dt), int(grid.substeps),
                               int(grid.record_every), int(metrics_start_step), int(b.nb), int(b.nc)),
             VehicleKernelBatch(_c(b.T), P, _c(b.cp), _c(b.pc), _c(b.pd), _c(b.static_load), _c(b.lkind, i64),
                                _c(b.params), _c(b.window, i64), _c(b.oc), _c(b.ideal),
                                _c(b.delay_steps, i64), _c(b.gain_rise), _c(b.gain_fall), _c(b.limits),
-                               _c(b.profile), _c(b.delay_tv, i64)),
+                               _c(b.profile), _c(b.delay_tv, i64), _c(b.force_reading)),
             VehicleKernelState(st.x, st.cs, st.cmd_buf, st.hist_buf, st.io, st.alive, st.diverged_at,
-                               st.acc),
+                               st.acc, st.force_buf),
             _c(Z),
             VehicleKernelPreview(st.preview.heights, st.preview.good, _c(st.preview.look, i64),
                                  _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64)),

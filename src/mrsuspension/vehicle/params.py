@@ -69,8 +69,8 @@ class Corner:
     damper : SigmoidDamper
         This corner's MR damper (Eq. 1-2).
     actuator : Actuator
-        This corner's delay and current lag; only the current reading
-        (the coil current arrives late) is supported on a vehicle.
+        This corner's delay, its reading (the coil current arrives late, or
+        the force of Eq. 3 literally) and current lag.
     tire_damping : float
         Tyre damping c_t [N s/m]; 0 as in Table 3 (default).
     tire_contact : {"linear", "unilateral"}
@@ -111,9 +111,6 @@ class Corner:
             raise ParameterError(f"`damper` must be a SigmoidDamper (got {type(self.damper).__name__})")
         if not isinstance(self.actuator, Actuator):
             raise ParameterError(f"`actuator` must be an Actuator (got {type(self.actuator).__name__})")
-        if self.actuator.reading != "current":
-            raise ParameterError("`actuator.reading` must be 'current' on a vehicle corner (the force "
-                                 "reading of Eq. 3 is available on the quarter-car engine only)")
 
     def with_(self, **changes) -> "Corner":
         """A copy with some fields changed (validated again)."""

@@ -19,7 +19,12 @@ Layouts (``nb`` body coordinates, ``nc`` corners, ``nx = 2 (nb + nc)``):
   stops are read; with a linear undamped tyre and no stops the step is the
   linear one to the bit;
 * ``pd`` (nc, 8): per corner damper (``damper.DAMPER_FIELDS``);
-* ``partner`` (nc,) int: the anti-roll bar partner (itself: no bar).
+* ``partner`` (nc,) int: the anti-roll bar partner (itself: no bar);
+* ``fd``, ``fr`` (nc,): the delayed force magnitude of each corner and its
+  force-reading flag (1: Eq. 3 read literally, ``|F_MRD(t - tau)| sgn(ds)``;
+  0: the current reading, for which ``fd`` is not read). With ``fr`` = 0 the
+  blend of :func:`~mrsuspension.simulate.physics.stage_force` multiplies by
+  exact 1 and 0, so the current reading's numbers are unchanged to the bit.
 """
 from __future__ import annotations
 
@@ -47,10 +52,10 @@ def corner_state(x, T, nb, nc, i):
     return (corner_value(x, 0, T, nb, i), x[nb + i], corner_value(x, nv, T, nb, i), x[nv + nb + i])
 
 
-def corner_forces(applied, x, pd, ud, ideal, nb, nc, u):
+def corner_forces(applied, fd, x, pd, ud, ideal, fr, nb, nc, u):
     """Controllable damper force of every corner at state ``x`` into ``u`` (nc,) [N]."""
     for i in range(nc):
-        u[i] = stage_force(applied[i], 0.0, x[nb + i], x[2 * nb + nc + i], pd[i], ud[i], ideal[i], 0.0)
+        u[i] = stage_force(applied[i], fd[i], x[nb + i], x[2 * nb + nc + i], pd[i], ud[i], ideal[i], fr[i])
 
 
 def vehicle_rhs(x, u, zr, zrd, T, mass, cp, pc, partner, nb, nc, fs, out):
@@ -80,9 +85,10 @@ def vehicle_rhs(x, u, zr, zrd, T, mass, cp, pc, partner, nb, nc, fs, out):
         out[nv + nb + i] = corner_value(out, nv, T, nb, i) - acc_t
 
 
-def vehicle_rk4(x, h, applied, zr0, zrm, zr1, T, mass, cp, pc, pd, ud, ideal, partner, nb, nc,
+def vehicle_rk4(x, h, applied, fd, zr0, zrm, zr1, T, mass, cp, pc, pd, ud, ideal, fr, partner, nb, nc,
                 w, u, fs, f1, xn):
-    """Classical RK4 over one plant step with the applied currents held.
+    """Classical RK4 over one plant step with the applied currents (and, under
+    the force reading, the delayed force magnitudes ``fd``) held.
 
     The damper forces are evaluated at every stage (4 per corner and step);
     the road at t, t + h/2 and t + h, its velocity (for the tyre damping) as
@@ -98,19 +104,19 @@ def vehicle_rk4(x, h, applied, zr0, zrm, zr1, T, mass, cp, pc, pd, ud, ideal, pa
     v_first = [(zrm[i] - zr0[i]) / hh for i in range(nc)]
     v_mid = [(zr1[i] - zr0[i]) / h for i in range(nc)]
     v_last = [(zr1[i] - zrm[i]) / hh for i in range(nc)]
-    corner_forces(applied, x, pd, ud, ideal, nb, nc, f1)
+    corner_forces(applied, fd, x, pd, ud, ideal, fr, nb, nc, f1)
     vehicle_rhs(x, f1, zr0, v_first, T, mass, cp, pc, partner, nb, nc, fs, w[0])
     for r in range(nx):
         w[4, r] = x[r] + hh * w[0, r]
-    corner_forces(applied, w[4], pd, ud, ideal, nb, nc, u)
+    corner_forces(applied, fd, w[4], pd, ud, ideal, fr, nb, nc, u)
     vehicle_rhs(w[4], u, zrm, v_mid, T, mass, cp, pc, partner, nb, nc, fs, w[1])
     for r in range(nx):
         w[4, r] = x[r] + hh * w[1, r]
-    corner_forces(applied, w[4], pd, ud, ideal, nb, nc, u)
+    corner_forces(applied, fd, w[4], pd, ud, ideal, fr, nb, nc, u)
     vehicle_rhs(w[4], u, zrm, v_mid, T, mass, cp, pc, partner, nb, nc, fs, w[2])
     for r in range(nx):
         w[4, r] = x[r] + h * w[2, r]
-    corner_forces(applied, w[4], pd, ud, ideal, nb, nc, u)
+    corner_forces(applied, fd, w[4], pd, ud, ideal, fr, nb, nc, u)
     vehicle_rhs(w[4], u, zr1, v_last, T, mass, cp, pc, partner, nb, nc, fs, w[3])
     h6 = h / 6.0
     for r in range(nx):
