@@ -10,6 +10,7 @@ so that a row's time limit measures the refusal, not an import.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -161,6 +162,7 @@ def files(tmp_path_factory):
     (d / "sweep_dir").mkdir()
     f["sweep_dir"] = str(d / "sweep_dir")
     f["dir"] = str(d)
+    f["examples"] = str(Path(__file__).resolve().parents[1] / "examples")
     return f
 
 
@@ -278,7 +280,8 @@ row("simulate --vehicle {vehicle_tyre_toml}", ("vehicle_tyre.toml", "tyre", "uni
 row("simulate --vehicle {vehicle_stops_toml}", ("vehicle_stops.toml", "[stops]", "metres"))
 row("simulate --vehicle {vehicle_ok_toml} --tire-damping -1", ("--tire-damping", "non-negative"))
 row("simulate --vehicle {vehicle_ok_toml} --stops {dir}/none.toml", ("--stops", "does not exist"))
-row("simulate --vehicle {vehicle_ok_toml} --model-vehicle {vehicle_ok_toml}", ("--model-vehicle", "quarter car only"))
+row("simulate --vehicle {examples}/vehicle_full.toml --model-vehicle {vehicle_ok_toml}", ("--model-vehicle", "full car"))
+row("simulate --vehicle {vehicle_ok_toml} --model-damper {dir}/none.json", ("--model-damper", "does not exist"))
 row("sweep {study_speed_toml} --out {dir}/s1", ("speed_km_per_h", "implausible"))
 row("sweep {study_mass_toml} --out {dir}/s2 --dry-run", ("sprung_mass_kg", "implausible"))
 row("design --tau-max 1e9", ("--tau-max", "(0, 10]"))

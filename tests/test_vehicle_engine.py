@@ -481,3 +481,85 @@ def test_force_reading_full_car_kernel_equals_numpy(capsys):
                  "--reading", "force", "--delay-ms", "28", "--road", "iso-C", "--t-end", "0.2", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["scenarios"][0]["reading"] == "force"
+
+
+@pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
+def test_model_mismatch_on_the_vehicle_is_the_quarter_cars(engine):
+    """``model_vehicle`` / ``model_damper`` on a kind = "quarter" vehicle reproduce
+    mrsuspension.simulate's model mismatch (numpy reference) to 1e-12 relative: the
+    clipped LQR designs with a car of 0.8x the sprung mass and a damper of 1.2x the
+    force, and its inverse model is that damper's; the plant keeps Table 3. The
+    mismatch changes the run. (The predictor laws with a mismatched model: the
+    full-car test below.)"""
+    from dataclasses import replace
+    from mrsuspension.params import SigmoidDamper, Vehicle
+    act = Actuator(delay=0.028)
+    road = make_road("iso-C", speed=15.0, seed=4)
+    plant = Vehicle()
+    model = plant.with_(sprung_mass=0.8 * plant.sprung_mass)
+    d = SigmoidDamper()
+    md = replace(d, f0=1.2 * d.f0, b1=1.2 * d.b1, b2=1.2 * d.b2, c1=1.2 * d.c1, c2=1.2 * d.c2)
+    ctrl = make_controller("clipped_lqr")
+    ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, passive_damping=False, model_vehicle=model,
+                            model_damper=md), t_end=0.2, engine="numpy")
+    res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ctrl, road=road,
+                                       passive_damping=False, model_vehicle=VehicleModel.quarter(model),
+                                       model_damper=md), t_end=0.2, engine=engine)
+    c = res.corner(0)
+    for attr in ("states", "current_command", "damper_force"):
+        got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), attr
+    nominal = simulate(Scenario(controller=ctrl, road=road, actuator=act, passive_damping=False), t_end=0.2,
+                       engine="numpy")
+    assert np.abs(nominal.current_command[0] - ref.current_command[0]).max() > 1e-3   # the model matters
+    with pytest.raises(ParameterError, match="`model_vehicle` must be a full car"):
+        VehicleScenario(vehicle=FULL.with_delay(0.028), model_vehicle=VehicleModel.quarter())
+    with pytest.raises(ParameterError, match="`model_damper` must be a SigmoidDamper"):
+        VehicleScenario(vehicle=FULL.with_delay(0.028), model_damper="hard")
+
+
+@pytest.mark.slow
+def test_model_mismatch_full_car_kernel_equals_numpy():
+    """A full car whose laws design with a 1.2x heavier body and a 0.8x damper model,
+    with per-corner laws and sensors in the loop: the kernel agrees with the numpy path
+    to 1e-9 relative, and the mismatch changes the commands."""
+    from dataclasses import replace
+    from mrsuspension.sensing import load_sensors
+    v = FULL.with_delay(0.028)
+    d = v.corners[0].damper
+    md = replace(d, f0=0.8 * d.f0, b1=0.8 * d.b1, b2=0.8 * d.b2, c1=0.8 * d.c1, c2=0.8 * d.c2)
+    heavy = v.with_(sprung_mass=1.2 * v.sprung_mass)
+    road = VehicleRoad(make_road("iso-C", speed=20.0, seed=3))
+    scs = [VehicleScenario(vehicle=v, controller=make_vehicle_controller(n), road=road, passive_damping=False,
+                           model_vehicle=heavy, model_damper=md) for n in ("skyhook", "pred_lqr")]
+    scs.append(VehicleScenario(vehicle=v, controller=make_vehicle_controller("pred_lqr"), road=road,
+                               passive_damping=False))
+    a = run_vehicles(scs, t_end=0.1, engine="numpy")
+    b = run_vehicles(scs, t_end=0.1, engine="numba")
+    for s_ in range(len(scs)):
+        assert np.abs(a.states[s_] - b.states[s_]).max() <= 1e-9 * np.abs(a.states[s_]).max(), s_
+    assert np.abs(a.states[1] - a.states[2]).max() > 1e-6
+    sens = load_sensors(EXAMPLES / "sensors.toml")
+    a = run_vehicles(scs[1:], t_end=0.05, engine="numpy", sensors=sens)
+    b = run_vehicles(scs[1:], t_end=0.05, engine="numba", sensors=sens)
+    for s_ in range(2):
+        assert np.abs(a.states[s_] - b.states[s_]).max() <= 1e-9 * np.abs(a.states[s_]).max(), s_
+    assert np.abs(a.states[0] - a.states[1]).max() > 1e-6
+
+
+def test_simulate_vehicle_model_mismatch_cli(tmp_path, capsys):
+    """``simulate --vehicle F --model-vehicle M``: the laws design with M's 1.2x heavier
+    body, the plant is F's; the run differs from the one without a model, and the
+    label names the file."""
+    text = (EXAMPLES / "vehicle_half.toml").read_text()
+    heavy = tmp_path / "heavy.toml"
+    heavy.write_text(text.replace("sprung_mass_kg = 700.0", "sprung_mass_kg = 840.0"))
+    argv = ["simulate", "--vehicle", str(EXAMPLES / "vehicle_half.toml"), "--controller", "clipped_lqr",
+            "--road", "iso-C", "--delay-ms", "28", "--layout", "replace", "--t-end", "0.3", "--json",
+            "--engine", "numpy"]
+    assert main(argv) == 0
+    base = json.loads(capsys.readouterr().out)["scenarios"][0]
+    assert main(argv + ["--model-vehicle", str(heavy)]) == 0
+    row = json.loads(capsys.readouterr().out)["scenarios"][0]
+    assert row["model_vehicle"] == str(heavy)
+    assert row["metrics"] != base["metrics"]

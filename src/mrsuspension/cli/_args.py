@@ -418,3 +418,13 @@ def load_stops(path: str | Path):
     if set(data) != {"stops"}:
         raise ParameterError(f"`--stops`: {path} must hold one [stops] table (found {sorted(data)})")
     return TravelStops.from_dict(data["stops"])
+
+
+def damper_option(path, option: str):
+    """The damper of a ``--damper``-like option's file
+    (:func:`mrsuspension.lab.load_damper`), its errors naming the option."""
+    from ..lab import load_damper
+    try:
+        return load_damper(path)
+    except (ParameterError, OSError, ValueError) as exc:
+        raise ParameterError(f"`{option}`: {exc}") from None

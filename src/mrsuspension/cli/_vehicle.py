@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ._args import dump_json, parse_values
+from ._args import damper_option, dump_json, parse_values
 
 __all__ = ["build_vehicle_scenarios", "main_vehicle"]
 
@@ -39,9 +39,15 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
 
     damper = SigmoidDamper()
     if args.damper:
-        from ..lab import load_damper
-        damper = load_damper(args.damper)
+        damper = damper_option(args.damper, "--damper")
     vf = load_vehicle(args.vehicle, damper=damper)
+    model_file = load_vehicle(args.model_vehicle, damper=damper) if args.model_vehicle else None
+    if model_file is not None and model_file.vehicle.kind != vf.vehicle.kind:
+        raise ParameterError(f"`--model-vehicle` must be a {vf.vehicle.kind} car like --vehicle (got a "
+                             f"{model_file.vehicle.kind} car in {args.model_vehicle})")
+    model_damper = None
+    if args.model_damper:
+        model_damper = damper_option(args.model_damper, "--model-damper")
     plant = _plant_options(args)
     text = args.controller if args.controller is not None else (
         "" if getattr(args, "controller_file", None) else "passive")
@@ -107,10 +113,14 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
             vehicle = vehicle.with_plant(**plant)
         scenarios.append(VehicleScenario(vehicle=vehicle, controller=ctrl, road=road,
                                          passive_damping=args.layout == "parallel", preview=preview,
-                                         preview_sensor=sensor))
+                                         preview_sensor=sensor, model_damper=model_damper,
+                                         model_vehicle=(None if model_file is None else
+                                                        model_file.with_delay(delay, reading=args.reading))))
         labels.append({"controller": name, "delay_s": delay, "design_delay_s": dd, "seed": seed,
                        **({"params": dict(choice.params)} if choice is not None and choice.params else {}),
                        **({"params": dict(vehicle_params[name])} if choice is None and vehicle_params[name] else {}),
+                       **({"model_vehicle": str(args.model_vehicle)} if model_file is not None else {}),
+                       **({"model_damper": str(args.model_damper)} if model_damper is not None else {}),
                        "road": args.road, "layout": args.layout, "reading": args.reading, "tracks": tracks,
                        "side": vf.side,
                        "corner_delay_s": {c: float(k.actuator.delay)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import (RECORD_BUDGET, add_budget_args, dump_json, load_stops, parse_values,  # noqa: F401
+from ._args import (RECORD_BUDGET, add_budget_args, damper_option, dump_json, load_stops, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import add_controller_args, controller_choices
@@ -51,7 +51,8 @@ def register(sub) -> None:
                         "--vehicle: the file's, replaced on every corner when given)")
     p.add_argument("--model-vehicle", default=None, metavar="FILE.toml",
                    help="the car the laws are designed and predict with (a vehicle file of kind "
-                        "'quarter'); the plant stays as given: model mismatch")
+                        "'quarter', or with --vehicle one of the same kind); the plant stays as given: "
+                        "model mismatch")
     p.add_argument("--model-damper", default=None, metavar="FILE",
                    help="the damper model of the laws (gain, predictor, inverse model, observer); "
                         "the plant keeps --damper")
@@ -137,14 +138,12 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     seeds = _seeds(args.seeds, getattr(args, "seed", None))
     damper = SigmoidDamper()
     if args.damper:
-        from ..lab import load_damper
-        damper = load_damper(args.damper)
+        damper = damper_option(args.damper, "--damper")
     vehicle = plant_vehicle(args)
     model_vehicle = quarter_vehicle(args.model_vehicle) if getattr(args, "model_vehicle", None) else None
     model_damper = None
     if getattr(args, "model_damper", None):
-        from ..lab import load_damper
-        model_damper = load_damper(args.model_damper)
+        model_damper = damper_option(args.model_damper, "--model-damper")
     max_delay = max(0.1, max(delays) + 0.01)
     preview = None
     if getattr(args, "preview_sensor", None):
@@ -180,11 +179,6 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
 
 def _main(args) -> int:
     if getattr(args, "vehicle", None):  # --- vehicle: the half/full car engine ---
-        model = [opt for opt, on in (("--model-vehicle", args.model_vehicle),
-                                     ("--model-damper", args.model_damper)) if on]
-        if model:
-            raise ParameterError(f"{', '.join(model)}: on the quarter car only (the half/full car laws design "
-                                 "with the plant's own corners); drop --vehicle or the option")
         from ._vehicle import main_vehicle
         return main_vehicle(args)
     from ..simulate import simulate

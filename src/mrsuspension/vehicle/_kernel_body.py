@@ -87,7 +87,8 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     Ps = P[s]
     cps = cp[s]
     pcs = pc[s]
-    pds = pd[s]
+    pds = pd[s]          # the plant's dampers (the force reading's |F|)
+    pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
     ids = ideal[s]
     applied = io[s, 0].copy()
     d0 = np.empty(nx)
@@ -122,7 +123,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                     jd = j - 1 - int(SE.sp[r, _SP_DELAY])
                     target = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
                     _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
-                                     pds[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
+                                     pms[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
                                      SE.values, SE.held[r], SE.meas[r])
                     _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
                 for i in range(nc):
@@ -153,13 +154,13 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                 else:
                     y = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
                 hist_buf[s, i, j % hist_len] = y
-                c_new = _command_from_law(y, xl, pds[i], oc[s, i], ids[i])
+                c_new = _command_from_law(y, xl, pms[i], oc[s, i], ids[i])
                 if sensed:   # the fallback's command in the degraded mode
-                    c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i], pds[i],
+                    c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i], pms[i],
                                               c_new)
                 cmd_buf[s, i, j % cmd_len] = c_new
                 io[s, 1, i] = c_new
-                io[s, 2, i] = _desired_force(y, xl, pds[i], oc[s, i])
+                io[s, 2, i] = _desired_force(y, xl, pms[i], oc[s, i])
         # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
         # only where (k - d) % sub == 0: look it up there and at the chunk's start.
         # A time-varying delay (delay_tv >= 0) is looked up at every step.

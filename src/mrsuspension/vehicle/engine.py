@@ -40,6 +40,7 @@ from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
 from ..estimation.sample import SP_DELAY, track_point
 from ..model import state_space as quarter_state_space
+from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
 from ..simulate.running import N_CONTACT, contact_step
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
@@ -101,6 +102,14 @@ class VehicleScenario:
     x0 : array (nx,), optional
         Initial state ``[q, s, dq, ds]``.
     label : str
+    model_vehicle : VehicleModel, optional
+        The vehicle the laws are designed and predict with (each corner's
+        quarter car, the modal distribution, the observers) when it differs
+        from the plant: model mismatch. Same kind as ``vehicle``. Default: the
+        plant's own.
+    model_damper : SigmoidDamper, optional
+        The damper model of every corner's law, inverse model and observer.
+        Default: each corner's damper of ``model_vehicle`` (else of the plant).
     """
 
     vehicle: VehicleModel = field(default_factory=VehicleModel)
@@ -113,10 +122,21 @@ class VehicleScenario:
     delay_profile: Any = None
     x0: Any = None
     label: str = ""
+    model_vehicle: Any = None
+    model_damper: Any = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, VehicleModel):
             raise ParameterError(f"`vehicle` must be a VehicleModel (got {type(self.vehicle).__name__})")
+        if self.model_vehicle is not None:
+            if not isinstance(self.model_vehicle, VehicleModel):
+                raise ParameterError(f"`model_vehicle` must be a VehicleModel (got "
+                                     f"{type(self.model_vehicle).__name__})")
+            if self.model_vehicle.kind != self.vehicle.kind:
+                raise ParameterError(f"`model_vehicle` must be a {self.vehicle.kind} car like `vehicle` "
+                                     f"(got {self.model_vehicle.kind!r})")
+        if self.model_damper is not None and not isinstance(self.model_damper, SigmoidDamper):
+            raise ParameterError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
         if isinstance(self.controller, Controller):
             object.__setattr__(self, "controller", PerCorner(self.controller))
         if not isinstance(self.controller, (PerCorner, ModalSkyhook)):
@@ -150,6 +170,15 @@ class VehicleScenario:
     def keeps_passive_damping(self) -> bool:
         return self.passive_damping or self.controller.is_passive
 
+    @property
+    def design_vehicle(self) -> VehicleModel:
+        """The vehicle the laws are designed with: ``model_vehicle``, else the plant."""
+        return self.vehicle if self.model_vehicle is None else self.model_vehicle
+
+    def design_damper(self, i: int) -> SigmoidDamper:
+        """Corner ``i``'s damper model: ``model_damper``, else the design vehicle's."""
+        return self.design_vehicle.corners[i].damper if self.model_damper is None else self.model_damper
+
 
 @dataclass
 class VehicleBatch:
@@ -162,7 +191,8 @@ class VehicleBatch:
     T: np.ndarray           # (n, nc, nb)
     mass: np.ndarray        # (n, nb)
     cp: np.ndarray          # (n, nc, N_CP)
-    pd: np.ndarray          # (n, nc, 8)
+    pd: np.ndarray          # (n, nc, 8) the plant's dampers
+    pdm: np.ndarray         # (n, nc, 8) the laws' damper models (inverse model, observer)
     pc: np.ndarray          # (n, nc, len(PLANT_FIELDS)) plant vector per corner
     static_load: np.ndarray  # (n, nc) static tyre load [N]
     partner: np.ndarray     # (nc,) int64
@@ -213,6 +243,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     mass = np.empty((n, nb))
     cp = np.empty((n, nc, N_CP))
     pd = np.empty((n, nc, 8))
+    pdm = np.empty((n, nc, 8))
     pc = np.empty((n, nc, len(PLANT_FIELDS)))
     lkind = np.zeros((n, nc), dtype=np.int64)
     params = np.zeros((n, nc, laws.P_MAX))
@@ -246,6 +277,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
             cp[s, i] = (c.unsprung_mass, c.spring_stiffness, c.passive_damping if keep else 0.0,
                         c.tire_stiffness, arb[i])
             pd[s, i] = c.damper.plant_array()      # f0 at rest as the quarter car reads it
+            pdm[s, i] = sc.design_damper(i).plant_array()
             delay[s, i] = int(round(c.actuator.delay / grid.dt))
             force[s, i] = float(c.actuator.reading == "force")
             gr[s, i], gf[s, i] = lag_gains(c.actuator.rise_time_constant, c.actuator.fall_time_constant,
@@ -256,7 +288,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
             tv[s] = delay_profile_steps(sc.delay_profile, grid)
         ctrl = sc.controller
         if isinstance(ctrl, ModalSkyhook):
-            G = ctrl.distribution(veh)
+            G = ctrl.distribution(sc.design_vehicle)
             lkind[s] = KIND_MODAL
             params[s, :, :nb] = G
             used = max(used, nb)
@@ -264,9 +296,9 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
             if sc.ideal_actuator:
                 ideal[s] = 1.0
         else:
-            qcars = corner_quarter_cars(veh, passive_damping=keep)
+            qcars = corner_quarter_cars(sc.design_vehicle, passive_damping=keep)
             for i, (c, cc) in enumerate(zip(veh.corners, ctrl.corner_controllers(veh))):
-                packed = cc.pack(quarter_state_space(qcars[i]), c.damper, grid.control_dt, c.actuator)
+                packed = cc.pack(quarter_state_space(qcars[i]), sc.design_damper(i), grid.control_dt, c.actuator)
                 law_spec(packed.kind)        # unknown kinds are refused here
                 if packed.kind == laws.KIND_PYTHON:
                     python_laws[s, i] = packed.python_law
@@ -309,7 +341,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     limits[nb:nb + nc] = _LIMIT_POS
     limits[nb + nc:] = _LIMIT_VEL
     return VehicleBatch(
-        n=n, kind=kind, nb=nb, nc=nc, T=T, mass=mass, cp=cp, pd=pd, pc=pc,
+        n=n, kind=kind, nb=nb, nc=nc, T=T, mass=mass, cp=cp, pd=pd, pdm=pdm, pc=pc,
         static_load=pc[:, :, PLANT_FIELDS.index("static_tire_load")].copy(),
         partner=v0.partners().astype(np.int64), lkind=lkind,
         params=np.ascontiguousarray(params[:, :, :used]), window=window, oc=oc, ud=ud,
@@ -440,6 +472,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     mass = b.mass.T
     cp = np.transpose(b.cp, (1, 2, 0))
     pd = np.transpose(b.pd, (1, 2, 0))                   # (nc, 8, n)
+    pdm = np.transpose(b.pdm, (1, 2, 0))                 # (nc, 8, n) the laws' damper models
     pc = np.transpose(b.pc, (1, 2, 0))                   # (nc, len(PLANT_FIELDS), n)
     static_row = PLANT_FIELDS.index("static_tire_load")
     ud, ideal, oc = b.ud.T, b.ideal.T, b.oc.T
@@ -505,12 +538,12 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                     raise ParameterError(f"the controller of scenario {s_bad} (corner {i}) returned a "
                                          f"non-finite output at t = {k * h:g} s")
                 st.hist_buf[:, i, j % b.hist_len] = y
-                cmd = qphysics.command_from_law(y, xi, pd[i], oc[i], ideal[i])
+                cmd = qphysics.command_from_law(y, xi, pdm[i], oc[i], ideal[i])
                 if sensing is not None:
                     cmd = sensing.command(cmd, np.arange(n) * nc + i)
                 st.cmd_buf[:, i, j % b.cmd_len] = cmd
                 st.io[:, 1, i] = cmd
-                st.io[:, 2, i] = qphysics.desired_force(y, xi, pd[i], oc[i])
+                st.io[:, 2, i] = qphysics.desired_force(y, xi, pdm[i], oc[i])
         row = b.delay_tv[min(k // sub, b.delay_tv.shape[0] - 1)]
         for i in range(nc):
             d = np.where(row >= 0, row, b.delay_steps[:, i])
@@ -746,12 +779,12 @@ def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: b
         raise ParameterError(f"`faults` must hold one FaultSchedule or None per scenario ({n_sc}; got {len(faults)})")
     rows, row_faults = [], []
     for s, sc in enumerate(scenarios):
-        qcars = corner_quarter_cars(sc.vehicle, passive_damping=sc.keeps_passive_damping)
+        qcars = corner_quarter_cars(sc.design_vehicle, passive_damping=sc.keeps_passive_damping)
         for i, c in enumerate(sc.vehicle.corners):
             rows.append(SensedCorner(qcars[i], c.actuator, sc.road.base, corner=i))
             row_faults.append(faults[s])
     if observer is None:
         observer = KalmanObserver(body_acc_model_std=0.0 if b.kind == "quarter" else VEHICLE_BODY_ACC_MODEL_STD)
     hook = SensingHook(rows, sensors, observer, record=record, faults=row_faults)
-    hook.prepare_rows(b.ud.reshape(-1), b.pd.reshape(-1, 8), grid)
+    hook.prepare_rows(b.ud.reshape(-1), b.pdm.reshape(-1, 8), grid)
     return hook

@@ -72,7 +72,7 @@ __all__ = ["step_chunk_numba", "kernel_source_files", "VehicleKernelGrid", "Vehi
 VehicleKernelGrid = namedtuple("VehicleKernelGrid", "k0 k1 n_steps h sub record_every metrics_start_step nb nc")
 #: The packed batch (:class:`.engine.VehicleBatch`), scenario first, C-contiguous;
 #: ``P`` the flat RK4 parameters (:func:`.codegen.pack_params`).
-VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd static_load lkind params window oc ideal "
+VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd pdm static_load lkind params window oc ideal "
                                                       "delay_steps gain_rise gain_fall limits profile delay_tv force_reading")
 #: The engine state, mutated in place.
 VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc force_buf")
@@ -194,7 +194,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
     P = codegen.pack_params(b.T, b.mass, b.cp, b.pd, b.ud, b.ideal, b.pc, b.force_reading if force else None)
     args = (VehicleKernelGrid(int(k0), int(k1), int(n_steps), float(grid.dt), int(grid.substeps),
                               int(grid.record_every), int(metrics_start_step), int(b.nb), int(b.nc)),
-            VehicleKernelBatch(_c(b.T), P, _c(b.cp), _c(b.pc), _c(b.pd), _c(b.static_load), _c(b.lkind, i64),
+            VehicleKernelBatch(_c(b.T), P, _c(b.cp), _c(b.pc), _c(b.pd), _c(b.pdm), _c(b.static_load), _c(b.lkind, i64),
                                _c(b.params), _c(b.window, i64), _c(b.oc), _c(b.ideal),
                                _c(b.delay_steps, i64), _c(b.gain_rise), _c(b.gain_fall), _c(b.limits),
                                _c(b.profile), _c(b.delay_tv, i64), _c(b.force_reading)),
