@@ -9,8 +9,9 @@ Protocol
   road class and speed (ISO C at 15 m/s), at other delays and in the other
   layout. The best fixed current is chosen here on seeds 0-4 only.
 * Each (road, layout, delay) is one batch of every controller x seed;
-  metrics come from ``metrics_start`` on (the roads start at rest), RMS from
-  every plant step, the ISO 2631-1 Wk a_w from the 1 kHz record.
+  metrics come from ``metrics_start`` on (the roads start at rest), RMS and
+  the ISO 2631-1 Wk a_w from every plant step (the engines' running metrics:
+  no series is kept, so memory does not grow with the batch's records).
 * The bump (Eq. 21) gives the peak body acceleration.
 * A passive damping sweep (c_s soft to hard) on ISO B at 20 m/s is the
   comfort / road-holding reference curve.
@@ -29,7 +30,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import metrics
 from ..control import make_controller
 from ..params import Actuator, SigmoidDamper, TravelStops, Vehicle
 from ..roads import Bump, FilteredNoiseRoad
@@ -358,13 +358,10 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
                                 actuator=act, damper=setup.damper, passive_damping=lay == "parallel")
                        for c in names for s in seeds]
                 res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt,
-                               engine=setup.engine, record_every=max(1, round(1e-3 / setup.dt)),
-                               metrics_start=metrics_start)
-                fs = 1.0 / (res.time[1] - res.time[0])
-                aw = np.asarray(metrics.weighted_rms(res.body_acceleration, fs, start=metrics_start))
+                               engine=setup.engine, record=False, metrics_start=metrics_start)
                 ok = np.array([s == "ok" for s in res.status])
                 values = {"body_acc_rms_m_s2": res.summary["body_acc_rms"],
-                          "body_acc_weighted_rms_m_s2": aw.reshape(-1),
+                          "body_acc_weighted_rms_m_s2": res.running["body_acc_weighted_rms"],
                           "deflection_rms_m": res.summary["deflection_rms"],
                           "tire_load_rms_N": res.summary["tire_load_rms"]}
                 n = len(seeds)
