@@ -185,3 +185,21 @@ def test_prediction_with_a_preview_window_is_exact_on_a_varying_road():
         cs[2] = (zc[j] - zc[j - 1]) / CDT
         blind = np.array(predict_over_delay(packed.params, cs, x, res.road[0, j * SUB])[:4])
         assert np.max(np.abs(blind - future) / scale) > 1e-4, j
+
+
+def test_lane_group_prediction_is_the_scalar_prediction_bit_for_bit():
+    """The compiled kernel predicts a lane group of predictor laws at once (one vector
+    instruction per operation for eight scenarios) when the group shares one horizon
+    and has no preview window, and lane by lane otherwise. Both must give the same
+    bits: seven predictor scenarios (three laws, lags, both layouts) run as a group of
+    their own (lanes) and beside an eighth, non-predictive scenario in the same group
+    (lane by lane); every series is equal."""
+    act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
+    names = ("pred_lqr", "pred_skyhook", "pred_sh_add", "pred_lqr", "pred_skyhook", "pred_sh_add", "pred_lqr")
+    scs = [Scenario(controller=make_controller(c), road=roads.make_road("iso-B", speed=20.0, seed=s),
+                    actuator=act, passive_damping=bool(s % 2)) for s, c in enumerate(names)]
+    grouped = simulate(scs, t_end=0.3, engine="numba")
+    mixed = simulate(scs + [Scenario(controller=make_controller("skyhook"), actuator=act)], t_end=0.3,
+                     engine="numba")
+    for attr in ("states", "current_command", "current_applied", "damper_force"):
+        np.testing.assert_array_equal(getattr(grouped, attr), getattr(mixed, attr)[:7], err_msg=attr)

@@ -29,7 +29,7 @@ from .predict import (PRED_LAYOUT, PRED_RING, PRED_STATE, predict_over_delay, pr
 __all__ = ["KIND_NONE", "KIND_FIXED_CURRENT", "KIND_SMC", "KIND_LINEAR", "KIND_ONOFF_SKYHOOK",
            "KIND_ADD", "KIND_PREDICTIVE", "KIND_SH_ADD", "KIND_OPEN_LOOP", "KIND_PYTHON",
            "BUILTIN_KINDS", "SCALAR_KINDS", "OUTPUTS_CURRENT", "apply_law", "P_MAX", "S_MAX",
-           "SMC_LAYOUT", "smc_law", "sh_add_law", "predictive_law", "sh_add_switch"]
+           "SMC_LAYOUT", "smc_law", "sh_add_law", "predictive_law", "predictive_decision", "sh_add_switch"]
 
 KIND_NONE = 0            # no controllable damper (passive c_s alone)
 KIND_FIXED_CURRENT = 1   # MR damper at a fixed current
@@ -193,9 +193,17 @@ def predictive_law(p, cs, x, zr, u_old):
     The new current enters the ring buffer; it reaches the damper one delay
     later, when the car is (as predicted) in x^.
     """
-    L = PRED_LAYOUT
     road_velocity_update(p, cs, zr)
     xh0, xh1, xh2, xh3, cur, i_next = predict_over_delay(p, cs, x, zr)
+    return predictive_decision(p, cs, xh0, xh1, xh2, xh3, cur, i_next)
+
+
+def predictive_decision(p, cs, xh0, xh1, xh2, xh3, cur, i_next):
+    """The second half of :func:`predictive_law`: the base law's current at the
+    predicted state ``xh`` with the applied current ``cur`` then, entered into
+    the ring with the next applied-current estimate ``i_next``. (The compiled
+    kernel predicts a lane group at once and calls this lane by lane.)"""
+    L = PRED_LAYOUT
     pd = p[L["pd"]:L["pd"] + 8]
     f_lin = p[L["g"]] * xh0 + p[L["g"] + 1] * xh1 + p[L["g"] + 2] * xh2 + p[L["g"] + 3] * xh3
     i_lin = inverse_current(f_lin, xh1, xh3, pd)

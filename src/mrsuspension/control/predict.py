@@ -44,14 +44,14 @@ position).
 """
 from __future__ import annotations
 
-from .._layout import Layout
+from .._layout import Layout, ring_value
 from ..actuator import lag_step
 from ..damper import damper_force
 from ..dynamics import PLANT_FIELDS, rk4_step
 from .preview import window_points, window_road
 
-__all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predicted_body_acc",
-           "road_velocity_update", "push_command"]
+__all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predict_extrapolated",
+           "predicted_body_acc", "road_velocity_update", "push_command"]
 
 #: Rows of the model's plant vector in the parameters.
 PRED_NPV = len(PLANT_FIELDS)
@@ -96,6 +96,9 @@ def predict_over_delay(p, cs, x, zr):
     pd = p[L["pd"]:L["pd"] + 8]
     vr = cs[2]
     pos = int(cs[0])
+    if window_points(cs) == 0:
+        return predict_extrapolated(x[0], x[1], x[2], x[3], cs[1], vr, zr, cs[PRED_STATE:], pos, n_pred, n_sub,
+                                    h, gr, gf, pv, pd)
     x0 = x[0]
     x1 = x[1]
     x2 = x[2]
@@ -103,26 +106,53 @@ def predict_over_delay(p, cs, x, zr):
     cur = cs[1]
     cur_next = cur
     t = 0.0
-    seen = window_points(cs)
     dtc = p[L["dtc"]]
     for m in range(n_pred):
         target = cs[PRED_STATE + (pos + m) % n_pred]
         for s in range(n_sub):
-            cur = lag_step(cur, target, gr, gf)
-            if seen > 0:
-                z0 = window_road(cs, t / dtc, zr, vr, dtc)
-                zm = window_road(cs, (t + 0.5 * h) / dtc, zr, vr, dtc)
-                z1 = window_road(cs, (t + h) / dtc, zr, vr, dtc)
-            else:
-                z0 = zr + vr * t
-                zm = zr + vr * (t + 0.5 * h)
-                z1 = zr + vr * (t + h)
-            x0, x1, x2, x3, f = rk4_step((x0, x1, x2, x3), h, cur, 0.0, z0, zm, z1, pv, pd,
-                                         1.0, 0.0, 0.0)
+            z0 = window_road(cs, t / dtc, zr, vr, dtc)
+            zm = window_road(cs, (t + 0.5 * h) / dtc, zr, vr, dtc)
+            z1 = window_road(cs, (t + h) / dtc, zr, vr, dtc)
+            x0, x1, x2, x3, cur = _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd)
             t = t + h
         if m == 0:
             cur_next = cur
     return x0, x1, x2, x3, cur, cur_next
+
+
+def predict_extrapolated(x0, x1, x2, x3, cur, vr, zr, ring, pos, n_pred, n_sub, h, gr, gf, pv, pd):
+    """:func:`predict_over_delay` without a preview window: the road extrapolated
+    from its height ``zr`` and velocity estimate ``vr``, the in-flight currents
+    read from ``ring`` (entry ``(pos + m) % n_pred`` is the one applied m samples
+    from now), the applied-current estimate ``cur``.
+
+    Elementwise: on one scenario's scalars (``ring`` the law's 1-D ring), or on a
+    lane group's lanes (``ring`` a (rows, G) scratch of the group's rings,
+    rotated to ``pos`` = 0; :func:`mrsuspension._layout.ring_value`) with
+    ``n_pred`` and ``n_sub`` shared by the lanes, in which case each lane rounds
+    exactly as its scalar call does.
+    """
+    cur_next = cur
+    t = 0.0 * h
+    for m in range(n_pred):
+        target = ring_value(ring, (pos + m) % n_pred)
+        for s in range(n_sub):
+            z0 = zr + vr * t
+            zm = zr + vr * (t + 0.5 * h)
+            z1 = zr + vr * (t + h)
+            x0, x1, x2, x3, cur = _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd)
+            t = t + h
+        if m == 0:
+            cur_next = cur
+    return x0, x1, x2, x3, cur, cur_next
+
+
+def _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd):
+    """One predictor substep: the lag towards ``target``, then RK4 of the model with
+    the damper at the lagged current and the road at t, t + h/2, t + h."""
+    cur = lag_step(cur, target, gr, gf)
+    x0, x1, x2, x3, f = rk4_step((x0, x1, x2, x3), h, cur, 0.0, z0, zm, z1, pv, pd, 1.0, 0.0, 0.0)
+    return x0, x1, x2, x3, cur
 
 
 def predicted_body_acc(p, stroke, rate, current):

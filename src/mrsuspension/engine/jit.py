@@ -35,7 +35,7 @@ import numba
 from numba import types as nbtypes
 from numba.extending import lower_builtin, models, register_jitable, register_model, type_callable, typeof_impl
 
-from .._layout import Layout
+from .._layout import Layout, ring_value
 
 __all__ = ["jitable", "compiled", "source_files", "generated_module", "kernel_source_dir", "NJIT",
            "law_dispatcher_source"]
@@ -169,6 +169,18 @@ def source_files(*funcs) -> tuple[str, ...]:
 
 
 _COMPILED: dict = {}
+
+
+@numba.extending.overload(ring_value, jit_options=NJIT)
+def _ring_value(ring, r):
+    # One scenario's 1-D ring: ring[r] (a lane group's scratch: engine.lanes).
+    if isinstance(ring, nbtypes.Array) and ring.ndim == 1:
+        return lambda ring, r: ring[r]
+    return None
+
+
+# ring_value has its own implementations above: jitable() must not register it again.
+_REGISTERED[ring_value] = frozenset({os.path.abspath(inspect.getfile(ring_value))})
 
 
 def compiled(func):

@@ -19,7 +19,9 @@ import operator
 import numpy as np
 from llvmlite import ir as llvmir
 from numba import types as nbtypes
-from numba.extending import intrinsic, lower_builtin, models, register_jitable, register_model, type_callable
+from numba.extending import intrinsic, lower_builtin, models, overload, register_jitable, register_model, type_callable
+
+from .._layout import ring_value
 
 from .jit import NJIT
 
@@ -364,3 +366,11 @@ def constant(v):  # pragma: no cover - compiled
 
 select = _select
 any_positive = _any_positive
+
+
+@overload(ring_value, jit_options=NJIT)
+def _ring_value_lanes(ring, r):
+    # A lane group's (rows, G) scratch of rings: the lanes of row r (1-D rings: engine.jit).
+    if isinstance(ring, nbtypes.Array) and ring.ndim == 2:
+        return lambda ring, r: from_scratch(ring, r)
+    return None

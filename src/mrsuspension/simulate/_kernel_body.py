@@ -24,7 +24,14 @@ from numba.extending import register_jitable
 
 from mrsuspension.actuator import lag_step as _lag_step
 from mrsuspension.control.laws import KIND_OPEN_LOOP as _KIND_OPEN_LOOP
+from mrsuspension.control.laws import KIND_PREDICTIVE as _KIND_PREDICTIVE
 from mrsuspension.control.laws import apply_law as _builtin_law
+from mrsuspension.control.laws import predictive_decision as _predictive_decision
+from mrsuspension.control.predict import PRED_LAYOUT, PRED_NPV
+from mrsuspension.control.predict import PRED_RING as _PRED_RING
+from mrsuspension.control.predict import PRED_STATE as _PRED_STATE
+from mrsuspension.control.predict import predict_extrapolated as _predict_extrapolated
+from mrsuspension.control.predict import road_velocity_update as _road_velocity_update
 from mrsuspension.control.preview import PREVIEW_AT as _PREVIEW_AT
 from mrsuspension.counter_rng import standard_normal as _standard_normal
 from mrsuspension.engine.jit import NJIT
@@ -67,12 +74,25 @@ _SETTLE_DEFL = ACC_SETTLING + SETTLING_FIELDS
 _SETTLE_TDEFL = ACC_SETTLING + 2 * SETTLING_FIELDS
 _SETTLE_LOAD = ACC_SETTLING + 3 * SETTLING_FIELDS
 
+# Offsets of the predictor's parameters (control.predict) read by the lane-group prediction.
+_P_NPRED, _P_NSUB, _P_H, _P_GR, _P_GF, _P_PV, _P_PD = (PRED_LAYOUT[k] for k in ("n_pred", "n_sub", "h", "gr", "gf",
+                                                                              "pv", "pd"))
+if PRED_NPV != 12:  # pragma: no cover - the lane gathers of the model's plant vector below are written for 12
+    raise ImportError("the lane-group prediction gathers 12 plant fields")
+
 # Variant constants (the generated module redefines them after this text).
 _HAS_FED = True
 _HAS_OU = True
 _HAS_FORCE = True
 _HAS_SENSING = True
 _apply_law = _builtin_law
+
+
+@register_jitable(**NJIT)
+def _param_lanes(params, col, idx, on):  # pragma: no cover - compiled
+    """Lanes of ``params[idx, col]``; column 0 unless ``on`` (a batch's parameter rows
+    are as long as its longest law's, which may be shorter than the predictor's)."""
+    return _gather_col(params, col if on else 0, idx)
 
 
 @register_jitable(**NJIT)
@@ -147,6 +167,34 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
         idx = _lanes_indices(base, n)
         xa = np.empty((4, G))   # scratch: state lanes
         sa = np.empty((8, G))   # scratch: other lanes
+        la = np.empty((5, G))   # scratch: the state and road each law reads (true or estimated)
+        # A group of predictor laws with one horizon and substep count and no preview
+        # window predicts on lanes (control.predict.predict_extrapolated), each lane
+        # rounding as its scalar call; then each lane's law decides on its prediction.
+        i_first = idx[0]
+        pred_group = True
+        for lane in range(G):
+            i = idx[lane]
+            if kind[i] != _KIND_PREDICTIVE or pw_look[i] >= 0 or params[i, _P_NPRED] != params[i_first, _P_NPRED] \
+                    or params[i, _P_NSUB] != params[i_first, _P_NSUB]:
+                pred_group = False
+        n_pred_g = int(params[i_first, _P_NPRED]) if pred_group else 0
+        n_sub_g = int(params[i_first, _P_NSUB]) if pred_group else 0
+        ring = np.empty((_PRED_RING if pred_group else 0, G))
+        pr = np.empty((6, G))   # scratch: the lanes' predictions
+        ph = _param_lanes(params, _P_H, idx, pred_group)
+        pgr = _param_lanes(params, _P_GR, idx, pred_group)
+        pgf = _param_lanes(params, _P_GF, idx, pred_group)
+        ppv = (_param_lanes(params, _P_PV, idx, pred_group), _param_lanes(params, _P_PV + 1, idx, pred_group),
+               _param_lanes(params, _P_PV + 2, idx, pred_group), _param_lanes(params, _P_PV + 3, idx, pred_group),
+               _param_lanes(params, _P_PV + 4, idx, pred_group), _param_lanes(params, _P_PV + 5, idx, pred_group),
+               _param_lanes(params, _P_PV + 6, idx, pred_group), _param_lanes(params, _P_PV + 7, idx, pred_group),
+               _param_lanes(params, _P_PV + 8, idx, pred_group), _param_lanes(params, _P_PV + 9, idx, pred_group),
+               _param_lanes(params, _P_PV + 10, idx, pred_group), _param_lanes(params, _P_PV + 11, idx, pred_group))
+        ppd = (_param_lanes(params, _P_PD, idx, pred_group), _param_lanes(params, _P_PD + 1, idx, pred_group),
+               _param_lanes(params, _P_PD + 2, idx, pred_group), _param_lanes(params, _P_PD + 3, idx, pred_group),
+               _param_lanes(params, _P_PD + 4, idx, pred_group), _param_lanes(params, _P_PD + 5, idx, pred_group),
+               _param_lanes(params, _P_PD + 6, idx, pred_group), _param_lanes(params, _P_PD + 7, idx, pred_group))
         x0 = _gather_row(x, 0, idx)
         x1 = _gather_row(x, 1, idx)
         x2 = _gather_row(x, 2, idx)
@@ -263,6 +311,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                     _to_scratch(sf0, sa, 3)
                     _to_scratch(sf1, sa, 4)
                     _to_scratch(sf2, sa, 5)
+                # What each law reads: the true state and road, or its observer's estimates.
                 for lane in range(G):
                     i = base + lane
                     if i < n:
@@ -281,6 +330,31 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                                            SE.mode_rec)
                             xl = (se_os[0], se_os[1], se_os[2], se_os[3])
                             zl = se_os[4]
+                        for c in range(4):
+                            la[c, lane] = xl[c]
+                        la[4, lane] = zl
+                        if pred_group:
+                            _road_velocity_update(params[i], cs[i], zl)
+                    else:   # a pad lane repeats the last scenario (it writes nothing)
+                        for c in range(5):
+                            la[c, lane] = la[c, lane - 1]
+                if pred_group:
+                    for lane in range(G):
+                        i = idx[lane]
+                        pos = int(cs[i, 0])
+                        for m in range(n_pred_g):
+                            ring[m, lane] = cs[i, _PRED_STATE + (pos + m) % n_pred_g]
+                    q = _predict_extrapolated(_from_scratch(la, 0), _from_scratch(la, 1), _from_scratch(la, 2),
+                                              _from_scratch(la, 3), _gather_col(cs, 1, idx), _gather_col(cs, 2, idx),
+                                              _from_scratch(la, 4), ring, 0, n_pred_g, n_sub_g, ph, pgr, pgf,
+                                              ppv, ppd)
+                    for c in range(6):
+                        _to_scratch(q[c], pr, c)
+                for lane in range(G):
+                    i = base + lane
+                    if i < n:
+                        xl = (la[0, lane], la[1, lane], la[2, lane], la[3, lane])
+                        zl = la[4, lane]
                         win = window[i]
                         back = j - win
                         u_old = 0.0
@@ -291,6 +365,9 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                                           pw_lat[i], pw_ts[i])
                         if kind[i] == _KIND_OPEN_LOOP:
                             y = profile[j, i]
+                        elif pred_group:
+                            y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane], pr[2, lane],
+                                                     pr[3, lane], pr[4, lane], pr[5, lane])
                         else:
                             y = _apply_law(kind[i], params[i], cs[i], xl, zl, u_old)
                         hist_buf[j % hist_len, i] = y
