@@ -21,8 +21,21 @@ def register(sub) -> None:
     p.add_argument("--f-max", type=float, default=25.0, help="highest frequency [Hz]")
     p.add_argument("--n-frequencies", type=int, default=40, help="log-spaced frequencies")
     p.add_argument("--velocity", type=float, default=0.05, help="road velocity amplitude V [m/s]")
-    p.add_argument("--settle", type=float, default=5.0, help="transient left out [s]")
-    p.add_argument("--window", type=float, default=20.0, help="measured window [s]")
+    p.add_argument("--settle", type=float, default=None,
+                   help="transient left out before the measured windows [s] (default: 5 with --window, "
+                        "else 3 in the parallel layout and 20 in the replace layout)")
+    p.add_argument("--window", type=float, default=None,
+                   help="one measured window [s] shared by all frequencies, which are then snapped to "
+                        "multiples of 1/window (e.g. --window 20 --settle 5 --start rest, the long-record "
+                        "method); default: each frequency its own whole cycles, at least --min-window")
+    p.add_argument("--min-window", type=float, default=None,
+                   help="shortest per-frequency window of whole cycles [s] (default 1 in the parallel "
+                        "layout, 20 in the replace layout)")
+    p.add_argument("--reference-settle", type=float, default=None,
+                   help="settle of the soft / hard references [s] (per-frequency windows only; default 8 "
+                        "in the parallel layout, 20 in the replace layout)")
+    p.add_argument("--start", choices=("periodic", "rest"), default="periodic",
+                   help="initial state: the linear passive car's periodic response (default) or rest")
     p.add_argument("--layout", choices=("parallel", "replace"), default="parallel")
     p.add_argument("--dt", type=float, default=1e-4, help="plant step [s]")
     p.add_argument("--control-dt", type=float, default=1e-3, help="controller sample [s]")
@@ -41,13 +54,19 @@ def register(sub) -> None:
 def _main(args) -> int:
     from ..control import controller_names
     from ..errors import ParameterError
-    from ..optimal.freq import frequency_benchmark, frequency_grid
+    from ..optimal.freq import cycle_windows, frequency_benchmark, frequency_grid, resolve_timing
 
     plot_file(args.plot, "--plot")
-    for opt in ("settle", "window", "dt", "control_dt", "bound_window", "velocity", "f_min", "f_max"):
+    for opt in ("settle", "window", "min_window", "reference_settle", "dt", "control_dt", "bound_window", "velocity", "f_min",
+                "f_max"):
         v = getattr(args, opt)
-        if not (v > 0 or (opt in ("settle",) and v == 0)):
+        if v is not None and not v > 0:
             raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive (got {v:g})")
+    if args.window is not None and (args.min_window is not None or args.reference_settle is not None):
+        raise ParameterError("`--min-window` and `--reference-settle` belong to the per-frequency windows; "
+                             "drop them or drop `--window`")
+    tm = resolve_timing(args.layout == "parallel", args.window, args.settle, args.reference_settle,
+                        args.min_window)
     if args.bound_settle < 0:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 1:
@@ -57,12 +76,13 @@ def _main(args) -> int:
     if bad:
         raise ParameterError(f"`--controller`: {bad[0]!r} is not a registered closed-loop controller")
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
-    n_runs = args.n_frequencies * max(1, len(names)) * len(delays)
-    check_run_size(f"freq ({n_runs} sine runs of {args.settle + args.window:g} s)",
-                   steps=n_runs * (args.settle + args.window) / args.dt,
-                   memory=n_runs * (args.settle + args.window) / args.dt * 8 * 4, args=args,
-                   hint="shorten --settle/--window, coarsen --dt or ask for fewer frequencies")
     f = frequency_grid(args.f_min, args.f_max, args.n_frequencies, window=args.window)
+    span = args.window if args.window is not None else float(cycle_windows(f, tm["min_window"])[1].max())
+    n_runs = args.n_frequencies * (max(1, len(names)) + 2) * len(delays)
+    record = max(tm["settle"], tm["reference_settle"]) + span
+    check_run_size(f"freq ({n_runs} sine runs of at most {record:g} s)",
+                   steps=n_runs * record / args.dt, memory=n_runs * record / args.dt * 8 * 4, args=args,
+                   hint="shorten --settle/--window, coarsen --dt or ask for fewer frequencies")
     fb = None
     if args.bound_frequencies:
         fb = parse_values(args.bound_frequencies, "--bound-frequencies")
@@ -71,7 +91,9 @@ def _main(args) -> int:
             raise ParameterError(f"`--bound-frequencies`: {bad_f[0]:g} Hz is not a positive multiple of "
                                  f"1/--bound-window = {1 / args.bound_window:g} Hz")
     res = frequency_benchmark(names, delays, frequencies=f, velocity_amplitude=args.velocity,
-                              settle=args.settle, window=args.window,
+                              settle=tm["settle"], window=args.window, start=args.start,
+                              min_window=None if args.window is not None else tm["min_window"],
+                              reference_settle=None if args.window is not None else tm["reference_settle"],
                               passive_damping=args.layout == "parallel", dt=args.dt,
                               control_dt=args.control_dt, engine=args.engine,
                               progress=lambda m: print(m, file=sys.stderr, flush=True))

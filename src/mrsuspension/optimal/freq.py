@@ -18,9 +18,17 @@ gains over a band, and are normalised so that the MR damper held at 0 A
 (soft) reads 0 and at I_max (hard) reads 1.
 
 Every (controller, delay, frequency) is one scenario of one batch on the
-compiled kernel. All scenarios share one time grid, so the frequencies are
-snapped to whole multiples of ``1 / window``: every one then has a whole
-number of cycles in the measured window.
+compiled kernel, and every scenario gets only the record it needs: it starts
+at the linear passive car's periodic response (:func:`periodic_start`), so the
+settle only has to remove the difference the damper, the law and the delay
+make, and it is measured over its own whole cycles (:func:`cycle_windows`, at
+least one second), all windows ending together at the end of the batch. The
+running sums of the simulator are read at each scenario's window start, so
+the frequencies need no common period: the default grid is plain log-spaced.
+The earlier long-record method (frequencies snapped to multiples of
+``1 / window``, one shared 20 s window after 5 s from rest) stays available
+with ``window=20, settle=5, start="rest"``; ``tests/test_optimal_freq.py``
+compares the two at every grid point.
 """
 from __future__ import annotations
 
@@ -37,8 +45,9 @@ from ..params import Actuator
 from ..roads import Road
 from ..simulate import Scenario, kernel_available, simulate
 
-__all__ = ["SineRoad", "frequency_grid", "FrequencyBenchmark", "frequency_benchmark", "frequency_bound",
-           "COMFORT_BAND_HZ", "ROAD_HOLDING_BAND_HZ", "band_index"]
+__all__ = ["SineRoad", "frequency_grid", "cycle_windows", "periodic_start", "FrequencyBenchmark",
+           "frequency_benchmark", "frequency_bound", "COMFORT_BAND_HZ", "ROAD_HOLDING_BAND_HZ", "band_index",
+           "WHOLE_CYCLE_DEFAULTS", "resolve_timing"]
 
 #: Bands of the indices [Hz]: comfort up to 20 Hz, road holding up to 30 Hz (Poussot-Vassal
 #: et al. 2012, Section 4.1), each clipped to the frequency grid.
@@ -58,15 +67,17 @@ class _SineStream:
     @staticmethod
     def next_batch(streams, n: int) -> np.ndarray:
         """(n, k): ``next(n)`` of each of the k streams, as columns, in one numpy
-        evaluation (the same arithmetic per element, so the same bits)."""
-        j = np.array([s._j for s in streams])
-        dt = np.array([s._dt for s in streams])
-        a = np.array([s._a for s in streams])
-        w = np.array([s._w for s in streams])
+        evaluation (the same arithmetic per element, so the same bits). Streams in
+        the same position on the same sine (every controller and delay of one
+        frequency) share one column of sines, copied to each."""
+        cols: dict = {}
+        which = [cols.setdefault((s._j, s._dt, s._a, s._w), len(cols)) for s in streams]
+        j, dt, a, w = (np.array(v) for v in zip(*cols))
         t = (j + np.arange(n)[:, None]) * dt
         for s in streams:
             s._j += n
-        return a * np.sin(w * t)
+        out = a * np.sin(w * t)
+        return out if len(cols) == len(streams) else out[:, which]
 
 
 @dataclass(frozen=True)
@@ -100,8 +111,20 @@ class SineRoad(Road):
 
 
 def frequency_grid(f_min: float = 0.5, f_max: float = 25.0, n: int = 40, *,
-                   window: float = 20.0) -> np.ndarray:
-    """``n`` log-spaced frequencies [Hz] snapped to whole multiples of ``1 / window``.
+                   window: float | None = 20.0) -> np.ndarray:
+    """``n`` log-spaced frequencies [Hz], snapped to whole multiples of ``1 / window``.
+
+    Parameters
+    ----------
+    f_min, f_max : float
+        Band [Hz], 0 < f_min < f_max.
+    n : int
+        Number of frequencies, >= 2.
+    window : float or None
+        Shared measured window [s] the frequencies are snapped to (the
+        shared-window method of :func:`frequency_benchmark`). None: the plain
+        log-spaced points, unsnapped (the default method gives every
+        frequency its own window of whole cycles).
 
     Raises
     ------
@@ -113,9 +136,11 @@ def frequency_grid(f_min: float = 0.5, f_max: float = 25.0, n: int = 40, *,
         raise ParameterError(f"`frequencies` band must satisfy 0 < f_min < f_max (got {f_min!r}, {f_max!r})")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
         raise ParameterError(f"`n_frequencies` must be an integer >= 2 (got {n!r})")
-    if not (math.isfinite(window) and window > 0):
-        raise ParameterError(f"`window` must be a positive duration in s (got {window!r})")
     raw = np.geomspace(f_min, f_max, int(n))
+    if window is None:
+        return raw
+    if not (isinstance(window, (int, float)) and math.isfinite(window) and window > 0):
+        raise ParameterError(f"`window` must be a positive duration in s or None (got {window!r})")
     k = np.maximum(1, np.rint(raw * window))
     snapped = np.unique(k) / window
     if snapped.size < n:
@@ -124,6 +149,79 @@ def frequency_grid(f_min: float = 0.5, f_max: float = 25.0, n: int = 40, *,
                              f"{n - snapped.size} of the {n} frequencies near {f_min:g} Hz; "
                              f"use a window of at least {need} s or fewer frequencies")
     return snapped
+
+
+def cycle_windows(frequencies, min_window: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Each frequency's measured window of whole cycles, all fitting one common span.
+
+    The span is the longest of the frequencies' shortest windows (the fewest
+    whole cycles lasting at least ``min_window``); each frequency is then
+    measured over the most whole cycles that fit in the span, so none is
+    shorter than ``min_window`` and the higher ones average over more cycles
+    at no extra cost (the batch runs for the span anyway).
+
+    Parameters
+    ----------
+    frequencies : array [Hz], positive.
+    min_window : float
+        Shortest window [s], > 0.
+
+    Returns
+    -------
+    cycles : ndarray of int
+        Whole cycles per frequency (>= 1).
+    windows : ndarray
+        ``cycles / frequencies`` [s], between ``min_window`` and the span.
+    """
+    f = np.asarray(frequencies, dtype=float)
+    if isinstance(min_window, bool) or not (isinstance(min_window, (int, float)) and math.isfinite(min_window)
+                                            and min_window > 0):
+        raise ParameterError(f"`min_window` must be a positive duration in s, e.g. 1.0 (got {min_window!r})")
+    span = float(np.max(np.maximum(1, np.ceil(min_window * f - 1e-9)) / f))
+    cycles = np.floor(span * f + 1e-9).astype(int)
+    return cycles, cycles / f
+
+
+def periodic_start(vehicle, amplitude: float, frequency: float) -> tuple:
+    """State at t = 0 of the linear passive car's periodic response to ``amplitude sin(2 pi f t)``.
+
+    The car of Eq. 4 with c_s (``model.state_space``) and no control force:
+    ``x(t) = Im(X e^{j w t})`` with ``X = amplitude (j w I - A)^-1 E``, so
+    ``x(0) = Im(X)`` [m, m, m/s, m/s]. Started there, the linear passive car
+    has no transient at all; a nonlinear or controlled car only the
+    difference of its own periodic response from this one.
+    """
+    from ..model import state_space
+    ss = state_space(vehicle)
+    w = 2.0 * math.pi * frequency
+    X = amplitude * np.linalg.solve(1j * w * np.eye(4) - ss.A, ss.E[:, 0])
+    return tuple(float(v) for v in X.imag)
+
+
+def _window_rms(scenarios, t_end: float, window_steps: np.ndarray, *, dt: float, control_dt: float,
+                engine: str):
+    """Run one batch to ``t_end`` and return (result, rms(a_b), rms(F_t)) of each scenario over its
+    own last ``window_steps[i]`` plant samples (the running sums read at the window starts)."""
+    from ..simulate.engine import run
+    from ..simulate.scenario import make_grid
+    stepper = None
+    if engine == "numba":
+        from ..simulate.kernel import step_chunk_numba as stepper
+    total = make_grid(t_end, dt, control_dt, 1).n_steps + 1
+    begin = total - np.asarray(window_steps, dtype=int)
+    snaps: dict = {0: np.zeros((3, len(scenarios)))}
+
+    def keep(k, st):
+        snaps[k] = st.acc[[0, 3, 7]].copy()
+
+    res = run(scenarios, t_end=t_end, dt=dt, control_dt=control_dt, record=False, metrics_start=0.0,
+              stepper=stepper, engine_name=engine, checkpoints=sorted(set(begin.tolist())),
+              on_checkpoint=keep)
+    cols = np.arange(len(scenarios))
+    start = np.stack([snaps[int(k)][:, i] for i, k in zip(cols, begin)], axis=1)
+    sums = snaps[total] - start
+    count = np.maximum(sums[2], 1.0)
+    return res, np.sqrt(np.maximum(sums[0], 0.0) / count), np.sqrt(np.maximum(sums[1], 0.0) / count)
 
 
 def band_index(f: np.ndarray, gain: np.ndarray, band: tuple[float, float]) -> float:
@@ -204,14 +302,82 @@ def _controller(name: str, delay: float):
     return controller_for(name, delay)
 
 
+#: Defaults of the whole-cycle method per layout [s]: the settle of the controllers'
+#: scenarios, of the soft / hard references and the shortest window. Parallel layout
+#: (c_s beside the MR damper): the laws' gains settle within 0.1 % by 3 s from the
+#: periodic start, the hard damper's (held in pre-yield, a 0.47 /s creep mode of
+#: the k0 term) within 0.02 % by 8 s. Replace layout: the soft car's body mode
+#: decays at about 0.2 /s (c2 alone) and the laws' responses are not periodic
+#: (their RMS over 2 s windows scatters by 5-20 %), so the defaults there are long.
+WHOLE_CYCLE_DEFAULTS = {"parallel": {"settle": 3.0, "reference_settle": 8.0, "min_window": 1.0},
+                        "replace": {"settle": 20.0, "reference_settle": 20.0, "min_window": 20.0}}
+#: Settle [s] of the shared-window method when none is given.
+SHARED_WINDOW_SETTLE_S = 5.0
+STARTS = ("periodic", "rest")
+
+
+def _positive(name: str, v, hint: str) -> float:
+    if isinstance(v, bool) or not (isinstance(v, (int, float, np.floating)) and math.isfinite(v) and v > 0):
+        raise ParameterError(f"`{name}` must be a positive {hint} (got {v!r})")
+    return float(v)
+
+
+def resolve_timing(passive_damping: bool = True, window: float | None = None, settle: float | None = None,
+                   reference_settle: float | None = None, min_window: float | None = None) -> dict:
+    """The settle and window durations :func:`frequency_benchmark` uses, defaults filled in.
+
+    Returns
+    -------
+    dict
+        ``settle``, ``reference_settle``, ``window`` (None for whole cycles per
+        frequency) and ``min_window`` [s] (None with a shared window).
+
+    Raises
+    ------
+    ParameterError
+        If a given duration is not positive, or ``min_window`` / ``reference_settle``
+        come with a shared ``window``.
+    """
+    if window is not None:
+        window = _positive("window", window, "duration in s, or None for whole cycles per frequency")
+        if min_window is not None or reference_settle is not None:
+            raise ParameterError("`min_window` and `reference_settle` belong to the whole-cycle method; "
+                                 "drop them or set `window=None`")
+        s = SHARED_WINDOW_SETTLE_S if settle is None else _positive("settle", settle, "duration in s")
+        return {"settle": s, "reference_settle": s, "window": window, "min_window": None}
+    d = WHOLE_CYCLE_DEFAULTS["parallel" if passive_damping else "replace"]
+    s = d["settle"] if settle is None else _positive("settle", settle, "duration in s")
+    r = d["reference_settle"] if reference_settle is None else _positive(
+        "reference_settle", reference_settle, "duration in s")
+    m = d["min_window"] if min_window is None else _positive("min_window", min_window, "duration in s, e.g. 1.0")
+    return {"settle": s, "reference_settle": r, "window": None, "min_window": m}
+
+
 def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0.0,), *,
                         frequencies: np.ndarray | None = None, velocity_amplitude: float = 0.05,
-                        settle: float = 5.0, window: float = 20.0, passive_damping: bool = True,
+                        settle: float | None = None, window: float | None = None,
+                        min_window: float | None = None, reference_settle: float | None = None,
+                        start: str = "periodic", passive_damping: bool = True,
                         dt: float = 1e-4, control_dt: float = 1e-3, engine: str | None = None,
                         comfort_band: tuple = COMFORT_BAND_HZ,
                         road_holding_band: tuple = ROAD_HOLDING_BAND_HZ,
                         scenario: Scenario | None = None, progress=None) -> FrequencyBenchmark:
-    """Sine-road gains of ``controllers`` at ``delays`` (one batch on the compiled kernel).
+    """Sine-road gains of ``controllers`` at ``delays`` on the compiled kernel.
+
+    Two ways to choose the measured cycles:
+
+    * ``window=None`` (default), whole cycles per frequency: every frequency
+      is measured over the most whole cycles that fit the span of
+      :func:`cycle_windows` (none shorter than ``min_window``), all windows
+      ending together, so every scenario has at least ``settle`` before its
+      window. The frequencies may be any (default: 40 log-spaced in
+      0.5-25 Hz, unsnapped). The soft / hard references (the MR damper at a
+      constant 0 A and I_max, on which the delay of a current command does not
+      act) run once, in a second batch, with ``reference_settle``.
+    * ``window`` a duration, the shared window: one window after ``settle``
+      for all, one batch; the frequencies must be whole multiples of
+      ``1 / window`` (default :func:`frequency_grid` snapped to it). With
+      ``window=20, settle=5, start="rest"`` this is the long-record method.
 
     Parameters
     ----------
@@ -220,15 +386,25 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
     delays : sequence of float
         Actuator delays [s].
     frequencies : array, optional
-        [Hz], each a whole multiple of ``1 / window``; default
-        :func:`frequency_grid` (40 log-spaced in 0.5-25 Hz).
+        [Hz]; see above.
     velocity_amplitude : float
         V [m/s]: ``z_r = V / (2 pi f) sin(2 pi f t)``.
-    settle : float
-        Time [s] left out before the measured window (the transient; the
-        passive body mode decays as exp(-2 t) here).
-    window : float
-        Measured window [s] after ``settle``.
+    settle : float, optional
+        Time [s] left out before the measured windows. Default: 5 s with a
+        shared window, else :data:`WHOLE_CYCLE_DEFAULTS` for the layout.
+    window : float, optional
+        Shared measured window [s] after ``settle``; None (default) for
+        whole cycles per frequency.
+    min_window : float, optional
+        Shortest per-frequency window [s] (whole cycles only; default
+        :data:`WHOLE_CYCLE_DEFAULTS`).
+    reference_settle : float, optional
+        Settle [s] of the soft / hard references (whole cycles only; default
+        :data:`WHOLE_CYCLE_DEFAULTS`).
+    start : {"periodic", "rest"}
+        Initial state: the linear passive car's periodic response at t = 0
+        (:func:`periodic_start`; the settle then only has to remove the
+        difference made by the damper, the law and the delay), or rest.
     passive_damping : bool
         Layout: the MR damper beside c_s (True, Eq. 3) or replacing it.
     dt, control_dt : plant step and controller sample [s].
@@ -236,11 +412,16 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
         Default numba when available.
     scenario : Scenario, optional
         Template for the vehicle, damper and actuator lag (its road,
-        controller and delay are replaced).
+        controller, delay and initial state are replaced).
 
     Returns
     -------
     FrequencyBenchmark
+
+    Raises
+    ------
+    ParameterError
+        On any invalid argument, before anything is simulated.
     """
     t0 = time.perf_counter()
     names = [str(c).strip() for c in controllers if str(c).strip()]
@@ -249,16 +430,25 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
     delays = [float(d) for d in delays]
     if not delays or any(not math.isfinite(d) or d < 0 for d in delays):
         raise ParameterError(f"`delays` must be non-negative seconds (got {delays!r})")
-    for nm, v in (("velocity_amplitude", velocity_amplitude), ("settle", settle), ("window", window)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError(f"`{nm}` must be a positive number (got {v!r})")
+    _positive("velocity_amplitude", velocity_amplitude, "number in m/s")
+    tm = resolve_timing(passive_damping, window, settle, reference_settle, min_window)
+    settle, window = tm["settle"], tm["window"]
+    if start not in STARTS:
+        raise ParameterError(f"`start` must be one of {STARTS} (got {start!r})")
+    if engine not in (None, "numba", "numpy"):
+        raise ParameterError(f"`engine` must be 'numba' or 'numpy' (got {engine!r})")
     f = frequency_grid(window=window) if frequencies is None else np.asarray(frequencies, dtype=float)
     if f.ndim != 1 or f.size < 2 or np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("`frequencies` must be a 1-D array of at least 2 positive values [Hz]")
-    cycles = f * window
-    if np.any(np.abs(cycles - np.rint(cycles)) > 1e-6):
-        raise ParameterError(f"`frequencies` must be whole multiples of 1 / window = {1 / window:g} Hz "
-                             "(each needs a whole number of cycles in the window); use frequency_grid")
+    if window is None:
+        cycles, windows = cycle_windows(f, tm["min_window"])
+    else:
+        cycles = f * window
+        if np.any(np.abs(cycles - np.rint(cycles)) > 1e-6):
+            raise ParameterError(f"`frequencies` must be whole multiples of 1 / window = {1 / window:g} Hz "
+                                 "(each needs a whole number of cycles in the window); use frequency_grid "
+                                 "or window=None")
+        cycles, windows = np.rint(cycles).astype(int), np.full(f.size, window)
     if np.any(f >= 0.25 / control_dt):
         raise ParameterError(f"`frequencies` must stay below a quarter of the controller rate "
                              f"({0.25 / control_dt:g} Hz)")
@@ -266,35 +456,68 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
     base = scenario or Scenario()
     from ..control import PassiveMR
     i_max = base.damper.max_current
-    entries = [(n, None) for n in names] + [("soft", 0.0), ("hard", i_max)]
-    max_delay = max(0.1, max(delays) + 0.01)
-    scs = []
-    for name, cur in entries:
-        for d in delays:
-            ctrl = PassiveMR(current=cur) if cur is not None else _controller(name, d)
-            act = replace(base.actuator, delay=d, max_delay=max(max_delay, base.actuator.max_delay))
-            for fk in f:
-                road = SineRoad(amplitude=velocity_amplitude / (2 * math.pi * fk), frequency=float(fk))
-                scs.append(replace(base, controller=ctrl, road=road, actuator=act,
+    max_delay = max(0.1, max(delays) + 0.01, base.actuator.max_delay)
+    amp = velocity_amplitude / (2 * math.pi * f)
+    x0 = [periodic_start(base.vehicle, float(a), float(fk)) if start == "periodic" else None
+          for a, fk in zip(amp, f)]
+
+    def cases(ctrl_of, at_delays):
+        out = []
+        for d in at_delays:
+            ctrl = ctrl_of(d)
+            act = replace(base.actuator, delay=d, max_delay=max_delay)
+            for k, fk in enumerate(f):
+                road = SineRoad(amplitude=float(amp[k]), frequency=float(fk))
+                out.append(replace(base, controller=ctrl, road=road, actuator=act, x0=x0[k],
                                    passive_damping=passive_damping, delay_profile=None))
-    t_end = settle + window
-    if progress:
-        progress(f"freq: {len(scs)} scenarios x {t_end:g} s on the {engine} engine")
+        return out
+
+    laws = [s for n in names for s in cases(lambda d, n=n: _controller(n, d), delays)]
+    # A constant current is not changed by the delay of a current command: one
+    # run of each reference serves every delay (with the force reading, one per delay).
+    ref_delays = delays if (window is not None or base.actuator.reading != "current") else delays[:1]
+    refs = [s for cur in (0.0, i_max) for s in cases(lambda d, c=cur: PassiveMR(current=c), ref_delays)]
+    nd, nf = len(delays), f.size
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # design-delay rounding notes of the SMC family
-        res = simulate(scs, t_end=t_end, dt=dt, control_dt=control_dt, record=False,
-                       metrics_start=settle, engine=engine)
-    shape = (len(entries), len(delays), f.size)
-    zr_rms = (velocity_amplitude / (2 * math.pi * f)) / math.sqrt(2.0)
-    acc = np.asarray(res.summary["body_acc_rms"]).reshape(shape) / zr_rms
-    load = np.asarray(res.summary["tire_load_rms"]).reshape(shape) / zr_rms
-    status = np.asarray(res.status, dtype=object).reshape(shape)
+        if window is not None:
+            t_end = settle + window
+            if progress:
+                progress(f"freq: {len(laws) + len(refs)} scenarios x {t_end:g} s on the {engine} engine")
+            res = simulate(laws + refs, t_end=t_end, dt=dt, control_dt=control_dt, record=False,
+                           metrics_start=settle, engine=engine)
+            acc_rms, load_rms = res.summary["body_acc_rms"], res.summary["tire_load_rms"]
+            status = np.asarray(res.status, dtype=object)
+            plant_steps = (len(laws) + len(refs)) * int(round(t_end / dt))
+            ends = {"t_end_s": t_end}
+        else:
+            span = float(windows.max())
+            steps = np.rint(windows / dt).astype(int)
+            parts = []
+            for group, s_g in ((laws, settle), (refs, tm["reference_settle"])):
+                t_g = s_g + span
+                if progress:
+                    progress(f"freq: {len(group)} scenarios x {t_g:g} s on the {engine} engine")
+                res, a_g, l_g = _window_rms(group, t_g, np.tile(steps, len(group) // nf), dt=dt,
+                                            control_dt=control_dt, engine=engine)
+                parts.append((a_g, l_g, np.asarray(res.status, dtype=object), len(group) * int(round(t_g / dt))))
+            (a_l, l_l, s_l, p_l), (a_r, l_r, s_r, p_r) = parts
+            rep = len(delays) // len(ref_delays)
+            widen = lambda x: np.repeat(x.reshape(2, len(ref_delays), nf), rep, axis=1).reshape(-1)  # noqa: E731
+            acc_rms, load_rms = np.concatenate([a_l, widen(a_r)]), np.concatenate([l_l, widen(l_r)])
+            status = np.concatenate([s_l, widen(s_r)])
+            plant_steps = p_l + p_r
+            ends = {"t_end_s": settle + span, "reference_t_end_s": tm["reference_settle"] + span}
+    shape = (len(names) + 2, nd, nf)
+    zr_rms = amp / math.sqrt(2.0)
+    acc = np.asarray(acc_rms).reshape(shape) / zr_rms
+    load = np.asarray(load_rms).reshape(shape) / zr_rms
+    status = status.reshape(shape)
     acc = np.where(status == "ok", acc, np.nan)
     load = np.where(status == "ok", load, np.nan)
-    comfort = np.array([[band_index(f, acc[i, j], comfort_band) for j in range(len(delays))]
-                        for i in range(len(entries))])
-    holding = np.array([[band_index(f, load[i, j], road_holding_band) for j in range(len(delays))]
-                        for i in range(len(entries))])
+    comfort = np.array([[band_index(f, acc[i, j], comfort_band) for j in range(nd)] for i in range(shape[0])])
+    holding = np.array([[band_index(f, load[i, j], road_holding_band) for j in range(nd)]
+                        for i in range(shape[0])])
 
     def normalise(raw):
         soft, hard = raw[-2], raw[-1]
@@ -302,12 +525,17 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
 
     used = lambda band: [float(max(band[0], f[0])), float(min(band[1], f[-1]))]  # noqa: E731
     settings = {"velocity_amplitude_m_s": velocity_amplitude, "settle_s": settle, "window_s": window,
+                "method": "shared window" if window is not None else "whole cycles per frequency",
+                "min_window_s": tm["min_window"],
+                "reference_settle_s": tm["reference_settle"],
+                "windows_s": windows.tolist(), "cycles": cycles.tolist(), **ends, "start": start,
                 "layout": "parallel" if passive_damping else "replace", "dt_s": dt,
-                "control_dt_s": control_dt, "engine": res.engine,
+                "control_dt_s": control_dt, "engine": engine,
                 "comfort_band_hz": used(comfort_band), "road_holding_band_hz": used(road_holding_band),
                 "normalisation": f"MR damper at 0 A (soft) reads 0, at {i_max:g} A (hard) reads 1, "
-                                 "at the same delay",
-                "n_scenarios": len(scs), "plant_steps": len(scs) * int(round(t_end / dt))}
+                                 + ("at the same delay" if len(ref_delays) == nd else
+                                    "held constant (a delay does not change a constant current)"),
+                "n_scenarios": len(laws) + len(refs), "plant_steps": plant_steps}
     return FrequencyBenchmark(
         frequencies_hz=f, controllers=tuple(names), delays_s=tuple(delays),
         body_acc_gain=acc[:-2], tire_load_gain=load[:-2],

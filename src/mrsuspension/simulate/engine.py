@@ -450,8 +450,18 @@ class _RoadFeeder:
 def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: float = 1e-4,
         control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
         metrics_start: float = 0.0, stepper: Stepper | None = None,
-        engine_name: str = "numpy", progress: Callable[[float], None] | None = None) -> SimulationResult:
-    """Simulate a batch of scenarios on one fixed time grid (see :func:`mrsuspension.simulate.simulate`)."""
+        engine_name: str = "numpy", progress: Callable[[float], None] | None = None,
+        checkpoints: Sequence[int] = (), on_checkpoint: Callable[[int, EngineState], None] | None = None,
+        ) -> SimulationResult:
+    """Simulate a batch of scenarios on one fixed time grid (see :func:`mrsuspension.simulate.simulate`).
+
+    ``checkpoints`` (plant-step indices) become chunk boundaries as well, and
+    ``on_checkpoint(k, state)`` is called when the steps before ``k`` are done
+    (``k`` in ``checkpoints``, and at the end, ``k = n_steps + 1``): it may read
+    the running accumulators ``state.acc`` (sums from ``metrics_start`` on), so
+    the caller can take the metrics of any step range. Splitting a chunk leaves
+    every result unchanged.
+    """
     if isinstance(scenarios, Scenario):
         scenarios = [scenarios]
     scenarios = tuple(scenarios)
@@ -472,10 +482,13 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     # No thread beside the stepper: the fed roads of a chunk are generated
     # before it (the filtered-noise roads, the costly ones, are stepped inside
     # the compiled kernel), so the kernel's threads have the cores to themselves.
-    for k0 in range(0, total, chunk):
-        k1 = min(k0 + chunk, total)
+    stops = {int(k) for k in checkpoints if 0 < int(k) < total}
+    bounds = sorted(set(range(0, total, chunk)) | stops) + [total]
+    for k0, k1 in zip(bounds[:-1], bounds[1:]):
         Z = feeder.chunk(2 * (k1 - k0))
         stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec)
+        if on_checkpoint is not None and (k1 in stops or k1 == total):
+            on_checkpoint(k1, st)
         if progress is not None:
             progress(min(1.0, k1 / total))
     return _result(scenarios, grid, b, st, rec_x, rec, engine_name)
