@@ -241,21 +241,34 @@ def test_whole_cycles_agree_with_the_long_record_at_every_grid_point():
                 np.testing.assert_allclose(b, a, rtol=LONG_RECORD_RTOL[c, d], err_msg=f"{c} {d} {gain}")
                 np.testing.assert_allclose(b[low], a[low], rtol=2e-3, err_msg=f"{c} {d} {gain} < 3 Hz")
     # The comfort index (normalised by the soft and hard references, which the
-    # whole-cycle method runs once with an 8 s settle) moves by less than 0.002.
-    np.testing.assert_allclose(new.comfort_index, long.comfort_index, rtol=0, atol=2e-3)
+    # whole-cycle method runs once with an 8 s settle) moves by less than 0.001
+    # without delay and by less than 0.003 at 28 ms (the laws' scatter above).
+    np.testing.assert_allclose(new.comfort_index[:, 0], long.comfort_index[:, 0], rtol=0, atol=1e-3)
+    np.testing.assert_allclose(new.comfort_index[:, 1], long.comfort_index[:, 1], rtol=0, atol=3e-3)
 
 
 @pytest.mark.slow
 def test_whole_cycle_settle_is_long_enough():
     # Doubling both settles (3 s -> 6 s for the laws, 8 s -> 16 s for the soft /
     # hard references, whose slowest mode is the hard damper's pre-yield creep at
-    # about 0.5 /s) changes no gain of the laws without delay by more than 0.1 %
-    # and the comfort index by less than 1e-3: the transient is gone, not just small.
+    # about 0.5 /s) changes the soft car's gains (passive_mr at 0 A, a periodic
+    # response) and the laws' gains below 3 Hz (where the body-mode transient
+    # would show) by less than 0.1 %, and the comfort index (which holds the
+    # hard reference) of passive_mr and clipped_lqr by less than 5e-4: the
+    # transient is gone, not just small. Near the wheel hop skyhook's response is
+    # not exactly periodic even without delay (its gains near 9 Hz differ by about
+    # 0.9 % between two windows, which moves its comfort index by about 0.002), so
+    # there the bounds are 1.5 % and 0.003.
     names = ["passive_mr", "skyhook", "clipped_lqr"]
     f = frequency_grid(0.5, 25.0, 20, window=None)
     base = frequency_benchmark(names, [0.0], frequencies=f, engine="numba")
     longer = frequency_benchmark(names, [0.0], frequencies=f, settle=6.0, reference_settle=16.0,
                                  engine="numba")
-    np.testing.assert_allclose(longer.body_acc_gain, base.body_acc_gain, rtol=1e-3)
-    np.testing.assert_allclose(longer.tire_load_gain, base.tire_load_gain, rtol=1e-3)
-    np.testing.assert_allclose(longer.comfort_index, base.comfort_index, rtol=0, atol=1e-3)
+    low = f < 3.0
+    for gain in ("body_acc_gain", "tire_load_gain"):
+        a, b = getattr(base, gain)[:, 0], getattr(longer, gain)[:, 0]
+        np.testing.assert_allclose(b[0], a[0], rtol=1e-3, err_msg=gain)
+        np.testing.assert_allclose(b[:, low], a[:, low], rtol=1e-3, err_msg=gain)
+        np.testing.assert_allclose(b, a, rtol=1.5e-2, err_msg=gain)
+    np.testing.assert_allclose(longer.comfort_index[[0, 2]], base.comfort_index[[0, 2]], rtol=0, atol=5e-4)
+    np.testing.assert_allclose(longer.comfort_index[1], base.comfort_index[1], rtol=0, atol=3e-3)

@@ -57,8 +57,8 @@ def _main(args) -> int:
     from ..optimal.freq import cycle_windows, frequency_benchmark, frequency_grid, resolve_timing
 
     plot_file(args.plot, "--plot")
-    for opt in ("settle", "window", "min_window", "reference_settle", "dt", "control_dt", "bound_window", "velocity", "f_min",
-                "f_max"):
+    for opt in ("settle", "window", "min_window", "reference_settle", "dt", "control_dt", "bound_window",
+                "velocity", "f_min", "f_max"):
         v = getattr(args, opt)
         if v is not None and not v > 0:
             raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive (got {v:g})")

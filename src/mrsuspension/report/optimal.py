@@ -143,6 +143,11 @@ def write_optimal_section(out, *, bound: dict | None = None, frequency: dict | N
         s = frequency["settings"]
         md += ["", f"Indices: band integrals of the squared gains over {s['comfort_band_hz']} Hz "
                f"(comfort) and {s['road_holding_band_hz']} Hz (road holding); {s['normalisation']}.", ""]
+        if s.get("method"):
+            ref = (f", the soft / hard references after {s['reference_settle_s']:g} s"
+                   if s.get("reference_settle_s") not in (None, s["settle_s"]) else "")
+            md += [f"Gains from the RMS over {s['method']} after a settle of {s['settle_s']:g} s{ref}, "
+                   f"started from {'the linear periodic state' if s.get('start') == 'periodic' else 'rest'}.", ""]
     _write_text((out / "optimal.md"), "\n".join(md))
     _write_text((out / "optimal.json"), dump_json({"bound": bound, "frequency": frequency}, indent=1))
     paths["markdown"] = str(out / "optimal.md")
@@ -163,13 +168,14 @@ def reproduce_optimal(out, *, quick: bool = False, engine: str | None = None, pr
                       store=None, bound_step=None) -> dict:
     """The one call ``reproduce`` makes: the bound and gap table on ISO-B (seed 100, 20 m/s,
     layout replace, 28 ms) and the frequency benchmark at 0 and 28 ms, written by
-    :func:`write_optimal_section` into ``out``. ``quick``: a 0.5 s record and 8 frequencies.
+    :func:`write_optimal_section` into ``out``. ``quick``: a 0.5 s record and 8 frequencies
+    (1 s settles).
     ``store`` (:class:`mrsuspension.experiments.resume.StepStore`) keeps and reloads both steps;
     ``bound_step`` (optional) returns (bound, seconds) instead of computing it here (the
     result of a background process)."""
     from ..experiments.resume import StepStore
     store = store or StepStore(None, {})
-    kw = dict(settle=1.0, window=4.0, frequencies=np.array([0.5, 1.0, 1.5, 2.5, 4.0, 7.0, 12.0, 20.0])) \
+    kw = dict(settle=1.0, reference_settle=1.0, frequencies=np.array([0.5, 1.0, 1.5, 2.5, 4.0, 7.0, 12.0, 20.0])) \
         if quick else {}
     if bound_step is not None:
         bound = store.run(BOUND_STEP, bound_step, timed=True)
