@@ -2,6 +2,7 @@
 
     python benchmarks/bench_optimal.py bound [bump,2,5]     # bound on the bump, 2 s and 5 s ISO-B
     python benchmarks/bench_optimal.py freq [N_CONTROLLERS]  # 40 frequencies x N controllers, 1 delay
+                                                             # (bench_freq.py: the README command)
     python benchmarks/bench_optimal.py tune [GENERATIONS]    # pred_lqr, 32 candidates x 10 roads x 10 s
     python benchmarks/bench_optimal.py solvers [T_END]       # IPOPT and FATROP on ISO-B seeds 100-102
     python benchmarks/bench_optimal.py starts [T_END [all]]  # which start wins, ISO-B seeds 0-9
@@ -79,7 +80,7 @@ def bench_freq(n_controllers: int) -> None:
     wall, cpu = _since(t)
     steps = res.settings["plant_steps"]
     print(f"freq: {len(names)} controllers (+ soft/hard) x {res.frequencies_hz.size} frequencies, "
-          f"{res.settings['settle_s']:g} + {res.settings['window_s']:g} s each: wall {wall:.1f} s, "
+          f"{res.settings['method']}, records of {res.settings['t_end_s']:g} s: wall {wall:.1f} s, "
           f"process CPU {cpu:.1f} s, {steps / wall:.3g} plant steps/s, load {os.getloadavg()[0]:.1f}")
 
 
