@@ -59,9 +59,13 @@ def test_whole_cycles_passive_gain_equals_eq4_transfer_function():
     # is enough, and the gains match to RK4 at 0.1 ms and the window's rounding
     # to whole plant steps (< 1e-4 of the window).
     f = np.geomspace(0.5, 25.0, 7)
-    bench = frequency_benchmark(["passive"], [0.0], frequencies=f, settle=0.5, reference_settle=0.5,
+    bench = frequency_benchmark(["passive"], [0.0, 0.028], frequencies=f, settle=0.5, reference_settle=0.5,
                                 min_window=0.5, engine="numba")
     assert bench.success and bench.settings["method"] == "whole cycles per frequency"
+    # No MR damper, and the references hold a constant current: the delay changes
+    # nothing, so each runs once (7 frequencies x passive, soft, hard) for both delays.
+    assert bench.settings["n_scenarios"] == 21
+    np.testing.assert_array_equal(bench.body_acc_gain[0, 1], bench.body_acc_gain[0, 0])
     h_acc, h_load = _eq4_gains(f)
     np.testing.assert_allclose(bench.body_acc_gain[0, 0], h_acc, rtol=2e-4)
     np.testing.assert_allclose(bench.tire_load_gain[0, 0], h_load, rtol=2e-4)

@@ -454,7 +454,7 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
                              f"({0.25 / control_dt:g} Hz)")
     engine = engine or ("numba" if kernel_available() else "numpy")
     base = scenario or Scenario()
-    from ..control import PassiveMR
+    from ..control import Passive, PassiveMR
     i_max = base.damper.max_current
     max_delay = max(0.1, max(delays) + 0.01, base.actuator.max_delay)
     amp = velocity_amplitude / (2 * math.pi * f)
@@ -472,41 +472,55 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
                                    passive_damping=passive_damping, delay_profile=None))
         return out
 
-    laws = [s for n in names for s in cases(lambda d, n=n: _controller(n, d), delays)]
-    # A constant current is not changed by the delay of a current command: one
-    # run of each reference serves every delay (with the force reading, one per delay).
-    ref_delays = delays if (window is not None or base.actuator.reading != "current") else delays[:1]
-    refs = [s for cur in (0.0, i_max) for s in cases(lambda d, c=cur: PassiveMR(current=c), ref_delays)]
+    def delay_free(ctrl) -> bool:
+        """No MR damper (passive), or a constant current read as a current: a delay changes nothing."""
+        return isinstance(ctrl, Passive) or (isinstance(ctrl, PassiveMR) and base.actuator.reading == "current")
+
+    # (controller at delay d, batch): the laws, then the soft and hard references.
+    entries = ([(lambda d, n=n: _controller(n, d), 0) for n in names]
+               + [(lambda d, c=c: PassiveMR(current=c), 1) for c in (0.0, i_max)])
     nd, nf = len(delays), f.size
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # design-delay rounding notes of the SMC family
         if window is not None:
+            # One batch, every entry at every delay (the long-record method as it was).
+            scs = [s for make, _ in entries for s in cases(make, delays)]
             t_end = settle + window
             if progress:
-                progress(f"freq: {len(laws) + len(refs)} scenarios x {t_end:g} s on the {engine} engine")
-            res = simulate(laws + refs, t_end=t_end, dt=dt, control_dt=control_dt, record=False,
+                progress(f"freq: {len(scs)} scenarios x {t_end:g} s on the {engine} engine")
+            res = simulate(scs, t_end=t_end, dt=dt, control_dt=control_dt, record=False,
                            metrics_start=settle, engine=engine)
             acc_rms, load_rms = res.summary["body_acc_rms"], res.summary["tire_load_rms"]
             status = np.asarray(res.status, dtype=object)
-            plant_steps = (len(laws) + len(refs)) * int(round(t_end / dt))
+            plant_steps, n_sim = len(scs) * int(round(t_end / dt)), len(scs)
             ends = {"t_end_s": t_end}
+            shared_refs = False
         else:
+            # An entry the delay cannot change runs at the first delay only and serves every delay.
+            batches: tuple = ([], [])
+            where = []
+            for make, g in entries:
+                at = delays[:1] if delay_free(make(delays[0])) else delays
+                where.append((g, len(batches[g]), len(at)))
+                batches[g].extend(cases(make, at))
+            shared_refs = where[-1][2] < nd
             span = float(windows.max())
             steps = np.rint(windows / dt).astype(int)
-            parts = []
-            for group, s_g in ((laws, settle), (refs, tm["reference_settle"])):
+            out, plant_steps, n_sim = [], 0, sum(len(b) for b in batches)
+            for group, s_g in zip(batches, (settle, tm["reference_settle"])):
                 t_g = s_g + span
                 if progress:
                     progress(f"freq: {len(group)} scenarios x {t_g:g} s on the {engine} engine")
                 res, a_g, l_g = _window_rms(group, t_g, np.tile(steps, len(group) // nf), dt=dt,
                                             control_dt=control_dt, engine=engine)
-                parts.append((a_g, l_g, np.asarray(res.status, dtype=object), len(group) * int(round(t_g / dt))))
-            (a_l, l_l, s_l, p_l), (a_r, l_r, s_r, p_r) = parts
-            rep = len(delays) // len(ref_delays)
-            widen = lambda x: np.repeat(x.reshape(2, len(ref_delays), nf), rep, axis=1).reshape(-1)  # noqa: E731
-            acc_rms, load_rms = np.concatenate([a_l, widen(a_r)]), np.concatenate([l_l, widen(l_r)])
-            status = np.concatenate([s_l, widen(s_r)])
-            plant_steps = p_l + p_r
+                out.append((a_g, l_g, np.asarray(res.status, dtype=object)))
+                plant_steps += len(group) * int(round(t_g / dt))
+
+            def gather(q):
+                return np.concatenate([np.repeat(out[g][q][o:o + m * nf].reshape(m, nf), nd // m, axis=0).ravel()
+                                       for g, o, m in where])
+
+            acc_rms, load_rms, status = gather(0), gather(1), gather(2)
             ends = {"t_end_s": settle + span, "reference_t_end_s": tm["reference_settle"] + span}
     shape = (len(names) + 2, nd, nf)
     zr_rms = amp / math.sqrt(2.0)
@@ -533,9 +547,9 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
                 "control_dt_s": control_dt, "engine": engine,
                 "comfort_band_hz": used(comfort_band), "road_holding_band_hz": used(road_holding_band),
                 "normalisation": f"MR damper at 0 A (soft) reads 0, at {i_max:g} A (hard) reads 1, "
-                                 + ("at the same delay" if len(ref_delays) == nd else
-                                    "held constant (a delay does not change a constant current)"),
-                "n_scenarios": len(laws) + len(refs), "plant_steps": plant_steps}
+                                 + ("held constant (a delay does not change a constant current)"
+                                    if shared_refs else "at the same delay"),
+                "n_scenarios": n_sim, "plant_steps": plant_steps}
     return FrequencyBenchmark(
         frequencies_hz=f, controllers=tuple(names), delays_s=tuple(delays),
         body_acc_gain=acc[:-2], tire_load_gain=load[:-2],
