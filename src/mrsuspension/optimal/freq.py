@@ -17,8 +17,9 @@ checks it). The comfort and road-holding indices integrate the squared
 gains over a band, and are normalised so that the MR damper held at 0 A
 (soft) reads 0 and at I_max (hard) reads 1.
 
-Every (controller, delay, frequency) is one scenario of one batch on the
-compiled kernel, and every scenario gets only the record it needs: it starts
+Every (controller, delay, frequency) is one scenario on the compiled kernel
+(the laws in one batch, the soft and hard references in a second one with a
+longer settle), and every scenario gets only the record it needs: it starts
 at the linear passive car's periodic response (:func:`periodic_start`), so the
 settle only has to remove the difference the damper, the law and the delay
 make, and it is measured over its own whole cycles (:func:`cycle_windows`, at
@@ -41,7 +42,6 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import Actuator
 from ..roads import Road
 from ..simulate import Scenario, kernel_available, simulate
 
@@ -187,9 +187,23 @@ def periodic_start(vehicle, amplitude: float, frequency: float) -> tuple:
 
     The car of Eq. 4 with c_s (``model.state_space``) and no control force:
     ``x(t) = Im(X e^{j w t})`` with ``X = amplitude (j w I - A)^-1 E``, so
-    ``x(0) = Im(X)`` [m, m, m/s, m/s]. Started there, the linear passive car
-    has no transient at all; a nonlinear or controlled car only the
-    difference of its own periodic response from this one.
+    ``x(0) = Im(X)``. Started there, the linear passive car has no transient
+    at all; a nonlinear or controlled car only the difference of its own
+    periodic response from this one.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The quarter car (Table 3 by default in :class:`Scenario`).
+    amplitude : float
+        Road amplitude [m].
+    frequency : float
+        Road frequency [Hz].
+
+    Returns
+    -------
+    tuple of 4 floats
+        The state of Eq. 4 [m, m, m/s, m/s], for ``Scenario(x0=...)``.
     """
     from ..model import state_space
     ss = state_space(vehicle)
@@ -325,6 +339,13 @@ def _positive(name: str, v, hint: str) -> float:
 def resolve_timing(passive_damping: bool = True, window: float | None = None, settle: float | None = None,
                    reference_settle: float | None = None, min_window: float | None = None) -> dict:
     """The settle and window durations :func:`frequency_benchmark` uses, defaults filled in.
+
+    Parameters
+    ----------
+    passive_damping : bool
+        Layout (True: parallel, the defaults of :data:`WHOLE_CYCLE_DEFAULTS` per layout).
+    window, settle, reference_settle, min_window : float or None
+        As for :func:`frequency_benchmark` [s]; None for the default.
 
     Returns
     -------
