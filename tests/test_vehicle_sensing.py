@@ -3,8 +3,10 @@
 Reference sources: the quarter car's sensed loop
 (:func:`mrsuspension.sensing.closed_loop.simulate_sensed`, numpy reference) for
 the one-corner case; the vehicle's numpy reference for its compiled kernel;
-the front corner's own observer estimate for the rear corners' estimated
-wheelbase track; the vehicle without preview for the bump-peak comparison.
+the front corner's recorded readings and estimates (an independent
+state-space recomputation) and the true front road for the rear corners'
+estimated wheelbase track; the vehicle without preview for the bump-peak
+comparison.
 """
 from __future__ import annotations
 
@@ -84,15 +86,62 @@ def test_full_car_sensed_kernel_equals_the_numpy_reference():
     assert a.sensing["status"][0][0]["fallback_entries"] == 1 and a.sensing["modes"][0].any()
 
 
-def test_rear_wheelbase_track_is_the_front_observers_road():
+def test_reconstructed_track_kernel_equals_the_numpy_reference_through_a_wheel_sensor_fault():
+    """A 10 ms NaN burst on every wheel accelerometer (shorter than the hold
+    time: the observer runs without the channel, no fallback) while the rear
+    tracks are reconstructed: the front observer's model wheel acceleration
+    replaces the dropped reading, the track stays finite, and the kernel agrees
+    with the numpy path (tracks and plant to 1e-9 of their scale)."""
+    road = VehicleRoad(make_road("iso-C", speed=20.0, seed=7), tracks="independent")
+    wheel_nan = FaultSchedule((FaultEvent("nan", "wheel_acc", start=0.04, duration=0.01),))
+    sc = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("pred_lqr"), road=road, preview=True,
+                         passive_damping=False)
+    kw = dict(t_end=0.1, dt=2e-4, sensors=SENS, record_sensing=True, faults=[wheel_nan])
+    a = run_vehicles(sc, engine="numpy", **kw)
+    b = run_vehicles(sc, engine="numba", **kw)
+    ta, tb = a.sensing["wheelbase_track_m"], b.sensing["wheelbase_track_m"]
+    assert np.isnan(a.sensing["measurements"][0, 0, 40:50, 1]).all() and not a.sensing["modes"].any()
+    assert np.isfinite(ta).all() and np.abs(ta[0, 2:]).max() > 0
+    assert np.abs(tb - ta).max() <= 1e-9 * np.abs(ta).max()
+    for ch, v in a.corner_series.items():
+        assert np.abs(b.corner_series[ch] - v).max() <= 1e-9 * max(np.abs(v).max(), 1.0), ch
+
+
+def _track_from_records(est, meas, crossover, dt):
+    """The wheelbase track of :func:`mrsuspension.estimation.sample.track_point`
+    recomputed from one front corner's recorded estimates (n, 7) and readings
+    (n, 3), every channel in use and no fallback: the complementary filter as a
+    discrete state-space system (``scipy.signal.dlsim``), not the engines' loop."""
+    from scipy.signal import dlsim
+    w = 2 * np.pi * crossover
+    w2, w2x = w * w * dt, 2 * w * dt
+    A = np.array([[1 - dt * w2 - w2x, dt], [-w2, 1.0]])
+    B = np.array([[dt * dt, dt * w2 + w2x], [dt, w2]])
+    ref = est[:, 0] - est[:, 1]
+    u = np.stack([meas[:, 1] - est[:, 6], ref], axis=1)
+    # x = (p, v) before the sample; the output is p after it (feed-through of this sample's input).
+    _, p, _ = dlsim((A, B, A[:1], B[:1], 1.0), u[1:], x0=np.array([ref[0], 0.0]))
+    p = np.concatenate([[ref[0]], p[:, 0]])
+    return p - ref + est[:, 4]
+
+
+def test_rear_wheelbase_track_is_the_front_observers_reconstructed_road():
     """With sensors, the rear corner's window holds the front corner's road
-    estimate of each sample (no true road in the loop). Over a 2 cm bump (half
-    car, pred_lqr, 28 ms) the estimate has the true front road's shape
-    (correlation > 0.99) but about half its height (measured 0.53x: the Kalman
-    road model's gain is set for ISO roads, not for a 0.1 s bump), and the rear
-    corner's a_b RMS with the window is lower than without it (measured 0.81
-    against 0.86 m/s^2; its peak is higher, 3.5 against 2.8 m/s^2, and 2.6 with
-    the true road's window)."""
+    reconstructed from its observer and wheel accelerometer (no true road in the
+    loop): equal to the independent state-space recomputation from the recorded
+    readings and estimates (1e-9 of the bump's height). Over a 2 cm bump (half
+    car, pred_lqr, 28 ms) it has the true front road's height within 10 %
+    (measured 0.99x, correlation 0.97: the filter's tail after the bump), where
+    the observer's road estimate (``track_crossover=None``, kept as the track
+    exactly) has the shape (correlation > 0.99) at about half the height
+    (measured 0.53x: the Kalman road model's gain is set for ISO roads, not for
+    a 0.1 s bump). The rear corner's a_b RMS and peak with the reconstructed
+    window are below those without the window (measured 0.845 against 0.942
+    m/s^2, peak 2.59 against 2.84) and below those with the observer's road
+    (0.856, peak 3.50)."""
+    from mrsuspension.sensing import KalmanObserver
+    from mrsuspension.sensing.kalman import TRACK_CROSSOVER_HZ
+    from mrsuspension.vehicle.engine import VEHICLE_BODY_ACC_MODEL_STD
     bump = VehicleRoad(Bump(height=0.02, start=0.1, speed=20.0))
     kw = dict(t_end=0.45, sensors=SENS, record_sensing=True, engine="numba", record_every=10)
     ctrl = make_vehicle_controller("pred_lqr")
@@ -100,18 +149,63 @@ def test_rear_wheelbase_track_is_the_front_observers_road():
     base = VehicleScenario(vehicle=half, controller=ctrl, road=bump, passive_damping=False)
     on = run_vehicles(VehicleScenario(vehicle=half, controller=ctrl, road=bump, passive_damping=False,
                                       preview=True), **kw)
+    raw = run_vehicles(VehicleScenario(vehicle=half, controller=ctrl, road=bump, passive_damping=False,
+                                       preview=True),
+                       observer=KalmanObserver(body_acc_model_std=VEHICLE_BODY_ACC_MODEL_STD, track_crossover=None),
+                       **kw)
     off = run_vehicles(base, **kw)
-    track = on.sensing["wheelbase_track_m"][0, 1]            # rear corner
-    front_est = on.sensing["estimates"][0, 0, :, 4]
-    np.testing.assert_array_equal(track, front_est)            # no fallback on this record
-    assert not on.sensing["modes"].any()
-    assert np.abs(on.sensing["wheelbase_track_m"][0, 0]).max() == 0.0   # the front corner has none
     true_front = on.corner_series["road"][0, :, 0]               # 1 kHz record of the front road
+    # The observer's road estimate as the track.
+    track = raw.sensing["wheelbase_track_m"][0, 1]            # rear corner
+    front_est = raw.sensing["estimates"][0, 0, :, 4]
+    np.testing.assert_array_equal(track, front_est)            # no fallback on this record
     n = min(true_front.size, front_est.size)
     assert np.corrcoef(front_est[:n], true_front[:n])[0, 1] > 0.99
     assert 0.3 < front_est.max() / true_front.max() < 0.8
+    # The reconstructed road (the default).
+    for r in (on, raw):
+        assert not r.sensing["modes"].any()
+        assert np.abs(r.sensing["wheelbase_track_m"][0, 0]).max() == 0.0   # the front corner has none
+    track = on.sensing["wheelbase_track_m"][0, 1]
+    want = _track_from_records(on.sensing["estimates"][0, 0], on.sensing["measurements"][0, 0],
+                               TRACK_CROSSOVER_HZ, 1e-3)
+    assert np.abs(track - want).max() <= 1e-9 * 0.02
+    assert 0.9 < track[:n].max() / true_front.max() < 1.1
+    assert np.corrcoef(track[:n], true_front[:n])[0, 1] > 0.95
     rear = on.corner_names[1]
-    assert on.summary["corners"][rear]["body_acc_rms"][0] < off.summary["corners"][rear]["body_acc_rms"][0]
+    got, none, obs_road = (r.summary["corners"][rear] for r in (on, off, raw))
+    assert got["body_acc_rms"][0] < obs_road["body_acc_rms"][0] < none["body_acc_rms"][0]
+    assert got["body_acc_peak"][0] < none["body_acc_peak"][0] < obs_road["body_acc_peak"][0]
+
+
+def test_reconstructed_track_has_the_random_roads_amplitude():
+    """On a random road the weights were not set on (full car, mpc, ISO C
+    harmonic, coherent tracks, 20 m/s, seed 7, 3 s; the crossover was set on
+    seeds 0-4) each rear track follows its front wheel's true road, both
+    high-passed by a centred 0.2 s moving average from 1 s on: regression slope
+    1 within 5 % (measured 0.979 on both sides), correlation > 0.97 (0.988,
+    0.989) and no lag (the best of -20 .. 20 ms shifts: 0). The observer's
+    road estimate on the same record: slope 0.58 and 0.59."""
+    road = VehicleRoad(make_road("iso-C:harmonic", speed=20.0, seed=7), tracks="coherent")
+    res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("mpc"), road=road,
+                                       preview=True, passive_damping=False),
+                       t_end=3.0, sensors=SENS, record_sensing=True, engine="numba", record_every=10)
+
+    def hp(x, m=200):
+        c = np.convolve(x, np.ones(m) / m, mode="valid")
+        return x[m // 2:m // 2 + c.size] - c
+
+    assert not res.sensing["modes"].any()
+    for rear in (2, 3):
+        front = rear - 2
+        true = hp(res.corner_series["road"][0, 1000:3001, front])
+        track = hp(res.sensing["wheelbase_track_m"][0, rear, 1000:3001])
+        obs = hp(res.sensing["estimates"][0, front, 1000:3001, 4])
+        assert abs(track @ true / (true @ true) - 1.0) < 0.05
+        assert np.corrcoef(track, true)[0, 1] > 0.97
+        shifts = [track[50 + k:track.size - 50 + k] @ true[50:-50] for k in range(-20, 21)]
+        assert int(np.argmax(shifts)) == 20
+        assert 0.5 < obs @ true / (true @ true) < 0.7
 
 
 def test_sensed_vehicle_refusals_name_the_parameter():
@@ -124,6 +218,10 @@ def test_sensed_vehicle_refusals_name_the_parameter():
         run_vehicles(VehicleScenario(vehicle=FULL, road=road), t_end=0.01, sensors=SensorSet(sample_time=2e-3))
     with pytest.raises(ParameterError, match="`faults` must hold one FaultSchedule or None per scenario"):
         run_vehicles(VehicleScenario(vehicle=FULL, road=road), t_end=0.01, sensors=SENS, faults=[None, None])
+    from mrsuspension.sensing import KalmanObserver
+    for bad in (0.0, -1.0, float("nan"), "0.2", True):
+        with pytest.raises(ParameterError, match="`track_crossover` must be a positive frequency in Hz or None"):
+            KalmanObserver(track_crossover=bad)
 
 
 def test_cli_vehicle_estimated_sensing_runs_and_refuses_sensors_without_it(capsys):

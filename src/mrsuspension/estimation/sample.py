@@ -39,11 +39,12 @@ import numpy as np
 
 from ..counter_rng import standard_normal
 from .faults import apply_faults
-from .health import S_MODE, guarded_correct
-from .observer import NX, applied_force_estimate, observer_predict
+from .health import S_MASK, S_MODE, guarded_correct
+from .observer import NX, O_C, O_D, applied_force_estimate, observer_predict
 
 __all__ = ["sensed_estimate", "estimate_all", "record_sample", "track_point", "SP_DELAY", "SP_GR", "SP_GF", "SP_UD", "SP_BIAS", "SP_STD",
-           "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN"]
+           "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN",
+           "TF_DT", "TF_W2", "TF_2W", "TF_ON", "TF_P", "TF_V", "TF_LEN", "track_settings"]
 
 SP_DELAY = 0
 SP_GR = 1
@@ -56,6 +57,14 @@ SS_IAPP = 0
 SS_U = 1
 SS_FILT = 2
 SS_LEN = 5
+# A preview track's reconstruction (track_point ``tf``): settings, then the filter's state.
+TF_DT = 0
+TF_W2 = 1
+TF_2W = 2
+TF_ON = 3
+TF_P = 4
+TF_V = 5
+TF_LEN = 6
 
 
 def sensed_estimate(j, target, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
@@ -95,11 +104,65 @@ def record_sample(j, col, meas, os, fs, meas_rec, est_rec, mode_rec):
         mode_rec[j, col] = 1 if fs[S_MODE] > 0.5 else 0
 
 
-def track_point(heights, good, j, os, fs):
-    """Point ``j`` of a preview track taken from an observer's road estimate
-    (``os[4]``): the estimate and flag 1.0 in the normal mode; in the fallback
-    the height of point ``j - 1`` held and flag 0.0 (point 0: the estimate)."""
+def track_point(heights, good, j, op, os, fs, meas, u, tf):
+    """Point ``j`` of a preview track taken from an observer (the front corner's
+    of a rear corner's wheelbase track): the height and flag 1.0 in the normal
+    mode; in the fallback the height of point ``j - 1`` held and flag 0.0
+    (point 0: the height).
+
+    ``tf`` (layout ``TF_*``) says which height. ``tf[TF_ON]`` 0.0: the
+    observer's road estimate ``os[4]``. 1.0: the road reconstructed from the
+    wheel, ``z_r = z_t - (z_t - z_r)``: the wheel height ``z_t`` from a
+    second-order complementary filter (state ``tf[TF_P]``, ``tf[TF_V]``)
+    whose input is the wheel accelerometer's reading less the observer's bias
+    estimate, double integrated above the crossover ``omega`` and tied to the
+    observer's wheel height ``os[0] - os[1]`` below it::
+
+        p' = v + 2 omega (z_t_hat - p),   v' = a_t + omega^2 (z_t_hat - p)
+
+    (``p = (s^2 z_t + (2 omega s + omega^2) z_t_hat) / (s + omega)^2``, a
+    critically damped crossover), less the observer's tyre deflection
+    ``os[0] - os[1] - os[4]``. Semi-implicit Euler over the controller sample
+    ``tf[TF_DT]`` (``tf[TF_W2]`` = omega^2 dt, ``tf[TF_2W]`` = 2 omega dt).
+    The reading is used only when the observer used it this sample
+    (``fs[S_MASK + 1]``); otherwise the input is the observer's model wheel
+    acceleration at its estimate (``op``'s ``C``, ``D`` rows and the applied
+    force estimate ``u`` [N]). Point 0 starts the filter at the observer's
+    wheel height, at rest.
+    """
+    if tf[TF_ON] > 0.5:
+        ref = os[0] - os[1]
+        if j == 0:
+            tf[TF_P] = ref
+            tf[TF_V] = 0.0 * ref
+        else:
+            a = meas[1] - os[6]
+            if fs[S_MASK + 1] < 0.5:
+                a = op[O_D + 1] * u - os[6]
+                for k in range(NX):
+                    a = a + op[O_C + NX + k] * os[k]
+            e = ref - tf[TF_P]
+            tf[TF_V] = tf[TF_V] + tf[TF_DT] * a + tf[TF_W2] * e
+            tf[TF_P] = tf[TF_P] + tf[TF_DT] * tf[TF_V] + tf[TF_2W] * e
+        h = tf[TF_P] - ref + os[4]
+    else:
+        h = 1.0 * os[4]
     if j < heights.shape[0]:
         normal = fs[S_MODE] < 0.5
-        heights[j] = os[4] if normal or j == 0 else heights[j - 1]
+        heights[j] = h if normal or j == 0 else heights[j - 1]
         good[j] = 1.0 if normal else 0.0
+
+
+def track_settings(crossover, sample_time):
+    """``tf`` of :func:`track_point` (state zero): the reconstruction with the
+    complementary filter's crossover ``crossover`` [Hz] at the controller
+    sample time ``sample_time`` [s]; ``crossover`` None: the observer's road
+    estimate."""
+    tf = np.zeros(TF_LEN)
+    if crossover is not None:
+        w = 2.0 * np.pi * float(crossover)
+        tf[TF_DT] = sample_time
+        tf[TF_W2] = w * w * sample_time
+        tf[TF_2W] = 2.0 * w * sample_time
+        tf[TF_ON] = 1.0
+    return tf

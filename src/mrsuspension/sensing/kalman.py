@@ -50,9 +50,19 @@ from ..estimation import observer as ob
 from .sensors import SensorSet
 
 __all__ = ["KalmanObserver", "ObserverDesign", "design_observer", "road_shaping_filter",
-           "STATE_NAMES"]
+           "STATE_NAMES", "TRACK_CROSSOVER_HZ"]
 
 STATE_NAMES = ("z_b", "z_b - z_t", "dz_b", "dz_b - dz_t", "z_r", "b_body", "b_wheel")
+
+#: Default crossover [Hz] of the estimated wheelbase track's wheel-height filter
+#: (:attr:`KalmanObserver.track_crossover`). Set on road seeds 0-4
+#: (examples/vehicle_full.toml, MR dampers replacing c_s, ISO C harmonic road with
+#: coherent tracks, 20 m/s, 28 ms, ``mpc`` at every corner, 5 s, metrics from 1 s):
+#: rear a_b RMS with the window over without it 0.8775x / 0.8687x / 0.8681x /
+#: 0.8670x / 0.8678x at 0.05 / 0.1 / 0.2 / 0.3 / 1 Hz (pitch 0.895x / 0.889x / 0.889x /
+#: 0.891x / 0.896x; the observer's road estimate: 0.885x, pitch 0.908x). 0.2 Hz: the
+#: middle of the flat 0.1-0.3 Hz range.
+TRACK_CROSSOVER_HZ = 0.2
 
 
 def road_shaping_filter(road_class: str, speed: float, n0: float = 0.1, n00: float = 0.011) -> tuple[float, float]:
@@ -94,6 +104,15 @@ class KalmanObserver:
         Standard deviations of the initial estimate (zero) in the order of
         :data:`STATE_NAMES` [m, m, m/s, m/s, m, m/s^2, m/s^2]; the
         time-varying filter starts from them.
+    track_crossover : float or None
+        Crossover frequency [Hz] of the road a vehicle's front corner gives
+        its rear corner's estimated wheelbase track
+        (:func:`mrsuspension.estimation.sample.track_point`): the wheel
+        accelerometer double integrated above it, the observer's wheel height
+        below it, less the observer's tyre deflection. None: the observer's
+        road estimate (``z_r``), which follows the road's shape at about 0.6x
+        its height. The observer's own estimates do not depend on it.
+        Default 0.2 Hz (:data:`TRACK_CROSSOVER_HZ`).
     """
 
     kind: Literal["steady", "time_varying"] = "steady"
@@ -103,8 +122,13 @@ class KalmanObserver:
     bias_walk: float = 0.01
     body_acc_model_std: float = 0.0
     initial_std: tuple = (0.02, 0.02, 0.1, 0.1, 0.02, 0.5, 0.5)
+    track_crossover: float | None = TRACK_CROSSOVER_HZ
 
     def __post_init__(self) -> None:
+        if self.track_crossover is not None:
+            v = self.track_crossover
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ParameterError(f"`track_crossover` must be a positive frequency in Hz or None (got {v!r})")
         if self.kind not in ("steady", "time_varying"):
             raise ParameterError(f"`kind` must be 'steady' or 'time_varying' (got {self.kind!r})")
         road_shaping_filter(self.road_class, 1.0)

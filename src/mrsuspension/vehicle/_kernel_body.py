@@ -33,6 +33,7 @@ from mrsuspension.estimation.health import fallback_command as _fallback_command
 from mrsuspension.estimation.observer import sensor_lowpass_signals as _sensor_lowpass_signals
 from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
 from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
+from mrsuspension.estimation.sample import SS_U as _SS_U
 from mrsuspension.estimation.sample import record_sample as _record_sample
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.estimation.sample import track_point as _track_point
@@ -118,7 +119,9 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                 for i in range(nc):
                     f = W.source[s, i]
                     if f >= 0:
-                        _track_point(W.heights[s, i], W.good[s, i], j, SE.os[s * nc + f], SE.fs[s * nc + f])
+                        r = s * nc + f
+                        _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r],
+                                     SE.ss[r, _SS_U], W.tf[s, i])
             for i in range(nc):
                 xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i),
                       X[nv + nb + i])

@@ -38,7 +38,7 @@ from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
-from ..estimation.sample import SP_DELAY, track_point
+from ..estimation.sample import SP_DELAY, SS_U, TF_LEN, track_point, track_settings
 from ..model import state_space as quarter_state_space
 from ..simulate import physics as qphysics
 from ..simulate.running import N_CONTACT, contact_step
@@ -360,9 +360,10 @@ class CornerPreview:
     ts: np.ndarray         # (n, nc) int64
     width: int
     source: np.ndarray = None  # (n, nc) int64: the front corner whose observer fills the track, -1: given
+    tf: np.ndarray = None      # (n, nc, TF_LEN): an estimated track's reconstruction (estimation.sample.track_point)
 
 
-def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) -> CornerPreview:
+def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, crossovers=None) -> CornerPreview:
     """Each corner's window (look-ahead ``b.preview_samples`` on the controller grid).
 
     Wheelbase preview: the road under each rear wheel over the next L / v, which
@@ -370,11 +371,15 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) ->
     true front road, as a noise-free source (a simulation idealisation); with
     sensors in the loop (``estimated``) it is the front corner's observer's road
     estimate of each sample, one controller sample late, written by the engine
-    as the run goes (``source``). A preview sensor: its scans, on every corner."""
+    as the run goes (``source``), reconstructed with the front observer's
+    ``track_crossover`` (``crossovers``, one per row ``s * nc + i``;
+    :func:`mrsuspension.estimation.sample.track_point`). A preview sensor: its
+    scans, on every corner."""
     from ..preview_sensor import PreviewSensor, PreviewTrack, preview_track, road_seed, stack_tracks
     n, nc = b.n, b.nc
     tracks = {}
     source = np.full((n, nc), -1, dtype=np.int64)
+    tf = np.zeros((n, nc, TF_LEN))
     for s, sc in enumerate(scenarios):
         if not (b.preview_samples[s] >= 0).any():
             continue
@@ -382,6 +387,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) ->
             n_front = int(sc.vehicle.is_front().sum())
             for i in np.flatnonzero(b.preview_samples[s] >= 0):
                 source[s, i] = int(i) - n_front          # the front corner on the rear corner's side
+                tf[s, i] = track_settings(crossovers[s * nc + source[s, i]], grid.control_dt)
                 tracks[s, int(i)] = PreviewTrack(np.zeros(grid.n_control), np.zeros(grid.n_control),
                                                  int(b.preview_samples[s, i]), 1, 1)
             continue
@@ -397,7 +403,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) ->
             src = (PreviewSensor(lookahead_s=look, sample_time_s=grid.control_dt) if sensor is None
                    else replace(sensor, lookahead_s=look))
             tracks[s, int(i)] = preview_track(roads[i, ::2 * grid.substeps], grid.control_dt, src, seed)
-    return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source)
+    return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source, tf=tf)
 
 
 def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> VehicleState:
@@ -405,7 +411,7 @@ def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> Vehicle
     if preview is None:
         preview = CornerPreview(np.zeros((n, nc, 1)), np.zeros((n, nc, 1)), np.full((n, nc), -1, dtype=np.int64),
                                 np.zeros((n, nc), dtype=np.int64), np.ones((n, nc), dtype=np.int64), 0,
-                                np.full((n, nc), -1, dtype=np.int64))
+                                np.full((n, nc), -1, dtype=np.int64), np.zeros((n, nc, TF_LEN)))
     return VehicleState(preview=preview, x=b.x0.copy(), cs=np.zeros((n, nc, laws.S_MAX + 2 * preview.width)), cmd_buf=np.zeros((n, nc, b.cmd_len)),
                         hist_buf=np.zeros((n, nc, b.hist_len)), io=np.zeros((n, 3, nc)), alive=np.ones(n),
                         diverged_at=np.full(n, np.nan), acc=np.zeros((n, N_ACC)))
@@ -591,7 +597,8 @@ def _sensed_sample(hook, st: VehicleState, b: VehicleBatch, j: int) -> np.ndarra
     pv = st.preview
     for s, i in zip(*np.nonzero(pv.source >= 0)):
         f = s * nc + pv.source[s, i]
-        track_point(pv.heights[s, i], pv.good[s, i], j, hook.os[f], hook.fs[f])
+        track_point(pv.heights[s, i], pv.good[s, i], j, hook.op[f], hook.os[f], hook.fs[f], hook.meas[f],
+                    hook.ss[f, SS_U], pv.tf[s, i])
     return est
 
 
@@ -685,7 +692,8 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     hook = None if sensors is None else _sensing_hook(scenarios, b, grid, sensors, observer, record_sensing, faults)
     if hook is not None:
         stepper = partial(stepper, sensing=hook)
-    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None))
+    crossovers = None if hook is None else [d.settings.track_crossover for d in hook.designs]
+    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None, crossovers=crossovers))
     rec = None
     if record:
         nr = grid.n_record

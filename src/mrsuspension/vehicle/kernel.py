@@ -70,7 +70,7 @@ VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd static_load 
 #: The engine state, mutated in place.
 VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc")
 #: The corners' preview tracks (:class:`.engine.CornerPreview`).
-VehicleKernelPreview = namedtuple("VehicleKernelPreview", "heights good look lat ts source")
+VehicleKernelPreview = namedtuple("VehicleKernelPreview", "heights good look lat ts source tf")
 #: The sensors and observers of a sensed batch (one row per corner; ``on[0]`` 0: none).
 VehicleKernelSensing = namedtuple("VehicleKernelSensing", "on op os fp fs sp ss gain nbase act j0 kinds cols values "
                                                           "held meas meas_rec est_rec mode_rec")
@@ -191,7 +191,8 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                st.acc),
             _c(Z),
             VehicleKernelPreview(st.preview.heights, st.preview.good, _c(st.preview.look, i64),
-                                 _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64)),
+                                 _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64),
+                                 st.preview.tf),
             record, _EMPTY_SENSING if sensing is None else _sensing_args(sensing, k0, k1, grid))
     run_groups(kernel, b.n, args)
     bad = ~np.isfinite(st.hist_buf)
