@@ -83,6 +83,8 @@ def test_full_car_sensed_kernel_equals_the_numpy_reference():
     np.testing.assert_array_equal(b.sensing["modes"], a.sensing["modes"])
     assert b.sensing["status"] == a.sensing["status"]
     np.testing.assert_allclose(b.sensing["wheelbase_track_m"], a.sensing["wheelbase_track_m"], rtol=0, atol=1e-12)
+    bv = a.sensing["body_velocity_m_s"]
+    assert np.abs(b.sensing["body_velocity_m_s"] - bv).max() <= 1e-9 * np.abs(bv).max()
     assert a.sensing["status"][0][0]["fallback_entries"] == 1 and a.sensing["modes"][0].any()
 
 
@@ -103,8 +105,50 @@ def test_reconstructed_track_kernel_equals_the_numpy_reference_through_a_wheel_s
     assert np.isnan(a.sensing["measurements"][0, 0, 40:50, 1]).all() and not a.sensing["modes"].any()
     assert np.isfinite(ta).all() and np.abs(ta[0, 2:]).max() > 0
     assert np.abs(tb - ta).max() <= 1e-9 * np.abs(ta).max()
+    bv = a.sensing["body_velocity_m_s"]
+    assert np.abs(b.sensing["body_velocity_m_s"] - bv).max() <= 1e-9 * np.abs(bv).max()
     for ch, v in a.corner_series.items():
         assert np.abs(b.corner_series[ch] - v).max() <= 1e-9 * max(np.abs(v).max(), 1.0), ch
+
+
+def test_vehicle_law_body_velocity_follows_the_true_body_velocity():
+    """On a full car the corner's quarter-car observer discounts the body
+    accelerometer (its model misses the other corners' forces), so the law
+    reads the body velocity of the complementary filter
+    (:func:`mrsuspension.estimation.sample.body_velocity`). On a seed the
+    crossover was not set on (mpc, ISO C harmonic, coherent tracks, 20 m/s,
+    seed 7, 3 s) the recorded velocity equals the filter recomputed from the
+    recorded readings and estimates with ``scipy.signal.lfilter`` (1e-12 of
+    its scale), and against the true body velocity at each corner (both
+    high-passed by a centred 0.2 s moving average, from 1 s on) its
+    regression slope is 1 within 5 % and its error below 15 % of the true
+    RMS (measured 0.984-1.014 and 7.5-10.9 %), where the observer's estimate
+    has slope 0.68-0.79 and error 43-55 %."""
+    from scipy.signal import lfilter
+    from mrsuspension.vehicle.engine import VEHICLE_BODY_VELOCITY_CROSSOVER_HZ
+    road = VehicleRoad(make_road("iso-C:harmonic", speed=20.0, seed=7), tracks="coherent")
+    res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("mpc"), road=road,
+                                       passive_damping=False),
+                       t_end=3.0, sensors=SENS, record_sensing=True, engine="numba", record_every=10)
+
+    def hp(x, m=200):
+        c = np.convolve(x, np.ones(m) / m, mode="valid")
+        return x[m // 2:m // 2 + c.size] - c
+
+    assert not res.sensing["modes"].any()
+    wdt = 2 * np.pi * VEHICLE_BODY_VELOCITY_CROSSOVER_HZ * 1e-3
+    for i in range(4):
+        est, meas = res.sensing["estimates"][0, i], res.sensing["measurements"][0, i]
+        law = res.sensing["body_velocity_m_s"][0, i]
+        # v_j = (1 - w dt) v_{j-1} + dt (a_j - b_j) + w dt dz_b_hat_j, v_0 = dz_b_hat_0.
+        x = 1e-3 * (meas[:, 0] - est[:, 5]) + wdt * est[:, 2]
+        v, _ = lfilter([1.0], [1.0, -(1 - wdt)], x[1:], zi=[(1 - wdt) * est[0, 2]])
+        assert np.abs(np.concatenate([[est[0, 2]], v]) - law).max() <= 1e-12 * np.abs(law).max()
+        true = hp(res.corner(i).states[0, 1000:3001, 2])
+        got, obs = hp(law[1000:3001]), hp(est[1000:3001, 2])
+        assert abs(got @ true / (true @ true) - 1.0) < 0.05
+        assert np.std(got - true) < 0.15 * np.std(true)
+        assert obs @ true / (true @ true) < 0.85 and np.std(obs - true) > 0.3 * np.std(true)
 
 
 def _track_from_records(est, meas, crossover, dt):
@@ -134,14 +178,15 @@ def test_rear_wheelbase_track_is_the_front_observers_reconstructed_road():
     (measured 0.99x, correlation 0.97: the filter's tail after the bump), where
     the observer's road estimate (``track_crossover=None``, kept as the track
     exactly) has the shape (correlation > 0.99) at about half the height
-    (measured 0.53x: the Kalman road model's gain is set for ISO roads, not for
+    (measured 0.52x: the Kalman road model's gain is set for ISO roads, not for
     a 0.1 s bump). The rear corner's a_b RMS and peak with the reconstructed
-    window are below those without the window (measured 0.845 against 0.942
-    m/s^2, peak 2.59 against 2.84) and below those with the observer's road
-    (0.856, peak 3.50)."""
+    window are below those without the window (measured 0.847 against 0.945
+    m/s^2, peak 2.58 against 2.84) and below those with the observer's road
+    (0.854, peak 3.50). Both engines' default observer on the half car (the
+    body-velocity filter on)."""
     from mrsuspension.sensing import KalmanObserver
     from mrsuspension.sensing.kalman import TRACK_CROSSOVER_HZ
-    from mrsuspension.vehicle.engine import VEHICLE_BODY_ACC_MODEL_STD
+    from mrsuspension.vehicle.engine import VEHICLE_BODY_ACC_MODEL_STD, VEHICLE_BODY_VELOCITY_CROSSOVER_HZ
     bump = VehicleRoad(Bump(height=0.02, start=0.1, speed=20.0))
     kw = dict(t_end=0.45, sensors=SENS, record_sensing=True, engine="numba", record_every=10)
     ctrl = make_vehicle_controller("pred_lqr")
@@ -151,7 +196,8 @@ def test_rear_wheelbase_track_is_the_front_observers_reconstructed_road():
                                       preview=True), **kw)
     raw = run_vehicles(VehicleScenario(vehicle=half, controller=ctrl, road=bump, passive_damping=False,
                                        preview=True),
-                       observer=KalmanObserver(body_acc_model_std=VEHICLE_BODY_ACC_MODEL_STD, track_crossover=None),
+                       observer=KalmanObserver(body_acc_model_std=VEHICLE_BODY_ACC_MODEL_STD, track_crossover=None,
+                                               body_velocity_crossover=VEHICLE_BODY_VELOCITY_CROSSOVER_HZ),
                        **kw)
     off = run_vehicles(base, **kw)
     true_front = on.corner_series["road"][0, :, 0]               # 1 kHz record of the front road
@@ -180,12 +226,13 @@ def test_rear_wheelbase_track_is_the_front_observers_reconstructed_road():
 
 def test_reconstructed_track_has_the_random_roads_amplitude():
     """On a random road the weights were not set on (full car, mpc, ISO C
-    harmonic, coherent tracks, 20 m/s, seed 7, 3 s; the crossover was set on
-    seeds 0-4) each rear track follows its front wheel's true road, both
-    high-passed by a centred 0.2 s moving average from 1 s on: regression slope
-    1 within 5 % (measured 0.979 on both sides), correlation > 0.97 (0.988,
-    0.989) and no lag (the best of -20 .. 20 ms shifts: 0). The observer's
-    road estimate on the same record: slope 0.58 and 0.59."""
+    harmonic, coherent tracks, 20 m/s, seed 7, 3 s, the default observer; the
+    crossovers were set on seeds 0-4) each rear track follows its front
+    wheel's true road, both high-passed by a centred 0.2 s moving average from
+    1 s on: regression slope 1 within 5 % (measured 0.981 on both sides),
+    correlation > 0.97 (0.987, 0.989) and no lag (the best of -20 .. 20 ms
+    shifts: 0). The observer's road estimate on the same record: slope 0.58
+    and 0.59."""
     road = VehicleRoad(make_road("iso-C:harmonic", speed=20.0, seed=7), tracks="coherent")
     res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("mpc"), road=road,
                                        preview=True, passive_damping=False),

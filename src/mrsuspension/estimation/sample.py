@@ -44,7 +44,8 @@ from .observer import NX, O_C, O_D, applied_force_estimate, observer_predict
 
 __all__ = ["sensed_estimate", "estimate_all", "record_sample", "track_point", "SP_DELAY", "SP_GR", "SP_GF", "SP_UD", "SP_BIAS", "SP_STD",
            "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN",
-           "TF_DT", "TF_W2", "TF_2W", "TF_ON", "TF_P", "TF_V", "TF_LEN", "track_settings"]
+           "TF_DT", "TF_W2", "TF_2W", "TF_ON", "TF_P", "TF_V", "TF_LEN", "track_settings",
+           "body_velocity", "body_velocity_settings", "BV_DT", "BV_W", "BV_ON", "BV_V", "BV_LEN"]
 
 SP_DELAY = 0
 SP_GR = 1
@@ -65,6 +66,12 @@ TF_ON = 3
 TF_P = 4
 TF_V = 5
 TF_LEN = 6
+# A vehicle corner's body velocity (body_velocity ``bv``): settings, then the filter's state.
+BV_DT = 0
+BV_W = 1
+BV_ON = 2
+BV_V = 3
+BV_LEN = 4
 
 
 def sensed_estimate(j, target, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
@@ -166,3 +173,49 @@ def track_settings(crossover, sample_time):
         tf[TF_2W] = 2.0 * w * sample_time
         tf[TF_ON] = 1.0
     return tf
+
+
+def body_velocity(bv, j, op, os, fs, meas, u):
+    """The body velocity [m/s] a vehicle corner's law reads at controller sample
+    ``j``, after the observer's update; also left in ``bv[BV_V]``.
+
+    ``bv`` (layout ``BV_*``): ``bv[BV_ON]`` 0.0: the observer's estimate
+    ``os[2]``. 1.0: a first-order complementary filter, the body
+    accelerometer's reading less the observer's bias estimate integrated above
+    the crossover ``omega``, the observer's velocity below it::
+
+        v' = a_b + omega (dz_b_hat - v)
+
+    (``v = (s dz_b + omega dz_b_hat) / (s + omega)``), by Euler over the
+    controller sample ``bv[BV_DT]`` (``bv[BV_W]`` = omega dt). On a half or
+    full car the corner's quarter-car observer models the body's acceleration
+    without the other corners' forces, so its design discounts the body
+    accelerometer (``body_acc_model_std``) and its body velocity is mostly
+    the model's; the accelerometer measures the corner's true acceleration. The
+    reading is used only when the observer used it this sample
+    (``fs[S_MASK]``); otherwise the input is the observer's model body
+    acceleration at its estimate (``op``'s ``C``, ``D`` rows and the applied
+    force estimate ``u`` [N]). Sample 0 starts the filter at ``os[2]``.
+    """
+    if bv[BV_ON] > 0.5 and j > 0:
+        a = meas[0] - os[5]
+        if fs[S_MASK] < 0.5:
+            a = op[O_D] * u - os[5]
+            for k in range(NX):
+                a = a + op[O_C + k] * os[k]
+        bv[BV_V] = bv[BV_V] + bv[BV_DT] * a + bv[BV_W] * (os[2] - bv[BV_V])
+    else:
+        bv[BV_V] = 1.0 * os[2]
+    return bv[BV_V]
+
+
+def body_velocity_settings(crossover, sample_time):
+    """``bv`` of :func:`body_velocity` (state zero): the complementary filter with
+    the crossover ``crossover`` [Hz] at the controller sample time
+    ``sample_time`` [s]; ``crossover`` None: the observer's estimate."""
+    bv = np.zeros(BV_LEN)
+    if crossover is not None:
+        bv[BV_DT] = sample_time
+        bv[BV_W] = 2.0 * np.pi * float(crossover) * sample_time
+        bv[BV_ON] = 1.0
+    return bv

@@ -57,11 +57,12 @@ STATE_NAMES = ("z_b", "z_b - z_t", "dz_b", "dz_b - dz_t", "z_r", "b_body", "b_wh
 #: Default crossover [Hz] of the estimated wheelbase track's wheel-height filter
 #: (:attr:`KalmanObserver.track_crossover`). Set on road seeds 0-4
 #: (examples/vehicle_full.toml, MR dampers replacing c_s, ISO C harmonic road with
-#: coherent tracks, 20 m/s, 28 ms, ``mpc`` at every corner, 5 s, metrics from 1 s):
-#: rear a_b RMS with the window over without it 0.8775x / 0.8687x / 0.8681x /
-#: 0.8670x / 0.8678x at 0.05 / 0.1 / 0.2 / 0.3 / 1 Hz (pitch 0.895x / 0.889x / 0.889x /
-#: 0.891x / 0.896x; the observer's road estimate: 0.885x, pitch 0.908x). 0.2 Hz: the
-#: middle of the flat 0.1-0.3 Hz range.
+#: coherent tracks, 20 m/s, 28 ms, ``mpc`` at every corner, 5 s, metrics from 1 s,
+#: the vehicle engine's default observer): rear a_b RMS with the window over without
+#: it 0.8471x / 0.8441x / 0.8449x / 0.8521x at 0.1 / 0.2 / 0.3 / 1 Hz, pitch 0.884x /
+#: 0.883x / 0.885x / 0.892x; with the observer's road estimate as the track 0.8715x,
+#: pitch 0.903x (without the body-velocity filter: 0.8687x / 0.8681x / 0.8670x /
+#: 0.8678x and 0.885x).
 TRACK_CROSSOVER_HZ = 0.2
 
 
@@ -113,6 +114,14 @@ class KalmanObserver:
         road estimate (``z_r``), which follows the road's shape at about 0.6x
         its height. The observer's own estimates do not depend on it.
         Default 0.2 Hz (:data:`TRACK_CROSSOVER_HZ`).
+    body_velocity_crossover : float or None
+        Crossover frequency [Hz] of the body velocity a vehicle corner's law
+        reads (:func:`mrsuspension.estimation.sample.body_velocity`): the body
+        accelerometer integrated above it, the observer's body velocity below
+        it. None (default): the observer's estimate. The vehicle engine's
+        default observer sets
+        :data:`mrsuspension.vehicle.engine.VEHICLE_BODY_VELOCITY_CROSSOVER_HZ` on a
+        half or full car. The observer's own estimates do not depend on it.
     """
 
     kind: Literal["steady", "time_varying"] = "steady"
@@ -123,12 +132,14 @@ class KalmanObserver:
     body_acc_model_std: float = 0.0
     initial_std: tuple = (0.02, 0.02, 0.1, 0.1, 0.02, 0.5, 0.5)
     track_crossover: float | None = TRACK_CROSSOVER_HZ
+    body_velocity_crossover: float | None = None
 
     def __post_init__(self) -> None:
-        if self.track_crossover is not None:
-            v = self.track_crossover
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ParameterError(f"`track_crossover` must be a positive frequency in Hz or None (got {v!r})")
+        for name in ("track_crossover", "body_velocity_crossover"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                                  or v <= 0):
+                raise ParameterError(f"`{name}` must be a positive frequency in Hz or None (got {v!r})")
         if self.kind not in ("steady", "time_varying"):
             raise ParameterError(f"`kind` must be 'steady' or 'time_varying' (got {self.kind!r})")
         road_shaping_filter(self.road_class, 1.0)

@@ -34,6 +34,8 @@ from mrsuspension.estimation.observer import sensor_lowpass_signals as _sensor_l
 from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
 from mrsuspension.estimation.sample import SS_FILT as _SS_FILT
 from mrsuspension.estimation.sample import SS_U as _SS_U
+from mrsuspension.estimation.sample import BV_V as _BV_V
+from mrsuspension.estimation.sample import body_velocity as _body_velocity
 from mrsuspension.estimation.sample import record_sample as _record_sample
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.estimation.sample import track_point as _track_point
@@ -116,6 +118,9 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                                      pds[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
                                      SE.values, SE.held[r], SE.meas[r])
                     _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
+                    _body_velocity(SE.bv[r], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r], SE.ss[r, _SS_U])
+                    if j < SE.bv_rec.shape[0]:
+                        SE.bv_rec[j, r] = SE.bv[r, _BV_V]
                 for i in range(nc):
                     f = W.source[s, i]
                     if f >= 0:
@@ -128,7 +133,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                 zl = Z[s, nc + i, local]
                 if sensed:
                     r = s * nc + i
-                    xl = (SE.os[r, 0], SE.os[r, 1], SE.os[r, 2], SE.os[r, 3])
+                    xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
                     zl = SE.os[r, 4]
                 win = window[s, i]
                 back = j - win

@@ -14,8 +14,11 @@ divergence check.
 With sensors in the loop (:func:`run_vehicles` ``sensors``) each corner's
 law reads its own observer's estimates instead of the true corner state
 (:func:`mrsuspension.estimation.sample.sensed_estimate`, the quarter car's
-sensed sample, one row per corner), and the rear corners' wheelbase window is
-the front observers' road estimate.
+sensed sample, one row per corner; on a half or full car the body velocity
+through :func:`mrsuspension.estimation.sample.body_velocity`), and the rear
+corners' wheelbase window is the front corner's road reconstructed from its
+observer and wheel accelerometer
+(:func:`mrsuspension.estimation.sample.track_point`).
 
 The stepper of the compiled kernel (:mod:`.kernel`) has the signature of
 :func:`step_chunk_numpy` and runs the same elementwise functions. A quarter
@@ -38,7 +41,8 @@ from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
-from ..estimation.sample import SP_DELAY, SS_U, TF_LEN, track_point, track_settings
+from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
+                                 track_settings)
 from ..model import state_space as quarter_state_space
 from ..simulate import physics as qphysics
 from ..simulate.running import N_CONTACT, contact_step
@@ -63,6 +67,21 @@ CHUNK_STEPS = 4000
 #: smallest of 0.1 / 0.3 / 1 / 3 m/s^2 with no observer reset from the innovation check
 #: (0.1: 2046-2302 resets in 25 corner-records; 0.3: 259-443; 1 and 3: none, the same a_b).
 VEHICLE_BODY_ACC_MODEL_STD = 1.0
+
+#: Default crossover [Hz] of the body velocity a half/full-car corner's law reads
+#: (:class:`mrsuspension.sensing.KalmanObserver` ``body_velocity_crossover``,
+#: :func:`mrsuspension.estimation.sample.body_velocity`): with the accelerometer
+#: discounted by :data:`VEHICLE_BODY_ACC_MODEL_STD` the observer's body velocity is
+#: the quarter car's (on seeds 0-2 with ``mpc``, both high-passed by a 0.2 s moving
+#: average: regression slope 0.55-0.73 on the true one, error 43-66 % of its RMS;
+#: the filter at 0.1-0.3 Hz: slope 1.00, error 3-8 %). Set on the seeds and car of
+#: :data:`VEHICLE_BODY_ACC_MODEL_STD` (5 s, metrics from 1 s), rear a_b RMS
+#: [m/s^2] of ``mpc`` without / with the wheelbase window: observer's velocity
+#: 1.303 / 1.131; filter at 0.1 Hz 1.331 / 1.144, 0.3 Hz 1.289 / 1.099, 0.6 Hz 1.293 /
+#: 1.091, 1 Hz 1.296 / 1.093, 2 Hz 1.299 / 1.101, 4 Hz 1.301 / 1.109 (true states:
+#: 1.296 / 1.083). At 0.6 Hz without a window ``skyhook`` 1.929 -> 1.924 (rear tyre
+#: load 1144 -> 1121 N), ``pred_lqr`` 1.345 -> 1.312 (1071 -> 1076 N).
+VEHICLE_BODY_VELOCITY_CROSSOVER_HZ = 0.6
 
 #: |state| beyond these marks divergence: 1 m of travel or stroke, 1 rad, 50 m/s, 50 rad/s.
 _LIMIT_POS, _LIMIT_ANGLE, _LIMIT_VEL = 1.0, 1.0, 50.0
@@ -588,12 +607,18 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
 def _sensed_sample(hook, st: VehicleState, b: VehicleBatch, j: int) -> np.ndarray:
     """Every corner's observer at controller sample ``j`` (its command of one delay
     ago from the corner's ring) and the estimated wheelbase tracks' point ``j``;
-    returns the estimates (n, nc, OS_LEN)."""
+    returns what the laws read (n, nc, OS_LEN): the estimates, with the body
+    velocity of :func:`mrsuspension.estimation.sample.body_velocity`."""
     n, nc = b.n, b.nc
     jd = j - 1 - hook.sp[:, SP_DELAY].astype(np.int64).reshape(n, nc)
     ring = st.cmd_buf[np.arange(n)[:, None], np.arange(nc)[None, :], jd % b.cmd_len]
     hook.estimate_rows(j, np.where(jd >= 0, ring, 0.0).ravel())
-    est = hook.os.reshape(n, nc, -1)
+    for r in range(n * nc):
+        body_velocity(hook.bv[r], j, hook.op[r], hook.os[r], hook.fs[r], hook.meas[r], hook.ss[r, SS_U])
+    if j < hook.bv_rec.shape[0]:
+        hook.bv_rec[j] = hook.bv[:, BV_V]
+    est = hook.os.reshape(n, nc, -1).copy()
+    est[:, :, 2] = hook.bv[:, BV_V].reshape(n, nc)
     pv = st.preview
     for s, i in zip(*np.nonzero(pv.source >= 0)):
         f = s * nc + pv.source[s, i]
@@ -658,11 +683,14 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         noise stream) and a Kalman observer designed on the corner's quarter car
         (``observer``, default :class:`~mrsuspension.sensing.KalmanObserver`,
         on a half or full car with ``body_acc_model_std`` =
-        :data:`VEHICLE_BODY_ACC_MODEL_STD`; with the road class and speed of an
-        ISO road); each corner's law reads
-        its estimates and, in the degraded mode, its fallback commands. With
-        ``preview`` the rear corners' wheelbase window is the front observer's
-        road estimate. ``record_sensing`` keeps readings, estimates and modes
+        :data:`VEHICLE_BODY_ACC_MODEL_STD` and ``body_velocity_crossover`` =
+        :data:`VEHICLE_BODY_VELOCITY_CROSSOVER_HZ`; with the road class and speed
+        of an ISO road); each corner's law reads its estimates (the body velocity
+        through :func:`mrsuspension.estimation.sample.body_velocity`) and, in
+        the degraded mode, its fallback commands. With ``preview`` the rear
+        corners' wheelbase window is the front corner's road reconstructed from
+        its observer and wheel accelerometer
+        (:func:`mrsuspension.estimation.sample.track_point`). ``record_sensing`` keeps readings, estimates and modes
         (:attr:`VehicleResult.sensing`); ``faults`` one FaultSchedule or None
         per scenario (every corner), default the sensors' ``[faults]``.
 
@@ -742,7 +770,12 @@ def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: b
             rows.append(SensedCorner(qcars[i], c.actuator, sc.road.base, corner=i))
             row_faults.append(faults[s])
     if observer is None:
-        observer = KalmanObserver(body_acc_model_std=0.0 if b.kind == "quarter" else VEHICLE_BODY_ACC_MODEL_STD)
+        quarter = b.kind == "quarter"
+        observer = KalmanObserver(body_acc_model_std=0.0 if quarter else VEHICLE_BODY_ACC_MODEL_STD,
+                                  body_velocity_crossover=None if quarter else VEHICLE_BODY_VELOCITY_CROSSOVER_HZ)
     hook = SensingHook(rows, sensors, observer, record=record, faults=row_faults)
     hook.prepare_rows(b.ud.reshape(-1), b.pd.reshape(-1, 8), grid)
+    hook.bv = np.stack([body_velocity_settings(d.settings.body_velocity_crossover, grid.control_dt)
+                        for d in hook.designs])
+    hook.bv_rec = np.zeros((hook.meas_rec.shape[0], len(rows)))
     return hook

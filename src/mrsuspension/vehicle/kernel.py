@@ -52,7 +52,7 @@ from ..control.registry import law_spec
 from ..errors import ParameterError
 from ..estimation.health import fallback_command
 from ..estimation.observer import sensor_lowpass_signals
-from ..estimation.sample import record_sample, sensed_estimate, track_point
+from ..estimation.sample import body_velocity, record_sample, sensed_estimate, track_point
 from ..simulate import physics as qphysics
 from ..simulate.running import contact_step
 from . import codegen, physics
@@ -73,13 +73,13 @@ VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io 
 VehicleKernelPreview = namedtuple("VehicleKernelPreview", "heights good look lat ts source tf")
 #: The sensors and observers of a sensed batch (one row per corner; ``on[0]`` 0: none).
 VehicleKernelSensing = namedtuple("VehicleKernelSensing", "on op os fp fs sp ss gain nbase act j0 kinds cols values "
-                                                          "held meas meas_rec est_rec mode_rec")
+                                                          "held meas meas_rec est_rec mode_rec bv bv_rec")
 #: The records (empty arrays and ``do_record`` False for metrics only).
 VehicleKernelRecord = namedtuple("VehicleKernelRecord", "do_record rec_x rec_b rec_c")
 
 _SHARED = (physics.corner_value, laws.apply_law, modal_law, qphysics.command_from_law,
            qphysics.desired_force, lag_step, tire_force, stop_force, contact_step, write_window, sensed_estimate,
-           sensor_lowpass_signals, fallback_command, record_sample, track_point)
+           sensor_lowpass_signals, fallback_command, record_sample, track_point, body_velocity)
 for _f in _SHARED:
     jit.jitable(_f)
 
@@ -147,7 +147,7 @@ def _no_sensing() -> VehicleKernelSensing:
     return VehicleKernelSensing(np.zeros(1), f2, f2, f2, f2, f2, f2, f2, np.zeros(0, np.uint64),
                                 np.zeros((0, 0, 0), np.int8), np.zeros(1, np.int64), np.zeros(0, np.int64), f2, f2,
                                 np.zeros((0, 0, 0)), f2, np.zeros((0, 0, 0)), np.zeros((0, 0, 0)),
-                                np.zeros((0, 0), np.int8))
+                                np.zeros((0, 0), np.int8), f2, f2)
 
 
 _EMPTY_SENSING = _no_sensing()
@@ -160,7 +160,7 @@ def _sensing_args(hook, k0: int, k1: int, grid) -> VehicleKernelSensing:
     j1 = (k1 - 1) // sub + 1
     return VehicleKernelSensing(np.ones(1), hook.op, hook.os, hook.fp, hook.fs, hook.sp, hook.ss, hook.gain,
                                 hook.nbase, hook.activity(j0, j1), np.array([j0], np.int64), hook.kinds, hook.cols,
-                                hook.values, hook.held, hook.meas, hook.meas_rec, hook.est_rec, hook.mode_rec)
+                                hook.values, hook.held, hook.meas, hook.meas_rec, hook.est_rec, hook.mode_rec, hook.bv, hook.bv_rec)
 
 
 def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, sensing=None) -> None:

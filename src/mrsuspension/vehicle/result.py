@@ -64,10 +64,13 @@ class VehicleResult(ScenarioStatus):
         :class:`~mrsuspension.sensing.closed_loop.SensedResult`); with
         ``record_sensing`` also ``control_time_s`` (n_control,),
         ``measurements`` (n, nc, n_control, 3), ``estimates`` (n, nc,
-        n_control, 7) and ``modes`` (n, nc, n_control), and with the wheelbase
-        preview ``wheelbase_track_m`` (n, nc, n_control): the road height each
-        rear corner's window holds for each sample (the front observer's
-        estimate; 0 for the corners without one). None without sensors.
+        n_control, 7), ``modes`` (n, nc, n_control) and ``body_velocity_m_s``
+        (n, nc, n_control), the body velocity each law read
+        (:func:`mrsuspension.estimation.sample.body_velocity`), and with the
+        wheelbase preview ``wheelbase_track_m`` (n, nc, n_control): the road
+        height each rear corner's window holds for each sample (the front
+        corner's reconstructed road, :func:`mrsuspension.estimation.sample.track_point`;
+        0 for the corners without one). None without sensors.
     """
 
     time: np.ndarray
@@ -208,7 +211,8 @@ def _sensing(hook, b, grid, st) -> dict | None:
         out |= {"control_time_s": np.arange(n_ctrl) * grid.control_dt,
                 "measurements": np.transpose(hook.meas_rec, (2, 0, 1)).reshape(n, nc, n_ctrl, 3),
                 "estimates": np.transpose(hook.est_rec, (2, 0, 1)).reshape(n, nc, n_ctrl, -1),
-                "modes": hook.mode_rec.T.reshape(n, nc, n_ctrl).copy()}
+                "modes": hook.mode_rec.T.reshape(n, nc, n_ctrl).copy(),
+                "body_velocity_m_s": hook.bv_rec.T.reshape(n, nc, n_ctrl).copy()}
         if (st.preview.source >= 0).any():
             out["wheelbase_track_m"] = np.where((st.preview.source >= 0)[:, :, None], st.preview.heights, 0.0)
     return out
