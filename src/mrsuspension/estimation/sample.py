@@ -28,6 +28,11 @@ The estimate is then ``os[0:4]`` (state) and ``os[4]`` (road); in the
 fallback mode the law's command is replaced by
 :func:`~mrsuspension.estimation.health.fallback_command`'s.
 
+The vehicle engines then call, per corner, :func:`body_velocity` (the body
+velocity a half or full car's law reads in place of ``os[2]``) and, for each
+rear corner with the wheelbase preview, :func:`track_point` on its front
+corner's row (the point ``j`` of the road the rear wheel will meet).
+
 Per-scenario parameters ``sp`` (``SP_*``): delay [controller samples], lag
 gains per controller sample (rise, fall), damper flag, then bias (3) and
 noise standard deviation (3) per channel. State ``ss`` (``SS_*``): the
@@ -196,6 +201,10 @@ def body_velocity(bv, j, op, os, fs, meas, u):
     (``fs[S_MASK]``); otherwise the input is the observer's model body
     acceleration at its estimate (``op``'s ``C``, ``D`` rows and the applied
     force estimate ``u`` [N]). Sample 0 starts the filter at ``os[2]``.
+
+    A step in the accelerometer's bias (a sensor fault) reaches the velocity
+    as ``step / omega`` until the observer's bias estimate, which the
+    discounted accelerometer moves slowly, has followed it.
     """
     if bv[BV_ON] > 0.5 and j > 0:
         a = meas[0] - os[5]

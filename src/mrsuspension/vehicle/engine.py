@@ -80,7 +80,10 @@ VEHICLE_BODY_ACC_MODEL_STD = 1.0
 #: 1.303 / 1.131; filter at 0.1 Hz 1.331 / 1.144, 0.3 Hz 1.289 / 1.099, 0.6 Hz 1.293 /
 #: 1.091, 1 Hz 1.296 / 1.093, 2 Hz 1.299 / 1.101, 4 Hz 1.301 / 1.109 (true states:
 #: 1.296 / 1.083). At 0.6 Hz without a window ``skyhook`` 1.929 -> 1.924 (rear tyre
-#: load 1144 -> 1121 N), ``pred_lqr`` 1.345 -> 1.312 (1071 -> 1076 N).
+#: load 1144 -> 1121 N), ``pred_lqr`` 1.345 -> 1.312 (1071 -> 1076 N). The cost: a
+#: 0.5 m/s^2 bias step on every body accelerometer from 1 s (``mpc`` with the
+#: window, seeds 100-102, 5 s) raises the corners' mean a_b RMS from 1.121 to 1.235
+#: m/s^2, where with the observer's velocity it stays at 1.159.
 VEHICLE_BODY_VELOCITY_CROSSOVER_HZ = 0.6
 
 #: |state| beyond these marks divergence: 1 m of travel or stroke, 1 rad, 50 m/s, 50 rad/s.
