@@ -28,6 +28,11 @@ The estimate is then ``os[0:4]`` (state) and ``os[4]`` (road); in the
 fallback mode the law's command is replaced by
 :func:`~mrsuspension.estimation.health.fallback_command`'s.
 
+The vehicle engines then call, per corner, :func:`body_velocity` (the body
+velocity a half or full car's law reads in place of ``os[2]``) and, for each
+rear corner with the wheelbase preview, :func:`track_point` on its front
+corner's row (the point ``j`` of the road the rear wheel will meet).
+
 Per-scenario parameters ``sp`` (``SP_*``): delay [controller samples], lag
 gains per controller sample (rise, fall), damper flag, then bias (3) and
 noise standard deviation (3) per channel. State ``ss`` (``SS_*``): the
@@ -39,11 +44,13 @@ import numpy as np
 
 from ..counter_rng import standard_normal
 from .faults import apply_faults
-from .health import S_MODE, guarded_correct
-from .observer import NX, applied_force_estimate, observer_predict
+from .health import S_MASK, S_MODE, guarded_correct
+from .observer import NX, O_C, O_D, applied_force_estimate, observer_predict
 
 __all__ = ["sensed_estimate", "estimate_all", "record_sample", "track_point", "SP_DELAY", "SP_GR", "SP_GF", "SP_UD", "SP_BIAS", "SP_STD",
-           "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN"]
+           "SP_LEN", "SS_IAPP", "SS_U", "SS_FILT", "SS_LEN",
+           "TF_DT", "TF_W2", "TF_2W", "TF_ON", "TF_P", "TF_V", "TF_LEN", "track_settings",
+           "body_velocity", "body_velocity_settings", "BV_DT", "BV_W", "BV_ON", "BV_V", "BV_LEN"]
 
 SP_DELAY = 0
 SP_GR = 1
@@ -56,6 +63,20 @@ SS_IAPP = 0
 SS_U = 1
 SS_FILT = 2
 SS_LEN = 5
+# A preview track's reconstruction (track_point ``tf``): settings, then the filter's state.
+TF_DT = 0
+TF_W2 = 1
+TF_2W = 2
+TF_ON = 3
+TF_P = 4
+TF_V = 5
+TF_LEN = 6
+# A vehicle corner's body velocity (body_velocity ``bv``): settings, then the filter's state.
+BV_DT = 0
+BV_W = 1
+BV_ON = 2
+BV_V = 3
+BV_LEN = 4
 
 
 def sensed_estimate(j, target, op, os, fp, fs, sp, ss, pd, nbase, act, kinds, cols, values, held, meas):
@@ -95,11 +116,115 @@ def record_sample(j, col, meas, os, fs, meas_rec, est_rec, mode_rec):
         mode_rec[j, col] = 1 if fs[S_MODE] > 0.5 else 0
 
 
-def track_point(heights, good, j, os, fs):
-    """Point ``j`` of a preview track taken from an observer's road estimate
-    (``os[4]``): the estimate and flag 1.0 in the normal mode; in the fallback
-    the height of point ``j - 1`` held and flag 0.0 (point 0: the estimate)."""
+def track_point(heights, good, j, op, os, fs, meas, u, tf):
+    """Point ``j`` of a preview track taken from an observer (the front corner's
+    of a rear corner's wheelbase track): the height and flag 1.0 in the normal
+    mode; in the fallback the height of point ``j - 1`` held and flag 0.0
+    (point 0: the height).
+
+    ``tf`` (layout ``TF_*``) says which height. ``tf[TF_ON]`` 0.0: the
+    observer's road estimate ``os[4]``. 1.0: the road reconstructed from the
+    wheel, ``z_r = z_t - (z_t - z_r)``: the wheel height ``z_t`` from a
+    second-order complementary filter (state ``tf[TF_P]``, ``tf[TF_V]``)
+    whose input is the wheel accelerometer's reading less the observer's bias
+    estimate, double integrated above the crossover ``omega`` and tied to the
+    observer's wheel height ``os[0] - os[1]`` below it::
+
+        p' = v + 2 omega (z_t_hat - p),   v' = a_t + omega^2 (z_t_hat - p)
+
+    (``p = (s^2 z_t + (2 omega s + omega^2) z_t_hat) / (s + omega)^2``, a
+    critically damped crossover), less the observer's tyre deflection
+    ``os[0] - os[1] - os[4]``. Semi-implicit Euler over the controller sample
+    ``tf[TF_DT]`` (``tf[TF_W2]`` = omega^2 dt, ``tf[TF_2W]`` = 2 omega dt).
+    The reading is used only when the observer used it this sample
+    (``fs[S_MASK + 1]``); otherwise the input is the observer's model wheel
+    acceleration at its estimate (``op``'s ``C``, ``D`` rows and the applied
+    force estimate ``u`` [N]). Point 0 starts the filter at the observer's
+    wheel height, at rest.
+    """
+    if tf[TF_ON] > 0.5:
+        ref = os[0] - os[1]
+        if j == 0:
+            tf[TF_P] = ref
+            tf[TF_V] = 0.0 * ref
+        else:
+            a = meas[1] - os[6]
+            if fs[S_MASK + 1] < 0.5:
+                a = op[O_D + 1] * u - os[6]
+                for k in range(NX):
+                    a = a + op[O_C + NX + k] * os[k]
+            e = ref - tf[TF_P]
+            tf[TF_V] = tf[TF_V] + tf[TF_DT] * a + tf[TF_W2] * e
+            tf[TF_P] = tf[TF_P] + tf[TF_DT] * tf[TF_V] + tf[TF_2W] * e
+        h = tf[TF_P] - ref + os[4]
+    else:
+        h = 1.0 * os[4]
     if j < heights.shape[0]:
         normal = fs[S_MODE] < 0.5
-        heights[j] = os[4] if normal or j == 0 else heights[j - 1]
+        heights[j] = h if normal or j == 0 else heights[j - 1]
         good[j] = 1.0 if normal else 0.0
+
+
+def track_settings(crossover, sample_time):
+    """``tf`` of :func:`track_point` (state zero): the reconstruction with the
+    complementary filter's crossover ``crossover`` [Hz] at the controller
+    sample time ``sample_time`` [s]; ``crossover`` None: the observer's road
+    estimate."""
+    tf = np.zeros(TF_LEN)
+    if crossover is not None:
+        w = 2.0 * np.pi * float(crossover)
+        tf[TF_DT] = sample_time
+        tf[TF_W2] = w * w * sample_time
+        tf[TF_2W] = 2.0 * w * sample_time
+        tf[TF_ON] = 1.0
+    return tf
+
+
+def body_velocity(bv, j, op, os, fs, meas, u):
+    """The body velocity [m/s] a vehicle corner's law reads at controller sample
+    ``j``, after the observer's update; also left in ``bv[BV_V]``.
+
+    ``bv`` (layout ``BV_*``): ``bv[BV_ON]`` 0.0: the observer's estimate
+    ``os[2]``. 1.0: a first-order complementary filter, the body
+    accelerometer's reading less the observer's bias estimate integrated above
+    the crossover ``omega``, the observer's velocity below it::
+
+        v' = a_b + omega (dz_b_hat - v)
+
+    (``v = (s dz_b + omega dz_b_hat) / (s + omega)``), by Euler over the
+    controller sample ``bv[BV_DT]`` (``bv[BV_W]`` = omega dt). On a half or
+    full car the corner's quarter-car observer models the body's acceleration
+    without the other corners' forces, so its design discounts the body
+    accelerometer (``body_acc_model_std``) and its body velocity is mostly
+    the model's; the accelerometer measures the corner's true acceleration. The
+    reading is used only when the observer used it this sample
+    (``fs[S_MASK]``); otherwise the input is the observer's model body
+    acceleration at its estimate (``op``'s ``C``, ``D`` rows and the applied
+    force estimate ``u`` [N]). Sample 0 starts the filter at ``os[2]``.
+
+    A step in the accelerometer's bias (a sensor fault) reaches the velocity
+    as ``step / omega`` until the observer's bias estimate, which the
+    discounted accelerometer moves slowly, has followed it.
+    """
+    if bv[BV_ON] > 0.5 and j > 0:
+        a = meas[0] - os[5]
+        if fs[S_MASK] < 0.5:
+            a = op[O_D] * u - os[5]
+            for k in range(NX):
+                a = a + op[O_C + k] * os[k]
+        bv[BV_V] = bv[BV_V] + bv[BV_DT] * a + bv[BV_W] * (os[2] - bv[BV_V])
+    else:
+        bv[BV_V] = 1.0 * os[2]
+    return bv[BV_V]
+
+
+def body_velocity_settings(crossover, sample_time):
+    """``bv`` of :func:`body_velocity` (state zero): the complementary filter with
+    the crossover ``crossover`` [Hz] at the controller sample time
+    ``sample_time`` [s]; ``crossover`` None: the observer's estimate."""
+    bv = np.zeros(BV_LEN)
+    if crossover is not None:
+        bv[BV_DT] = sample_time
+        bv[BV_W] = 2.0 * np.pi * float(crossover) * sample_time
+        bv[BV_ON] = 1.0
+    return bv

@@ -14,8 +14,11 @@ divergence check.
 With sensors in the loop (:func:`run_vehicles` ``sensors``) each corner's
 law reads its own observer's estimates instead of the true corner state
 (:func:`mrsuspension.estimation.sample.sensed_estimate`, the quarter car's
-sensed sample, one row per corner), and the rear corners' wheelbase window is
-the front observers' road estimate.
+sensed sample, one row per corner; on a half or full car the body velocity
+through :func:`mrsuspension.estimation.sample.body_velocity`), and the rear
+corners' wheelbase window is the front corner's road reconstructed from its
+observer and wheel accelerometer
+(:func:`mrsuspension.estimation.sample.track_point`).
 
 The stepper of the compiled kernel (:mod:`.kernel`) has the signature of
 :func:`step_chunk_numpy` and runs the same elementwise functions. A quarter
@@ -38,7 +41,8 @@ from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
-from ..estimation.sample import SP_DELAY, track_point
+from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
+                                 track_settings)
 from ..model import state_space as quarter_state_space
 from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
@@ -64,6 +68,24 @@ CHUNK_STEPS = 4000
 #: smallest of 0.1 / 0.3 / 1 / 3 m/s^2 with no observer reset from the innovation check
 #: (0.1: 2046-2302 resets in 25 corner-records; 0.3: 259-443; 1 and 3: none, the same a_b).
 VEHICLE_BODY_ACC_MODEL_STD = 1.0
+
+#: Default crossover [Hz] of the body velocity a half/full-car corner's law reads
+#: (:class:`mrsuspension.sensing.KalmanObserver` ``body_velocity_crossover``,
+#: :func:`mrsuspension.estimation.sample.body_velocity`): with the accelerometer
+#: discounted by :data:`VEHICLE_BODY_ACC_MODEL_STD` the observer's body velocity is
+#: the quarter car's (on seeds 0-2 with ``mpc``, both high-passed by a 0.2 s moving
+#: average: regression slope 0.55-0.73 on the true one, error 43-66 % of its RMS;
+#: the filter at 0.1-0.3 Hz: slope 1.00, error 3-8 %). Set on the seeds and car of
+#: :data:`VEHICLE_BODY_ACC_MODEL_STD` (5 s, metrics from 1 s), rear a_b RMS
+#: [m/s^2] of ``mpc`` without / with the wheelbase window: observer's velocity
+#: 1.303 / 1.131; filter at 0.1 Hz 1.331 / 1.144, 0.3 Hz 1.289 / 1.099, 0.6 Hz 1.293 /
+#: 1.091, 1 Hz 1.296 / 1.093, 2 Hz 1.299 / 1.101, 4 Hz 1.301 / 1.109 (true states:
+#: 1.296 / 1.083). At 0.6 Hz without a window ``skyhook`` 1.929 -> 1.924 (rear tyre
+#: load 1144 -> 1121 N), ``pred_lqr`` 1.345 -> 1.312 (1071 -> 1076 N). The cost: a
+#: 0.5 m/s^2 bias step on every body accelerometer from 1 s (``mpc`` with the
+#: window, seeds 100-102, 5 s) raises the corners' mean a_b RMS from 1.121 to 1.235
+#: m/s^2, where with the observer's velocity it stays at 1.159.
+VEHICLE_BODY_VELOCITY_CROSSOVER_HZ = 0.6
 
 #: |state| beyond these marks divergence: 1 m of travel or stroke, 1 rad, 50 m/s, 50 rad/s.
 _LIMIT_POS, _LIMIT_ANGLE, _LIMIT_VEL = 1.0, 1.0, 50.0
@@ -398,9 +420,10 @@ class CornerPreview:
     ts: np.ndarray         # (n, nc) int64
     width: int
     source: np.ndarray = None  # (n, nc) int64: the front corner whose observer fills the track, -1: given
+    tf: np.ndarray = None      # (n, nc, TF_LEN): an estimated track's reconstruction (estimation.sample.track_point)
 
 
-def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) -> CornerPreview:
+def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, crossovers=None) -> CornerPreview:
     """Each corner's window (look-ahead ``b.preview_samples`` on the controller grid).
 
     Wheelbase preview: the road under each rear wheel over the next L / v, which
@@ -408,11 +431,15 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) ->
     true front road, as a noise-free source (a simulation idealisation); with
     sensors in the loop (``estimated``) it is the front corner's observer's road
     estimate of each sample, one controller sample late, written by the engine
-    as the run goes (``source``). A preview sensor: its scans, on every corner."""
+    as the run goes (``source``), reconstructed with the front observer's
+    ``track_crossover`` (``crossovers``, one per row ``s * nc + i``;
+    :func:`mrsuspension.estimation.sample.track_point`). A preview sensor: its
+    scans, on every corner."""
     from ..preview_sensor import PreviewSensor, PreviewTrack, preview_track, road_seed, stack_tracks
     n, nc = b.n, b.nc
     tracks = {}
     source = np.full((n, nc), -1, dtype=np.int64)
+    tf = np.zeros((n, nc, TF_LEN))
     for s, sc in enumerate(scenarios):
         if not (b.preview_samples[s] >= 0).any():
             continue
@@ -420,6 +447,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) ->
             n_front = int(sc.vehicle.is_front().sum())
             for i in np.flatnonzero(b.preview_samples[s] >= 0):
                 source[s, i] = int(i) - n_front          # the front corner on the rear corner's side
+                tf[s, i] = track_settings(crossovers[s * nc + source[s, i]], grid.control_dt)
                 tracks[s, int(i)] = PreviewTrack(np.zeros(grid.n_control), np.zeros(grid.n_control),
                                                  int(b.preview_samples[s, i]), 1, 1)
             continue
@@ -435,7 +463,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False) ->
             src = (PreviewSensor(lookahead_s=look, sample_time_s=grid.control_dt) if sensor is None
                    else replace(sensor, lookahead_s=look))
             tracks[s, int(i)] = preview_track(roads[i, ::2 * grid.substeps], grid.control_dt, src, seed)
-    return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source)
+    return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source, tf=tf)
 
 
 def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> VehicleState:
@@ -443,7 +471,7 @@ def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> Vehicle
     if preview is None:
         preview = CornerPreview(np.zeros((n, nc, 1)), np.zeros((n, nc, 1)), np.full((n, nc), -1, dtype=np.int64),
                                 np.zeros((n, nc), dtype=np.int64), np.ones((n, nc), dtype=np.int64), 0,
-                                np.full((n, nc), -1, dtype=np.int64))
+                                np.full((n, nc), -1, dtype=np.int64), np.zeros((n, nc, TF_LEN)))
     return VehicleState(preview=preview, x=b.x0.copy(), cs=np.zeros((n, nc, laws.S_MAX + 2 * preview.width)), cmd_buf=np.zeros((n, nc, b.cmd_len)),
                         hist_buf=np.zeros((n, nc, b.hist_len)), io=np.zeros((n, 3, nc)),
                         force_buf=np.zeros((n, nc, b.force_len)), alive=np.ones(n),
@@ -632,16 +660,23 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
 def _sensed_sample(hook, st: VehicleState, b: VehicleBatch, j: int) -> np.ndarray:
     """Every corner's observer at controller sample ``j`` (its command of one delay
     ago from the corner's ring) and the estimated wheelbase tracks' point ``j``;
-    returns the estimates (n, nc, OS_LEN)."""
+    returns what the laws read (n, nc, OS_LEN): the estimates, with the body
+    velocity of :func:`mrsuspension.estimation.sample.body_velocity`."""
     n, nc = b.n, b.nc
     jd = j - 1 - hook.sp[:, SP_DELAY].astype(np.int64).reshape(n, nc)
     ring = st.cmd_buf[np.arange(n)[:, None], np.arange(nc)[None, :], jd % b.cmd_len]
     hook.estimate_rows(j, np.where(jd >= 0, ring, 0.0).ravel())
-    est = hook.os.reshape(n, nc, -1)
+    for r in range(n * nc):
+        body_velocity(hook.bv[r], j, hook.op[r], hook.os[r], hook.fs[r], hook.meas[r], hook.ss[r, SS_U])
+    if j < hook.bv_rec.shape[0]:
+        hook.bv_rec[j] = hook.bv[:, BV_V]
+    est = hook.os.reshape(n, nc, -1).copy()
+    est[:, :, 2] = hook.bv[:, BV_V].reshape(n, nc)
     pv = st.preview
     for s, i in zip(*np.nonzero(pv.source >= 0)):
         f = s * nc + pv.source[s, i]
-        track_point(pv.heights[s, i], pv.good[s, i], j, hook.os[f], hook.fs[f])
+        track_point(pv.heights[s, i], pv.good[s, i], j, hook.op[f], hook.os[f], hook.fs[f], hook.meas[f],
+                    hook.ss[f, SS_U], pv.tf[s, i])
     return est
 
 
@@ -701,11 +736,14 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         noise stream) and a Kalman observer designed on the corner's quarter car
         (``observer``, default :class:`~mrsuspension.sensing.KalmanObserver`,
         on a half or full car with ``body_acc_model_std`` =
-        :data:`VEHICLE_BODY_ACC_MODEL_STD`; with the road class and speed of an
-        ISO road); each corner's law reads
-        its estimates and, in the degraded mode, its fallback commands. With
-        ``preview`` the rear corners' wheelbase window is the front observer's
-        road estimate. ``record_sensing`` keeps readings, estimates and modes
+        :data:`VEHICLE_BODY_ACC_MODEL_STD` and ``body_velocity_crossover`` =
+        :data:`VEHICLE_BODY_VELOCITY_CROSSOVER_HZ`; with the road class and speed
+        of an ISO road); each corner's law reads its estimates (the body velocity
+        through :func:`mrsuspension.estimation.sample.body_velocity`) and, in
+        the degraded mode, its fallback commands. With ``preview`` the rear
+        corners' wheelbase window is the front corner's road reconstructed from
+        its observer and wheel accelerometer
+        (:func:`mrsuspension.estimation.sample.track_point`). ``record_sensing`` keeps readings, estimates and modes
         (:attr:`VehicleResult.sensing`); ``faults`` one FaultSchedule or None
         per scenario (every corner), default the sensors' ``[faults]``.
 
@@ -735,7 +773,8 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     hook = None if sensors is None else _sensing_hook(scenarios, b, grid, sensors, observer, record_sensing, faults)
     if hook is not None:
         stepper = partial(stepper, sensing=hook)
-    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None))
+    crossovers = None if hook is None else [d.settings.track_crossover for d in hook.designs]
+    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None, crossovers=crossovers))
     rec = None
     if record:
         nr = grid.n_record
@@ -784,7 +823,12 @@ def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: b
             rows.append(SensedCorner(qcars[i], c.actuator, sc.road.base, corner=i))
             row_faults.append(faults[s])
     if observer is None:
-        observer = KalmanObserver(body_acc_model_std=0.0 if b.kind == "quarter" else VEHICLE_BODY_ACC_MODEL_STD)
+        quarter = b.kind == "quarter"
+        observer = KalmanObserver(body_acc_model_std=0.0 if quarter else VEHICLE_BODY_ACC_MODEL_STD,
+                                  body_velocity_crossover=None if quarter else VEHICLE_BODY_VELOCITY_CROSSOVER_HZ)
     hook = SensingHook(rows, sensors, observer, record=record, faults=row_faults)
     hook.prepare_rows(b.ud.reshape(-1), b.pdm.reshape(-1, 8), grid)
+    hook.bv = np.stack([body_velocity_settings(d.settings.body_velocity_crossover, grid.control_dt)
+                        for d in hook.designs])
+    hook.bv_rec = np.zeros((hook.meas_rec.shape[0], len(rows)))
     return hook
