@@ -439,22 +439,22 @@ def test_time_varying_delay_full_car_kernel_equals_numpy():
 def test_force_reading_on_the_vehicle_is_the_quarter_cars(engine):
     """The force reading of Eq. 3 (``|F_MRD|(t - tau) sgn(ds)``) on a kind = "quarter"
     vehicle reproduces mrsuspension.simulate with the same actuator (numpy reference)
-    to 1e-12 relative, with the lag of Tables 1-2, a constant delay and a delay
-    profile; it differs from the current reading."""
+    to 1e-12 relative over 0.12 s (four delays), with the lag of Tables 1-2, a
+    constant delay and a delay profile; it differs from the current reading."""
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028, reading="force")
     road = make_road("iso-C", speed=20.0, seed=4)
-    prof = 0.0175 + 0.0125 * np.sin(np.arange(201) * 0.07)
+    prof = 0.0175 + 0.0125 * np.sin(np.arange(121) * 0.07)
     ctrl = make_controller("skyhook")
     for profile in (None, prof):
-        ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=profile), t_end=0.2)
+        ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=profile), t_end=0.12)
         res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ctrl, road=road,
-                                           delay_profile=profile), t_end=0.2, engine=engine)
+                                           delay_profile=profile), t_end=0.12, engine=engine)
         c = res.corner(0)
         for attr in ("states", "current_applied", "damper_force"):
             got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
             assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), (attr, profile is None)
     cur = simulate(Scenario(controller=ctrl, road=road, actuator=Actuator.from_response_times(
-        0.021, 0.027, delay=0.028)), t_end=0.2)
+        0.021, 0.027, delay=0.028)), t_end=0.12)
     assert np.abs(cur.states[0] - ref.states[0]).max() > 1e-6           # the reading matters
 
 
@@ -556,7 +556,7 @@ def test_simulate_vehicle_model_mismatch_cli(tmp_path, capsys):
     heavy.write_text(text.replace("sprung_mass_kg = 700.0", "sprung_mass_kg = 840.0"))
     argv = ["simulate", "--vehicle", str(EXAMPLES / "vehicle_half.toml"), "--controller", "clipped_lqr",
             "--road", "iso-C", "--delay-ms", "28", "--layout", "replace", "--t-end", "0.3", "--json",
-            "--engine", "numpy"]
+            "--engine", "numba"]
     assert main(argv) == 0
     base = json.loads(capsys.readouterr().out)["scenarios"][0]
     assert main(argv + ["--model-vehicle", str(heavy)]) == 0

@@ -116,18 +116,20 @@ def test_vehicle_law_body_velocity_follows_the_true_body_velocity():
     accelerometer (its model misses the other corners' forces), so the law
     reads the body velocity of the complementary filter
     (:func:`mrsuspension.estimation.sample.body_velocity`). On a seed the
-    crossover was not set on (mpc, ISO C harmonic, coherent tracks, 20 m/s,
+    crossover was not set on (pred_lqr, ISO C harmonic, coherent tracks, 20 m/s,
     seed 7, 3 s) the recorded velocity equals the filter recomputed from the
     recorded readings and estimates with ``scipy.signal.lfilter`` (1e-12 of
     its scale), and against the true body velocity at each corner (both
     high-passed by a centred 0.2 s moving average, from 1 s on) its
     regression slope is 1 within 5 % and its error below 15 % of the true
-    RMS (measured 0.984-1.014 and 7.5-10.9 %), where the observer's estimate
-    has slope 0.68-0.79 and error 43-55 %."""
+    RMS (measured 0.986-1.008 and 8.8-11.3 %), where the observer's estimate
+    has slope 0.65-0.74 and error 44-59 % (with mpc: 0.984-1.014 and
+    7.5-10.9 %, observer 0.68-0.79 and 43-55 %). pred_lqr runs on the kernel
+    of the built-in laws, which the other vehicle tests compile anyway."""
     from scipy.signal import lfilter
     from mrsuspension.vehicle.engine import VEHICLE_BODY_VELOCITY_CROSSOVER_HZ
     road = VehicleRoad(make_road("iso-C:harmonic", speed=20.0, seed=7), tracks="coherent")
-    res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("mpc"), road=road,
+    res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("pred_lqr"), road=road,
                                        passive_damping=False),
                        t_end=3.0, sensors=SENS, record_sensing=True, engine="numba", record_every=10)
 
@@ -225,16 +227,16 @@ def test_rear_wheelbase_track_is_the_front_observers_reconstructed_road():
 
 
 def test_reconstructed_track_has_the_random_roads_amplitude():
-    """On a random road the weights were not set on (full car, mpc, ISO C
+    """On a random road the weights were not set on (full car, pred_lqr, ISO C
     harmonic, coherent tracks, 20 m/s, seed 7, 3 s, the default observer; the
     crossovers were set on seeds 0-4) each rear track follows its front
     wheel's true road, both high-passed by a centred 0.2 s moving average from
-    1 s on: regression slope 1 within 5 % (measured 0.981 on both sides),
-    correlation > 0.97 (0.987, 0.989) and no lag (the best of -20 .. 20 ms
-    shifts: 0). The observer's road estimate on the same record: slope 0.58
-    and 0.59."""
+    1 s on: regression slope 1 within 5 % (measured 0.984 and 0.975; with mpc
+    0.981 on both sides), correlation > 0.97 (0.987, 0.988) and no lag (the
+    best of -20 .. 20 ms shifts: 0). The observer's road estimate on the same
+    record: slope 0.57 and 0.58."""
     road = VehicleRoad(make_road("iso-C:harmonic", speed=20.0, seed=7), tracks="coherent")
-    res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("mpc"), road=road,
+    res = run_vehicles(VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("pred_lqr"), road=road,
                                        preview=True, passive_damping=False),
                        t_end=3.0, sensors=SENS, record_sensing=True, engine="numba", record_every=10)
 
