@@ -563,3 +563,33 @@ def test_simulate_vehicle_model_mismatch_cli(tmp_path, capsys):
     row = json.loads(capsys.readouterr().out)["scenarios"][0]
     assert row["model_vehicle"] == str(heavy)
     assert row["metrics"] != base["metrics"]
+
+
+def test_delay_file_on_the_cli_is_the_api_delay_profile(tmp_path, capsys):
+    """``simulate --delay-file F`` (a CSV ``time [s],delay [ms]``, held between its
+    samples) gives the quarter car and the full car the same run as the API's
+    ``delay_profile`` built by hand from the same samples (bit for bit), and the
+    profile changes the run against the constant 28 ms."""
+    f = tmp_path / "delay.csv"
+    f.write_text("time [s],delay [ms]\n0,10\n0.1,30\n0.2,5\n0.3,20\n")
+    n = 301                                                     # 0 .. 0.3 s at 1 ms
+    prof = np.select([np.arange(n) < 100, np.arange(n) < 200, np.arange(n) < 300], [0.010, 0.030, 0.005], 0.020)
+    act = Actuator(delay=0.028, max_delay=0.1)
+    road = make_road("iso-C", speed=20.0, seed=0)
+    ctrl = make_controller("skyhook")
+    common = ["--controller", "skyhook", "--road", "iso-C", "--speed", "20", "--seeds", "0,", "--delay-ms", "28",
+              "--t-end", "0.3", "--json", "--engine", "numpy"]
+    assert main(["simulate", *common, "--delay-file", str(f)]) == 0
+    row = json.loads(capsys.readouterr().out)["scenarios"][0]
+    assert row["delay_file"] == str(f) and row["delay_max_s"] == 0.03
+    ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=prof), t_end=0.3, engine="numpy")
+    assert row["metrics"]["body_acc_rms_m_s2"] == float(ref.summary["body_acc_rms"][0])
+    const = simulate(Scenario(controller=ctrl, road=road, actuator=act), t_end=0.3, engine="numpy")
+    assert const.summary["body_acc_rms"][0] != ref.summary["body_acc_rms"][0]
+    assert main(["simulate", "--vehicle", str(EXAMPLES / "vehicle_full.toml"), *common[:-1], "numba",
+                 "--delay-file", str(f)]) == 0
+    row = json.loads(capsys.readouterr().out)["scenarios"][0]
+    res = run_vehicles(VehicleScenario(vehicle=FULL.with_delay(0.028), controller=make_vehicle_controller("skyhook"),
+                                       road=VehicleRoad(road, tracks=FULL.tracks, side=FULL.side), delay_profile=prof),
+                       t_end=0.3, engine="numba")
+    assert row["metrics"]["heave_acc_rms_m_s2"] == float(res.summary["body"]["heave"]["acc_rms"][0])

@@ -51,6 +51,7 @@ QUANTITIES: dict[str, tuple[str, tuple[str, ...]]] = {
                         "tyre_dynamic_load", "dynamic_tire_load")),
     "road": ("m", ("road", "z_r", "road_height", "road_displacement", "zr")),
     "wheel_displacement": ("m", ("wheel_displacement", "z_t", "zt", "wheel")),
+    "delay": ("s", ("delay", "tau", "actuator_delay")),
 }
 
 #: SI unit -> {accepted unit spelling: factor to SI}.

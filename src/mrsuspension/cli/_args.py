@@ -428,3 +428,16 @@ def damper_option(path, option: str):
         return load_damper(path)
     except (ParameterError, OSError, ValueError) as exc:
         raise ParameterError(f"`{option}`: {exc}") from None
+
+
+def delay_file_option(args):
+    """The ``--delay-file`` profile (:func:`mrsuspension.simulate.scenario.read_delay_file`) on
+    the run's controller grid, or None; its errors name the option."""
+    path = getattr(args, "delay_file", None)
+    if path is None:
+        return None
+    from ..simulate.scenario import read_delay_file
+    try:
+        return read_delay_file(path, args.control_dt, args.t_end)
+    except (ParameterError, OSError, ValueError) as exc:
+        raise ParameterError(f"`--delay-file`: {exc}") from None

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ._args import damper_option, dump_json, parse_values
+from ._args import damper_option, delay_file_option, dump_json, parse_values
 
 __all__ = ["build_vehicle_scenarios", "main_vehicle"]
 
@@ -45,6 +45,8 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     if model_file is not None and model_file.vehicle.kind != vf.vehicle.kind:
         raise ParameterError(f"`--model-vehicle` must be a {vf.vehicle.kind} car like --vehicle (got a "
                              f"{model_file.vehicle.kind} car in {args.model_vehicle})")
+    profile = delay_file_option(args)
+    max_delay = 0.1 if profile is None else max(0.1, float(profile.max()) + 0.01)
     model_damper = None
     if args.model_damper:
         model_damper = damper_option(args.model_damper, "--model-damper")
@@ -108,19 +110,22 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
         # A deterministic road (bump, zero) has one profile: "independent" tracks are the same profile.
         tracks = vf.tracks if hasattr(base, "seed") or vf.tracks != "independent" else "identical"
         road = VehicleRoad(base, tracks=tracks, side=vf.side)
-        vehicle = vf.with_delay(delay, reading=args.reading)
+        vehicle = vf.with_delay(delay, reading=args.reading, max_delay=max_delay)
         if plant:
             vehicle = vehicle.with_plant(**plant)
         scenarios.append(VehicleScenario(vehicle=vehicle, controller=ctrl, road=road,
                                          passive_damping=args.layout == "parallel", preview=preview,
-                                         preview_sensor=sensor, model_damper=model_damper,
+                                         preview_sensor=sensor, model_damper=model_damper, delay_profile=profile,
                                          model_vehicle=(None if model_file is None else
-                                                        model_file.with_delay(delay, reading=args.reading))))
+                                                        model_file.with_delay(delay, reading=args.reading,
+                                                                              max_delay=max_delay))))
         labels.append({"controller": name, "delay_s": delay, "design_delay_s": dd, "seed": seed,
                        **({"params": dict(choice.params)} if choice is not None and choice.params else {}),
                        **({"params": dict(vehicle_params[name])} if choice is None and vehicle_params[name] else {}),
                        **({"model_vehicle": str(args.model_vehicle)} if model_file is not None else {}),
                        **({"model_damper": str(args.model_damper)} if model_damper is not None else {}),
+                       **({"delay_file": str(args.delay_file), "delay_max_s": float(profile.max())}
+                          if profile is not None else {}),
                        "road": args.road, "layout": args.layout, "reading": args.reading, "tracks": tracks,
                        "side": vf.side,
                        "corner_delay_s": {c: float(k.actuator.delay)

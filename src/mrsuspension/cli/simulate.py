@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import (RECORD_BUDGET, add_budget_args, damper_option, dump_json, load_stops, parse_values,  # noqa: F401
+from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import add_controller_args, controller_choices
@@ -28,6 +28,10 @@ def register(sub) -> None:
     p.add_argument("--road", default="bump", help="bump | random (Eq. 22) | eq22 | iso-A..iso-H[:harmonic|:ifft] | zero")
     p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: the paper's)")
     p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
+    p.add_argument("--delay-file", default=None, metavar="FILE.csv",
+                   help="time-varying delay tau(t): a CSV with columns time,delay (units in brackets, "
+                        "e.g. 'time [s],delay [ms]'), held between its samples, from 0 to at least --t-end; "
+                        "it replaces the constant delay of the plant (--delay-ms stays the laws' design delay)")
     p.add_argument("--design-delay-ms", default=None,
                    help="controller design delay(s) [ms]; default: equal to the actuator delay")
     p.add_argument("--seeds", default=None,
@@ -144,7 +148,8 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     model_damper = None
     if getattr(args, "model_damper", None):
         model_damper = damper_option(args.model_damper, "--model-damper")
-    max_delay = max(0.1, max(delays) + 0.01)
+    profile = delay_file_option(args)
+    max_delay = max(0.1, max(delays) + 0.01, 0.0 if profile is None else float(profile.max()) + 0.01)
     preview = None
     if getattr(args, "preview_sensor", None):
         from ..preview_sensor import load_preview_sensor
@@ -162,7 +167,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
         scenarios.append(Scenario(controller=ctrl, road=road, actuator=act, damper=damper,
                                   passive_damping=args.layout == "parallel", vehicle=vehicle,
                                   model_vehicle=model_vehicle, model_damper=model_damper,
-                                  preview=preview))
+                                  preview=preview, delay_profile=profile))
         labels.append({"controller": choice.label, "delay_s": delay,
                        "design_delay_s": params.get("design_delay"), "seed": seed, "road": args.road,
                        "reading": args.reading, "layout": args.layout,
@@ -171,6 +176,8 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
                       | ({"model_vehicle": str(args.model_vehicle)} if model_vehicle is not None else {})
                       | ({"model_damper": str(args.model_damper)} if model_damper is not None else {})
                       | ({"preview_sensor": preview.describe()} if preview is not None else {})
+                      | ({"delay_file": str(args.delay_file), "delay_max_s": float(profile.max())}
+                         if profile is not None else {})
                       | ({"params": dict(choice.params)} if choice.params and name != "open_loop" else {})
                       | ({"controller_file": choice.source} if choice.source else {}))
     return scenarios, labels

@@ -272,6 +272,35 @@ def checked_delay_profile(value, max_delay: float, limit: str) -> np.ndarray:
     return prof
 
 
+def read_delay_file(path, control_dt: float, t_end: float) -> np.ndarray:
+    """A delay profile tau(t) [s] on the controller grid from a CSV file with the
+    columns ``time`` and ``delay`` (units in brackets, e.g. ``time [s],delay [ms]``).
+
+    The delay at controller sample j is the file's value at its last time at or
+    before j ``control_dt`` (held between the file's samples). The file must
+    start at t = 0 and reach ``t_end``: it is never extrapolated.
+
+    Raises
+    ------
+    ParameterError
+        Naming the file, when it does not start at 0, ends before ``t_end``
+        or holds a negative delay.
+    """
+    from ..records import read_record
+    rec = read_record(path, required=("time", "delay"), min_rows=1)
+    t, d = rec["time"], rec["delay"]
+    n = int(round(t_end / control_dt)) + 1
+    if abs(t[0]) > 1e-9:
+        raise ParameterError(f"delay file {str(path)!r} starts at t = {t[0]:g} s; it must start at 0")
+    if t[-1] < t_end - 1e-9:
+        raise ParameterError(f"delay file {str(path)!r} ends at t = {t[-1]:g} s; the run needs delays up to "
+                             f"t_end = {t_end:g} s: extend the file or shorten t_end")
+    if d.min() < 0:
+        raise ParameterError(f"delay file {str(path)!r} holds a negative delay ({d.min():g} s)")
+    idx = np.searchsorted(t, np.arange(n) * control_dt + 1e-9, side="right") - 1
+    return np.ascontiguousarray(d[idx])
+
+
 def delay_profile_steps(prof: np.ndarray, grid: StepGrid) -> np.ndarray:
     """The profile's delays in plant steps at the run's controller samples."""
     if prof.size < grid.n_control:
