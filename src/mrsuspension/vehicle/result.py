@@ -9,7 +9,7 @@ quarter car's metric keys; :meth:`VehicleResult.metrics` adds the body's
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -91,10 +91,20 @@ class VehicleResult(ScenarioStatus):
     wheelbase_delay_applied_s: np.ndarray
     preview_covers_delay: np.ndarray
     sensing: dict | None = None
+    _corners: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def corner(self, c: int | str) -> SimulationResult:
-        """Corner ``c`` (index or name) of every scenario as a quarter-car result."""
+        """Corner ``c`` (index or name) of every scenario as a quarter-car result.
+
+        Built on the first call and kept (the metrics of every scenario read
+        every corner): the same object on each call, to be treated as read-only.
+        """
         i = self.corner_names.index(c) if isinstance(c, str) else int(c)
+        if i not in self._corners:
+            self._corners[i] = self._corner(i)
+        return self._corners[i]
+
+    def _corner(self, i: int) -> SimulationResult:
         name = self.corner_names[i]
         summ = {k: v.copy() for k, v in self.summary["corners"][name].items()
                 if k in ("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_load_rms",
