@@ -330,3 +330,20 @@ def test_make_road_rejects_unknown_specs(spec):
 def test_bad_input_is_rejected(build, exc, match):
     with pytest.raises(exc, match=match):
         build()
+
+
+def test_vectorised_normals_are_the_scalar_draws_bit_for_bit():
+    """``counter_rng.standard_normals`` (the fast path and the first rounds of the
+    ziggurat's rejection loop on arrays) gives every draw exactly as the scalar
+    ``standard_normal`` (the reference the compiled kernels run), over 60000 draws
+    of two streams: 898 fast-path rejections, 16 of them in the tail layer and
+    394 after a failed first wedge test (counted when this test was written)."""
+    from mrsuspension import counter_rng as c
+    for seed, key, j0 in ((3, 0, 0), (11, 1, 10 ** 9)):
+        base = c.stream_base(seed, key)
+        got = c.standard_normals(base, j0, 30000)
+        with np.errstate(over="ignore"):
+            want = np.array([c.standard_normal(base, np.uint64(j0 + m)) for m in range(30000)])
+            _, fast = c.normal_fast(base, np.arange(j0, j0 + 30000, dtype=np.uint64))
+        assert (~fast).sum() > 200
+        np.testing.assert_array_equal(got, want)

@@ -124,6 +124,10 @@ def normal_slow(base, j) -> float:
         r = _mix64(rbase + attempt * _M2)
 
 
+#: Rounds of normal_slow's loop that standard_normals runs on arrays.
+_VECTOR_ROUNDS = 3
+
+
 def standard_normal(base, j):
     """Draw ``j`` (uint64 scalar) of the stream ``base``: N(0, 1)."""
     x, ok = normal_fast(base, j)
@@ -133,10 +137,48 @@ def standard_normal(base, j):
 
 
 def standard_normals(base: np.uint64, j0: int, n: int) -> np.ndarray:
-    """Draws ``j0 .. j0 + n - 1`` of the stream ``base`` (numpy, vectorised fast path)."""
+    """Draws ``j0 .. j0 + n - 1`` of the stream ``base`` (numpy).
+
+    The fast path and, for the draws it rejects, the first rounds of
+    :func:`normal_slow`'s loop (wedge test, retry) are vectorised with the same
+    integer and floating-point operations (the exponential by ``math.exp``, as
+    the scalar path); the few draws still undecided after them, or in the tail
+    layer, go through :func:`normal_slow`, which decides them from the start.
+    So every draw is the scalar path's.
+    """
     j = np.arange(j0, j0 + n, dtype=np.uint64)
     with np.errstate(over="ignore"):
         x, ok = normal_fast(base, j)
-        for k in np.flatnonzero(~ok):
-            x[k] = normal_slow(base, j[k])
+        k = np.flatnonzero(~ok)
+        if k.size:
+            jk = j[k]
+            r = _bits(base, jk)
+            attempt = np.zeros(k.size, dtype=np.uint64)
+            rbase = _mix64(base ^ _RETRY) + jk * _GAMMA
+            for _ in range(_VECTOR_ROUNDS):
+                i = r & _LAYER
+                u = (r >> _S11) * _TO_UNIT
+                sign = ((r >> _S8) & _ONE) * 2.0 - 1.0
+                xk = u * _ZX[i]
+                inner = u < _ZK[i]
+                x[k[inner]] = (sign * xk)[inner]
+                live = ~inner & (i != 0)          # the tail layer: normal_slow below
+                attempt = attempt + _ONE
+                u2 = (_mix64(rbase + attempt * _M2) >> _S11) * _TO_UNIT
+                wedge = _ZF[i + _ONE] + u2 * (_ZF[i] - _ZF[i + _ONE])
+                density = np.array([math.exp(v) for v in (-0.5 * xk[live] * xk[live]).tolist()])
+                hit = np.zeros(k.size, dtype=bool)
+                hit[live] = wedge[live] < density
+                x[k[hit]] = (sign * xk)[hit]
+                again = live & ~hit
+                attempt = attempt + _ONE
+                r = _mix64(rbase + attempt * _M2)
+                tail = ~inner & (i == 0)
+                for m in k[tail]:
+                    x[m] = normal_slow(base, j[m])
+                k, r, attempt, rbase = k[again], r[again], attempt[again], rbase[again]
+                if not k.size:
+                    break
+            for m in k:
+                x[m] = normal_slow(base, j[m])
     return x
