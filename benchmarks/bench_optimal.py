@@ -6,6 +6,8 @@
     python benchmarks/bench_optimal.py tune [GENERATIONS]    # pred_lqr, 32 candidates x 10 roads x 10 s
     python benchmarks/bench_optimal.py solvers [T_END]       # IPOPT and FATROP on ISO-B seeds 100-102
     python benchmarks/bench_optimal.py starts [T_END [all]]  # which start wins, ISO-B seeds 0-9
+    python benchmarks/bench_optimal.py ipopt [SEEDS]         # the README bound (5 s ISO-B, 28 ms):
+                                                             # earlier settings against the new ones
 
 Every number printed is measured here, in this process: wall time, this
 process's CPU time (the machine may be shared: the load average is printed),
@@ -161,6 +163,43 @@ def bench_starts(t_end: float, which: str = "default") -> None:
     print("wins:", dict(wins))
 
 
+def bench_ipopt(seeds) -> None:
+    """The README command's bound (ISO B, 20 m/s, 5 s, 28 ms, layout replace) per seed, in one
+    process: first with the earlier settings (IPOPT's default MUMPS work space, 1000 %, and the
+    NLP compiled: an empty compiled-NLP cache), then with the new defaults (5 %, the compiled
+    NLP loaded from the cache the first run filled). Same starts, same NLP."""
+    import tempfile
+    from mrsuspension.optimal.bound import optimal_bound, replay
+    from mrsuspension.params import Actuator
+    from mrsuspension.roads import make_road
+    from mrsuspension.simulate import Scenario
+    saved = os.environ.get("XDG_CACHE_HOME")
+    try:
+        for seed in seeds:
+            sc = Scenario(road=make_road("iso-B", speed=20.0, seed=seed), passive_damping=False,
+                          actuator=Actuator(delay=0.028, max_delay=0.1))   # as the CLI builds it
+            os.environ["XDG_CACHE_HOME"] = tempfile.mkdtemp(prefix="bench_bound_cache_")
+            ref = None
+            for label, opts in (("earlier (mumps_mem_percent 1000, compiled)", {"mumps_mem_percent": 1000}),
+                                ("new (mumps_mem_percent 5, cached NLP)", None)):
+                t = _clock()
+                res = optimal_bound(sc, t_end=5.0, engine="numba", ipopt_options=opts)
+                wall, cpu = _since(t)
+                check = replay(res, engine="numba")
+                ref = ref or res.cost
+                print(f"bound ISO-B seed {seed}, 5 s, {label}: wall {wall:.1f} s, process CPU {cpu:.1f} s "
+                      f"(the compiler and the worker process not counted), load "
+                      f"{os.getloadavg()[0]:.1f}; cost {res.cost!r} ({100 * (res.cost / ref - 1):+.3f} %), "
+                      f"best start {res.best_start}, "
+                      f"{', '.join(f'{s.name} {s.cost:.6g} {s.iterations} it {s.solve_s:.1f} s' for s in res.starts)}; "
+                      f"replay {100 * check.relative_error['cost']:+.2f} %", flush=True)
+    finally:
+        if saved is None:
+            os.environ.pop("XDG_CACHE_HOME", None)
+        else:
+            os.environ["XDG_CACHE_HOME"] = saved
+
+
 def main() -> None:
     what = sys.argv[1] if len(sys.argv) > 1 else "bound"
     arg = sys.argv[2] if len(sys.argv) > 2 else None
@@ -174,8 +213,10 @@ def main() -> None:
         bench_solvers(float(arg or 5.0))
     elif what == "starts":
         bench_starts(float(arg or 5.0), sys.argv[3] if len(sys.argv) > 3 else "default")
+    elif what == "ipopt":
+        bench_ipopt([int(x) for x in (arg or "100,101,102").split(",")])
     else:
-        raise SystemExit("usage: bench_optimal.py bound|freq|tune|solvers|starts [ARG]")
+        raise SystemExit("usage: bench_optimal.py bound|freq|tune|solvers|starts|ipopt [ARG]")
 
 
 if __name__ == "__main__":

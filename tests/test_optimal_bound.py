@@ -235,3 +235,40 @@ def test_fatrop_matches_ipopt_and_replays(label, road, t_end):
 def test_bad_solver_is_named():
     with pytest.raises(ParameterError, match="`solver` must be one of"):
         optimal_bound(_scenario(Bump()), t_end=0.2, solver="snopt", **FAST)
+
+
+# --- IPOPT's options and the compiled-NLP cache -----------------------------------------------
+
+@pytest.mark.parametrize("options, match", [
+    ([("mu_init", 0.1)], "must be a dict"), ({"max_iter": 5}, "set by the bound"),
+    ({"tol": 1e-3}, "set by the bound"), ({"mu_init": float("nan")}, "finite number"),
+    ({"mu_init": None}, "string, integer or finite"), ({"": 1}, "option names")])
+def test_bad_ipopt_options_are_named(options, match):
+    with pytest.raises(ParameterError, match=match):
+        optimal_bound(_scenario(Bump()), t_end=0.2, ipopt_options=options, **FAST)
+
+
+@pytest.mark.slow
+def test_new_ipopt_defaults_and_cached_nlp_match_the_earlier_settings(tmp_path, monkeypatch):
+    """Reference: the earlier settings in the same run (IPOPT's default MUMPS work space,
+    ``mumps_mem_percent`` 1000, and the NLP compiled for the solve): the 5 % work space
+    and the compiled NLP loaded from the cache give the same iterations and the cost
+    within 0.5 %, and the history replays within 1 %."""
+    from mrsuspension.optimal.bound import jit_cache_dir
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
+    kw = dict(t_end=0.3, substep=2e-4, workers=1, engine="numba", jit=True)
+    old = optimal_bound(sc, ipopt_options={"mumps_mem_percent": 1000}, **kw)
+    libs = sorted(jit_cache_dir().glob("nlp_*.so"))
+    assert len(libs) == 1                               # compiled once, kept
+    new = optimal_bound(sc, **kw)
+    assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs   # loaded, not compiled again
+    assert new.success and old.success
+    assert abs(new.cost - old.cost) <= 0.005 * old.cost, (new.cost, old.cost)
+    assert [s.iterations for s in new.starts] == [s.iterations for s in old.starts]
+    assert new.cost <= min(s.start_cost for s in new.starts) + 1e-12
+    check = replay(new, engine="numba")
+    assert check.success, check.message
+    # The interpreted NLP (no compiler) is the same NLP: the same cost within 0.5 %.
+    plain = optimal_bound(sc, **{**kw, "jit": False})
+    assert abs(plain.cost - new.cost) <= 0.005 * new.cost, (plain.cost, new.cost)

@@ -62,7 +62,7 @@ from ._symbolic import IntervalSpec, casadi_numpy, interval_function, terminal_c
 
 __all__ = ["CostWeights", "BoundStart", "BoundResult", "BoundSolverError", "ReplayCheck",
            "optimal_bound", "replay", "gap_table", "DEFAULT_STARTS", "MAX_INTERVALS",
-           "SIGNALS", "builtin_controllers", "controller_for"]
+           "SIGNALS", "IPOPT_OPTIONS", "builtin_controllers", "controller_for", "jit_cache_dir"]
 
 #: (weight name, metric key) of the signals a cost can weigh; SI units in the key.
 SIGNALS = (("body_acc", "body_acc_rms_m_s2"), ("deflection", "deflection_rms_m"),
@@ -82,6 +82,12 @@ MAX_INTERVALS = 20_000
 #: the best). ``starts=["constant", "skyhook", "clipped_lqr", "pred_lqr"]``
 #: is the earlier four-start set; "all" every registered law.
 DEFAULT_STARTS = ("skyhook", "pred_lqr")
+
+#: IPOPT's options of every solve. MUMPS's work space is 5 % above its analysis's
+#: estimate instead of IPOPT's default 1000 %: the same factorisations and iterates
+#: (IPOPT enlarges it and factorises again where MUMPS asks), a third less time in the
+#: linear solver on the 5 s ISO-B record (``python benchmarks/bench_optimal.py ipopt``).
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive", "mumps_mem_percent": 5}
 
 #: IPOPT return statuses that end with a (locally) optimal point.
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -372,7 +378,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                   max_iter: int = 1000, tol: float = 1e-6, clip_width: float = 1.0,
                   polish_iter: int = 0, jit: bool | None = None, cost_start: float = 0.0,
                   engine: str | None = None, workers: int | None = None, solver: str = "ipopt",
-                  progress: Callable[[str], None] | None = None) -> BoundResult:
+                  ipopt_options: dict | None = None, progress: Callable[[str], None] | None = None) -> BoundResult:
     """The best found commanded-current history for ``scenario``'s road, car, damper and actuator.
 
     Parameters
@@ -413,8 +419,10 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         Quasi-Newton (L-BFGS) IPOPT iterations on the exact clip after the
         smoothed solve, kept where they lower the exact cost (0: none).
     jit : bool, optional
-        Compile the NLP's functions with the C compiler (CasADi's shell JIT;
-        about 6x faster per IPOPT iteration here, for ~8 s of compiling).
+        Compile the NLP's functions with the C compiler (about 6x faster per
+        IPOPT iteration here, for ~8 s of compiling; with IPOPT the compiled
+        NLP is kept in :func:`jit_cache_dir` and loaded by a later bound of
+        the same NLP instead of compiled again).
         Default: when ``gcc`` or ``cc`` is on the PATH; otherwise the functions
         are expanded to SX and interpreted.
     cost_start : float
@@ -435,6 +443,11 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
         README from the constant start it took more iterations (294 against
         219) and stopped at a local optimum 3.5 % above IPOPT's, so IPOPT
         stays the default.
+    ipopt_options : dict, optional
+        IPOPT options (name to str, int or float) over :data:`IPOPT_OPTIONS`,
+        e.g. ``{"mumps_mem_percent": 1000}`` for IPOPT's default work space;
+        ``max_iter``, ``tol`` and ``hessian_approximation`` are set by the
+        bound and refused here.
     progress : callable, optional
         Called with one line per stage.
 
@@ -469,6 +482,7 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise ParameterError(f"`tol` must be a positive number (got {tol!r})")
     _workers(workers, 1)   # refuses a bad `workers` before any work
+    ipopt_options = _check_ipopt_options(ipopt_options)
     solver = _check_solver(solver)
     delay = scenario.actuator.delay
     sub, m, q, N, dq, r = _grid(t_end, dt, control_dt, substep, delay)
@@ -553,12 +567,15 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                           count, mask) if smooth else tr
     compiler = _compiler(jit)
     settings["jit"] = compiler is not None
+    settings["ipopt_options"] = {**IPOPT_OPTIONS, **ipopt_options}
     settings["solver"] = solver
     if solver == "fatrop":
         nlp_solver = main.stage_solver(j_ref, {"max_iter": max_iter, "tol": tol}, compiler)
     else:
-        nlp_solver = main.solver(j_ref, {"max_iter": max_iter, "tol": tol}, "exact", compiler)
-    polisher = (tr.solver(j_ref, {"max_iter": polish_iter, "tol": tol}, "limited-memory", compiler)
+        nlp_solver = main.solver(j_ref, {**ipopt_options, "max_iter": max_iter, "tol": tol}, "exact",
+                                 compiler)
+    polisher = (tr.solver(j_ref, {**ipopt_options, "max_iter": polish_iter, "tol": tol},
+                          "limited-memory", compiler)
                 if smooth and polish_iter > 0 else None)
     say(f"bound: NLP built in {time.perf_counter() - t0:.1f} s; solving from {len(start_data)} start(s)"
         + (f" (smoothed clip, {clip_width:g} W, then {polish_iter} exact iterations)" if smooth else ""))
@@ -645,6 +662,29 @@ def _check_solver(solver: str) -> str:
         if not _ca().has_nlpsol("fatrop"):
             raise ParameterError("`solver`: this CasADi build has no FATROP plugin; pass solver='ipopt'")
     return solver
+
+
+#: IPOPT options the bound sets from its own parameters.
+_OWN_IPOPT = ("max_iter", "tol", "hessian_approximation")
+
+
+def _check_ipopt_options(options: dict | None) -> dict:
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ParameterError(f"`ipopt_options` must be a dict of IPOPT option names to values "
+                             f"(got {type(options).__name__})")
+    for k, v in options.items():
+        if not isinstance(k, str) or not k:
+            raise ParameterError(f"`ipopt_options`: option names must be strings (got {k!r})")
+        if k in _OWN_IPOPT:
+            raise ParameterError(f"`ipopt_options` {k!r} is set by the bound; pass it as its own "
+                                 "parameter (max_iter, tol) instead")
+        if isinstance(v, bool) or not isinstance(v, (str, int, float)) or (
+                isinstance(v, float) and not math.isfinite(v)):
+            raise ParameterError(f"`ipopt_options` {k!r} must be a string, integer or finite number "
+                                 f"(got {v!r})")
+    return dict(options)
 
 
 def _workers(workers: int | None, n_starts: int) -> int:
@@ -792,8 +832,7 @@ class _Transcription:
             # a C compiler the NLP's functions are generated once (the map is a loop)
             # and compiled, else they are expanded to one SX graph.
             opts = {**_jit_options(compiler), "print_time": False,
-                    "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
-                              "hessian_approximation": hessian, **ipopt}}
+                    "ipopt": {**IPOPT_OPTIONS, "hessian_approximation": hessian, **ipopt}}
             nlp = {"x": self.w, "f": self.J / j_ref, "g": self.g}
             return _nlpsol(ca, "ipopt", nlp, opts, compiler)
 
@@ -831,13 +870,70 @@ def _nlpsol(ca, plugin: str, nlp: dict, opts: dict, compiler: str | None):
     CasADi writes the generated C source and the shared object into the working
     directory: build them in a private temporary one, removed once loaded (the
     change of directory is process-wide: one bound at a time per process).
+
+    For IPOPT the NLP's functions (objective, constraints, their derivatives and
+    the Lagrangian's Hessian) are generated as C once, and the shared object
+    compiled from that source is kept in :func:`jit_cache_dir` under the
+    source's SHA-256: a later bound with the same source (the same record,
+    car, damper, delay and cost) loads it instead of compiling again (the
+    compilation is most of the NLP's build). A cache that cannot be written
+    only costs the compilation.
     """
     if not compiler:
         return ca.nlpsol("bound", plugin, nlp, opts)
+    if plugin == "ipopt":
+        return _cached_nlpsol(ca, plugin, nlp, opts, compiler)
     tmp = tempfile.mkdtemp(prefix="mrsuspension_jit_")
     try:
         with contextlib.chdir(tmp):
             return ca.nlpsol("bound", plugin, nlp, opts)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: Flags of the compiled NLP (the functions are dominated by large constant sparsity tables:
+#: higher optimisation levels compile longer for little faster evaluation).
+_CC_FLAGS = ("-O1", "-fPIC", "-shared")
+
+
+def jit_cache_dir() -> Path:
+    """Directory of the compiled NLPs of the bound: ``$XDG_CACHE_HOME/mrsuspension/bound``
+    (``~/.cache/mrsuspension/bound`` without it). Removing it only costs recompiling."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base, "mrsuspension", "bound")
+
+
+def _cached_nlpsol(ca, plugin: str, nlp: dict, opts: dict, compiler: str):
+    import hashlib
+    import subprocess
+    plain = {k: v for k, v in opts.items()
+             if k not in ("jit", "compiler", "jit_name", "jit_cleanup", "jit_options", "expand")}
+    # The key: the NLP's expression graph (CasADi's serialisation, constants included),
+    # what decides which derivatives are generated, the CasADi version and the compiler.
+    graph = ca.Function("nlp", [nlp["x"]], [nlp["f"], nlp["g"]]).serialize()
+    hessian = plain.get(plugin, {}).get("hessian_approximation", "exact")
+    key = hashlib.sha256(graph.encode() + repr((hessian, ca.__version__, os.path.basename(compiler),
+                                                _CC_FLAGS)).encode()).hexdigest()[:32]
+    cache = jit_cache_dir()
+    lib = cache / f"nlp_{key}.so"
+    if lib.is_file():
+        return ca.nlpsol("bound", plugin, str(lib), plain)
+    tmp = tempfile.mkdtemp(prefix="mrsuspension_jit_")
+    try:
+        with contextlib.chdir(tmp):
+            ca.nlpsol("bound", plugin, nlp, plain).generate_dependencies("bound_nlp.c")
+        src = Path(tmp, "bound_nlp.c")
+        built = Path(tmp, "bound_nlp.so")
+        subprocess.run([compiler, *_CC_FLAGS, str(src), "-o", str(built), "-lm"], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            part = cache / f".{lib.name}.{os.getpid()}"
+            shutil.copyfile(built, part)
+            os.replace(part, lib)       # atomic: a concurrent bound sees all or nothing
+        except OSError:
+            lib = built                 # no writable cache: load it from here
+        return ca.nlpsol("bound", plugin, str(lib), plain)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
