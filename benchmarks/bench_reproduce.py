@@ -65,8 +65,15 @@ def bench_reproduce(quick: bool, skip_first: bool) -> None:
             print(f"    {s:7.1f} s  {label}")
 
 
-def bench_command(name: str, args: list) -> None:
+def bench_command(name: str, args: list, warm_up: bool = False) -> None:
     run(args[:1] + ["--help"])
+    if warm_up:
+        # The bound keeps its compiled NLP in a cache (like numba's kernels): the first run of
+        # an NLP compiles it, the measured run loads it. Both are printed.
+        load = os.getloadavg()[0]
+        wall, rss, rc = run(args)
+        print(f"{name} (README command, its compiled-NLP cache filled by this run): wall {wall:.1f} s, "
+              f"peak RSS {rss:.0f} MB, exit {rc}, load {load:.1f}", flush=True)
     load = os.getloadavg()[0]
     wall, rss, rc = run(args)
     print(f"{name} (README command, warm): wall {wall:.1f} s ({verdict(wall, TARGETS[name])}), peak RSS "
@@ -93,7 +100,7 @@ def main() -> None:
     if "reproduce" in what:
         bench_reproduce(a.quick, a.skip_first)
     if "bound" in what:
-        bench_command("bound", README_BOUND)
+        bench_command("bound", README_BOUND, warm_up=True)
     if "freq" in what:
         bench_command("freq", README_FREQ)
     if "startup" in what:

@@ -272,3 +272,24 @@ def test_new_ipopt_defaults_and_cached_nlp_match_the_earlier_settings(tmp_path, 
     # The interpreted NLP (no compiler) is the same NLP: the same cost within 0.5 %.
     plain = optimal_bound(sc, **{**kw, "jit": False})
     assert abs(plain.cost - new.cost) <= 0.005 * new.cost, (plain.cost, new.cost)
+
+
+#: The bound of the README record (ISO B, 20 m/s, seed 100, 5 s, 28 ms, layout replace,
+#: body_acc=1) with the earlier IPOPT settings, measured on 2026-12-17 at commit d9cabbd:
+#: ``mrsuspension bound --road iso-B --speed 20 --seed 100 --t-end 5 --layout replace
+#: --delay-ms 28 --weight body_acc=1 --json`` (its "starts": skyhook 264 iterations,
+#: pred_lqr 240).
+README_RECORD_COST = 0.2411185923533857
+
+
+@pytest.mark.slow
+def test_readme_record_bound_matches_the_stored_earlier_cost():
+    """Reference: :data:`README_RECORD_COST` (the earlier settings' IPOPT run, see there)."""
+    sc = Scenario(road=make_road("iso-B", speed=20.0, seed=100), passive_damping=False,
+                  actuator=Actuator(delay=0.028, max_delay=0.1))     # as the CLI builds it
+    res = optimal_bound(sc, t_end=5.0, engine="numba")
+    assert res.success
+    assert abs(res.cost - README_RECORD_COST) <= 0.005 * README_RECORD_COST, res.cost
+    assert res.cost <= min(s.start_cost for s in res.starts) + 1e-12
+    check = replay(res, engine="numba")
+    assert check.success, check.message

@@ -874,7 +874,8 @@ def _nlpsol(ca, plugin: str, nlp: dict, opts: dict, compiler: str | None):
     For IPOPT the NLP's functions (objective, constraints, their derivatives and
     the Lagrangian's Hessian) are generated as C once, and the shared object
     compiled from that source is kept in :func:`jit_cache_dir` under the
-    source's SHA-256: a later bound with the same source (the same record,
+    SHA-256 of the NLP's serialised expression graph (its constants, the road
+    among them, included): a later bound of the same NLP (the same record,
     car, damper, delay and cost) loads it instead of compiling again (the
     compilation is most of the NLP's build). A cache that cannot be written
     only costs the compilation.
