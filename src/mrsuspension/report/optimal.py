@@ -177,9 +177,11 @@ def reproduce_optimal(out, *, quick: bool = False, engine: str | None = None, pr
     store = store or StepStore(None, {})
     kw = dict(settle=1.0, reference_settle=1.0, frequencies=np.array([0.5, 1.0, 1.5, 2.5, 4.0, 7.0, 12.0, 20.0])) \
         if quick else {}
+    # The frequency benchmark first: with the bound in a background process it runs
+    # while the bound finishes, instead of after waiting for it.
+    frequency = store.run("frequency-domain benchmark", lambda: frequency_section(engine=engine, **kw))
     if bound_step is not None:
         bound = store.run(BOUND_STEP, bound_step, timed=True)
     else:
         bound = store.run(BOUND_STEP, lambda: bound_section(**bound_kwargs(quick, engine), progress=progress))
-    frequency = store.run("frequency-domain benchmark", lambda: frequency_section(engine=engine, **kw))
     return write_optimal_section(out, bound=bound, frequency=frequency)
