@@ -124,6 +124,15 @@ def _iso_b(seed: int):
                     passive_damping=False)
 
 
+def _bound_line(seed: int, t_end: float, label: str, wall: float, cpu: float, res, ref: float, check) -> str:
+    """One printed line of a bound: times, load, cost against the run's reference, starts, replay."""
+    starts = ", ".join(f"{s.name} {s.cost:.6g} {s.iterations} it {s.solve_s:.1f} s" for s in res.starts)
+    return (f"bound ISO-B seed {seed}, {t_end:g} s, {label}: wall {wall:.1f} s, process CPU {cpu:.1f} s "
+            f"(the compiler and worker processes not counted), load {os.getloadavg()[0]:.1f}; cost "
+            f"{res.cost!r} ({100 * (res.cost / ref - 1):+.3f} % against the first line of the seed), "
+            f"best start {res.best_start}, {starts}; replay {100 * check.relative_error['cost']:+.2f} %")
+
+
 def bench_solvers(t_end: float) -> None:
     """IPOPT (the reference) and FATROP on the same three records, each from the same starts."""
     from mrsuspension.optimal.bound import optimal_bound, replay
@@ -136,12 +145,7 @@ def bench_solvers(t_end: float) -> None:
             wall, cpu = _since(t)
             check = replay(res, engine="numba")
             ref = ref or res.cost
-            print(f"bound ISO-B seed {seed}, {t_end:g} s, {solver}: wall {wall:.1f} s, process CPU "
-                  f"{cpu:.1f} s (the compiler and worker processes not counted), load "
-                  f"{os.getloadavg()[0]:.1f}; cost {res.cost:.6g} ({100 * (res.cost / ref - 1):+.2f} % "
-                  f"against IPOPT), best start {res.best_start}, "
-                  f"{', '.join(f'{s.name} {s.cost:.5g} {s.iterations} it {s.solve_s:.1f} s' for s in res.starts)}; "
-                  f"replay {100 * check.relative_error['cost']:+.2f} %", flush=True)
+            print(_bound_line(seed, t_end, solver, wall, cpu, res, ref, check), flush=True)
 
 
 def bench_starts(t_end: float, which: str = "default") -> None:
@@ -170,14 +174,10 @@ def bench_ipopt(seeds) -> None:
     NLP loaded from the cache the first run filled). Same starts, same NLP."""
     import tempfile
     from mrsuspension.optimal.bound import optimal_bound, replay
-    from mrsuspension.params import Actuator
-    from mrsuspension.roads import make_road
-    from mrsuspension.simulate import Scenario
     saved = os.environ.get("XDG_CACHE_HOME")
     try:
         for seed in seeds:
-            sc = Scenario(road=make_road("iso-B", speed=20.0, seed=seed), passive_damping=False,
-                          actuator=Actuator(delay=0.028, max_delay=0.1))   # as the CLI builds it
+            sc = _iso_b(seed)       # as the CLI builds it (the actuator's max_delay is 0.1 s by default)
             os.environ["XDG_CACHE_HOME"] = tempfile.mkdtemp(prefix="bench_bound_cache_")
             ref = None
             for label, opts in (("earlier (mumps_mem_percent 1000, compiled)", {"mumps_mem_percent": 1000}),
@@ -187,12 +187,7 @@ def bench_ipopt(seeds) -> None:
                 wall, cpu = _since(t)
                 check = replay(res, engine="numba")
                 ref = ref or res.cost
-                print(f"bound ISO-B seed {seed}, 5 s, {label}: wall {wall:.1f} s, process CPU {cpu:.1f} s "
-                      f"(the compiler and the worker process not counted), load "
-                      f"{os.getloadavg()[0]:.1f}; cost {res.cost!r} ({100 * (res.cost / ref - 1):+.3f} %), "
-                      f"best start {res.best_start}, "
-                      f"{', '.join(f'{s.name} {s.cost:.6g} {s.iterations} it {s.solve_s:.1f} s' for s in res.starts)}; "
-                      f"replay {100 * check.relative_error['cost']:+.2f} %", flush=True)
+                print(_bound_line(seed, 5.0, label, wall, cpu, res, ref, check), flush=True)
     finally:
         if saved is None:
             os.environ.pop("XDG_CACHE_HOME", None)

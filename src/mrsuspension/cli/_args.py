@@ -420,14 +420,22 @@ def load_stops(path: str | Path):
     return TravelStops.from_dict(data["stops"])
 
 
+@contextlib.contextmanager
+def naming(option: str):
+    """Re-raise a file's errors (bad value, missing or unreadable file) as one
+    ParameterError line that names ``option``."""
+    try:
+        yield
+    except (ParameterError, OSError, ValueError) as exc:
+        raise ParameterError(f"`{option}`: {exc}") from None
+
+
 def damper_option(path, option: str):
     """The damper of a ``--damper``-like option's file
     (:func:`mrsuspension.lab.load_damper`), its errors naming the option."""
     from ..lab import load_damper
-    try:
+    with naming(option):
         return load_damper(path)
-    except (ParameterError, OSError, ValueError) as exc:
-        raise ParameterError(f"`{option}`: {exc}") from None
 
 
 def delay_file_option(args):
@@ -437,7 +445,5 @@ def delay_file_option(args):
     if path is None:
         return None
     from ..simulate.scenario import read_delay_file
-    try:
+    with naming("--delay-file"):
         return read_delay_file(path, args.control_dt, args.t_end)
-    except (ParameterError, OSError, ValueError) as exc:
-        raise ParameterError(f"`--delay-file`: {exc}") from None
