@@ -148,11 +148,7 @@ def track_point(heights, good, j, op, os, fs, meas, u, tf):
             tf[TF_P] = ref
             tf[TF_V] = 0.0 * ref
         else:
-            a = meas[1] - os[6]
-            if fs[S_MASK + 1] < 0.5:
-                a = op[O_D + 1] * u - os[6]
-                for k in range(NX):
-                    a = a + op[O_C + NX + k] * os[k]
+            a = _acceleration_input(op, os, fs, meas, u, 1)
             e = ref - tf[TF_P]
             tf[TF_V] = tf[TF_V] + tf[TF_DT] * a + tf[TF_W2] * e
             tf[TF_P] = tf[TF_P] + tf[TF_DT] * tf[TF_V] + tf[TF_2W] * e
@@ -163,6 +159,20 @@ def track_point(heights, good, j, op, os, fs, meas, u, tf):
         normal = fs[S_MODE] < 0.5
         heights[j] = h if normal or j == 0 else heights[j - 1]
         good[j] = 1.0 if normal else 0.0
+
+
+def _acceleration_input(op, os, fs, meas, u, c):
+    """The input of :func:`track_point`'s (``c`` = 1, the wheel) and :func:`body_velocity`'s
+    (``c`` = 0, the body) filters: accelerometer ``c``'s reading less the observer's bias
+    estimate ``os[5 + c]``; where the observer did not use the reading this sample
+    (``fs[S_MASK + c]``), its model reading at its estimate (``op``'s ``C``, ``D`` rows and
+    the applied force estimate ``u`` [N]) less that bias."""
+    a = meas[c] - os[5 + c]
+    if fs[S_MASK + c] < 0.5:
+        a = op[O_D + c] * u - os[5 + c]
+        for k in range(NX):
+            a = a + op[O_C + c * NX + k] * os[k]
+    return a
 
 
 def track_settings(crossover, sample_time):
@@ -207,11 +217,7 @@ def body_velocity(bv, j, op, os, fs, meas, u):
     discounted accelerometer moves slowly, has followed it.
     """
     if bv[BV_ON] > 0.5 and j > 0:
-        a = meas[0] - os[5]
-        if fs[S_MASK] < 0.5:
-            a = op[O_D] * u - os[5]
-            for k in range(NX):
-                a = a + op[O_C + k] * os[k]
+        a = _acceleration_input(op, os, fs, meas, u, 0)
         bv[BV_V] = bv[BV_V] + bv[BV_DT] * a + bv[BV_W] * (os[2] - bv[BV_V])
     else:
         bv[BV_V] = 1.0 * os[2]

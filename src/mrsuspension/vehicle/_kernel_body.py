@@ -46,6 +46,7 @@ from mrsuspension.simulate.running import contact_step as _contact_step
 from mrsuspension.vehicle.control import KIND_MODAL
 from mrsuspension.vehicle.control import modal_law as _modal_law
 from mrsuspension.vehicle.layout import ACC_COUNT, CORNER_ACC, CORNER_CONTACT, NB_MAX
+from mrsuspension.vehicle.physics import corner_state as _corner_state
 from mrsuspension.vehicle.physics import corner_value as _corner_value
 
 # The law dispatcher: the built-in laws (a variant with registered laws redefines it
@@ -139,8 +140,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                         _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r],
                                      SE.ss[r, _SS_U], W.tf[s, i])
             for i in range(nc):
-                xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i),
-                      X[nv + nb + i])
+                xl = _corner_state(X, Ts, nb, nc, i)
                 zl = Z[s, nc + i, local]
                 if sensed:
                     r = s * nc + i
@@ -183,7 +183,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                 targets[i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
             applied[i] = _lag_step(applied[i], targets[i], gain_rise[s, i], gain_fall[s, i])
             if _HAS_FORCE:
-                xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i), X[nv + nb + i])
+                xl = _corner_state(X, Ts, nb, nc, i)
                 force_buf[s, i, k % force_len] = _delayed_force_magnitude(applied[i], xl, pds[i])
                 kf = k - (dtv if dtv >= 0 else delay[s, i])
                 fdel[i] = force_buf[s, i, kf % force_len] if kf >= 0 else _delayed_force_magnitude(0.0, xl, pds[i])
@@ -207,7 +207,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
             for i in range(nc):
                 ca = _corner_value(d0, nv, Ts, nb, i)
                 defl = X[nb + i]
-                xl = (_corner_value(X, 0, Ts, nb, i), defl, _corner_value(X, nv, Ts, nb, i), X[nv + nb + i])
+                xl = _corner_state(X, Ts, nb, nc, i)
                 td = xl[0] - defl - zr0[i]
                 load, lin = _tire_force(xl, zr0[i], (zrm[i] - zr0[i]) / (0.5 * h), pcs[i])
                 f_stop = _stop_force(defl, pcs[i])
@@ -236,7 +236,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
             for jb in range(nb):
                 rec_b[s, r, jb] = d0[nv + jb]
             for i in range(nc):
-                xl = (_corner_value(X, 0, Ts, nb, i), X[nb + i], _corner_value(X, nv, Ts, nb, i), X[nv + nb + i])
+                xl = _corner_state(X, Ts, nb, nc, i)
                 rec_c[s, r, 0, i] = _corner_value(d0, nv, Ts, nb, i)
                 rec_c[s, r, 1, i] = _tire_force(xl, zr0[i], (zrm[i] - zr0[i]) / (0.5 * h), pcs[i])[0]
                 rec_c[s, r, 2, i] = zr0[i]

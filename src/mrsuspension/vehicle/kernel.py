@@ -84,7 +84,7 @@ VehicleKernelSensing = namedtuple("VehicleKernelSensing", "on op os fp fs sp ss 
 #: The records (empty arrays and ``do_record`` False for metrics only).
 VehicleKernelRecord = namedtuple("VehicleKernelRecord", "do_record rec_x rec_b rec_c")
 
-_SHARED = (physics.corner_value, laws.apply_law, modal_law, qphysics.command_from_law,
+_SHARED = (physics.corner_value, physics.corner_state, laws.apply_law, modal_law, qphysics.command_from_law,
            qphysics.desired_force, qphysics.delayed_force_magnitude, lag_step, tire_force, stop_force, contact_step,
            write_window, sensed_estimate, sensor_lowpass_signals, fallback_command, record_sample, track_point,
            body_velocity)
