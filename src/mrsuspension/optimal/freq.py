@@ -217,6 +217,7 @@ def _window_rms(scenarios, t_end: float, window_steps: np.ndarray, *, dt: float,
     """Run one batch to ``t_end`` and return (result, rms(a_b), rms(F_t)) of each scenario over its
     own last ``window_steps[i]`` plant samples (the running sums read at the window starts)."""
     from ..simulate.engine import run
+    from ..simulate.running import ACC_BODY_SQ, ACC_COUNT, ACC_LOAD_SQ
     from ..simulate.scenario import make_grid
     stepper = None
     if engine == "numba":
@@ -226,7 +227,7 @@ def _window_rms(scenarios, t_end: float, window_steps: np.ndarray, *, dt: float,
     snaps: dict = {0: np.zeros((3, len(scenarios)))}
 
     def keep(k, st):
-        snaps[k] = st.acc[[0, 3, 7]].copy()
+        snaps[k] = st.acc[[ACC_BODY_SQ, ACC_LOAD_SQ, ACC_COUNT]].copy()
 
     res = run(scenarios, t_end=t_end, dt=dt, control_dt=control_dt, record=False, metrics_start=0.0,
               stepper=stepper, engine_name=engine, checkpoints=sorted(set(begin.tolist())),
