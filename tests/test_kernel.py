@@ -5,20 +5,13 @@ Sources of the reference values:
 * The numpy reference engine ``simulate.engine.step_chunk_numpy``,
   which steps the same shared elementwise functions with numpy arrays. The
   kernel does the same operations in the same order with ``fastmath`` off,
-  so the two agree to the last bit when they evaluate ``tanh`` alike.
-* Why they need not agree to the last bit by default: numpy dispatches
-  ``np.tanh`` on float64 to its own SIMD implementation (AVX2/AVX512, the
-  "X86_V3"/"X86_V4" targets), which differs from the C library's ``tanh``
-  (what numba calls) by one ulp for about a quarter of the arguments. With
-  ``NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4"`` numpy uses the C library and the
-  engines agree bit for bit (:func:`test_engines_bit_identical_with_libm_tanh`).
-* The tolerance of the default comparison, 1e-9 relative to each channel's
-  scale: one ulp (1.1e-16) per tanh, amplified by the stable dynamics over a
-  0.3 s run, gives differences of order 1e-14 (observed 1.8e-14 in the body
-  acceleration); 1e-9 leaves five decades. Over longer runs an on-off law (skyhook on-off, ADD) or the
-  passivity clip can switch one sample earlier in one engine than in the
-  other when its switching product sits within rounding of zero; that is
-  why the bit-identity test, not a looser tolerance, covers long runs.
+  and the damper's tanh is the package's own arithmetic one
+  (:mod:`mrsuspension.mathfn`; numpy's SIMD ``np.tanh`` and libm's differ by
+  an ulp for about a quarter of the arguments, which is why it is not
+  ``np.tanh``), so the two engines agree to the last bit: on the coverage
+  batch (:func:`test_compiled_matches_numpy_reference`) and over longer runs
+  with on-off laws and the passivity clip, whose switching products can sit
+  within rounding of zero (:func:`test_engines_bit_identical_over_longer_runs`).
 """
 from __future__ import annotations
 
@@ -142,7 +135,7 @@ def test_coverage_batch_covers_everything(coverage_results):
 
 
 def test_compiled_matches_numpy_reference(coverage_results):
-    """Every output channel within 1e-9 of its scale (module docstring: why not 0)."""
+    """Every output channel and running metric equal to the last bit (module docstring)."""
     scenarios, ref, fast = coverage_results
     assert fast.engine == "numba"
     assert ref.status == fast.status
@@ -150,41 +143,28 @@ def test_compiled_matches_numpy_reference(coverage_results):
     for name in CHANNELS:
         d = _scaled_difference(getattr(ref, name), getattr(fast, name))
         worst = int(np.argmax(d))
-        assert d[worst] <= 1e-9, f"{name}: {d[worst]:.3g} in {scenarios[worst].label}"
+        assert d[worst] == 0.0, f"{name}: {d[worst]:.3g} in {scenarios[worst].label}"
     for key, v in ref.summary.items():
-        rel = np.abs(fast.summary[key] - v) / np.maximum(np.abs(v), 1e-300)
-        assert rel.max() <= 1e-9, key
+        assert np.array_equal(fast.summary[key], v), key
 
 
 @pytest.mark.slow
-def test_engines_bit_identical_with_libm_tanh():
-    """With numpy's SIMD tanh off, the engines agree to the last bit over a
-    longer run, on-off laws and passivity clip included."""
-    code = COVERAGE_SOURCE + textwrap.dedent('''
-        import json, math
-        from mrsuspension.simulate import simulate
-        a = np.random.default_rng(0).normal(size=20000) * 3.0
-        same_tanh = bool(np.all(np.tanh(a) == np.array([math.tanh(v) for v in a])))
-        sc = coverage_batch(0.6)
-        r1 = simulate(sc, t_end=0.6, engine="numpy")
-        r2 = simulate(sc, t_end=0.6, engine="numba")
-        names = %r
-        diff = [n for n in names if not np.array_equal(getattr(r1, n), getattr(r2, n))]
-        diff += [k for k in r1.summary if not np.array_equal(r1.summary[k], r2.summary[k])]
-        # A controller sample of 3 plant steps: chunks (4000 steps) start inside a
-        # controller interval; delays that are not whole controller samples.
-        sc2 = odd_grid_batch()
-        r3 = simulate(sc2, t_end=0.45, control_dt=3e-4, engine="numpy")
-        r4 = simulate(sc2, t_end=0.45, control_dt=3e-4, engine="numba")
-        diff += ["odd grid " + n for n in names if not np.array_equal(getattr(r3, n), getattr(r4, n))]
-        print(json.dumps({"same_tanh": same_tanh, "differ": diff, "status_equal": r1.status == r2.status,
-                          "n": len(sc)}))
-    ''' % (CHANNELS,))
-    out = json.loads(_run_child(code, {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4"}).splitlines()[-1])
-    assert out["same_tanh"], "numpy still uses its SIMD tanh; the precondition of this test failed"
-    assert out["status_equal"]
-    assert out["differ"] == []
-    assert out["n"] == len(coverage_batch(0.6))
+def test_engines_bit_identical_over_longer_runs():
+    """Over a longer run, on-off laws and passivity clip included, and on an odd
+    controller grid, the engines agree to the last bit (whatever numpy's SIMD build)."""
+    sc = coverage_batch(0.6)
+    r1 = simulate(sc, t_end=0.6, engine="numpy")
+    r2 = simulate(sc, t_end=0.6, engine="numba")
+    diff = [n for n in CHANNELS if not np.array_equal(getattr(r1, n), getattr(r2, n))]
+    diff += [k for k in r1.summary if not np.array_equal(r1.summary[k], r2.summary[k])]
+    # A controller sample of 3 plant steps: chunks (4000 steps) start inside a
+    # controller interval; delays that are not whole controller samples.
+    sc2 = _ns["odd_grid_batch"]()
+    r3 = simulate(sc2, t_end=0.45, control_dt=3e-4, engine="numpy")
+    r4 = simulate(sc2, t_end=0.45, control_dt=3e-4, engine="numba")
+    diff += ["odd grid " + n for n in CHANNELS if not np.array_equal(getattr(r3, n), getattr(r4, n))]
+    assert r1.status == r2.status and r3.status == r4.status
+    assert diff == []
 
 
 def _one(seed=7):

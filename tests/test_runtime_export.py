@@ -17,6 +17,7 @@ import pytest
 
 from mrsuspension.control import CONTROLLER_NAMES, make_controller
 from mrsuspension.errors import DataFileError, ParameterError
+from mrsuspension.export.translate import LIBM_ALLOWED
 from mrsuspension.export import TranslationError, Translator, export_c, generate_c
 from mrsuspension.params import Actuator
 from mrsuspension.runtime import Runtime, read_sensor_csv, replay
@@ -128,8 +129,8 @@ def test_every_registered_law_translates(name):
     code = re.sub(r"/\*.*?\*/", "", source, flags=re.S)
     calls = set(re.findall(r"\b([a-z_][a-z0-9_]*)\s*\(", code)) - set(facts["functions"])
     calls -= {"mrs_min", "mrs_max", "mrs_sign", "mrs_floor", "mrs_fmod", "mrs_imod", "mrs_ifloordiv",
-              "mrs_init", "mrs_step", "mrs_status", "if", "for", "return", "double", "int", "sizeof"}
-    assert calls <= {"tanh", "exp", "fabs"}, calls
+              "mrs_pow2", "mrs_init", "mrs_step", "mrs_status", "if", "for", "return", "double", "int", "sizeof"}
+    assert calls <= set(LIBM_ALLOWED), calls
     assert "malloc" not in source and "mrs_step(mrs_state *s, const double meas[3])" in header
 
 

@@ -11,7 +11,7 @@ never from its own layer's other entries or from above, function-level
 imports included; there are no import cycles
 (``tests/test_import_contract.py`` checks both):
 
-1. ``errors``, ``_jsonutil``, ``_layout``, ``counter_rng``, ``_process``
+1. ``errors``, ``_jsonutil``, ``_layout``, ``counter_rng``, ``_process``, ``mathfn``
 2. ``_validate``, ``_files``, ``engine`` (the compile machinery of the kernels)
 3. ``params``, ``actuator``, ``roads``, ``preview_sensor``
 4. ``model``, ``damper``, ``metrics``, ``records`` (lab CSV and damper files)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ParameterError
+from .mathfn import tanh
 from .params import SIGMOID_FIELDS, SigmoidDamper
 
 __all__ = ["DAMPER_FIELDS", "sigmoid_force", "sigmoid_force_exp", "passive_force",
@@ -29,10 +30,12 @@ def sigmoid_force(current, x, v, pd):
     """Eq. 1 with Eq. 2, in the overflow-free tanh form [N].
 
     ``F = (b1 I + c1) tanh(a w / 2) + (b2 I + c2) w + f0``, ``w = v + k0 x``.
-    (1 - e^{-aw}) / (1 + e^{-aw}) = tanh(a w / 2) exactly (docs/errata.md §2).
+    (1 - e^{-aw}) / (1 + e^{-aw}) = tanh(a w / 2) exactly (docs/errata.md §2);
+    the tanh is the package's (:func:`mrsuspension.mathfn.tanh`, within 3 ulp),
+    so every engine rounds it the same way.
     """
     w = v + pd[1] * x
-    return (pd[3] * current + pd[5]) * np.tanh(0.5 * pd[0] * w) + (pd[4] * current + pd[6]) * w + pd[2]
+    return (pd[3] * current + pd[5]) * tanh(0.5 * pd[0] * w) + (pd[4] * current + pd[6]) * w + pd[2]
 
 
 def sigmoid_force_exp(current, x, v, pd):
@@ -68,7 +71,7 @@ def inverse_current(desired, x, v, pd):
     minimum-current force, so the current is 0 A (docs/errata.md §2).
     """
     w = v + pd[1] * x
-    th = np.tanh(0.5 * pd[0] * w)
+    th = tanh(0.5 * pd[0] * w)
     slope = pd[3] * th + pd[4] * w
     base = pd[5] * th + pd[6] * w + pd[2]
     has_authority = np.abs(slope) > _MIN_AUTHORITY

@@ -36,6 +36,7 @@ from numba import types as nbtypes
 from numba.extending import lower_builtin, models, register_jitable, register_model, type_callable, typeof_impl
 
 from .._layout import Layout, ring_value
+from ..mathfn import pow2, register_numba, tanh, tanh_arithmetic
 
 __all__ = ["jitable", "compiled", "source_files", "generated_module", "kernel_source_dir", "NJIT",
            "law_dispatcher_source"]
@@ -183,6 +184,24 @@ def _ring_value(ring, r):
 _REGISTERED[ring_value] = frozenset({os.path.abspath(inspect.getfile(ring_value))})
 
 
+@numba.extending.overload(tanh, jit_options=NJIT)
+def _tanh(x):
+    # The package's tanh in compiled code (a scalar here, a lane group's vector in
+    # engine.lanes): its arithmetic form, the operations numpy performs on rows.
+    return lambda x: tanh_arithmetic(x)
+
+
+# tanh dispatches in Python (CasADi and traced symbols take their own tanh); compiled
+# callers get the overload above, which compiles tanh_arithmetic from its source.
+_REGISTERED[tanh] = frozenset({os.path.abspath(inspect.getfile(tanh))})
+
+
+# pow2's scalar form is registered by mathfn itself (its numpy ufunc needs it too);
+# the lanes' form is engine.lanes'.
+register_numba()
+_REGISTERED[pow2] = frozenset({os.path.abspath(inspect.getfile(pow2))})
+
+
 def compiled(func):
     """``numba.njit`` of a shared elementwise function (its callees :func:`jitable`).
 
@@ -309,3 +328,6 @@ def law_dispatcher_source(user_kinds: tuple[int, ...]) -> str:
         lines.append(f"    if kind == {int(k)}:\n        return 1.0 * _user_law_{int(k)}(p, cs, x, zr, u_old)")
     lines.append("    return _builtin_law(kind, p, cs, x, zr, u_old)")
     return "\n".join(lines) + "\n"
+
+
+jitable(tanh_arithmetic)

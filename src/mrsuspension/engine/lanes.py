@@ -5,9 +5,11 @@ evaluations, so a scenario alone is latency-bound. The quarter-car kernel
 therefore advances a group of :data:`LANES` scenarios in lock-step through
 the *same* shared elementwise functions, compiled a second time for
 :class:`LanesType`: an LLVM ``<G x double>`` vector on which every operator
-is one vector instruction and ``np.tanh``/``np.sign``/``np.abs``/
-``np.maximum`` act lane by lane with the scalar rules, so each lane rounds
-exactly as the scalar code does. Built with numba's public extension API
+is one vector instruction and ``np.sign``/``np.abs``/``np.maximum`` act
+lane by lane with the scalar rules, so each lane rounds exactly as the scalar
+code does. The damper's tanh is the package's (:mod:`mrsuspension.mathfn`),
+written in those operations, so it is vector code too; ``np.tanh`` (a user's
+law) calls libm lane by lane. Built with numba's public extension API
 (:mod:`numba.extending`: types, data models, intrinsics, typing and lowering) and
 llvmlite's IR builder.
 """
@@ -22,6 +24,7 @@ from numba import types as nbtypes
 from numba.extending import intrinsic, lower_builtin, models, overload, register_jitable, register_model, type_callable
 
 from .._layout import ring_value
+from ..mathfn import pow2
 
 from .jit import NJIT
 
@@ -45,9 +48,10 @@ class LanesType(nbtypes.Type):
     IEEE vector instruction each (``fastmath`` off, so no contraction into
     FMA), a comparison gives 1.0 / 0.0 lanes (as a bool does in float
     arithmetic), ``np.maximum``/``np.minimum``/``np.sign``/``np.abs`` are
-    vector selects with numba's scalar NaN rules, and ``np.tanh`` calls the
-    scalar libm tanh lane by lane. Each lane therefore rounds exactly as the
-    scalar code (and the numpy reference with libm's tanh) does.
+    vector selects with numba's scalar NaN rules, the package's tanh
+    (:func:`mrsuspension.mathfn.tanh`) is that arithmetic, and ``np.tanh``
+    calls the scalar libm tanh lane by lane. Each lane therefore rounds exactly
+    as the scalar code (and the numpy reference) does.
     """
 
     def __init__(self, g: int):
@@ -67,7 +71,7 @@ def _lanes_type(g: int) -> LanesType:
 @register_model(LanesType)
 class _LanesModel(models.PrimitiveModel):
     """G lanes as one LLVM vector <G x double>: every lane-wise operation is
-    one vector instruction (the tanh: G scalar calls)."""
+    one vector instruction (``np.tanh``: G scalar calls)."""
 
     def __init__(self, dmm, fe_type):
         super().__init__(dmm, fe_type, _vec_type(fe_type.g))
@@ -366,6 +370,32 @@ def constant(v):  # pragma: no cover - compiled
 
 select = _select
 any_positive = _any_positive
+
+
+@intrinsic
+def _pow2_lanes(typingctx, k):
+    """2^k of each lane (integer-valued, 0 <= k < 1023; 1.0 for NaN): the exponent field
+    (k + 1023) << 52, exact as numpy's ldexp."""
+    if not isinstance(k, LanesType):
+        return None
+
+    def codegen(context, builder, sig, args):
+        g = k.g
+        ity = llvmir.VectorType(llvmir.IntType(64), g)
+        ordered = builder.fcmp_ordered("ord", args[0], args[0])
+        kk = builder.select(ordered, args[0], _vec_const(g, 0.0))
+        bits = builder.shl(builder.add(builder.fptosi(kk, ity), llvmir.Constant(ity, [1023] * g)),
+                           llvmir.Constant(ity, [52] * g))
+        return builder.bitcast(bits, _vec_type(g))
+
+    return k(k), codegen
+
+
+@overload(pow2, jit_options=NJIT)
+def _pow2_overload(k):
+    if isinstance(k, LanesType):
+        return lambda k: _pow2_lanes(k)
+    return None
 
 
 @overload(ring_value, jit_options=NJIT)

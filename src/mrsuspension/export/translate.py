@@ -14,6 +14,7 @@ The subset
 * scalar arithmetic ``+ - * / // % **`` (integer exponents 2-4), unary minus,
   single comparisons (giving 1.0 / 0.0, as numpy booleans multiply);
 * ``np.tanh``, ``np.exp``, ``np.abs``/``abs`` (``fabs``), ``np.sign``,
+  the package's :func:`mrsuspension.mathfn.tanh` (its arithmetic form, translated),
   ``np.minimum``/``np.maximum``/``min``/``max``, ``float``, ``int``;
 * indexing of array arguments (``p[off + 1]``), writes ``cs[0] = ...``;
 * tuples as small local arrays, functions returning tuples (an out-array
@@ -27,7 +28,8 @@ The subset
   translated recursively (each signature of array/scalar/constant arguments once).
 
 Anything else raises :class:`TranslationError` naming the function and line.
-The only C library functions emitted are ``tanh``, ``exp`` and ``fabs``.
+The only C library functions emitted are ``tanh``, ``exp``, ``fabs`` and ``ldexp``
+(in ``mrs_pow2``, exact).
 """
 from __future__ import annotations
 
@@ -43,11 +45,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MrSuspensionError
+from ..mathfn import pow2, tanh, tanh_arithmetic
 
 __all__ = ["TranslationError", "Translator", "C_HELPERS", "LIBM_ALLOWED"]
 
 #: The C library functions the generated code may call.
-LIBM_ALLOWED = ("tanh", "exp", "fabs")
+LIBM_ALLOWED = ("tanh", "exp", "fabs", "ldexp")
 
 _PACKAGE = __name__.split(".")[0]
 
@@ -55,6 +58,8 @@ C_HELPERS = """\
 static inline double mrs_min(double a, double b) { return a < b ? a : b; }
 static inline double mrs_max(double a, double b) { return a > b ? a : b; }
 static inline double mrs_sign(double a) { return a > 0.0 ? 1.0 : (a < 0.0 ? -1.0 : a); }
+/* 2^k for integer-valued k in [0, 1023), exact; 1.0 for NaN (mrsuspension.mathfn.pow2). */
+static inline double mrs_pow2(double k) { return k == k ? ldexp(1.0, (int)k) : 1.0; }
 static inline double mrs_floor(double a) {
     double t = (double)(long long)a;
     return t > a ? t - 1.0 : t;
@@ -138,6 +143,11 @@ _NP_CALLS = {
     "fabs": ("fabs", 1), "sign": ("mrs_sign", 1), "minimum": ("mrs_min", 2), "maximum": ("mrs_max", 2),
 }
 _BUILTIN_CALLS = {"abs": ("fabs", 1), "min": ("mrs_min", 2), "max": ("mrs_max", 2)}
+#: Package functions that dispatch on their argument's type in Python: C translates
+#: the arithmetic form they run on numbers (the form numba compiles).
+_ARITHMETIC_FORM = {tanh: tanh_arithmetic}
+#: Package functions with a C helper of their own (:data:`C_HELPERS`).
+_PACKAGE_CALLS = {pow2: ("mrs_pow2", 1)}
 
 
 class Translator:
@@ -683,14 +693,18 @@ class _Context:
         if node.keywords:
             raise TranslationError(self.where(node, "keyword arguments"))
         args = [self.expr(a) for a in node.args]
-        if isinstance(fn, types.FunctionType) and _translatable_module(fn):
+        if isinstance(fn, types.FunctionType):
+            fn = _ARITHMETIC_FORM.get(fn, fn)
+        if isinstance(fn, types.FunctionType) and fn in _PACKAGE_CALLS:
+            cname, nargs = _PACKAGE_CALLS[fn]
+        elif isinstance(fn, types.FunctionType) and _translatable_module(fn):
             cf, cargs = self.tr.call(fn, args, node, self)
             if isinstance(cf.ret, int):
                 t = self.temp(cf.ret)
                 self.pre.append(f"{self.ind}{cf.name}({', '.join(cargs + [t])});")
                 return Arr(t, cf.ret)
             return Num(f"{cf.name}({', '.join(cargs)})")
-        if getattr(fn, "__module__", None) == "numpy" or isinstance(fn, np.ufunc):
+        elif getattr(fn, "__module__", None) == "numpy" or isinstance(fn, np.ufunc):
             entry = _NP_CALLS.get(getattr(fn, "__name__", ""))
             if entry is None:
                 raise TranslationError(self.where(node, f"numpy function {getattr(fn, '__name__', fn)!r} "

@@ -46,6 +46,7 @@ from .._jsonutil import clean
 from ..errors import ParameterError
 from .._validate import finite_array
 from ..damper import sigmoid_force
+from ..mathfn import tanh
 from ..params import SigmoidDamper
 
 __all__ = ["Estimate", "CurrentFit", "SigmoidFit", "IdentificationResult", "fit_sigmoid",
@@ -299,14 +300,14 @@ def _pd(a, k0, f0, b1, b2, c1, c2, max_current=2.0):
 
 def _regressors_joint(a, k0, x, v, i):
     w = v + k0 * x
-    th = np.tanh(0.5 * a * w)
+    th = tanh(0.5 * a * w)
     # F = f0 + b1 I th + b2 I w + c1 th + c2 w   (Eq. 1 with Eq. 2; columns f0, b1, b2, c1, c2)
     return np.column_stack([np.ones_like(w), i * th, i * w, th, w])
 
 
 def _regressors_single(a, k0, x, v):
     w = v + k0 * x
-    return np.column_stack([np.ones_like(w), np.tanh(0.5 * a * w), w])   # f0, F0, C0
+    return np.column_stack([np.ones_like(w), tanh(0.5 * a * w), w])   # f0, F0, C0
 
 
 def _grid_start(build, force, nonneg):

@@ -39,6 +39,7 @@ from mrsuspension.estimation.sample import body_velocity as _body_velocity
 from mrsuspension.estimation.sample import record_sample as _record_sample
 from mrsuspension.estimation.sample import sensed_estimate as _sensed_estimate
 from mrsuspension.estimation.sample import track_point as _track_point
+from mrsuspension.mathfn import tanh as _tanh
 from mrsuspension.simulate.physics import command_from_law as _command_from_law
 from mrsuspension.simulate.physics import delayed_force_magnitude as _delayed_force_magnitude
 from mrsuspension.simulate.physics import desired_force as _desired_force

@@ -5,7 +5,8 @@ small arrays between functions. That is the readable form the numpy reference
 runs on batch rows; compiled per scenario it keeps every value in memory and
 runs about ten times slower than register code. :func:`rk4_source` therefore
 *traces* the same function once per vehicle kind: it runs it with
-:class:`Sym` values, whose arithmetic, comparisons and ``np.tanh``/``np.sign``/
+:class:`Sym` values, whose arithmetic, comparisons, the package's tanh
+(:func:`mrsuspension.mathfn.tanh`, emitted as ``_tanh(...)``) and ``np.tanh``/``np.sign``/
 ``np.abs``/``np.maximum``/``np.minimum`` record one assignment each, and
 emits the recorded tape as one straight-line Python function
 ``rk4(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0)`` for numba. The loops
@@ -132,6 +133,10 @@ class Sym:
 
     def __neg__(self):
         return self.tape.emit(("neg", self.name), f"-{self.name}")
+
+    def mrs_tanh(self):
+        # The package's tanh (mrsuspension.mathfn.tanh): one call of it in the emitted code.
+        return self.tape.emit(("tanh", self.name), f"_tanh({self.name})")
 
     # -- comparisons: 1.0 / 0.0 as in float arithmetic on a bool ------------
     def _cmp(self, op: str, o):
