@@ -49,6 +49,17 @@ def test_special_values_and_symmetry():
     assert tanh(0.5) == tanh_arithmetic(0.5) and isinstance(tanh(1), np.floating)
 
 
+def test_numpy_form_and_compiled_ufunc_agree_bit_for_bit():
+    # Short numpy-engine calls evaluate the arithmetic with numpy, long ones with the
+    # compiled ufunc (mathfn.use_compiled_ufunc): the same numbers either way.
+    from mrsuspension import mathfn
+    x = _points()
+    by_numpy = tanh_arithmetic(x)
+    mathfn.use_compiled_ufunc()
+    assert np.array_equal(mathfn._ufunc()(x), by_numpy)
+    assert np.array_equal(tanh(x), by_numpy)
+
+
 def test_compiled_scalar_rounds_as_numpy():
     # The kernels compile the arithmetic form for scalars (and lanes: the engines'
     # bit-identity tests in tests/test_kernel.py); every value must equal numpy's.

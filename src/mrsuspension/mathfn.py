@@ -36,9 +36,12 @@ Prentice-Hall (the two-part ln 2 argument reduction).
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
-__all__ = ["tanh", "tanh_arithmetic", "pow2", "register_numba", "MAX_ERROR_ULP"]
+__all__ = ["tanh", "tanh_arithmetic", "pow2", "register_numba", "use_compiled_ufunc", "COMPILED_UFUNC_STEPS",
+           "MAX_ERROR_ULP"]
 
 #: The largest error of :func:`tanh` measured against mpmath (tests/test_mathfn.py), in ulp.
 MAX_ERROR_ULP = 3.0
@@ -117,17 +120,35 @@ def tanh(x):
 
     Notes
     -----
-    On numbers and numeric arrays it runs :func:`tanh_arithmetic` as a numpy
-    ufunc compiled by numba on the first call (``numba.vectorize``, disk
-    cached): the same operations in the same order as numpy would perform
-    them on the array, in one pass instead of about forty.
+    On numbers and numeric arrays it runs :func:`tanh_arithmetic`: with numpy
+    (about forty array operations) until numba is imported or a long
+    numpy-engine run asks for :func:`use_compiled_ufunc`, then as a numpy
+    ufunc compiled by numba from the same function (``numba.vectorize``,
+    disk cached): one pass instead of forty, the same operations in the same
+    order, hence the same numbers. A short call (the CLI's start-up) does
+    not import numba.
     """
     if isinstance(x, np.ndarray):
-        return _ufunc()(x) if x.dtype.kind in "fiub" else np.tanh(x)
+        if x.dtype.kind not in "fiub":
+            return np.tanh(x)
+        return _ufunc()(x) if _UFUNC or "numba" in sys.modules else tanh_arithmetic(x.astype(float, copy=False))
     if isinstance(x, (float, int, np.floating, np.integer)):
-        return _ufunc()(x)
+        return _ufunc()(x) if _UFUNC or "numba" in sys.modules else tanh_arithmetic(np.float64(x))
     own = getattr(x, "mrs_tanh", None)
     return own() if own is not None else np.tanh(x)
+
+
+#: Scenario-steps of one numpy-engine chunk above which the engines ask for the compiled
+#: ufunc (importing numba, about 0.4 s, pays for itself after about this many).
+COMPILED_UFUNC_STEPS = 20_000
+
+
+def use_compiled_ufunc(steps: int = COMPILED_UFUNC_STEPS + 1) -> None:
+    """Evaluate :func:`tanh` on numbers and arrays with the compiled ufunc from now on
+    when ``steps`` (scenario-steps of the numpy-engine chunk about to run) exceeds
+    :data:`COMPILED_UFUNC_STEPS` (imports numba; built once)."""
+    if steps > COMPILED_UFUNC_STEPS:
+        _ufunc()
 
 
 _UFUNC = []

@@ -24,6 +24,7 @@ from ..control import laws, registry
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..errors import ParameterError
+from ..mathfn import use_compiled_ufunc
 from ..roads import ou_parameters
 from . import physics, running
 from .result import PLANT_METRICS, SimulationResult, status_messages
@@ -219,6 +220,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
     of its degraded mode (the fallback) in place of the law's.
     """
     n = b.n
+    use_compiled_ufunc(n * (k1 - k0))   # the damper's tanh in one pass per call on long chunks
     cols = np.arange(n)
     h = grid.dt
     sub = grid.substeps

@@ -41,6 +41,7 @@ from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
+from ..mathfn import use_compiled_ufunc
 from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
                                  track_settings)
 from ..model import state_space as quarter_state_space
@@ -491,6 +492,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     """
     n, nb, nc = b.n, b.nb, b.nc
     nv = nb + nc
+    use_compiled_ufunc(n * (k1 - k0))   # the damper's tanh in one pass per call on long chunks
     nx = 2 * nv
     cols = np.arange(n)
     h = grid.dt
