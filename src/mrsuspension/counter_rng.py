@@ -25,7 +25,8 @@ import math
 
 import numpy as np
 
-__all__ = ["stream_base", "standard_normal", "normal_fast", "normal_slow", "ZIGGURAT_R"]
+__all__ = ["stream_base", "standard_normal", "normal_fast", "normal_slow", "ZIGGURAT_R", "ou_increment",
+           "ou_plant_step"]
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -134,6 +135,27 @@ def standard_normal(base, j):
     if ok:
         return x
     return normal_slow(base, j)
+
+
+def ou_increment(sigma, base, j):
+    """``sigma e_j``: draw ``j`` (uint64) of the stream ``base``, scaled, the
+    increment of a filtered-noise road's step ``j`` (scalar; the road streams
+    of :mod:`mrsuspension.roads` scale the vectorised draws the same way)."""
+    return sigma * standard_normal(base, j)
+
+
+def ou_plant_step(z, phi, inc0, inc1):
+    """The recurrence ``z_{j+1} = phi z_j + sigma e_j`` of a filtered-noise road
+    over one plant step (two road steps of half a plant step): from the height
+    ``z`` at t to the heights at t + h/2 and t + h, with the increments
+    ``inc0``, ``inc1`` of :func:`ou_increment` (road steps j = 2k, 2k + 1).
+
+    The one recurrence of the compiled kernels (the quarter car's on lanes, the
+    vehicle's per track); ``scipy.signal.lfilter`` evaluates the same
+    ``phi * z + inc`` in the road streams, so every path gives the same bits.
+    """
+    zm = phi * z + inc0
+    return zm, phi * zm + inc1
 
 
 def standard_normals(base: np.uint64, j0: int, n: int) -> np.ndarray:

@@ -33,7 +33,8 @@ from mrsuspension.control.predict import PRED_STATE as _PRED_STATE
 from mrsuspension.control.predict import predict_extrapolated as _predict_extrapolated
 from mrsuspension.control.predict import road_velocity_update as _road_velocity_update
 from mrsuspension.control.preview import PREVIEW_AT as _PREVIEW_AT
-from mrsuspension.counter_rng import standard_normal as _standard_normal
+from mrsuspension.counter_rng import ou_increment as _ou_increment
+from mrsuspension.counter_rng import ou_plant_step as _ou_plant_step
 from mrsuspension.engine.jit import NJIT
 from mrsuspension.engine.lanes import LANES
 from mrsuspension.engine.lanes import any_positive as _any_positive
@@ -280,13 +281,12 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 for lane in range(G):
                     i = min(base + lane, n - 1)
                     if road_ou[i] > 0:
-                        sa[6, lane] = ou_sigma[i] * _standard_normal(ou_base[i], np.uint64(2 * k))
-                        sa[7, lane] = ou_sigma[i] * _standard_normal(ou_base[i], np.uint64(2 * k + 1))
+                        sa[6, lane] = _ou_increment(ou_sigma[i], ou_base[i], np.uint64(2 * k))
+                        sa[7, lane] = _ou_increment(ou_sigma[i], ou_base[i], np.uint64(2 * k + 1))
                     else:   # a driver-fed road: no draws (its lane takes Z below)
                         sa[6, lane] = 0.0
                         sa[7, lane] = 0.0
-                zou_m = phil * zou + _from_scratch(sa, 6)
-                zou_1 = phil * zou_m + _from_scratch(sa, 7)
+                zou_m, zou_1 = _ou_plant_step(zou, phil, _from_scratch(sa, 6), _from_scratch(sa, 7))
                 if _HAS_FED:
                     zr0 = _select(ou, zou, _gather_row(Z, local, zidx))
                     zrm = _select(ou, zou_m, _gather_row(Z, local + 1, zidx))

@@ -125,6 +125,7 @@ KernelSensing = namedtuple("KernelSensing", "op os fp fs sp ss gain nbase act j0
 # The shared functions the kernel calls, registered for compiled callers.
 _SHARED = (laws.apply_law, physics.command_from_law, physics.desired_force, physics.delayed_force_magnitude,
            physics.stage_force, physics.rk4_step, physics.plant_outputs, lag_step, counter_rng.standard_normal,
+           counter_rng.ou_increment, counter_rng.ou_plant_step,
            running.wk_step, running.settling_step, running.contact_step, write_window, sensed_estimate,
            sensor_lowpass_step, fallback_command, record_sample)
 for _f in _SHARED:

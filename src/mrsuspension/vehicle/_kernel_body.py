@@ -10,8 +10,10 @@ cache stamps each structure with its own file.
 
 Arguments are named tuples (:mod:`mrsuspension.vehicle.kernel`): ``G_`` the
 step range, grid and structure, ``B`` the packed batch, ``S`` the state,
-``Z`` (n, 2 nc, 2 m + 1) the road chunk (wheel tracks, then the laws'
-preview tracks), ``W`` the corners' preview tracks, ``REC`` the records,
+``R`` the roads: ``R.Z`` (n_fed, 2 nc, 2 m + 1) the fed scenarios' road chunk
+(wheel tracks, then the road each corner's law reads; row ``R.zrow[s]``) and
+the tracks the kernel steps itself (``R.own[s]``, :func:`_own_tracks`),
+``W`` the corners' preview tracks, ``REC`` the records,
 ``SE`` the sensors and observers of a sensed batch (one row per corner,
 ``s * nc + i``; ``SE.on[0]`` 0: the laws read the true states). Scenario
 first on every array.
@@ -25,6 +27,8 @@ from mrsuspension.control.laws import KIND_OPEN_LOOP as _KIND_OPEN_LOOP
 from mrsuspension.control.laws import apply_law as _builtin_law
 from mrsuspension.control.preview import PREVIEW_AT as _PREVIEW_AT
 from mrsuspension.control.preview import write_window as _write_window
+from mrsuspension.counter_rng import ou_increment as _ou_increment
+from mrsuspension.counter_rng import ou_plant_step as _ou_plant_step
 from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
@@ -68,8 +72,53 @@ _ACC_SQ, _DEFL_SQ, _TDEFL_SQ, _LOAD_SQ, _ACC_PEAK, _DEFL_PEAK, _TDEFL_PEAK, _LOA
 _STATIC = PLANT_FIELDS.index("static_tire_load")
 
 
+@register_jitable(**NJIT)
+def _own_tracks(s, k, R, n_sides, zr0, zrm, zr1, fv):  # pragma: no cover - compiled
+    """Every corner's road at t_k, t_k + h/2 and t_k + h (road steps 2k .. 2k + 2) of a
+    scenario whose tracks the kernel steps (:class:`mrsuspension.vehicle.engine.VehicleRoadPlan`):
+    each side's front track one plant step on (:func:`mrsuspension.counter_rng.ou_plant_step`,
+    the draws 2k and 2k + 1 of its stream; the right one copied from the left with
+    identical tracks), its new heights into the side's ring; a rear corner reads the ring
+    ``d`` road steps back (the first height before the start: the feeder's hold), a
+    flat side 0 (:class:`mrsuspension.vehicle.roads.TrackFeeder`'s rules). ``fv`` (2, 3)
+    scratch."""
+    ring = R.ring[s]
+    n_ring = ring.shape[1]
+    q0 = 2 * k
+    for sd in range(n_sides):
+        if sd == 1 and R.copy[s] > 0:
+            for c in range(3):
+                fv[1, c] = fv[0, c]
+        else:
+            z = R.z[s, sd]
+            zm, z1 = _ou_plant_step(z, R.phi[s, sd], _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0)),
+                                    _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0 + 1)))
+            R.z[s, sd] = z1
+            fv[sd, 0] = z
+            fv[sd, 1] = zm
+            fv[sd, 2] = z1
+        ring[sd, (q0 + 1) % n_ring] = fv[sd, 1]
+        ring[sd, (q0 + 2) % n_ring] = fv[sd, 2]
+    d = R.delay[s]
+    for i in range(zr0.shape[0]):
+        sd = R.corner_side[i]
+        if R.mute[s, sd] > 0:
+            zr0[i] = 0.0
+            zrm[i] = 0.0
+            zr1[i] = 0.0
+        elif R.corner_rear[i] == 0:
+            zr0[i] = fv[sd, 0]
+            zrm[i] = fv[sd, 1]
+            zr1[i] = fv[sd, 2]
+        else:
+            q = q0 - d
+            zr0[i] = ring[sd, q % n_ring] if q >= 0 else R.z0[s, sd]
+            zrm[i] = ring[sd, (q + 1) % n_ring] if q + 1 >= 0 else R.z0[s, sd]
+            zr1[i] = ring[sd, (q + 2) % n_ring] if q + 2 >= 0 else R.z0[s, sd]
+
+
 @numba.njit(nogil=True, **NJIT)
-def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
+def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of scenario ``s``: one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, in the same order."""
     k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
@@ -111,12 +160,22 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     zr1 = np.empty(nc)
     live = alive[s]
     sensed = SE.on[0] > 0
+    Z = R.Z
+    zrow = R.zrow[s]
+    own = R.own[s] > 0
+    n_sides = 0
+    for i in range(nc):
+        n_sides = max(n_sides, R.corner_side[i] + 1)
+    fv = np.empty((2, 3))
     for k in range(k0, k1):
         local = 2 * (k - k0)
-        for i in range(nc):
-            zr0[i] = Z[s, i, local]
-            zrm[i] = Z[s, i, local + 1]
-            zr1[i] = Z[s, i, local + 2]
+        if own:
+            _own_tracks(s, k, R, n_sides, zr0, zrm, zr1, fv)
+        else:
+            for i in range(nc):
+                zr0[i] = Z[zrow, i, local]
+                zrm[i] = Z[zrow, i, local + 1]
+                zr1[i] = Z[zrow, i, local + 2]
         if k % sub == 0:
             j = k // sub
             if sensed:
@@ -141,7 +200,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                                      SE.ss[r, _SS_U], W.tf[s, i])
             for i in range(nc):
                 xl = _corner_state(X, Ts, nb, nc, i)
-                zl = Z[s, nc + i, local]
+                zl = zr0[i] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
                 if sensed:
                     r = s * nc + i
                     xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
@@ -263,11 +322,11 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(s0, s1, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
+def _chunk_kernel(s0, s1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Scenarios ``s0 .. s1 - 1`` of the batch (scenario-outer, time-inner). ``nogil``:
     the engine runs scenario blocks on worker threads (:mod:`mrsuspension.engine.threads`)."""
     for s in range(s0, s1):
-        _scenario_chunk(s, G_, B, S, Z, W, REC, SE)
+        _scenario_chunk(s, G_, B, S, R, W, REC, SE)
 
 
 # ---- the structure's RK4 step (generated by mrsuspension.vehicle.kernel) ----

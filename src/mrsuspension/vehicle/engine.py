@@ -47,6 +47,7 @@ from ..model import state_space as quarter_state_space
 from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
 from ..simulate.running import N_CONTACT, contact_step
+from ..simulate.engine import LONG_CHUNK_STEPS
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, N_ACC, N_CH, NB_MAX, NC_MAX,  # noqa: F401
@@ -54,7 +55,7 @@ from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, N_ACC, N_C
 from .model import corner_plant_arrays, corner_quarter_cars
 from .params import VehicleModel
 from .physics import N_CP, corner_forces, corner_state, corner_value, vehicle_rhs, vehicle_rk4
-from .roads import TrackFeeder, VehicleRoad
+from .roads import CORNER_TRACKS, TrackFeeder, VehicleRoad
 
 __all__ = ["VehicleScenario", "VehicleBatch", "pack_vehicles", "run_vehicles", "step_chunk_numpy",
            "N_ACC", "acc_index", "N_CH", "CHANNELS", "CHUNK_STEPS"]
@@ -406,6 +407,70 @@ class VehicleState:
     acc: np.ndarray        # (n, N_ACC)
     preview: "CornerPreview"  # the rear corners' windows (wheelbase preview)
     py_memory: dict = field(default_factory=dict)  # (s, i) -> the dict a plain-Python law keeps its state in
+    road: "VehicleRoadPlan" = None  # which roads are fed (Z rows), which the stepper steps itself
+    road_z: np.ndarray = None     # (n, 2) each side's front height at the next step (the stepper's roads)
+    road_ring: np.ndarray = None  # (n, 2, R) each side's past front heights, road step q at q % R
+
+
+@dataclass(frozen=True)
+class VehicleRoadPlan:
+    """Roads the driver feeds (rows of ``Z``) and roads the stepper steps itself.
+
+    A stepper with ``steps_filtered_roads`` (the compiled kernel) steps the
+    tracks of every filtered-noise road itself (:meth:`.roads.VehicleRoad.ou_tracks`:
+    the same counter-based draws and recurrence as the road streams,
+    :func:`mrsuspension.counter_rng.ou_plant_step`), the rear wheels reading
+    the ring of their side's front heights ``delay`` road steps back (before
+    that the front track's first height); the driver feeds the others. The
+    numpy reference is fed every road (:class:`.roads.TrackFeeder`), which
+    gives the same heights.
+    """
+
+    zrow: np.ndarray       # (n,) int64 row of Z of a fed scenario (0 for the stepper's own roads)
+    own: np.ndarray        # (n,) 1.0 where the stepper steps the tracks
+    copy: np.ndarray       # (n,) 1.0: the right track is the left one (identical tracks)
+    mute: np.ndarray       # (n, 2) 1.0 where a side is flat (one-sided excitation)
+    phi: np.ndarray        # (n, 2) each side's recurrence z_{j+1} = phi z_j + sigma e_j
+    sigma: np.ndarray      # (n, 2)
+    base: np.ndarray       # (n, 2) uint64 stream bases
+    z0: np.ndarray         # (n, 2) the first heights (what a rear wheel sees before the start)
+    delay: np.ndarray      # (n,) int64 rear delay d [road steps]
+    corner_side: np.ndarray  # (nc,) int64 side of each corner's track (.roads.CORNER_TRACKS)
+    corner_rear: np.ndarray  # (nc,) int64 1: the corner runs on its side's track delayed by d
+    fed: tuple             # indices of the fed scenarios
+    ring_len: int          # R, >= max(delay) + 3: the ring holds road steps 2k - d .. 2k + 2
+
+    @property
+    def n_fed(self) -> int:
+        return len(self.fed)
+
+
+def _road_plan(scenarios, b: "VehicleBatch", ds: float, in_stepper: bool) -> VehicleRoadPlan:
+    """Which scenarios' tracks the stepper steps (``in_stepper``: it can) and their recurrences."""
+    n = len(scenarios)
+    zrow = np.zeros(n, dtype=np.int64)
+    own, copy = np.zeros(n), np.zeros(n)
+    mute, phi, sigma, z0 = (np.zeros((n, 2)) for _ in range(4))
+    base = np.zeros((n, 2), dtype=np.uint64)
+    delay = np.zeros(n, dtype=np.int64)
+    fed = []
+    for s, sc in enumerate(scenarios):
+        tracks = sc.road.ou_tracks(b.kind, ds) if in_stepper else None
+        if tracks is None:
+            zrow[s] = len(fed)
+            fed.append(s)
+            continue
+        v = sc.vehicle
+        delay[s] = sc.road.rear_delay(b.kind, v.wheelbase, ds)[0]
+        own[s], copy[s] = 1.0, float(tracks.copy)
+        for k, ou in enumerate(tracks.sides):
+            phi[s, k], sigma[s, k], base[s, k], z0[s, k] = ou.phi, ou.sigma, ou.base, ou.z0
+            mute[s, k] = float(tracks.mute[k])
+    layout = CORNER_TRACKS[b.nc]
+    return VehicleRoadPlan(zrow=zrow, own=own, copy=copy, mute=mute, phi=phi, sigma=sigma, base=base, z0=z0,
+                           delay=delay, corner_side=np.array([c[0] for c in layout], dtype=np.int64),
+                           corner_rear=np.array([int(c[1]) for c in layout], dtype=np.int64),
+                           fed=tuple(fed), ring_len=int(delay.max(initial=0)) + 3)
 
 
 @dataclass(frozen=True)
@@ -466,8 +531,14 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, cr
     return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source, tf=tf)
 
 
-def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> VehicleState:
+def _new_state(b: VehicleBatch, preview: CornerPreview | None = None,
+               road: VehicleRoadPlan | None = None) -> VehicleState:
     n, nc = b.n, b.nc
+    if road is None:  # every road fed, row s of Z (tests and benchmarks that call a stepper directly)
+        road = _road_plan([None] * n, b, 1.0, False)
+    # Each side's stream starts at its first height; the ring holds it as road step 0.
+    road_ring = np.zeros((n, 2, road.ring_len))
+    road_ring[:, :, 0] = road.z0
     if preview is None:
         preview = CornerPreview(np.zeros((n, nc, 1)), np.zeros((n, nc, 1)), np.full((n, nc), -1, dtype=np.int64),
                                 np.zeros((n, nc), dtype=np.int64), np.ones((n, nc), dtype=np.int64), 0,
@@ -475,7 +546,8 @@ def _new_state(b: VehicleBatch, preview: CornerPreview | None = None) -> Vehicle
     return VehicleState(preview=preview, x=b.x0.copy(), cs=np.zeros((n, nc, laws.S_MAX + 2 * preview.width)), cmd_buf=np.zeros((n, nc, b.cmd_len)),
                         hist_buf=np.zeros((n, nc, b.hist_len)), io=np.zeros((n, 3, nc)),
                         force_buf=np.zeros((n, nc, b.force_len)), alive=np.ones(n),
-                        diverged_at=np.full(n, np.nan), acc=np.zeros((n, N_ACC)))
+                        diverged_at=np.full(n, np.nan), acc=np.zeros((n, N_ACC)), road=road,
+                        road_z=road.z0.copy(), road_ring=road_ring)
 
 
 def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metrics_start_step: int,
@@ -490,6 +562,9 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     estimates, the fallback's command replaces its own in the degraded mode.
     """
     n, nb, nc = b.n, b.nb, b.nc
+    if st.road.n_fed != n:
+        raise ParameterError("the numpy vehicle stepper is fed every road; build the state with every "
+                             "scenario fed (`_road_plan(..., in_stepper=False)`)")
     nv = nb + nc
     nx = 2 * nv
     cols = np.arange(n)
@@ -692,15 +767,23 @@ def _write_windows(st: VehicleState, j: int) -> None:
 
 
 class _Feeders:
-    def __init__(self, scenarios, b: VehicleBatch, ds: float):
+    """The fed scenarios' tracks (:class:`.roads.TrackFeeder`), chunk after chunk: row r of
+    ``Z`` is scenario ``fed[r]`` (``fed`` default: every scenario)."""
+
+    def __init__(self, scenarios, b: VehicleBatch, ds: float, fed=None):
         self._f = []
-        for s, sc in enumerate(scenarios):
+        for s in range(len(scenarios)) if fed is None else fed:
+            sc = scenarios[s]
             v = sc.vehicle
             self._f.append(TrackFeeder(sc.road, v.kind, v.wheelbase, v.track_width, ds))
         self.n_tracks = 2 * b.nc
-        self._last = np.stack([f.next(1)[:, 0] for f in self._f])
+        self._last = np.stack([f.next(1)[:, 0] for f in self._f]) if self._f else None
 
     def chunk(self, m: int) -> np.ndarray:
+        """(n_fed, 2 nc, m + 1) heights: the last sample of the previous chunk, then m
+        new ones (one zero sample of one row when no road is fed)."""
+        if not self._f:
+            return np.zeros((1, self.n_tracks, 1))
         Z = np.empty((len(self._f), self.n_tracks, m + 1))
         Z[:, :, 0] = self._last
         for s, f in enumerate(self._f):
@@ -716,7 +799,7 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
                  dt: float = 1e-4, control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
                  metrics_start: float = 0.0, engine: str = "numpy",
                  progress: Callable[[float], None] | None = None, sensors=None, observer=None,
-                 record_sensing: bool = False, faults=None):
+                 record_sensing: bool = False, faults=None, kernel_roads: bool = True):
     """Simulate a batch of vehicle scenarios on one fixed grid.
 
     Parameters
@@ -746,6 +829,11 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         (:func:`mrsuspension.estimation.sample.track_point`). ``record_sensing`` keeps readings, estimates and modes
         (:attr:`VehicleResult.sensing`); ``faults`` one FaultSchedule or None
         per scenario (every corner), default the sensors' ``[faults]``.
+    kernel_roads : bool
+        With the compiled kernel, step the tracks of the filtered-noise roads
+        inside it (default; the same heights as the fed tracks, bit for bit:
+        :class:`VehicleRoadPlan`); False feeds every road from Python
+        (:class:`.roads.TrackFeeder`), the path of the other roads.
 
     Returns
     -------
@@ -763,6 +851,8 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         raise ParameterError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
     if engine not in ("numpy", "numba", "auto"):
         raise ParameterError(f"`engine` must be 'numpy', 'numba' or 'auto' (got {engine!r})")
+    if not isinstance(kernel_roads, (bool, np.bool_)):
+        raise ParameterError(f"`kernel_roads` must be True or False (got {kernel_roads!r})")
     b = pack_vehicles(scenarios, grid)
     if engine == "auto":
         engine = "numpy" if b.python_laws else "numba"
@@ -770,20 +860,30 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         stepper = step_chunk_numpy
     else:
         from .kernel import step_chunk_numba as stepper
+    in_stepper = bool(kernel_roads and getattr(stepper, "steps_filtered_roads", False))
     hook = None if sensors is None else _sensing_hook(scenarios, b, grid, sensors, observer, record_sensing, faults)
     if hook is not None:
         stepper = partial(stepper, sensing=hook)
     crossovers = None if hook is None else [d.settings.track_crossover for d in hook.designs]
-    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None, crossovers=crossovers))
+    plan = _road_plan(scenarios, b, 0.5 * grid.dt, in_stepper)
+    st = _new_state(b, corner_preview(scenarios, b, grid, estimated=hook is not None, crossovers=crossovers),
+                    plan)
     rec = None
     if record:
         nr = grid.n_record
         rec = (np.zeros((b.n, nr, b.nx)), np.zeros((b.n, nr, b.nb)), np.zeros((b.n, nr, N_CH, b.nc)))
-    feeder = _Feeders(scenarios, b, 0.5 * grid.dt)
+    feeder = _Feeders(scenarios, b, 0.5 * grid.dt, plan.fed)
     ms = int(np.ceil(metrics_start / grid.dt - 1e-9))
     total = grid.n_steps + 1
-    bounds = [(k, min(k + CHUNK_STEPS, total)) for k in range(0, total, CHUNK_STEPS)]
-    # The next chunk's roads are generated in a thread while the stepper runs (the
+    chunk = CHUNK_STEPS if plan.n_fed else LONG_CHUNK_STEPS
+    bounds = [(k, min(k + chunk, total)) for k in range(0, total, chunk)]
+    if not plan.n_fed:      # every road stepped in the kernel: no road thread
+        for k0, k1 in bounds:
+            stepper(k0, k1, grid.n_steps, feeder.chunk(0), grid, ms, b, st, rec)
+            if progress is not None:
+                progress(min(1.0, k1 / total))
+        return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
+    # The next chunk's fed roads are generated in a thread while the stepper runs (the
     # compiled kernel releases the GIL); each stream is still read in order.
     with ThreadPoolExecutor(max_workers=1) as pool:
         pending = pool.submit(feeder.chunk, 2 * (bounds[0][1] - bounds[0][0]))

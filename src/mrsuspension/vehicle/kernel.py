@@ -49,6 +49,7 @@ from collections import namedtuple
 
 import numpy as np
 
+from .. import counter_rng
 from ..actuator import lag_step
 from ..control import laws
 from ..control.preview import write_window
@@ -66,7 +67,7 @@ from . import codegen, physics
 from .control import KIND_MODAL, modal_law
 
 __all__ = ["step_chunk_numba", "kernel_source_files", "VehicleKernelGrid", "VehicleKernelBatch",
-           "VehicleKernelState", "VehicleKernelRecord"]
+           "VehicleKernelState", "VehicleKernelRecord", "VehicleKernelRoad"]
 
 #: Step range, time grid and structure (body DOFs ``nb``, corners ``nc``) of one call.
 VehicleKernelGrid = namedtuple("VehicleKernelGrid", "k0 k1 n_steps h sub record_every metrics_start_step nb nc")
@@ -83,11 +84,15 @@ VehicleKernelSensing = namedtuple("VehicleKernelSensing", "on op os fp fs sp ss 
                                                           "held meas meas_rec est_rec mode_rec bv bv_rec")
 #: The records (empty arrays and ``do_record`` False for metrics only).
 VehicleKernelRecord = namedtuple("VehicleKernelRecord", "do_record rec_x rec_b rec_c")
+#: The road chunk of the fed scenarios (row ``zrow[s]`` of ``Z``) and the tracks the
+#: kernel steps itself (:class:`.engine.VehicleRoadPlan`; ``z``, ``ring`` mutated in place).
+VehicleKernelRoad = namedtuple("VehicleKernelRoad", "Z zrow own copy mute phi sigma base z0 delay corner_side "
+                                                    "corner_rear z ring")
 
 _SHARED = (physics.corner_value, physics.corner_state, laws.apply_law, modal_law, qphysics.command_from_law,
            qphysics.desired_force, qphysics.delayed_force_magnitude, lag_step, tire_force, stop_force, contact_step,
            write_window, sensed_estimate, sensor_lowpass_signals, fallback_command, record_sample, track_point,
-           body_velocity)
+           body_velocity, counter_rng.ou_increment, counter_rng.ou_plant_step)
 for _f in _SHARED:
     jit.jitable(_f)
 
@@ -188,8 +193,10 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
         user.append(k)
     record = _EMPTY_RECORD if rec is None else VehicleKernelRecord(True, *rec)
     i64 = np.int64
-    for name in ("x", "cs", "cmd_buf", "hist_buf", "io", "alive", "diverged_at", "acc", "force_buf"):
+    for name in ("x", "cs", "cmd_buf", "hist_buf", "io", "alive", "diverged_at", "acc", "force_buf", "road_z",
+                 "road_ring"):
         setattr(st, name, _c(getattr(st, name)))
+    rp = st.road
     force = bool(b.force_reading.any())
     kernel = _kernel_for(b.nb, b.nc, b.partner, tuple(user), force)
     P = codegen.pack_params(b.T, b.mass, b.cp, b.pd, b.ud, b.ideal, b.pc, b.force_reading if force else None)
@@ -201,7 +208,9 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                _c(b.profile), _c(b.delay_tv, i64), _c(b.force_reading)),
             VehicleKernelState(st.x, st.cs, st.cmd_buf, st.hist_buf, st.io, st.alive, st.diverged_at,
                                st.acc, st.force_buf),
-            _c(Z),
+            VehicleKernelRoad(_c(Z), _c(rp.zrow, i64), _c(rp.own), _c(rp.copy), _c(rp.mute), _c(rp.phi),
+                              _c(rp.sigma), _c(rp.base, np.uint64), _c(rp.z0), _c(rp.delay, i64),
+                              _c(rp.corner_side, i64), _c(rp.corner_rear, i64), st.road_z, st.road_ring),
             VehicleKernelPreview(st.preview.heights, st.preview.good, _c(st.preview.look, i64),
                                  _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64),
                                  st.preview.tf),
@@ -212,3 +221,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
         s_bad, corner = (int(v[0]) for v in np.nonzero(bad.any(axis=2)))
         raise ParameterError(f"the controller of scenario {s_bad} (corner {corner}) returned a non-finite "
                              f"output between t = {k0 * grid.dt:g} s and {k1 * grid.dt:g} s")
+
+
+#: The kernel steps the tracks of the filtered-noise roads itself (:class:`.engine.VehicleRoadPlan`).
+step_chunk_numba.steps_filtered_roads = True

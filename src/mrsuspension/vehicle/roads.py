@@ -23,6 +23,13 @@
 * **One-sided excitation**: ``side = "left"`` or ``"right"`` puts the road on
   that side only (the other track flat), e.g. a bump under the left wheels
   for roll; ``"both"`` (default) puts it on both.
+* **Filtered-noise roads in the kernel.** When the base road is a
+  filtered-noise road (:func:`mrsuspension.roads.ou_parameters`) and the
+  tracks are not ``"coherent"``, :meth:`VehicleRoad.ou_tracks` gives each
+  side's recurrence and the compiled vehicle kernel steps the tracks itself
+  (the same counter-based draws, the rear delayed by ``d`` road steps through a
+  ring of the front heights): the heights are those of :class:`TrackFeeder`,
+  bit for bit. The other roads are fed by :class:`TrackFeeder`.
 
 References
 ----------
@@ -42,16 +49,22 @@ import numpy as np
 from scipy.special import gamma as gamma_fn, kv
 
 from ..errors import ParameterError
-from ..roads import ISO8608Road, _HarmonicStream
+from ..roads import ISO8608Road, OUParameters, _HarmonicStream, ou_parameters
 
-__all__ = ["VehicleRoad", "TrackFeeder", "isotropic_coherence", "TRACK_MODELS", "SIDES",
-           "RIGHT_SEED_OFFSET"]
+__all__ = ["VehicleRoad", "TrackFeeder", "OUTracks", "isotropic_coherence", "TRACK_MODELS", "SIDES",
+           "RIGHT_SEED_OFFSET", "CORNER_TRACKS"]
 
 TRACK_MODELS = ("identical", "independent", "coherent")
 SIDES = ("both", "left", "right")
 
 #: Seed offset of the independent right track (far from any seed list of a study).
 RIGHT_SEED_OFFSET = 1_000_003
+
+#: The wheel track under each corner, by number of corners: (side, rear) with side
+#: 0 the left (or only) track, 1 the right one, and rear True for a wheel that runs
+#: on its side's track delayed by the wheelbase.
+CORNER_TRACKS = {1: ((0, False),), 2: ((0, False), (0, True)),
+                 4: ((0, False), (1, False), (0, True), (1, True))}
 
 
 def isotropic_coherence(n, track_width: float, waviness: float = 2.0) -> np.ndarray:
@@ -172,13 +185,47 @@ class VehicleRoad:
         d = int(round(exact / ds))
         return d, exact
 
+    def rear_delay(self, kind: str, wheelbase: float, ds: float) -> tuple[int, float]:
+        """(d, L / v) of a ``kind`` car as :meth:`wheelbase_delay_samples` (0 for a
+        quarter car), with a warning when L / v is not a whole number of road steps."""
+        if kind == "quarter":
+            return 0, 0.0
+        d, exact = self.wheelbase_delay_samples(wheelbase, ds)
+        if abs(d * ds - exact) > 1e-9 * max(exact, 1e-300):
+            warnings.warn(f"wheelbase delay L/v = {exact:.6g} s is not a whole number of road steps "
+                          f"({ds:g} s); the rear road is delayed by {d * ds:.6g} s", stacklevel=4)
+        return d, exact
+
+    def _independent_road(self):
+        """The independent right track's road: the base road with ``seed + RIGHT_SEED_OFFSET``."""
+        b = self.base
+        kw = {"seed": b.seed + RIGHT_SEED_OFFSET}
+        if getattr(b, "road_class", None) is not None and getattr(b, "Gd_n0", None) is not None:
+            kw["Gd_n0"] = None          # the class fixed Gd_n0; give it once again
+        return replace(b, **kw)
+
+    def mutes(self, kind: str) -> tuple[bool, ...]:
+        """Per side (one on a half or quarter car, two on a full car): True where the track is flat."""
+        if kind != "full":
+            return (False,)
+        return (self.side == "right", self.side == "left")
+
+    def ou_tracks(self, kind: str, ds: float) -> "OUTracks | None":
+        """The recurrences of the tracks of a ``kind`` car at road step ``ds`` when the
+        base road is a filtered-noise road (:func:`mrsuspension.roads.ou_parameters`)
+        and the tracks are not coherent; else None (the tracks are fed)."""
+        left = ou_parameters(self.base, ds)
+        if left is None or self.tracks == "coherent":
+            return None
+        sides = [left]
+        if kind == "full":
+            sides.append(left if self.tracks == "identical" else ou_parameters(self._independent_road(), ds))
+        return OUTracks(tuple(sides), kind == "full" and self.tracks == "identical", self.mutes(kind))
+
     def _right_stream(self, ds: float, track_width: float):
         b = self.base
         if self.tracks == "independent":
-            kw = {"seed": b.seed + RIGHT_SEED_OFFSET}
-            if getattr(b, "road_class", None) is not None and getattr(b, "Gd_n0", None) is not None:
-                kw["Gd_n0"] = None          # the class fixed Gd_n0; give it once again
-            return replace(b, **kw).stream(ds)
+            return self._independent_road().stream(ds)
         # coherent: the left cosines, mixed with fresh phases by the isotropic coherence
         n, amp, phase = b._harmonics()
         rng = np.random.Generator(np.random.PCG64([b.seed, RIGHT_SEED_OFFSET]))
@@ -186,6 +233,20 @@ class VehicleRoad:
         g = isotropic_coherence(n, track_width, b.waviness)
         c = g * np.exp(1j * phase) + np.sqrt(np.maximum(1.0 - g * g, 0.0)) * np.exp(1j * psi)
         return _HarmonicStream(ds, 2 * np.pi * n * b.speed, amp * np.abs(c), np.angle(c))
+
+
+@dataclass(frozen=True)
+class OUTracks:
+    """The filtered-noise recurrences of a vehicle's tracks (:meth:`VehicleRoad.ou_tracks`).
+
+    ``sides[k]`` the recurrence of side k's front track (0 the left or only one);
+    ``copy``: the right track is the left one (identical tracks: its heights are
+    taken, not stepped again); ``mute[k]``: side k is flat (one-sided excitation).
+    """
+
+    sides: tuple[OUParameters, ...]
+    copy: bool
+    mute: tuple[bool, ...]
 
 
 class TrackFeeder:
@@ -208,17 +269,10 @@ class TrackFeeder:
                 self.front.append(_Copy())
             else:
                 self.front.append(road._right_stream(ds, track_width))
-        self.mute = [False] * sides
-        if sides == 2 and road.side == "left":
-            self.mute[1] = True
-        elif sides == 2 and road.side == "right":
-            self.mute[0] = True
-        d, exact = road.wheelbase_delay_samples(wheelbase, ds) if kind != "quarter" else (0, 0.0)
+        self.mute = list(road.mutes(kind))
+        d, exact = road.rear_delay(kind, wheelbase, ds)
         self.delay_samples = d
         self.delay_exact = exact
-        if kind != "quarter" and abs(d * ds - exact) > 1e-9 * max(exact, 1e-300):
-            warnings.warn(f"wheelbase delay L/v = {exact:.6g} s is not a whole number of road steps "
-                          f"({ds:g} s); the rear road is delayed by {d * ds:.6g} s", stacklevel=3)
         self.rear = [_Delay(d) for _ in range(sides)] if kind != "quarter" else []
 
     def next(self, m: int) -> np.ndarray:
@@ -230,14 +284,7 @@ class TrackFeeder:
                 front.append(s.next(m))
         front = [np.zeros(m) if self.mute[k] else f for k, f in enumerate(front)]
         out = np.empty((2 * self.nc, m))
-        if self.nc == 1:
-            out[0] = front[0]
-        elif self.nc == 2:
-            out[0] = front[0]
-            out[1] = self.rear[0].push(front[0])
-        else:
-            out[0], out[1] = front[0], front[1]
-            out[2] = self.rear[0].push(front[0])
-            out[3] = self.rear[1].push(front[1])
+        for i, (side, rear) in enumerate(CORNER_TRACKS[self.nc]):
+            out[i] = self.rear[side].push(front[side]) if rear else front[side]
         out[self.nc:] = out[:self.nc]
         return out
