@@ -14,14 +14,23 @@ per-corner law (skyhook, 28 ms delay) every 1 ms. Printed:
 
 1. the kernel alone (``step_chunk_numba`` on pre-generated road chunks), wall
    clock on 2 threads and 1 thread, and its CPU time per step (process time,
-   robust to the load of a shared machine);
-2. the whole run (``run_vehicles``: packing, road generation, kernel, result);
-3. baselines in the same process: the numpy vehicle reference and the quarter
+   robust to the load of a shared machine); and the kernel alone stepping the
+   filtered-noise tracks itself (no road chunk);
+2. the whole run (``run_vehicles``: packing, roads, kernel, result) with the
+   ISO road's tracks stepped inside the kernel (the default) and, in the same
+   run, fed from Python (``kernel_roads=False``: :class:`TrackFeeder` in a
+   thread beside the kernel), and their ratio;
+3. the CLI end to end (``mrsuspension simulate --vehicle examples/vehicle_full.toml
+   --controller skyhook --road iso-C --seeds 32 --t-end 20 --json`` in a
+   subprocess on a warm kernel cache: process start, imports, packing, run,
+   JSON), vehicle steps per second of wall clock;
+4. baselines in the same process: the numpy vehicle reference and the quarter
    car's compiled kernel (quarter-car steps per second);
-4. the load average before and after.
+5. the load average before and after.
 
-The target is 2e6 full-car steps/s on 2 cores; the script says whether the
-measured wall-clock rate reaches it.
+The targets: 2e6 full-car steps/s of the kernel on 2 cores, 4e6 end to end
+through the CLI; the script says whether the measured wall-clock rates reach
+them.
 """
 from __future__ import annotations
 
@@ -31,6 +40,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -49,6 +60,8 @@ from mrsuspension.vehicle.io import load_vehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = 2e6
+#: End to end through the CLI, full car, 2 threads.
+CLI_TARGET = 4e6
 
 
 def _scenarios(n: int):
@@ -58,21 +71,23 @@ def _scenarios(n: int):
             for s in range(n)]
 
 
-def kernel_rate(scs, steps: int, threads: int, repeats: int) -> dict:
-    """Kernel-only rate on road chunks generated beforehand (best of ``repeats``)."""
+def kernel_rate(scs, steps: int, threads: int, repeats: int, own_roads: bool = False) -> dict:
+    """Kernel-only rate on road chunks generated beforehand, or (``own_roads``) with the
+    kernel stepping the filtered-noise tracks itself (best of ``repeats``)."""
     grid = make_grid(steps * 1e-4, 1e-4, 1e-3, 1)
     b = vengine.pack_vehicles(scs, grid)
-    feeder = vengine._Feeders(scs, b, 0.5e-4)
+    plan = vengine._road_plan(scs, b, 0.5e-4, own_roads)
+    feeder = vengine._Feeders(scs, b, 0.5e-4, plan.fed)
     chunk = vengine.CHUNK_STEPS
     Z = [feeder.chunk(2 * chunk) for _ in range(steps // chunk)]
     old = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        st = vengine._new_state(b)
+        st = vengine._new_state(b, road=plan)
         vkernel.step_chunk_numba(0, 10, grid.n_steps, Z[0], grid, 0, b, st, None)   # compile / load
         best_wall, best_cpu = np.inf, np.inf
         for _ in range(repeats):
-            st = vengine._new_state(b)
+            st = vengine._new_state(b, road=plan)
             w0, c0 = time.perf_counter(), time.process_time()
             for c, z in enumerate(Z):
                 vkernel.step_chunk_numba(c * chunk, (c + 1) * chunk, grid.n_steps + 1, z, grid, 0, b, st, None)
@@ -82,7 +97,34 @@ def kernel_rate(scs, steps: int, threads: int, repeats: int) -> dict:
         numba.set_num_threads(old)
     work = len(scs) * chunk * len(Z)
     return {"threads": threads, "scenarios": len(scs), "steps": work, "wall_s": best_wall,
+            "steps_per_s": work / best_wall, "cpu_s": best_cpu, "cpu_ns_per_step": 1e9 * best_cpu / work,
+            "roads": "kernel" if own_roads else "fed chunks"}
+
+
+def run_rate(scs, t_end: float, kernel_roads: bool, repeats: int) -> dict:
+    """``run_vehicles`` end to end on 2 threads, metrics only (best of ``repeats``)."""
+    best_wall, best_cpu = np.inf, np.inf
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        run_vehicles(scs, t_end=t_end, engine="numba", record=False, kernel_roads=kernel_roads)
+        best_wall = min(best_wall, time.perf_counter() - w0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    work = len(scs) * round(t_end / 1e-4)
+    return {"roads": "kernel" if kernel_roads else "fed (TrackFeeder thread)", "wall_s": best_wall,
             "steps_per_s": work / best_wall, "cpu_s": best_cpu, "cpu_ns_per_step": 1e9 * best_cpu / work}
+
+
+def cli_rate(seeds: int, t_end: float) -> dict:
+    """The CLI end to end in a subprocess (warm kernel cache: run once before timing)."""
+    cmd = [sys.executable, "-m", "mrsuspension", "simulate", "--vehicle", str(ROOT / "examples" / "vehicle_full.toml"),
+           "--controller", "skyhook", "--road", "iso-C", "--seeds", str(seeds), "--t-end", f"{t_end:g}", "--json"]
+    subprocess.run(cmd[:-4] + ["--t-end", "0.01", "--json"], check=True, capture_output=True)
+    w0 = time.perf_counter()
+    done = subprocess.run(cmd, check=True, capture_output=True)
+    wall = time.perf_counter() - w0
+    json.loads(done.stdout)
+    work = seeds * round(t_end / 1e-4)
+    return {"command": " ".join(["mrsuspension"] + cmd[3:]), "wall_s": wall, "steps_per_s": work / wall}
 
 
 def main() -> None:
@@ -98,11 +140,12 @@ def main() -> None:
            "numba_threads_available": numba.config.NUMBA_NUM_THREADS}
     out["kernel_2_threads"] = kernel_rate(scs, steps, 2, repeats)
     out["kernel_1_thread"] = kernel_rate(scs, steps, 1, repeats)
+    out["kernel_own_roads_2_threads"] = kernel_rate(scs, steps, 2, repeats, own_roads=True)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-    w0 = time.perf_counter()
-    run_vehicles(scs, t_end=t_end, engine="numba", record=False)
-    wall = time.perf_counter() - w0
-    out["run_vehicles_2_threads"] = {"wall_s": wall, "steps_per_s": n * round(t_end / 1e-4) / wall}
+    run_vehicles(scs, t_end=0.01, engine="numba", record=False)      # load both paths once
+    out["run_vehicles_2_threads"] = run_rate(scs, t_end, True, repeats)
+    out["run_vehicles_fed_roads_2_threads"] = run_rate(scs, t_end, False, repeats)
+    out["cli_2_threads"] = cli_rate(*((8, 2.0) if args.quick else (32, 20.0)))
     # Baselines in the same process.
     w0 = time.perf_counter()
     run_vehicles(scs[:2], t_end=0.05, engine="numpy", record=False)
@@ -118,14 +161,29 @@ def main() -> None:
     k2 = out["kernel_2_threads"]["steps_per_s"]
     out["ratios"] = {"kernel_2_over_numpy_reference": k2 / out["numpy_vehicle_reference"]["steps_per_s"],
                      "quarter_steps_per_full_car_step": out["quarter_kernel_2_threads"]["steps_per_s"] / k2,
-                     "two_threads_over_one": k2 / out["kernel_1_thread"]["steps_per_s"]}
+                     "two_threads_over_one": k2 / out["kernel_1_thread"]["steps_per_s"],
+                     "run_kernel_roads_over_fed_roads": (out["run_vehicles_2_threads"]["steps_per_s"]
+                                                         / out["run_vehicles_fed_roads_2_threads"]["steps_per_s"]),
+                     "run_kernel_roads_over_fed_roads_cpu": (out["run_vehicles_fed_roads_2_threads"]["cpu_s"]
+                                                             / out["run_vehicles_2_threads"]["cpu_s"])}
     out["load_average_after"] = os.getloadavg()
     out["meets_target"] = bool(k2 >= TARGET)
+    cli = out["cli_2_threads"]["steps_per_s"]
+    out["meets_cli_target"] = bool(cli >= CLI_TARGET)
     print(json.dumps(out, indent=2))
-    verdict = "meets" if k2 >= TARGET else f"misses by {100 * (1 - k2 / TARGET):.0f} %"
-    print(f"\nfull car, kernel on 2 threads: {k2:.3g} vehicle steps/s ({verdict} the 2e6 target); "
+
+    def verdict(rate, target):
+        return "meets" if rate >= target else f"misses by {100 * (1 - rate / target):.0f} %"
+    own, fed = out["run_vehicles_2_threads"], out["run_vehicles_fed_roads_2_threads"]
+    print(f"\nfull car, kernel on 2 threads: {k2:.3g} vehicle steps/s ({verdict(k2, TARGET)} the 2e6 target); "
           f"CPU time {out['kernel_2_threads']['cpu_ns_per_step']:.0f} ns per step; "
           f"load average {load0[0]:.1f} -> {out['load_average_after'][0]:.1f}")
+    print(f"run_vehicles on 2 threads, ISO road stepped in the kernel: {own['steps_per_s']:.3g} vehicle steps/s "
+          f"({own['cpu_ns_per_step']:.0f} ns CPU per step); fed from Python: {fed['steps_per_s']:.3g} "
+          f"({fed['cpu_ns_per_step']:.0f} ns); ratio {out['ratios']['run_kernel_roads_over_fed_roads']:.2f} "
+          f"(CPU {out['ratios']['run_kernel_roads_over_fed_roads_cpu']:.2f})")
+    print(f"CLI end to end ({out['cli_2_threads']['command']}): {cli:.3g} vehicle steps/s "
+          f"({verdict(cli, CLI_TARGET)} the 4e6 target)")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
 

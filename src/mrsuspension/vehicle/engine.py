@@ -21,7 +21,11 @@ observer and wheel accelerometer
 (:func:`mrsuspension.estimation.sample.track_point`).
 
 The stepper of the compiled kernel (:mod:`.kernel`) has the signature of
-:func:`step_chunk_numpy` and runs the same elementwise functions. A quarter
+:func:`step_chunk_numpy` and runs the same elementwise functions; it steps
+the tracks of the filtered-noise roads itself (:class:`VehicleRoadPlan`), the
+driver feeds the other roads (and every road of the numpy reference) in
+chunks from :class:`.roads.TrackFeeder`, the next chunk generated in a thread
+while the stepper runs. A quarter
 car is the one-corner case: the arithmetic is that of
 :mod:`mrsuspension.simulate` (``tests/test_vehicle_engine.py`` compares them).
 """

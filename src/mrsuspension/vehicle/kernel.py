@@ -21,7 +21,13 @@
 
 What the kernel body (:mod:`._kernel_body`) adds is the bookkeeping of the
 numpy reference (ring buffers, zero-order hold, running metrics, divergence,
-records) in the same operation order. The loop is scenario-outer (blocks of
+records) in the same operation order, and the tracks of the filtered-noise
+roads (:class:`.engine.VehicleRoadPlan`): each side's front track stepped by
+the quarter car kernel's recurrence (:func:`mrsuspension.counter_rng.ou_plant_step`
+on the draws of :func:`mrsuspension.counter_rng.ou_increment`), the rear
+wheels reading a ring of the front heights a wheelbase back -- the heights
+:class:`.roads.TrackFeeder` gives, bit for bit, without a road chunk from
+Python; the other roads are fed in chunks. The loop is scenario-outer (blocks of
 scenarios on worker threads, :func:`mrsuspension.engine.threads.run_groups`)
 and time-inner; one scenario's state and parameters stay in L1
 for a whole chunk, and the four corners' damper evaluations of an RK4 stage
