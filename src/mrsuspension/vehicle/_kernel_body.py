@@ -12,7 +12,7 @@ Arguments are named tuples (:mod:`mrsuspension.vehicle.kernel`): ``G_`` the
 step range, grid and structure, ``B`` the packed batch, ``S`` the state,
 ``R`` the roads: ``R.Z`` (n_fed, 2 nc, 2 m + 1) the fed scenarios' road chunk
 (wheel tracks, then the road each corner's law reads; row ``R.zrow[s]``) and
-the tracks the kernel steps itself (``R.own[s]``, :func:`_own_tracks`),
+the tracks the kernel steps itself (``R.own[s]``, :func:`_track_step`),
 ``W`` the corners' preview tracks, ``REC`` the records,
 ``SE`` the sensors and observers of a sensed batch (one row per corner,
 ``s * nc + i``; ``SE.on[0]`` 0: the laws read the true states). Scenario
@@ -73,48 +73,18 @@ _STATIC = PLANT_FIELDS.index("static_tire_load")
 
 
 @register_jitable(**NJIT)
-def _own_tracks(s, k, R, n_sides, zr0, zrm, zr1, fv):  # pragma: no cover - compiled
-    """Every corner's road at t_k, t_k + h/2 and t_k + h (road steps 2k .. 2k + 2) of a
-    scenario whose tracks the kernel steps (:class:`mrsuspension.vehicle.engine.VehicleRoadPlan`):
-    each side's front track one plant step on (:func:`mrsuspension.counter_rng.ou_plant_step`,
-    the draws 2k and 2k + 1 of its stream; the right one copied from the left with
-    identical tracks), its new heights into the side's ring; a rear corner reads the ring
-    ``d`` road steps back (the first height before the start: the feeder's hold), a
-    flat side 0 (:class:`mrsuspension.vehicle.roads.TrackFeeder`'s rules). ``fv`` (2, 3)
-    scratch."""
-    ring = R.ring[s]
-    n_ring = ring.shape[1]
-    q0 = 2 * k
-    for sd in range(n_sides):
-        if sd == 1 and R.copy[s] > 0:
-            for c in range(3):
-                fv[1, c] = fv[0, c]
-        else:
-            z = R.z[s, sd]
-            zm, z1 = _ou_plant_step(z, R.phi[s, sd], _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0)),
-                                    _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0 + 1)))
-            R.z[s, sd] = z1
-            fv[sd, 0] = z
-            fv[sd, 1] = zm
-            fv[sd, 2] = z1
-        ring[sd, (q0 + 1) % n_ring] = fv[sd, 1]
-        ring[sd, (q0 + 2) % n_ring] = fv[sd, 2]
-    d = R.delay[s]
-    for i in range(zr0.shape[0]):
-        sd = R.corner_side[i]
-        if R.mute[s, sd] > 0:
-            zr0[i] = 0.0
-            zrm[i] = 0.0
-            zr1[i] = 0.0
-        elif R.corner_rear[i] == 0:
-            zr0[i] = fv[sd, 0]
-            zrm[i] = fv[sd, 1]
-            zr1[i] = fv[sd, 2]
-        else:
-            q = q0 - d
-            zr0[i] = ring[sd, q % n_ring] if q >= 0 else R.z0[s, sd]
-            zrm[i] = ring[sd, (q + 1) % n_ring] if q + 1 >= 0 else R.z0[s, sd]
-            zr1[i] = ring[sd, (q + 2) % n_ring] if q + 2 >= 0 else R.z0[s, sd]
+def _wrap(p, n):  # pragma: no cover - compiled
+    """``p % n`` for 0 <= p < 2 n (the ring positions step by at most 2 < n: no division)."""
+    return p - n if p >= n else p
+
+
+@register_jitable(**NJIT)
+def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
+    """A front track one plant step on from its height ``z`` at road step ``q0`` = 2k: the
+    heights at road steps 2k + 1 and 2k + 2 (:func:`mrsuspension.counter_rng.ou_plant_step`
+    on the draws 2k and 2k + 1 of the track's stream)."""
+    return _ou_plant_step(z, phi, _ou_increment(sigma, base, np.uint64(q0)),
+                          _ou_increment(sigma, base, np.uint64(q0 + 1)))
 
 
 @numba.njit(nogil=True, **NJIT)
@@ -166,11 +136,58 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     n_sides = 0
     for i in range(nc):
         n_sides = max(n_sides, R.corner_side[i] + 1)
+    # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
+    # rules): each side's front track by its recurrence (the right one the left one with
+    # identical tracks), its heights into the side's ring (road step q at q % n_ring); a
+    # rear corner reads its side's ring d road steps back, the first height before the
+    # start; a flat side 0. fv[side] = the front heights at road steps 2k, 2k + 1, 2k + 2.
+    ring = R.ring[s]
+    n_ring = ring.shape[1]
+    d_rear = R.delay[s]
+    copy_right = R.copy[s] > 0
     fv = np.empty((2, 3))
+    zt = np.empty(2)
+    for sd in range(2):
+        zt[sd] = R.z[s, sd]
+    # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
+    p_ring = (2 * k0) % n_ring
+    r_ring = (2 * k0 - d_rear) % n_ring
     for k in range(k0, k1):
         local = 2 * (k - k0)
         if own:
-            _own_tracks(s, k, R, n_sides, zr0, zrm, zr1, fv)
+            q0 = 2 * k
+            p1 = _wrap(p_ring + 1, n_ring)
+            p2 = _wrap(p_ring + 2, n_ring)
+            for sd in range(n_sides):
+                if sd == 1 and copy_right:
+                    zm, z1 = fv[0, 1], fv[0, 2]
+                else:
+                    zm, z1 = _track_step(zt[sd], R.phi[s, sd], R.sigma[s, sd], R.base[s, sd], q0)
+                fv[sd, 0] = zt[sd]     # the copied right track's height is the left one's too
+                fv[sd, 1] = zm
+                fv[sd, 2] = z1
+                zt[sd] = z1
+                ring[sd, p1] = zm
+                ring[sd, p2] = z1
+            r1 = _wrap(r_ring + 1, n_ring)
+            r2 = _wrap(r_ring + 2, n_ring)
+            q = q0 - d_rear
+            for i in range(nc):
+                sd = R.corner_side[i]
+                if R.mute[s, sd] > 0:
+                    zr0[i] = 0.0
+                    zrm[i] = 0.0
+                    zr1[i] = 0.0
+                elif R.corner_rear[i] == 0:
+                    zr0[i] = fv[sd, 0]
+                    zrm[i] = fv[sd, 1]
+                    zr1[i] = fv[sd, 2]
+                else:
+                    zr0[i] = ring[sd, r_ring] if q >= 0 else R.z0[s, sd]
+                    zrm[i] = ring[sd, r1] if q + 1 >= 0 else R.z0[s, sd]
+                    zr1[i] = ring[sd, r2] if q + 2 >= 0 else R.z0[s, sd]
+            p_ring = p2
+            r_ring = r2
         else:
             for i in range(nc):
                 zr0[i] = Z[zrow, i, local]
@@ -319,6 +336,9 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     for i in range(nc):
         io[s, 0, i] = applied[i]
     alive[s] = live
+    if own:
+        for sd in range(n_sides):
+            R.z[s, sd] = zt[sd]
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
