@@ -118,7 +118,7 @@ def cli_rate(seeds: int, t_end: float) -> dict:
     """The CLI end to end in a subprocess (warm kernel cache: run once before timing)."""
     cmd = [sys.executable, "-m", "mrsuspension", "simulate", "--vehicle", str(ROOT / "examples" / "vehicle_full.toml"),
            "--controller", "skyhook", "--road", "iso-C", "--seeds", str(seeds), "--t-end", f"{t_end:g}", "--json"]
-    subprocess.run(cmd[:-4] + ["--t-end", "0.01", "--json"], check=True, capture_output=True)
+    subprocess.run(cmd[:-3] + ["--t-end", "0.01", "--json"], check=True, capture_output=True)
     w0 = time.perf_counter()
     done = subprocess.run(cmd, check=True, capture_output=True)
     wall = time.perf_counter() - w0
