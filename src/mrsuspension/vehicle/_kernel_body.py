@@ -152,6 +152,10 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
     p_ring = (2 * k0) % n_ring
     r_ring = (2 * k0 - d_rear) % n_ring
+    # k // sub, k % sub and k % record_every as counters (no division per step).
+    j_k = k0 // sub
+    r_k = k0 % sub
+    r_rec = k0 % record_every
     for k in range(k0, k1):
         local = 2 * (k - k0)
         if own:
@@ -193,8 +197,8 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 zr0[i] = Z[zrow, i, local]
                 zrm[i] = Z[zrow, i, local + 1]
                 zr1[i] = Z[zrow, i, local + 2]
-        if k % sub == 0:
-            j = k // sub
+        if r_k == 0:
+            j = j_k
             if sensed:
                 # Every corner's observer (its command of one delay ago), then the
                 # estimated wheelbase tracks' point j (the front observer's road).
@@ -248,8 +252,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
         # only where (k - d) % sub == 0: look it up there and at the chunk's start.
         # A time-varying delay (delay_tv >= 0) is looked up at every step.
-        r_k = k % sub
-        dtv = B.delay_tv[min(k // sub, B.delay_tv.shape[0] - 1), s]
+        dtv = B.delay_tv[min(j_k, B.delay_tv.shape[0] - 1), s]
         for i in range(nc):
             if dtv >= 0:
                 jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
@@ -305,7 +308,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 for r in range(len(ct)):
                     acc[s, cb + r] = ct[r]
             acc[s, ACC_COUNT] += live
-        if do_record and k % record_every == 0:
+        if do_record and r_rec == 0:
             r = k // record_every
             for c in range(nx):
                 rec_x[s, r, c] = X[c]
@@ -331,6 +334,13 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             if live > 0:
                 for c in range(nx):
                     X[c] = xn[c]
+        r_k += 1
+        if r_k == sub:
+            r_k = 0
+            j_k += 1
+        r_rec += 1
+        if r_rec == record_every:
+            r_rec = 0
     for c in range(nx):
         x[s, c] = X[c]
     for i in range(nc):
