@@ -19,7 +19,7 @@ per-corner law (skyhook, 28 ms delay) every 1 ms. Printed:
 2. the whole run (``run_vehicles``: packing, roads, kernel, result) with the
    ISO road's tracks stepped inside the kernel (the default) and, in the same
    run, fed from Python (``kernel_roads=False``: :class:`TrackFeeder` in a
-   thread beside the kernel), and their ratio;
+   thread beside the kernel), alternating, best of 5 each, and their ratio;
 3. the CLI end to end (``mrsuspension simulate --vehicle examples/vehicle_full.toml
    --controller skyhook --road iso-C --seeds 32 --t-end 20 --json`` in a
    subprocess on a warm kernel cache: process start, imports, packing, run,
@@ -101,17 +101,22 @@ def kernel_rate(scs, steps: int, threads: int, repeats: int, own_roads: bool = F
             "roads": "kernel" if own_roads else "fed chunks"}
 
 
-def run_rate(scs, t_end: float, kernel_roads: bool, repeats: int) -> dict:
-    """``run_vehicles`` end to end on 2 threads, metrics only (best of ``repeats``)."""
-    best_wall, best_cpu = np.inf, np.inf
+def run_rates(scs, t_end: float, repeats: int) -> tuple[dict, dict]:
+    """``run_vehicles`` end to end on 2 threads, metrics only, with the road's tracks in
+    the kernel and fed from Python, alternating (so both see the same machine load);
+    best of ``repeats`` each."""
+    best = {True: [np.inf, np.inf], False: [np.inf, np.inf]}
     for _ in range(repeats):
-        w0, c0 = time.perf_counter(), time.process_time()
-        run_vehicles(scs, t_end=t_end, engine="numba", record=False, kernel_roads=kernel_roads)
-        best_wall = min(best_wall, time.perf_counter() - w0)
-        best_cpu = min(best_cpu, time.process_time() - c0)
+        for kernel_roads in (True, False):
+            w0, c0 = time.perf_counter(), time.process_time()
+            run_vehicles(scs, t_end=t_end, engine="numba", record=False, kernel_roads=kernel_roads)
+            b = best[kernel_roads]
+            b[0] = min(b[0], time.perf_counter() - w0)
+            b[1] = min(b[1], time.process_time() - c0)
     work = len(scs) * round(t_end / 1e-4)
-    return {"roads": "kernel" if kernel_roads else "fed (TrackFeeder thread)", "wall_s": best_wall,
-            "steps_per_s": work / best_wall, "cpu_s": best_cpu, "cpu_ns_per_step": 1e9 * best_cpu / work}
+    return tuple({"roads": "kernel" if kr else "fed (TrackFeeder thread)", "wall_s": best[kr][0],
+                  "steps_per_s": work / best[kr][0], "cpu_s": best[kr][1],
+                  "cpu_ns_per_step": 1e9 * best[kr][1] / work} for kr in (True, False))
 
 
 def cli_rate(seeds: int, t_end: float) -> dict:
@@ -143,8 +148,8 @@ def main() -> None:
     out["kernel_own_roads_2_threads"] = kernel_rate(scs, steps, 2, repeats, own_roads=True)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
     run_vehicles(scs, t_end=0.01, engine="numba", record=False)      # load both paths once
-    out["run_vehicles_2_threads"] = run_rate(scs, t_end, True, repeats)
-    out["run_vehicles_fed_roads_2_threads"] = run_rate(scs, t_end, False, repeats)
+    out["run_vehicles_2_threads"], out["run_vehicles_fed_roads_2_threads"] = run_rates(
+        scs, t_end, 1 if args.quick else 5)
     out["cli_2_threads"] = cli_rate(*((8, 2.0) if args.quick else (32, 20.0)))
     # Baselines in the same process.
     w0 = time.perf_counter()
