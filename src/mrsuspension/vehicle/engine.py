@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any, Callable, Sequence
@@ -567,8 +568,8 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     """
     n, nb, nc = b.n, b.nb, b.nc
     if st.road.n_fed != n:
-        raise ParameterError("the numpy vehicle stepper is fed every road; build the state with every "
-                             "scenario fed (`_road_plan(..., in_stepper=False)`)")
+        raise ParameterError("`st.road` has roads for the stepper to step; the numpy vehicle stepper is fed "
+                             "every road (a plan built with in_stepper=False)")
     nv = nb + nc
     nx = 2 * nv
     cols = np.arange(n)
@@ -881,20 +882,19 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     total = grid.n_steps + 1
     chunk = CHUNK_STEPS if plan.n_fed else LONG_CHUNK_STEPS
     bounds = [(k, min(k + chunk, total)) for k in range(0, total, chunk)]
-    if not plan.n_fed:      # every road stepped in the kernel: no road thread
-        for k0, k1 in bounds:
-            stepper(k0, k1, grid.n_steps, feeder.chunk(0), grid, ms, b, st, rec)
-            if progress is not None:
-                progress(min(1.0, k1 / total))
-        return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
     # The next chunk's fed roads are generated in a thread while the stepper runs (the
-    # compiled kernel releases the GIL); each stream is still read in order.
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        pending = pool.submit(feeder.chunk, 2 * (bounds[0][1] - bounds[0][0]))
+    # compiled kernel releases the GIL); each stream is still read in order. With every
+    # road stepped in the kernel there is no road chunk and no thread.
+    with ThreadPoolExecutor(max_workers=1) if plan.n_fed else nullcontext() as pool:
+        def roads(c: int):
+            m = 2 * (bounds[c][1] - bounds[c][0])
+            return pool.submit(feeder.chunk, m) if pool is not None else feeder.chunk(0)
+
+        pending = roads(0)
         for c, (k0, k1) in enumerate(bounds):
-            Z = pending.result()
+            Z = pending.result() if pool is not None else pending
             if c + 1 < len(bounds):
-                pending = pool.submit(feeder.chunk, 2 * (bounds[c + 1][1] - bounds[c + 1][0]))
+                pending = roads(c + 1)
             stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec)
             if progress is not None:
                 progress(min(1.0, k1 / total))
