@@ -166,3 +166,16 @@ def test_memory_stays_flat_in_t_end_without_records():
 def test_kernel_roads_refuses_a_non_bool():
     with pytest.raises(ParameterError, match="kernel_roads"):
         run_vehicles(_sc(FULL, _full_roads()[0]), t_end=0.01, engine="numba", kernel_roads="yes")
+
+
+def test_a_rounded_wheelbase_delay_warns_and_rounds_as_the_feeder():
+    """L / v not a whole number of road steps (17 m/s: 2.7 / 17 s = 3176.5 road steps):
+    the in-kernel run warns as the fed one does and delays the rear by the feeder's
+    rounded d (heights equal to TrackFeeder's)."""
+    sc = _sc(FULL, VehicleRoad(make_road("iso-C", speed=17.0, seed=8), tracks="independent"))
+    with pytest.warns(UserWarning, match="wheelbase delay"):
+        res = run_vehicles(sc, t_end=0.2, engine="numba")
+    grid = make_grid(0.2, 1e-4, 1e-3, 1)
+    with pytest.warns(UserWarning, match="wheelbase delay"):
+        want = _feeder_heights(sc, grid)
+    np.testing.assert_array_equal(res.corner_series["road"][0].T, want)
