@@ -10,8 +10,10 @@ cache stamps each structure with its own file.
 
 Arguments are named tuples (:mod:`mrsuspension.vehicle.kernel`): ``G_`` the
 step range, grid and structure, ``B`` the packed batch, ``S`` the state,
-``Z`` (n, 2 nc, 2 m + 1) the road chunk (wheel tracks, then the laws'
-preview tracks), ``W`` the corners' preview tracks, ``REC`` the records,
+``R`` the roads: ``R.Z`` (n_fed, 2 nc, 2 m + 1) the fed scenarios' road chunk
+(wheel tracks, then the road each corner's law reads; row ``R.zrow[s]``) and
+the tracks the kernel steps itself (``R.own[s]``, :func:`_track_step`),
+``W`` the corners' preview tracks, ``REC`` the records,
 ``SE`` the sensors and observers of a sensed batch (one row per corner,
 ``s * nc + i``; ``SE.on[0]`` 0: the laws read the true states). Scenario
 first on every array.
@@ -25,6 +27,8 @@ from mrsuspension.control.laws import KIND_OPEN_LOOP as _KIND_OPEN_LOOP
 from mrsuspension.control.laws import apply_law as _builtin_law
 from mrsuspension.control.preview import PREVIEW_AT as _PREVIEW_AT
 from mrsuspension.control.preview import write_window as _write_window
+from mrsuspension.counter_rng import ou_increment as _ou_increment
+from mrsuspension.counter_rng import ou_plant_step as _ou_plant_step
 from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
@@ -69,8 +73,23 @@ _ACC_SQ, _DEFL_SQ, _TDEFL_SQ, _LOAD_SQ, _ACC_PEAK, _DEFL_PEAK, _TDEFL_PEAK, _LOA
 _STATIC = PLANT_FIELDS.index("static_tire_load")
 
 
+@register_jitable(**NJIT)
+def _wrap(p, n):  # pragma: no cover - compiled
+    """``p % n`` for 0 <= p < 2 n (the ring positions step by at most 2 < n: no division)."""
+    return p - n if p >= n else p
+
+
+@register_jitable(**NJIT)
+def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
+    """A front track one plant step on from its height ``z`` at road step ``q0`` = 2k: the
+    heights at road steps 2k + 1 and 2k + 2 (:func:`mrsuspension.counter_rng.ou_plant_step`
+    on the draws 2k and 2k + 1 of the track's stream)."""
+    return _ou_plant_step(z, phi, _ou_increment(sigma, base, np.uint64(q0)),
+                          _ou_increment(sigma, base, np.uint64(q0 + 1)))
+
+
 @numba.njit(nogil=True, **NJIT)
-def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
+def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of scenario ``s``: one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, in the same order."""
     k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
@@ -112,14 +131,75 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
     zr1 = np.empty(nc)
     live = alive[s]
     sensed = SE.on[0] > 0
+    Z = R.Z
+    zrow = R.zrow[s]
+    own = R.own[s] > 0
+    n_sides = 0
+    for i in range(nc):
+        n_sides = max(n_sides, R.corner_side[i] + 1)
+    # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
+    # rules): each side's front track by its recurrence (the right one the left one with
+    # identical tracks), its heights into the side's ring (road step q at q % n_ring); a
+    # rear corner reads its side's ring d road steps back, the first height before the
+    # start; a flat side 0. fv[side] = the front heights at road steps 2k, 2k + 1, 2k + 2.
+    ring = R.ring[s]
+    n_ring = ring.shape[1]
+    d_rear = R.delay[s]
+    copy_right = R.copy[s] > 0
+    fv = np.empty((2, 3))
+    zt = np.empty(2)
+    for sd in range(2):
+        zt[sd] = R.z[s, sd]
+    # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
+    p_ring = (2 * k0) % n_ring
+    r_ring = (2 * k0 - d_rear) % n_ring
+    # k // sub, k % sub and k % record_every as counters (no division per step).
+    j_k = k0 // sub
+    r_k = k0 % sub
+    r_rec = k0 % record_every
     for k in range(k0, k1):
         local = 2 * (k - k0)
-        for i in range(nc):
-            zr0[i] = Z[s, i, local]
-            zrm[i] = Z[s, i, local + 1]
-            zr1[i] = Z[s, i, local + 2]
-        if k % sub == 0:
-            j = k // sub
+        if own:
+            q0 = 2 * k
+            p1 = _wrap(p_ring + 1, n_ring)
+            p2 = _wrap(p_ring + 2, n_ring)
+            for sd in range(n_sides):
+                if sd == 1 and copy_right:
+                    zm, z1 = fv[0, 1], fv[0, 2]
+                else:
+                    zm, z1 = _track_step(zt[sd], R.phi[s, sd], R.sigma[s, sd], R.base[s, sd], q0)
+                fv[sd, 0] = zt[sd]     # the copied right track's height is the left one's too
+                fv[sd, 1] = zm
+                fv[sd, 2] = z1
+                zt[sd] = z1
+                ring[sd, p1] = zm
+                ring[sd, p2] = z1
+            r1 = _wrap(r_ring + 1, n_ring)
+            r2 = _wrap(r_ring + 2, n_ring)
+            q = q0 - d_rear
+            for i in range(nc):
+                sd = R.corner_side[i]
+                if R.mute[s, sd] > 0:
+                    zr0[i] = 0.0
+                    zrm[i] = 0.0
+                    zr1[i] = 0.0
+                elif R.corner_rear[i] == 0:
+                    zr0[i] = fv[sd, 0]
+                    zrm[i] = fv[sd, 1]
+                    zr1[i] = fv[sd, 2]
+                else:
+                    zr0[i] = ring[sd, r_ring] if q >= 0 else R.z0[s, sd]
+                    zrm[i] = ring[sd, r1] if q + 1 >= 0 else R.z0[s, sd]
+                    zr1[i] = ring[sd, r2] if q + 2 >= 0 else R.z0[s, sd]
+            p_ring = p2
+            r_ring = r2
+        else:
+            for i in range(nc):
+                zr0[i] = Z[zrow, i, local]
+                zrm[i] = Z[zrow, i, local + 1]
+                zr1[i] = Z[zrow, i, local + 2]
+        if r_k == 0:
+            j = j_k
             if sensed:
                 # Every corner's observer (its command of one delay ago), then the
                 # estimated wheelbase tracks' point j (the front observer's road).
@@ -142,7 +222,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                                      SE.ss[r, _SS_U], W.tf[s, i])
             for i in range(nc):
                 xl = _corner_state(X, Ts, nb, nc, i)
-                zl = Z[s, nc + i, local]
+                zl = zr0[i] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
                 if sensed:
                     r = s * nc + i
                     xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
@@ -173,8 +253,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
         # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
         # only where (k - d) % sub == 0: look it up there and at the chunk's start.
         # A time-varying delay (delay_tv >= 0) is looked up at every step.
-        r_k = k % sub
-        dtv = B.delay_tv[min(k // sub, B.delay_tv.shape[0] - 1), s]
+        dtv = B.delay_tv[min(j_k, B.delay_tv.shape[0] - 1), s]
         for i in range(nc):
             if dtv >= 0:
                 jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
@@ -230,7 +309,7 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
                 for r in range(len(ct)):
                     acc[s, cb + r] = ct[r]
             acc[s, ACC_COUNT] += live
-        if do_record and k % record_every == 0:
+        if do_record and r_rec == 0:
             r = k // record_every
             for c in range(nx):
                 rec_x[s, r, c] = X[c]
@@ -256,19 +335,29 @@ def _scenario_chunk(s, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
             if live > 0:
                 for c in range(nx):
                     X[c] = xn[c]
+        r_k += 1
+        if r_k == sub:
+            r_k = 0
+            j_k += 1
+        r_rec += 1
+        if r_rec == record_every:
+            r_rec = 0
     for c in range(nx):
         x[s, c] = X[c]
     for i in range(nc):
         io[s, 0, i] = applied[i]
     alive[s] = live
+    if own:
+        for sd in range(n_sides):
+            R.z[s, sd] = zt[sd]
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(s0, s1, G_, B, S, Z, W, REC, SE):  # pragma: no cover - compiled
+def _chunk_kernel(s0, s1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Scenarios ``s0 .. s1 - 1`` of the batch (scenario-outer, time-inner). ``nogil``:
     the engine runs scenario blocks on worker threads (:mod:`mrsuspension.engine.threads`)."""
     for s in range(s0, s1):
-        _scenario_chunk(s, G_, B, S, Z, W, REC, SE)
+        _scenario_chunk(s, G_, B, S, R, W, REC, SE)
 
 
 # ---- the structure's RK4 step (generated by mrsuspension.vehicle.kernel) ----
