@@ -12,22 +12,30 @@ At every controller sample the law
        J = sum_k dt (q_a ddz_b,k^2 + q_d (z_b - z_t)_k^2 + q_t (z_t - z_r)_k^2 + r F_k^2)
            + x_N' X x_N,
 
-   with the terminal cost X the Riccati solution of the LQR with the same
-   weights (its r no lower than ``terminal_r``: with a cost on ddz_b alone the
-   unconstrained optimum cancels the spring, X is about zero and a short
-   horizon turns myopic), x_N taken relative to the road height then;
+   with the terminal cost X ``terminal_weight`` times the Riccati solution of
+   the LQR with the same weights (its r no lower than ``terminal_r``: with a
+   cost on ddz_b alone the unconstrained optimum cancels the spring, X is
+   about zero and a short horizon turns myopic), x_N taken relative to the
+   road height then;
 3. the decision is the damper force, held over ``n_moves`` blocks (the first
-   one sample, the rest splitting the horizon evenly: move blocking), each
+   one sample, the rest splitting the horizon with lengths growing by the
+   ratio ``block_growth`` from one block to the next: move blocking), each
    block boxed to the force range the damper has at its predicted stroke and
    stroke rate, F(0 A, x, w) .. F(I_max, x, w) (Eq. 1-2 with the semi-active
    clip). The stroke and rate come from the linear prediction at the block's
    middle sample with the last solution (real-time iteration: the box is
    re-linearised each sample about the previous solution; ``rti_passes`` > 1
    re-solves with the box at the new solution's rates);
-4. the road over the horizon is the shaping-filter forecast: the road-velocity
-   estimate decaying with time constant ``road_forecast_tau`` (a first-order
-   model of the road velocity; the ISO 8608 road by the filtered method has a
-   first-order height spectrum) and the height its integral;
+4. without preview the road over the horizon is the shaping-filter forecast:
+   the road-velocity estimate decaying with time constant
+   ``road_forecast_tau`` (a first-order model of the road velocity; the ISO
+   8608 road by the filtered method has a first-order height spectrum) and the
+   height its integral. With a preview window it is the window's road, as
+   road-velocity blocks (lengths growing by ``road_block_growth``), held at the
+   window's last height past its end; window points before the first fresh
+   one (the record's start, before the sensor has scanned the road near the
+   wheel) are replaced by the velocity estimate's extrapolation
+   (:func:`.preview.fill_unscanned_start`) before the prediction reads them;
 5. the box-QP (:mod:`.boxqp`, projected Newton, ``qp_iterations`` cap) gives
    the first force, which goes through the inverse damper model at x^ as in
    ``pred_lqr``.
@@ -64,7 +72,7 @@ from . import laws
 from .base import PackedLaw
 from .boxqp import boxqp_solve, workspace_size
 from .lqr import check_lqr_weights, lqr_solution
-from .preview import PREVIEW_AT, window_points, window_road
+from .preview import PREVIEW_AT, fill_unscanned_start, window_points, window_road
 from .predict import (PRED_LAYOUT, PRED_N_PARAMS, PRED_RING, PRED_STATE, predict_over_delay,
                       push_command, road_velocity_update)
 from .predictive import _Predictive
@@ -91,18 +99,18 @@ MPC_LAYOUT = Layout(m=_O, n_iter=_O + 1, n_rti=_O + 2, tol=_O + 3, fscale=_O + 4
                   H=_O + 5, fq=_O + 5 + _MM, sq=_O + 5 + _MM + 5 * MAX_MOVES,
                   su=_O + 5 + _MM + 10 * MAX_MOVES, wq=_O + 5 + 2 * _MM + 10 * MAX_MOVES,
                   wu=_O + 5 + 2 * _MM + 15 * MAX_MOVES)
-#: Road blocks of the preview term: the horizon split evenly into at most this many
-#: blocks of constant road velocity (the window's mean velocity over each).
+#: Road blocks of the preview term: the horizon split into at most this many blocks of
+#: constant road velocity (the window's mean velocity over each; :func:`road_blocks`).
 MAX_ROAD_BLOCKS = 10
 _RB = _O + 5 + 3 * _MM + 15 * MAX_MOVES
 _MR = MAX_MOVES * MAX_ROAD_BLOCKS
-#: The preview term after the maps above: number of road blocks, the forecast's time
-#: constant in controller samples, the blocks' first and last horizon samples, then fw (m x nb) linear term, sw/ww the blocks' strokes and rates
+#: The preview term after the maps above: number of road blocks, the blocks' first and
+#: last horizon samples, then fw (m x nb) linear term, sw/ww the blocks' strokes and rates
 #: (x nb road-block velocities [m/s]), row-major with nb as stride.
-MPC_PREVIEW_LAYOUT = Layout(nb=_RB, tau_f=_RB + 1, b0=_RB + 2, b1=_RB + 2 + MAX_ROAD_BLOCKS,
-                            fw=_RB + 2 + 2 * MAX_ROAD_BLOCKS, sw=_RB + 2 + 2 * MAX_ROAD_BLOCKS + _MR,
-                            ww=_RB + 2 + 2 * MAX_ROAD_BLOCKS + 2 * _MR)
-MPC_N_PARAMS = _RB + 2 + 2 * MAX_ROAD_BLOCKS + 3 * _MR
+MPC_PREVIEW_LAYOUT = Layout(nb=_RB, b0=_RB + 1, b1=_RB + 1 + MAX_ROAD_BLOCKS,
+                            fw=_RB + 1 + 2 * MAX_ROAD_BLOCKS, sw=_RB + 1 + 2 * MAX_ROAD_BLOCKS + _MR,
+                            ww=_RB + 1 + 2 * MAX_ROAD_BLOCKS + 2 * _MR)
+MPC_N_PARAMS = _RB + 1 + 2 * MAX_ROAD_BLOCKS + 3 * _MR
 #: Controller-state layout after the predictor's ring: solution (warm start) [kN], linear
 #: term, lower and upper bounds [kN], solver scratch, then the blocks' strokes and rates
 #: without the force's part (m each). cs[5] and cs[6] hold the last
@@ -118,16 +126,12 @@ if MPC_N_PARAMS > laws.P_MAX or MPC_N_STATE > PREVIEW_AT:  # pragma: no cover - 
                       f"{MPC_N_PARAMS}/{MPC_N_STATE}")
 
 
-def _horizon_road(p, cs, u, zr, vr, dtc):
+def _horizon_road(cs, u, zr, vr, dtc):
     """Road height ``u`` samples ahead for the QP: the preview window's, and past its
-    end the shaping-filter forecast of the no-preview law (the velocity estimate
-    decaying with ``road_forecast_tau``, integrated exactly)."""
-    w = window_points(cs)
-    end = w - 1.0
-    if u <= end:
-        return window_road(cs, u, zr, vr, dtc)
-    tau = p[MPC_PREVIEW_LAYOUT["tau_f"]]
-    return window_road(cs, end, zr, vr, dtc) + vr * dtc * tau * (1.0 - np.exp(-(u - end) / tau))
+    end its last height held (the road-velocity estimate is the velocity at the wheel
+    now and says nothing of the road beyond the window)."""
+    end = window_points(cs) - 1.0
+    return window_road(cs, np.minimum(u, end), zr, vr, dtc)
 
 
 def mpc_law(p, cs, x, zr, u_old):
@@ -142,6 +146,8 @@ def mpc_law(p, cs, x, zr, u_old):
     S = MPC_STATE
     W = MPC_PREVIEW_LAYOUT
     road_velocity_update(p, cs, zr)
+    if window_points(cs) > 0:
+        fill_unscanned_start(cs, cs[2], p[L["dtc"]])
     xh0, xh1, xh2, xh3, cur, i_next = predict_over_delay(p, cs, x, zr)
     vr = cs[2]
     n_pred = p[L["n_pred"]]
@@ -173,7 +179,7 @@ def mpc_law(p, cs, x, zr, u_old):
         if seen > 0:
             u0 = n_pred + p[W["b0"] + b]
             u1 = n_pred + p[W["b1"] + b]
-            v_b = (_horizon_road(p, cs, u1, zr, vr, dtc) - _horizon_road(p, cs, u0, zr, vr, dtc)) \
+            v_b = (_horizon_road(cs, u1, zr, vr, dtc) - _horizon_road(cs, u0, zr, vr, dtc)) \
                 / ((u1 - u0) * dtc)
         cs[S["work"] + b] = v_b
     for i in range(m):
@@ -219,25 +225,35 @@ def mpc_law(p, cs, x, zr, u_old):
 KIND_MPC = register_law("mpc", mpc_law, outputs_current=True, scalar=True)
 
 
-def _blocks(n_steps: int, n_moves: int) -> list[tuple[int, int]]:
-    """(start, length) of each force block: the first one sample, the rest even."""
+def _blocks(n_steps: int, n_moves: int, growth: float = 1.0) -> list[tuple[int, int]]:
+    """(start, length) of each force block: the first one sample, the rest splitting the
+    horizon with lengths in the ratio ``growth`` from one block to the next (1: even),
+    rounded to whole samples."""
     m = max(1, min(n_moves, n_steps))
     if m == 1:
         return [(0, n_steps)]
-    edges = np.round(np.linspace(1, n_steps, m)).astype(int)
+    if growth == 1.0:
+        edges = np.round(np.linspace(1, n_steps, m)).astype(int)
+    else:
+        g = np.cumsum(np.concatenate([[0.0], growth ** np.arange(m - 1)]))
+        edges = np.round(1 + (n_steps - 1) * g / g[-1]).astype(int)
     return [(0, 1)] + [(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_moves: int,
                  q_body_acc: float, q_deflection: float, q_tire: float, r: float, terminal_r: float,
-                 road_forecast_tau: float) -> dict:
+                 road_forecast_tau: float, block_growth: float = 1.0, terminal_weight: float = 1.0,
+                 road_block_growth: float = 1.0) -> dict:
     """The fixed matrices of the law's QP (force in kN), from Eq. 4 and the road model.
 
     Returns a dict with ``H`` (m, m), ``fq`` (m, 5) (linear term = fq @ q0),
     ``sq``/``su`` and ``wq``/``wu`` (m, 5)/(m, m) (stroke and rate at the
-    blocks' middle samples), ``blocks`` [(start, length)], ``X`` (the terminal
-    Riccati solution) and the stacked residual maps ``Rq``/``Ru`` (J = |Rq q0 +
-    Ru u|^2, for tests).
+    blocks' middle samples), ``blocks`` [(start, length)] (:func:`_blocks` with
+    ``block_growth``), ``X`` (the terminal cost's matrix: ``terminal_weight``
+    times the Riccati solution) and the stacked residual maps ``Rq``/``Ru`` (J =
+    |Rq q0 + Ru u|^2, for tests); the preview term's ``road_blocks``
+    (:func:`road_blocks` with ``road_block_growth``), ``fw``, ``sw``, ``ww`` and
+    ``Rw``.
     """
     from scipy.linalg import expm   # here, not at import: the CLI's start-up does not need scipy
     A, B, E = plant.A, plant.B[:, 0], plant.E[:, 0]
@@ -254,7 +270,7 @@ def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_mov
     big[:n, n] = Ba
     ed = expm(big * control_dt)
     Phi, Gam = ed[:n, :n], ed[:n, n]
-    blocks = _blocks(horizon_steps, n_moves)
+    blocks = _blocks(horizon_steps, n_moves, block_growth)
     m = len(blocks)
     T = np.zeros((horizon_steps, m))
     for b, (s0, ln) in enumerate(blocks):
@@ -283,6 +299,7 @@ def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_mov
         Xq = Phi @ Xq
         Xu = Phi @ Xu + np.outer(Gam, tk)
     _, X = lqr_solution(plant, q_body_acc, q_deflection, q_tire, max(r, terminal_r))
+    X = terminal_weight * X
     # Terminal state relative to the road then: [z_b - z_r, def, dz_b, ddef].
     Rel = np.zeros((4, n))
     Rel[0, 0], Rel[0, 4] = 1.0, -1.0
@@ -300,7 +317,7 @@ def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_mov
     # Preview: the road velocity over the horizon is given (constant over each road
     # block) instead of the decaying forecast: the same steps on the 6-state model with
     # the road-velocity state held, and set to its block's velocity at each step.
-    rblocks = road_blocks(horizon_steps)
+    rblocks = road_blocks(horizon_steps, road_block_growth)
     nrb = len(rblocks)
     Aw = Aa.copy()
     Aw[5, 5] = 0.0
@@ -326,12 +343,17 @@ def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_mov
                 road_blocks=rblocks, fw=fw, sw=sw, ww=ww, Rw=Rw)
 
 
-def road_blocks(n_steps: int) -> list[tuple[int, int]]:
+def road_blocks(n_steps: int, growth: float = 1.0) -> list[tuple[int, int]]:
     """(first, end) horizon samples of each road block of the preview term: the
-    horizon split as evenly as whole samples allow into at most
-    :data:`MAX_ROAD_BLOCKS` blocks."""
+    horizon split into at most :data:`MAX_ROAD_BLOCKS` blocks whose lengths grow in
+    the ratio ``growth`` from one block to the next (1: as evenly as whole samples
+    allow), rounded to whole samples."""
     nb = max(1, min(MAX_ROAD_BLOCKS, n_steps))
-    edges = np.round(np.linspace(0, n_steps, nb + 1)).astype(int)
+    if growth == 1.0:
+        edges = np.round(np.linspace(0, n_steps, nb + 1)).astype(int)
+    else:
+        g = np.cumsum(np.concatenate([[0.0], growth ** np.arange(nb)]))
+        edges = np.round(n_steps * g / g[-1]).astype(int)
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
@@ -343,10 +365,18 @@ class MPC(_Predictive):
     ----------
     horizon_s : float
         Horizon of the QP [s] after the delay, on the controller grid (default
-        0.1 s).
+        0.25 s).
     n_moves : int
         Force blocks (decision variables), 1..8: the first block is one
         sample, the others split the rest of the horizon (default 8).
+    block_growth : float
+        Ratio of the lengths of successive force blocks after the first
+        (default 1.5: short blocks near the present, long ones at the end;
+        1: even).
+    road_block_growth : float
+        The same ratio for the preview term's road blocks (default 1.15).
+    terminal_weight : float
+        Factor on the terminal LQR cost (default 0.6).
     q_body_acc, q_deflection, q_tire, r : float
         Weights of the cost of ``pred_lqr`` (:mod:`.lqr`), same units; the
         defaults are those of :class:`.predictive.PredictiveLQR` except r =
@@ -363,9 +393,15 @@ class MPC(_Predictive):
         As for ``pred_lqr``, but default 0.05 s.
 
     The defaults marked "ours" (r, terminal_r, road_forecast_tau,
-    road_velocity_tau, horizon_s) were set by a grid search on ISO-B road
-    seeds 0-4 (5 s records), 20 m/s, 28 ms, layout replace; the other
-    settings within the grid changed the a_b RMS by less than 1 %.
+    road_velocity_tau) were set by a grid search on ISO-B road
+    seeds 0-4 (5 s records), 20 m/s, 28 ms, layout replace, without preview;
+    the other settings within the grid changed the a_b RMS by less than 1 %.
+    horizon_s, block_growth, road_block_growth and terminal_weight were set by
+    a grid search on the same records with the noise-free 250 ms preview
+    sensor (horizon 0.1-0.4 s, growths 1-1.8, weights 0.25-4; the a_b RMS
+    against the clairvoyant bound of each record): from 0.1 s, even blocks and
+    weight 1 they lower the a_b RMS by 3 % there; horizons beyond 0.25 s were
+    worse (0.275 s: +7 %).
     qp_iterations : int
         Projected-Newton iteration cap per solve (default 8).
     rti_passes : int
@@ -375,7 +411,7 @@ class MPC(_Predictive):
         delay, not the QP's).
     """
 
-    horizon_s: float = 0.1
+    horizon_s: float = 0.25
     n_moves: int = 8
     q_body_acc: float = 1.0
     q_deflection: float = 36.0
@@ -386,6 +422,9 @@ class MPC(_Predictive):
     road_velocity_tau: float = 0.05
     qp_iterations: int = 8
     rti_passes: int = 1
+    block_growth: float = 1.5
+    road_block_growth: float = 1.15
+    terminal_weight: float = 0.6
     name: ClassVar[str] = "mpc"
     TUNABLE: ClassVar[dict] = {"q_deflection": (1.0, 1e6, "log"), "q_tire": (1.0, 1e7, "log"),
                                "r": (1e-9, 1e-4, "log"), "road_velocity_tau": (0.002, 0.2, "log"),
@@ -397,6 +436,9 @@ class MPC(_Predictive):
         positive("horizon_s", self.horizon_s, "s")
         positive("terminal_r", self.terminal_r, "1/N^2")
         positive("road_forecast_tau", self.road_forecast_tau, "s")
+        positive("block_growth", self.block_growth)
+        positive("road_block_growth", self.road_block_growth)
+        positive("terminal_weight", self.terminal_weight)
         for name, lo, hi in (("n_moves", 1, MAX_MOVES), ("qp_iterations", 1, 100), ("rti_passes", 1, 10)):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not lo <= v <= hi:
@@ -414,7 +456,8 @@ class MPC(_Predictive):
             raise ParameterError(f"`horizon_s` = {self.horizon_s:g} s is {n_steps} controller samples; "
                                  "keep it below 10000 samples")
         return condensed_qp(model, control_dt, n_steps, self.n_moves, self.q_body_acc, self.q_deflection,
-                            self.q_tire, self.r, self.terminal_r, self.road_forecast_tau)
+                            self.q_tire, self.r, self.terminal_r, self.road_forecast_tau, self.block_growth,
+                            self.terminal_weight, self.road_block_growth)
 
     def pack(self, plant: StateSpace, damper: SigmoidDamper, control_dt: float,
              actuator=None) -> PackedLaw:
@@ -436,7 +479,6 @@ class MPC(_Predictive):
         W = MPC_PREVIEW_LAYOUT
         rb = qp["road_blocks"]
         p[W["nb"]] = len(rb)
-        p[W["tau_f"]] = self.road_forecast_tau / control_dt
         p[W["b0"]:W["b0"] + len(rb)] = [b0 for b0, _ in rb]
         p[W["b1"]:W["b1"] + len(rb)] = [b1 for _, b1 in rb]
         for key in ("fw", "sw", "ww"):

@@ -20,7 +20,7 @@ and the C translator share.
 """
 from __future__ import annotations
 
-__all__ = ["PREVIEW_AT", "write_window", "load_window", "window_points", "window_road"]
+__all__ = ["PREVIEW_AT", "write_window", "load_window", "window_points", "window_road", "fill_unscanned_start"]
 
 #: Offset of the window-length slot in a law's state: after every law's own state
 #: (the predictor's 8 slots and ring of 120 currents, then up to 144 more, the mpc
@@ -49,6 +49,39 @@ def window_road(cs, u, zr, vr, dtc):
     m = int(u)
     frac = u - m
     return zr + (cs[base + m] - cs[base]) + frac * (cs[base + m + 1] - cs[base + m])
+
+
+def fill_unscanned_start(cs, vr, dtc):
+    """Replace the window's held points before its first fresh one by the road
+    extrapolated with the velocity ``vr`` [m/s]; returns the first fresh point's index.
+
+    Before the sensor has scanned the road near the wheel (the first
+    ``lookahead_s`` of a record, or a dropout or latency over the first points)
+    those points hold 0 m or an older scan, and :func:`window_road`, which
+    anchors the window's first point on the law's road height now, would read
+    a flat road and then a step where the fresh scans begin. Here the road up
+    to the first fresh point k0 goes on from the height now with ``vr``
+    (``window_road`` then reads zr + vr u dtc for u <= k0) and the fresh points
+    keep their differences from point k0 (a constant sensor bias still
+    cancels); with no fresh point every point follows ``vr``. Call only when
+    :func:`window_points` is positive; a window whose first point is fresh is
+    left as it is. Elementwise.
+    """
+    w = int(cs[PREVIEW_AT])
+    base = PREVIEW_AT + 1
+    k0 = w
+    for mm in range(w):
+        m = w - 1 - mm
+        if cs[base + w + m] > 0.5:
+            k0 = m
+    anchor = cs[base + k0 - 1]
+    end = k0 - 1
+    if k0 < w:
+        anchor = cs[base + k0]
+        end = k0
+    for m in range(k0):
+        cs[base + m] = anchor - vr * (end - m) * dtc
+    return k0
 
 
 def write_window(cs, at, j, heights, good, n_look, n_lat, n_ts):
