@@ -401,7 +401,7 @@ class MPC(_Predictive):
     sensor (horizon 0.1-0.4 s, growths 1-1.8, weights 0.25-4; the a_b RMS
     against the clairvoyant bound of each record): from 0.1 s, even blocks and
     weight 1 they lower the a_b RMS by 3 % there; horizons beyond 0.25 s were
-    worse (0.275 s: +7 %).
+    worse (0.275 s: up to +7 %).
     qp_iterations : int
         Projected-Newton iteration cap per solve (default 8).
     rti_passes : int
