@@ -31,6 +31,7 @@ API_MODULES = (
     "mrsuspension.metrics",
     "mrsuspension.roads",
     "mrsuspension.damper",
+    "mrsuspension.mathfn",
 )
 
 _SECTIONS = (("class", "Classes"), ("function", "Functions"), ("data", "Constants"))
