@@ -46,9 +46,9 @@ from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from ..errors import ParameterError
-from ..mathfn import use_compiled_ufunc
 from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
                                  track_settings)
+from ..mathfn import use_compiled_ufunc
 from ..model import state_space as quarter_state_space
 from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
