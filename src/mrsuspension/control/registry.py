@@ -32,7 +32,11 @@ module::
 
 The numpy engine calls the function as written; the compiled kernel compiles
 it with numba from its source (only arithmetic, ``np.minimum``/``np.maximum``/
-``np.tanh``/``np.abs``/``np.sign``, indexing and integer loops).
+``np.tanh``/``np.abs``/``np.sign``, indexing and integer loops). A law that
+needs a tanh may call :func:`mrsuspension.mathfn.tanh`, the damper's: vector
+code on the kernel's lanes and the same bits on both engines, where
+``np.tanh`` is libm's lane by lane on the kernel and numpy's own on numpy (an
+ulp apart for about a quarter of the arguments).
 """
 from __future__ import annotations
 
