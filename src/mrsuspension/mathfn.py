@@ -43,7 +43,8 @@ import numpy as np
 __all__ = ["tanh", "tanh_arithmetic", "pow2", "register_numba", "use_compiled_ufunc", "COMPILED_UFUNC_STEPS",
            "MAX_ERROR_ULP"]
 
-#: The largest error of :func:`tanh` measured against mpmath (tests/test_mathfn.py), in ulp.
+#: The error bound of :func:`tanh` against mpmath's correctly rounded tanh that
+#: tests/test_mathfn.py asserts, in ulp (measured there: 2.06 ulp on 15,000 points).
 MAX_ERROR_ULP = 3.0
 
 #: |x| is clamped here: tanh(x) rounds to 1.0 in double precision for |x| >= 19.07.
