@@ -232,12 +232,17 @@ def _blocks(n_steps: int, n_moves: int, growth: float = 1.0) -> list[tuple[int, 
     m = max(1, min(n_moves, n_steps))
     if m == 1:
         return [(0, n_steps)]
-    if growth == 1.0:
-        edges = np.round(np.linspace(1, n_steps, m)).astype(int)
-    else:
-        g = np.cumsum(np.concatenate([[0.0], growth ** np.arange(m - 1)]))
-        edges = np.round(1 + (n_steps - 1) * g / g[-1]).astype(int)
+    edges = _edges(1, n_steps, m - 1, growth)
     return [(0, 1)] + [(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _edges(lo: int, hi: int, parts: int, growth: float) -> np.ndarray:
+    """Whole-sample edges splitting [lo, hi] into ``parts`` pieces whose lengths grow in
+    the ratio ``growth`` from one to the next (1: as evenly as whole samples allow)."""
+    if growth == 1.0:
+        return np.round(np.linspace(lo, hi, parts + 1)).astype(int)
+    g = np.cumsum(np.concatenate([[0.0], growth ** np.arange(parts)]))
+    return np.round(lo + (hi - lo) * g / g[-1]).astype(int)
 
 
 def condensed_qp(plant: StateSpace, control_dt: float, horizon_steps: int, n_moves: int,
@@ -348,12 +353,7 @@ def road_blocks(n_steps: int, growth: float = 1.0) -> list[tuple[int, int]]:
     horizon split into at most :data:`MAX_ROAD_BLOCKS` blocks whose lengths grow in
     the ratio ``growth`` from one block to the next (1: as evenly as whole samples
     allow), rounded to whole samples."""
-    nb = max(1, min(MAX_ROAD_BLOCKS, n_steps))
-    if growth == 1.0:
-        edges = np.round(np.linspace(0, n_steps, nb + 1)).astype(int)
-    else:
-        g = np.cumsum(np.concatenate([[0.0], growth ** np.arange(nb)]))
-        edges = np.round(n_steps * g / g[-1]).astype(int)
+    edges = _edges(0, n_steps, max(1, min(MAX_ROAD_BLOCKS, n_steps)), growth)
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
