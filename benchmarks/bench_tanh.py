@@ -43,35 +43,29 @@ def best(fn, *args, reps: int = 5) -> float:
     return min(out)
 
 
-@numba.njit(**jit.NJIT)
-def _loop_libm(x, out):
-    for i in range(x.size):
-        out[i] = math.tanh(x[i])
+def _scalar_loop(fn):
+    """A numba loop of ``fn`` on each value (the scalar kernels' case)."""
+    @numba.njit(**jit.NJIT)
+    def loop(x, out):
+        for i in range(x.size):
+            out[i] = fn(x[i])
+    return loop
 
 
-@numba.njit(**jit.NJIT)
-def _loop_package(x, out):
-    for i in range(x.size):
-        out[i] = tanh(x[i])
+def _lanes_loop(fn):
+    """A numba loop over groups of eight values as lanes, ``fn`` applied in a chain of 4
+    dependent evaluations per group (as the RK4 stages of the plant step)."""
+    idx = (0, 1, 2, 3, 4, 5, 6, 7)
 
-
-@numba.njit(**jit.NJIT)
-def _lanes_package(x, s):
-    # a chain of 4 dependent evaluations per group, as the RK4 stages of the plant step
-    for g in range(x.shape[0] // 8):
-        v = lanes.gather_row(s, 0, (0, 1, 2, 3, 4, 5, 6, 7))
-        for _ in range(4):
-            v = tanh(v + lanes.gather_row(x.reshape(-1, 8), g, (0, 1, 2, 3, 4, 5, 6, 7)))
-        lanes.to_scratch(v, s, 0)
-
-
-@numba.njit(**jit.NJIT)
-def _lanes_libm(x, s):
-    for g in range(x.shape[0] // 8):
-        v = lanes.gather_row(s, 0, (0, 1, 2, 3, 4, 5, 6, 7))
-        for _ in range(4):
-            v = np.tanh(v + lanes.gather_row(x.reshape(-1, 8), g, (0, 1, 2, 3, 4, 5, 6, 7)))
-        lanes.to_scratch(v, s, 0)
+    @numba.njit(**jit.NJIT)
+    def loop(x, s):
+        x8 = x.reshape(-1, 8)
+        for g in range(x8.shape[0]):
+            v = lanes.gather_row(s, 0, idx)
+            for _ in range(4):
+                v = fn(v + lanes.gather_row(x8, g, idx))
+            lanes.to_scratch(v, s, 0)
+    return loop
 
 
 def main() -> None:
@@ -87,10 +81,10 @@ def main() -> None:
     a8 = best(lambda: [np.tanh(x8) for _ in range(10000)])
     b8 = best(lambda: [tanh(x8) for _ in range(10000)])
     print(f"numpy 8 values:  np.tanh {a8 / 10000 * 1e6:.2f} us, package {b8 / 10000 * 1e6:.2f} us per call")
-    a, b = best(_loop_libm, x, out), best(_loop_package, x, out)
+    a, b = best(_scalar_loop(math.tanh), x, out), best(_scalar_loop(tanh), x, out)
     print(f"numba scalar:    libm {n / a:.3g}/s, package {n / b:.3g}/s, ratio {a / b:.2f}")
     s = np.zeros((1, 8))
-    a, b = best(_lanes_libm, x, s), best(_lanes_package, x, s)
+    a, b = best(_lanes_loop(np.tanh), x, s), best(_lanes_loop(tanh), x, s)
     print(f"numba 8 lanes:   libm lane by lane {4 * n / a:.3g}/s, package {4 * n / b:.3g}/s, ratio {a / b:.2f}")
     ulp = np.abs(tanh(x) - np.tanh(x)) / np.spacing(np.abs(np.tanh(x)))
     print(f"largest difference from np.tanh: {ulp.max():.2f} ulp; equal for {np.mean(ulp == 0):.1%} of the values")
