@@ -4,17 +4,17 @@ process with an empty numba cache directory.
 Run from the repository root::
 
     python benchmarks/bench_compile.py                 # every variant
-    python benchmarks/bench_compile.py qcar_mc vehicle_full
+    python benchmarks/bench_compile.py qcar vehicle_full
 
 Printed per variant: the wall and CPU (process) time [s] of the first call of a tiny run (the
 JIT compile, since the cache is empty), then of the same call in a second
 fresh process that finds the cache (the load), and the load average. On a
 shared machine the CPU time is the robust figure (compiling is one thread). The
 variants are the ones a first ``mrsuspension reproduce`` and the test suite
-use: the quarter-car Monte Carlo kernel (filtered-noise roads only, damper,
-real actuator, current reading), the quarter-car general kernel (fed roads,
-force reading, ideal actuator), the vehicle kernel per structure, and the
-runtime's compiled step.
+use: the quarter car's one variant (built-in laws, ``mpc``, sensing), the
+three variants it replaced (each compiled alone, for the comparison: the
+built-in laws only, with ``mpc``, with sensing), the vehicle kernel per
+structure, and the runtime's compiled step.
 """
 from __future__ import annotations
 
@@ -26,21 +26,41 @@ import tempfile
 import textwrap
 
 VARIANTS = {
-    "qcar_mc": """
+    # The one quarter-car variant every batch without a user-registered law runs on
+    # (built-in laws, mpc, the sensors and observer where a batch has them).
+    "qcar": """
         from mrsuspension.control import make_controller
         from mrsuspension.roads import Eq22Road
         from mrsuspension.simulate import Scenario, simulate
         sc = [Scenario(controller=make_controller("dd_smc"), road=Eq22Road())]
         run = lambda: simulate(sc, t_end=2e-3, record=False, engine="numba")
     """,
-    "qcar_general": """
+    # The three variants it replaced, for the comparison (each compiled alone):
+    # the built-in laws, the built-in laws with mpc, the built-in laws with sensing.
+    "qcar_builtin_only": """
         from mrsuspension.control import make_controller
-        from mrsuspension.params import Actuator
-        from mrsuspension.roads import Bump
-        from mrsuspension.simulate import Scenario, simulate
-        sc = [Scenario(controller=make_controller("skyhook"), road=Bump(),
-                       actuator=Actuator(delay=0.01, reading="force"))]
-        run = lambda: simulate(sc, t_end=2e-3, engine="numba")
+        from mrsuspension.roads import Eq22Road
+        from mrsuspension.simulate import Scenario, kernel
+        from mrsuspension.simulate.engine import run as _run
+        sc = [Scenario(controller=make_controller("dd_smc"), road=Eq22Road())]
+        run = lambda: _variant_run(kernel, _run, sc, (), False)
+    """,
+    "qcar_mpc_only": """
+        from mrsuspension.control import make_controller
+        from mrsuspension.control.mpc import KIND_MPC
+        from mrsuspension.roads import Eq22Road
+        from mrsuspension.simulate import Scenario, kernel
+        from mrsuspension.simulate.engine import run as _run
+        sc = [Scenario(controller=make_controller("mpc"), road=Eq22Road())]
+        run = lambda: _variant_run(kernel, _run, sc, (KIND_MPC,), False)
+    """,
+    "qcar_sensing_only": """
+        from mrsuspension.control import make_controller
+        from mrsuspension.roads import Eq22Road
+        from mrsuspension.simulate import Scenario, kernel
+        from mrsuspension.simulate.engine import run as _run
+        sc = [Scenario(controller=make_controller("dd_smc"), road=Eq22Road())]
+        run = lambda: _variant_run(kernel, _run, sc, (), True)
     """,
     "vehicle_full": """
         from mrsuspension.roads import make_road
@@ -71,6 +91,19 @@ VARIANTS = {
 
 PROBE = """
 import time
+
+
+def _variant_run(kernel, run, sc, kinds, sensing):
+    # Compile one chosen variant: the kernel's stepper with the variant picked here.
+    kern = kernel._variant_kernel(True, True, True, kinds, sensing)
+    def stepper(k0, k1, n_steps, Z, grid, ms, b, st, rec_x, rec, sensing=None):
+        saved = kernel._variant_kernel
+        kernel._variant_kernel = lambda *a: kern
+        try:
+            kernel.step_chunk_numba(k0, k1, n_steps, Z, grid, ms, b, st, rec_x, rec, sensing)
+        finally:
+            kernel._variant_kernel = saved
+    run(sc, t_end=2e-3, dt=1e-4, control_dt=1e-3, record=False, stepper=stepper, engine_name="numba")
 {setup}
 t0, c0 = time.perf_counter(), time.process_time()
 run()

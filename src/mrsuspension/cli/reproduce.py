@@ -62,8 +62,9 @@ def _main(args) -> int:
     store = StepStore(Path(args.out) / ".resume", {"quick": args.quick, "setup": setup.as_dict()}, say,
                       reuse=not args.fresh)
     # One-core work runs beside the rest in a background process, in this order: the
-    # compile of the mpc law's kernel variant (while this process compiles the variant
-    # of the built-in laws), then the estimated-state section (the sensed kernel variant).
+    # kernel's compile (one variant serves every section; this process computes the
+    # LMI criteria meanwhile and then loads it from the disk cache), the bound, the
+    # estimated-state section and the preview benchmark.
     from ..experiments.background import Background
     from ..experiments.reproduce import BENCHMARK_STEP
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
@@ -86,7 +87,7 @@ def _main(args) -> int:
         warm = sensing_job = bound_job = None
         if setup.engine == "numba" and not store.has(BENCHMARK_STEP):
             from ..simulate.kernel import warmup
-            warm = bg.submit(warmup, "mpc")
+            warm = bg.submit(warmup)
         # The bound (NLP build and IPOPT starts on worker processes of its own) next,
         # beside the paper's sections and the control benchmark here.
         if not store.has(BOUND_STEP):
@@ -102,12 +103,15 @@ def _main(args) -> int:
         preview_kw = {k: v for k, v in preview_kw.items() if v is not None}
         preview_job = None if store.has(preview_label) else bg.submit(run_preview_benchmark, **preview_kw)
 
-        def wait_for_mpc_variant() -> None:
+        compile_row = []
+
+        def wait_for_kernel() -> None:
             try:
                 w, _ = bg.result(warm)
-                say(f"mpc kernel variant, background process: {w.message}")
+                say(f"compiled kernel, background process: {w.message}")
+                compile_row.append((w.seconds, w.message))
             except Exception as exc:  # noqa: BLE001 - the kernel is then compiled here on first use
-                say(f"mpc kernel variant: the background compile failed ({type(exc).__name__}: {exc}); "
+                say(f"compiled kernel: the background compile failed ({type(exc).__name__}: {exc}); "
                     "compiling it here")
 
         beside = []   # steps computed in the background process
@@ -126,7 +130,7 @@ def _main(args) -> int:
             return compute(), time.perf_counter() - t
 
         rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
-                      before_benchmark=wait_for_mpc_variant if warm is not None else None)
+                      before_kernel=wait_for_kernel if warm is not None else None)
         paths = write_report(rep, Path(args.out))
         # The clairvoyant bound (layout replace, 28 ms) and the frequency-domain benchmark.
         import json
@@ -173,8 +177,7 @@ def _main(args) -> int:
     doc.setdefault("extra", {})["timings_s"] = {k: round(v, 3) for k, v in store.compute_s.items()}
     write_text(results, dumps(doc, indent=1))
     table = timings_markdown(store.compute_s, store.loaded, total_s=time.perf_counter() - t0, beside=beside,
-                             first_kernel_step=next(iter(store.compute_s), None)
-                             if setup.engine == "numba" else None)
+                             kernel=compile_row[0] if compile_row else None)
     write_text(report, report.read_text() + "\n" + table)
     print(table, file=sys.stderr)
     say("done")

@@ -109,13 +109,13 @@ class Reproduction:
         return doc
 
 
-#: Label of the control-benchmark step (the first that runs the mpc law's kernel variant).
+#: Label of the control-benchmark step.
 BENCHMARK_STEP = "control benchmark (every controller, 0/28/45 ms, both layouts, held-out seeds)"
 
 
 def run_all(*, quick: bool = False, setup: Setup | None = None,
             progress: Callable[[str], None] | None = None, store: StepStore | None = None,
-            before_benchmark: Callable[[], None] | None = None) -> Reproduction:
+            before_kernel: Callable[[], None] | None = None) -> Reproduction:
     """Run the paper's simulation section.
 
     ``quick`` shortens records and thins the delay grid (for tests); the
@@ -123,9 +123,11 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     0-45 ms in 5 ms steps for Tables 5-7. ``store`` (a :class:`StepStore`)
     keeps every finished step and loads the steps an identical earlier run
     finished; ``timings_s`` are then the times of the original computations.
-    ``before_benchmark`` is called before the control benchmark is computed
-    (``reproduce`` waits there for the mpc kernel variant a background
-    process compiles).
+    The steps that need no compiled kernel (the LMI criteria and exact
+    margins, the damper model) run first; ``before_kernel`` is called after
+    them, before the first simulation (``reproduce`` waits there for the
+    kernel a background process compiles meanwhile, and then loads it from
+    the disk cache).
     """
     setup = setup or Setup(engine=default_engine())
     say = progress or (lambda msg: None)
@@ -145,6 +147,11 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
             say(f"{label} done in {timings[label]:.1f} s")
         return out
 
+    critical = step("critical delay (LMI criteria, exact margins)", _critical)
+    damper = step("damper model: step response and force characteristics (Section IV, Eq. 1-2)",
+                  lambda: run_damper_model(setup))
+    if before_kernel is not None:
+        before_kernel()
     bump = step("bump, every controller (Table 4, Figs. 6-8)",
                 lambda: run_bump(setup, controllers=ALL_CONTROLLERS, t_end=t_bump))
     variants = {}
@@ -171,16 +178,11 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
                  lambda: run_delay_sweep(setup, delays=delays, t_end=t_sweep, design_delay=0.028))
     ideal = step("delay sweep with an ideal force actuator (no damper limits)",
                  lambda: run_delay_sweep(setup.with_(ideal_actuator=True), delays=delays, t_end=t_sweep))
-    critical = step("critical delay (LMI criteria, exact margins)", _critical)
-    if before_benchmark is not None and not store.has(BENCHMARK_STEP):
-        before_benchmark()
     bench = step(BENCHMARK_STEP,
                  lambda: run_control_benchmark(setup, seeds=(100, 101) if quick else tuple(range(100, 110)),
                                                training_seeds=(0,) if quick else tuple(range(5)),
                                                t_end=1.0 if quick else 20.0,
                                                metrics_start=0.2 if quick else 1.0, progress=say))
-    damper = step("damper model: step response and force characteristics (Section IV, Eq. 1-2)",
-                  lambda: run_damper_model(setup))
     return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, rnd_replace, sweep, sweep22, fixed,
                         ideal, critical, timings, bench, damper)
 

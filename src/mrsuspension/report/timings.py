@@ -4,27 +4,30 @@ from __future__ import annotations
 __all__ = ["timings_markdown"]
 
 
-def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, first_kernel_step: str | None = None,
+def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tuple | None = None,
                      beside=()) -> str:
     """One row per section: its wall time [s] and whether it was computed or loaded.
 
     ``compute_s`` maps a section's label to the wall time it took when it was
     computed (:attr:`mrsuspension.experiments.resume.StepStore.compute_s`);
     sections in ``loaded`` were finished by an earlier identical run and only
-    loaded now (their time is the original one). The compiled kernel is built
-    on first use, so on a first run its compile time (each variant once) sits
-    in the first section that simulates with it (``first_kernel_step``).
-    Sections in ``beside`` ran in a background process beside the others
+    loaded now (their time is the original one). ``kernel``: ``(seconds,
+    message)`` of the compiled kernel's first call in the background process
+    (:func:`mrsuspension.simulate.kernel.warmup`: the JIT compile on a first
+    run, else the load from the disk cache), its own row. Sections in
+    ``beside`` ran in a background process beside the others
     (:mod:`mrsuspension.experiments.background`): their time overlaps the
     rest, so the sum of the sections exceeds the command's wall time.
     """
     loaded, beside = set(loaded), set(beside)
     lines = ["## Run times", "",
              "| section | wall time [s] | this run |", "|---|---:|---|"]
+    if kernel is not None:
+        seconds, message = kernel
+        lines.append(f"| compiled kernel (one variant for every section) | {seconds:.1f} | {message}; "
+                     "in a background process, while the LMI criteria ran here |")
     for label, s in compute_s.items():
         how = "loaded (time of the earlier run)" if label in loaded else "computed"
-        if label == first_kernel_step and label not in loaded:
-            how += "; includes the kernel's compile on a first run"
         if label in beside and label not in loaded:
             how += " in a background process, beside the other sections"
         lines.append(f"| {label} | {s:.1f} | {how} |")

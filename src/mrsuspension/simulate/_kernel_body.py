@@ -136,8 +136,8 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
     runs group blocks on worker threads (:mod:`mrsuspension.engine.threads`).
 
     ``SE`` holds the sensors and the observer of a sensed batch
-    (:class:`mrsuspension.sensing.closed_loop.SensingHook`'s arrays): with
-    ``_HAS_SENSING`` the law reads the observer's estimates
+    (:class:`mrsuspension.sensing.closed_loop.SensingHook`'s arrays; empty
+    for an unsensed batch): with ``_HAS_SENSING`` and a sensed batch the law reads the observer's estimates
     (:func:`mrsuspension.estimation.sample.sensed_estimate` at each controller
     sample, the sensors' low-pass at each plant step) and the fallback's
     command replaces its own in the degraded mode.
@@ -160,6 +160,8 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
         wkc, static_load, settle_start, rel_band = M.wk, M.static_load, M.settle_start, M.rel_band
         do_record, rec_x, rec = REC.do_record, REC.rec_x, REC.rec
         n = kind.shape[0]
+        # A variant with the sensing code serves unsensed batches too (SE empty).
+        sensed = SE.op.shape[0] > 0
         G = LANES
         cmd_len = cmd_buf.shape[0]
         hist_len = hist_buf.shape[0]
@@ -261,7 +263,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
         sg0 = fr * 0.0
         sg1 = fr * 0.0
         sg2 = fr * 0.0
-        if _HAS_SENSING:
+        if _HAS_SENSING and sensed:
             sf0 = _gather_col(SE.ss, _SS_FILT, idx)
             sf1 = _gather_col(SE.ss, _SS_FILT + 1, idx)
             sf2 = _gather_col(SE.ss, _SS_FILT + 2, idx)
@@ -307,7 +309,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 _to_scratch(command, sa, 0)
                 _to_scratch(desired, sa, 1)
                 _to_scratch(zr0, sa, 2)
-                if _HAS_SENSING:
+                if _HAS_SENSING and sensed:
                     _to_scratch(sf0, sa, 3)
                     _to_scratch(sf1, sa, 4)
                     _to_scratch(sf2, sa, 5)
@@ -317,7 +319,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                     if i < n:
                         xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
                         zl = sa[2, lane]
-                        if _HAS_SENSING:
+                        if _HAS_SENSING and sensed:
                             se_os = SE.os[i]
                             for c in range(3):
                                 SE.ss[i, _SS_FILT + c] = sa[3 + c, lane]
@@ -373,7 +375,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         hist_buf[j % hist_len, i] = y
                         oc = outputs_current[i]
                         c_new = _command_from_law(y, xl, pd[i, 8:], oc, ideal[i])
-                        if _HAS_SENSING:   # the fallback's command in the degraded mode
+                        if _HAS_SENSING and sensed:   # the fallback's command in the degraded mode
                             c_new = _fallback_command(SE.fp[i], SE.fs[i], SE.os[i], pd[i, 8:], c_new)
                         cmd_buf[j % cmd_len, i] = c_new
                         sa[0, lane] = c_new
@@ -428,7 +430,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 n0, n1, n2, n3 = x0, x1, x2, x3
                 f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
             acc_b, defl, tdefl, load, lift, f_stop = _plant_outputs(xs, f1, zr0, (zrm - zr0) / (0.5 * h), pvl)
-            if _HAS_SENSING:
+            if _HAS_SENSING and sensed:
                 sf0, sf1, sf2 = _sensor_lowpass_step(sf0, sf1, sf2, sg0, sg1, sg2, xs, f1, zr0, pvl)
             aw, wz = _wk_step(acc_b, wz, wkc)
             k_f = float(k)
@@ -520,7 +522,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
         for lane in range(G):
             if base + lane < n:
                 ou_z[base + lane] = sa[0, lane]
-        if _HAS_SENSING:
+        if _HAS_SENSING and sensed:
             _to_scratch(sf0, sa, 0)
             _to_scratch(sf1, sa, 1)
             _to_scratch(sf2, sa, 2)

@@ -43,12 +43,16 @@ batch. Other roads (bump, harmonic, IFFT, records) are fed by the driver
 once per chunk.
 
 The kernel is compiled per *variant* (:func:`_variant_kernel`): the law
-dispatcher holds the built-in laws plus the user laws registered with
-:func:`mrsuspension.control.register_law` that the batch uses. Every batch of
-built-in laws runs on one variant (fed and in-kernel roads, both readings,
-the flags of the physics per scenario as lanes), so a first run compiles the
-quarter car once; the feature constants (``_HAS_FED``, ``_HAS_OU``,
-``_HAS_FORCE``) remain for tests and special builds. Each variant
+dispatcher holds the built-in laws, the package's own registered law
+(``mpc``) and the user laws registered with
+:func:`mrsuspension.control.register_law` that the batch uses. Every batch
+without a user law runs on one variant (fed and in-kernel roads, both
+readings, the flags of the physics per scenario as lanes, ``mpc``, and the
+sensors and observer, run where the batch has them), so a first run
+compiles the quarter car once (before, the ``mpc`` law and the sensed
+batches each had a variant of their own: three compiles); the feature
+constants (``_HAS_FED``, ``_HAS_OU``, ``_HAS_FORCE``, ``_HAS_SENSING``)
+remain for tests and special builds. Each variant
 is the text of :mod:`._kernel_body` plus its constants, written to a module
 file of its own (:func:`mrsuspension.engine.jit.generated_module`) whose name
 holds a hash of that text, of every source file the kernel uses
@@ -196,6 +200,14 @@ def _rows(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a.T)
 
 
+def _with_package_laws(user_kinds: tuple[int, ...]) -> tuple[int, ...]:
+    """The law kinds a variant's dispatcher holds: the batch's registered laws and
+    every law the package registers itself (``mpc``), so that the built-in laws
+    and the package's own share one variant (one compile) whichever a batch uses."""
+    from ..control.mpc import KIND_MPC
+    return tuple(sorted(set(user_kinds) | {KIND_MPC}))
+
+
 def _check_kinds(kind: np.ndarray) -> tuple[int, ...]:
     """The user law kinds of the batch; refuses what the kernel cannot run."""
     user = []
@@ -220,7 +232,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
     stepped inside the kernel; ``Z`` holds the driver-fed roads only.
     ``sensing`` (a :class:`mrsuspension.sensing.closed_loop.SensingHook`, as
     the numpy reference takes it) puts the sensors and the observer in the loop
-    (the sensed variant of the kernel).
+    (the same variant: its sensing code runs only for a sensed batch).
 
     Notes
     -----
@@ -237,7 +249,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
         rec_x, rec = _NO_RECORD[shape]
     # One variant serves every batch of built-in laws (each variant costs a
     # compile): fed and in-kernel roads, both readings, per-scenario flags.
-    kern = _variant_kernel(True, True, True, user_kinds, sensing is not None)
+    kern = _variant_kernel(True, True, True, _with_package_laws(user_kinds), True)
     cs = _rows(st.cs)
     st.x = np.ascontiguousarray(st.x, dtype=np.float64)
     se = _no_sensing(b.n) if sensing is None else _sensing_args(sensing, k0, k1, grid, b)
@@ -369,7 +381,8 @@ def warmup(controller: str = "dd_smc") -> KernelWarmup:
     from ..roads import Eq22Road
     from .scenario import make_grid, pack_batch
     sc = [Scenario(controller=make_controller(controller), road=Eq22Road())]
-    kern = _variant_kernel(True, True, True, _check_kinds(pack_batch(sc, make_grid(2e-3, 1e-4, 1e-3, 1)).kind))
+    kern = _variant_kernel(True, True, True,
+                           _with_package_laws(_check_kinds(pack_batch(sc, make_grid(2e-3, 1e-4, 1e-3, 1)).kind)), True)
     already = bool(kern.signatures)
     t0 = time.perf_counter()
     run(sc, t_end=2e-3, dt=1e-4, control_dt=1e-3, record=False, stepper=step_chunk_numba,
