@@ -56,6 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     from ._args import release_outputs
     failed = True
     try:
+        if getattr(args, "law_module", None):
+            from ..control.registry import load_law_module
+            for spec in args.law_module:
+                load_law_module(spec)
         rc = int(args.func(args) or 0)
         failed = False
         return rc

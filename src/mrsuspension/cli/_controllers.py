@@ -1,5 +1,5 @@
-"""The controller options shared by ``simulate``, ``reproduce`` and ``tune``:
-``--param NAME=VALUE``, ``--controller-file FILE.toml`` and ``--current-file``,
+"""The controller options shared by ``simulate``, ``reproduce``, ``runtime`` and ``export``:
+``--param NAME=VALUE``, ``--controller-file FILE.toml``, ``--current-file`` and ``--law-module``,
 all validated through :mod:`mrsuspension.control.registry` before any run."""
 from __future__ import annotations
 
@@ -12,8 +12,18 @@ from ..errors import ParameterError
 __all__ = ["add_controller_args", "ControllerChoice", "controller_choices"]
 
 
-def add_controller_args(p, *, current_file: bool = True) -> None:
-    """Add ``--param`` / ``--controller-file`` (and ``--current-file``) to a parser."""
+def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
+    """Add ``--param`` / ``--controller-file`` (and ``--current-file``, ``--law-module``) to a parser.
+
+    ``--law-module`` is imported by :func:`mrsuspension.cli.main` before the
+    command runs (:func:`mrsuspension.control.registry.load_law_module`), so
+    the laws and controllers it registers are known to every option."""
+    if law_module:
+        p.add_argument("--law-module", action="append", default=[], metavar="FILE.py|MODULE",
+                       help="a Python file or importable module that registers laws and controllers "
+                            "(mrsuspension.control.register_law / register_controller) on import; "
+                            "repeatable. Its controllers are then names for --controller and "
+                            "--controller-file and run on both engines (a compiled law: on the kernel)")
     p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]NAME=VALUE",
                    help="a controller parameter, repeatable (e.g. --param sky_damping=3000 or "
                         "--param pred_lqr.r=1e-7); without a prefix it applies to every --controller "

@@ -22,7 +22,7 @@ def register(sub) -> None:
     p.add_argument("--damper", default=None,
                    help="damper parameter file (JSON/TOML, e.g. from `damper fit`); default Table 3")
     from ._controllers import add_controller_args
-    add_controller_args(p, current_file=False)
+    add_controller_args(p, current_file=False, law_module=False)
     p.set_defaults(func=_main)
 
 

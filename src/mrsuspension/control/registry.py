@@ -53,7 +53,7 @@ from . import laws
 
 __all__ = ["LawSpec", "register_law", "law_spec", "law_specs", "register_controller",
            "make_controller", "controller_names", "controller_class", "parse_param",
-           "load_controller_file", "apply", "USER_KIND_BASE"]
+           "load_controller_file", "load_law_module", "apply", "USER_KIND_BASE"]
 
 #: First kind number handed to a user's law.
 USER_KIND_BASE = 100
@@ -140,6 +140,66 @@ def register_law(name: str, func: Callable, *, outputs_current: bool = False,
         kind = max([USER_KIND_BASE - 1] + [k for k in _LAWS if k >= USER_KIND_BASE]) + 1
     _LAWS[kind] = LawSpec(kind, name, func, bool(outputs_current), bool(scalar))
     return kind
+
+
+_LOADED_FILES: dict = {}
+
+
+def load_law_module(spec: str):
+    """Import a user's module of laws and controllers, so that the
+    :func:`register_law` / :func:`register_controller` calls it makes on import
+    take effect (the CLI's ``--law-module``); returns the module.
+
+    Parameters
+    ----------
+    spec : str
+        A path to a ``.py`` file, or the dotted name of an importable module
+        (``mylab.laws``). A file is imported once per process, under the name
+        ``mrsuspension_law_module_<stem>``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``spec`` when it is neither an existing ``.py`` file nor an
+        importable module, or when importing it raises (its error's message
+        is given).
+
+    Notes
+    -----
+    The module is the user's own code, run as an ``import`` runs it.
+    """
+    import importlib
+    import importlib.util
+    import sys
+
+    if not isinstance(spec, str) or not spec.strip():
+        raise ParameterError(f"`--law-module` must be a .py file or a module name (got {spec!r})")
+    path = Path(spec)
+    is_file = spec.endswith(".py") or "/" in spec or "\\" in spec
+    try:
+        if is_file:
+            if path.suffix != ".py" or not path.is_file():
+                raise ParameterError(f"`--law-module` {spec!r} is not an existing .py file (give a path to one, or "
+                                     "the dotted name of an importable module)")
+            key = str(path.resolve())
+            if key in _LOADED_FILES:
+                return _LOADED_FILES[key]
+            name = f"mrsuspension_law_module_{path.stem}"
+            mod_spec = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(mod_spec)
+            sys.modules[name] = module
+            try:
+                mod_spec.loader.exec_module(module)
+            except BaseException:
+                sys.modules.pop(name, None)
+                raise
+            _LOADED_FILES[key] = module
+            return module
+        return importlib.import_module(spec)
+    except ParameterError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the user's module: its error, in one line
+        raise ParameterError(f"`--law-module` {spec!r} failed to import: {type(exc).__name__}: {exc}") from None
 
 
 def law_spec(kind: int) -> LawSpec:

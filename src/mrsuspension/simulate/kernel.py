@@ -43,14 +43,16 @@ batch. Other roads (bump, harmonic, IFFT, records) are fed by the driver
 once per chunk.
 
 The kernel is compiled per *variant* (:func:`_variant_kernel`): the law
-dispatcher holds the built-in laws, the package's own registered law
-(``mpc``) and the user laws registered with
-:func:`mrsuspension.control.register_law` that the batch uses. Every batch
+dispatcher holds the built-in laws and the registered laws the variant
+serves (the package's own ``mpc``, the laws a user registered with
+:func:`mrsuspension.control.register_law`). Every batch
 without a user law runs on one variant (fed and in-kernel roads, both
 readings, the flags of the physics per scenario as lanes, ``mpc``, and the
 sensors and observer, run where the batch has them), so a first run
 compiles the quarter car once (before, the ``mpc`` law and the sensed
-batches each had a variant of their own: three compiles); the feature
+batches each had a variant of their own: three compiles); a batch with a
+user's law compiles the built-in laws with its own, and the sensing code
+only when it is sensed (:func:`_batch_variant`). The feature
 constants (``_HAS_FED``, ``_HAS_OU``, ``_HAS_FORCE``, ``_HAS_SENSING``)
 remain for tests and special builds. Each variant
 is the text of :mod:`._kernel_body` plus its constants, written to a module
@@ -200,12 +202,17 @@ def _rows(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a.T)
 
 
-def _with_package_laws(user_kinds: tuple[int, ...]) -> tuple[int, ...]:
-    """The law kinds a variant's dispatcher holds: the batch's registered laws and
-    every law the package registers itself (``mpc``), so that the built-in laws
-    and the package's own share one variant (one compile) whichever a batch uses."""
+def _batch_variant(user_kinds: tuple[int, ...], sensed: bool):
+    """The compiled variant a batch runs on. Without a user-registered law it
+    is the one shared variant: the built-in laws, the package's own registered
+    law (``mpc``) and the sensing code (run only for a sensed batch), one
+    compile whichever of them a batch uses. With a user's law, the built-in
+    laws plus the batch's registered laws, with the sensing code only for a
+    sensed batch (as small a compile as the user's law allows)."""
     from ..control.mpc import KIND_MPC
-    return tuple(sorted(set(user_kinds) | {KIND_MPC}))
+    if set(user_kinds) <= {KIND_MPC}:
+        return _variant_kernel(True, True, True, (KIND_MPC,), True)
+    return _variant_kernel(True, True, True, tuple(user_kinds), sensed)
 
 
 def _check_kinds(kind: np.ndarray) -> tuple[int, ...]:
@@ -249,7 +256,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec_x,
         rec_x, rec = _NO_RECORD[shape]
     # One variant serves every batch of built-in laws (each variant costs a
     # compile): fed and in-kernel roads, both readings, per-scenario flags.
-    kern = _variant_kernel(True, True, True, _with_package_laws(user_kinds), True)
+    kern = _batch_variant(user_kinds, sensing is not None)
     cs = _rows(st.cs)
     st.x = np.ascontiguousarray(st.x, dtype=np.float64)
     se = _no_sensing(b.n) if sensing is None else _sensing_args(sensing, k0, k1, grid, b)
@@ -381,8 +388,7 @@ def warmup(controller: str = "dd_smc") -> KernelWarmup:
     from ..roads import Eq22Road
     from .scenario import make_grid, pack_batch
     sc = [Scenario(controller=make_controller(controller), road=Eq22Road())]
-    kern = _variant_kernel(True, True, True,
-                           _with_package_laws(_check_kinds(pack_batch(sc, make_grid(2e-3, 1e-4, 1e-3, 1)).kind)), True)
+    kern = _batch_variant(_check_kinds(pack_batch(sc, make_grid(2e-3, 1e-4, 1e-3, 1)).kind), False)
     already = bool(kern.signatures)
     t0 = time.perf_counter()
     run(sc, t_end=2e-3, dt=1e-4, control_dt=1e-3, record=False, stepper=step_chunk_numba,
