@@ -61,10 +61,10 @@ def _main(args) -> int:
     # with the same inputs and code loads what it finished (--fresh: compute again).
     store = StepStore(Path(args.out) / ".resume", {"quick": args.quick, "setup": setup.as_dict()}, say,
                       reuse=not args.fresh)
-    # One-core work runs beside the rest in a background process, in this order: the
-    # kernel's compile (one variant serves every section; this process computes the
-    # LMI criteria meanwhile and then loads it from the disk cache), the bound, the
-    # estimated-state section and the preview benchmark.
+    # The kernel's compile (one variant serves every section) runs first, in a process of
+    # its own, while this process computes the LMI criteria; then the bound, the
+    # estimated-state section and the preview benchmark run in a background process
+    # beside the paper's sections and the control benchmark here.
     from ..experiments.background import Background
     from ..experiments.reproduce import BENCHMARK_STEP
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
@@ -83,36 +83,48 @@ def _main(args) -> int:
                       t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
                       params=setup.controller_params or None, faults=BENCHMARK_FAULTS)
     from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section
-    with Background() as bg:
-        warm = sensing_job = bound_job = None
+    from ..experiments.preview_benchmark import run_preview_benchmark
+    preview_label = "preview benchmark (preview sensor, pred_lqr and mpc, held-out seeds)"
+    preview_kw = dict(seeds=(100, 101) if args.quick else tuple(range(100, 110)),
+                      t_end=0.5 if args.quick else 5.0, engine=setup.engine,
+                      lengths=(0.0, 0.028, 0.25) if args.quick else None)
+    preview_kw = {k: v for k, v in preview_kw.items() if v is not None}
+    # The kernel compiles in a process of its own, which ends when it is done, so that no
+    # process holds the compiler's memory afterwards; the background jobs are queued once
+    # it is on disk (each loads it from there).
+    with Background() as bg, Background() as compiler:
+        jobs: dict = {}
+
+        def queue_background() -> None:
+            # The bound (NLP build and IPOPT starts on worker processes of its own) first,
+            # beside the paper's sections and the control benchmark here.
+            if not store.has(BOUND_STEP):
+                jobs["bound"] = bg.submit(bound_section, **bound_kwargs(args.quick, setup.engine))
+            if not store.has(sensing_label):
+                jobs["sensing"] = bg.submit(sensing_comparison, ("pred_lqr",), **sensing_kw)
+            # The preview benchmark (quarter car, compiled engine) after it.
+            if not store.has(preview_label):
+                jobs["preview"] = bg.submit(run_preview_benchmark, **preview_kw)
+
+        warm = None
         if setup.engine == "numba" and not store.has(BENCHMARK_STEP):
             from ..simulate.kernel import warmup
-            warm = bg.submit(warmup)
-        # The bound (NLP build and IPOPT starts on worker processes of its own) next,
-        # beside the paper's sections and the control benchmark here.
-        if not store.has(BOUND_STEP):
-            bound_job = bg.submit(bound_section, **bound_kwargs(args.quick, setup.engine))
-        if not store.has(sensing_label):
-            sensing_job = bg.submit(sensing_comparison, ("pred_lqr",), **sensing_kw)
-        # The preview benchmark (quarter car, compiled engine) after it.
-        from ..experiments.preview_benchmark import run_preview_benchmark
-        preview_label = "preview benchmark (preview sensor, pred_lqr and mpc, held-out seeds)"
-        preview_kw = dict(seeds=(100, 101) if args.quick else tuple(range(100, 110)),
-                          t_end=0.5 if args.quick else 5.0, engine=setup.engine,
-                          lengths=(0.0, 0.028, 0.25) if args.quick else None)
-        preview_kw = {k: v for k, v in preview_kw.items() if v is not None}
-        preview_job = None if store.has(preview_label) else bg.submit(run_preview_benchmark, **preview_kw)
-
+            warm = compiler.submit(warmup)
+        else:
+            queue_background()
         compile_row = []
 
         def wait_for_kernel() -> None:
             try:
-                w, _ = bg.result(warm)
-                say(f"compiled kernel, background process: {w.message}")
+                w, _ = compiler.result(warm)
+                say(f"compiled kernel, process of its own: {w.message}")
                 compile_row.append((w.seconds, w.message))
-            except Exception as exc:  # noqa: BLE001 - the kernel is then compiled here on first use
-                say(f"compiled kernel: the background compile failed ({type(exc).__name__}: {exc}); "
-                    "compiling it here")
+            except Exception as exc:  # noqa: BLE001 - the kernel is then compiled on first use
+                say(f"compiled kernel: the compile in a process of its own failed ({type(exc).__name__}: "
+                    f"{exc}); compiling it on first use")
+            finally:
+                compiler.close()
+                queue_background()
 
         beside = []   # steps computed in the background process
 
@@ -139,7 +151,7 @@ def _main(args) -> int:
         from ..report.optimal import reproduce_optimal
         say("clairvoyant optimal bound and frequency-domain benchmark ...")
         op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store,
-                               bound_step=lambda: beside_step(bound_job, BOUND_STEP, lambda: bound_section(
+                               bound_step=lambda: beside_step(jobs.get("bound"), BOUND_STEP, lambda: bound_section(
                                    **bound_kwargs(args.quick, setup.engine), progress=say)))
         report = Path(paths["report"])
         from .._files import write_text
@@ -149,10 +161,11 @@ def _main(args) -> int:
         say("estimated against true states (sensors, Kalman observer), and with sensor faults ...")
 
         sens = store.run(sensing_label, lambda: beside_step(
-            sensing_job, sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)), timed=True)
+            jobs.get("sensing"), sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)),
+            timed=True)
         say("preview benchmark ...")
         preview = store.run(preview_label, lambda: beside_step(
-            preview_job, preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
+            jobs.get("preview"), preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
     faulted = fault_row(sens, FAULT_TARGET)
     sens = {k: v for k, v in sens.items() if k != "faults"}
     write_text(report, report.read_text() + "\n" + sensing_markdown(sens) + "\n" + fault_row_markdown(faulted))

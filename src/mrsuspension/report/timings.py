@@ -12,7 +12,7 @@ def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tupl
     computed (:attr:`mrsuspension.experiments.resume.StepStore.compute_s`);
     sections in ``loaded`` were finished by an earlier identical run and only
     loaded now (their time is the original one). ``kernel``: ``(seconds,
-    message)`` of the compiled kernel's first call in the background process
+    message)`` of the compiled kernel's first call in a process of its own
     (:func:`mrsuspension.simulate.kernel.warmup`: the JIT compile on a first
     run, else the load from the disk cache), its own row. Sections in
     ``beside`` ran in a background process beside the others
@@ -25,7 +25,7 @@ def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tupl
     if kernel is not None:
         seconds, message = kernel
         lines.append(f"| compiled kernel (one variant for every section) | {seconds:.1f} | {message}; "
-                     "in a background process, while the LMI criteria ran here |")
+                     "in a process of its own, while the LMI criteria ran here |")
     for label, s in compute_s.items():
         how = "loaded (time of the earlier run)" if label in loaded else "computed"
         if label in beside and label not in loaded:
