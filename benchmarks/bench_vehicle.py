@@ -23,7 +23,13 @@ per-corner law (skyhook, 28 ms delay) every 1 ms. Printed:
 3. the CLI end to end (``mrsuspension simulate --vehicle examples/vehicle_full.toml
    --controller skyhook --road iso-C --seeds 32 --t-end 20 --json`` in a
    subprocess on a warm kernel cache: process start, imports, packing, run,
-   JSON), vehicle steps per second of wall clock;
+   metrics, JSON), vehicle steps per second of wall clock and per CPU second
+   of the subprocess (user + system, robust to the load of a shared machine),
+   best of ``--cli-repeats``; its ratio to the kernel's rate of item 1 (what
+   of the kernel's rate is left end to end), and with ``--baseline-src DIR``
+   (another checkout's ``src``, e.g. an earlier commit's worktree) the same
+   command on that code, run alternately with this one, and the ratio;
+   the start-up alone (the same command with ``--t-end 0.01``);
 4. baselines in the same process: the numpy vehicle reference and the quarter
    car's compiled kernel (quarter-car steps per second);
 5. the load average before and after.
@@ -40,6 +46,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import resource  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -119,23 +126,73 @@ def run_rates(scs, t_end: float, repeats: int) -> tuple[dict, dict]:
                   "cpu_ns_per_step": 1e9 * best[kr][1] / work} for kr in (True, False))
 
 
-def cli_rate(seeds: int, t_end: float) -> dict:
-    """The CLI end to end in a subprocess (warm kernel cache: run once before timing)."""
-    cmd = [sys.executable, "-m", "mrsuspension", "simulate", "--vehicle", str(ROOT / "examples" / "vehicle_full.toml"),
-           "--controller", "skyhook", "--road", "iso-C", "--seeds", str(seeds), "--t-end", f"{t_end:g}", "--json"]
-    subprocess.run(cmd[:-3] + ["--t-end", "0.01", "--json"], check=True, capture_output=True)
+def _cli_once(cmd, src) -> tuple[float, float, float]:
+    """(wall [s], CPU of the child [s], its peak RSS [MB]) of one CLI subprocess
+    (``src``: the PYTHONPATH of the package, None: this environment's)."""
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = str(src)
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0 = time.perf_counter()
-    done = subprocess.run(cmd, check=True, capture_output=True)
+    done = subprocess.run([sys.executable, "-c", _CLI_CHILD, *cmd], check=True, capture_output=True, env=env)
     wall = time.perf_counter() - w0
-    json.loads(done.stdout)
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    json.loads(done.stdout.decode().split("\n", 1)[1])
+    rss = float(done.stdout.decode().split("\n", 1)[0])
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), rss
+
+
+#: The child: the CLI's own entry point, then its peak RSS [MB] on the first line of stdout.
+_CLI_CHILD = ("import io, contextlib, resource, sys\n"
+              "from mrsuspension.cli import main\n"
+              "buf = io.StringIO()\n"
+              "with contextlib.redirect_stdout(buf):\n"
+              "    rc = main(sys.argv[1:])\n"
+              "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+              "print(buf.getvalue())\n"
+              "sys.exit(rc)\n")
+
+
+def cli_rate(seeds: int, t_end: float, repeats: int = 1, baseline_src=None) -> dict:
+    """The CLI end to end in a subprocess (warm kernel cache: run once before timing),
+    best of ``repeats``; with ``baseline_src`` the baseline's run alternates with this one's."""
+    args = ["simulate", "--vehicle", str(ROOT / "examples" / "vehicle_full.toml"), "--controller", "skyhook",
+            "--road", "iso-C", "--seeds", str(seeds), "--t-end", f"{t_end:g}", "--json"]
+    short = args[:-3] + ["--t-end", "0.01", "--json"]
+    sides = {"this": None} | ({} if baseline_src is None else {"baseline": baseline_src})
+    best = {}
+    for name, src in sides.items():
+        _cli_once(short, src)                       # compile / load the kernel
+        best[name] = {"wall_s": np.inf, "cpu_s": np.inf, "startup_wall_s": np.inf, "peak_rss_MB": 0.0}
+    for _ in range(repeats):
+        for name, src in sides.items():
+            b = best[name]
+            wall, cpu, rss = _cli_once(args, src)
+            b["wall_s"], b["cpu_s"] = min(b["wall_s"], wall), min(b["cpu_s"], cpu)
+            b["peak_rss_MB"] = max(b["peak_rss_MB"], rss)
+            b["startup_wall_s"] = min(b["startup_wall_s"], _cli_once(short, src)[0])
     work = seeds * round(t_end / 1e-4)
-    return {"command": " ".join(["mrsuspension"] + cmd[3:]), "wall_s": wall, "steps_per_s": work / wall}
+    out = {"command": " ".join(["mrsuspension"] + args), "repeats": repeats}
+    for name, b in best.items():
+        b |= {"steps_per_s": work / b["wall_s"], "steps_per_cpu_s": work / b["cpu_s"],
+              "cpu_ns_per_step": 1e9 * b["cpu_s"] / work}
+        out[name] = b
+    if baseline_src is not None:
+        out["baseline"]["src"] = str(baseline_src)
+        out["this_over_baseline"] = out["baseline"]["wall_s"] / out["this"]["wall_s"]
+        out["this_over_baseline_cpu"] = out["baseline"]["cpu_s"] / out["this"]["cpu_s"]
+    out |= out["this"]
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--cli-repeats", type=int, default=3, help="CLI runs of each side (best of)")
+    ap.add_argument("--baseline-src", default=None, metavar="DIR",
+                    help="the src directory of another checkout: its CLI alternates with this one's")
+    ap.add_argument("--cli-only", action="store_true", help="time the CLI alone (and the kernel on 2 threads)")
     args = ap.parse_args()
     n, t_end, repeats = (8, 0.8, 1) if args.quick else (16, 4.0, 3)
     steps = int(round(t_end / 1e-4)) // vengine.CHUNK_STEPS * vengine.CHUNK_STEPS
@@ -144,13 +201,20 @@ def main() -> None:
     out = {"target_steps_per_s": TARGET, "load_average_before": load0,
            "numba_threads_available": numba.config.NUMBA_NUM_THREADS}
     out["kernel_2_threads"] = kernel_rate(scs, steps, 2, repeats)
+    if args.cli_only:
+        cli = cli_rate(*((8, 2.0) if args.quick else (32, 20.0)), args.cli_repeats, args.baseline_src)
+        out["cli_2_threads"] = cli
+        out["load_average_after"] = os.getloadavg()
+        print(json.dumps(out, indent=2))
+        _print_cli(cli, out["kernel_2_threads"]["steps_per_s"])
+        return
     out["kernel_1_thread"] = kernel_rate(scs, steps, 1, repeats)
     out["kernel_own_roads_2_threads"] = kernel_rate(scs, steps, 2, repeats, own_roads=True)
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
     run_vehicles(scs, t_end=0.01, engine="numba", record=False)      # load both paths once
     out["run_vehicles_2_threads"], out["run_vehicles_fed_roads_2_threads"] = run_rates(
         scs, t_end, 1 if args.quick else 5)
-    out["cli_2_threads"] = cli_rate(*((8, 2.0) if args.quick else (32, 20.0)))
+    out["cli_2_threads"] = cli_rate(*((8, 2.0) if args.quick else (32, 20.0)), args.cli_repeats, args.baseline_src)
     # Baselines in the same process.
     w0 = time.perf_counter()
     run_vehicles(scs[:2], t_end=0.05, engine="numpy", record=False)
@@ -164,7 +228,7 @@ def main() -> None:
     wall = time.perf_counter() - w0
     out["quarter_kernel_2_threads"] = {"steps_per_s": n * round(t_end / 1e-4) / wall}
     k2 = out["kernel_2_threads"]["steps_per_s"]
-    out["ratios"] = {"kernel_2_over_numpy_reference": k2 / out["numpy_vehicle_reference"]["steps_per_s"],
+    out["ratios"] = {"cli_over_kernel_2_threads": out["cli_2_threads"]["steps_per_s"] / k2,"kernel_2_over_numpy_reference": k2 / out["numpy_vehicle_reference"]["steps_per_s"],
                      "quarter_steps_per_full_car_step": out["quarter_kernel_2_threads"]["steps_per_s"] / k2,
                      "two_threads_over_one": k2 / out["kernel_1_thread"]["steps_per_s"],
                      "run_kernel_roads_over_fed_roads": (out["run_vehicles_2_threads"]["steps_per_s"]
@@ -187,10 +251,25 @@ def main() -> None:
           f"({own['cpu_ns_per_step']:.0f} ns CPU per step); fed from Python: {fed['steps_per_s']:.3g} "
           f"({fed['cpu_ns_per_step']:.0f} ns); ratio {out['ratios']['run_kernel_roads_over_fed_roads']:.2f} "
           f"(CPU {out['ratios']['run_kernel_roads_over_fed_roads_cpu']:.2f})")
-    print(f"CLI end to end ({out['cli_2_threads']['command']}): {cli:.3g} vehicle steps/s "
-          f"({verdict(cli, CLI_TARGET)} the 4e6 target)")
+    _print_cli(out["cli_2_threads"], k2)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
+
+
+def _print_cli(c: dict, kernel: float) -> None:
+    def verdict(rate, target):
+        return "meets" if rate >= target else f"misses by {100 * (1 - rate / target):.0f} %"
+    rate = c["steps_per_s"]
+    print(f"CLI end to end ({c['command']}): {rate:.3g} vehicle steps/s ({verdict(rate, CLI_TARGET)} the 4e6 "
+          f"target), {c['steps_per_cpu_s']:.3g} per CPU second ({c['cpu_ns_per_step']:.0f} ns CPU per step), "
+          f"{rate / kernel:.2f} of the kernel's {kernel:.3g} in this run; start-up {c['startup_wall_s']:.2f} s, "
+          f"peak RSS {c['peak_rss_MB']:.0f} MB")
+    if "baseline" in c:
+        b = c["baseline"]
+        print(f"  baseline ({b['src']}): {b['steps_per_s']:.3g} vehicle steps/s, {b['steps_per_cpu_s']:.3g} per CPU "
+              f"second, start-up {b['startup_wall_s']:.2f} s, peak RSS {b['peak_rss_MB']:.0f} MB; this / baseline "
+              f"{c['this_over_baseline']:.2f} (CPU {c['this_over_baseline_cpu']:.2f}), alternating, best of "
+              f"{c['repeats']}")
 
 
 if __name__ == "__main__":

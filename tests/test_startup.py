@@ -38,3 +38,21 @@ def test_simulate_call_loads_no_heavy_library():
             "print(rc, [m for m in heavy if m in sys.modules])\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split("\n")[0] == "0 []", out.stdout + out.stderr
+
+
+def test_simulate_vehicle_call_loads_no_heavy_library():
+    """The full car through the CLI without --out on the compiled kernel (which steps the
+    ISO road's tracks itself): the ISO 2631 seat metrics come from the engine's running
+    filters, so scipy.signal (the record-based filters) is not loaded, nor scipy.special
+    (the coherent tracks' Bessel function) for the default road."""
+    code = ("import sys, io, contextlib\n"
+            "import mrsuspension.cli as c\n"
+            "with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
+            "    rc = c.main(['simulate', '--vehicle', 'examples/vehicle_full.toml', '--controller', 'skyhook',"
+            " '--road', 'iso-C', '--t-end', '0.001', '--engine', 'numba', '--json'])\n"
+            "heavy = ('scipy.signal', 'scipy.special', 'scipy.stats', 'casadi', 'cvxpy', 'optuna', 'matplotlib',"
+            " 'dask')\n"
+            "print(rc, [m for m in heavy if m in sys.modules])\n")
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
+    assert out.stdout.split("\n")[0] == "0 []", out.stdout + out.stderr

@@ -3,7 +3,8 @@ comfort metrics, the vehicle file and ``simulate --vehicle``.
 
 Reference sources: the quarter-car engine of :mod:`mrsuspension.simulate` (the
 existing reference of Eq. 3-4); the numpy reference path for the compiled
-kernel; ISO 2631-1:1997 Annex A (Table A.2 We) and Table 1 axis factors,
+kernel; the record-based ISO 2631-1 values (``scipy.signal.sosfilt``) for the
+running ones on the same samples; ISO 2631-1:1997 Annex A (Table A.2 We) and Table 1 axis factors,
 evaluated analytically here; the minimum-norm property of the pseudo-inverse.
 """
 from __future__ import annotations
@@ -23,7 +24,7 @@ from mrsuspension.roads import Bump, make_road
 from mrsuspension.simulate import Scenario, simulate
 from mrsuspension.vehicle import (ModalSkyhook, VehicleModel, VehicleRoad, VehicleScenario,
                                   make_vehicle_controller, run_vehicles)
-from mrsuspension.vehicle.comfort import AXIS_FACTORS, vibration_total_value
+from mrsuspension.vehicle.comfort import AXIS_FACTORS, running_total_value, vibration_total_value
 from mrsuspension.vehicle.io import load_vehicle, parse_vehicle
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -81,6 +82,18 @@ def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():
     for name in a.corner_names:
         for key, v in a.summary["corners"][name].items():
             np.testing.assert_allclose(b.summary["corners"][name][key], v, rtol=1e-9, atol=1e-12)
+    # The running ISO 2631-1 values (seat Wk, pitch and roll We at every plant step): the
+    # kernel's are the reference's, and on the same 10 kHz samples the record-based ones
+    # (scipy's sosfilt of the same sections) up to the summation order of the RMS.
+    assert set(a.summary["comfort"]) == {"seat_a_wz", "pitch_a_w", "roll_a_w"}
+    for key, v in a.summary["comfort"].items():
+        np.testing.assert_allclose(b.summary["comfort"][key], v, rtol=1e-9, atol=1e-12)
+    for s in range(len(scs)):
+        rec = vibration_total_value(a.body_acceleration[s], 1e4, scs[s].vehicle.seat_position, a.body_dofs)
+        run = running_total_value(a, s)
+        assert list(run) == list(rec)
+        for key, v in rec.items():
+            assert run[key] == (v if key == "comfort_class" else pytest.approx(v, rel=1e-12, abs=1e-15)), key
 
 
 def test_modal_skyhook_shares_the_modal_forces_out_exactly():

@@ -174,6 +174,10 @@ def main_vehicle(args) -> int:
 
     # A vehicle records nc corners: budget as nc quarter cars.
     record, every = record_plan(args.record_every, len(scenarios) * nc, args.t_end, args.dt)
+    # Series only when --out (or an explicit --record-every) asks, as for the quarter car:
+    # every metric (a_v and its components, each corner's Wk and settling) comes from the
+    # engine's running accumulators otherwise, and memory stays flat in --t-end.
+    record = record and (bool(args.out) or str(args.record_every) != "auto")
     if args.out and not record:
         raise ParameterError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
     _say_seeds(seeds)

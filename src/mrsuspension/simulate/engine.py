@@ -167,18 +167,11 @@ class MetricPlan:
 
 
 def _metric_plan(scenarios, dt: float) -> MetricPlan:
-    from ..metrics import wk_sos
-    fs = 1.0 / dt
-    has_wk = fs > 200.0
-    wk = wk_sos(fs).ravel() if has_wk else np.zeros(6 * running.WK_SECTIONS)
-    if wk.size != 6 * running.WK_SECTIONS:  # pragma: no cover - Wk design changed
-        raise RuntimeError("the Wk filter no longer has 4 sections; update simulate.running.wk_step")
+    wk, has_wk = running.weighting_sections(1.0 / dt)
     start = np.array([float(getattr(sc.road, "start", 0.0)) for sc in scenarios])
-    # The first step at t >= start, with metrics._start_mask's tolerance.
-    first = np.ceil(start / dt - 1e-12 * np.maximum(1.0, start) / dt)
-    return MetricPlan(wk=np.ascontiguousarray(wk), has_wk=has_wk,
+    return MetricPlan(wk=wk, has_wk=has_wk,
                       static_load=np.array([sc.plant_vehicle.static_tire_load for sc in scenarios]),
-                      settle_start=np.maximum(first, 0.0), start_s=start, rel_band=SETTLING_REL_BAND)
+                      settle_start=running.excitation_step(start, dt), start_s=start, rel_band=SETTLING_REL_BAND)
 
 
 def _new_state(b: Batch, road: RoadPlan | None = None, ou_z: np.ndarray | None = None,

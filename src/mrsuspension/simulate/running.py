@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["wk_step", "settling_step", "settling_time", "WK_SECTIONS", "ACC_BODY_SQ", "ACC_DEFL_SQ",
+__all__ = ["wk_step", "weighting_sections", "excitation_step", "settling_step", "settling_time", "WK_SECTIONS", "ACC_BODY_SQ", "ACC_DEFL_SQ",
            "ACC_TDEFL_SQ", "ACC_LOAD_SQ", "ACC_BODY_PEAK", "ACC_DEFL_PEAK", "ACC_TDEFL_PEAK", "ACC_COUNT",
            "ACC_WK_SUM", "ACC_LOAD_PEAK", "ACC_LIFT", "ACC_WK_STATE", "ACC_SETTLING", "SETTLING_FIELDS",
            "SETTLING_SIGNALS", "N_ACC",
@@ -71,6 +71,38 @@ def wk_step(x, z, c):
     s6 = c[19] * y2 - c[22] * y3 + z[7]
     s7 = c[20] * y2 - c[23] * y3
     return y3, (s0, s1, s2, s3, s4, s5, s6, s7)
+
+
+def weighting_sections(fs: float, weighting: str = "wk") -> tuple[np.ndarray, bool]:
+    """(coefficients, defined): the flattened sos rows :func:`wk_step` reads for the
+    ISO 2631-1 weighting ``"wk"`` (vertical) or ``"we"`` (rotational) at the plant
+    rate ``fs`` [Hz] (:func:`mrsuspension.metrics.wk_sos`).
+
+    We has three sections; a fourth pass-through one (b = a = [1, 0, 0]) fills
+    the four of :func:`wk_step`: its output ``1.0 * y + 0.0`` is ``y`` and its
+    states stay 0, so the filter is the three sections' to the bit. Zeros and
+    False where ``fs`` <= 200 Hz (the weightings are defined to 100 Hz): the
+    filter's output is then 0 and the engines report NaN.
+    """
+    from ..errors import ParameterError
+    from ..metrics import WE_PARAMETERS, WK_PARAMETERS, wk_sos
+    if weighting not in ("wk", "we"):
+        raise ParameterError(f"`weighting` must be 'wk' or 'we' (got {weighting!r})")
+    if not fs > 200.0:
+        return np.zeros(6 * WK_SECTIONS), False
+    sos = wk_sos(fs, WE_PARAMETERS if weighting == "we" else WK_PARAMETERS)
+    if sos.shape[0] > WK_SECTIONS:  # pragma: no cover - Wk design changed
+        raise RuntimeError(f"the {weighting} filter has more than {WK_SECTIONS} sections; update wk_step")
+    pad = np.tile([1.0, 0.0, 0.0, 1.0, 0.0, 0.0], (WK_SECTIONS - sos.shape[0], 1))
+    return np.ascontiguousarray(np.concatenate([sos, pad]).ravel()), True
+
+
+def excitation_step(start, dt: float) -> np.ndarray:
+    """The first plant step at t >= ``start`` [s] (with :func:`mrsuspension.metrics`'
+    start tolerance), as floats >= 0: where the settling states start."""
+    start = np.asarray(start, dtype=float)
+    first = np.ceil(start / dt - 1e-12 * np.maximum(1.0, start) / dt)
+    return np.maximum(first, 0.0)
 
 
 def settling_step(peak, last, e_last, e_next, was_out, y, k, m, rel):

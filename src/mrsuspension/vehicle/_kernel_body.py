@@ -48,9 +48,14 @@ from mrsuspension.simulate.physics import command_from_law as _command_from_law
 from mrsuspension.simulate.physics import delayed_force_magnitude as _delayed_force_magnitude
 from mrsuspension.simulate.physics import desired_force as _desired_force
 from mrsuspension.simulate.running import contact_step as _contact_step
+from mrsuspension.simulate.running import settling_step as _settling_step
+from mrsuspension.simulate.running import wk_step as _wk_step
+from mrsuspension.simulate.running import SETTLING_FIELDS as _SETF
+from mrsuspension.simulate.running import WK_SECTIONS as _WKS
 from mrsuspension.vehicle.control import KIND_MODAL
 from mrsuspension.vehicle.control import modal_law as _modal_law
-from mrsuspension.vehicle.layout import ACC_COUNT, CORNER_ACC, CORNER_CONTACT, NB_MAX
+from mrsuspension.vehicle.layout import (ACC_COUNT, CORNER_ACC, CORNER_CONTACT, CORNER_SETTLING, CORNER_WK, NB_MAX,
+                                         WEIGHTED0, WEIGHTED_ACC)
 from mrsuspension.vehicle.physics import corner_state as _corner_state
 from mrsuspension.vehicle.physics import corner_value as _corner_value
 
@@ -62,7 +67,9 @@ _apply_law = _builtin_law
 _HAS_FORCE = False
 
 # Accumulator columns (mrsuspension.vehicle.layout.acc_index): per body DOF the
-# sum of squares and the peak, then per corner the CORNER_ACC fields.
+# sum of squares and the peak, then per corner the CORNER_ACC fields, then per
+# weighted body channel (layout.WEIGHTED) the weighted sum of squares and the
+# filter's states.
 _BODY_SQ = 0
 _BODY_PEAK = NB_MAX
 _CORNER0 = 2 * NB_MAX
@@ -70,6 +77,7 @@ _PER_CORNER = len(CORNER_ACC)
 _ACC_SQ, _DEFL_SQ, _TDEFL_SQ, _LOAD_SQ, _ACC_PEAK, _DEFL_PEAK, _TDEFL_PEAK, _LOAD_PEAK, _LIFT = (
     CORNER_ACC.index(name) for name in ("acc_sq", "defl_sq", "tdefl_sq", "load_sq", "acc_peak", "defl_peak",
                                         "tdefl_peak", "load_peak", "lift_off"))
+_WK_SUM = CORNER_ACC.index("wk_sum")
 _STATIC = PLANT_FIELDS.index("static_tire_load")
 
 
@@ -107,6 +115,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     cmd_len = cmd_buf.shape[2]
     force_len = force_buf.shape[2]
     X = x[s].copy()
+    wkc, wec, seat, settle0, rel_band = B.wk, B.we, B.seat[s], B.settle_start[s], B.rel_band
     Ts = T[s]
     Ps = P[s]
     cps = cp[s]
@@ -279,19 +288,46 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 SE.ss[r, _SS_FILT] = sf[0]
                 SE.ss[r, _SS_FILT + 1] = sf[1]
                 SE.ss[r, _SS_FILT + 2] = sf[2]
-        if k >= metrics_start_step:
-            for jb in range(nb):
-                aj = d0[nv + jb]
-                acc[s, _BODY_SQ + jb] += live * aj * aj
-                acc[s, _BODY_PEAK + jb] = max(acc[s, _BODY_PEAK + jb], live * abs(aj))
-            for i in range(nc):
-                ca = _corner_value(d0, nv, Ts, nb, i)
-                defl = X[nb + i]
-                xl = _corner_state(X, Ts, nb, nc, i)
-                td = xl[0] - defl - zr0[i]
-                load, lin = _tire_force(xl, zr0[i], (zrm[i] - zr0[i]) / (0.5 * h), pcs[i])
+        # Every step from k = 0 (the numpy reference's order): the weighted body
+        # channels (the seat's vertical acceleration through Wk, pitch and roll
+        # through We), each corner's Wk filter and settling states; the sums of
+        # squares and the other running metrics from metrics_start_step.
+        summing = k >= metrics_start_step
+        sa = 0.0
+        for jb in range(nb):
+            sa += seat[jb] * d0[nv + jb]
+        for c in range(nb):
+            zb = WEIGHTED0 + WEIGHTED_ACC * c
+            if c == 0:
+                y, z = _wk_step(sa, acc[s, zb + 1:zb + 1 + 2 * _WKS], wkc)
+            else:
+                y, z = _wk_step(d0[nv + c], acc[s, zb + 1:zb + 1 + 2 * _WKS], wec)
+            for r in range(2 * _WKS):
+                acc[s, zb + 1 + r] = z[r]
+            if summing:
+                acc[s, zb] += live * y * y
+        k_f = float(k)
+        msk = live * (1.0 if k_f >= settle0 else 0.0)
+        for i in range(nc):
+            ca = _corner_value(d0, nv, Ts, nb, i)
+            defl = X[nb + i]
+            xl = _corner_state(X, Ts, nb, nc, i)
+            td = xl[0] - defl - zr0[i]
+            load, lin = _tire_force(xl, zr0[i], (zrm[i] - zr0[i]) / (0.5 * h), pcs[i])
+            b = _CORNER0 + _PER_CORNER * i
+            aw, z = _wk_step(ca, acc[s, b + CORNER_WK:b + CORNER_WK + 2 * _WKS], wkc)
+            for r in range(2 * _WKS):
+                acc[s, b + CORNER_WK + r] = z[r]
+            sig = (ca, defl, td, load)
+            for g in range(4):
+                o = b + CORNER_SETTLING + _SETF * g
+                ns = _settling_step(acc[s, o], acc[s, o + 1], acc[s, o + 2], acc[s, o + 3], acc[s, o + 4], sig[g],
+                                    k_f, msk, rel_band)
+                for f in range(_SETF):
+                    acc[s, o + f] = ns[f]
+            if summing:
                 f_stop = _stop_force(defl, pcs[i])
-                b = _CORNER0 + _PER_CORNER * i
+                acc[s, b + _WK_SUM] += live * aw * aw
                 acc[s, b + _ACC_SQ] += live * ca * ca
                 acc[s, b + _DEFL_SQ] += live * defl * defl
                 acc[s, b + _TDEFL_SQ] += live * td * td
@@ -308,6 +344,11 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                                    acc[s, cb + 9], lin - pcs[i, _STATIC], load, f_stop, k * h, h, live)
                 for r in range(len(ct)):
                     acc[s, cb + r] = ct[r]
+        if summing:
+            for jb in range(nb):
+                aj = d0[nv + jb]
+                acc[s, _BODY_SQ + jb] += live * aj * aj
+                acc[s, _BODY_PEAK + jb] = max(acc[s, _BODY_PEAK + jb], live * abs(aj))
             acc[s, ACC_COUNT] += live
         if do_record and r_rec == 0:
             r = k // record_every

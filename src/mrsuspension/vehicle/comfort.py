@@ -14,6 +14,15 @@ no longitudinal or lateral body motion, so the x and y translational terms
 of the standard (and the fore-aft acceleration that pitch gives a seat above
 the pitch axis) are absent; a_v here is a lower bound of the standard's.
 The filters are those of :mod:`mrsuspension.metrics` (Annex A, Table A.2).
+
+Two ways to the same numbers: :func:`vibration_total_value` filters recorded
+series after the run (``scipy.signal.sosfilt`` at the recording rate); the
+vehicle engines filter the same signals at every plant step while they run
+(:func:`mrsuspension.simulate.running.wk_step`, the quarter car's running Wk,
+on the Wk and We sections at the plant rate), so a run without records has
+them too (:func:`running_total_value`). :func:`scenario_metrics` takes the
+records where there are any (as the quarter car's metrics do), else the
+running values.
 """
 from __future__ import annotations
 
@@ -24,7 +33,8 @@ import numpy as np
 from .. import metrics as qmetrics
 from ..summary import scenario_metrics as quarter_metrics
 
-__all__ = ["AXIS_FACTORS", "seat_acceleration", "vibration_total_value", "scenario_metrics"]
+__all__ = ["AXIS_FACTORS", "seat_geometry", "seat_acceleration", "vibration_total_value", "running_total_value",
+           "total_value", "scenario_metrics"]
 
 #: ISO 2631-1:1997 Table 1 (comfort, seated, seat surface): vertical z [-],
 #: pitch about y and roll about x [m/rad].
@@ -33,11 +43,31 @@ AXIS_FACTORS = {"heave": 1.0, "pitch": 0.40, "roll": 0.63}
 _BODY_UNITS = {"heave": "m_s2", "pitch": "rad_s2", "roll": "rad_s2"}
 
 
-def seat_acceleration(body_acceleration: np.ndarray, seat_position, body_dofs) -> np.ndarray:
-    """Vertical acceleration at the seat point [m/s^2] from (..., nt, nb) body accelerations."""
+def seat_geometry(seat_position, body_dofs) -> np.ndarray:
+    """(nb,) the seat's vertical acceleration per body acceleration: 1 for heave,
+    -x_s [m/rad] for pitch, y_s for roll (the seat at (x_s, y_s))."""
     x, y = seat_position
     geo = {"heave": 1.0, "pitch": -x, "roll": y}
-    return sum(geo[name] * body_acceleration[..., j] for j, name in enumerate(body_dofs))
+    return np.array([geo[name] for name in body_dofs], dtype=float)
+
+
+def seat_acceleration(body_acceleration: np.ndarray, seat_position, body_dofs) -> np.ndarray:
+    """Vertical acceleration at the seat point [m/s^2] from (..., nt, nb) body accelerations."""
+    geo = seat_geometry(seat_position, body_dofs)
+    return sum(geo[j] * body_acceleration[..., j] for j in range(len(body_dofs)))
+
+
+def total_value(seat_a_wz: float, rotational: dict) -> dict:
+    """The metric keys of ISO 2631-1 Eq. 9 from the weighted RMS values: ``seat_a_wz``
+    [m/s^2] and ``rotational`` {"pitch": a_w, "roll": a_w} [rad/s^2] (the DOFs present)."""
+    out = {"seat_a_wz_m_s2": float(seat_a_wz)}
+    total = (AXIS_FACTORS["heave"] * out["seat_a_wz_m_s2"]) ** 2
+    for name, aw in rotational.items():
+        out[f"{name}_a_w_rad_s2"] = float(aw)
+        total += (AXIS_FACTORS[name] * float(aw)) ** 2
+    out["a_v_m_s2"] = math.sqrt(total)
+    out["comfort_class"] = " / ".join(qmetrics.comfort_class(out["a_v_m_s2"]))
+    return out
 
 
 def vibration_total_value(body_acceleration: np.ndarray, fs: float, seat_position, body_dofs,
@@ -63,18 +93,21 @@ def vibration_total_value(body_acceleration: np.ndarray, fs: float, seat_positio
     """
     seat = seat_acceleration(body_acceleration, seat_position, body_dofs)
     awz = float(qmetrics.rms(qmetrics.wk_filter(seat, fs), fs=fs if start is not None else None, start=start))
-    out = {"seat_a_wz_m_s2": awz}
-    total = (AXIS_FACTORS["heave"] * awz) ** 2
-    for j, name in enumerate(body_dofs):
-        if name == "heave":
-            continue
-        aw = float(qmetrics.rms(qmetrics.we_filter(body_acceleration[..., j], fs),
-                                fs=fs if start is not None else None, start=start))
-        out[f"{name}_a_w_rad_s2"] = aw
-        total += (AXIS_FACTORS[name] * aw) ** 2
-    out["a_v_m_s2"] = math.sqrt(total)
-    out["comfort_class"] = " / ".join(qmetrics.comfort_class(out["a_v_m_s2"]))
-    return out
+    rot = {name: float(qmetrics.rms(qmetrics.we_filter(body_acceleration[..., j], fs),
+                                    fs=fs if start is not None else None, start=start))
+           for j, name in enumerate(body_dofs) if name != "heave"}
+    return total_value(awz, rot)
+
+
+def running_total_value(result, i: int) -> dict:
+    """:func:`vibration_total_value`'s keys for scenario ``i`` from the engine's running
+    weighted RMS values (every plant step from ``metrics_start``; ``result.summary["comfort"]``);
+    {} where the plant rate is 200 Hz or less (the weightings are not defined)."""
+    w = result.summary["comfort"]
+    if not np.isfinite(w["seat_a_wz"][i]):
+        return {}
+    return total_value(w["seat_a_wz"][i], {name: w[f"{name}_a_w"][i] for name in result.body_dofs
+                                           if name != "heave"})
 
 
 def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
@@ -82,7 +115,9 @@ def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
 
     ``metrics``: ``<dof>_acc_rms_<unit>``, ``<dof>_acc_peak_<unit>`` for
     heave (m_s2), pitch and roll (rad_s2) from the running metrics (every
-    plant step); ``a_v_m_s2`` and its components when series were recorded;
+    plant step); ``a_v_m_s2``, its components and ``comfort_class`` from the
+    recorded series (:func:`vibration_total_value`), or without series from the
+    running weighted values (:func:`running_total_value`);
     ``status``, ``diverged_at_s``. ``corners``: per corner name the quarter
     car's keys (:func:`mrsuspension.summary.scenario_metrics`: the tyre-contact
     and travel-stop keys ``lift_off_time_s``, ``lift_off_count``,
@@ -100,6 +135,8 @@ def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
         veh = result.scenarios[i].vehicle
         body.update(vibration_total_value(result.body_acceleration[i], 1.0 / (t[1] - t[0]),
                                           veh.seat_position, result.body_dofs))
+    elif result.body_acceleration is None:
+        body.update(running_total_value(result, i))
     ok = result.status[i] == "ok"
     if not ok:
         # a diverged run has no meaningful metric: null (as the quarter car's), never a

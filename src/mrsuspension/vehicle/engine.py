@@ -52,12 +52,14 @@ from ..mathfn import use_compiled_ufunc
 from ..model import state_space as quarter_state_space
 from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
-from ..simulate.running import N_CONTACT, contact_step
-from ..simulate.engine import LONG_CHUNK_STEPS
+from ..simulate import running
+from ..simulate.running import N_CONTACT, SETTLING_FIELDS, WK_SECTIONS, contact_step, settling_step, wk_step
+from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
-from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, N_ACC, N_CH, NB_MAX, NC_MAX,  # noqa: F401
-                     acc_index)
+from .comfort import seat_geometry
+from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, CORNER_SETTLING, CORNER_WK,  # noqa: F401
+                     N_ACC, N_CH, NB_MAX, NC_MAX, acc_index)
 from .model import corner_plant_arrays, corner_quarter_cars
 from .params import VehicleModel
 from .physics import N_CP, corner_forces, corner_state, corner_value, vehicle_rhs, vehicle_rk4
@@ -247,6 +249,12 @@ class VehicleBatch:
     delay_tv: np.ndarray = None  # (n_control or 1, n) int64 delay [plant steps] of each sample, -1: the corner's own
     force_reading: np.ndarray = None  # (n, nc) float 0/1: the corner's delay acts on the force (Eq. 3 literally)
     force_len: int = 1      # length of the per-step ring of |F| (force reading)
+    seat: np.ndarray = None  # (n, NB_MAX) seat vertical acceleration per body acceleration (comfort.seat_acceleration)
+    wk: np.ndarray = None    # (6 WK_SECTIONS,) Wk sos at the plant rate (running.weighting_sections)
+    we: np.ndarray = None    # (6 WK_SECTIONS,) We sos at the plant rate, padded to WK_SECTIONS sections
+    has_wk: bool = False     # the plant rate is above 200 Hz: the weighted metrics are defined
+    settle_start: np.ndarray = None  # (n,) float first plant step of the excitation (settling states)
+    rel_band: float = 0.05   # the settling band (mrsuspension.simulate.engine.SETTLING_REL_BAND)
 
     @property
     def nx(self) -> int:
@@ -364,6 +372,12 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
                         covers[s, i] = look * grid.control_dt >= c_delay[i] - 1e-12
                     elif not front:
                         covers[s, i] = False
+    seat = np.zeros((n, NB_MAX))
+    for s, sc in enumerate(scenarios):
+        seat[s, :nb] = seat_geometry(sc.vehicle.seat_position, sc.vehicle.body_dofs)
+    wk, has_wk = running.weighting_sections(1.0 / grid.dt, "wk")
+    we, _ = running.weighting_sections(1.0 / grid.dt, "we")
+    starts = [sc.road.start for sc in scenarios]
     limits = np.empty(nx)
     limits[:nb] = _LIMIT_POS
     limits[1:nb] = _LIMIT_ANGLE
@@ -379,7 +393,8 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         limits=limits, preview_samples=prev, preview_covers=covers, wheelbase_delay_s=wb_s,
         wheelbase_delay_samples=wb_d, profile=_profiles(profiles, n, nc, grid.n_control),
         delay_tv=_delay_rows(tv, n, grid.n_control), python_laws=python_laws, force_reading=force,
-        force_len=int(math.ceil(max_delay / grid.dt)) + 2 if force.any() else 1)
+        force_len=int(math.ceil(max_delay / grid.dt)) + 2 if force.any() else 1, seat=seat, wk=wk, we=we,
+        has_wk=has_wk, settle_start=running.excitation_step(starts, grid.dt), rel_band=SETTLING_REL_BAND)
 
 
 def _delay_rows(tv: dict, n: int, n_control: int) -> np.ndarray:
@@ -688,18 +703,50 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
             loads.append(load)
             margins.append(lin - pc[i][static_row])
             f_stops.append(stop_force(xi[1], pc[i]))
-        if k >= metrics_start_step:
+        # Every step from k = 0 (the filters' and the settling states, as the quarter
+        # car's): the ISO 2631-1 weighted body channels (.layout.WEIGHTED: the seat's
+        # vertical acceleration through Wk, pitch and roll through We) and each corner's
+        # Wk filter and settling states; the weighted sums of squares from metrics_start_step.
+        summing = k >= metrics_start_step
+        seat_acc = 0.0
+        for jb in range(nb):
+            seat_acc += b.seat[:, jb] * w[0, nv + jb]
+        for c in range(nb):
+            zb = acc_index("weighted_state", c)
+            y, z = wk_step(seat_acc if c == 0 else w[0, nv + c], a[:, zb:zb + 2 * WK_SECTIONS].T,
+                           b.wk if c == 0 else b.we)
+            for r in range(2 * WK_SECTIONS):
+                a[:, zb + r] = z[r]
+            if summing:
+                a[:, acc_index("weighted_sum", c)] += live * y * y
+        msk = live * (k >= b.settle_start)
+        corner_signals = []
+        for i in range(nc):
+            ca = corner_value(w[0], nv, T, nb, i)
+            defl = X[nb + i]
+            td = corner_value(X, 0, T, nb, i) - defl - zr0[i]
+            base = acc_index("acc_sq", i)
+            zb = base + CORNER_WK
+            aw, z = wk_step(ca, a[:, zb:zb + 2 * WK_SECTIONS].T, b.wk)
+            for r in range(2 * WK_SECTIONS):
+                a[:, zb + r] = z[r]
+            for g, v in enumerate((ca, defl, td, loads[i])):
+                o = base + CORNER_SETTLING + SETTLING_FIELDS * g
+                new = settling_step(*(a[:, o + f] for f in range(SETTLING_FIELDS)), v, float(k), msk, b.rel_band)
+                for f in range(SETTLING_FIELDS):
+                    a[:, o + f] = new[f]
+            corner_signals.append((ca, defl, td, aw))
+        if summing:
             for jb in range(nb):
                 acc_j = w[0, nv + jb]
                 a[:, acc_index("body_sq", jb)] += live * acc_j * acc_j
                 ib = acc_index("body_peak", jb)
                 a[:, ib] = np.maximum(a[:, ib], live * np.abs(acc_j))
             for i in range(nc):
-                ca = corner_value(w[0], nv, T, nb, i)
-                defl = X[nb + i]
-                td = corner_value(X, 0, T, nb, i) - defl - zr0[i]
+                ca, defl, td, aw = corner_signals[i]
                 load = loads[i]
                 base = acc_index("acc_sq", i)
+                a[:, acc_index("wk_sum", i)] += live * aw * aw
                 a[:, base] += live * ca * ca
                 a[:, base + 1] += live * defl * defl
                 a[:, base + 2] += live * td * td

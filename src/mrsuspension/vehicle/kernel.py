@@ -15,8 +15,11 @@
 * the laws :func:`mrsuspension.control.laws.apply_law` and
   :func:`.control.modal_law`, the actuator :func:`mrsuspension.actuator.lag_step`
   the inverse model :func:`mrsuspension.simulate.physics.command_from_law`, the
-  tyre and stop forces of the metrics and the contact state
-  (:func:`mrsuspension.simulate.running.contact_step`) are registered for compiled callers by :func:`mrsuspension.engine.jit.jitable`
+  tyre and stop forces of the metrics, the contact state
+  (:func:`mrsuspension.simulate.running.contact_step`), the running ISO 2631-1
+  weighting filters (:func:`~mrsuspension.simulate.running.wk_step`: Wk on the
+  seat and on each corner, We on pitch and roll) and settling states
+  (:func:`~mrsuspension.simulate.running.settling_step`) are registered for compiled callers by :func:`mrsuspension.engine.jit.jitable`
   and compiled from their own source.
 
 What the kernel body (:mod:`._kernel_body`) adds is the bookkeeping of the
@@ -68,7 +71,7 @@ from ..estimation.health import fallback_command
 from ..estimation.observer import sensor_lowpass_signals
 from ..estimation.sample import body_velocity, record_sample, sensed_estimate, track_point
 from ..simulate import physics as qphysics
-from ..simulate.running import contact_step
+from ..simulate.running import contact_step, settling_step, wk_step
 from . import codegen, physics
 from .control import KIND_MODAL, modal_law
 
@@ -80,7 +83,8 @@ VehicleKernelGrid = namedtuple("VehicleKernelGrid", "k0 k1 n_steps h sub record_
 #: The packed batch (:class:`.engine.VehicleBatch`), scenario first, C-contiguous;
 #: ``P`` the flat RK4 parameters (:func:`.codegen.pack_params`).
 VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd pdm static_load lkind params window oc ideal "
-                                                      "delay_steps gain_rise gain_fall limits profile delay_tv force_reading")
+                                                      "delay_steps gain_rise gain_fall limits profile delay_tv force_reading "
+                                                      "wk we seat settle_start rel_band")
 #: The engine state, mutated in place.
 VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc force_buf")
 #: The corners' preview tracks (:class:`.engine.CornerPreview`).
@@ -96,7 +100,7 @@ VehicleKernelRoad = namedtuple("VehicleKernelRoad", "Z zrow own copy mute phi si
                                                     "corner_rear z ring")
 
 _SHARED = (physics.corner_value, physics.corner_state, laws.apply_law, modal_law, qphysics.command_from_law,
-           qphysics.desired_force, qphysics.delayed_force_magnitude, lag_step, tire_force, stop_force, contact_step,
+           qphysics.desired_force, qphysics.delayed_force_magnitude, lag_step, tire_force, stop_force, contact_step, wk_step, settling_step,
            write_window, sensed_estimate, sensor_lowpass_signals, fallback_command, record_sample, track_point,
            body_velocity, counter_rng.ou_increment, counter_rng.ou_plant_step)
 for _f in _SHARED:
@@ -211,7 +215,8 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
             VehicleKernelBatch(_c(b.T), P, _c(b.cp), _c(b.pc), _c(b.pd), _c(b.pdm), _c(b.static_load), _c(b.lkind, i64),
                                _c(b.params), _c(b.window, i64), _c(b.oc), _c(b.ideal),
                                _c(b.delay_steps, i64), _c(b.gain_rise), _c(b.gain_fall), _c(b.limits),
-                               _c(b.profile), _c(b.delay_tv, i64), _c(b.force_reading)),
+                               _c(b.profile), _c(b.delay_tv, i64), _c(b.force_reading), _c(b.wk), _c(b.we),
+                               _c(b.seat), _c(b.settle_start), float(b.rel_band)),
             VehicleKernelState(st.x, st.cs, st.cmd_buf, st.hist_buf, st.io, st.alive, st.diverged_at,
                                st.acc, st.force_buf),
             VehicleKernelRoad(_c(Z), _c(rp.zrow, i64), _c(rp.own), _c(rp.copy), _c(rp.mute), _c(rp.phi),

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..simulate.result import PLANT_METRICS, ScenarioStatus, SimulationResult, status_messages
-from ..simulate.running import N_CONTACT, flight_totals
-from .layout import ACC_COUNT, CHANNELS, CORNER_CONTACT, acc_index
+from ..simulate.running import N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, flight_totals, settling_time
+from .layout import ACC_COUNT, CHANNELS, CORNER_CONTACT, CORNER_SETTLING, acc_index
 from .model import corner_quarter_cars
 
 __all__ = ["VehicleResult", "build_result"]
@@ -44,8 +44,12 @@ class VehicleResult(ScenarioStatus):
         plus ``tire_load_peak``, ``lift_off_fraction`` and the tyre-contact and
         travel-stop metrics of :data:`~mrsuspension.simulate.result.PLANT_METRICS`
         (``lift_off_time_s``, ``lift_off_count``, ``longest_flight_s``,
-        ``tire_force_min_N``, ``stop_contact_time_s``, ``stop_force_peak_N``, ...);
-        arrays (n,).
+        ``tire_force_min_N``, ``stop_contact_time_s``, ``stop_force_peak_N``, ...)
+        and the quarter car's running ``body_acc_weighted_rms`` (Wk) and
+        ``<signal>_settling_time`` (:data:`~mrsuspension.simulate.running.SETTLING_SIGNALS`);
+        ``"comfort"``: the ISO 2631-1 running weighted RMS values of :mod:`.comfort`,
+        ``seat_a_wz`` [m/s^2] and per rotational DOF ``<dof>_a_w`` [rad/s^2]
+        (NaN where the plant rate is 200 Hz or less); arrays (n,).
     status, message, diverged_at
         As :class:`~mrsuspension.simulate.SimulationResult`; a completed run
         that hit a travel stop says so in its message (each corner's time on
@@ -138,7 +142,8 @@ class VehicleResult(ScenarioStatus):
                           current_command=cs["current_command"][:, :, i],
                           current_applied=cs["current_applied"][:, :, i],
                           damper_force=cs["damper_force"][:, :, i])
-        running = {k: self.summary["corners"][name][k].copy() for k in PLANT_METRICS}
+        running = {k: self.summary["corners"][name][k].copy()
+                   for k in PLANT_METRICS + _CORNER_RUNNING}
         return SimulationResult(time=self.time, status=self.status, message=self.message,
                                 diverged_at=self.diverged_at.copy(), summary=summ, scenarios=tuple(qcars),
                                 engine=self.engine, running=running, **series)
@@ -147,6 +152,12 @@ class VehicleResult(ScenarioStatus):
         """JSON-ready metrics of scenario ``i``: the body's and each corner's (:mod:`.comfort`)."""
         from .comfort import scenario_metrics
         return scenario_metrics(self, i, excitation_start=excitation_start)
+
+
+#: The quarter car's running metrics a corner hands to its quarter-car view
+#: (:func:`mrsuspension.summary.scenario_metrics` reads them without series).
+_CORNER_RUNNING = ("tire_load_peak", "lift_off_fraction", "body_acc_weighted_rms") + tuple(
+    f"{key}_settling_time" for key in SETTLING_SIGNALS)
 
 
 def _stop_note(corners: dict, i: int) -> str:
@@ -171,6 +182,7 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         body[name] = {"acc_rms": np.sqrt(acc[:, acc_index("body_sq", j)] / count),
                       "acc_peak": acc[:, acc_index("body_peak", j)].copy()}
     corners = {}
+    starts = np.array([sc.road.start for sc in scenarios])
     for i, name in enumerate(veh.corner_names):
         base = acc_index("acc_sq", i)
         corners[name] = {
@@ -187,6 +199,15 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         cb = base + CORNER_CONTACT
         plant = flight_totals(acc[:, cb:cb + N_CONTACT].T, grid.n_steps * grid.dt, b.static_load[:, i], grid.dt)
         corners[name] |= dict(zip(PLANT_METRICS, plant))
+        corners[name]["body_acc_weighted_rms"] = _weighted_rms(acc[:, acc_index("wk_sum", i)], count, b.has_wk)
+        for g, key in enumerate(SETTLING_SIGNALS):
+            o = base + CORNER_SETTLING + SETTLING_FIELDS * g
+            corners[name][f"{key}_settling_time"] = settling_time(
+                *acc[:, o:o + SETTLING_FIELDS].T, b.rel_band, grid.dt, b.settle_start, starts)
+    comfort = {"seat_a_wz": _weighted_rms(acc[:, acc_index("weighted_sum", 0)], count, b.has_wk)}
+    for j, dof in enumerate(veh.body_dofs):
+        if dof != "heave":
+            comfort[f"{dof}_a_w"] = _weighted_rms(acc[:, acc_index("weighted_sum", j)], count, b.has_wk)
     status, message = status_messages(st.diverged_at, "(1 m of travel or stroke, 1 rad, 50 m/s or rad/s)")
     message = tuple(m + (_stop_note(corners, i) if st_ == "ok" else "")
                     for i, (st_, m) in enumerate(zip(status, message)))
@@ -200,12 +221,18 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
     ds = 0.5 * grid.dt
     return VehicleResult(
         time=time, states=states, body_acceleration=body_acc, corner_series=cseries,
-        summary={"body": body, "corners": corners}, status=tuple(status), message=tuple(message),
+        summary={"body": body, "corners": corners, "comfort": comfort}, status=tuple(status), message=tuple(message),
         diverged_at=st.diverged_at.copy(), scenarios=tuple(scenarios), engine=engine, kind=veh.kind,
         body_dofs=veh.body_dofs, corner_names=veh.corner_names, static_tire_load=b.static_load.copy(),
         wheelbase_delay_s=b.wheelbase_delay_s.copy(),
         wheelbase_delay_applied_s=b.wheelbase_delay_samples * ds,
         preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st))
+
+
+def _weighted_rms(sum_sq: np.ndarray, count: np.ndarray, defined: bool) -> np.ndarray:
+    """sqrt(sum / count) of a running weighted sum of squares; NaN where the weighting
+    is not defined at the plant rate."""
+    return np.sqrt(sum_sq / count) if defined else np.full(sum_sq.shape, np.nan)
 
 
 def _sensing(hook, b, grid, st) -> dict | None:

@@ -46,7 +46,6 @@ from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
-from scipy.special import gamma as gamma_fn, kv
 
 from ..errors import ParameterError
 from ..roads import ISO8608Road, OUParameters, _HarmonicStream, ou_parameters
@@ -85,6 +84,7 @@ def isotropic_coherence(n, track_width: float, waviness: float = 2.0) -> np.ndar
         gamma(n) in (0, 1]; 1 at n = 0. Its square is the (squared) coherence
         ``|G_LR|^2 / (G_LL G_RR)``.
     """
+    from scipy.special import gamma as gamma_fn, kv   # scipy.special loads here (not at a run's start-up)
     n = np.asarray(n, dtype=float)
     nu = 0.5 * waviness
     x = 2.0 * math.pi * n * track_width
