@@ -423,8 +423,10 @@ def test_traced_rk4_is_the_elementwise_rk4_bit_for_bit(make, contact, force):
     variant with a unilateral damped tyre and stops, on a state where some
     wheels are off the road and some strokes are on a stop; ``force``: the
     variant with the force reading, the first corner reading the delayed force
-    (a magnitude of 400 N) and the others the current."""
-    from mrsuspension.dynamics import stop_force, tire_force
+    (a magnitude of 400 N) and the others the current. Its tyre and stop forces at
+    the step's start (what the kernel's metrics read) are those of
+    dynamics.tire_force and stop_force on the corner's state."""
+    from mrsuspension.dynamics import PLANT_FIELDS, stop_force, tire_force
     from mrsuspension.params import TravelStops
     from mrsuspension.vehicle import codegen
     from mrsuspension.vehicle.physics import corner_state, vehicle_rk4
@@ -460,11 +462,18 @@ def test_traced_rk4_is_the_elementwise_rk4_bit_for_bit(make, contact, force):
     exec(codegen.rk4_source(nb, nc, veh.partners(), contact=contact, force=force), scope)
     P = codegen.pack_params(*(a[None] for a in (T, mass, cp, pd, ud, ideal)), pc[None] if contact else None,
                             fr[None] if force else None)[0]
-    xg, fg, dg = np.empty(nx), np.empty(nc), np.empty(nx)
-    scope["rk4"](x, 1e-4, applied, fd, *zr, P, xg, fg, dg)
+    xg, fg, dg, tg = np.empty(nx), np.empty(nc), np.empty(nx), np.empty(3 * nc)
+    scope["rk4"](x, 1e-4, applied, fd, *zr, P, xg, fg, dg, tg)
     np.testing.assert_array_equal(xg, xn)
     np.testing.assert_array_equal(fg, f1)
     np.testing.assert_array_equal(dg, w[0])
+    # the tyre and stop forces at the step's start, as the dynamics functions give them
+    zrd = (zr[1] - zr[0]) / (0.5 * 1e-4)
+    pv = pc if contact else np.array([[c.tire_stiffness if f == "tire_stiffness" else
+                                       codegen._LINEAR_ROWS.get(f, 0.0) for f in PLANT_FIELDS] for c in veh.corners])
+    want = [v for i in range(nc) for v in (*tire_force(corner_state(x, T, nb, nc, i), zr[0][i], zrd[i], pv[i]),
+                                           stop_force(x[nb + i], pv[i]))]
+    np.testing.assert_array_equal(tg, want)
     assert np.count_nonzero(f1) >= nc // 2          # the dampers act (some may be clipped to 0)
     if force:   # Eq. 3 literally on corner 0: |F| = 400 N with the sign of the stroke rate
         assert abs(f1[0]) == 400.0 * ud[0] or f1[0] == 0.0

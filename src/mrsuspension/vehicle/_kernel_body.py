@@ -126,6 +126,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     applied = io[s, 0].copy()
     d0 = np.empty(nx)
     f1 = np.empty(nc)
+    tl = np.empty(3 * nc)   # per corner: tyre load, linear tyre load, stops' force at t_k (the RK4's first stage)
     targets = np.zeros(nc)
     fdel = np.zeros(nc)
     # The command's delay: the corner's own, 0 under the force reading (the force is late).
@@ -278,7 +279,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 fdel[i] = force_buf[s, i, kf % force_len] if kf >= 0 else _delayed_force_magnitude(0.0, xl, pds[i])
         stepping = k < n_steps
         # The last recorded step only needs d0 and f1 (its xn is not committed).
-        _rk4_step(X, h, applied, fdel, zr0, zrm, zr1, Ps, xn, f1, d0)
+        _rk4_step(X, h, applied, fdel, zr0, zrm, zr1, Ps, xn, f1, d0, tl)
         if sensed:   # the sensors see each corner's true signals at t_k
             for i in range(nc):
                 r = s * nc + i
@@ -313,7 +314,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             defl = X[nb + i]
             xl = _corner_state(X, Ts, nb, nc, i)
             td = xl[0] - defl - zr0[i]
-            load, lin = _tire_force(xl, zr0[i], (zrm[i] - zr0[i]) / (0.5 * h), pcs[i])
+            load, lin = tl[3 * i], tl[3 * i + 1]
             b = _CORNER0 + _PER_CORNER * i
             aw, z = _wk_step(ca, acc[s, b + CORNER_WK:b + CORNER_WK + 2 * _WKS], wkc)
             for r in range(2 * _WKS):
@@ -326,7 +327,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 for f in range(_SETF):
                     acc[s, o + f] = ns[f]
             if summing:
-                f_stop = _stop_force(defl, pcs[i])
+                f_stop = tl[3 * i + 2]
                 acc[s, b + _WK_SUM] += live * aw * aw
                 acc[s, b + _ACC_SQ] += live * ca * ca
                 acc[s, b + _DEFL_SQ] += live * defl * defl
@@ -359,7 +360,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             for i in range(nc):
                 xl = _corner_state(X, Ts, nb, nc, i)
                 rec_c[s, r, 0, i] = _corner_value(d0, nv, Ts, nb, i)
-                rec_c[s, r, 1, i] = _tire_force(xl, zr0[i], (zrm[i] - zr0[i]) / (0.5 * h), pcs[i])[0]
+                rec_c[s, r, 1, i] = tl[3 * i]
                 rec_c[s, r, 2, i] = zr0[i]
                 rec_c[s, r, 3, i] = io[s, 2, i]
                 rec_c[s, r, 4, i] = io[s, 1, i]

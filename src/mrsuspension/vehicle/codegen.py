@@ -9,7 +9,10 @@ runs about ten times slower than register code. :func:`rk4_source` therefore
 (:func:`mrsuspension.mathfn.tanh`, emitted as ``_tanh(...)``) and ``np.tanh``/``np.sign``/
 ``np.abs``/``np.maximum``/``np.minimum`` record one assignment each, and
 emits the recorded tape as one straight-line Python function
-``rk4(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0)`` for numba. The loops
+``rk4(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0, tl)`` for numba
+(``tl`` (3 nc,): per corner the tyre load, the linear tyre load and the stops'
+force of the first stage, at the step's start: what the running metrics read,
+computed once). The loops
 unroll, the array traffic disappears, and every floating-point operation is
 the one the numpy path performs, in the same order (identical sub-expressions
 are computed once; ``x * 1.0``, ``x + 0.0`` and ``0.0 * x`` of the traced
@@ -311,6 +314,19 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
     real = (physics.tire_force, physics.stop_force)
     if contact:
         physics.tire_force, physics.stop_force = _call_tire(tape), _call_stop(tape)
+    # The first stage's tyre and stop forces (the first nc calls of each: corner by
+    # corner at the step's start) are outputs too.
+    first_tire, first_stop = [], []
+
+    def _first(func, into):
+        def call(*args):
+            out = func(*args)
+            if len(into) < nc:
+                into.append(out)
+            return out
+        return call
+    physics.tire_force = _first(physics.tire_force, first_tire)
+    physics.stop_force = _first(physics.stop_force, first_stop)
     try:
         physics.vehicle_rk4(x, h, applied, fd, zr0, zrm, zr1, T, mass, cp, pc, pd, ud, ideal, fr,
                             np.asarray(partner, dtype=np.int64), nb, nc, w, u, fs, f1, xn)
@@ -318,12 +334,14 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
         physics.tire_force, physics.stop_force = real
     tail = ([f"    xn[{k}] = {_name(xn[k])}" for k in range(nx)]
             + [f"    f1[{k}] = {_name(f1[k])}" for k in range(nc)]
-            + [f"    d0[{k}] = {_name(w[0, k])}" for k in range(nx)])
+            + [f"    d0[{k}] = {_name(w[0, k])}" for k in range(nx)]
+            + [f"    tl[{3 * i + r}] = {_name(v)}" for i in range(nc)
+               for r, v in enumerate((*first_tire[i], first_stop[i]))])
     used = set()
     for line in tail:
         used.update(_WORD.findall(line.split(" = ", 1)[1]))
     body = _live_lines(head + tape.lines, used)
-    lines = [f"def {name}(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0):",
+    lines = [f"def {name}(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0, tl):",
              f'    """RK4 step traced from physics.vehicle_rk4 (nb={nb}, nc={nc}, partner={list(partner)}, '
              f'contact={contact}, force={force})."""',
              *body, *tail]
