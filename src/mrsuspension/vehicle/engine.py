@@ -8,8 +8,12 @@ current (ring-buffer read) -> asymmetric lag
 (:func:`mrsuspension.actuator.lag_step`); then one RK4 step of the whole car
 (:func:`.physics.vehicle_rk4`, damper forces at every stage; each corner's
 tyre contact and travel stops), running metrics (with each corner's flights
-and stop contact, :func:`mrsuspension.simulate.running.contact_step`) and the
-divergence check.
+and stop contact, :func:`mrsuspension.simulate.running.contact_step`; the
+ISO 2631-1 weighted channels of :mod:`.comfort` -- the seat's vertical
+acceleration through Wk, pitch and roll through We -- and each corner's Wk and
+settling states, :func:`~mrsuspension.simulate.running.wk_step` and
+:func:`~mrsuspension.simulate.running.settling_step`, the quarter car's) and
+the divergence check.
 
 With sensors in the loop (:func:`run_vehicles` ``sensors``) each corner's
 law reads its own observer's estimates instead of the true corner state
