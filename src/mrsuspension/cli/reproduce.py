@@ -62,7 +62,7 @@ def _main(args) -> int:
     store = StepStore(Path(args.out) / ".resume", {"quick": args.quick, "setup": setup.as_dict()}, say,
                       reuse=not args.fresh)
     # The kernel's compile (one variant serves every section) runs first, in a process of
-    # its own, while this process computes the LMI criteria; then the bound, the
+    # its own, while the background process computes the LMI criteria; then the bound, the
     # estimated-state section and the preview benchmark run in a background process
     # beside the paper's sections and the control benchmark here.
     from ..experiments.background import Background
@@ -106,6 +106,14 @@ def _main(args) -> int:
             if not store.has(preview_label):
                 jobs["preview"] = bg.submit(run_preview_benchmark, **preview_kw)
 
+        # The LMI criteria first, in the background process beside the compile (this
+        # process then never loads the LMI solvers: about 45 MB less at its peak).
+        from ..experiments.reproduce import CRITICAL_STEP, critical_delays
+        if not store.has(CRITICAL_STEP):
+            jobs["critical"] = bg.submit(critical_delays)
+        from ..experiments.control_benchmark import comfort_smc_margins
+        if not store.has(BENCHMARK_STEP):
+            jobs["margins"] = bg.submit(comfort_smc_margins)
         warm = None
         if setup.engine == "numba" and not store.has(BENCHMARK_STEP):
             from ..simulate.kernel import warmup
@@ -142,7 +150,10 @@ def _main(args) -> int:
             return compute(), time.perf_counter() - t
 
         rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
-                      before_kernel=wait_for_kernel if warm is not None else None)
+                      before_kernel=wait_for_kernel if warm is not None else None,
+                      critical_step=lambda: beside_step(jobs.get("critical"), CRITICAL_STEP, critical_delays),
+                      benchmark_margins=lambda: beside_step(jobs.get("margins"), "dd_smc_comfort margins",
+                                                            comfort_smc_margins)[0])
         paths = write_report(rep, Path(args.out))
         # The clairvoyant bound (layout replace, 28 ms) and the frequency-domain benchmark.
         import json

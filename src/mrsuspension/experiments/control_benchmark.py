@@ -327,7 +327,8 @@ def _stats(values: np.ndarray, ok: np.ndarray) -> dict:
 def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)),
                           training_seeds=tuple(range(5)), t_end: float = 20.0,
                           metrics_start: float = 1.0, controllers=BENCHMARK_CONTROLLERS,
-                          progress=None, robustness: bool = True, plant_fidelity: bool = True) -> BenchmarkData:
+                          progress=None, robustness: bool = True, plant_fidelity: bool = True,
+                          margins=None) -> BenchmarkData:
     """Run the benchmark (see the module docstring).
 
     Parameters
@@ -342,6 +343,9 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
     robustness, plant_fidelity : bool
         Also run :func:`run_robustness` (the laws of :data:`ROBUSTNESS_CONTROLLERS`
         that are benchmarked) and :func:`run_plant_fidelity`.
+    margins : callable, optional
+        Returns :func:`comfort_smc_margins`' result (``reproduce`` computes it in
+        its background process); default: computed here.
     """
     seeds, training_seeds = tuple(int(s) for s in seeds), tuple(int(s) for s in training_seeds)
     if set(seeds) & set(training_seeds):
@@ -393,7 +397,7 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
               "tire_load_rms_N": float(sres.summary["tire_load_rms"][k * n:(k + 1) * n].mean()),
               "deflection_rms_m": float(sres.summary["deflection_rms"][k * n:(k + 1) * n].mean())}
              for k, c in enumerate(PASSIVE_SWEEP)]
-    margins = comfort_smc_margins() if "dd_smc_comfort" in names else None
+    margins = ((margins or comfort_smc_margins)() if "dd_smc_comfort" in names else None)
     robust_names = tuple(c for c in ROBUSTNESS_CONTROLLERS if c in names)
     robust = (run_robustness(setup, seeds=seeds, t_end=t_end, metrics_start=metrics_start,
                              controllers=robust_names) if robustness and robust_names else [])

@@ -18,7 +18,7 @@ from .random_road import RandomData, run_random
 from .resume import StepStore
 from .setup import ALL_CONTROLLERS, PAPER_CONTROLLERS, Setup, default_engine
 
-__all__ = ["Reproduction", "run_all", "READING_VARIANTS"]
+__all__ = ["Reproduction", "run_all", "critical_delays", "READING_VARIANTS", "CRITICAL_STEP", "BENCHMARK_STEP"]
 
 #: The alternative readings run beside the main one on the bump (docs/errata.md §2).
 READING_VARIANTS = (("current", "parallel"), ("force", "parallel"), ("current", "replace"),
@@ -109,13 +109,17 @@ class Reproduction:
         return doc
 
 
+#: Label of the critical-delay step (LMI criteria, exact margins).
+CRITICAL_STEP = "critical delay (LMI criteria, exact margins)"
 #: Label of the control-benchmark step.
 BENCHMARK_STEP = "control benchmark (every controller, 0/28/45 ms, both layouts, held-out seeds)"
 
 
 def run_all(*, quick: bool = False, setup: Setup | None = None,
             progress: Callable[[str], None] | None = None, store: StepStore | None = None,
-            before_kernel: Callable[[], None] | None = None) -> Reproduction:
+            before_kernel: Callable[[], None] | None = None,
+            critical_step: Callable[[], tuple] | None = None,
+            benchmark_margins: Callable[[], dict] | None = None) -> Reproduction:
     """Run the paper's simulation section.
 
     ``quick`` shortens records and thins the delay grid (for tests); the
@@ -127,7 +131,11 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     margins, the damper model) run first; ``before_kernel`` is called after
     them, before the first simulation (``reproduce`` waits there for the
     kernel a background process compiles meanwhile, and then loads it from
-    the disk cache).
+    the disk cache). ``critical_step`` (optional) returns ``(critical-delay
+    table, seconds)`` instead of computing it here (``reproduce`` computes it in
+    its background process, so that this one never loads the LMI solvers), and
+    ``benchmark_margins`` the control benchmark's ``dd_smc_comfort`` margins
+    (:func:`.control_benchmark.comfort_smc_margins`) for the same reason.
     """
     setup = setup or Setup(engine=default_engine())
     say = progress or (lambda msg: None)
@@ -139,15 +147,16 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
 
     store = store or StepStore(None, {})
 
-    def step(label, fn):
+    def step(label, fn, timed=False):
         say(f"{label} ...")
-        out = store.run(label, fn)
+        out = store.run(label, fn, timed=timed)
         timings[label] = round(store.compute_s[label], 3)
         if label not in store.loaded:
             say(f"{label} done in {timings[label]:.1f} s")
         return out
 
-    critical = step("critical delay (LMI criteria, exact margins)", _critical)
+    critical = (step(CRITICAL_STEP, critical_step, timed=True) if critical_step is not None
+                else step(CRITICAL_STEP, critical_delays))
     damper = step("damper model: step response and force characteristics (Section IV, Eq. 1-2)",
                   lambda: run_damper_model(setup))
     if before_kernel is not None:
@@ -182,7 +191,8 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
                  lambda: run_control_benchmark(setup, seeds=(100, 101) if quick else tuple(range(100, 110)),
                                                training_seeds=(0,) if quick else tuple(range(5)),
                                                t_end=1.0 if quick else 20.0,
-                                               metrics_start=0.2 if quick else 1.0, progress=say))
+                                               metrics_start=0.2 if quick else 1.0, progress=say,
+                                               margins=benchmark_margins))
     return Reproduction(setup, quick, bump, variants, tv, rnd, rnd22, rnd_replace, sweep, sweep22, fixed,
                         ideal, critical, timings, bench, damper)
 
@@ -194,7 +204,9 @@ def _variant(setup: Setup, reading: str, layout: str) -> Setup:
     return setup.with_(reading=reading, layout=layout)
 
 
-def _critical() -> dict | None:
+def critical_delays() -> dict | None:
+    """The report's critical-delay table (:func:`mrsuspension.design.critical_delay_table`),
+    None where the LMI solvers are not installed."""
     try:
         from ..design import critical_delay_table
     except ImportError:

@@ -25,7 +25,7 @@ def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tupl
     if kernel is not None:
         seconds, message = kernel
         lines.append(f"| compiled kernel (one variant for every section) | {seconds:.1f} | {message}; "
-                     "in a process of its own, while the LMI criteria ran here |")
+                     "in a process of its own, while the background process computed the LMI criteria |")
     for label, s in compute_s.items():
         how = "loaded (time of the earlier run)" if label in loaded else "computed"
         if label in beside and label not in loaded:
