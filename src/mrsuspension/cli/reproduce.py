@@ -63,14 +63,14 @@ def _main(args) -> int:
                       reuse=not args.fresh)
     # The kernel's compile (one variant serves every section) runs first, in a process of
     # its own, while the background process computes the LMI criteria; then the bound, the
-    # estimated-state section and the preview benchmark run in a background process
+    # estimated-state section and the preview benchmark run in the background process
     # beside the paper's sections and the control benchmark here.
     from ..experiments.background import Background
-    from ..experiments.reproduce import BENCHMARK_STEP
+    from ..experiments.reproduce import BENCHMARK_STEP, CRITICAL_STEP, critical_delays
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
     from ..sensing.report import sensing_comparison, sensing_markdown
     # The control benchmark's faulted row runs in the batch of the estimated-state section.
-    from ..experiments.control_benchmark import BENCHMARK_FAULTS, FAULT_TARGET
+    from ..experiments.control_benchmark import BENCHMARK_FAULTS, FAULT_TARGET, comfort_smc_margins
     from ..report.control_benchmark import fault_row, fault_row_markdown
     # The production set of examples/sensors.toml: ADXL357 noise (data sheet Rev. A, 75 ug/sqrt(Hz)),
     # residual biases of half the 20 degC offset drift (0.75 mg/degC), a 12-bit stroke sensor.
@@ -89,9 +89,8 @@ def _main(args) -> int:
                       t_end=0.5 if args.quick else 5.0, engine=setup.engine,
                       lengths=(0.0, 0.028, 0.25) if args.quick else None)
     preview_kw = {k: v for k, v in preview_kw.items() if v is not None}
-    # The kernel compiles in a process of its own, which ends when it is done, so that no
-    # process holds the compiler's memory afterwards; the background jobs are queued once
-    # it is on disk (each loads it from there).
+    # The compile's process ends when it is done, so that no process holds the compiler's
+    # memory afterwards; the kernel's jobs are queued once it is on disk (each loads it).
     with Background() as bg, Background() as compiler:
         jobs: dict = {}
 
@@ -108,10 +107,8 @@ def _main(args) -> int:
 
         # The LMI criteria first, in the background process beside the compile (this
         # process then never loads the LMI solvers: about 45 MB less at its peak).
-        from ..experiments.reproduce import CRITICAL_STEP, critical_delays
         if not store.has(CRITICAL_STEP):
             jobs["critical"] = bg.submit(critical_delays)
-        from ..experiments.control_benchmark import comfort_smc_margins
         if not store.has(BENCHMARK_STEP):
             jobs["margins"] = bg.submit(comfort_smc_margins)
         warm = None

@@ -130,7 +130,7 @@ def run_all(*, quick: bool = False, setup: Setup | None = None,
     The steps that need no compiled kernel (the LMI criteria and exact
     margins, the damper model) run first; ``before_kernel`` is called after
     them, before the first simulation (``reproduce`` waits there for the
-    kernel a background process compiles meanwhile, and then loads it from
+    kernel a process of its own compiles meanwhile, and then loads it from
     the disk cache). ``critical_step`` (optional) returns ``(critical-delay
     table, seconds)`` instead of computing it here (``reproduce`` computes it in
     its background process, so that this one never loads the LMI solvers), and
