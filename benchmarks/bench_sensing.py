@@ -7,7 +7,7 @@ on three paths, after one untimed warm-up of each (compile or disk-cache load):
 
 * the numpy reference with the sensing hook (``engine="numpy"``), on a short
   record (its cost is per plant step, so its rate is record-independent);
-* the sensed variant of the compiled kernel (``engine="numba"``);
+* the compiled kernel with its sensing code on (``engine="numba"``);
 * the true-state kernel on the same scenarios (``simulate(engine="numba")``),
   the cost without sensors and observer.
 

@@ -320,7 +320,7 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     ``faults`` one :class:`~.faults.FaultSchedule` or None per scenario (default:
     the sensors' ``[faults]`` table for every scenario), so faulted and
     unfaulted runs share a batch (and, per road seed, the noise). ``engine``:
-    "numba" (the sensed variant of the compiled kernel), "numpy" (the
+    "numba" (the compiled kernel, its sensing code on), "numpy" (the
     reference) or "auto" (numpy for at most :data:`AUTO_NUMPY_STEPS`
     scenario-steps, else numba); both run the same sensed sample and agree to
     rounding.

@@ -282,7 +282,7 @@ _NO_SENSING = {}
 
 
 def _no_sensing(n: int) -> KernelSensing:
-    """Empty sensing arrays of the right types (the unsensed variants never read them)."""
+    """Empty sensing arrays of the right types (an unsensed batch: the kernel never reads them)."""
     if n not in _NO_SENSING:
         f2 = np.zeros((0, 0))
         _NO_SENSING[n] = KernelSensing(f2, f2, f2, f2, f2, f2, f2, np.zeros(0, np.uint64),
