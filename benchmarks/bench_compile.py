@@ -5,6 +5,7 @@ Run from the repository root::
 
     python benchmarks/bench_compile.py                 # every variant
     python benchmarks/bench_compile.py qcar vehicle_full
+    python benchmarks/bench_compile.py qcar --opt 3,1       # at LLVM levels 3 (default) and 1
 
 Printed per variant: the wall and CPU (process) time [s] of the first call of a tiny run (the
 JIT compile, since the cache is empty), then of the same call in a second
@@ -111,8 +112,10 @@ print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
 
-def measure(name: str, cache: str) -> tuple[float, float]:
+def measure(name: str, cache: str, opt: str | None = None) -> tuple[float, float]:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, OPENBLAS_NUM_THREADS="1")
+    if opt is not None:
+        env["NUMBA_OPT"] = opt
     code = PROBE.format(setup=textwrap.dedent(VARIANTS[name]))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False)
     if out.returncode != 0:
@@ -122,13 +125,20 @@ def measure(name: str, cache: str) -> tuple[float, float]:
 
 
 def main(argv=None) -> int:
-    names = (argv if argv is not None else sys.argv[1:]) or list(VARIANTS)
+    args = list(argv if argv is not None else sys.argv[1:])
+    opts = [None]
+    if "--opt" in args:        # --opt 3,1: each variant compiled at each NUMBA_OPT level, in turn
+        i = args.index("--opt")
+        opts = args[i + 1].split(",")
+        del args[i:i + 2]
+    names = args or list(VARIANTS)
     rows = {}
-    for name in names:
+    for name, opt in [(n, o) for n in names for o in opts]:
         with tempfile.TemporaryDirectory() as cache:
             load0 = os.getloadavg()[0]
-            cold = measure(name, cache)
-            warm = measure(name, cache)
+            cold = measure(name, cache, opt)
+            warm = measure(name, cache, None)     # loaded by a process at numba's default level
+        name = name if opt is None else f"{name}@NUMBA_OPT={opt}"
         rows[name] = {"cold_wall_s": round(cold[0], 2), "cold_cpu_s": round(cold[1], 2),
                       "cached_wall_s": round(warm[0], 2), "cached_cpu_s": round(warm[1], 2),
                       "load_avg_1min": round(load0, 1)}

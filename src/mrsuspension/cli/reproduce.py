@@ -91,7 +91,11 @@ def _main(args) -> int:
     preview_kw = {k: v for k, v in preview_kw.items() if v is not None}
     # The compile's process ends when it is done, so that no process holds the compiler's
     # memory afterwards; the kernel's jobs are queued once it is on disk (each loads it).
-    with Background() as bg, Background() as compiler:
+    # It compiles at LLVM optimisation level 1 (numba's documented NUMBA_OPT; 3 by default):
+    # the kernel's arithmetic is written on explicit <8 x double> lanes without fast-math, so
+    # the code gives the same bits at the same speed, and the compile takes about 15 %
+    # less (measured: README, Speed). Later processes load that code from the disk cache.
+    with Background() as bg, Background(env={"NUMBA_OPT": "1"}) as compiler:
         jobs: dict = {}
 
         def queue_background() -> None:

@@ -23,7 +23,8 @@ from concurrent.futures import Future, ProcessPoolExecutor
 __all__ = ["Background"]
 
 
-def _init(parent_pid: int) -> None:
+def _init(parent_pid: int, env: dict) -> None:
+    os.environ.update(env)      # before any task imports the libraries that read it
     from .._process import die_with_parent
     die_with_parent(parent_pid)
 
@@ -37,6 +38,9 @@ def _timed(fn, args, kwargs):
 class Background:
     """One spawned worker process running tasks in the order they are submitted.
 
+    ``env``: environment variables set in the worker before its first task
+    (``reproduce`` compiles the kernel in one with ``NUMBA_OPT=1``).
+
     Examples
     --------
     >>> bg = Background()                       # doctest: +SKIP
@@ -45,14 +49,15 @@ class Background:
     (6, 1.2e-06)
     """
 
-    def __init__(self):
+    def __init__(self, env: dict | None = None):
         self._pool: ProcessPoolExecutor | None = None
+        self._env = dict(env or {})
 
     def submit(self, fn, *args, **kwargs) -> Future:
         """Queue ``fn(*args, **kwargs)`` in the worker; returns its future."""
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_init, initargs=(os.getpid(),))
+                                             initializer=_init, initargs=(os.getpid(), self._env))
         return self._pool.submit(_timed, fn, args, kwargs)
 
     @staticmethod
