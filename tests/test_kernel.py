@@ -251,6 +251,24 @@ class _NegativeSkyhook(Controller):
         return PackedLaw(laws.KIND_LINEAR, np.array([0.0, 0.0, -30000.0, 0.0]))
 
 
+class _NaNGain(Controller):
+    """A linear law with a NaN gain: its output is NaN at the first sample (test-only)."""
+    name = "nan_gain"
+
+    def pack(self, plant, damper, control_dt, actuator=None):
+        return PackedLaw(laws.KIND_LINEAR, np.array([0.0, 0.0, np.nan, 0.0]))
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_non_finite_law_output_is_refused(engine):
+    """A law returning NaN raises ParameterError naming the scenario on both backends
+    (numpy at the sample, the kernel after the chunk), instead of a silent NaN or a
+    divergence (the vehicles': ``tests/test_vehicle_engine.py``)."""
+    from mrsuspension.errors import ParameterError
+    with pytest.raises(ParameterError, match="scenario 0 .*non-finite output"):
+        simulate(Scenario(controller=_NaNGain(), road=Bump()), t_end=0.01, engine=engine)
+
+
 def test_divergence_marked_alike():
     """A diverging scenario is marked at the same step by both engines; its
     neighbour in the batch is unaffected."""

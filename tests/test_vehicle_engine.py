@@ -317,12 +317,12 @@ class _NaNLaw:
 
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_non_finite_law_output_is_refused_on_every_path(engine):
-    """A law returning NaN raises ParameterError naming the scenario on the quarter
-    car and on the vehicle, on both backends (numpy at the sample, the kernels
-    after the chunk), instead of a silent NaN or a divergence."""
+    """A law returning NaN raises ParameterError naming the scenario and corner on the
+    vehicle, on both backends (numpy at the sample, the kernel after the chunk),
+    instead of a silent NaN or a divergence. (The quarter car's paths:
+    ``tests/test_kernel.py::test_non_finite_law_output_is_refused``, in the worker
+    that compiles the quarter car's kernel anyway.)"""
     ctrl = _NaNLaw.controller()
-    with pytest.raises(ParameterError, match="scenario 0 .*non-finite output"):
-        simulate(Scenario(controller=ctrl, road=Bump()), t_end=0.01, engine=engine)
     with pytest.raises(ParameterError, match=r"scenario 0 \(corner 0\) returned a non-finite output"):
         run_vehicles(VehicleScenario(vehicle=FULL.vehicle, controller=ctrl, road=VehicleRoad(Bump())),
                      t_end=0.01, engine=engine)
