@@ -502,15 +502,14 @@ def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult
     }
     running_metrics = {
         "tire_load_peak": st.acc[ACC_LOAD_PEAK].copy(),
-        "body_acc_weighted_rms": (np.sqrt(st.acc[ACC_WK_SUM] / count) if st.metric.has_wk
-                                  else np.full(b.n, np.nan)),
+        "body_acc_weighted_rms": running.weighted_rms(st.acc[ACC_WK_SUM], count, st.metric.has_wk),
         "lift_off_fraction": st.acc[ACC_LIFT] / count,
     }
     mp = st.metric
-    for c, key in enumerate(("body_acc", "deflection", "tire_deflection", "tire_load")):
-        r = ACC_SETTLING + 5 * c
+    for c, key in enumerate(running.SETTLING_SIGNALS):
+        r = ACC_SETTLING + running.SETTLING_FIELDS * c
         running_metrics[f"{key}_settling_time"] = running.settling_time(
-            *st.acc[r:r + 5], mp.rel_band, grid.dt, mp.settle_start, mp.start_s)
+            *st.acc[r:r + running.SETTLING_FIELDS], mp.rel_band, grid.dt, mp.settle_start, mp.start_s)
     plant = running.flight_totals(st.acc[ACC_CONTACT:], grid.n_steps * grid.dt, mp.static_load, grid.dt)
     running_metrics |= dict(zip(PLANT_METRICS, plant))
     status, message = status_messages(

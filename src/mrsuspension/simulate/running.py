@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["wk_step", "weighting_sections", "excitation_step", "settling_step", "settling_time", "WK_SECTIONS", "ACC_BODY_SQ", "ACC_DEFL_SQ",
+__all__ = ["wk_step", "weighting_sections", "excitation_step", "weighted_rms", "settling_step", "settling_time", "WK_SECTIONS", "ACC_BODY_SQ", "ACC_DEFL_SQ",
            "ACC_TDEFL_SQ", "ACC_LOAD_SQ", "ACC_BODY_PEAK", "ACC_DEFL_PEAK", "ACC_TDEFL_PEAK", "ACC_COUNT",
            "ACC_WK_SUM", "ACC_LOAD_PEAK", "ACC_LIFT", "ACC_WK_STATE", "ACC_SETTLING", "SETTLING_FIELDS",
            "SETTLING_SIGNALS", "N_ACC",
@@ -165,6 +165,13 @@ def contact_step(c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, g, load, f_stop, t, dt,
             c7 + m * (f_stop < 0.0),
             c8 + m * (f_stop > 0.0),
             np.maximum(c9, m * np.abs(f_stop)))
+
+
+def weighted_rms(sum_sq, count, defined: bool):
+    """sqrt(sum / count) of a running weighted sum of squares (after the run, numpy);
+    NaN where the weighting is not defined at the plant rate (``defined`` False,
+    :func:`weighting_sections`)."""
+    return np.sqrt(sum_sq / count) if defined else np.full(np.shape(sum_sq), np.nan)
 
 
 def flight_totals(c, t_end, static_load, dt):

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..simulate.result import PLANT_METRICS, ScenarioStatus, SimulationResult, status_messages
-from ..simulate.running import N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, flight_totals, settling_time
+from ..simulate.running import (N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, flight_totals, settling_time,
+                                weighted_rms)
 from .layout import ACC_COUNT, CHANNELS, CORNER_CONTACT, CORNER_SETTLING, acc_index
 from .model import corner_quarter_cars
 
@@ -199,15 +200,15 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         cb = base + CORNER_CONTACT
         plant = flight_totals(acc[:, cb:cb + N_CONTACT].T, grid.n_steps * grid.dt, b.static_load[:, i], grid.dt)
         corners[name] |= dict(zip(PLANT_METRICS, plant))
-        corners[name]["body_acc_weighted_rms"] = _weighted_rms(acc[:, acc_index("wk_sum", i)], count, b.has_wk)
+        corners[name]["body_acc_weighted_rms"] = weighted_rms(acc[:, acc_index("wk_sum", i)], count, b.has_wk)
         for g, key in enumerate(SETTLING_SIGNALS):
             o = base + CORNER_SETTLING + SETTLING_FIELDS * g
             corners[name][f"{key}_settling_time"] = settling_time(
                 *acc[:, o:o + SETTLING_FIELDS].T, b.rel_band, grid.dt, b.settle_start, starts)
-    comfort = {"seat_a_wz": _weighted_rms(acc[:, acc_index("weighted_sum", 0)], count, b.has_wk)}
+    comfort = {"seat_a_wz": weighted_rms(acc[:, acc_index("weighted_sum", 0)], count, b.has_wk)}
     for j, dof in enumerate(veh.body_dofs):
         if dof != "heave":
-            comfort[f"{dof}_a_w"] = _weighted_rms(acc[:, acc_index("weighted_sum", j)], count, b.has_wk)
+            comfort[f"{dof}_a_w"] = weighted_rms(acc[:, acc_index("weighted_sum", j)], count, b.has_wk)
     status, message = status_messages(st.diverged_at, "(1 m of travel or stroke, 1 rad, 50 m/s or rad/s)")
     message = tuple(m + (_stop_note(corners, i) if st_ == "ok" else "")
                     for i, (st_, m) in enumerate(zip(status, message)))
@@ -227,12 +228,6 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         wheelbase_delay_s=b.wheelbase_delay_s.copy(),
         wheelbase_delay_applied_s=b.wheelbase_delay_samples * ds,
         preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st))
-
-
-def _weighted_rms(sum_sq: np.ndarray, count: np.ndarray, defined: bool) -> np.ndarray:
-    """sqrt(sum / count) of a running weighted sum of squares; NaN where the weighting
-    is not defined at the plant rate."""
-    return np.sqrt(sum_sq / count) if defined else np.full(sum_sq.shape, np.nan)
 
 
 def _sensing(hook, b, grid, st) -> dict | None:
