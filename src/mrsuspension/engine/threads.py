@@ -75,9 +75,12 @@ def run_groups(kernel, n_groups: int, args: tuple, threads: int | None = None) -
 
     Notes
     -----
-    The calling thread works too. Groups are taken in blocks (about four per
-    thread) from a shared counter, so the blocks are spread dynamically. An
-    exception of any call is raised here after every thread has stopped.
+    The calling thread works too. Groups are taken in blocks (about sixteen
+    per thread) from a shared counter, so the blocks are spread dynamically and
+    the last block to finish is short (a caller that orders its groups costly
+    first, as the control benchmark does, leaves the threads little to wait for
+    at the end of a chunk). An exception of any call is raised here after every
+    thread has stopped.
     """
     n_groups = int(n_groups)
     if n_groups <= 0:
@@ -86,7 +89,7 @@ def run_groups(kernel, n_groups: int, args: tuple, threads: int | None = None) -
     if threads == 1:
         kernel(0, n_groups, *args)
         return
-    block = max(1, n_groups // (4 * threads))
+    block = max(1, n_groups // (16 * threads))
     counter = itertools.count()   # next() of a count is atomic under the GIL
     failed = threading.Event()
 

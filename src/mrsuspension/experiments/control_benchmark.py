@@ -27,6 +27,7 @@ height (the predictor laws use the road only through its filtered velocity).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -234,6 +235,54 @@ def _scaled_damper(damper: SigmoidDamper, k: float) -> SigmoidDamper:
                    c2=k * damper.c2)
 
 
+class _Batch:
+    """Scenarios of several tables run as one :func:`simulate` call, read back part by part.
+
+    One call instead of one per table: the lane groups of every table share the
+    kernel's threads (a table of 30 scenarios is four lane groups, too few to keep
+    two threads busy to its end), and the per-call set-up is paid once. The batch
+    is ordered by law and predictor horizon, so that the predictor laws fill lane
+    groups of one horizon (a group of them predicts on lanes; a mixed group
+    predicts lane by lane) and run first, and read back in the parts' order
+    (1850 records of 20 s: 32 s against 45 s in twenty calls, 2-core machine,
+    measured 2026-12-17). Every scenario is
+    computed on its own lanes, so each part's numbers are the ones its own call
+    gives (``tests/test_control_benchmark.py``)."""
+
+    def __init__(self):
+        self.scenarios: list = []
+        self.parts: dict = {}
+
+    def add(self, key, scenarios) -> None:
+        start = len(self.scenarios)
+        self.scenarios.extend(scenarios)
+        self.parts[key] = slice(start, len(self.scenarios))
+
+    def run(self, setup: Setup, **kw) -> dict:
+        """Simulate every part's scenarios in one batch; returns part key -> its result
+        (``summary``, ``running``, ``status`` of its scenarios, in order)."""
+        order = sorted(range(len(self.scenarios)), key=lambda i: _lane_key(self.scenarios[i]))
+        res = simulate([self.scenarios[i] for i in order], dt=setup.dt, control_dt=setup.control_dt,
+                       engine=setup.engine, record=False, **kw)
+        back = np.empty(len(order), dtype=np.int64)
+        back[order] = np.arange(len(order))
+        status = np.array(res.status, dtype=object)[back]
+        return {key: SimpleNamespace(summary={k: v[back[sl]] for k, v in res.summary.items()},
+                                     running={k: v[back[sl]] for k, v in res.running.items()},
+                                     status=tuple(status[sl]))
+                for key, sl in self.parts.items()}
+
+
+def _lane_key(sc: Scenario) -> tuple:
+    """Where a scenario goes in a :class:`_Batch`: the predictor laws first, longest
+    horizon (the law's own, else the actuator's delay) first, as they cost the most
+    per step; then the other laws by name."""
+    predictive = hasattr(sc.controller, "horizon_samples")    # the laws of control.predictive
+    horizon = getattr(sc.controller, "horizon", None)
+    horizon = sc.actuator.delay if horizon is None else horizon
+    return (not predictive, -horizon if predictive else 0.0, type(sc.controller).__name__)
+
+
 def _metric_rows(res, names, n, extra) -> list:
     ok = np.array([s == "ok" for s in res.status])
     values = {"body_acc_rms_m_s2": res.summary["body_acc_rms"], "deflection_rms_m": res.summary["deflection_rms"],
@@ -248,30 +297,27 @@ def _metric_rows(res, names, n, extra) -> list:
     return rows
 
 
-def run_robustness(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_end: float = 20.0,
-                   metrics_start: float = 1.0, controllers=ROBUSTNESS_CONTROLLERS, cases=ROBUSTNESS_CASES) -> list:
-    """Model mismatch on held-out seeds (ISO C at 15 m/s, MR damper replacing c_s).
-
-    The plant's sprung mass, damper force or delay departs from the model
-    the laws are designed and predict with (Table 3 car, the setup's damper,
-    28 ms: ``Scenario.model_vehicle`` / ``model_damper`` and the predictor's
-    horizon). One row per (case, controller): metrics mean/std over the seeds
-    and ``body_acc_rms_over_nominal`` (same law, nominal plant)."""
+def _robustness_batch(setup: Setup, batch: _Batch, seeds, controllers, cases) -> None:
+    """Add the robustness cases' scenarios to ``batch`` (part ``("robustness", case)``)."""
     cls, speed = FIDELITY_ROAD
     nominal = Vehicle()
-    rows = []
     for case, mass, force, delay in cases:
         act = Actuator(delay=delay, reading=setup.reading, max_delay=max(0.1, delay + 0.01))
         plant = nominal.with_(sprung_mass=mass * nominal.sprung_mass)
         damper = _scaled_damper(setup.damper, force)
-        scs = [Scenario(controller=(make_controller(c, horizon=DESIGN_DELAY) if c.startswith("pred_")
-                                    else make_controller(c)),
-                        road=_road(cls, speed, s), actuator=act, damper=damper, vehicle=plant,
-                        passive_damping=False, model_vehicle=nominal, model_damper=setup.damper)
-               for c in controllers for s in seeds]
-        res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt, engine=setup.engine,
-                       record=False, metrics_start=metrics_start)
-        for row, _, _ in _metric_rows(res, controllers, len(seeds),
+        batch.add(("robustness", case),
+                  [Scenario(controller=(make_controller(c, horizon=DESIGN_DELAY) if c.startswith("pred_")
+                                        else make_controller(c)),
+                            road=_road(cls, speed, s), actuator=act, damper=damper, vehicle=plant,
+                            passive_damping=False, model_vehicle=nominal, model_damper=setup.damper)
+                   for c in controllers for s in seeds])
+
+
+def _robustness_rows(parts: dict, seeds, controllers, cases) -> list:
+    cls, speed = FIDELITY_ROAD
+    rows = []
+    for case, mass, force, delay in cases:
+        for row, _, _ in _metric_rows(parts[("robustness", case)], controllers, len(seeds),
                                       {"case": case, "sprung_mass_ratio": mass, "damper_force_ratio": force,
                                        "plant_delay_s": delay, "design_delay_s": DESIGN_DELAY,
                                        "road": f"iso-{cls}@{speed:g}", "layout": "replace"}):
@@ -283,24 +329,43 @@ def run_robustness(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_en
     return rows
 
 
-def run_plant_fidelity(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_end: float = 20.0,
-                       metrics_start: float = 1.0, controllers=BENCHMARK_CONTROLLERS,
-                       fixed_current: float = 0.0, stops: TravelStops | None = BENCHMARK_STOPS) -> list:
-    """Every law under both tyre readings, with travel stops (ISO C at 15 m/s, 28 ms,
-    MR damper replacing c_s, held-out seeds): metrics plus the wheel's time off the
-    road and the time on the stops, as fractions of the measured time."""
+def run_robustness(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_end: float = 20.0,
+                   metrics_start: float = 1.0, controllers=ROBUSTNESS_CONTROLLERS, cases=ROBUSTNESS_CASES) -> list:
+    """Model mismatch on held-out seeds (ISO C at 15 m/s, MR damper replacing c_s).
+
+    The plant's sprung mass, damper force or delay departs from the model
+    the laws are designed and predict with (Table 3 car, the setup's damper,
+    28 ms: ``Scenario.model_vehicle`` / ``model_damper`` and the predictor's
+    horizon). One row per (case, controller): metrics mean/std over the seeds
+    and ``body_acc_rms_over_nominal`` (same law, nominal plant)."""
+    batch = _Batch()
+    _robustness_batch(setup, batch, seeds, controllers, cases)
+    parts = batch.run(setup, t_end=t_end, metrics_start=metrics_start)
+    return _robustness_rows(parts, seeds, controllers, cases)
+
+
+_TYRES = ("linear", "unilateral")
+
+
+def _fidelity_batch(setup: Setup, batch: _Batch, seeds, controllers, fixed_current: float,
+                    stops: TravelStops | None) -> None:
+    """Add the plant-fidelity scenarios to ``batch`` (part ``("fidelity", tyre)``)."""
     cls, speed = FIDELITY_ROAD
     act = Actuator(delay=DESIGN_DELAY, reading=setup.reading, max_delay=0.1)
-    span = t_end - metrics_start
-    rows = []
-    for tyre in ("linear", "unilateral"):
+    for tyre in _TYRES:
         veh = Vehicle(tire_contact=tyre, stops=stops)
-        scs = [Scenario(controller=_build(c, DESIGN_DELAY, fixed_current, setup.controller_params.get(c)),
-                        road=_road(cls, speed, s), actuator=act, damper=setup.damper, vehicle=veh,
-                        passive_damping=False)
-               for c in controllers for s in seeds]
-        res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt, engine=setup.engine,
-                       record=False, metrics_start=metrics_start)
+        batch.add(("fidelity", tyre),
+                  [Scenario(controller=_build(c, DESIGN_DELAY, fixed_current, setup.controller_params.get(c)),
+                            road=_road(cls, speed, s), actuator=act, damper=setup.damper, vehicle=veh,
+                            passive_damping=False)
+                   for c in controllers for s in seeds])
+
+
+def _fidelity_rows(parts: dict, seeds, controllers, span: float, stops: TravelStops | None) -> list:
+    cls, speed = FIDELITY_ROAD
+    rows = []
+    for tyre in _TYRES:
+        res = parts[("fidelity", tyre)]
         rn = res.running
         for row, sl, ok in _metric_rows(res, controllers, len(seeds),
                                         {"tyre": tyre, "stops": None if stops is None else stops.to_dict(),
@@ -314,6 +379,18 @@ def run_plant_fidelity(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), 
             row["stop_force_peak_N"] = _stats(rn["stop_force_peak_N"][sl], ok[sl])
             rows.append(row)
     return rows
+
+
+def run_plant_fidelity(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)), t_end: float = 20.0,
+                       metrics_start: float = 1.0, controllers=BENCHMARK_CONTROLLERS,
+                       fixed_current: float = 0.0, stops: TravelStops | None = BENCHMARK_STOPS) -> list:
+    """Every law under both tyre readings, with travel stops (ISO C at 15 m/s, 28 ms,
+    MR damper replacing c_s, held-out seeds): metrics plus the wheel's time off the
+    road and the time on the stops, as fractions of the measured time."""
+    batch = _Batch()
+    _fidelity_batch(setup, batch, seeds, controllers, fixed_current, stops)
+    parts = batch.run(setup, t_end=t_end, metrics_start=metrics_start)
+    return _fidelity_rows(parts, seeds, controllers, t_end - metrics_start, stops)
 
 
 def _stats(values: np.ndarray, ok: np.ndarray) -> dict:
@@ -331,6 +408,11 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
                           margins=None) -> BenchmarkData:
     """Run the benchmark (see the module docstring).
 
+    Every random-road record of the benchmark (the tables of both layouts, every
+    delay and road, the passive sweep, the robustness and plant-fidelity runs) is
+    one batch on the engine, after the fixed-current search whose result it
+    needs; the bumps are a second.
+
     Parameters
     ----------
     setup : Setup
@@ -343,6 +425,8 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
     robustness, plant_fidelity : bool
         Also run :func:`run_robustness` (the laws of :data:`ROBUSTNESS_CONTROLLERS`
         that are benchmarked) and :func:`run_plant_fidelity`.
+    progress : callable, optional
+        Called with a one-line message as the benchmark goes (the batch's share done).
     margins : callable, optional
         Returns :func:`comfort_smc_margins`' result (``reproduce`` computes it in
         its background process); default: computed here.
@@ -352,23 +436,50 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
         raise ParameterError("`seeds` must not overlap `training_seeds` (held-out evaluation)")
     say = progress or (lambda msg: None)
     fixed = {lay: _best_fixed_current(setup, lay, training_seeds, t_end, metrics_start) for lay in LAYOUTS}
-    rows, bump = [], []
     names = tuple(controllers)
+    n = len(seeds)
+    batch, bumps = _Batch(), _Batch()
     for lay in LAYOUTS:
         for delay in DELAYS:
             act = Actuator(delay=delay, reading=setup.reading, max_delay=max(0.1, delay + 0.01))
             for cls, speed in ROADS:
-                scs = [Scenario(controller=_build(c, delay, fixed[lay], setup.controller_params.get(c)), road=_road(cls, speed, s),
-                                actuator=act, damper=setup.damper, passive_damping=lay == "parallel")
-                       for c in names for s in seeds]
-                res = simulate(scs, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt,
-                               engine=setup.engine, record=False, metrics_start=metrics_start)
+                batch.add((lay, delay, cls, speed),
+                          [Scenario(controller=_build(c, delay, fixed[lay], setup.controller_params.get(c)),
+                                    road=_road(cls, speed, s), actuator=act, damper=setup.damper,
+                                    passive_damping=lay == "parallel")
+                           for c in names for s in seeds])
+            bumps.add((lay, delay), [Scenario(controller=_build(c, delay, fixed[lay], setup.controller_params.get(c)),
+                                              road=Bump(), actuator=act, damper=setup.damper,
+                                              passive_damping=lay == "parallel") for c in names])
+    batch.add("sweep", [Scenario(controller=make_controller("passive"), road=_road("B", 20.0, s),
+                                 vehicle=Vehicle(passive_damping=c)) for c in PASSIVE_SWEEP for s in seeds])
+    robust_names = tuple(c for c in ROBUSTNESS_CONTROLLERS if c in names)
+    robustness = robustness and bool(robust_names)
+    if robustness:
+        _robustness_batch(setup, batch, seeds, robust_names, ROBUSTNESS_CASES)
+    if plant_fidelity:
+        _fidelity_batch(setup, batch, seeds, names, fixed["replace"], BENCHMARK_STOPS)
+    say(f"control benchmark: {len(batch.scenarios)} records of {t_end:g} s in one batch (both layouts, "
+        f"{len(DELAYS)} delays, {len(ROADS)} roads, the passive sweep"
+        + (", robustness" if robustness else "") + (", plant fidelity" if plant_fidelity else "") + ")")
+    shown = [0.0]
+
+    def tick(frac: float) -> None:
+        if frac >= min(shown[0] + 0.25, 1.0) > shown[0]:
+            shown[0] = frac
+            say(f"control benchmark: {100 * frac:.0f} %")
+
+    parts = batch.run(setup, t_end=t_end, metrics_start=metrics_start, progress=tick)
+    rows = []
+    for lay in LAYOUTS:
+        for delay in DELAYS:
+            for cls, speed in ROADS:
+                res = parts[(lay, delay, cls, speed)]
                 ok = np.array([s == "ok" for s in res.status])
                 values = {"body_acc_rms_m_s2": res.summary["body_acc_rms"],
                           "body_acc_weighted_rms_m_s2": res.running["body_acc_weighted_rms"],
                           "deflection_rms_m": res.summary["deflection_rms"],
                           "tire_load_rms_N": res.summary["tire_load_rms"]}
-                n = len(seeds)
                 for k, c in enumerate(names):
                     sl = slice(k * n, (k + 1) * n)
                     row = {"controller": c, "layout": lay, "road": f"iso-{cls}@{speed:g}",
@@ -377,36 +488,21 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
                     for m in METRICS:
                         row[m] = _stats(values[m][sl], ok[sl])
                     rows.append(row)
-                del res
-                say(f"control benchmark: layout {lay}, {1000 * delay:.0f} ms, ISO {cls} at {speed:g} m/s")
-            bres = simulate([Scenario(controller=_build(c, delay, fixed[lay], setup.controller_params.get(c)), road=Bump(), actuator=act,
-                                      damper=setup.damper, passive_damping=lay == "parallel")
-                             for c in names], t_end=3.0, dt=setup.dt, control_dt=setup.control_dt,
-                            engine=setup.engine, record=False)
-            for k, c in enumerate(names):
-                bump.append({"controller": c, "layout": lay, "delay_s": delay,
-                             "body_acc_peak_m_s2": float(bres.summary["body_acc_peak"][k]),
-                             "deflection_peak_m": float(bres.summary["deflection_peak"][k])})
-    sweep_sc = [Scenario(controller=make_controller("passive"), road=_road("B", 20.0, s),
-                         vehicle=Vehicle(passive_damping=c)) for c in PASSIVE_SWEEP for s in seeds]
-    sres = simulate(sweep_sc, t_end=t_end, dt=setup.dt, control_dt=setup.control_dt, engine=setup.engine,
-                    record=False, metrics_start=metrics_start)
-    n = len(seeds)
+    bparts = bumps.run(setup, t_end=3.0)
+    bump = [{"controller": c, "layout": lay, "delay_s": delay,
+             "body_acc_peak_m_s2": float(bparts[(lay, delay)].summary["body_acc_peak"][k]),
+             "deflection_peak_m": float(bparts[(lay, delay)].summary["deflection_peak"][k])}
+            for lay in LAYOUTS for delay in DELAYS for k, c in enumerate(names)]
+    sres = parts["sweep"]
     sweep = [{"damping_N_s_m": c,
               "body_acc_rms_m_s2": float(sres.summary["body_acc_rms"][k * n:(k + 1) * n].mean()),
               "tire_load_rms_N": float(sres.summary["tire_load_rms"][k * n:(k + 1) * n].mean()),
               "deflection_rms_m": float(sres.summary["deflection_rms"][k * n:(k + 1) * n].mean())}
              for k, c in enumerate(PASSIVE_SWEEP)]
     margins = ((margins or comfort_smc_margins)() if "dd_smc_comfort" in names else None)
-    robust_names = tuple(c for c in ROBUSTNESS_CONTROLLERS if c in names)
-    robust = (run_robustness(setup, seeds=seeds, t_end=t_end, metrics_start=metrics_start,
-                             controllers=robust_names) if robustness and robust_names else [])
-    if robust:
-        say("control benchmark: robustness to model mismatch")
-    fidelity = (run_plant_fidelity(setup, seeds=seeds, t_end=t_end, metrics_start=metrics_start,
-                                   controllers=names, fixed_current=fixed["replace"]) if plant_fidelity else [])
-    if fidelity:
-        say("control benchmark: unilateral tyre and travel stops")
+    robust = _robustness_rows(parts, seeds, robust_names, ROBUSTNESS_CASES) if robustness else []
+    fidelity = (_fidelity_rows(parts, seeds, names, t_end - metrics_start, BENCHMARK_STOPS)
+                if plant_fidelity else [])
     return BenchmarkData(seeds=seeds, training_seeds=training_seeds, t_end=t_end,
                          metrics_start=metrics_start, rows=rows, bump=bump, fixed_current_A=fixed,
                          passive_sweep=sweep, controllers=names, comfort_smc_margins=margins,
