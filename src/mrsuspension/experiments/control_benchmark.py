@@ -462,12 +462,13 @@ def run_control_benchmark(setup: Setup = Setup(), *, seeds=tuple(range(100, 110)
     say(f"control benchmark: {len(batch.scenarios)} records of {t_end:g} s in one batch (both layouts, "
         f"{len(DELAYS)} delays, {len(ROADS)} roads, the passive sweep"
         + (", robustness" if robustness else "") + (", plant fidelity" if plant_fidelity else "") + ")")
-    shown = [0.0]
+    shown = [0]
 
     def tick(frac: float) -> None:
-        if frac >= min(shown[0] + 0.25, 1.0) > shown[0]:
-            shown[0] = frac
-            say(f"control benchmark: {100 * frac:.0f} %")
+        quarters = int(4 * frac + 1e-3)
+        if quarters > shown[0]:
+            shown[0] = quarters
+            say(f"control benchmark: {25 * quarters} % of the batch")
 
     parts = batch.run(setup, t_end=t_end, metrics_start=metrics_start, progress=tick)
     rows = []

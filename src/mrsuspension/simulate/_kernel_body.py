@@ -153,6 +153,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
             B.kind, B.params, B.window, B.outputs_current, B.uses_damper, B.ideal, B.force_reading)
         delay_steps, gain_rise, gain_fall, pv, pd, limits, profile = (
             B.delay_steps, B.gain_rise, B.gain_fall, B.pv, B.pd, B.limits, B.profile)
+        delay_rows = delay_steps.shape[0]    # 1: every scenario's delay is constant
         x, cs, cmd_buf, hist_buf, force_buf, io, alive, diverged_at, acc, ou_z = (
             S.x, S.cs, S.cmd_buf, S.hist_buf, S.force_buf, S.io, S.alive, S.diverged_at, S.acc, S.ou_z)
         Z, zcol, road_ou, ou_phi, ou_sigma, ou_base = R.Z, R.zcol, R.road_ou, R.ou_phi, R.ou_sigma, R.ou_base
@@ -390,7 +391,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
             if k % sub == 0 or k == k0:
                 for lane in range(G):
                     i = min(base + lane, n - 1)
-                    d = delay_steps[j, i]
+                    d = delay_steps[j if delay_rows > 1 else 0, i]
                     if force_reading[i] > 0:
                         d = 0
                     q = d // sub
@@ -416,7 +417,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                     if i < n and force_reading[i] > 0:
                         xl = (xa[0, lane], xa[1, lane], xa[2, lane], xa[3, lane])
                         force_buf[k % force_len, i] = _delayed_force_magnitude(sa[3, lane], xl, pd[i])
-                        kf = k - delay_steps[j, i]
+                        kf = k - delay_steps[j if delay_rows > 1 else 0, i]
                         if kf >= 0:
                             fd = force_buf[kf % force_len, i]
                         else:

@@ -238,9 +238,9 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             st.cmd_buf[j % b.cmd_len] = cmd
             st.io[1] = cmd
             st.io[2] = physics.desired_force(y, xl, b.pd[8:], b.outputs_current)
-            delay = b.delay_steps[j]
+            delay = b.delay_steps[j if b.delay_steps.shape[0] > 1 else 0]
         else:
-            delay = b.delay_steps[k // sub]
+            delay = b.delay_steps[k // sub if b.delay_steps.shape[0] > 1 else 0]
         # Current reading: the command is late by `delay`; force reading: the force is.
         cur_delay = np.where(b.force_reading > 0, 0, delay)
         jd = (k - cur_delay) // sub

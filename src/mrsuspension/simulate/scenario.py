@@ -178,7 +178,8 @@ class Batch:
     uses_damper: np.ndarray   # (n,) float 0/1
     ideal: np.ndarray         # (n,) float 0/1
     force_reading: np.ndarray # (n,) float 0/1
-    delay_steps: np.ndarray   # (n_control, n) int64: delay in plant steps at each control sample
+    delay_steps: np.ndarray   # (n_control, n) int64: delay in plant steps at each control sample;
+                              # (1, n), the one delay, when no scenario has a delay profile
     gain_rise: np.ndarray     # (n,)
     gain_fall: np.ndarray     # (n,)
     x0: np.ndarray            # (4, n)
@@ -204,7 +205,10 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
     ud = np.zeros(n)
     ideal = np.zeros(n)
     fr = np.zeros(n)
-    delay_steps = np.zeros((grid.n_control, n), dtype=np.int64)
+    # One row per controller sample only where a delay varies (20 s of 1850 scenarios
+    # would be 296 MB of a constant otherwise).
+    varying = any(sc.delay_profile is not None for sc in scenarios)
+    delay_steps = np.zeros((grid.n_control if varying else 1, n), dtype=np.int64)
     gr = np.ones(n)
     gf = np.ones(n)
     x0 = np.zeros((4, n))
