@@ -6,12 +6,19 @@ which form one group: they compile the half and full cars' kernels, and two
 workers starting two of those files at once compiled the same kernel twice
 (about 25 s each, cold). In one group the first file compiles and the others
 load from the disk cache, while the other worker runs the rest of the suite.
+The kernels compile at optimisation level 1 (below).
 """
 from __future__ import annotations
 
 import os
 
 import pytest
+
+# The kernels compile at LLVM optimisation level 1, as `reproduce` compiles them
+# (numba's documented NUMBA_OPT, 3 by default): the kernels' arithmetic is written on
+# explicit lanes without fast-math, so the code gives the same bits, and the compile
+# takes about 15 % less (README, Speed). Set here, before anything imports numba.
+os.environ.setdefault("NUMBA_OPT", "1")
 
 
 def pytest_collection_modifyitems(config, items):
