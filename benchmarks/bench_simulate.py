@@ -21,7 +21,7 @@ Sections:
    alone on 1 and 2 threads, and the project end to end (the CLI command
    ``mrsuspension simulate --controller dd_smc --road eq22 --delay-ms 0:45:5
    --seeds 20 --t-end 20 --json``, 4e7 plant steps, minus the start-up of the
-   same command with ``--t-end 0.01``);
+   same command with ``--t-end 0.01 --engine numba``);
 1. the naive baseline a user would write (:mod:`baseline_solve_ivp`);
 2. the numpy batched reference engine;
 3. the compiled kernel, 1 scenario and the 200-scenario batch (delays
@@ -157,7 +157,11 @@ def _cli_end_to_end() -> dict:
         subprocess.run([sys.executable, "-m", "mrsuspension", *cmd], check=True, capture_output=True)
         return time.perf_counter() - t
 
-    short = CLI_COMMAND[:-3] + ["--t-end", "0.01", "--json"]
+    # The short run names the engine the long one gets (auto picks numba for it): left
+    # to auto, a 0.01 s run takes the numpy engine and imports scipy.signal for its road,
+    # a start-up of 1.9 s the long run never pays, against 1.2 s; subtracting that
+    # overstated the rate by about 60 % (2.83x against 1.74x the C loop, 2026-12-17).
+    short = CLI_COMMAND[:-3] + ["--t-end", "0.01", "--json", "--engine", "numba"]
     run(short)  # the cache is warm from here on
     startup = min(run(short), run(short))
     wall = run(CLI_COMMAND)
