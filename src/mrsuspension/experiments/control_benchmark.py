@@ -244,10 +244,10 @@ class _Batch:
     is ordered by law and predictor horizon, so that the predictor laws fill lane
     groups of one horizon (a group of them predicts on lanes; a mixed group
     predicts lane by lane) and run first, and read back in the parts' order
-    (1850 records of 20 s: 32 s against 45 s in twenty calls, 2-core machine,
-    measured 2026-12-17). Every scenario is
-    computed on its own lanes, so each part's numbers are the ones its own call
-    gives (``tests/test_control_benchmark.py``)."""
+    (the benchmark's 1850 records of 20 s: 29-35 s against 45 s in twenty
+    calls; README, Speed). Every scenario is computed on its own lanes, so each
+    part's numbers are the ones its own call gives
+    (``tests/test_control_benchmark.py``)."""
 
     def __init__(self):
         self.scenarios: list = []
