@@ -47,10 +47,11 @@ def _collect(res, names, start, setup, delay, profile=None, record_every=1) -> B
     for i, name in enumerate(names):
         m = scenario_metrics(res, i, excitation_start=start)
         metrics[name] = {k: m[v] for k, v in BUMP_KEYS.items()} | {"status": m["status"], "all": m}
-        series[name] = {"body_acceleration": res.body_acceleration[i],
-                        "suspension_deflection": res.suspension_deflection[i],
-                        "tire_deflection": res.tire_deflection[i],
-                        "current_applied": res.current_applied[i]}
+        # Copies, not views: a view would keep every recorded channel of the batch alive.
+        series[name] = {"body_acceleration": res.body_acceleration[i].copy(),
+                        "suspension_deflection": res.suspension_deflection[i].copy(),
+                        "tire_deflection": res.tire_deflection[i].copy(),
+                        "current_applied": res.current_applied[i].copy()}
     return BumpData(delay, setup, tuple(names), metrics, res.time, series, profile)
 
 

@@ -89,9 +89,10 @@ def run_random(setup: Setup = Setup(), *, delay: float = 0.028, controllers=ALL_
         if res.status[i] != "ok":   # a diverged run has no metric: NaN here, null in results.json
             out[name] = {k: (float("nan") if isinstance(v, float) else v) for k, v in out[name].items()}
             out[name]["comfort_class"] = None
-        series[name] = {"body_acceleration": res.body_acceleration[i],
-                        "suspension_deflection": res.suspension_deflection[i],
-                        "tire_load": res.tire_load[i], "road": res.road[i]}
+        # Copies, not views: a view would keep every recorded channel of the batch alive.
+        series[name] = {"body_acceleration": res.body_acceleration[i].copy(),
+                        "suspension_deflection": res.suspension_deflection[i].copy(),
+                        "tire_load": res.tire_load[i].copy(), "road": res.road[i].copy()}
         spectra[name] = {"f": tr.f, "transfer": tr.magnitude, "coherence": tr.coherence,
                          "f_psd": f_psd, "psd_body_acc": p_acc, "psd_tire_load": p_load}
     return RandomData(delay, setup, names, out, t, series, spectra, road.psd(np.array([1.0]))[0])

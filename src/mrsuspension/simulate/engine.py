@@ -34,6 +34,11 @@ __all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS"]
 
 #: Plant steps per road chunk: bounds the memory of generated road samples.
 CHUNK_STEPS = 4000
+#: Plant steps times fed scenarios per chunk: a wide batch of fed roads takes
+#: shorter chunks, so that its road samples (two per plant step) and their
+#: temporaries stay a few MB (the 360 sine roads of the frequency benchmark:
+#: 1111-step chunks, 21-28 MiB of peak memory above the process's instead of 67).
+FED_CHUNK_BUDGET = 400_000
 #: Plant steps per kernel call when no road is fed from Python (the call
 #: returns only for the progress callback).
 LONG_CHUNK_STEPS = 50000
@@ -473,7 +478,7 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     feeder = _RoadFeeder([scenarios[i] for i in plan.fed], 0.5 * grid.dt)
     metrics_start_step = int(np.ceil(metrics_start / grid.dt - 1e-9))
     total = grid.n_steps + 1
-    chunk = CHUNK_STEPS if plan.n_fed else LONG_CHUNK_STEPS
+    chunk = max(500, min(CHUNK_STEPS, FED_CHUNK_BUDGET // plan.n_fed)) if plan.n_fed else LONG_CHUNK_STEPS
     # No thread beside the stepper: the fed roads of a chunk are generated
     # before it (the filtered-noise roads, the costly ones, are stepped inside
     # the compiled kernel), so the kernel's threads have the cores to themselves.
