@@ -57,3 +57,25 @@ def test_running_metrics_agree_between_engines():
     b = simulate(sc, t_end=0.4, engine="numba", record=False)
     for key in a.running:
         np.testing.assert_allclose(b.running[key], a.running[key], rtol=1e-9, atol=0, err_msg=key)
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_stationary_roads_track_no_settling_and_change_nothing_else(engine):
+    """A batch on stationary roads alone (``Road.stationary``: the random roads) leaves the
+    settling trackers out and reports no settling time; every other running metric and
+    the RMS and peaks are bit for bit those of the same scenario in a batch with a bump,
+    which tracks them (the trackers only read the plant's outputs)."""
+    rnd = Scenario(controller=make_controller("dd_smc"), road=Eq22Road(seed=100), actuator=Actuator(delay=0.02))
+    alone = simulate([rnd], t_end=0.4, engine=engine, record=False)
+    mixed = simulate([rnd, Scenario(controller=make_controller("skyhook"), road=Bump())], t_end=0.4,
+                     engine=engine, record=False)
+    assert Eq22Road.stationary and not Bump.stationary
+    assert not any(k.endswith("settling_time") for k in alone.running)
+    m_alone, m_mixed = scenario_metrics(alone, 0), scenario_metrics(mixed, 0)
+    assert not any(k.endswith("settling_time_s") for k in m_alone)
+    assert m_alone == m_mixed      # the random road's own metrics: no settling time in either
+    for key, v in alone.running.items():
+        np.testing.assert_array_equal(v[0], mixed.running[key][0], err_msg=key)
+    for key, v in alone.summary.items():
+        np.testing.assert_array_equal(v[0], mixed.summary[key][0], err_msg=key)
+    assert "body_acc_settling_time_s" in scenario_metrics(mixed, 1)   # the bump's (None: not settled by 0.4 s)

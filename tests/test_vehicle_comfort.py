@@ -72,7 +72,8 @@ def _iso(seed):
 def test_running_metrics_follow_the_1_khz_records(vehicle, ctrl, road):
     """Running (every 0.1 ms step) vs record-based (1 kHz records) on 2 s: a_v and its
     components within 1.5 % (the 1 kHz design's bound, module docstring), each
-    corner's Wk as well, its settling times within 1 ms (one record interval)."""
+    corner's Wk as well, its settling times within 1 ms (one record interval) on the
+    bump (on the random roads neither has one)."""
     sc = VehicleScenario(vehicle=vehicle, controller=make_vehicle_controller(ctrl), road=road)
     res = run_vehicles(sc, t_end=2.0, engine="numba", record_every=10)
     rec = res.metrics(0, excitation_start=road.start)["metrics"]
@@ -85,12 +86,34 @@ def test_running_metrics_follow_the_1_khz_records(vehicle, ctrl, road):
         q = scenario_metrics(res.corner(c), 0, excitation_start=road.start)
         s = res.summary["corners"][c]
         assert s["body_acc_weighted_rms"][0] == pytest.approx(q["body_acc_weighted_rms_m_s2"], rel=1.5e-2), c
+        if road.stationary:   # a random road: nothing settles, no settling time either way
+            assert not any(k.endswith("settling_time_s") for k in q), c
+            assert not any(k.endswith("settling_time") for k in s), c
+            continue
         for key in SIGNALS:
             want, got = q[f"{key}_settling_time_s"], s[f"{key}_settling_time"][0]
             if want is None:
                 assert np.isnan(got), (c, key)
             else:
                 assert got == pytest.approx(want, abs=1e-3), (c, key)
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_vehicle_on_stationary_roads_tracks_no_settling_and_changes_nothing_else(engine):
+    """As on the quarter car (``test_running_metrics``): full cars on random roads alone track
+    no settling states and report none; every other metric is bit for bit that of the same
+    car in a batch with a bump car, which tracks them."""
+    rnd = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=_iso(1))
+    bump = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=VehicleRoad(Bump()))
+    alone = run_vehicles([rnd], t_end=0.3, engine=engine, record=False)
+    mixed = run_vehicles([rnd, bump], t_end=0.3, engine=engine, record=False)
+    m_alone, m_mixed = alone.metrics(0), mixed.metrics(0)
+    assert m_alone == m_mixed
+    for c in alone.corner_names:
+        assert not any(k.endswith("settling_time") for k in alone.summary["corners"][c]), c
+        for key, v in alone.summary["corners"][c].items():
+            np.testing.assert_array_equal(v[0], mixed.summary["corners"][c][key][0], err_msg=(c, key))
+    assert mixed.metrics(1)["corners"]["front_left"]["body_acc_settling_time_s"] is not None
 
 
 def _cli(extra, t_end):

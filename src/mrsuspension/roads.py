@@ -49,7 +49,7 @@ import math
 import numbers
 import warnings
 from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from typing import ClassVar, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -319,7 +319,16 @@ class _HarmonicStream:
 # roads
 # ---------------------------------------------------------------------------
 class Road:
-    """Base of every road: ``stream(dt)`` and the convenience ``sample(n, dt)``."""
+    """Base of every road: ``stream(dt)`` and the convenience ``sample(n, dt)``.
+
+    ``stationary`` (class attribute): the road is a stationary random or
+    periodic process, so the response never settles and no settling time is
+    tracked or reported for it (:func:`mrsuspension.summary.scenario_metrics`).
+    False here (a bump, the flat road, a measured profile, a user's road); True
+    for the filtered-noise and ISO 8608 roads and the frequency benchmark's sines.
+    """
+
+    stationary: ClassVar[bool] = False
 
     def stream(self, dt: float) -> RoadStream:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -388,6 +397,8 @@ class _FilteredWhiteNoise(Road):
     Subclasses give ``_ab`` = (a [1/s], b [m/sqrt(s)]) and the fields ``seed``
     and ``initial``; the stream is the exact discretisation of that process.
     """
+
+    stationary: ClassVar[bool] = True
 
     @property
     def _ab(self) -> tuple[float, float]:  # pragma: no cover - abstract
@@ -580,6 +591,8 @@ class ISO8608Road(Road):
     initial : {"zero", "stationary"}
         For ``"filtered"`` only, as in :class:`Eq22Road`.
     """
+
+    stationary: ClassVar[bool] = True
 
     road_class: str | None = None
     Gd_n0: float | None = None

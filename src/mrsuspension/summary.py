@@ -51,7 +51,8 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
 
     Keys: ``<signal>_rms_<unit>``, ``<signal>_peak_<unit>``,
     ``<signal>_settling_time_s`` (from ``excitation_start``; None where it did
-    not settle), ``body_acc_weighted_rms_m_s2`` (ISO 2631-1 Wk),
+    not settle; absent on a stationary road, :attr:`mrsuspension.roads.Road.stationary`),
+    ``body_acc_weighted_rms_m_s2`` (ISO 2631-1 Wk),
     ``comfort_class``, ``tire_load_rms_over_static``, ``wheel_lift_off``,
     ``status``, ``diverged_at_s``. Every metric of a diverged scenario is
     None (null in JSON).
@@ -62,6 +63,9 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
     accumulators, which follow the same definitions at every plant step
     (settling only for the default band and the road's own excitation start).
     """
+    # A stationary road (random, sine) excites the car to the end: nothing settles, so
+    # there is no settling time (and the engine does not track one).
+    settling = settling and not getattr(result.scenarios[i].road, "stationary", False)
     # RMS and peaks from the running metrics, accumulated at every plant step
     # whatever the recording decimation.
     out: dict = running_metrics(result, i)
@@ -112,7 +116,8 @@ def _running_series_metrics(out: dict, result: SimulationResult, i: int, excitat
         return
     out["tire_load_peak_N"] = float(s["tire_load_peak"][i])
     road_start = float(getattr(result.scenarios[i].road, "start", 0.0))
-    if settling and rel_band == 0.05 and abs(excitation_start - road_start) <= 1e-12:
+    if (settling and rel_band == 0.05 and abs(excitation_start - road_start) <= 1e-12
+            and f"{SIGNALS[0][1]}_settling_time" in s):
         for _, key, _ in SIGNALS:
             st = float(s[f"{key}_settling_time"][i])
             out[f"{key}_settling_time_s"] = None if np.isnan(st) else st

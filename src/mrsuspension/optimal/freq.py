@@ -37,7 +37,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 
@@ -91,6 +91,8 @@ class SineRoad(Road):
     frequency : float
         [Hz], > 0.
     """
+
+    stationary: ClassVar[bool] = True
 
     amplitude: float
     frequency: float

@@ -158,7 +158,7 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
             S.x, S.cs, S.cmd_buf, S.hist_buf, S.force_buf, S.io, S.alive, S.diverged_at, S.acc, S.ou_z)
         Z, zcol, road_ou, ou_phi, ou_sigma, ou_base = R.Z, R.zcol, R.road_ou, R.ou_phi, R.ou_sigma, R.ou_base
         pw_h, pw_good, pw_look, pw_lat, pw_ts = R.pw_h, R.pw_good, R.pw_look, R.pw_lat, R.pw_ts
-        wkc, static_load, settle_start, rel_band = M.wk, M.static_load, M.settle_start, M.rel_band
+        wkc, static_load, settle_start, rel_band, settling = M.wk, M.static_load, M.settle_start, M.rel_band, M.settling
         do_record, rec_x, rec = REC.do_record, REC.rec_x, REC.rec
         n = kind.shape[0]
         # A variant with the sensing code serves unsensed batches too (SE empty).
@@ -435,11 +435,12 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 sf0, sf1, sf2 = _sensor_lowpass_step(sf0, sf1, sf2, sg0, sg1, sg2, xs, f1, zr0, pvl)
             aw, wz = _wk_step(acc_b, wz, wkc)
             k_f = float(k)
-            ms = live * (_constant(k_f) >= sstart)
-            st0 = _settling_step(st0[0], st0[1], st0[2], st0[3], st0[4], acc_b, k_f, ms, rel_band)
-            st1 = _settling_step(st1[0], st1[1], st1[2], st1[3], st1[4], defl, k_f, ms, rel_band)
-            st2 = _settling_step(st2[0], st2[1], st2[2], st2[3], st2[4], tdefl, k_f, ms, rel_band)
-            st3 = _settling_step(st3[0], st3[1], st3[2], st3[3], st3[4], load, k_f, ms, rel_band)
+            if settling:   # a batch with a road that is not stationary (running.tracks_settling)
+                ms = live * (_constant(k_f) >= sstart)
+                st0 = _settling_step(st0[0], st0[1], st0[2], st0[3], st0[4], acc_b, k_f, ms, rel_band)
+                st1 = _settling_step(st1[0], st1[1], st1[2], st1[3], st1[4], defl, k_f, ms, rel_band)
+                st2 = _settling_step(st2[0], st2[1], st2[2], st2[3], st2[4], tdefl, k_f, ms, rel_band)
+                st3 = _settling_step(st3[0], st3[1], st3[2], st3[3], st3[4], load, k_f, ms, rel_band)
             if k >= metrics_start_step:
                 a0 = a0 + live * acc_b * acc_b
                 a1 = a1 + live * defl * defl

@@ -55,6 +55,7 @@ ACC_CONTACT = running.ACC_CONTACT
 SETTLING_REL_BAND = 0.05
 
 
+
 @dataclass
 class EngineState:
     """Everything the steppers carry between chunks (batch on the last axis)."""
@@ -169,6 +170,7 @@ class MetricPlan:
     settle_start: np.ndarray  # (n,) float: first plant step of the excitation (settling times)
     start_s: np.ndarray       # (n,) excitation start [s]
     rel_band: float
+    settling: bool = True     # track the settling states (running.tracks_settling)
 
 
 def _metric_plan(scenarios, dt: float) -> MetricPlan:
@@ -176,7 +178,8 @@ def _metric_plan(scenarios, dt: float) -> MetricPlan:
     start = np.array([float(getattr(sc.road, "start", 0.0)) for sc in scenarios])
     return MetricPlan(wk=wk, has_wk=has_wk,
                       static_load=np.array([sc.plant_vehicle.static_tire_load for sc in scenarios]),
-                      settle_start=running.excitation_step(start, dt), start_s=start, rel_band=SETTLING_REL_BAND)
+                      settle_start=running.excitation_step(start, dt), start_s=start, rel_band=SETTLING_REL_BAND,
+                      settling=running.tracks_settling(sc.road for sc in scenarios))
 
 
 def _new_state(b: Batch, road: RoadPlan | None = None, ou_z: np.ndarray | None = None,
@@ -275,13 +278,14 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
         mp = st.metric
         aw, wz = running.wk_step(acc_b, a[ACC_WK_STATE:ACC_SETTLING], mp.wk)
         a[ACC_WK_STATE:ACC_SETTLING] = wz
-        m = live * (k >= mp.settle_start)
-        # The 4 signals' settling states at once: (signal, field, n) view of the rows.
-        sst = a[ACC_SETTLING:ACC_CONTACT].reshape(4, 5, n)
-        new = running.settling_step(sst[:, 0], sst[:, 1], sst[:, 2], sst[:, 3], sst[:, 4],
-                                    np.stack((acc_b, defl, tdefl, load)), float(k), m, mp.rel_band)
-        for f in range(5):
-            sst[:, f] = new[f]
+        if mp.settling:
+            m = live * (k >= mp.settle_start)
+            # The 4 signals' settling states at once: (signal, field, n) view of the rows.
+            sst = a[ACC_SETTLING:ACC_CONTACT].reshape(4, 5, n)
+            new = running.settling_step(sst[:, 0], sst[:, 1], sst[:, 2], sst[:, 3], sst[:, 4],
+                                        np.stack((acc_b, defl, tdefl, load)), float(k), m, mp.rel_band)
+            for f in range(5):
+                sst[:, f] = new[f]
         if k >= metrics_start_step:
             a[0] += live * acc_b * acc_b
             a[1] += live * defl * defl
@@ -511,7 +515,7 @@ def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult
         "lift_off_fraction": st.acc[ACC_LIFT] / count,
     }
     mp = st.metric
-    for c, key in enumerate(running.SETTLING_SIGNALS):
+    for c, key in enumerate(running.SETTLING_SIGNALS if mp.settling else ()):
         r = ACC_SETTLING + running.SETTLING_FIELDS * c
         running_metrics[f"{key}_settling_time"] = running.settling_time(
             *st.acc[r:r + running.SETTLING_FIELDS], mp.rel_band, grid.dt, mp.settle_start, mp.start_s)

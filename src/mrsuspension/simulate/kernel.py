@@ -120,7 +120,7 @@ KernelState = namedtuple("KernelState", "x cs cmd_buf hist_buf force_buf io aliv
 #: The driver's road chunk ``Z`` and the in-kernel filtered-noise roads.
 KernelRoads = namedtuple("KernelRoads", "Z zcol road_ou ou_phi ou_sigma ou_base pw_h pw_good pw_look pw_lat pw_ts")
 #: Constants of the running metrics (:class:`.engine.MetricPlan`).
-KernelMetrics = namedtuple("KernelMetrics", "wk static_load settle_start rel_band")
+KernelMetrics = namedtuple("KernelMetrics", "wk static_load settle_start rel_band settling")
 #: The records (empty arrays and ``do_record`` False for metrics only).
 KernelRecord = namedtuple("KernelRecord", "do_record rec_x rec")
 #: The sensors and observer of a sensed batch (:class:`mrsuspension.sensing.closed_loop.SensingHook`'s
@@ -321,7 +321,7 @@ def _call_kernel(kern, k0, k1, n_steps, Z, grid, metrics_start_step, b, st, cs, 
             KernelRoads(_c(Z), plan.zcol, plan.road_ou, plan.ou_phi, plan.ou_sigma, plan.ou_base,
                         _c(st.preview.heights), _c(st.preview.good), _c(st.preview.look, i64),
                         _c(st.preview.lat, i64), _c(st.preview.ts, i64)),
-            KernelMetrics(mp.wk, mp.static_load, mp.settle_start, float(mp.rel_band)),
+            KernelMetrics(mp.wk, mp.static_load, mp.settle_start, float(mp.rel_band), bool(mp.settling)),
             KernelRecord(bool(do_record), rec_x, rec), se)
     run_groups(kern, -(-b.n // LANES), args)
 

@@ -24,7 +24,7 @@ import numpy as np
 __all__ = ["wk_step", "weighting_sections", "excitation_step", "weighted_rms", "settling_step", "settling_time", "WK_SECTIONS", "ACC_BODY_SQ", "ACC_DEFL_SQ",
            "ACC_TDEFL_SQ", "ACC_LOAD_SQ", "ACC_BODY_PEAK", "ACC_DEFL_PEAK", "ACC_TDEFL_PEAK", "ACC_COUNT",
            "ACC_WK_SUM", "ACC_LOAD_PEAK", "ACC_LIFT", "ACC_WK_STATE", "ACC_SETTLING", "SETTLING_FIELDS",
-           "SETTLING_SIGNALS", "N_ACC",
+           "SETTLING_SIGNALS", "N_ACC", "tracks_settling",
            "ACC_CONTACT", "contact_step", "flight_totals", "N_CONTACT"]
 
 #: Second-order sections of the Wk filter (metrics.wk_sos).
@@ -103,6 +103,14 @@ def excitation_step(start, dt: float) -> np.ndarray:
     start = np.asarray(start, dtype=float)
     first = np.ceil(start / dt - 1e-12 * np.maximum(1.0, start) / dt)
     return np.maximum(first, 0.0)
+
+
+def tracks_settling(roads) -> bool:
+    """Whether a batch on these roads tracks the settling states: one of them is not
+    stationary (:attr:`mrsuspension.roads.Road.stationary`). On stationary roads alone
+    (the random and sine roads) the settling trackers, a share of every plant step,
+    are left out, and the results have no settling times."""
+    return any(not getattr(r, "stationary", False) for r in roads)
 
 
 def settling_step(peak, last, e_last, e_next, was_out, y, k, m, rel):

@@ -320,7 +320,7 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             for r in range(2 * _WKS):
                 acc[s, b + CORNER_WK + r] = z[r]
             sig = (ca, defl, td, load)
-            for g in range(4):
+            for g in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
                 o = b + CORNER_SETTLING + _SETF * g
                 ns = _settling_step(acc[s, o], acc[s, o + 1], acc[s, o + 2], acc[s, o + 3], acc[s, o + 4], sig[g],
                                     k_f, msk, rel_band)

@@ -259,6 +259,7 @@ class VehicleBatch:
     has_wk: bool = False     # the plant rate is above 200 Hz: the weighted metrics are defined
     settle_start: np.ndarray = None  # (n,) float first plant step of the excitation (settling states)
     rel_band: float = 0.05   # the settling band (mrsuspension.simulate.engine.SETTLING_REL_BAND)
+    settling: bool = True    # track the settling states (mrsuspension.simulate.running.tracks_settling)
 
     @property
     def nx(self) -> int:
@@ -398,7 +399,8 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         wheelbase_delay_samples=wb_d, profile=_profiles(profiles, n, nc, grid.n_control),
         delay_tv=_delay_rows(tv, n, grid.n_control), python_laws=python_laws, force_reading=force,
         force_len=int(math.ceil(max_delay / grid.dt)) + 2 if force.any() else 1, seat=seat, wk=wk, we=we,
-        has_wk=has_wk, settle_start=running.excitation_step(starts, grid.dt), rel_band=SETTLING_REL_BAND)
+        has_wk=has_wk, settle_start=running.excitation_step(starts, grid.dt), rel_band=SETTLING_REL_BAND,
+        settling=running.tracks_settling(sc.road for sc in scenarios))
 
 
 def _delay_rows(tv: dict, n: int, n_control: int) -> np.ndarray:
@@ -734,7 +736,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
             aw, z = wk_step(ca, a[:, zb:zb + 2 * WK_SECTIONS].T, b.wk)
             for r in range(2 * WK_SECTIONS):
                 a[:, zb + r] = z[r]
-            for g, v in enumerate((ca, defl, td, loads[i])):
+            for g, v in enumerate((ca, defl, td, loads[i]) if b.settling else ()):
                 o = base + CORNER_SETTLING + SETTLING_FIELDS * g
                 new = settling_step(*(a[:, o + f] for f in range(SETTLING_FIELDS)), v, float(k), msk, b.rel_band)
                 for f in range(SETTLING_FIELDS):

@@ -84,7 +84,7 @@ VehicleKernelGrid = namedtuple("VehicleKernelGrid", "k0 k1 n_steps h sub record_
 #: ``P`` the flat RK4 parameters (:func:`.codegen.pack_params`).
 VehicleKernelBatch = namedtuple("VehicleKernelBatch", "T P cp pc pd pdm static_load lkind params window oc ideal "
                                                       "delay_steps gain_rise gain_fall limits profile delay_tv force_reading "
-                                                      "wk we seat settle_start rel_band")
+                                                      "wk we seat settle_start rel_band settling")
 #: The engine state, mutated in place.
 VehicleKernelState = namedtuple("VehicleKernelState", "x cs cmd_buf hist_buf io alive diverged_at acc force_buf")
 #: The corners' preview tracks (:class:`.engine.CornerPreview`).
@@ -216,7 +216,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                _c(b.params), _c(b.window, i64), _c(b.oc), _c(b.ideal),
                                _c(b.delay_steps, i64), _c(b.gain_rise), _c(b.gain_fall), _c(b.limits),
                                _c(b.profile), _c(b.delay_tv, i64), _c(b.force_reading), _c(b.wk), _c(b.we),
-                               _c(b.seat), _c(b.settle_start), float(b.rel_band)),
+                               _c(b.seat), _c(b.settle_start), float(b.rel_band), bool(b.settling)),
             VehicleKernelState(st.x, st.cs, st.cmd_buf, st.hist_buf, st.io, st.alive, st.diverged_at,
                                st.acc, st.force_buf),
             VehicleKernelRoad(_c(Z), _c(rp.zrow, i64), _c(rp.own), _c(rp.copy), _c(rp.mute), _c(rp.phi),

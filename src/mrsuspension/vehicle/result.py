@@ -143,8 +143,9 @@ class VehicleResult(ScenarioStatus):
                           current_command=cs["current_command"][:, :, i],
                           current_applied=cs["current_applied"][:, :, i],
                           damper_force=cs["damper_force"][:, :, i])
-        running = {k: self.summary["corners"][name][k].copy()
-                   for k in PLANT_METRICS + _CORNER_RUNNING}
+        own = self.summary["corners"][name]
+        running = {k: own[k].copy() for k in PLANT_METRICS + _CORNER_RUNNING if k in own}   # no settling
+        # times on stationary roads (mrsuspension.simulate.running.tracks_settling)
         return SimulationResult(time=self.time, status=self.status, message=self.message,
                                 diverged_at=self.diverged_at.copy(), summary=summ, scenarios=tuple(qcars),
                                 engine=self.engine, running=running, **series)
@@ -201,7 +202,7 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         plant = flight_totals(acc[:, cb:cb + N_CONTACT].T, grid.n_steps * grid.dt, b.static_load[:, i], grid.dt)
         corners[name] |= dict(zip(PLANT_METRICS, plant))
         corners[name]["body_acc_weighted_rms"] = weighted_rms(acc[:, acc_index("wk_sum", i)], count, b.has_wk)
-        for g, key in enumerate(SETTLING_SIGNALS):
+        for g, key in enumerate(SETTLING_SIGNALS if b.settling else ()):
             o = base + CORNER_SETTLING + SETTLING_FIELDS * g
             corners[name][f"{key}_settling_time"] = settling_time(
                 *acc[:, o:o + SETTLING_FIELDS].T, b.rel_band, grid.dt, b.settle_start, starts)

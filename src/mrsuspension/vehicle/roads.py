@@ -173,6 +173,11 @@ class VehicleRoad:
         """Excitation start of the front wheels [s] (the base road's, 0 if it has none)."""
         return float(getattr(self.base, "start", 0.0))
 
+    @property
+    def stationary(self) -> bool:
+        """The base road is stationary (:attr:`mrsuspension.roads.Road.stationary`): no settling times."""
+        return bool(getattr(self.base, "stationary", False))
+
     def wheelbase_delay_samples(self, wheelbase: float, ds: float) -> tuple[int, float]:
         """(d, L / v): the rear delay in road samples of step ``ds`` and the exact delay [s]."""
         if wheelbase <= 0:
