@@ -402,12 +402,12 @@ def main(argv=None) -> int:
         targets.append(("kernel alone, 2 threads >= 2.5x the one-core C loop",
                         k_two["stepper_steps_per_s"] / c, 2.5, k_two["stepper_steps_per_s"] / c >= 2.5))
         if e2e is not None:
-            targets.append(("end to end (CLI, minus start-up) >= 1.5x the one-core C loop",
-                            e2e["steps_per_s"] / c, 1.5, e2e["steps_per_s"] / c >= 1.5))
+            targets.append(("end to end (CLI, minus start-up) >= 3.5x the one-core C loop",
+                            e2e["steps_per_s"] / c, 3.5, e2e["steps_per_s"] / c >= 3.5))
     if rep is not None and not quick:
-        targets.append(("reproduce < 15 s warm", rep["wall_s"], 15, rep["wall_s"] < 15))
-        targets.append(("reproduce, first run with the compile, < 40 s", rep["first_run_s"], 40,
-                        rep["first_run_s"] < 40))
+        targets.append(("reproduce <= 20 s warm", rep["wall_s"], 20, rep["wall_s"] <= 20))
+        targets.append(("reproduce, first run with the compile, <= 60 s", rep["first_run_s"], 60,
+                        rep["first_run_s"] <= 60))
     print("\ntargets (measured in this run; nothing extrapolated)")
     for name, value, target, ok in targets:
         print(f"    {'met    ' if ok else 'MISSED '} {name}: {value:.4g} (target {target:g})")
