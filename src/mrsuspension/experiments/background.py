@@ -19,6 +19,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 __all__ = ["Background"]
 
@@ -54,11 +55,20 @@ class Background:
         self._env = dict(env or {})
 
     def submit(self, fn, *args, **kwargs) -> Future:
-        """Queue ``fn(*args, **kwargs)`` in the worker; returns its future."""
+        """Queue ``fn(*args, **kwargs)`` in the worker; returns its future.
+
+        A worker that died (killed, out of memory, failed to start) fails the
+        future instead of raising here, so that :meth:`result` raises and the
+        caller computes the task itself, as for a task that failed."""
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_init, initargs=(os.getpid(), self._env))
-        return self._pool.submit(_timed, fn, args, kwargs)
+        try:
+            return self._pool.submit(_timed, fn, args, kwargs)
+        except (BrokenProcessPool, RuntimeError) as exc:   # RuntimeError: the pool was shut down
+            failed: Future = Future()
+            failed.set_exception(exc)
+            return failed
 
     @staticmethod
     def result(job: Future):
