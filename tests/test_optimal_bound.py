@@ -274,27 +274,23 @@ def test_new_ipopt_defaults_and_cached_nlp_match_the_earlier_settings(tmp_path, 
     assert abs(plain.cost - new.cost) <= 0.005 * new.cost, (plain.cost, new.cost)
 
 
-def test_prepared_nlp_is_the_one_the_bound_loads(tmp_path, monkeypatch):
-    """``prepare_bound`` compiles, without simulating, the NLP the bound with the same
-    arguments solves: the bound then compiles nothing (one cached library) and returns,
-    bit for bit, the history of a bound in an empty cache (its NLP's cost is J / j_ref
-    with j_ref a parameter, so the NLP does not depend on the starts)."""
-    from mrsuspension.optimal.bound import jit_cache_dir, prepare_bound
+def test_the_compiled_nlp_does_not_depend_on_the_starts(tmp_path, monkeypatch):
+    """The NLP's cost is J / j_ref with j_ref (the best start's cost) a parameter of the
+    NLP, not a constant in it: a bound from other starts on the same record, whose best
+    start and so j_ref differ (skyhook's history beats the constant current's here),
+    loads the NLP the first one compiled (one cached library)."""
+    from mrsuspension.optimal.bound import jit_cache_dir
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
-    kw = dict(t_end=0.2, substep=2e-4, jit=True)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "fresh"))
-    fresh = optimal_bound(sc, workers=1, engine="numba", **kw)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "prepared"))
-    assert prepare_bound(sc, **kw) > 0
+    kw = dict(t_end=0.2, substep=2e-4, jit=True, workers=1, engine="numba")
+    one = optimal_bound(sc, starts=("constant",), **kw)
     libs = sorted(jit_cache_dir().glob("nlp_*.so"))
     assert len(libs) == 1
-    res = optimal_bound(sc, workers=1, engine="numba", **kw)
+    two = optimal_bound(sc, starts=("constant", "skyhook"), **kw)
     assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs     # loaded, not compiled again
-    assert res.success and fresh.success
-    np.testing.assert_array_equal(res.current, fresh.current)
-    assert [s.iterations for s in res.starts] == [s.iterations for s in fresh.starts]
-    with pytest.raises(ParameterError, match="weight"):
-        prepare_bound(sc, t_end=0.2, weights="body_acc=-1")
+    assert one.success and two.success
+    by_name = {st.name: st for st in two.starts}
+    assert by_name["skyhook"].start_cost < by_name["constant"].start_cost == one.starts[0].start_cost
 
 #: The bound of the README record (ISO B, 20 m/s, seed 100, 5 s, 28 ms, layout replace,
 #: body_acc=1) with the earlier IPOPT settings, measured on 2026-12-17 at commit d9cabbd:

@@ -82,7 +82,7 @@ def _main(args) -> int:
     sensing_kw = dict(sensors=production, seeds=(100,) if args.quick else tuple(range(100, 110)),
                       t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
                       params=setup.controller_params or None, faults=BENCHMARK_FAULTS)
-    from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section, prepare_bound_section
+    from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section
     from ..experiments.preview_benchmark import run_preview_benchmark
     preview_label = "preview benchmark (preview sensor, pred_lqr and mpc, held-out seeds)"
     preview_kw = dict(seeds=(100, 101) if args.quick else tuple(range(100, 110)),
@@ -119,10 +119,6 @@ def _main(args) -> int:
         if setup.engine == "numba" and not store.has(BENCHMARK_STEP):
             from ..simulate.kernel import warmup
             warm = compiler.submit(warmup)
-            # The bound's NLP needs no kernel: it is compiled (into its disk cache) here,
-            # beside the kernel's compile, and the bound later loads it.
-            if not store.has(BOUND_STEP):
-                jobs["bound_nlp"] = bg.submit(prepare_bound_section, **bound_kwargs(args.quick, setup.engine))
         else:
             queue_background()
         compile_row = []
@@ -182,13 +178,6 @@ def _main(args) -> int:
         say("preview benchmark ...")
         preview = store.run(preview_label, lambda: beside_step(
             jobs.get("preview"), preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
-        nlp_s = None
-        if "bound_nlp" in jobs:
-            try:
-                nlp_s = bg.result(jobs["bound_nlp"])[1]
-            except Exception as exc:  # noqa: BLE001 - the bound then built its NLP itself
-                say(f"the bound's NLP in the background process failed ({type(exc).__name__}: {exc}); "
-                    "the bound built it itself")
     faulted = fault_row(sens, FAULT_TARGET)
     sens = {k: v for k, v in sens.items() if k != "faults"}
     write_text(report, report.read_text() + "\n" + sensing_markdown(sens) + "\n" + fault_row_markdown(faulted))
@@ -213,7 +202,7 @@ def _main(args) -> int:
     doc.setdefault("extra", {})["timings_s"] = {k: round(v, 3) for k, v in store.compute_s.items()}
     write_text(results, dumps(doc, indent=1))
     table = timings_markdown(store.compute_s, store.loaded, total_s=time.perf_counter() - t0, beside=beside,
-                             kernel=compile_row[0] if compile_row else None, bound_nlp_s=nlp_s)
+                             kernel=compile_row[0] if compile_row else None)
     write_text(report, report.read_text() + "\n" + table)
     print(table, file=sys.stderr)
     say("done")

@@ -15,25 +15,6 @@ __all__ = ["bound_section", "frequency_section", "gap_markdown", "frequency_figu
            "write_optimal_section"]
 
 
-def _bound_scenario(road: str, speed: float, seed: int, delay: float, layout: str):
-    from ..params import Actuator
-    from ..roads import make_road
-    from ..simulate import Scenario
-    return Scenario(road=make_road(road, speed=speed, seed=seed), passive_damping=layout == "parallel",
-                    actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
-
-
-def prepare_bound_section(*, road: str = "iso-B", speed: float = 20.0, seed: int = 100, t_end: float = 2.0,
-                          delay: float = 0.028, layout: str = "replace", weights: str = "body_acc=1",
-                          engine: str | None = None) -> float:
-    """Compile :func:`bound_section`'s NLP into the disk cache without simulating
-    (:func:`mrsuspension.optimal.bound.prepare_bound`): ``reproduce`` runs it while the
-    simulator's kernel compiles. Returns its wall time [s]. ``engine`` is accepted
-    (the arguments are :func:`bound_kwargs`') and not used."""
-    from ..optimal.bound import prepare_bound
-    return prepare_bound(_bound_scenario(road, speed, seed, delay, layout), t_end=t_end, weights=weights)
-
-
 def bound_section(*, road: str = "iso-B", speed: float = 20.0, seed: int = 100, t_end: float = 2.0,
                   delay: float = 0.028, layout: str = "replace", weights: str = "body_acc=1",
                   controllers=None, engine: str | None = None, progress=None) -> dict:
@@ -48,7 +29,12 @@ def bound_section(*, road: str = "iso-B", speed: float = 20.0, seed: int = 100, 
         ``record`` (road, speed, seed, t_end_s, delay_s, layout).
     """
     from ..optimal.bound import gap_table, optimal_bound, replay
-    sc = _bound_scenario(road, speed, seed, delay, layout)
+    from ..params import Actuator
+    from ..roads import make_road
+    from ..simulate import Scenario
+
+    sc = Scenario(road=make_road(road, speed=speed, seed=seed), passive_damping=layout == "parallel",
+                  actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
     res = optimal_bound(sc, t_end=t_end, weights=weights, engine=engine, progress=progress)
     check = replay(res, engine=engine)
     rows = gap_table(res, controllers, reference=check.metrics, engine=engine)
