@@ -287,14 +287,14 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             for f in range(5):
                 sst[:, f] = new[f]
         if k >= metrics_start_step:
-            a[0] += live * acc_b * acc_b
-            a[1] += live * defl * defl
-            a[2] += live * tdefl * tdefl
-            a[3] += live * load * load
-            a[4] = np.maximum(a[4], live * np.abs(acc_b))
-            a[5] = np.maximum(a[5], live * np.abs(defl))
-            a[6] = np.maximum(a[6], live * np.abs(tdefl))
-            a[7] += live
+            a[running.ACC_BODY_SQ] += live * acc_b * acc_b
+            a[running.ACC_DEFL_SQ] += live * defl * defl
+            a[running.ACC_TDEFL_SQ] += live * tdefl * tdefl
+            a[running.ACC_LOAD_SQ] += live * load * load
+            a[running.ACC_BODY_PEAK] = np.maximum(a[running.ACC_BODY_PEAK], live * np.abs(acc_b))
+            a[running.ACC_DEFL_PEAK] = np.maximum(a[running.ACC_DEFL_PEAK], live * np.abs(defl))
+            a[running.ACC_TDEFL_PEAK] = np.maximum(a[running.ACC_TDEFL_PEAK], live * np.abs(tdefl))
+            a[running.ACC_COUNT] += live
             a[ACC_WK_SUM] += live * aw * aw
             a[ACC_LOAD_PEAK] = np.maximum(a[ACC_LOAD_PEAK], live * np.abs(load))
             a[ACC_LIFT] += live * (load >= mp.static_load)
@@ -499,15 +499,15 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
 
 
 def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult:
-    count = np.maximum(st.acc[7], 1.0)
+    count = np.maximum(st.acc[running.ACC_COUNT], 1.0)
     summary = {
-        "body_acc_rms": np.sqrt(st.acc[0] / count),
-        "deflection_rms": np.sqrt(st.acc[1] / count),
-        "tire_deflection_rms": np.sqrt(st.acc[2] / count),
-        "tire_load_rms": np.sqrt(st.acc[3] / count),
-        "body_acc_peak": st.acc[4].copy(),
-        "deflection_peak": st.acc[5].copy(),
-        "tire_deflection_peak": st.acc[6].copy(),
+        "body_acc_rms": np.sqrt(st.acc[running.ACC_BODY_SQ] / count),
+        "deflection_rms": np.sqrt(st.acc[running.ACC_DEFL_SQ] / count),
+        "tire_deflection_rms": np.sqrt(st.acc[running.ACC_TDEFL_SQ] / count),
+        "tire_load_rms": np.sqrt(st.acc[running.ACC_LOAD_SQ] / count),
+        "body_acc_peak": st.acc[running.ACC_BODY_PEAK].copy(),
+        "deflection_peak": st.acc[running.ACC_DEFL_PEAK].copy(),
+        "tire_deflection_peak": st.acc[running.ACC_TDEFL_PEAK].copy(),
     }
     running_metrics = {
         "tire_load_peak": st.acc[ACC_LOAD_PEAK].copy(),

@@ -54,8 +54,8 @@ from mrsuspension.simulate.running import SETTLING_FIELDS as _SETF
 from mrsuspension.simulate.running import WK_SECTIONS as _WKS
 from mrsuspension.vehicle.control import KIND_MODAL
 from mrsuspension.vehicle.control import modal_law as _modal_law
-from mrsuspension.vehicle.layout import (ACC_COUNT, CORNER_ACC, CORNER_CONTACT, CORNER_SETTLING, CORNER_WK, NB_MAX,
-                                         WEIGHTED0, WEIGHTED_ACC)
+from mrsuspension.vehicle.layout import (ACC_COUNT, CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING,
+                                         CORNER_SQ, CORNER_WK, NB_MAX, WEIGHTED0, WEIGHTED_ACC)
 from mrsuspension.vehicle.physics import corner_state as _corner_state
 from mrsuspension.vehicle.physics import corner_value as _corner_value
 
@@ -74,9 +74,9 @@ _BODY_SQ = 0
 _BODY_PEAK = NB_MAX
 _CORNER0 = 2 * NB_MAX
 _PER_CORNER = len(CORNER_ACC)
-_ACC_SQ, _DEFL_SQ, _TDEFL_SQ, _LOAD_SQ, _ACC_PEAK, _DEFL_PEAK, _TDEFL_PEAK, _LOAD_PEAK, _LIFT = (
-    CORNER_ACC.index(name) for name in ("acc_sq", "defl_sq", "tdefl_sq", "load_sq", "acc_peak", "defl_peak",
-                                        "tdefl_peak", "load_peak", "lift_off"))
+_ACC_SQ, _DEFL_SQ, _TDEFL_SQ, _LOAD_SQ = CORNER_SQ
+_ACC_PEAK, _DEFL_PEAK, _TDEFL_PEAK, _LOAD_PEAK = CORNER_PEAK
+_LIFT = CORNER_LIFT
 _WK_SUM = CORNER_ACC.index("wk_sum")
 _STATIC = PLANT_FIELDS.index("static_tire_load")
 

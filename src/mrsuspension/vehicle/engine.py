@@ -62,8 +62,8 @@ from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
-from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, CORNER_SETTLING, CORNER_WK,  # noqa: F401
-                     N_ACC, N_CH, NB_MAX, NC_MAX, acc_index)
+from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK,  # noqa: F401
+                     CORNER_SETTLING, CORNER_SQ, CORNER_WK, N_ACC, N_CH, NB_MAX, NC_MAX, acc_index)
 from .model import corner_plant_arrays, corner_quarter_cars
 from .params import VehicleModel
 from .physics import N_CP, corner_forces, corner_state, corner_value, vehicle_rhs, vehicle_rk4
@@ -753,15 +753,11 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                 load = loads[i]
                 base = acc_index("acc_sq", i)
                 a[:, acc_index("wk_sum", i)] += live * aw * aw
-                a[:, base] += live * ca * ca
-                a[:, base + 1] += live * defl * defl
-                a[:, base + 2] += live * td * td
-                a[:, base + 3] += live * load * load
-                a[:, base + 4] = np.maximum(a[:, base + 4], live * np.abs(ca))
-                a[:, base + 5] = np.maximum(a[:, base + 5], live * np.abs(defl))
-                a[:, base + 6] = np.maximum(a[:, base + 6], live * np.abs(td))
-                a[:, base + 7] = np.maximum(a[:, base + 7], live * np.abs(load))
-                a[:, base + 8] += live * (load >= b.static_load[:, i])
+                for o, v in zip(CORNER_SQ, (ca, defl, td, load)):
+                    a[:, base + o] += live * v * v
+                for o, v in zip(CORNER_PEAK, (ca, defl, td, load)):
+                    a[:, base + o] = np.maximum(a[:, base + o], live * np.abs(v))
+                a[:, base + CORNER_LIFT] += live * (load >= b.static_load[:, i])
                 cb = base + CORNER_CONTACT
                 new = contact_step(*(a[:, cb + r] for r in range(N_CONTACT)), margins[i], load, f_stops[i],
                                    k * h, h, live)

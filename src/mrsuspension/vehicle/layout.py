@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from ..simulate.running import N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, WK_SECTIONS
 
-__all__ = ["NB_MAX", "NC_MAX", "N_ACC", "ACC_COUNT", "CORNER_ACC", "CORNER_CONTACT", "CORNER_WK", "CORNER_SETTLING",
+__all__ = ["NB_MAX", "NC_MAX", "N_ACC", "ACC_COUNT", "CORNER_ACC", "CORNER_SQ", "CORNER_PEAK", "CORNER_LIFT",
+           "CORNER_CONTACT", "CORNER_WK", "CORNER_SETTLING",
            "WEIGHTED", "WEIGHTED_ACC", "WEIGHTED0", "CHANNELS", "N_CH", "acc_index"]
 
 NB_MAX, NC_MAX = 3, 4
@@ -20,6 +21,12 @@ CORNER_ACC = (("acc_sq", "defl_sq", "tdefl_sq", "load_sq", "acc_peak", "defl_pea
                "load_peak", "lift_off") + tuple(f"contact_{r}" for r in range(N_CONTACT))
               + ("wk_sum",) + tuple(f"wk_{r}" for r in range(2 * WK_SECTIONS))
               + tuple(f"settling_{sig}_{f}" for sig in SETTLING_SIGNALS for f in range(SETTLING_FIELDS)))
+#: Offsets within a corner's accumulators of the sums of squares and of the peaks of
+#: its four signals (body acceleration above the corner, deflection, tyre deflection,
+#: tyre load), and of the lift-off count.
+CORNER_SQ = tuple(CORNER_ACC.index(k) for k in ("acc_sq", "defl_sq", "tdefl_sq", "load_sq"))
+CORNER_PEAK = tuple(CORNER_ACC.index(k) for k in ("acc_peak", "defl_peak", "tdefl_peak", "load_peak"))
+CORNER_LIFT = CORNER_ACC.index("lift_off")
 #: Offset of the contact state within a corner's accumulators.
 CORNER_CONTACT = CORNER_ACC.index("contact_0")
 #: Offsets of the Wk filter's states and of the settling states within a corner's accumulators.

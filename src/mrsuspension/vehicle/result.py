@@ -16,7 +16,7 @@ import numpy as np
 from ..simulate.result import PLANT_METRICS, ScenarioStatus, SimulationResult, status_messages
 from ..simulate.running import (N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, flight_totals, settling_time,
                                 weighted_rms)
-from .layout import ACC_COUNT, CHANNELS, CORNER_CONTACT, CORNER_SETTLING, acc_index
+from .layout import ACC_COUNT, CHANNELS, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING, CORNER_SQ, acc_index
 from .model import corner_quarter_cars
 
 __all__ = ["VehicleResult", "build_result"]
@@ -187,16 +187,17 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
     starts = np.array([sc.road.start for sc in scenarios])
     for i, name in enumerate(veh.corner_names):
         base = acc_index("acc_sq", i)
+        sq, peak = (base + np.array(CORNER_SQ)), (base + np.array(CORNER_PEAK))
         corners[name] = {
-            "body_acc_rms": np.sqrt(acc[:, base] / count),
-            "deflection_rms": np.sqrt(acc[:, base + 1] / count),
-            "tire_deflection_rms": np.sqrt(acc[:, base + 2] / count),
-            "tire_load_rms": np.sqrt(acc[:, base + 3] / count),
-            "body_acc_peak": acc[:, base + 4].copy(),
-            "deflection_peak": acc[:, base + 5].copy(),
-            "tire_deflection_peak": acc[:, base + 6].copy(),
-            "tire_load_peak": acc[:, base + 7].copy(),
-            "lift_off_fraction": acc[:, base + 8] / count,
+            "body_acc_rms": np.sqrt(acc[:, sq[0]] / count),
+            "deflection_rms": np.sqrt(acc[:, sq[1]] / count),
+            "tire_deflection_rms": np.sqrt(acc[:, sq[2]] / count),
+            "tire_load_rms": np.sqrt(acc[:, sq[3]] / count),
+            "body_acc_peak": acc[:, peak[0]].copy(),
+            "deflection_peak": acc[:, peak[1]].copy(),
+            "tire_deflection_peak": acc[:, peak[2]].copy(),
+            "tire_load_peak": acc[:, peak[3]].copy(),
+            "lift_off_fraction": acc[:, base + CORNER_LIFT] / count,
         }
         cb = base + CORNER_CONTACT
         plant = flight_totals(acc[:, cb:cb + N_CONTACT].T, grid.n_steps * grid.dt, b.static_load[:, i], grid.dt)
