@@ -55,7 +55,6 @@ ACC_CONTACT = running.ACC_CONTACT
 SETTLING_REL_BAND = 0.05
 
 
-
 @dataclass
 class EngineState:
     """Everything the steppers carry between chunks (batch on the last axis)."""

@@ -133,8 +133,9 @@ class SimulationResult(ScenarioStatus):
         (ISO 2631-1 Wk at the plant rate, from ``metrics_start``; NaN when
         1/dt <= 200 Hz) [m/s^2], ``lift_off_fraction``, and
         ``<signal>_settling_time`` [s] from the road's excitation start (NaN
-        where the response did not settle in the +-5 % band of its peak),
-        and the tyre-contact and travel-stop metrics of :data:`PLANT_METRICS`.
+        where the response did not settle in the +-5 % band of its peak;
+        absent when every road of the batch is stationary,
+        :func:`.running.tracks_settling`), and the tyre-contact and travel-stop metrics of :data:`PLANT_METRICS`.
     """
 
     time: np.ndarray
