@@ -4,6 +4,7 @@ from __future__ import annotations
 import threading
 
 import numpy as np
+import pytest
 
 from mrsuspension.experiments.resume import StepStore, code_stamp
 
@@ -135,3 +136,17 @@ def test_package_dataclasses_round_trip(tmp_path):
     import pytest
     with pytest.raises(ValueError, match="outside the package"):
         decode_result({"__dataclass__": "os:system", "fields": {}}, {})
+
+
+def test_a_loaded_step_keeps_the_order_of_its_dicts(tmp_path):
+    """A resumed run reads a step's dicts in the order they were computed in (the report's
+    figures draw its controllers in that order: a sorted reload recoloured the curves and
+    reordered the legends of a resumed run against a fresh one)."""
+    order = ["passive", "dd_smc", "smc", "ADD", "clipped_lqr"]
+    value = {"series": {name: np.full(3, i, dtype=float) for i, name in enumerate(order)}, "z": 1, "a": 2}
+    StepStore(tmp_path, {"x": 1}).run("step", lambda: value)
+    back = StepStore(tmp_path, {"x": 1}).run("step", lambda: pytest.fail("loaded, not computed"))
+    assert list(back) == ["series", "z", "a"]
+    assert list(back["series"]) == order
+    for i, name in enumerate(order):
+        np.testing.assert_array_equal(back["series"][name], np.full(3, i, dtype=float))

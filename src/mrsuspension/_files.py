@@ -58,7 +58,15 @@ def save_npz(path, *, compressed: bool = True, **arrays) -> Path:
 
 
 def save_figure_atomic(fig, path, **kw) -> Path:
-    """``fig.savefig`` through :func:`write_atomic` (format from the suffix)."""
+    """``fig.savefig`` through :func:`write_atomic` (format from the suffix).
+
+    ``fig.tight_layout()`` leaves the figure a placeholder layout engine, for
+    which ``savefig`` draws the whole figure once more before rendering it; the
+    placeholder lays nothing out, so it is removed first: the same file, in
+    about half the time."""
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        fig.set_layout_engine(None)
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or None
     return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **kw))

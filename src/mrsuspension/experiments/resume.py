@@ -177,7 +177,7 @@ def _digest(doc_bytes: bytes, arrays: dict[str, np.ndarray]) -> str:
 def dump_step(result, compute_s: float) -> bytes:
     """The bytes of one kept step (npz: arrays + JSON document + its sha256)."""
     doc, arrays = encode_result(result)
-    body = json.dumps({"result": doc, "compute_s": float(compute_s)}, sort_keys=True).encode()
+    body = json.dumps({"result": doc, "compute_s": float(compute_s)}).encode()   # key order kept
     digest = _digest(body, arrays)
     buf = io.BytesIO()
     np.savez(buf, **arrays, **{_DOC_KEY: np.frombuffer(body, dtype=np.uint8),
