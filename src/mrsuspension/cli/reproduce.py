@@ -93,8 +93,9 @@ def _main(args) -> int:
     # memory afterwards; the kernel's jobs are queued once it is on disk (each loads it).
     # It compiles at LLVM optimisation level 1 (numba's documented NUMBA_OPT; 3 by default):
     # the kernel's arithmetic is written on explicit <8 x double> lanes without fast-math, so
-    # the code gives the same bits at the same speed, and the compile takes about 15 %
-    # less (measured: README, Speed). Later processes load that code from the disk cache.
+    # the code gives the same bits, and the compile, on the first run's critical path, takes
+    # about 2 s (10-15 %) less; level 3's code ran the row and predictor laws 7-8 % faster in
+    # the latest measurement (README, Speed). Later processes load that code from the disk cache.
     with Background() as bg, Background(env={"NUMBA_OPT": "1"}) as compiler:
         jobs: dict = {}
 

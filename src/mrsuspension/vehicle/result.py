@@ -144,8 +144,8 @@ class VehicleResult(ScenarioStatus):
                           current_applied=cs["current_applied"][:, :, i],
                           damper_force=cs["damper_force"][:, :, i])
         own = self.summary["corners"][name]
-        running = {k: own[k].copy() for k in PLANT_METRICS + _CORNER_RUNNING if k in own}   # no settling
-        # times on stationary roads (mrsuspension.simulate.running.tracks_settling)
+        # (no settling times on stationary roads: mrsuspension.simulate.running.tracks_settling)
+        running = {k: own[k].copy() for k in PLANT_METRICS + _CORNER_RUNNING if k in own}
         return SimulationResult(time=self.time, status=self.status, message=self.message,
                                 diverged_at=self.diverged_at.copy(), summary=summ, scenarios=tuple(qcars),
                                 engine=self.engine, running=running, **series)
