@@ -203,3 +203,34 @@ def test_lane_group_prediction_is_the_scalar_prediction_bit_for_bit():
                      engine="numba")
     for attr in ("states", "current_command", "current_applied", "damper_force"):
         np.testing.assert_array_equal(getattr(grouped, attr), getattr(mixed, attr)[:7], err_msg=attr)
+
+
+def test_lane_groups_predict_at_once_with_windows_and_mpc_to_the_bit():
+    """The compiled kernel predicts a lane group of predictor laws at once, ``mpc``
+    included, with and without a preview window in the same group (each lane's road
+    over the delay from :func:`~mrsuspension.control.predict.road_ahead`); each lane
+    must round as the numpy reference's scalar prediction does: every channel and
+    metric equal to the last bit. Group 1 mixes the four predictor laws, windows of
+    two look-aheads (one with noise, latency and dropouts) and none; group 2 is a
+    partial group (pad lanes) of mpc and pred_lqr; group 3 mixes in a row law, so it
+    predicts lane by lane."""
+    from mrsuspension.preview_sensor import PreviewSensor
+    near = PreviewSensor(lookahead_s=0.05)
+    far = PreviewSensor(lookahead_s=0.12, height_noise_rms_m=1e-3, latency_s=0.01, dropout_rate_per_s=20.0, seed=3)
+    act = Actuator(delay=0.028)
+    plan = [("pred_lqr", None), ("mpc", near), ("pred_skyhook", far), ("mpc", None), ("pred_sh_add", near),
+            ("pred_lqr", far), ("mpc", far), ("pred_lqr", None),
+            ("mpc", near), ("mpc", None), ("pred_lqr", near), ("pred_lqr", None),
+            ("skyhook", None), ("mpc", near), ("pred_lqr", far), ("mpc", None)]
+    scs = [Scenario(controller=make_controller(name), road=roads.make_road("iso-B", seed=s, speed=20.0),
+                    actuator=act, preview=pv, label=f"{name} {s}") for s, (name, pv) in enumerate(plan)]
+    ref = simulate(scs, t_end=0.3, engine="numpy")
+    fast = simulate(scs, t_end=0.3, engine="numba")
+    assert ref.status == fast.status and all(s == "ok" for s in ref.status)
+    for name in ("states", "body_acceleration", "tire_load", "current_command", "current_applied", "damper_force"):
+        a, b = getattr(ref, name), getattr(fast, name)
+        bad = [scs[i].label for i in range(len(scs)) if not np.array_equal(a[i], b[i])]
+        assert bad == [], f"{name}: {bad}"
+    for key, v in ref.summary.items():
+        assert np.array_equal(fast.summary[key], v), key
+    assert np.std(ref.current_command[1]) > 0.01        # the laws act

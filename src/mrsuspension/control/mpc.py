@@ -78,7 +78,7 @@ from .predict import (PRED_LAYOUT, PRED_N_PARAMS, PRED_RING, PRED_STATE, predict
 from .predictive import _Predictive
 from .registry import register_law
 
-__all__ = ["MPC", "mpc_law", "MPC_LAYOUT", "MPC_PREVIEW_LAYOUT", "MPC_STATE", "MAX_ROAD_BLOCKS", "road_blocks", "MAX_MOVES", "KIND_MPC", "MPC_N_PARAMS",
+__all__ = ["MPC", "mpc_law", "mpc_decision", "mpc_window_start", "MPC_LAYOUT", "MPC_PREVIEW_LAYOUT", "MPC_STATE", "MAX_ROAD_BLOCKS", "road_blocks", "MAX_MOVES", "KIND_MPC", "MPC_N_PARAMS",
            "MPC_N_STATE"]
 
 #: Most force blocks (decision variables) of the QP.
@@ -141,14 +141,28 @@ def mpc_law(p, cs, x, zr, u_old):
     :data:`.predict.PRED_LAYOUT` + :data:`MPC_LAYOUT`, :data:`MPC_STATE`);
     returns the coil current [A].
     """
+    road_velocity_update(p, cs, zr)
+    mpc_window_start(p, cs)
+    xh0, xh1, xh2, xh3, cur, i_next = predict_over_delay(p, cs, x, zr)
+    return mpc_decision(p, cs, zr, xh0, xh1, xh2, xh3, i_next)
+
+
+def mpc_window_start(p, cs):
+    """Before the prediction: the preview window's unscanned start filled
+    (:func:`.preview.fill_unscanned_start`; nothing without a window)."""
+    if window_points(cs) > 0:
+        fill_unscanned_start(cs, cs[2], p[PRED_LAYOUT["dtc"]])
+
+
+def mpc_decision(p, cs, zr, xh0, xh1, xh2, xh3, i_next):
+    """The second half of :func:`mpc_law`: the QP on the state ``xh`` predicted over
+    the delay and its current, entered into the ring with the next applied-current
+    estimate ``i_next``. (The compiled kernel predicts a lane group at once and
+    calls this lane by lane, as :func:`.laws.predictive_decision`.)"""
     L = PRED_LAYOUT
     M = MPC_LAYOUT
     S = MPC_STATE
     W = MPC_PREVIEW_LAYOUT
-    road_velocity_update(p, cs, zr)
-    if window_points(cs) > 0:
-        fill_unscanned_start(cs, cs[2], p[L["dtc"]])
-    xh0, xh1, xh2, xh3, cur, i_next = predict_over_delay(p, cs, x, zr)
     vr = cs[2]
     n_pred = p[L["n_pred"]]
     dtc = p[L["dtc"]]

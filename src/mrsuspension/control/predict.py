@@ -51,6 +51,7 @@ from ..dynamics import PLANT_FIELDS, rk4_step
 from .preview import window_points, window_road
 
 __all__ = ["PRED_LAYOUT", "PRED_STATE", "PRED_RING", "predict_over_delay", "predict_extrapolated",
+           "predict_tabled", "road_ahead",
            "predicted_body_acc", "road_velocity_update", "push_command"]
 
 #: Rows of the model's plant vector in the parameters.
@@ -115,6 +116,56 @@ def predict_over_delay(p, cs, x, zr):
             z1 = window_road(cs, (t + h) / dtc, zr, vr, dtc)
             x0, x1, x2, x3, cur = _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd)
             t = t + h
+        if m == 0:
+            cur_next = cur
+    return x0, x1, x2, x3, cur, cur_next
+
+
+def road_ahead(cs, zr, vr, dtc, h, n_pred, n_sub, out):
+    """The road :func:`predict_over_delay` meets over its ``n_pred`` samples of
+    ``n_sub`` substeps ``h`` [s], as a table for :func:`predict_tabled`: into ``out``
+    (3 n_pred n_sub,) the heights [m] at the start, middle and end of each substep,
+    in order. With a preview window in ``cs`` the window's road
+    (:func:`.preview.window_road`, anchored on the road height now ``zr``); without one
+    the road extrapolated from ``zr`` with the velocity estimate ``vr`` [m/s], as
+    :func:`predict_extrapolated` computes it. The same values to the bit as the
+    predictor's own (the compiled kernel fills it lane by lane for a lane group that
+    predicts at once).
+    """
+    windowed = window_points(cs) > 0
+    t = 0.0
+    q = 0
+    for m in range(n_pred):
+        for s in range(n_sub):
+            if windowed:
+                out[q] = window_road(cs, t / dtc, zr, vr, dtc)
+                out[q + 1] = window_road(cs, (t + 0.5 * h) / dtc, zr, vr, dtc)
+                out[q + 2] = window_road(cs, (t + h) / dtc, zr, vr, dtc)
+            else:
+                out[q] = zr + vr * t
+                out[q + 1] = zr + vr * (t + 0.5 * h)
+                out[q + 2] = zr + vr * (t + h)
+            t = t + h
+            q = q + 3
+
+
+def predict_tabled(x0, x1, x2, x3, cur, road, ring, pos, n_pred, n_sub, h, gr, gf, pv, pd):
+    """:func:`predict_over_delay` on a road given as a table: entries 3 q, 3 q + 1 and
+    3 q + 2 of ``road`` are the heights at the start, middle and end of substep q
+    (:func:`road_ahead`). Elementwise: on one scenario (``road`` and ``ring`` 1-D) or
+    on a lane group's lanes (both (rows, G) scratches, the rings rotated to ``pos``
+    = 0), each lane rounding as :func:`predict_over_delay` does for it, with or
+    without a preview window. (The lane group of the compiled kernel uses it for
+    groups with a window; :func:`predict_extrapolated` computes the road itself.)
+    """
+    cur_next = cur
+    q = 0
+    for m in range(n_pred):
+        target = ring_value(ring, (pos + m) % n_pred)
+        for s in range(n_sub):
+            x0, x1, x2, x3, cur = _substep(x0, x1, x2, x3, cur, target, gr, gf, h, ring_value(road, q),
+                                           ring_value(road, q + 1), ring_value(road, q + 2), pv, pd)
+            q = q + 3
         if m == 0:
             cur_next = cur
     return x0, x1, x2, x3, cur, cur_next

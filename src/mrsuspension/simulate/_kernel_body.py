@@ -31,6 +31,8 @@ from mrsuspension.control.predict import PRED_LAYOUT, PRED_NPV
 from mrsuspension.control.predict import PRED_RING as _PRED_RING
 from mrsuspension.control.predict import PRED_STATE as _PRED_STATE
 from mrsuspension.control.predict import predict_extrapolated as _predict_extrapolated
+from mrsuspension.control.predict import predict_tabled as _predict_tabled
+from mrsuspension.control.predict import road_ahead as _road_ahead
 from mrsuspension.control.predict import road_velocity_update as _road_velocity_update
 from mrsuspension.control.preview import PREVIEW_AT as _PREVIEW_AT
 from mrsuspension.counter_rng import ou_increment as _ou_increment
@@ -76,8 +78,8 @@ _SETTLE_TDEFL = ACC_SETTLING + 2 * SETTLING_FIELDS
 _SETTLE_LOAD = ACC_SETTLING + 3 * SETTLING_FIELDS
 
 # Offsets of the predictor's parameters (control.predict) read by the lane-group prediction.
-_P_NPRED, _P_NSUB, _P_H, _P_GR, _P_GF, _P_PV, _P_PD = (PRED_LAYOUT[k] for k in ("n_pred", "n_sub", "h", "gr", "gf",
-                                                                              "pv", "pd"))
+_P_NPRED, _P_NSUB, _P_H, _P_GR, _P_GF, _P_PV, _P_PD, _P_DTC = (PRED_LAYOUT[k] for k in (
+    "n_pred", "n_sub", "h", "gr", "gf", "pv", "pd", "dtc"))
 if PRED_NPV != 12:  # pragma: no cover - the lane gathers of the model's plant vector below are written for 12
     raise ImportError("the lane-group prediction gathers 12 plant fields")
 
@@ -87,6 +89,13 @@ _HAS_OU = True
 _HAS_FORCE = True
 _HAS_SENSING = True
 _apply_law = _builtin_law
+# A variant serving the package's mpc law (its kind and its two halves around the
+# prediction; injected by mrsuspension.simulate.kernel): mpc lanes join the lane-group
+# prediction of the predictor laws.
+_HAS_MPC = False
+_KIND_MPC = -1
+_mpc_window_start = None
+_mpc_decision = None
 
 
 @register_jitable(**NJIT)
@@ -172,19 +181,31 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
         xa = np.empty((4, G))   # scratch: state lanes
         sa = np.empty((8, G))   # scratch: other lanes
         la = np.empty((5, G))   # scratch: the state and road each law reads (true or estimated)
-        # A group of predictor laws with one horizon and substep count and no preview
-        # window predicts on lanes (control.predict.predict_extrapolated), each lane
-        # rounding as its scalar call; then each lane's law decides on its prediction.
+        # A group of predictor laws (pred_lqr, pred_skyhook, pred_sh_add and, in a
+        # variant with it, mpc) with one horizon and substep count predicts on lanes
+        # (control.predict.predict_extrapolated; with a preview window in the group
+        # predict_tabled on each lane's road_ahead), each lane rounding as its scalar
+        # call; then each lane's law decides on its prediction.
         i_first = idx[0]
         pred_group = True
+        windowed = False
         for lane in range(G):
             i = idx[lane]
-            if kind[i] != _KIND_PREDICTIVE or pw_look[i] >= 0 or params[i, _P_NPRED] != params[i_first, _P_NPRED] \
+            predictor = kind[i] == _KIND_PREDICTIVE
+            if _HAS_MPC:
+                if kind[i] == _KIND_MPC:
+                    predictor = True
+            if not predictor or params[i, _P_NPRED] != params[i_first, _P_NPRED] \
                     or params[i, _P_NSUB] != params[i_first, _P_NSUB]:
                 pred_group = False
+            if pw_look[i] >= 0:
+                windowed = True
         n_pred_g = int(params[i_first, _P_NPRED]) if pred_group else 0
         n_sub_g = int(params[i_first, _P_NSUB]) if pred_group else 0
         ring = np.empty((_PRED_RING if pred_group else 0, G))
+        n_road = 3 * n_pred_g * n_sub_g if windowed else 0
+        road_rows = np.empty((G, n_road))   # each lane's road over the prediction
+        road = np.empty((n_road, G))        # ... as lanes
         pr = np.empty((6, G))   # scratch: the lanes' predictions
         ph = _param_lanes(params, _P_H, idx, pred_group)
         pgr = _param_lanes(params, _P_GR, idx, pred_group)
@@ -338,6 +359,12 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         la[4, lane] = zl
                         if pred_group:
                             _road_velocity_update(params[i], cs[i], zl)
+                            if pw_look[i] >= 0:   # the preview window, read by the prediction
+                                _write_window(cs[i], _PREVIEW_AT, j, pw_h[i], pw_good[i], pw_look[i],
+                                              pw_lat[i], pw_ts[i])
+                            if _HAS_MPC:
+                                if kind[i] == _KIND_MPC:
+                                    _mpc_window_start(params[i], cs[i])
                     else:   # a pad lane repeats the last scenario (it writes nothing)
                         for c in range(5):
                             la[c, lane] = la[c, lane - 1]
@@ -347,10 +374,21 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         pos = int(cs[i, 0])
                         for m in range(n_pred_g):
                             ring[m, lane] = cs[i, _PRED_STATE + (pos + m) % n_pred_g]
-                    q = _predict_extrapolated(_from_scratch(la, 0), _from_scratch(la, 1), _from_scratch(la, 2),
-                                              _from_scratch(la, 3), _gather_col(cs, 1, idx), _gather_col(cs, 2, idx),
-                                              _from_scratch(la, 4), ring, 0, n_pred_g, n_sub_g, ph, pgr, pgf,
-                                              ppv, ppd)
+                    if windowed:
+                        for lane in range(G):
+                            i = idx[lane]
+                            _road_ahead(cs[i], la[4, lane], cs[i, 2], params[i, _P_DTC], params[i, _P_H], n_pred_g,
+                                        n_sub_g, road_rows[lane])
+                            for r in range(n_road):
+                                road[r, lane] = road_rows[lane, r]
+                        q = _predict_tabled(_from_scratch(la, 0), _from_scratch(la, 1), _from_scratch(la, 2),
+                                            _from_scratch(la, 3), _gather_col(cs, 1, idx), road, ring, 0, n_pred_g,
+                                            n_sub_g, ph, pgr, pgf, ppv, ppd)
+                    else:
+                        q = _predict_extrapolated(_from_scratch(la, 0), _from_scratch(la, 1), _from_scratch(la, 2),
+                                                  _from_scratch(la, 3), _gather_col(cs, 1, idx),
+                                                  _gather_col(cs, 2, idx), _from_scratch(la, 4), ring, 0, n_pred_g,
+                                                  n_sub_g, ph, pgr, pgf, ppv, ppd)
                     for c in range(6):
                         _to_scratch(q[c], pr, c)
                 for lane in range(G):
@@ -363,14 +401,22 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         u_old = 0.0
                         if win > 0 and back >= 0:
                             u_old = hist_buf[back % hist_len, i]
-                        if pw_look[i] >= 0:   # the preview channel (control.preview)
+                        if pw_look[i] >= 0 and not pred_group:   # the preview channel (control.preview)
                             _write_window(cs[i], _PREVIEW_AT, j, pw_h[i], pw_good[i], pw_look[i],
                                           pw_lat[i], pw_ts[i])
                         if kind[i] == _KIND_OPEN_LOOP:
                             y = profile[j, i]
                         elif pred_group:
-                            y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane], pr[2, lane],
-                                                     pr[3, lane], pr[4, lane], pr[5, lane])
+                            if _HAS_MPC:
+                                if kind[i] == _KIND_MPC:
+                                    y = _mpc_decision(params[i], cs[i], zl, pr[0, lane], pr[1, lane], pr[2, lane],
+                                                      pr[3, lane], pr[5, lane])
+                                else:
+                                    y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane],
+                                                             pr[2, lane], pr[3, lane], pr[4, lane], pr[5, lane])
+                            else:
+                                y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane], pr[2, lane],
+                                                         pr[3, lane], pr[4, lane], pr[5, lane])
                         else:
                             y = _apply_law(kind[i], params[i], cs[i], xl, zl, u_old)
                         hist_buf[j % hist_len, i] = y
