@@ -130,8 +130,8 @@ def _store_lanes(v, arr, row, base, n, scratch):  # pragma: no cover - compiled
             arr[row, base + lane] = scratch[0, lane]
 
 
-@numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
+@register_jitable(**NJIT)
+def _chunk_groups(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of the lane groups ``g0 .. g1 - 1``: one
     iteration of :func:`mrsuspension.simulate.engine.step_chunk_numpy` per
     step, in the same operation order.
@@ -578,3 +578,13 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 if base + lane < n:
                     for c in range(3):
                         SE.ss[base + lane, _SS_FILT + c] = sa[c, lane]
+
+
+@numba.njit(cache=True, nogil=True, **NJIT)
+def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
+    """The compiled entry point: :func:`_chunk_groups` (the GIL released). The body
+    is a function of its own because numba keys a registered function's compiled
+    code by whether its caller is an entry point: one called from the entry point
+    and also from another shared function (``rk4_step``, ``lag_step``, a law's
+    halves) would otherwise be compiled twice."""
+    _chunk_groups(g0, g1, G_, B, S, R, M, REC, SE)

@@ -96,7 +96,7 @@ def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
                           _ou_increment(sigma, base, np.uint64(q0 + 1)))
 
 
-@numba.njit(nogil=True, **NJIT)
+@register_jitable(**NJIT)
 def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of scenario ``s``: one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, in the same order."""
@@ -397,7 +397,10 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
 @numba.njit(cache=True, nogil=True, **NJIT)
 def _chunk_kernel(s0, s1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Scenarios ``s0 .. s1 - 1`` of the batch (scenario-outer, time-inner). ``nogil``:
-    the engine runs scenario blocks on worker threads (:mod:`mrsuspension.engine.threads`)."""
+    the engine runs scenario blocks on worker threads (:mod:`mrsuspension.engine.threads`).
+    The scenario's steps are a registered function rather than a compiled entry point of
+    their own: numba keys a registered function's compiled code by whether its caller is
+    an entry point, so the shared functions it calls compile once."""
     for s in range(s0, s1):
         _scenario_chunk(s, G_, B, S, R, W, REC, SE)
 
