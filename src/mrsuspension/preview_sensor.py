@@ -45,7 +45,8 @@ MAX_LOOKAHEAD_S = 2.0
 
 
 def _number(name: str, value, *, positive: bool = False) -> float:
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes)):
+        # float("0.25") would succeed and leave a string in the frozen dataclass
         raise ParameterError(f"`{name}` must be a number (got {value!r})")
     try:
         v = float(value)
@@ -309,12 +310,13 @@ def parse_preview_sensor(data, *, source: str = "<preview>") -> PreviewSensor:
 
 def load_preview_sensor(path) -> PreviewSensor:
     """Read a preview-sensor TOML file (``examples/preview_250ms.toml``)."""
+    from ._files import read_text
     path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"preview-sensor file {path} " + ("is a directory" if path.is_dir() else "not found")
+                             + "; give an existing TOML file")
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError(f"preview-sensor file {path} not found; give an existing TOML file") from None
+        data = tomllib.loads(read_text(path, "preview-sensor file"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
     return parse_preview_sensor(data, source=str(path))

@@ -288,7 +288,7 @@ def read_delay_file(path, control_dt: float, t_end: float) -> np.ndarray:
     ------
     ParameterError
         Naming the file, when it does not start at 0, ends before ``t_end``
-        or holds a negative delay.
+        or holds a negative or implausible (beyond 1 s) delay.
     """
     from ..records import read_record
     rec = read_record(path, required=("time", "delay"), min_rows=1)
@@ -301,6 +301,12 @@ def read_delay_file(path, control_dt: float, t_end: float) -> np.ndarray:
                              f"t_end = {t_end:g} s: extend the file or shorten t_end")
     if d.min() < 0:
         raise ParameterError(f"delay file {str(path)!r} holds a negative delay ({d.min():g} s)")
+    from .._validate import PLAUSIBLE
+    limit = PLAUSIBLE["delay"][1]
+    if d.max() > limit:
+        k = int(np.argmax(d))
+        raise ParameterError(f"delay file {str(path)!r}, line {rec.line_of(k)}: delay {d.max():g} s is implausible "
+                             f"for a damper (limit {limit:g} s); check the unit in the header, e.g. 'delay [ms]'")
     idx = np.searchsorted(t, np.arange(n) * control_dt + 1e-9, side="right") - 1
     return np.ascontiguousarray(d[idx])
 

@@ -612,6 +612,9 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
             raise _fail(f"`study.{p}` must be positive (got {settings[p]:g} s)")
     if settings["metrics_start"] < 0:
         raise _fail(f"`study.metrics_start` must be non-negative (got {settings['metrics_start']:g} s)")
+    if settings["metrics_start"] >= settings["t_end"]:
+        raise _fail(f"`study.metrics_start` ({settings['metrics_start']:g} s) must be before `study.t_end` "
+                    f"({settings['t_end']:g} s): no sample would enter the metrics; lower it or raise t_end")
     try:
         from ..simulate.scenario import make_grid
         make_grid(settings["t_end"], settings["dt"], settings["control_dt"], 1)

@@ -49,6 +49,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._validate import plausible
 from ..errors import ParameterError
 from ..params import TIRE_CONTACTS, Actuator, SigmoidDamper, TravelStops
 from .params import KINDS, Corner, VehicleModel
@@ -165,8 +166,8 @@ def _axle(name: str, data: dict, base_dir: Path, default_damper: SigmoidDamper, 
     delay = None
     if "delay_ms" in data:
         delay = _number(name, "delay_ms", data["delay_ms"]) / 1000.0
-    rise = _number(name, "rise_t95_ms", data.get("rise_t95_ms", 0.0)) / 1000.0
-    fall = _number(name, "fall_t95_ms", data.get("fall_t95_ms", 0.0)) / 1000.0
+    rise, fall = (plausible(f"[{name}] {k}", _number(name, k, data.get(k, 0.0)), "delay_ms") / 1000.0
+                  for k in ("rise_t95_ms", "fall_t95_ms"))
     d = delay or 0.0
     try:
         act = Actuator.from_response_times(rise, fall, delay=d, max_delay=max(0.1, d + 0.01))

@@ -175,6 +175,9 @@ class VehicleModel:
             _check(plausible, "roll_inertia", self.roll_inertia, "inertia")
             _check(plausible, "track_width", self.track_width, "length")
         arb = tuple(float(_check(nonnegative, "anti_roll", v, "N/m")) for v in self.anti_roll)
+        for v in arb:
+            if v:
+                _check(plausible, "anti_roll", v, "stiffness")
         if len(arb) != 2:
             raise ParameterError("`anti_roll` must be (front, rear) in N/m")
         if self.kind != "full" and any(arb):

@@ -187,6 +187,9 @@ class VehicleRoad:
             raise ParameterError(f"the road {type(self.base).__name__} has no speed; give "
                                  "`VehicleRoad(speed=...)` for the wheelbase delay")
         exact = wheelbase / v
+        if not exact / ds < 2.0 ** 62:
+            raise ParameterError(f"`speed` = {v:g} m/s puts the rear wheels L/v = {exact:.3g} s behind the front "
+                                 f"ones, beyond any run; give the speed in m/s (--speed), e.g. 20 for 72 km/h")
         d = int(round(exact / ds))
         return d, exact
 
