@@ -161,6 +161,23 @@ def files(tmp_path_factory):
             + rng.normal(0, 5, t.size))) + "\n")
     put("sensors.csv", "time,body_acc,wheel_acc,deflection\n" + "\n".join(
         f"{a:.3f},0.0,0.0,0.0" for a in t[:50]) + "\n")
+    put("preview_text.toml", "[preview]\nlookahead_s = \"0.25\"\n")
+    put("preview_frac.toml", "[preview]\nlookahead_s = 0.2505\n")
+    put("lm_exit.py", "import sys\nsys.exit(0)\n")
+    full = (Path(__file__).resolve().parents[1] / "examples" / "vehicle_full.toml").read_text()
+    put("vehicle_arb.toml", full.replace("anti_roll_N_m = 12000.0", "anti_roll_N_m = 1e30"))
+    put("vehicle_rise.toml", _vehicle().replace("tire_N_m = 200000.0", "tire_N_m = 200000.0\nrise_t95_ms = 1e9", 1))
+    put("delay_huge.csv", "time [s],delay [ms]\n0,5000\n5,5000\n")
+    rows = lambda t0, dt, n, i: "time [s],current [A]\n" + "".join(f"{t0 + k * dt:.4f},{i}\n" for k in range(n))
+    put("current_late.csv", rows(1.0, 1e-3, 1000, 1.0))
+    put("current_short.csv", rows(0.0, 1e-3, 100, 1.0))
+    put("current_coarse.csv", rows(0.0, 1e-2, 100, 1.0))
+    put("current_high.csv", rows(0.0, 1e-3, 1000, 1e9))
+    put("current_neg.csv", rows(0.0, 1e-3, 1000, -5.0))
+    put("study_late.toml", _study().replace("control_dt_ms = 1.0\n", "control_dt_ms = 1.0\nmetrics_start_s = 5.0\n"))
+    put("tune_fast.toml", _tune().replace("speeds = [20.0]", "speeds = [1e6]", 1))
+    put("tune_seed.toml", _tune().replace("[run]\n", "[run]\nseed = -1\n"))
+    put("sensors_2ms.toml", "sample_time = 0.002\n")
     (d / "sweep_dir").mkdir()
     f["sweep_dir"] = str(d / "sweep_dir")
     f["dir"] = str(d)
@@ -351,7 +368,49 @@ row("simulate --seed 1.5", ("--seed", "integer seed"))
 row("simulate --seed 3 --seeds 2", ("--seed", "--seeds", "not both"))
 row("bound --seed 1.5", ("--seed", "integer"))
 
-# 8. Unknown options and subcommands are one line too.
+# 8. Files and options whose defects got through: a traceback, exit 0 or a message naming
+#    an internal name instead of the option or the file.
+row("simulate --preview-sensor {preview_text_toml}", ("preview_text.toml", "lookahead_s", "number"))
+row("simulate --preview-sensor {latin1_toml}", ("latin1.toml", "UTF-8"))
+row("simulate --preview-sensor {preview_frac_toml}", ("--preview-sensor", "lookahead_s", "whole number"))
+row("simulate --stops {latin1_toml}", ("--stops", "latin1.toml", "UTF-8"))
+row("simulate --t-end 0.05 --record-every 600", ("--record-every", "at most 500"))
+row("simulate --max-steps 0", ("--max-steps", "positive"))
+row("bound --max-steps 0", ("--max-steps", "positive"))
+row(["simulate", "--controller", ""], ("--controller", "names no controller"))
+row(["simulate", "--vehicle", "{vehicle_ok_toml}", "--controller", ","], ("--controller", "names no controller"))
+row("simulate --law-module {lm_exit_py}", ("--law-module", "sys.exit"))
+row("simulate --vehicle {vehicle_arb_toml}", ("vehicle_arb.toml", "anti_roll", "implausible"))
+row("simulate --vehicle {vehicle_rise_toml}", ("vehicle_rise.toml", "rise_t95_ms", "implausible"))
+row("simulate --delay-file {delay_huge_csv} --t-end 1", ("--delay-file", "implausible", "delay [ms]"))
+row("simulate --controller open_loop --current-file {current_late_csv} --t-end 0.5",
+    ("--current-file", "must start at 0"))
+row("simulate --controller open_loop --current-file {current_short_csv}", ("--current-file", "--t-end"))
+row("simulate --controller open_loop --current-file {current_coarse_csv} --t-end 0.5",
+    ("--current-file", "--control-dt 0.01"))
+row("simulate --controller open_loop --current-file {current_high_csv} --t-end 0.5",
+    ("--current-file", "max_current"))
+row("simulate --vehicle {vehicle_ok_toml} --controller open_loop --current-file {current_high_csv} --t-end 0.5",
+    ("--current-file", "max_current"))
+row("simulate --controller open_loop --current-file {current_neg_csv} --t-end 0.5",
+    ("--current-file", "non-negative"))
+row("simulate --tire-damping 1e12", ("--tire-damping", "implausible"))
+row("simulate --control-dt 10 --t-end 1", ("--control-dt", "--t-end"))
+row("simulate --sensing estimated --sensors {sensors_2ms_toml}", ("--sensors", "sample_time"))
+row(["simulate", "--out", ""], ("--out", "is empty"))
+row(["sweep", "{study_ok_toml}", "--out", ""], ("--out", "is empty"))
+row("simulate --vehicle {vehicle_ok_toml} --speed 1e-9", ("L/v", "--speed", "--max-memory"))
+row("simulate --vehicle {vehicle_ok_toml} --road zero", ("--road zero", "--speed"))
+row("sweep {study_late_toml} --out {dir}/s6 --dry-run", ("study.metrics_start", "before"))
+row("tune {tune_fast_toml} --out {dir}/t8", ("tune_fast.toml", "training.speeds", "implausible"))
+row("tune {tune_seed_toml} --out {dir}/t9", ("tune_seed.toml", "run.seed"))
+row("compare {rig_csv} --lag-ms 1e9,1e9", ("--lag-ms", "implausible"))
+row(["bound", "--gap-controllers", ""], ("--gap-controllers", "names no controller"))
+row("freq --n-frequencies 100000000", ("plant steps", "--max-steps"), limit=2.0)
+row("freq --delay-ms 1e9", ("--delay-ms", "implausible"))
+row(["freq", "--controller", ""], ("--controller", "names no controller"))
+
+# 9. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))
 row("simulate --engine fortran", ("--engine", "invalid choice"))
@@ -450,3 +509,22 @@ def test_one_seed_vocabulary(warm, capsys):
     assert count["seeds"] == [0, 1, 2] and "road seeds 0..2 (3 seed(s))" in err
     rms = lambda doc: [s["metrics"]["body_acc_rms_m_s2"] for s in doc["scenarios"]]
     assert rms(one) == rms(listed) and rms(one)[0] not in rms(count)
+
+
+def test_a_crawling_vehicle_road_is_refused_by_its_speed(warm):
+    """The rear wheels' delay L/v in road samples must be an integer: a speed of 1e-300 m/s
+    (L/v = 2.7e300 s) is refused by name, not an OverflowError."""
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.roads import make_road
+    from mrsuspension.vehicle import VehicleRoad
+    road = VehicleRoad(make_road("bump", speed=1e-300, seed=0))
+    with pytest.raises(ParameterError, match="speed"):
+        road.wheelbase_delay_samples(2.7, 5e-5)
+    assert road.wheelbase_delay_samples(0.0, 5e-5) == (0, 0.0)
+
+
+def test_a_preview_sensor_refuses_a_number_written_as_text(warm):
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.preview_sensor import PreviewSensor
+    with pytest.raises(ParameterError, match="lookahead_s"):
+        PreviewSensor(lookahead_s="0.25")

@@ -11,7 +11,7 @@ import importlib
 import os
 import sys
 
-from ..errors import MrSuspensionError
+from ..errors import MrSuspensionError, ParameterError
 
 # (module, purpose) -- the order is the order of ``mrsuspension --help``.
 _SUBCOMMAND_MODULES = (
@@ -59,7 +59,11 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "law_module", None):
             from ..control.registry import load_law_module
             for spec in args.law_module:
-                load_law_module(spec)
+                try:
+                    load_law_module(spec)
+                except SystemExit as exc:      # the module's own exit: not this command's result
+                    raise ParameterError(f"`--law-module` {spec!r} called sys.exit({exc.code!r}) while it was "
+                                         "imported; a law module should only define and register laws") from None
         rc = int(args.func(args) or 0)
         failed = False
         return rc

@@ -199,6 +199,8 @@ def output_dir(path, option: str, *, lock: bool = False) -> Path | None:
     """
     if path is None:
         return None
+    if not str(path).strip():
+        raise ParameterError(f"`{option}` is empty; give a directory, e.g. {option} runs/out")
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ParameterError(f"`{option}` {str(p)!r} is an existing file; it must be a directory "
@@ -228,6 +230,8 @@ def output_file(path, option: str, suffixes: tuple[str, ...] = ()) -> Path | Non
     """
     if path is None:
         return None
+    if not str(path).strip():
+        raise ParameterError(f"`{option}` is empty; give a file name")
     p = Path(path)
     if p.is_dir() or str(path).endswith(("/", os.sep)):
         raise ParameterError(f"`{option}` {str(p)!r} is a directory; give a file name "
@@ -253,6 +257,10 @@ def record_plan(option: str, n_scenarios: int, t_end: float, dt: float) -> tuple
             every = 0
         if every < 1:
             raise ParameterError(f"`--record-every` must be a positive integer or 'auto' (got {option!r})")
+        steps = int(round(t_end / dt)) if dt > 0 else 0
+        if every > max(1, steps):
+            raise ParameterError(f"`--record-every` {every} is more than the run's {steps} plant steps "
+                                 f"(--t-end / --dt), so only t = 0 would be kept; give at most {steps}")
         return True, every
     steps = max(1.0, t_end / dt) if dt > 0 else 1.0
     every = max(1, int(np.ceil(n_scenarios * steps / RECORD_BUDGET)))
@@ -310,9 +318,17 @@ def parse_bytes(text) -> float:
     return v
 
 
+def positive_steps(text) -> float:
+    """argparse type of ``--max-steps``: a finite number of plant steps above 0."""
+    v = finite_float(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number of plant steps, e.g. 1e10 (got {text!r})")
+    return v
+
+
 def add_budget_args(p) -> None:
     """``--max-steps`` and ``--max-memory`` on a subcommand that runs simulations."""
-    p.add_argument("--max-steps", type=float, default=DEFAULT_MAX_STEPS, metavar="N",
+    p.add_argument("--max-steps", type=positive_steps, default=DEFAULT_MAX_STEPS, metavar="N",
                    help=f"refuse a run of more plant steps (scenarios x steps) than this "
                         f"(default {DEFAULT_MAX_STEPS:.0e})")
     p.add_argument("--max-memory", type=parse_bytes, default=DEFAULT_MAX_MEMORY, metavar="SIZE",
@@ -367,6 +383,9 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
         raise ParameterError(f"`--dt` must be positive [s] (got {args.dt:g})")
     if args.control_dt <= 0:
         raise ParameterError(f"`--control-dt` must be positive [s] (got {args.control_dt:g})")
+    if args.control_dt > args.t_end:
+        raise ParameterError(f"`--control-dt` ({args.control_dt:g} s) must not exceed `--t-end` ({args.t_end:g} s): "
+                             "the law would sample once; give the controller sample time in s, e.g. 0.001")
     delays = parse_values(args.delay_ms, "--delay-ms")
     design = [None] if args.design_delay_ms is None else parse_values(args.design_delay_ms,
                                                                       "--design-delay-ms")
@@ -411,10 +430,13 @@ def load_stops(path: str | Path):
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"`--stops`: file {str(path)!r} does not exist; give a TOML file with a [stops] table")
+    from .._files import read_text
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(read_text(path, "stops file"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"`--stops`: {path} is not valid TOML ({exc})") from None
+    except ValueError as exc:
+        raise ParameterError(f"`--stops`: {exc}") from None
     if set(data) != {"stops"}:
         raise ParameterError(f"`--stops`: {path} must hold one [stops] table (found {sorted(data)})")
     return TravelStops.from_dict(data["stops"])

@@ -9,7 +9,7 @@ from ..control.registry import (controller_class, load_controller_file, make_con
                                 parse_param)
 from ..errors import ParameterError
 
-__all__ = ["add_controller_args", "ControllerChoice", "controller_choices"]
+__all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit"]
 
 
 def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
@@ -85,12 +85,11 @@ def controller_choices(names: list[str], args) -> list[ControllerChoice]:
                                  f"{pname!r}")
     cf = getattr(args, "current_file", None)
     if cf is not None:
-        from ..control import OpenLoop
         if not any(c.name == "open_loop" for c in choices):
             raise ParameterError("`--current-file` is for --controller open_loop; add it to --controller")
         if not Path(cf).is_file():
             raise ParameterError(f"`--current-file` {cf!r} is not a file")
-        ol = OpenLoop.from_csv(cf)
+        ol = _current_file(cf, args)
         for c in choices:
             if c.name == "open_loop":
                 c.params.setdefault("currents", ol.currents)
@@ -103,3 +102,40 @@ def controller_choices(names: list[str], args) -> list[ControllerChoice]:
                                  "(mrsuspension.control.PythonLaw)")
         c.build()  # validates the parameters now, before any run
     return choices
+
+
+def _current_file(path, args):
+    """The :class:`~mrsuspension.control.OpenLoop` of ``--current-file``, checked against the
+    run's ``--control-dt`` and ``--t-end`` (when the command has them); errors name the option."""
+    from ..control import OpenLoop
+    from ..control.openloop import read_current_file
+    from ._args import naming
+    with naming("--current-file"):
+        t, _ = read_current_file(path)
+        ol = OpenLoop.from_csv(path)
+    if abs(t[0]) > 1e-9:
+        raise ParameterError(f"`--current-file` {str(path)!r} starts at t = {t[0]:g} s; it must start at 0 "
+                             "(one row per controller sample from t = 0)")
+    control_dt, t_end = getattr(args, "control_dt", None), getattr(args, "t_end", None)
+    if control_dt is None or t_end is None:
+        return ol
+    if ol.sample_time is not None and abs(ol.sample_time - control_dt) > 1e-9 * control_dt + 1e-12:
+        raise ParameterError(f"`--current-file` {str(path)!r} is sampled every {ol.sample_time:g} s; run it "
+                             f"with --control-dt {ol.sample_time:g} (got {control_dt:g} s)")
+    need = int(round(t_end / control_dt)) + 1
+    if len(ol.currents) < need:
+        raise ParameterError(f"`--current-file` {str(path)!r} holds {len(ol.currents)} samples; the run needs "
+                             f"{need} (one per controller sample up to --t-end {t_end:g} s): extend the "
+                             "file or shorten --t-end")
+    return ol
+
+
+def current_file_limit(choices, damper, args) -> None:
+    """Refuse ``--current-file`` currents above ``damper.max_current`` [A] (the plant's damper)."""
+    if not getattr(args, "current_file", None):
+        return
+    top = max((max(c.params.get("currents") or (0.0,)) for c in choices if c.name == "open_loop"), default=0.0)
+    if top > damper.max_current + 1e-12:
+        raise ParameterError(f"`--current-file` {args.current_file!r} reaches {top:g} A, above the damper's "
+                             f"max_current {damper.max_current:g} A" + (" (--damper)" if args.damper else "")
+                             + "; scale the currents down")

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ._args import damper_option, delay_file_option, dump_json, parse_values
+from ._args import damper_option, delay_file_option, dump_json, naming, parse_values
 
 __all__ = ["build_vehicle_scenarios", "main_vehicle"]
 
@@ -34,7 +34,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ..vehicle import PerCorner, VehicleRoad, VehicleScenario
     from ..vehicle.control import VEHICLE_CONTROLLERS
     from ..vehicle.io import load_vehicle
-    from ._controllers import _fields, controller_choices
+    from ._controllers import _fields, controller_choices, current_file_limit
     from ._args import simulate_seeds as _seeds
 
     damper = SigmoidDamper()
@@ -77,11 +77,15 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
                              "parameter")
     sub = argparse.Namespace(**{**vars(args), "param": rest})
     choices = controller_choices(reg, sub) if (reg or getattr(args, "controller_file", None)) else []
+    current_file_limit(choices, damper, args)
     for n, kw in vehicle_params.items():
         VEHICLE_CONTROLLERS[n](**kw)            # validates the gains now, before any run
     by_name = iter(c for c in choices if c.source is None)
     entries = [(n, None) if n in VEHICLE_CONTROLLERS else (n, next(by_name)) for n in names]
     entries += [(c.label, c) for c in choices if c.source is not None]
+    if not entries:
+        raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. "
+                             "--controller passive,skyhook")
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
     if any(d < 0 for d in delays):
         raise ParameterError(f"`--delay-ms` must be non-negative (got {args.delay_ms!r})")
@@ -93,7 +97,8 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     if getattr(args, "preview_sensor", None):
         from ..preview_sensor import load_preview_sensor
         sensor = load_preview_sensor(args.preview_sensor)
-        sensor.samples(args.control_dt)     # its times must be whole controller samples
+        with naming("--preview-sensor"):
+            sensor.samples(args.control_dt)     # its times must be whole controller samples
         if preview:
             raise ParameterError("give --preview (the rear laws read the front road passed) or "
                                  "--preview-sensor (every corner reads the sensor), not both")
@@ -109,7 +114,13 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
         base = make_road(args.road, speed=args.speed, seed=seed)
         # A deterministic road (bump, zero) has one profile: "independent" tracks are the same profile.
         tracks = vf.tracks if hasattr(base, "seed") or vf.tracks != "independent" else "identical"
-        road = VehicleRoad(base, tracks=tracks, side=vf.side)
+        speed = None
+        if getattr(base, "speed", None) is None and vf.vehicle.kind != "quarter":
+            if args.speed is None:     # e.g. --road zero: the rear wheels' delay L/v needs a speed
+                raise ParameterError(f"`--road {args.road}` has no speed of its own; give --speed in m/s for "
+                                     "the rear wheels' delay L/v, e.g. --speed 20")
+            speed = args.speed
+        road = VehicleRoad(base, tracks=tracks, side=vf.side, speed=speed)
         vehicle = vf.with_delay(delay, reading=args.reading, max_delay=max_delay)
         if plant:
             vehicle = vehicle.with_plant(**plant)
@@ -165,9 +176,20 @@ def main_vehicle(args) -> int:
     if args.sensing == "estimated":
         from ..sensing import SensorSet, load_sensors
         sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.control_dt)
-        sensors.check_sample_time(args.control_dt)
+        with naming("--sensors"):
+            sensors.check_sample_time(args.control_dt)     # equal to --control-dt
     scenarios, labels, vf = build_vehicle_scenarios(args)
     nc = scenarios[0].vehicle.n_corners
+    # The rear tracks replay the front road L/v later from a delay line of L/v in road
+    # samples (two per plant step) on each side: a crawl speed makes it huge.
+    lags = [(sc.vehicle.wheelbase / sc.road.road_speed, sc.road.road_speed) for sc in scenarios
+            if sc.vehicle.kind != "quarter" and sc.road.road_speed]
+    if lags:
+        from ._args import check_run_size
+        lag, v = max(lags)
+        check_run_size(f"the rear wheels' road delay L/v = {lag:.3g} s at {v:g} m/s", steps=0.0,
+                       memory=2 * 2 * 3 * 8 * lag / args.dt, args=args,
+                       hint="give the speed in m/s (--speed), e.g. 20 for 72 km/h")
 
     def progress(frac: float) -> None:
         print(f"\rsimulating {len(scenarios)} vehicle scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)

@@ -95,6 +95,9 @@ def _main(args) -> int:
         bad = [n for n in gap_names if n not in controller_names()]
         if bad:
             raise ParameterError(f"`--gap-controllers`: unknown controller {bad[0]!r}")
+        if not gap_names:
+            raise ParameterError(f"`--gap-controllers` {args.gap_controllers!r} names no controller; give e.g. "
+                                 "passive,skyhook, or pass --no-gap")
 
     def say(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)

@@ -58,6 +58,8 @@ def _main(args) -> int:
         parts = parse_values(args.lag_ms, "--lag-ms")
         if len(parts) != 2 or "," not in args.lag_ms or min(parts) <= 0:
             raise ParameterError(f"`--lag-ms` must be RISE,FALL (got {args.lag_ms!r})")
+        for v in parts:
+            plausible("--lag-ms", v, "delay_ms")
         actuator = Actuator.from_response_times(parts[0] / 1e3, parts[1] / 1e3)
     else:
         actuator = Actuator(delay=args.delay_ms / 1e3, max_delay=max(0.1, 1.5e-3 * args.delay_ms))

@@ -72,13 +72,21 @@ def _main(args) -> int:
     if args.n_frequencies < 1:
         raise ParameterError(f"`--n-frequencies` must be a positive integer (got {args.n_frequencies})")
     names = [c.strip() for c in args.controller.split(",") if c.strip()]
+    if not names:
+        raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. passive,skyhook")
     bad = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
     if bad:
         raise ParameterError(f"`--controller`: {bad[0]!r} is not a registered closed-loop controller")
-    delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
+    from .._validate import plausible
+    delays = [plausible("--delay-ms", d, "delay_ms") / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
+    n_runs = args.n_frequencies * (max(1, len(names)) + 2) * len(delays)
+    record = max(tm["settle"], tm["reference_settle"]) + (args.window or tm["min_window"] or 0.0)
+    # The shortest record first: a huge --n-frequencies is refused before its grid is built.
+    check_run_size(f"freq ({n_runs} sine runs of at least {record:g} s)",
+                   steps=n_runs * record / args.dt, args=args,
+                   hint="shorten --settle/--window, coarsen --dt or ask for fewer frequencies")
     f = frequency_grid(args.f_min, args.f_max, args.n_frequencies, window=args.window)
     span = args.window if args.window is not None else float(cycle_windows(f, tm["min_window"])[1].max())
-    n_runs = args.n_frequencies * (max(1, len(names)) + 2) * len(delays)
     record = max(tm["settle"], tm["reference_settle"]) + span
     check_run_size(f"freq ({n_runs} sine runs of at most {record:g} s)",
                    steps=n_runs * record / args.dt, memory=n_runs * record / args.dt * 8 * 4, args=args,

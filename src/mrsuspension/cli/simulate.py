@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, parse_values,  # noqa: F401
+from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, naming, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
-from ._controllers import add_controller_args, controller_choices
+from ._controllers import add_controller_args, controller_choices, current_file_limit
 from ..errors import ParameterError
 
 __all__ = ["register", "build_scenarios", "record_plan", "load_stops", "quarter_vehicle", "RECORD_BUDGET"]
@@ -120,6 +120,10 @@ def plant_vehicle(args):
     """The quarter car of ``--tyre``, ``--tire-damping`` and ``--stops`` (Table 3 otherwise)."""
     from ..params import Vehicle
     stops = load_stops(args.stops) if getattr(args, "stops", None) else None
+    td = getattr(args, "tire_damping", None)
+    if td is not None and td > 0:
+        from .._validate import plausible
+        plausible("--tire-damping", td, "damping")     # as with --vehicle: beyond 1e7 N s/m is a unit slip
     try:
         return Vehicle(tire_contact=getattr(args, "tyre", None) or "linear",
                        tire_damping=getattr(args, "tire_damping", None) or 0.0, stops=stops)
@@ -136,6 +140,9 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     text = args.controller if args.controller is not None else (
         "" if getattr(args, "controller_file", None) else "passive")
     choices = controller_choices([c.strip() for c in text.split(",") if c.strip()], args)
+    if not choices:
+        raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. "
+                             "--controller passive,skyhook")
     delays = [d / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
     design = (None if args.design_delay_ms is None
               else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
@@ -143,6 +150,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     damper = SigmoidDamper()
     if args.damper:
         damper = damper_option(args.damper, "--damper")
+    current_file_limit(choices, damper, args)
     vehicle = plant_vehicle(args)
     model_vehicle = quarter_vehicle(args.model_vehicle) if getattr(args, "model_vehicle", None) else None
     model_damper = None
@@ -154,7 +162,8 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
     if getattr(args, "preview_sensor", None):
         from ..preview_sensor import load_preview_sensor
         preview = load_preview_sensor(args.preview_sensor)
-        preview.samples(args.control_dt)     # its times must be whole controller samples
+        with naming("--preview-sensor"):
+            preview.samples(args.control_dt)     # its times must be whole controller samples
     scenarios, labels = [], []
     for choice, delay, dd, seed in itertools.product(choices, delays, design or [None], seeds):
         name = choice.name
@@ -210,7 +219,8 @@ def _main(args) -> int:
         from ..sensing import SensorSet, load_sensors
         from ..sensing.closed_loop import simulate_sensed
         sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.control_dt)
-        sensors.check_sample_time(args.control_dt)
+        with naming("--sensors"):
+            sensors.check_sample_time(args.control_dt)     # equal to --control-dt
         res = simulate_sensed(scenarios, sensors, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
                               progress=progress, record=record, record_every=every, engine=args.engine).result
     elif args.sensors:
