@@ -409,6 +409,8 @@ row(["bound", "--gap-controllers", ""], ("--gap-controllers", "names no controll
 row("freq --n-frequencies 100000000", ("plant steps", "--max-steps"), limit=2.0)
 row("freq --delay-ms 1e9", ("--delay-ms", "implausible"))
 row(["freq", "--controller", ""], ("--controller", "names no controller"))
+row("freq --n-frequencies 2 --window 0.2 --settle 0.1", ("comfort band", "--n-frequencies", "--window"))
+row("freq --n-frequencies 1", ("--n-frequencies", ">= 2"))
 
 # 9. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))

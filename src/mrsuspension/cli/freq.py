@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
+
 from ._args import add_budget_args, check_run_size, dump_json, parse_values, plot_file
 
 __all__ = ["register"]
@@ -54,7 +56,8 @@ def register(sub) -> None:
 def _main(args) -> int:
     from ..control import controller_names
     from ..errors import ParameterError
-    from ..optimal.freq import cycle_windows, frequency_benchmark, frequency_grid, resolve_timing
+    from ..optimal.freq import (COMFORT_BAND_HZ, ROAD_HOLDING_BAND_HZ, cycle_windows, frequency_benchmark,
+                                frequency_grid, resolve_timing)
 
     plot_file(args.plot, "--plot")
     for opt in ("settle", "window", "min_window", "reference_settle", "dt", "control_dt", "bound_window",
@@ -69,8 +72,8 @@ def _main(args) -> int:
                         args.min_window)
     if args.bound_settle < 0:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
-    if args.n_frequencies < 1:
-        raise ParameterError(f"`--n-frequencies` must be a positive integer (got {args.n_frequencies})")
+    if args.n_frequencies < 2:
+        raise ParameterError(f"`--n-frequencies` must be an integer >= 2 (got {args.n_frequencies})")
     names = [c.strip() for c in args.controller.split(",") if c.strip()]
     if not names:
         raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. passive,skyhook")
@@ -86,6 +89,13 @@ def _main(args) -> int:
                    steps=n_runs * record / args.dt, args=args,
                    hint="shorten --settle/--window, coarsen --dt or ask for fewer frequencies")
     f = frequency_grid(args.f_min, args.f_max, args.n_frequencies, window=args.window)
+    for what, band in (("comfort", COMFORT_BAND_HZ), ("road-holding", ROAD_HOLDING_BAND_HZ)):
+        inside = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
+        if inside < 2:       # the index integrates over the band: one point gives a null index
+            raise ParameterError(
+                f"only {inside} of the frequencies ({', '.join(f'{x:g}' for x in f[:6])}"
+                f"{', ...' if f.size > 6 else ''} Hz) lie in the {what} band {band[0]:g}-{band[1]:g} Hz; "
+                "its index needs two: lower --f-min, ask for more --n-frequencies or lengthen --window")
     span = args.window if args.window is not None else float(cycle_windows(f, tm["min_window"])[1].max())
     record = max(tm["settle"], tm["reference_settle"]) + span
     check_run_size(f"freq ({n_runs} sine runs of at most {record:g} s)",
