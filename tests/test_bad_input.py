@@ -178,6 +178,10 @@ def files(tmp_path_factory):
     put("tune_fast.toml", _tune().replace("speeds = [20.0]", "speeds = [1e6]", 1))
     put("tune_seed.toml", _tune().replace("[run]\n", "[run]\nseed = -1\n"))
     put("sensors_2ms.toml", "sample_time = 0.002\n")
+    for name, text in (("sweep_list", b"[1, 2]"), ("sweep_latin1", latin1)):
+        (d / name).mkdir()
+        (d / name / "manifest.json").write_bytes(text)
+        f[name] = str(d / name)
     (d / "sweep_dir").mkdir()
     f["sweep_dir"] = str(d / "sweep_dir")
     f["dir"] = str(d)
@@ -411,6 +415,8 @@ row("freq --delay-ms 1e9", ("--delay-ms", "implausible"))
 row(["freq", "--controller", ""], ("--controller", "names no controller"))
 row("freq --n-frequencies 2 --window 0.2 --settle 0.1", ("comfort band", "--n-frequencies", "--window"))
 row("freq --n-frequencies 1", ("--n-frequencies", ">= 2"))
+row("sweep-report {sweep_list}", ("manifest.json", "JSON list"))
+row("sweep-report {sweep_latin1}", ("manifest.json", "UTF-8"))
 
 # 9. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))

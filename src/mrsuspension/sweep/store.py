@@ -117,6 +117,12 @@ class SweepStore:
             raise FileNotFoundError(f"{str(self.directory)!r} holds no sweep (no manifest.json)") from None
         except json.JSONDecodeError as exc:
             raise ParameterError(f"{self.manifest_path} is not valid JSON ({exc})") from None
+        except UnicodeDecodeError as exc:
+            raise ParameterError(f"{self.manifest_path} is not UTF-8 text ({exc.reason} at byte {exc.start}); "
+                                 "it is not a sweep's manifest") from None
+        if not isinstance(m, dict):
+            raise ParameterError(f"{self.manifest_path} holds a JSON {type(m).__name__}, not a sweep's manifest "
+                                 f"(format {FORMAT!r})")
         if m.get("format") != FORMAT:
             raise ParameterError(f"{self.manifest_path} has format {m.get('format')!r}; expected {FORMAT!r}")
         return m
