@@ -178,6 +178,8 @@ def files(tmp_path_factory):
     put("tune_fast.toml", _tune().replace("speeds = [20.0]", "speeds = [1e6]", 1))
     put("tune_seed.toml", _tune().replace("[run]\n", "[run]\nseed = -1\n"))
     put("sensors_2ms.toml", "sample_time = 0.002\n")
+    for name, delay in (("ctrl_delay_text.toml", '"28"'), ("ctrl_delay_huge.toml", "1e9")):
+        put(name, f'controller = "skyhook"\ndelay_ms = {delay}\n[params]\nsky_damping = 100.0\n')
     for name, text in (("sweep_list", b"[1, 2]"), ("sweep_latin1", latin1)):
         (d / name).mkdir()
         (d / name / "manifest.json").write_bytes(text)
@@ -416,6 +418,8 @@ row(["freq", "--controller", ""], ("--controller", "names no controller"))
 row("freq --n-frequencies 2 --window 0.2 --settle 0.1", ("comfort band", "--n-frequencies", "--window"))
 row("freq --n-frequencies 1", ("--n-frequencies", ">= 2"))
 row("sweep-report {sweep_list}", ("manifest.json", "JSON list"))
+row("export --controller-file {ctrl_delay_text_toml} --out {dir}/e5", ("controller file", "delay_ms", "string"))
+row("export --controller-file {ctrl_delay_huge_toml} --out {dir}/e6", ("controller file", "delay_ms", "implausible"))
 row("sweep-report {sweep_latin1}", ("manifest.json", "UTF-8"))
 
 # 9. Unknown options and subcommands are one line too.

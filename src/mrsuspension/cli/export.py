@@ -56,7 +56,11 @@ def _delay_and_layout(args) -> None:
     aware = cls is not None and any(f.name in _DELAY_FIELDS for f in fields(cls))
     given = _file_settings(args)
     if args.delay_ms is None and "delay_ms" in given:
-        args.delay_ms = float(given["delay_ms"])
+        from .._validate import plausible
+        try:      # the file's own name for it, not --delay-ms ("28" or true are not read as numbers)
+            args.delay_ms = plausible("delay_ms", given["delay_ms"], "delay_ms")
+        except ParameterError as exc:
+            raise ParameterError(f"controller file: {exc}") from None
     if args.layout is None and "layout" in given:
         if given["layout"] not in ("parallel", "replace"):
             raise ParameterError(f"controller file: `layout` must be 'parallel' or 'replace' (got {given['layout']!r})")
