@@ -99,6 +99,15 @@ _mpc_decision = None
 
 
 @register_jitable(**NJIT)
+def _mpc_decide(p, cs, zr, xh0, xh1, xh2, xh3, i_next):  # pragma: no cover - compiled
+    """:func:`mrsuspension.control.mpc.mpc_decision` called from a registered function,
+    as ``mpc_law`` calls it: numba keys a registered function's compiled code by
+    whether its caller is the compiled entry point, so a direct call from the kernel
+    would compile the law's QP a second time."""
+    return _mpc_decision(p, cs, zr, xh0, xh1, xh2, xh3, i_next)
+
+
+@register_jitable(**NJIT)
 def _param_lanes(params, col, idx, on):  # pragma: no cover - compiled
     """Lanes of ``params[idx, col]``; column 0 unless ``on`` (a batch's parameter rows
     are as long as its longest law's, which may be shorter than the predictor's)."""
@@ -130,8 +139,8 @@ def _store_lanes(v, arr, row, base, n, scratch):  # pragma: no cover - compiled
             arr[row, base + lane] = scratch[0, lane]
 
 
-@register_jitable(**NJIT)
-def _chunk_groups(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
+@numba.njit(cache=True, nogil=True, **NJIT)
+def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of the lane groups ``g0 .. g1 - 1``: one
     iteration of :func:`mrsuspension.simulate.engine.step_chunk_numpy` per
     step, in the same operation order.
@@ -409,8 +418,8 @@ def _chunk_groups(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         elif pred_group:
                             if _HAS_MPC:
                                 if kind[i] == _KIND_MPC:
-                                    y = _mpc_decision(params[i], cs[i], zl, pr[0, lane], pr[1, lane], pr[2, lane],
-                                                      pr[3, lane], pr[5, lane])
+                                    y = _mpc_decide(params[i], cs[i], zl, pr[0, lane], pr[1, lane], pr[2, lane],
+                                                    pr[3, lane], pr[5, lane])
                                 else:
                                     y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane],
                                                              pr[2, lane], pr[3, lane], pr[4, lane], pr[5, lane])
@@ -578,13 +587,3 @@ def _chunk_groups(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 if base + lane < n:
                     for c in range(3):
                         SE.ss[base + lane, _SS_FILT + c] = sa[c, lane]
-
-
-@numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compiled
-    """The compiled entry point: :func:`_chunk_groups` (the GIL released). The body
-    is a function of its own because numba keys a registered function's compiled
-    code by whether its caller is an entry point: one called from the entry point
-    and also from another shared function (``rk4_step``, ``lag_step``, a law's
-    halves) would otherwise be compiled twice."""
-    _chunk_groups(g0, g1, G_, B, S, R, M, REC, SE)
