@@ -458,9 +458,7 @@ def test_traced_rk4_is_the_elementwise_rk4_bit_for_bit(make, contact, force):
     vehicle_rk4(x, 1e-4, applied, fd, *zr, T, mass, cp, pc, pd, ud, ideal, fr, veh.partners(), nb, nc, w, u, fs,
                 f1, xn)
     from mrsuspension.mathfn import tanh
-    from mrsuspension._layout import ring_put, ring_value
-    scope = {"np": np, "_tire_force": tire_force, "_stop_force": stop_force, "_tanh": tanh, "_get": ring_value,
-             "_put": ring_put}
+    scope = {"np": np, "_tire_force": tire_force, "_stop_force": stop_force, "_tanh": tanh}
     exec(codegen.rk4_source(nb, nc, veh.partners(), contact=contact, force=force), scope)
     P = codegen.pack_params(*(a[None] for a in (T, mass, cp, pd, ud, ideal)), pc[None] if contact else None,
                             fr[None] if force else None)[0]

@@ -8,7 +8,7 @@ so the same law source runs under numpy and numba.
 """
 from __future__ import annotations
 
-__all__ = ["Layout", "ring_value", "ring_put"]
+__all__ = ["Layout", "ring_value"]
 
 
 def ring_value(ring, r):
@@ -20,12 +20,6 @@ def ring_value(ring, r):
     that reads a ring runs on one scenario and on a group of lanes.
     """
     return ring[r]
-
-
-def ring_put(ring, r, v):
-    """``ring[r] = v``: the write that matches :func:`ring_value` (compiled callers
-    write a lane group's lanes into row ``r`` of a (rows, G) scratch)."""
-    ring[r] = v
 
 
 class Layout(dict):

@@ -35,7 +35,7 @@ import numba
 from numba import types as nbtypes
 from numba.extending import lower_builtin, models, register_jitable, register_model, type_callable, typeof_impl
 
-from .._layout import Layout, ring_put, ring_value
+from .._layout import Layout, ring_value
 from ..mathfn import pow2, register_numba, tanh, tanh_arithmetic
 
 __all__ = ["jitable", "compiled", "source_files", "generated_module", "kernel_source_dir", "NJIT",
@@ -180,20 +180,8 @@ def _ring_value(ring, r):
     return None
 
 
-@numba.extending.overload(ring_put, jit_options=NJIT)
-def _ring_put(ring, r, v):
-    # One scenario's 1-D ring: ring[r] = v (a lane group's scratch: engine.lanes).
-    if isinstance(ring, nbtypes.Array) and ring.ndim == 1:
-        def impl(ring, r, v):
-            ring[r] = v
-        return impl
-    return None
-
-
-# ring_value and ring_put have their own implementations above: jitable() must not
-# register them again.
+# ring_value has its own implementations above: jitable() must not register it again.
 _REGISTERED[ring_value] = frozenset({os.path.abspath(inspect.getfile(ring_value))})
-_REGISTERED[ring_put] = _REGISTERED[ring_value]
 
 
 @numba.extending.overload(tanh, jit_options=NJIT)

@@ -23,7 +23,7 @@ from llvmlite import ir as llvmir
 from numba import types as nbtypes
 from numba.extending import intrinsic, lower_builtin, models, overload, register_jitable, register_model, type_callable
 
-from .._layout import ring_put, ring_value
+from .._layout import ring_value
 from ..mathfn import pow2
 
 from .jit import NJIT
@@ -403,15 +403,4 @@ def _ring_value_lanes(ring, r):
     # A lane group's (rows, G) scratch of rings: the lanes of row r (1-D rings: engine.jit).
     if isinstance(ring, nbtypes.Array) and ring.ndim == 2:
         return lambda ring, r: from_scratch(ring, r)
-    return None
-
-
-@overload(ring_put, jit_options=NJIT)
-def _ring_put_lanes(ring, r, v):
-    # A lane group's (rows, G) scratch: row r = the lanes of v (a number: in every lane).
-    if isinstance(ring, nbtypes.Array) and ring.ndim == 2:
-        if isinstance(v, LanesType):
-            return lambda ring, r, v: to_scratch(v, ring, r)
-        if isinstance(v, _NUMERIC):
-            return lambda ring, r, v: to_scratch(constant(float(v)), ring, r)
     return None

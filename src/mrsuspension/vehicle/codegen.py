@@ -19,11 +19,6 @@ are computed once; ``x * 1.0``, ``x + 0.0`` and ``0.0 * x`` of the traced
 constants are folded, which is exact for finite values).
 
 ``P`` is the scenario's flat parameter vector in :func:`param_layout` order.
-The emitted code reads its arrays through ``_get(a, k)`` and writes them through
-``_put(a, k, v)`` (:func:`mrsuspension._layout.ring_value` and
-:func:`~mrsuspension._layout.ring_put`): on one scenario's 1-D arrays ``a[k]``,
-in the compiled kernel on a lane group's (rows, G) scratches, whose row ``k``
-holds the group's lanes, so the kernel steps a group of vehicles at once.
 
 The kernel's step is the plant with every corner's tyre contact, tyre damping
 and travel stops (``contact=True``: those rows of the corners' plant vectors
@@ -148,7 +143,7 @@ class Sym:
 
     # -- comparisons: 1.0 / 0.0 as in float arithmetic on a bool ------------
     def _cmp(self, op: str, o):
-        return self.tape.emit((op, self.name, _name(o)), f"1.0 * ({self.name} {op} {_name(o)})")
+        return self.tape.emit((op, self.name, _name(o)), f"1.0 if {self.name} {op} {_name(o)} else 0.0")
 
     def __ge__(self, o):
         return self._cmp(">=", o)
@@ -174,7 +169,7 @@ class Sym:
             if ufunc is np.negative:
                 return -inputs[0]
             return self.tape.emit((one[ufunc], _name(inputs[0])), f"{one[ufunc]}({_name(inputs[0])})")
-        two = {np.maximum: "np.maximum", np.minimum: "np.minimum"}
+        two = {np.maximum: "max", np.minimum: "min"}
         if ufunc in two and len(inputs) == 2:
             a, b = inputs
             return self.tape.emit((two[ufunc], _name(a), _name(b)), f"{two[ufunc]}({_name(a)}, {_name(b)})")
@@ -278,7 +273,7 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
         out = np.empty(count, dtype=object)
         for k in range(count):
             nm = f"{prefix}{k}"
-            head.append(f"    {nm} = _get({src}, {k})")
+            head.append(f"    {nm} = {src}[{k}]")
             out[k] = Sym(nm, tape)
         return out
 
@@ -291,7 +286,7 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
     flat = np.empty(lay["size"], dtype=object)
     for k in range(lay["size"]):
         nm = f"p{k}"
-        head.append(f"    {nm} = _get(P, {k})")
+        head.append(f"    {nm} = P[{k}]")
         flat[k] = Sym(nm, tape)
 
     def block(key, shape):
@@ -337,11 +332,14 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
                             np.asarray(partner, dtype=np.int64), nb, nc, w, u, fs, f1, xn)
     finally:
         physics.tire_force, physics.stop_force = real
-    outs = ([("xn", k, xn[k]) for k in range(nx)] + [("f1", k, f1[k]) for k in range(nc)]
-            + [("d0", k, w[0, k]) for k in range(nx)]
-            + [("tl", 3 * i + r, v) for i in range(nc) for r, v in enumerate((*first_tire[i], first_stop[i]))])
-    tail = [f"    _put({arr}, {k}, {_name(v)})" for arr, k, v in outs]
-    used = {_name(v) for _, _, v in outs if isinstance(v, Sym)}
+    tail = ([f"    xn[{k}] = {_name(xn[k])}" for k in range(nx)]
+            + [f"    f1[{k}] = {_name(f1[k])}" for k in range(nc)]
+            + [f"    d0[{k}] = {_name(w[0, k])}" for k in range(nx)]
+            + [f"    tl[{3 * i + r}] = {_name(v)}" for i in range(nc)
+               for r, v in enumerate((*first_tire[i], first_stop[i]))])
+    used = set()
+    for line in tail:
+        used.update(_WORD.findall(line.split(" = ", 1)[1]))
     body = _live_lines(head + tape.lines, used)
     lines = [f"def {name}(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0, tl):",
              f'    """RK4 step traced from physics.vehicle_rk4 (nb={nb}, nc={nc}, partner={list(partner)}, '

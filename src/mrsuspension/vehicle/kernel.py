@@ -64,8 +64,6 @@ from ..control import laws
 from ..control.preview import write_window
 from ..dynamics import stop_force, tire_force
 from ..engine import jit
-from ..engine import lanes
-from ..engine.lanes import LANES
 from ..engine.threads import run_groups
 from ..control.registry import law_spec
 from ..errors import ParameterError
@@ -121,8 +119,7 @@ def kernel_source_files() -> tuple[str, ...]:
     from . import layout
     mods = (physics, codegen, layout, model, dynamics, predict, qphysics)   # the body imports through qphysics
     files = set(jit.source_files(*_SHARED)) | {os.path.abspath(m.__file__) for m in mods}
-    files |= {_BODY_FILE, os.path.abspath(__file__), os.path.abspath(jit.__file__),
-              os.path.abspath(lanes.__file__)}
+    files |= {_BODY_FILE, os.path.abspath(__file__), os.path.abspath(jit.__file__)}
     return tuple(sorted(files))
 
 
@@ -229,7 +226,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                  _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64),
                                  st.preview.tf),
             record, _EMPTY_SENSING if sensing is None else _sensing_args(sensing, k0, k1, grid))
-    run_groups(kernel, -(-b.n // LANES), args)
+    run_groups(kernel, b.n, args)
     bad = ~np.isfinite(st.hist_buf)
     if bad.any():
         s_bad, corner = (int(v[0]) for v in np.nonzero(bad.any(axis=2)))
