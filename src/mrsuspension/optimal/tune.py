@@ -150,26 +150,39 @@ def parameter_bounds(controller: str, overrides: Mapping[str, Any] | None = None
     return bounds, fixed
 
 
-def _roads(section: Mapping, where: str) -> tuple:
+def _roads(section: Mapping, where: str, source: str = "tune file") -> tuple:
+    if not isinstance(section, Mapping):
+        raise ParameterError(f"{source}: `{where}` must be a table (got {type(section).__name__})")
     allowed = {"roads", "speeds", "seeds", "bump"}
     extra = sorted(set(section) - allowed)
     if extra:
-        raise ParameterError(f"tune file: unknown key `{where}.{extra[0]}`; known: {', '.join(sorted(allowed))}")
+        raise ParameterError(f"{source}: unknown key `{where}.{extra[0]}`; known: {', '.join(sorted(allowed))}")
     roads = section.get("roads", [])
     speeds = section.get("speeds", [None])
     seeds = section.get("seeds", [0])
+    bump = section.get("bump", False)
     if isinstance(roads, str):
         roads = [roads]
-    if not isinstance(seeds, list) or not all(isinstance(s, int) and s >= 0 for s in seeds):
-        raise ParameterError(f"tune file: `{where}.seeds` must be a list of non-negative integers")
+    if not isinstance(roads, list) or not all(isinstance(r, str) for r in roads):
+        raise ParameterError(f"{source}: `{where}.roads` must be a list of road names, e.g. [\"iso-B\"] "
+                             f"(got {roads!r})")
+    if "speeds" in section and (not isinstance(speeds, list) or not speeds or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0 for v in speeds)):
+        raise ParameterError(f"{source}: `{where}.speeds` must be a list of positive speeds in m/s, e.g. [20.0] "
+                             f"(got {speeds!r})")
+    if not isinstance(seeds, list) or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                                              for s in seeds):
+        raise ParameterError(f"{source}: `{where}.seeds` must be a list of non-negative integers")
+    if not isinstance(bump, bool):
+        raise ParameterError(f"{source}: `{where}.bump` must be true or false (got {bump!r})")
     cases = [RoadCase(r, None if s is None else float(s), int(seed))
              for r in roads for s in speeds for seed in seeds]
-    if section.get("bump", False):
+    if bump:
         cases.append(RoadCase("bump", None, 0))
     for c in cases:
         c.build()  # validates the spec and speed now
     if not cases:
-        raise ParameterError(f"tune file: `{where}` has no roads; give roads = [\"iso-B\"] or bump = true")
+        raise ParameterError(f"{source}: `{where}` has no roads; give roads = [\"iso-B\"] or bump = true")
     return tuple(cases)
 
 
@@ -212,12 +225,25 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
     engine = run.get("engine")
     if engine not in (None, "numba", "numpy"):
         raise ParameterError(f"{source}: `run.engine` must be 'numba' or 'numpy' (got {engine!r})")
+    for k, default in (("t_end", 10.0), ("dt", 1e-4), ("control_dt", 1e-3), ("delay_ms", 28.0)):
+        v = run.get(k, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+                or (k != "delay_ms" and v == 0):
+            unit = "ms" if k == "delay_ms" else "s"
+            raise ParameterError(f"{source}: `run.{k}` must be a {'non-negative' if k == 'delay_ms' else 'positive'} "
+                                 f"number in {unit} (got {v!r})")
+    if float(run.get("dt", 1e-4)) > float(run.get("control_dt", 1e-3)):
+        raise ParameterError(f"{source}: `run.dt` ({run.get('dt')!r} s) must not exceed `run.control_dt` "
+                             f"({run.get('control_dt', 1e-3)!r} s); the plant steps within a controller sample")
+    seed = run.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
+        raise ParameterError(f"{source}: `run.seed` must be an integer in [0, 2**32) (got {seed!r})")
     delay_ms = float(run.get("delay_ms", 28.0))
     if not (math.isfinite(delay_ms) and 0 <= delay_ms <= 100):
         raise ParameterError(f"{source}: `run.delay_ms` must lie in [0, 100] ms (got {delay_ms!r})")
     spec = TuneSpec(controller=name, bounds=bounds, fixed=fixed, objectives=objectives,
-                    training=_roads(data.get("training", {}), "training"),
-                    test=_roads(data.get("test", {}), "test"),
+                    training=_roads(data.get("training", {}), "training", source),
+                    test=_roads(data.get("test", {}), "test", source),
                     generations=int(run.get("generations", 30)), population=int(run.get("population", 32)),
                     t_end=float(run.get("t_end", 10.0)), dt=float(run.get("dt", 1e-4)),
                     control_dt=float(run.get("control_dt", 1e-3)), delay=delay_ms / 1000.0,
