@@ -28,24 +28,45 @@ def read_matrix(text: str, name: str) -> np.ndarray:
                 a = np.loadtxt(text, delimiter=",", ndmin=2)
             else:
                 from .._files import read_text
-                a = np.asarray(json.loads(read_text(text, "matrix file")), dtype=float)
+                doc = json.loads(read_text(text, "matrix file"))
+                if _has_non_number(doc):
+                    raise TypeError("an entry is not a number")
+                a = np.asarray(doc, dtype=float)
         except (ValueError, TypeError, OSError) as exc:
             raise ParameterError(f"`{name}`: cannot read a matrix from {text!r} ({exc})") from None
     else:
         if text.lower().endswith((".csv", ".json")):
             raise FileNotFoundError(f"`{name}`: no such file {text!r}")
         try:
-            a = np.asarray(json.loads(text), dtype=float)
+            doc = json.loads(text)
+            if _has_non_number(doc):
+                raise TypeError("not a number")
+            a = np.asarray(doc, dtype=float)
         except (ValueError, TypeError):
-            raise ParameterError(f"`{name}` must be a JSON matrix such as '[[0, 1], [-1, 0]]' or a "
-                             f".json/.csv file (got {text!r})") from None
+            raise ParameterError(f"`{name}` must be a JSON matrix of numbers such as '[[0, 1], [-1, 0]]' or a "
+                                 f".json/.csv file (got {text!r})") from None
     if a.ndim == 0:
         a = a.reshape(1, 1)
     if a.ndim != 2:
         raise ParameterError(f"`{name}` must be a 2-D matrix (got {a.ndim} dimensions)")
     if not np.all(np.isfinite(a)):
         raise ParameterError(f"`{name}` must contain only finite numbers (found NaN or inf)")
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    if big > MAX_ENTRY:
+        raise ParameterError(f"`{name}` has an entry of magnitude {big:.3g}, above {MAX_ENTRY:g}: implausible "
+                             "for a system matrix (the characteristic roots overflow); check its units")
     return a
+
+
+#: Largest magnitude of a matrix entry (a suspension's A has entries of k/m, about 1e3-1e4 1/s^2).
+MAX_ENTRY = 1e12
+
+
+def _has_non_number(doc) -> bool:
+    """True where a JSON document holds something other than numbers in lists (a bool, a string, ...)."""
+    if isinstance(doc, list):
+        return any(_has_non_number(v) for v in doc)
+    return isinstance(doc, bool) or not isinstance(doc, (int, float))
 
 
 def margin_report(A: np.ndarray, Ad: np.ndarray, *, tau: float | None = None,
