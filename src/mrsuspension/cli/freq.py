@@ -53,6 +53,11 @@ def register(sub) -> None:
     p.set_defaults(func=_main)
 
 
+#: Largest road velocity amplitude [m/s] of the sine roads (0.05 m/s is the benchmark's;
+#: 10 m/s at 0.5 Hz is a 3 m amplitude).
+MAX_VELOCITY_AMPLITUDE = 10.0
+
+
 def _main(args) -> int:
     from ..control import controller_names
     from ..errors import ParameterError
@@ -70,6 +75,9 @@ def _main(args) -> int:
                              "drop them or drop `--window`")
     tm = resolve_timing(args.layout == "parallel", args.window, args.settle, args.reference_settle,
                         args.min_window)
+    if args.velocity is not None and args.velocity > MAX_VELOCITY_AMPLITUDE:
+        raise ParameterError(f"`--velocity` = {args.velocity:g} m/s is implausible for a road's velocity "
+                             f"amplitude (at most {MAX_VELOCITY_AMPLITUDE:g} m/s; the benchmark's is 0.05 m/s)")
     if args.bound_settle < 0:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 2:
@@ -134,6 +142,9 @@ def _main(args) -> int:
               f"{res.settings['n_scenarios']} scenarios in {res.elapsed_s:.1f} s")
         for i, c in enumerate(res.controllers):
             for j, d in enumerate(res.delays_s):
+                bad = int(np.sum(res.status[i, j] != "ok"))
+                note = "" if bad == 0 else (f"  (diverged at {bad} of {res.status[i, j].size} frequencies: "
+                                            "no index)")
                 print(f"{c:>14} {1000 * d:5.1f} ms: comfort index {res.comfort_index[i, j]:+.3f}, "
-                      f"road-holding index {res.road_holding_index[i, j]:+.3f}")
+                      f"road-holding index {res.road_holding_index[i, j]:+.3f}{note}")
     return 0 if res.success else 1
