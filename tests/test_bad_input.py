@@ -125,6 +125,13 @@ def files(tmp_path_factory):
     put("vehicle_front.toml", _vehicle(front=1e6))
     put("vehicle_seat.toml", _vehicle(seat=1e9))
     put("vehicle_seat_text.toml", _vehicle(seat='"abc"'))
+    quarter = ('[vehicle]\nkind = "quarter"\nsprung_mass_kg = 320.0\n[front]\nunsprung_mass_kg = 40.0\n'
+               'spring_N_m = 22000.0\ndamping_N_s_m = 1317.0\ntire_N_m = 200000.0\n')
+    put("vehicle_quarter_rear.toml", quarter + "[rear]\nunsprung_mass_kg = 35.0\n")
+    put("vehicle_quarter_pitch.toml", quarter.replace("sprung_mass_kg = 320.0\n",
+                                                      "sprung_mass_kg = 320.0\npitch_inertia_kg_m2 = -5.0\n"))
+    put("vehicle_half_roll.toml", _vehicle().replace("pitch_inertia_kg_m2", "roll_inertia_kg_m2 = 500.0\n"
+                                                     "pitch_inertia_kg_m2", 1))
     put("vehicle_spring.toml", _vehicle(spring=1e15))
     put("vehicle_tyre.toml", _vehicle().replace("seat_x_m", 'tyre = "soft"\nseat_x_m'))
     put("vehicle_stops.toml", _vehicle() + "\n[stops]\nfree_travel_compression_m = 70.0\n"
@@ -303,6 +310,9 @@ row("simulate --delay-ms 28000", ("--delay-ms", "28000 ms", "milliseconds"))
 row("simulate --design-delay-ms 28000", ("--design-delay-ms", "milliseconds"))
 row("simulate --delay-ms -5", ("--delay-ms", "at least 0"))
 row("simulate --vehicle {vehicle_mass_toml}", ("vehicle_mass.toml", "sprung_mass", "implausible"))
+row("simulate --vehicle {vehicle_quarter_rear_toml}", ("vehicle_quarter_rear.toml", "[rear]", "quarter"))
+row("simulate --vehicle {vehicle_quarter_pitch_toml}", ("vehicle_quarter_pitch.toml", "pitch_inertia_kg_m2", "quarter"))
+row("simulate --vehicle {vehicle_half_roll_toml}", ("vehicle_half_roll.toml", "roll_inertia_kg_m2", "full"))
 row("simulate --vehicle {vehicle_front_toml}", ("vehicle_front.toml", "front_axle_to_cg", "implausible"))
 row("simulate --vehicle {vehicle_seat_toml}", ("vehicle_seat.toml", "seat_position", "implausible"))
 row("simulate --vehicle {vehicle_spring_toml}", ("vehicle_spring.toml", "spring_stiffness", "implausible"))

@@ -63,6 +63,10 @@ AXLE_KEYS = ("unsprung_mass_kg", "spring_N_m", "damping_N_s_m", "tire_N_m", "ant
              "delay_ms", "rise_t95_ms", "fall_t95_ms", "tire_damping_N_s_m", "stops")
 ROAD_KEYS = ("tracks", "side")
 _TABLES = ("vehicle", "front", "rear", "road", "stops")
+#: [vehicle] keys that only some kinds read (a quarter car has no pitch, a half car no roll).
+_KIND_KEYS = {"pitch_inertia_kg_m2": ("half", "full"), "front_axle_to_cg_m": ("half", "full"),
+              "rear_axle_to_cg_m": ("half", "full"), "seat_x_m": ("half", "full"),
+              "roll_inertia_kg_m2": ("full",), "track_width_m": ("full",), "seat_y_m": ("full",)}
 _REQUIRED_AXLE = ("unsprung_mass_kg", "spring_N_m", "damping_N_s_m", "tire_N_m")
 _REQUIRED_BODY = {"quarter": ("sprung_mass_kg",),
                   "half": ("sprung_mass_kg", "pitch_inertia_kg_m2", "front_axle_to_cg_m", "rear_axle_to_cg_m"),
@@ -201,10 +205,17 @@ def parse_vehicle(data: dict, *, base_dir: str | Path = ".", damper: SigmoidDamp
     missing = [k for k in _REQUIRED_BODY[kind] if k not in veh]
     if missing:
         raise ParameterError(f"[vehicle] of kind {kind!r} is missing {', '.join(missing)}")
+    for key, kinds in _KIND_KEYS.items():
+        if key in veh and kind not in kinds:
+            raise ParameterError(f"`[vehicle] {key}` belongs to a {' or '.join(kinds)} car, not to kind = "
+                                 f"{kind!r}; remove it or change `kind`")
     if "front" not in data:
         raise ParameterError("the vehicle file needs a [front] table")
     if kind != "quarter" and "rear" not in data:
         raise ParameterError(f"a {kind} car needs a [rear] table")
+    if kind == "quarter" and "rear" in data:
+        raise ParameterError("a quarter car has one corner, its [front] table: remove the [rear] table "
+                             "or change `[vehicle] kind`")
     base_dir = Path(base_dir)
     dmp = damper or SigmoidDamper()
     tyre = veh.get("tyre", "linear")
