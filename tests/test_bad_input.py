@@ -128,6 +128,9 @@ def files(tmp_path_factory):
     quarter = ('[vehicle]\nkind = "quarter"\nsprung_mass_kg = 320.0\n[front]\nunsprung_mass_kg = 40.0\n'
                'spring_N_m = 22000.0\ndamping_N_s_m = 1317.0\ntire_N_m = 200000.0\n')
     put("vehicle_quarter_rear.toml", quarter + "[rear]\nunsprung_mass_kg = 35.0\n")
+    for name, line in (("preview_noise.toml", "height_noise_rms_m = 1e300"), ("preview_bias.toml", "bias_m = -5.0"),
+                       ("preview_scan.toml", "sample_time_s = 1e6")):
+        put(name, f"[preview]\nlookahead_s = 0.25\n{line}\n")
     put("vehicle_quarter_pitch.toml", quarter.replace("sprung_mass_kg = 320.0\n",
                                                       "sprung_mass_kg = 320.0\npitch_inertia_kg_m2 = -5.0\n"))
     put("vehicle_half_roll.toml", _vehicle().replace("pitch_inertia_kg_m2", "roll_inertia_kg_m2 = 500.0\n"
@@ -310,6 +313,9 @@ row("simulate --delay-ms 28000", ("--delay-ms", "28000 ms", "milliseconds"))
 row("simulate --design-delay-ms 28000", ("--design-delay-ms", "milliseconds"))
 row("simulate --delay-ms -5", ("--delay-ms", "at least 0"))
 row("simulate --vehicle {vehicle_mass_toml}", ("vehicle_mass.toml", "sprung_mass", "implausible"))
+row("simulate --preview-sensor {preview_noise_toml}", ("preview_noise.toml", "height_noise_rms_m", "implausible"))
+row("simulate --preview-sensor {preview_bias_toml}", ("preview_bias.toml", "bias_m", "implausible"))
+row("simulate --preview-sensor {preview_scan_toml}", ("preview_scan.toml", "sample_time_s", "implausible"))
 row("simulate --vehicle {vehicle_quarter_rear_toml}", ("vehicle_quarter_rear.toml", "[rear]", "quarter"))
 row("simulate --vehicle {vehicle_quarter_pitch_toml}", ("vehicle_quarter_pitch.toml", "pitch_inertia_kg_m2", "quarter"))
 row("simulate --vehicle {vehicle_half_roll_toml}", ("vehicle_half_roll.toml", "roll_inertia_kg_m2", "full"))
