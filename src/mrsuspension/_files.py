@@ -117,6 +117,17 @@ class DirectoryLock:
             self._fd = None
 
 
+def require_file(path, what: str = "file") -> Path:
+    """``path`` as a Path when it is a file; else FileNotFoundError naming it (and a
+    directory as a directory: ``what`` says which file was wanted)."""
+    path = Path(path)
+    if path.is_dir():
+        raise FileNotFoundError(f"{what} {str(path)!r} is a directory, not a file; give the file's path")
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {str(path)!r} does not exist")
+    return path
+
+
 def read_text(path, what: str = "file") -> str:
     """The UTF-8 text of ``path``; a file that is not UTF-8 raises
     :class:`~mrsuspension.errors.DataFileError` naming the path and the byte."""

@@ -381,9 +381,8 @@ def load_damper(path: str | Path) -> SigmoidDamper:
     DataFileError
         If the file is not valid JSON/TOML or holds unknown or invalid fields.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"damper file {str(path)!r} does not exist")
+    from ._files import require_file
+    path = require_file(path, "damper file")
     from ._files import read_text
     text = read_text(path, "damper file")
     try:

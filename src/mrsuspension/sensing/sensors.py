@@ -313,9 +313,8 @@ def load_sensors(path: str | Path) -> SensorSet:
         An unknown key, a non-numeric or out-of-range value; the message names
         the file and the key.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"sensor file {str(path)!r} does not exist")
+    from .._files import require_file
+    path = require_file(path, "sensor file")
     try:
         from .._files import read_text
         data = tomllib.loads(read_text(path, "sensor file"))

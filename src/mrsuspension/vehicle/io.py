@@ -275,9 +275,8 @@ def load_vehicle(path: str | Path, *, damper: SigmoidDamper | None = None) -> Ve
     ParameterError
         For invalid TOML, unknown keys or invalid values (the message names the key).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"vehicle file {str(path)!r} does not exist")
+    from .._files import require_file
+    path = require_file(path, "vehicle file")
     try:
         from .._files import read_text
         data = tomllib.loads(read_text(path, "vehicle file"))
