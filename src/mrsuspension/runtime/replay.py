@@ -71,10 +71,9 @@ def read_sensor_csv(path: str | Path, *, sample_time: float | None = None) -> Se
     ------
     FileNotFoundError, DataFileError
     """
-    path = Path(path)
+    from .._files import require_file
+    path = require_file(path, "sensor file")
     src = str(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"sensor file {src!r} does not exist")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
