@@ -128,6 +128,7 @@ def files(tmp_path_factory):
     quarter = ('[vehicle]\nkind = "quarter"\nsprung_mass_kg = 320.0\n[front]\nunsprung_mass_kg = 40.0\n'
                'spring_N_m = 22000.0\ndamping_N_s_m = 1317.0\ntire_N_m = 200000.0\n')
     put("vehicle_quarter_rear.toml", quarter + "[rear]\nunsprung_mass_kg = 35.0\n")
+    put("sensors_noise.toml", "sample_time = 0.001\n[body_acc]\nnoise_density = 1e300\n")
     for name, line in (("preview_noise.toml", "height_noise_rms_m = 1e300"), ("preview_bias.toml", "bias_m = -5.0"),
                        ("preview_scan.toml", "sample_time_s = 1e6")):
         put(name, f"[preview]\nlookahead_s = 0.25\n{line}\n")
@@ -316,6 +317,7 @@ row("simulate --vehicle {vehicle_mass_toml}", ("vehicle_mass.toml", "sprung_mass
 row("simulate --preview-sensor {preview_noise_toml}", ("preview_noise.toml", "height_noise_rms_m", "implausible"))
 row("simulate --preview-sensor {preview_bias_toml}", ("preview_bias.toml", "bias_m", "implausible"))
 row("simulate --preview-sensor {preview_scan_toml}", ("preview_scan.toml", "sample_time_s", "implausible"))
+row("simulate --sensing estimated --sensors {sensors_noise_toml}", ("sensors_noise.toml", "noise_density", "implausible"))
 row("simulate --vehicle {dir}", ("vehicle file", "is a directory"))
 row("simulate --sensing estimated --sensors {dir}", ("sensor file", "is a directory"))
 row("simulate --damper {dir}", ("--damper", "is a directory"))
