@@ -78,6 +78,13 @@ PLAUSIBLE: dict[str, tuple[float, float, str, bool, str]] = {
     "position": (-50.0, 50.0, "m", True, "give metres from the centre of gravity, e.g. 0.3"),
     "delay": (0.0, 1.0, "s", True, "give seconds, e.g. 0.028 for 28 ms"),
     "delay_ms": (0.0, 1000.0, "ms", True, "give milliseconds, e.g. 28"),
+    # The car's sensors and the road it reads.
+    "road_height": (-1.0, 1.0, "m", True, "give metres, e.g. 0.001 for 1 mm"),
+    "scan_period": (0.0, 2.0, "s", False, "give seconds, e.g. 0.001"),
+    "noise_density": (0.0, 10.0, "unit/sqrt(Hz)", True, "an accelerometer's is about 1e-4 (m/s^2)/sqrt(Hz), "
+                      "a stroke sensor's about 1e-6 m/sqrt(Hz)"),
+    "sensor_bias": (-1e3, 1e3, "(m/s^2 or m)", True, "give the channel's unit, m/s^2 or m"),
+    "road_velocity": (0.0, 10.0, "m/s", False, "the frequency benchmark's is 0.05 m/s"),
 }
 
 
@@ -85,6 +92,9 @@ def plausible(name: str, value: float, kind: str) -> float:
     """Return ``value`` as float, or raise unless it lies in the :data:`PLAUSIBLE` range of ``kind``."""
     lo, hi, unit, lo_ok, hint = PLAUSIBLE[kind]
     v = finite(name, value, unit)
+    if lo < 0 and v < lo:   # a signed quantity: its low limit is a plausibility limit too
+        raise ParameterError(f"`{name}` = {v:g} {unit} is implausible for a road vehicle "
+                             f"(limit {lo:.4g} {unit}); {hint}")
     if v < lo or (v == lo and not lo_ok):
         raise ParameterError(f"`{name}` must be {'at least' if lo_ok else 'above'} {lo:g} {unit} "
                              f"(got {v:g})")

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._validate import plausible
 from .errors import ParameterError
 
 __all__ = ["PreviewSensor", "PreviewWindows", "PreviewTrack", "load_preview_sensor", "preview_windows",
@@ -42,10 +43,6 @@ __all__ = ["PreviewSensor", "PreviewWindows", "PreviewTrack", "load_preview_sens
 
 #: Longest look-ahead [s] (15 m at 20 m/s is 0.75 s; production systems preview about 15 m).
 MAX_LOOKAHEAD_S = 2.0
-
-
-#: Largest height noise RMS or bias of a scan [m] (a road's own height range is of this order).
-MAX_HEIGHT_M = 1.0
 
 
 def _number(name: str, value, *, positive: bool = False) -> float:
@@ -99,24 +96,16 @@ class PreviewSensor:
         if look > MAX_LOOKAHEAD_S:
             raise ParameterError(f"`lookahead_s` = {look:g} s exceeds {MAX_LOOKAHEAD_S:g} s; give seconds "
                                  "(distance / speed), e.g. 0.25")
-        noise = _number("height_noise_rms_m", self.height_noise_rms_m)
-        if noise > MAX_HEIGHT_M:
-            raise ParameterError(f"`height_noise_rms_m` = {noise:g} m is implausible for a road scanner (at most "
-                                 f"{MAX_HEIGHT_M:g} m; give metres, e.g. 0.001)")
+        plausible("height_noise_rms_m", _number("height_noise_rms_m", self.height_noise_rms_m), "road_height")
         if isinstance(self.bias_m, bool) or not isinstance(self.bias_m, (int, float)) \
                 or not math.isfinite(self.bias_m):
             raise ParameterError(f"`bias_m` must be a finite number of metres (got {self.bias_m!r})")
-        if abs(self.bias_m) > MAX_HEIGHT_M:
-            raise ParameterError(f"`bias_m` = {self.bias_m:g} m is implausible for a road scanner (at most "
-                                 f"{MAX_HEIGHT_M:g} m in magnitude; give metres)")
+        plausible("bias_m", self.bias_m, "road_height")
         lat = _number("latency_s", self.latency_s)
         if lat >= look:
             raise ParameterError(f"`latency_s` = {lat:g} s must be below `lookahead_s` = {look:g} s "
                                  "(a scan would arrive after the wheel has passed)")
-        ts = _number("sample_time_s", self.sample_time_s, positive=True)
-        if ts > MAX_LOOKAHEAD_S:
-            raise ParameterError(f"`sample_time_s` = {ts:g} s is implausible for a scan period (at most "
-                                 f"{MAX_LOOKAHEAD_S:g} s; give seconds, e.g. 0.001)")
+        plausible("sample_time_s", _number("sample_time_s", self.sample_time_s, positive=True), "scan_period")
         _number("dropout_rate_per_s", self.dropout_rate_per_s)
         if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
             raise ParameterError(f"`seed` must be a non-negative integer (got {self.seed!r})")

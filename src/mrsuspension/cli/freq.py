@@ -53,12 +53,8 @@ def register(sub) -> None:
     p.set_defaults(func=_main)
 
 
-#: Largest road velocity amplitude [m/s] of the sine roads (0.05 m/s is the benchmark's;
-#: 10 m/s at 0.5 Hz is a 3 m amplitude).
-MAX_VELOCITY_AMPLITUDE = 10.0
-
-
 def _main(args) -> int:
+    from .._validate import plausible
     from ..control import controller_names
     from ..errors import ParameterError
     from ..optimal.freq import (COMFORT_BAND_HZ, ROAD_HOLDING_BAND_HZ, cycle_windows, frequency_benchmark,
@@ -75,9 +71,7 @@ def _main(args) -> int:
                              "drop them or drop `--window`")
     tm = resolve_timing(args.layout == "parallel", args.window, args.settle, args.reference_settle,
                         args.min_window)
-    if args.velocity is not None and args.velocity > MAX_VELOCITY_AMPLITUDE:
-        raise ParameterError(f"`--velocity` = {args.velocity:g} m/s is implausible for a road's velocity "
-                             f"amplitude (at most {MAX_VELOCITY_AMPLITUDE:g} m/s; the benchmark's is 0.05 m/s)")
+    plausible("--velocity", args.velocity, "road_velocity")
     if args.bound_settle < 0:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 2:
@@ -88,7 +82,6 @@ def _main(args) -> int:
     bad = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
     if bad:
         raise ParameterError(f"`--controller`: {bad[0]!r} is not a registered closed-loop controller")
-    from .._validate import plausible
     delays = [plausible("--delay-ms", d, "delay_ms") / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
     n_runs = args.n_frequencies * (max(1, len(names)) + 2) * len(delays)
     record = max(tm["settle"], tm["reference_settle"]) + (args.window or tm["min_window"] or 0.0)

@@ -44,20 +44,8 @@ def _main(args) -> int:
             raise ParameterError("`--t-end` must be positive [s]")
         over["t_end"] = args.t_end
     spec = replace(spec, **over)
-    from .._validate import plausible_speed
-    for where, cases in (("training", spec.training), ("test", spec.test)):
-        for case in cases:
-            if case.speed is not None:
-                try:
-                    plausible_speed(f"{where}.speeds", case.speed)
-                except ParameterError as exc:
-                    raise ParameterError(f"{args.file}: {exc}") from None
-    if not 0 <= spec.seed < 2 ** 32:
-        raise ParameterError(f"{args.file}: `run.seed` must be an integer in 0..{2 ** 32 - 1} (got {spec.seed})")
-    # Every check before tune.db is created or a scheduler is waited for.
-    for name, v in (("run.t_end", spec.t_end), ("run.dt", spec.dt), ("run.control_dt", spec.control_dt)):
-        if not v > 0:
-            raise ParameterError(f"{args.file}: `{name}` must be positive [s] (got {v!r})")
+    # Every check before tune.db is created or a scheduler is waited for (the file's own
+    # values are checked by load_tune_file).
     roads = len(spec.training) + len(spec.test)
     check_run_size(f"tune ({spec.generations} generations x {spec.population} x {roads} roads of "
                    f"{spec.t_end:g} s)", steps=spec.generations * spec.population * roads

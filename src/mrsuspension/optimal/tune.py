@@ -32,6 +32,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._validate import plausible_speed
 from ..errors import ParameterError
 
 __all__ = ["RoadCase", "TuneSpec", "TuneResult", "load_tune_file", "parse_tune", "tune",
@@ -175,6 +176,11 @@ def _roads(section: Mapping, where: str, source: str = "tune file") -> tuple:
         raise ParameterError(f"{source}: `{where}.seeds` must be a list of non-negative integers")
     if not isinstance(bump, bool):
         raise ParameterError(f"{source}: `{where}.bump` must be true or false (got {bump!r})")
+    for v in speeds if "speeds" in section else ():
+        try:
+            plausible_speed(f"{where}.speeds", v)
+        except ParameterError as exc:
+            raise ParameterError(f"{source}: {exc}") from None
     cases = [RoadCase(r, None if s is None else float(s), int(seed))
              for r in roads for s in speeds for seed in seeds]
     if bump:
@@ -225,22 +231,21 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
     engine = run.get("engine")
     if engine not in (None, "numba", "numpy"):
         raise ParameterError(f"{source}: `run.engine` must be 'numba' or 'numpy' (got {engine!r})")
-    for k, default in (("t_end", 10.0), ("dt", 1e-4), ("control_dt", 1e-3), ("delay_ms", 28.0)):
+    for k, default in (("t_end", 10.0), ("dt", 1e-4), ("control_dt", 1e-3)):
         v = run.get(k, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-                or (k != "delay_ms" and v == 0):
-            unit = "ms" if k == "delay_ms" else "s"
-            raise ParameterError(f"{source}: `run.{k}` must be a {'non-negative' if k == 'delay_ms' else 'positive'} "
-                                 f"number in {unit} (got {v!r})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{source}: `run.{k}` must be a positive number in s (got {v!r})")
     if float(run.get("dt", 1e-4)) > float(run.get("control_dt", 1e-3)):
         raise ParameterError(f"{source}: `run.dt` ({run.get('dt')!r} s) must not exceed `run.control_dt` "
                              f"({run.get('control_dt', 1e-3)!r} s); the plant steps within a controller sample")
     seed = run.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
         raise ParameterError(f"{source}: `run.seed` must be an integer in [0, 2**32) (got {seed!r})")
-    delay_ms = float(run.get("delay_ms", 28.0))
-    if not (math.isfinite(delay_ms) and 0 <= delay_ms <= 100):
+    delay_ms = run.get("delay_ms", 28.0)
+    if isinstance(delay_ms, bool) or not isinstance(delay_ms, (int, float)) \
+            or not (math.isfinite(delay_ms) and 0 <= delay_ms <= 100):
         raise ParameterError(f"{source}: `run.delay_ms` must lie in [0, 100] ms (got {delay_ms!r})")
+    delay_ms = float(delay_ms)
     spec = TuneSpec(controller=name, bounds=bounds, fixed=fixed, objectives=objectives,
                     training=_roads(data.get("training", {}), "training", source),
                     test=_roads(data.get("test", {}), "test", source),

@@ -40,6 +40,7 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from .._validate import plausible
 from ..errors import ParameterError
 from .channels import SENSOR_CHANNELS
 
@@ -65,12 +66,6 @@ DEFAULT_RANGES = {"body_acc": (-10 * _G, 10 * _G), "wheel_acc": (-40 * _G, 40 * 
 #: of noise) does not repeat a reading 20 times; a quantised stroke sensor of a
 #: car at rest can, so a parked car may report a stuck stroke sensor.
 DEFAULT_STUCK_TIME = 0.02
-
-
-#: Largest plausible noise density [unit/sqrt(Hz)] and |bias| [unit] of a channel: 10
-#: (m/s^2)/sqrt(Hz) is about 200 m/s^2 of noise at a 1 kHz sample, 1e3 m/s^2 a hundred g.
-MAX_NOISE_DENSITY = 10.0
-MAX_BIAS = 1e3
 
 
 def _number(where: str, name: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -125,15 +120,8 @@ class Sensor:
     stuck_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
-        noise = _number("", "noise_density", self.noise_density, nonneg=True)
-        if noise > MAX_NOISE_DENSITY:
-            raise ParameterError(f"`noise_density` = {noise:g} unit/sqrt(Hz) is implausible (at most "
-                                 f"{MAX_NOISE_DENSITY:g}; an accelerometer's is about 1e-4 (m/s^2)/sqrt(Hz), a "
-                                 "stroke sensor's about 1e-6 m/sqrt(Hz))")
-        bias = _number("", "bias", self.bias)
-        if abs(bias) > MAX_BIAS:
-            raise ParameterError(f"`bias` = {bias:g} is implausible (at most {MAX_BIAS:g} in the channel's unit, "
-                                 "m/s^2 or m)")
+        plausible("noise_density", _number("", "noise_density", self.noise_density, nonneg=True), "noise_density")
+        plausible("bias", _number("", "bias", self.bias), "sensor_bias")
         _number("", "bandwidth", self.bandwidth, nonneg=True)
         for key in ("range_min", "range_max"):
             if getattr(self, key) is not None:
