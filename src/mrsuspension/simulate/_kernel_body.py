@@ -366,11 +366,11 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         for c in range(4):
                             la[c, lane] = xl[c]
                         la[4, lane] = zl
+                        if pw_look[i] >= 0:   # the preview channel (control.preview), before the prediction
+                            _write_window(cs[i], _PREVIEW_AT, j, pw_h[i], pw_good[i], pw_look[i],
+                                          pw_lat[i], pw_ts[i])
                         if pred_group:
                             _road_velocity_update(params[i], cs[i], zl)
-                            if pw_look[i] >= 0:   # the preview window, read by the prediction
-                                _write_window(cs[i], _PREVIEW_AT, j, pw_h[i], pw_good[i], pw_look[i],
-                                              pw_lat[i], pw_ts[i])
                             if _HAS_MPC:
                                 if kind[i] == _KIND_MPC:
                                     _mpc_window_start(params[i], cs[i])
@@ -410,9 +410,6 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         u_old = 0.0
                         if win > 0 and back >= 0:
                             u_old = hist_buf[back % hist_len, i]
-                        if pw_look[i] >= 0 and not pred_group:   # the preview channel (control.preview)
-                            _write_window(cs[i], _PREVIEW_AT, j, pw_h[i], pw_good[i], pw_look[i],
-                                          pw_lat[i], pw_ts[i])
                         if kind[i] == _KIND_OPEN_LOOP:
                             y = profile[j, i]
                         elif pred_group:
