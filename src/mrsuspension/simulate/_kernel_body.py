@@ -413,14 +413,13 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                         if kind[i] == _KIND_OPEN_LOOP:
                             y = profile[j, i]
                         elif pred_group:
-                            if _HAS_MPC:
-                                if kind[i] == _KIND_MPC:
+                            mpc_lane = False
+                            if _HAS_MPC:   # (a constant: a variant without mpc compiles none of this)
+                                mpc_lane = kind[i] == _KIND_MPC
+                                if mpc_lane:
                                     y = _mpc_decide(params[i], cs[i], zl, pr[0, lane], pr[1, lane], pr[2, lane],
                                                     pr[3, lane], pr[5, lane])
-                                else:
-                                    y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane],
-                                                             pr[2, lane], pr[3, lane], pr[4, lane], pr[5, lane])
-                            else:
+                            if not mpc_lane:
                                 y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane], pr[2, lane],
                                                          pr[3, lane], pr[4, lane], pr[5, lane])
                         else:
