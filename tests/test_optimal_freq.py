@@ -24,6 +24,7 @@ from mrsuspension.model import state_space
 from mrsuspension.optimal.freq import (SineRoad, cycle_windows, frequency_benchmark, frequency_grid,
                                        periodic_start)
 from mrsuspension.params import Vehicle
+from mrsuspension.simulate.running import ACC_COUNT
 
 WINDOW = 4.0
 FREQS = np.array([0.5, 1.25, 2.5, 5.0, 10.0, 14.0, 25.0])
@@ -109,7 +110,7 @@ def test_checkpoints_leave_the_simulation_unchanged():
     seen = []
     plain = run(scs, t_end=0.3, record=False, stepper=step_chunk_numba, engine_name="numba")
     split = run(scs, t_end=0.3, record=False, stepper=step_chunk_numba, engine_name="numba",
-                checkpoints=[7, 1234, 2999], on_checkpoint=lambda k, st: seen.append((k, st.acc[7].copy())))
+                checkpoints=[7, 1234, 2999], on_checkpoint=lambda k, st: seen.append((k, st.acc[ACC_COUNT].copy())))
     for key in ("body_acc_rms", "tire_load_rms", "deflection_peak"):
         assert np.array_equal(plain.summary[key], split.summary[key]), key
     # Called at each checkpoint and at the end, with the samples counted so far.

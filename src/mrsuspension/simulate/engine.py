@@ -27,7 +27,7 @@ from ..errors import ParameterError
 from ..mathfn import use_compiled_ufunc
 from ..roads import ou_parameters
 from . import physics, running
-from .result import PLANT_METRICS, SimulationResult, status_messages
+from .result import PLANT_METRICS, SUMMARY_KEYS, SimulationResult, status_messages
 from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
 
 __all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS"]
@@ -275,12 +275,13 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
         a = st.acc
         live = st.alive
         mp = st.metric
-        aw, wz = running.wk_step(acc_b, a[ACC_WK_STATE:ACC_SETTLING], mp.wk)
-        a[ACC_WK_STATE:ACC_SETTLING] = wz
+        wk_rows = slice(ACC_WK_STATE, ACC_WK_STATE + 2 * running.WK_SECTIONS)
+        aw, wz = running.wk_step(acc_b, a[wk_rows], mp.wk)
+        a[wk_rows] = wz
         if mp.settling:
             m = live * (k >= mp.settle_start)
             # The 4 signals' settling states at once: (signal, field, n) view of the rows.
-            sst = a[ACC_SETTLING:ACC_CONTACT].reshape(4, 5, n)
+            sst = a[ACC_SETTLING:ACC_SETTLING + 4 * running.SETTLING_FIELDS].reshape(4, 5, n)
             new = running.settling_step(sst[:, 0], sst[:, 1], sst[:, 2], sst[:, 3], sst[:, 4],
                                         np.stack((acc_b, defl, tdefl, load)), float(k), m, mp.rel_band)
             for f in range(5):
@@ -297,7 +298,8 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             a[ACC_WK_SUM] += live * aw * aw
             a[ACC_LOAD_PEAK] = np.maximum(a[ACC_LOAD_PEAK], live * np.abs(load))
             a[ACC_LIFT] += live * (load >= mp.static_load)
-            a[ACC_CONTACT:] = running.contact_step(*a[ACC_CONTACT:], lift, load, f_stop, k * h, h, live)
+            contact = slice(ACC_CONTACT, ACC_CONTACT + running.N_CONTACT)
+            a[contact] = running.contact_step(*a[contact], lift, load, f_stop, k * h, h, live)
         if rec is not None and k % grid.record_every == 0:
             r = k // grid.record_every
             rec_x[r] = x
@@ -497,32 +499,24 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     return _result(scenarios, grid, b, st, rec_x, rec, engine_name)
 
 
+#: The keys ``SimulationResult.running`` starts with (then the settling times and
+#: the tyre-contact and travel-stop metrics).
+_RUNNING_FIRST = ("tire_load_peak", "body_acc_weighted_rms", "lift_off_fraction")
+
+
 def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult:
     count = np.maximum(st.acc[running.ACC_COUNT], 1.0)
-    summary = {
-        "body_acc_rms": np.sqrt(st.acc[running.ACC_BODY_SQ] / count),
-        "deflection_rms": np.sqrt(st.acc[running.ACC_DEFL_SQ] / count),
-        "tire_deflection_rms": np.sqrt(st.acc[running.ACC_TDEFL_SQ] / count),
-        "tire_load_rms": np.sqrt(st.acc[running.ACC_LOAD_SQ] / count),
-        "body_acc_peak": st.acc[running.ACC_BODY_PEAK].copy(),
-        "deflection_peak": st.acc[running.ACC_DEFL_PEAK].copy(),
-        "tire_deflection_peak": st.acc[running.ACC_TDEFL_PEAK].copy(),
-    }
-    running_metrics = {
-        "tire_load_peak": st.acc[ACC_LOAD_PEAK].copy(),
-        "body_acc_weighted_rms": running.weighted_rms(st.acc[ACC_WK_SUM], count, st.metric.has_wk),
-        "lift_off_fraction": st.acc[ACC_LIFT] / count,
-    }
     mp = st.metric
-    for c, key in enumerate(running.SETTLING_SIGNALS if mp.settling else ()):
-        r = ACC_SETTLING + running.SETTLING_FIELDS * c
-        running_metrics[f"{key}_settling_time"] = running.settling_time(
-            *st.acc[r:r + running.SETTLING_FIELDS], mp.rel_band, grid.dt, mp.settle_start, mp.start_s)
-    plant = running.flight_totals(st.acc[ACC_CONTACT:], grid.n_steps * grid.dt, mp.static_load, grid.dt)
-    running_metrics |= dict(zip(PLANT_METRICS, plant))
+    m = running.corner_metrics(st.acc[:running.ACC_COUNT], count, t_end=grid.n_steps * grid.dt, dt=grid.dt,
+                               static_load=mp.static_load, has_wk=mp.has_wk, settling=mp.settling,
+                               rel_band=mp.rel_band, settle_start=mp.settle_start, start_s=mp.start_s)
+    summary = {k: m.pop(k) for k in SUMMARY_KEYS}
+    running_metrics = {k: m.pop(k) for k in _RUNNING_FIRST}
+    running_metrics |= {k: v for k, v in m.items() if k not in PLANT_METRICS}
+    running_metrics |= {k: m[k] for k in PLANT_METRICS}
     status, message = status_messages(
         st.diverged_at, f"|z_b|, |z_b - z_t| <= {b.limits[0]:g} m, |velocities| <= {b.limits[2]:g} m/s",
-        stop_times=(plant[6], plant[7], plant[5]))
+        stop_times=(m["compression_stop_time_s"], m["rebound_stop_time_s"], m["stop_force_peak_N"]))
     time = np.arange(grid.n_record) * grid.dt * grid.record_every
     if rec is None:
         series = dict.fromkeys(("states", "body_acceleration", "suspension_deflection", "tire_deflection",

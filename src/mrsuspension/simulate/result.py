@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DivergedSimulationError
+from . import running as _running
 
 __all__ = ["SimulationResult", "SUMMARY_KEYS", "RUNNING_KEYS", "ScenarioStatus", "status_messages",
            "RUNNING_METRICS", "running_metrics", "PLANT_METRICS"]
@@ -32,12 +33,8 @@ RUNNING_KEYS = ("tire_load_peak", "body_acc_weighted_rms", "lift_off_fraction", 
                 "deflection_settling_time", "tire_deflection_settling_time", "tire_load_settling_time")
 
 #: Tyre-contact and travel-stop metrics every engine accumulates (in ``running``,
-#: unit-named): the wheel's time off the road (flight ends interpolated between
-#: plant steps), number of flights, longest flight, the smallest total tyre force
-#: (static load included), the time on either stop, the stops' force peak, and
-#: the time on the compression and on the rebound stop.
-PLANT_METRICS = ("lift_off_time_s", "lift_off_count", "longest_flight_s", "tire_force_min_N",
-                 "stop_contact_time_s", "stop_force_peak_N", "compression_stop_time_s", "rebound_stop_time_s")
+#: unit-named; :data:`.running.PLANT_METRICS`).
+PLANT_METRICS = _running.PLANT_METRICS
 
 
 def status_messages(diverged_at: np.ndarray, bounds: str, stop_times=None) -> tuple[tuple[str, ...], tuple[str, ...]]:

@@ -25,31 +25,61 @@ __all__ = ["wk_step", "weighting_sections", "excitation_step", "weighted_rms", "
            "ACC_TDEFL_SQ", "ACC_LOAD_SQ", "ACC_BODY_PEAK", "ACC_DEFL_PEAK", "ACC_TDEFL_PEAK", "ACC_COUNT",
            "ACC_WK_SUM", "ACC_LOAD_PEAK", "ACC_LIFT", "ACC_WK_STATE", "ACC_SETTLING", "SETTLING_FIELDS",
            "SETTLING_SIGNALS", "N_ACC", "tracks_settling",
-           "ACC_CONTACT", "contact_step", "flight_totals", "N_CONTACT"]
+           "ACC_CONTACT", "contact_step", "flight_totals", "N_CONTACT", "CORNER_ACC", "CORNER_SQ", "CORNER_PEAK",
+           "CORNER_LIFT", "CORNER_CONTACT", "CORNER_WK_SUM", "CORNER_WK", "CORNER_SETTLING", "PLANT_METRICS",
+           "corner_metrics"]
 
 #: Second-order sections of the Wk filter (metrics.wk_sos).
 WK_SECTIONS = 4
 
-# Rows of the quarter car's running accumulators (one column per scenario):
-# sums of squares, peaks, the sample count, the Wk-weighted sum of squares,
-# the tyre-load peak and lift-off count, the Wk filter's states, and the
-# settling states (SETTLING_FIELDS rows per signal, signals in the order of
-# SETTLING_SIGNALS, fields in the order of settling_step's arguments), then
-# the contact state (flights, stops: N_CONTACT rows of contact_step).
-ACC_BODY_SQ, ACC_DEFL_SQ, ACC_TDEFL_SQ, ACC_LOAD_SQ = 0, 1, 2, 3
-ACC_BODY_PEAK, ACC_DEFL_PEAK, ACC_TDEFL_PEAK = 4, 5, 6
-ACC_COUNT = 7
-ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = 8, 9, 10
-ACC_WK_STATE = 11
-ACC_SETTLING = ACC_WK_STATE + 2 * WK_SECTIONS
+#: Tyre-contact and travel-stop metrics every engine accumulates (unit-named):
+#: the wheel's time off the road (flight ends interpolated between plant steps),
+#: number of flights, longest flight, the smallest total tyre force (static load
+#: included), the time on either stop, the stops' force peak, and the time on the
+#: compression and on the rebound stop (:func:`flight_totals`).
+PLANT_METRICS = ("lift_off_time_s", "lift_off_count", "longest_flight_s", "tire_force_min_N",
+                 "stop_contact_time_s", "stop_force_peak_N", "compression_stop_time_s", "rebound_stop_time_s")
 SETTLING_FIELDS = 5
 SETTLING_SIGNALS = ("body_acc", "deflection", "tire_deflection", "tire_load")
-ACC_CONTACT = ACC_SETTLING + SETTLING_FIELDS * len(SETTLING_SIGNALS)
 #: Rows of the contact state of :func:`contact_step`: previous margin, started,
 #: flight start [s], flights, flight time [s], longest flight [s], largest
 #: dynamic tyre load [N], compression-stop steps, rebound-stop steps, stop-force peak [N].
 N_CONTACT = 10
-N_ACC = ACC_CONTACT + N_CONTACT
+#: The running accumulators of one corner, in row order, for every engine (the
+#: quarter car is one corner; the vehicles have these rows per corner): the sums
+#: of squares and the peaks of the body acceleration above the corner, the
+#: deflection, the tyre deflection and the tyre load; the lift-off sample count;
+#: the N_CONTACT rows of the contact state (:func:`contact_step`: flights and
+#: stops); the Wk-weighted sum of squares of the body acceleration and the Wk
+#: filter's states (:func:`wk_step`); the settling states of the four signals
+#: (:func:`settling_step`, SETTLING_FIELDS rows per signal in the order of
+#: SETTLING_SIGNALS, fields in the order of its arguments).
+CORNER_ACC = (("acc_sq", "defl_sq", "tdefl_sq", "load_sq", "acc_peak", "defl_peak", "tdefl_peak",
+               "load_peak", "lift_off") + tuple(f"contact_{r}" for r in range(N_CONTACT))
+              + ("wk_sum",) + tuple(f"wk_{r}" for r in range(2 * WK_SECTIONS))
+              + tuple(f"settling_{sig}_{f}" for sig in SETTLING_SIGNALS for f in range(SETTLING_FIELDS)))
+#: Offsets within :data:`CORNER_ACC` of the sums of squares and of the peaks of the
+#: four signals, of the lift-off count, the contact state, the Wk filter's states
+#: and the settling states.
+CORNER_SQ = tuple(CORNER_ACC.index(k) for k in ("acc_sq", "defl_sq", "tdefl_sq", "load_sq"))
+CORNER_PEAK = tuple(CORNER_ACC.index(k) for k in ("acc_peak", "defl_peak", "tdefl_peak", "load_peak"))
+CORNER_LIFT = CORNER_ACC.index("lift_off")
+CORNER_CONTACT = CORNER_ACC.index("contact_0")
+CORNER_WK_SUM = CORNER_ACC.index("wk_sum")
+CORNER_WK = CORNER_ACC.index("wk_0")
+CORNER_SETTLING = CORNER_ACC.index(f"settling_{SETTLING_SIGNALS[0]}_0")
+
+# Rows of the quarter car's running accumulators (one column per scenario): its
+# one corner's (CORNER_ACC), then the sample count.
+ACC_BODY_SQ, ACC_DEFL_SQ, ACC_TDEFL_SQ, ACC_LOAD_SQ = CORNER_SQ
+ACC_BODY_PEAK, ACC_DEFL_PEAK, ACC_TDEFL_PEAK, ACC_LOAD_PEAK = CORNER_PEAK
+ACC_LIFT = CORNER_LIFT
+ACC_CONTACT = CORNER_CONTACT
+ACC_WK_SUM = CORNER_WK_SUM
+ACC_WK_STATE = CORNER_WK
+ACC_SETTLING = CORNER_SETTLING
+ACC_COUNT = len(CORNER_ACC)
+N_ACC = ACC_COUNT + 1
 
 
 def wk_step(x, z, c):
@@ -193,3 +223,51 @@ def flight_totals(c, t_end, static_load, dt):
     return (c[4] + tail, c[3].copy(), np.maximum(c[5], tail),
             np.where(started, static_load - c[6], np.nan),
             (c[7] + c[8]) * dt, c[9].copy(), c[7] * dt, c[8] * dt)
+
+
+def corner_metrics(rows, count, *, t_end: float, dt: float, static_load, has_wk: bool, settling: bool,
+                   rel_band: float, settle_start, start_s) -> dict:
+    """Every running metric of one corner from its accumulators, after the run (numpy).
+
+    The one reading of :data:`CORNER_ACC` for every engine: the quarter car's
+    result and each corner of a vehicle's.
+
+    Parameters
+    ----------
+    rows : ndarray (len(CORNER_ACC), n)
+        The corner's accumulators, one column per scenario.
+    count : ndarray (n,)
+        Samples summed (at least 1).
+    t_end, dt : float
+        Simulated time and plant step [s] (a flight under way at ``t_end`` ends there).
+    static_load : ndarray (n,)
+        Static tyre load [N].
+    has_wk : bool
+        Whether the Wk weighting is defined at the plant rate (:func:`weighting_sections`).
+    settling : bool
+        Whether the settling states were tracked (:func:`tracks_settling`).
+    rel_band, settle_start, start_s
+        Settling band (fraction of the peak), first plant step and time [s] of
+        the excitation (:func:`settling_time`).
+
+    Returns
+    -------
+    dict of ndarray (n,)
+        ``body_acc_rms``, ``deflection_rms``, ``tire_deflection_rms``,
+        ``tire_load_rms``, the four ``..._peak``, ``lift_off_fraction``, the
+        :data:`PLANT_METRICS`, ``body_acc_weighted_rms`` and, where tracked,
+        ``<signal>_settling_time`` for each of :data:`SETTLING_SIGNALS`.
+    """
+    sq = [np.sqrt(rows[o] / count) for o in CORNER_SQ]
+    peak = [rows[o].copy() for o in CORNER_PEAK]
+    out = dict(zip(("body_acc_rms", "deflection_rms", "tire_deflection_rms", "tire_load_rms"), sq))
+    out |= dict(zip(("body_acc_peak", "deflection_peak", "tire_deflection_peak", "tire_load_peak"), peak))
+    out["lift_off_fraction"] = rows[CORNER_LIFT] / count
+    out |= dict(zip(PLANT_METRICS, flight_totals(rows[CORNER_CONTACT:CORNER_CONTACT + N_CONTACT], t_end,
+                                                 static_load, dt)))
+    out["body_acc_weighted_rms"] = weighted_rms(rows[CORNER_WK_SUM], count, has_wk)
+    for g, key in enumerate(SETTLING_SIGNALS if settling else ()):
+        o = CORNER_SETTLING + SETTLING_FIELDS * g
+        out[f"{key}_settling_time"] = settling_time(*rows[o:o + SETTLING_FIELDS], rel_band, dt, settle_start,
+                                                    start_s)
+    return out

@@ -2,36 +2,16 @@
 (shared by the numpy reference, the kernel body and the result builder)."""
 from __future__ import annotations
 
-from ..simulate.running import N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, WK_SECTIONS
+from ..simulate.running import (CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING, CORNER_SQ,
+                                CORNER_WK, WK_SECTIONS)
 
 __all__ = ["NB_MAX", "NC_MAX", "N_ACC", "ACC_COUNT", "CORNER_ACC", "CORNER_SQ", "CORNER_PEAK", "CORNER_LIFT",
            "CORNER_CONTACT", "CORNER_WK", "CORNER_SETTLING",
            "WEIGHTED", "WEIGHTED_ACC", "WEIGHTED0", "CHANNELS", "N_CH", "acc_index"]
 
 NB_MAX, NC_MAX = 3, 4
-#: Running accumulators per corner, in column order: sums of squares, peaks, the
-#: lift-off sample count, the N_CONTACT rows of the corner's contact state
-#: (:func:`mrsuspension.simulate.running.contact_step`: flights and stops), then
-#: the quarter car's: the Wk-weighted sum of squares of the body acceleration
-#: above the corner and the Wk filter's states
-#: (:func:`mrsuspension.simulate.running.wk_step`), and the settling states of
-#: its four signals (:func:`~mrsuspension.simulate.running.settling_step`,
-#: SETTLING_FIELDS rows per signal in the order of SETTLING_SIGNALS).
-CORNER_ACC = (("acc_sq", "defl_sq", "tdefl_sq", "load_sq", "acc_peak", "defl_peak", "tdefl_peak",
-               "load_peak", "lift_off") + tuple(f"contact_{r}" for r in range(N_CONTACT))
-              + ("wk_sum",) + tuple(f"wk_{r}" for r in range(2 * WK_SECTIONS))
-              + tuple(f"settling_{sig}_{f}" for sig in SETTLING_SIGNALS for f in range(SETTLING_FIELDS)))
-#: Offsets within a corner's accumulators of the sums of squares and of the peaks of
-#: its four signals (body acceleration above the corner, deflection, tyre deflection,
-#: tyre load), and of the lift-off count.
-CORNER_SQ = tuple(CORNER_ACC.index(k) for k in ("acc_sq", "defl_sq", "tdefl_sq", "load_sq"))
-CORNER_PEAK = tuple(CORNER_ACC.index(k) for k in ("acc_peak", "defl_peak", "tdefl_peak", "load_peak"))
-CORNER_LIFT = CORNER_ACC.index("lift_off")
-#: Offset of the contact state within a corner's accumulators.
-CORNER_CONTACT = CORNER_ACC.index("contact_0")
-#: Offsets of the Wk filter's states and of the settling states within a corner's accumulators.
-CORNER_WK = CORNER_ACC.index("wk_0")
-CORNER_SETTLING = CORNER_ACC.index(f"settling_{SETTLING_SIGNALS[0]}_0")
+# Running accumulators per corner: the quarter car's (CORNER_ACC and its offsets,
+# mrsuspension.simulate.running), in the same row order.
 #: The ISO 2631-1 weighted channels of the body (:mod:`.comfort`): the seat's
 #: vertical acceleration (Wk), pitch and roll (We), each with the weighted sum of
 #: squares and the filter's states (the We sections padded to WK_SECTIONS).

@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..simulate.result import PLANT_METRICS, ScenarioStatus, SimulationResult, status_messages
-from ..simulate.running import (N_CONTACT, SETTLING_FIELDS, SETTLING_SIGNALS, flight_totals, settling_time,
-                                weighted_rms)
-from .layout import ACC_COUNT, CHANNELS, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING, CORNER_SQ, acc_index
+from ..simulate.running import SETTLING_SIGNALS, corner_metrics, weighted_rms
+from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, acc_index
 from .model import corner_quarter_cars
 
 __all__ = ["VehicleResult", "build_result"]
@@ -186,27 +185,11 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
     corners = {}
     starts = np.array([sc.road.start for sc in scenarios])
     for i, name in enumerate(veh.corner_names):
-        base = acc_index("acc_sq", i)
-        sq, peak = (base + np.array(CORNER_SQ)), (base + np.array(CORNER_PEAK))
-        corners[name] = {
-            "body_acc_rms": np.sqrt(acc[:, sq[0]] / count),
-            "deflection_rms": np.sqrt(acc[:, sq[1]] / count),
-            "tire_deflection_rms": np.sqrt(acc[:, sq[2]] / count),
-            "tire_load_rms": np.sqrt(acc[:, sq[3]] / count),
-            "body_acc_peak": acc[:, peak[0]].copy(),
-            "deflection_peak": acc[:, peak[1]].copy(),
-            "tire_deflection_peak": acc[:, peak[2]].copy(),
-            "tire_load_peak": acc[:, peak[3]].copy(),
-            "lift_off_fraction": acc[:, base + CORNER_LIFT] / count,
-        }
-        cb = base + CORNER_CONTACT
-        plant = flight_totals(acc[:, cb:cb + N_CONTACT].T, grid.n_steps * grid.dt, b.static_load[:, i], grid.dt)
-        corners[name] |= dict(zip(PLANT_METRICS, plant))
-        corners[name]["body_acc_weighted_rms"] = weighted_rms(acc[:, acc_index("wk_sum", i)], count, b.has_wk)
-        for g, key in enumerate(SETTLING_SIGNALS if b.settling else ()):
-            o = base + CORNER_SETTLING + SETTLING_FIELDS * g
-            corners[name][f"{key}_settling_time"] = settling_time(
-                *acc[:, o:o + SETTLING_FIELDS].T, b.rel_band, grid.dt, b.settle_start, starts)
+        base = acc_index(CORNER_ACC[0], i)
+        corners[name] = corner_metrics(acc[:, base:base + len(CORNER_ACC)].T, count,
+                                       t_end=grid.n_steps * grid.dt, dt=grid.dt, static_load=b.static_load[:, i],
+                                       has_wk=b.has_wk, settling=b.settling, rel_band=b.rel_band,
+                                       settle_start=b.settle_start, start_s=starts)
     comfort = {"seat_a_wz": weighted_rms(acc[:, acc_index("weighted_sum", 0)], count, b.has_wk)}
     for j, dof in enumerate(veh.body_dofs):
         if dof != "heave":
