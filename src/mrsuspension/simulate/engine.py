@@ -46,9 +46,7 @@ LONG_CHUNK_STEPS = 50000
 N_REC = 7   # recorded channels besides the state
 
 # Rows of the running accumulators (EngineState.acc): see simulate.running.
-ACC_WK_SUM, ACC_LOAD_PEAK, ACC_LIFT = running.ACC_WK_SUM, running.ACC_LOAD_PEAK, running.ACC_LIFT
-ACC_WK_STATE, ACC_SETTLING, N_ACC = running.ACC_WK_STATE, running.ACC_SETTLING, running.N_ACC
-ACC_CONTACT = running.ACC_CONTACT
+N_ACC = running.N_ACC
 
 #: Band of the running adjustment times, as a fraction of the peak
 #: (metrics.settling's default; summary.scenario_metrics uses it).
@@ -275,31 +273,12 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
         a = st.acc
         live = st.alive
         mp = st.metric
-        wk_rows = slice(ACC_WK_STATE, ACC_WK_STATE + 2 * running.WK_SECTIONS)
-        aw, wz = running.wk_step(acc_b, a[wk_rows], mp.wk)
-        a[wk_rows] = wz
-        if mp.settling:
-            m = live * (k >= mp.settle_start)
-            # The 4 signals' settling states at once: (signal, field, n) view of the rows.
-            sst = a[ACC_SETTLING:ACC_SETTLING + 4 * running.SETTLING_FIELDS].reshape(4, 5, n)
-            new = running.settling_step(sst[:, 0], sst[:, 1], sst[:, 2], sst[:, 3], sst[:, 4],
-                                        np.stack((acc_b, defl, tdefl, load)), float(k), m, mp.rel_band)
-            for f in range(5):
-                sst[:, f] = new[f]
-        if k >= metrics_start_step:
-            a[running.ACC_BODY_SQ] += live * acc_b * acc_b
-            a[running.ACC_DEFL_SQ] += live * defl * defl
-            a[running.ACC_TDEFL_SQ] += live * tdefl * tdefl
-            a[running.ACC_LOAD_SQ] += live * load * load
-            a[running.ACC_BODY_PEAK] = np.maximum(a[running.ACC_BODY_PEAK], live * np.abs(acc_b))
-            a[running.ACC_DEFL_PEAK] = np.maximum(a[running.ACC_DEFL_PEAK], live * np.abs(defl))
-            a[running.ACC_TDEFL_PEAK] = np.maximum(a[running.ACC_TDEFL_PEAK], live * np.abs(tdefl))
+        summing = k >= metrics_start_step
+        running.accumulate_corner(a[:running.ACC_COUNT], acc_b, defl, tdefl, load, lift, f_stop, k, h, live,
+                                  summing, wk=mp.wk, settling=mp.settling, settle_start=mp.settle_start,
+                                  rel_band=mp.rel_band, static_load=mp.static_load)
+        if summing:
             a[running.ACC_COUNT] += live
-            a[ACC_WK_SUM] += live * aw * aw
-            a[ACC_LOAD_PEAK] = np.maximum(a[ACC_LOAD_PEAK], live * np.abs(load))
-            a[ACC_LIFT] += live * (load >= mp.static_load)
-            contact = slice(ACC_CONTACT, ACC_CONTACT + running.N_CONTACT)
-            a[contact] = running.contact_step(*a[contact], lift, load, f_stop, k * h, h, live)
         if rec is not None and k % grid.record_every == 0:
             r = k // grid.record_every
             rec_x[r] = x

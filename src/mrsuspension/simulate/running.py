@@ -27,7 +27,7 @@ __all__ = ["wk_step", "weighting_sections", "excitation_step", "weighted_rms", "
            "SETTLING_SIGNALS", "N_ACC", "tracks_settling",
            "ACC_CONTACT", "contact_step", "flight_totals", "N_CONTACT", "CORNER_ACC", "CORNER_SQ", "CORNER_PEAK",
            "CORNER_LIFT", "CORNER_CONTACT", "CORNER_WK_SUM", "CORNER_WK", "CORNER_SETTLING", "PLANT_METRICS",
-           "corner_metrics"]
+           "corner_metrics", "accumulate_corner"]
 
 #: Second-order sections of the Wk filter (metrics.wk_sos).
 WK_SECTIONS = 4
@@ -271,3 +271,38 @@ def corner_metrics(rows, count, *, t_end: float, dt: float, static_load, has_wk:
         out[f"{key}_settling_time"] = settling_time(*rows[o:o + SETTLING_FIELDS], rel_band, dt, settle_start,
                                                     start_s)
     return out
+
+
+def accumulate_corner(rows, acc_b, defl, tdefl, load, margin, f_stop, k: int, h: float, live, summing: bool, *,
+                      wk, settling: bool, settle_start, rel_band: float, static_load) -> None:
+    """One plant step of a corner's running accumulators, in place (the numpy
+    reference steppers of both engines; the kernels do the same per lane).
+
+    ``rows`` (len(CORNER_ACC), n) is a writable view of the corner's
+    accumulators; ``acc_b``, ``defl``, ``tdefl``, ``load`` the body acceleration
+    above the corner, the deflection, the tyre deflection and the tyre load at
+    t_k, ``margin`` and ``f_stop`` the linear tyre load's margin above the static
+    load and the stops' force (:func:`contact_step`), ``live`` 1.0 / 0.0 per
+    scenario. The Wk filter and the settling states step at every plant step,
+    the sums, peaks, lift-off count and contact state only when ``summing``
+    (from ``metrics_start``); the sample count is the caller's.
+    """
+    w = slice(CORNER_WK, CORNER_WK + 2 * WK_SECTIONS)
+    aw, z = wk_step(acc_b, rows[w], wk)
+    rows[w] = z
+    if settling:
+        m = live * (k >= settle_start)
+        for g, v in enumerate((acc_b, defl, tdefl, load)):
+            o = CORNER_SETTLING + SETTLING_FIELDS * g
+            new = settling_step(*rows[o:o + SETTLING_FIELDS], v, float(k), m, rel_band)
+            for f in range(SETTLING_FIELDS):
+                rows[o + f] = new[f]
+    if summing:
+        for o, v in zip(CORNER_SQ, (acc_b, defl, tdefl, load)):
+            rows[o] += live * v * v
+        for o, v in zip(CORNER_PEAK, (acc_b, defl, tdefl, load)):
+            rows[o] = np.maximum(rows[o], live * np.abs(v))
+        rows[CORNER_WK_SUM] += live * aw * aw
+        rows[CORNER_LIFT] += live * (load >= static_load)
+        c = slice(CORNER_CONTACT, CORNER_CONTACT + N_CONTACT)
+        rows[c] = contact_step(*rows[c], margin, load, f_stop, k * h, h, live)

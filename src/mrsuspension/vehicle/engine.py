@@ -57,13 +57,12 @@ from ..model import state_space as quarter_state_space
 from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
 from ..simulate import running
-from ..simulate.running import N_CONTACT, SETTLING_FIELDS, WK_SECTIONS, contact_step, settling_step, wk_step
+from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
-from .layout import (ACC_COUNT, CHANNELS, CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK,  # noqa: F401
-                     CORNER_SETTLING, CORNER_SQ, CORNER_WK, N_ACC, N_CH, NB_MAX, NC_MAX, acc_index)
+from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, N_ACC, N_CH, NB_MAX, acc_index
 from .model import corner_plant_arrays, corner_quarter_cars
 from .params import VehicleModel
 from .physics import N_CP, corner_forces, corner_state, corner_value, vehicle_rhs, vehicle_rk4
@@ -725,44 +724,20 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                 a[:, zb + r] = z[r]
             if summing:
                 a[:, acc_index("weighted_sum", c)] += live * y * y
-        msk = live * (k >= b.settle_start)
-        corner_signals = []
         for i in range(nc):
             ca = corner_value(w[0], nv, T, nb, i)
             defl = X[nb + i]
             td = corner_value(X, 0, T, nb, i) - defl - zr0[i]
-            base = acc_index("acc_sq", i)
-            zb = base + CORNER_WK
-            aw, z = wk_step(ca, a[:, zb:zb + 2 * WK_SECTIONS].T, b.wk)
-            for r in range(2 * WK_SECTIONS):
-                a[:, zb + r] = z[r]
-            for g, v in enumerate((ca, defl, td, loads[i]) if b.settling else ()):
-                o = base + CORNER_SETTLING + SETTLING_FIELDS * g
-                new = settling_step(*(a[:, o + f] for f in range(SETTLING_FIELDS)), v, float(k), msk, b.rel_band)
-                for f in range(SETTLING_FIELDS):
-                    a[:, o + f] = new[f]
-            corner_signals.append((ca, defl, td, aw))
+            base = acc_index(CORNER_ACC[0], i)
+            accumulate_corner(a[:, base:base + len(CORNER_ACC)].T, ca, defl, td, loads[i], margins[i], f_stops[i],
+                              k, h, live, summing, wk=b.wk, settling=b.settling, settle_start=b.settle_start,
+                              rel_band=b.rel_band, static_load=b.static_load[:, i])
         if summing:
             for jb in range(nb):
                 acc_j = w[0, nv + jb]
                 a[:, acc_index("body_sq", jb)] += live * acc_j * acc_j
                 ib = acc_index("body_peak", jb)
                 a[:, ib] = np.maximum(a[:, ib], live * np.abs(acc_j))
-            for i in range(nc):
-                ca, defl, td, aw = corner_signals[i]
-                load = loads[i]
-                base = acc_index("acc_sq", i)
-                a[:, acc_index("wk_sum", i)] += live * aw * aw
-                for o, v in zip(CORNER_SQ, (ca, defl, td, load)):
-                    a[:, base + o] += live * v * v
-                for o, v in zip(CORNER_PEAK, (ca, defl, td, load)):
-                    a[:, base + o] = np.maximum(a[:, base + o], live * np.abs(v))
-                a[:, base + CORNER_LIFT] += live * (load >= b.static_load[:, i])
-                cb = base + CORNER_CONTACT
-                new = contact_step(*(a[:, cb + r] for r in range(N_CONTACT)), margins[i], load, f_stops[i],
-                                   k * h, h, live)
-                for r in range(N_CONTACT):
-                    a[:, cb + r] = new[r]
             a[:, ACC_COUNT] += live
         if rec is not None and k % grid.record_every == 0:
             r = k // grid.record_every
