@@ -458,7 +458,18 @@ row("export --controller-file {ctrl_delay_text_toml} --out {dir}/e5", ("controll
 row("export --controller-file {ctrl_delay_huge_toml} --out {dir}/e6", ("controller file", "delay_ms", "implausible"))
 row("sweep-report {sweep_latin1}", ("manifest.json", "UTF-8"))
 
-# 9. Unknown options and subcommands are one line too.
+# 9. The observer's sample time and road-model speed: refused by name from the one table
+#    (the observer's Riccati equation had failed, naming no option).
+for cmd in ("runtime replay {sensors_csv} --controller skyhook", "export --controller skyhook --out {dir}/e7"):
+    for st, word in (("1e-9", "limit 0.0001 s"), ("10", "limit 0.25 s"), ("1e300", "implausible")):
+        row(f"{cmd} --sample-time {st}", ("--sample-time", word, "seconds"))
+    for sp in ("1e-300", "1e-4"):
+        row(f"{cmd} --speed {sp}", ("--speed", "implausible", "limit 0.001 m/s"))
+row("simulate --sensing estimated --road iso-B --speed 1e-300", ("--speed", "limit 0.001 m/s"))
+row("simulate --sensing estimated --control-dt 5 --t-end 10", ("--control-dt", "limit 0.25 s"))
+row("simulate --sensing estimated --vehicle {vehicle_ok_toml} --control-dt 5 --t-end 10", ("--control-dt", "0.25 s"))
+
+# 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))
 row("simulate --engine fortran", ("--engine", "invalid choice"))
@@ -569,6 +580,24 @@ def test_a_crawling_vehicle_road_is_refused_by_its_speed(warm):
     with pytest.raises(ParameterError, match="speed"):
         road.wheelbase_delay_samples(2.7, 5e-5)
     assert road.wheelbase_delay_samples(0.0, 5e-5) == (0, 0.0)
+
+
+def test_the_observer_designs_over_the_plausible_box(warm):
+    """Every ISO class at the plausible extremes of sample time and road-model speed has a
+    stabilising observer (scipy's balanced DARE solver failed on ISO H at 62 m/s, 1 kHz),
+    and the library names its own parameters beyond them."""
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.params import Vehicle
+    from mrsuspension.sensing import KalmanObserver, SensorSet
+    from mrsuspension.sensing.kalman import design_observer
+    for cls, speed, T in (("H", 62.149053844008385, 1e-3), ("H", 10.908603310321734, 1.8e-3),
+                          ("G", 1e-3, 1e-4), ("A", 400 / 3.6, 0.25), ("H", 1e-3, 0.25)):
+        d = design_observer(Vehicle(), SensorSet(sample_time=T), KalmanObserver(road_class=cls, speed=speed))
+        assert d.spectral_radius < 1.0 and d.dare_residual < 1e-3
+    with pytest.raises(ParameterError, match="`speed` = 1e-300 m/s is implausible"):
+        KalmanObserver(speed=1e-300)
+    with pytest.raises(ParameterError, match="`sample_time` = 10 s is implausible"):
+        design_observer(Vehicle(), SensorSet(sample_time=10.0))
 
 
 def test_a_preview_sensor_refuses_a_number_written_as_text(warm):

@@ -114,8 +114,10 @@ def test_sensor_csv_errors_name_column_and_row(tmp_path, text, message):
 
 
 def test_runtime_rejects_bad_arguments():
-    with pytest.raises(ParameterError, match="`sample_time` must be a positive"):
+    with pytest.raises(ParameterError, match="`sample_time` must be positive"):
         Runtime(_controller("skyhook"), sample_time=-1.0)
+    with pytest.raises(ParameterError, match="`sample_time` = 10 s is implausible"):
+        Runtime(_controller("skyhook"), sample_time=10.0)
     with pytest.raises(ParameterError, match="`backend`"):
         Runtime(_controller("skyhook"), backend="fortran")
 

@@ -85,6 +85,15 @@ PLAUSIBLE: dict[str, tuple[float, float, str, bool, str]] = {
                       "a stroke sensor's about 1e-6 m/sqrt(Hz)"),
     "sensor_bias": (-1e3, 1e3, "(m/s^2 or m)", True, "give the channel's unit, m/s^2 or m"),
     "road_velocity": (0.0, 10.0, "m/s", False, "the frequency benchmark's is 0.05 m/s"),
+    # The controller's sample time (its observer's too). A law must sample the body mode
+    # (about 1-2 Hz) above its Nyquist rate: 0.25 s at 2 Hz. Faster than 10 kHz no MR damper
+    # gains anything (its current rises in milliseconds), and the observer's Riccati equation
+    # loses its precision (its slowest modes move by under 1e-6 per sample; it fails near 1e-5 s).
+    "sample_time": (1e-4, 0.25, "s", True, "give seconds, e.g. 0.001 for 1 kHz"),
+    # The observer's ISO 8608 road model is of a moving car; its road pole 2 pi n00 v vanishes
+    # with v (the Riccati equation fails near 1e-8 m/s), so 1 mm/s, a parked car, is the floor.
+    "road_model_speed": (1e-3, MAX_PLAUSIBLE_SPEED, "m/s", True,
+                         "give the car's speed in metres per second, e.g. 20 for 72 km/h"),
 }
 
 
@@ -95,6 +104,11 @@ def plausible(name: str, value: float, kind: str) -> float:
     if lo < 0 and v < lo:   # a signed quantity: its low limit is a plausibility limit too
         raise ParameterError(f"`{name}` = {v:g} {unit} is implausible for a road vehicle "
                              f"(limit {lo:.4g} {unit}); {hint}")
+    if lo > 0 and 0 < v < lo:   # a positive floor: below it is a unit slip too
+        raise ParameterError(f"`{name}` = {v:g} {unit} is implausible for a road vehicle "
+                             f"(limit {lo:.4g} {unit}); {hint}")
+    if lo > 0 and v <= 0:
+        raise ParameterError(f"`{name}` must be positive (above 0 {unit}; got {v:g}); {hint}")
     if v < lo or (v == lo and not lo_ok):
         raise ParameterError(f"`{name}` must be {'at least' if lo_ok else 'above'} {lo:g} {unit} "
                              f"(got {v:g})")

@@ -383,6 +383,12 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
         raise ParameterError(f"`--dt` must be positive [s] (got {args.dt:g})")
     if args.control_dt <= 0:
         raise ParameterError(f"`--control-dt` must be positive [s] (got {args.control_dt:g})")
+    if getattr(args, "sensing", "true") == "estimated":
+        from .._validate import plausible
+        # The observer samples at --control-dt; its road model is of a car at --speed.
+        plausible("--control-dt", args.control_dt, "sample_time")
+        if args.speed is not None:
+            plausible("--speed", args.speed, "road_model_speed")
     if args.control_dt > args.t_end:
         raise ParameterError(f"`--control-dt` ({args.control_dt:g} s) must not exceed `--t-end` ({args.t_end:g} s): "
                              "the law would sample once; give the controller sample time in s, e.g. 0.001")

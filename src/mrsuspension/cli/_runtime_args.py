@@ -31,11 +31,10 @@ def build_runtime(args, backend: str = "auto"):
     from ..runtime import Runtime
     from ..sensing import KalmanObserver, SensorSet, load_sensors
 
-    from .._validate import plausible, plausible_speed
+    from .._validate import plausible
     plausible("--delay-ms", args.delay_ms, "delay_ms")
-    plausible_speed("--speed", args.speed)
-    if not args.sample_time > 0:
-        raise ParameterError(f"`--sample-time` must be positive [s] (got {args.sample_time:g})")
+    plausible("--speed", args.speed, "road_model_speed")       # the observer's road model
+    plausible("--sample-time", args.sample_time, "sample_time")
     choices = controller_choices([args.controller] if args.controller else [], args)
     if len(choices) != 1:
         raise ParameterError(f"give exactly one controller (--controller NAME or one --controller-file); "

@@ -33,10 +33,9 @@ def register(sub) -> None:
 def _replay(args) -> int:
     from ..runtime import read_sensor_csv, replay
 
-    from ..errors import ParameterError
+    from .._validate import plausible
     output_file(args.out, "--out")
-    if not args.sample_time > 0:
-        raise ParameterError(f"`--sample-time` must be positive [s] (got {args.sample_time:g})")
+    plausible("--sample-time", args.sample_time, "sample_time")
     read_sensor_csv(args.file, sample_time=args.sample_time)     # bad input fails before compiling
     rt = build_runtime(args, backend=args.backend)
     res = replay(args.file, rt)

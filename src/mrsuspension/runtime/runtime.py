@@ -19,7 +19,6 @@ health settings and state, :mod:`mrsuspension.estimation.health`).
 from __future__ import annotations
 
 import inspect
-import math
 import os
 import warnings
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ from ..control import Controller, Passive
 from ..control import laws
 from ..control.laws import none_law
 from ..control.preview import PREVIEW_AT, load_window
+from .._validate import plausible
 from ..errors import ParameterError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
@@ -228,8 +228,7 @@ class Runtime:
                  backend: str = "auto", preview_points: int = 0):
         if not hasattr(controller, "pack"):
             raise ParameterError(f"`controller` must be a Controller (got {type(controller).__name__})")
-        if not isinstance(sample_time, (int, float)) or not math.isfinite(sample_time) or sample_time <= 0:
-            raise ParameterError(f"`sample_time` must be a positive number of seconds (got {sample_time!r})")
+        sample_time = plausible("sample_time", sample_time, "sample_time")
         if backend not in ("auto", "numba", "python"):
             raise ParameterError(f"`backend` must be 'auto', 'numba' or 'python' (got {backend!r})")
         if not isinstance(preview_points, (int, np.integer)) or isinstance(preview_points, bool) \

@@ -42,6 +42,7 @@ from typing import Literal
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
+from .._validate import plausible
 from ..errors import ParameterError
 from ..model import state_space
 from ..params import Vehicle
@@ -143,11 +144,11 @@ class KalmanObserver:
         if self.kind not in ("steady", "time_varying"):
             raise ParameterError(f"`kind` must be 'steady' or 'time_varying' (got {self.kind!r})")
         road_shaping_filter(self.road_class, 1.0)
-        for name in ("speed", "force_noise", "bias_walk", "body_acc_model_std"):
+        plausible("speed", self.speed, "road_model_speed")
+        for name in ("force_noise", "bias_walk", "body_acc_model_std"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (name == "speed" and v == 0):
-                raise ParameterError(f"`{name}` must be a {'positive' if name == 'speed' else 'non-negative'} "
-                                     f"number (got {v!r})")
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ParameterError(f"`{name}` must be a non-negative number (got {v!r})")
         std = np.asarray(self.initial_std, dtype=float)
         if std.shape != (ob.NX,) or not np.all(np.isfinite(std)) or np.any(std < 0):
             raise ParameterError(f"`initial_std` must be {ob.NX} non-negative numbers (got {self.initial_std!r})")
@@ -220,6 +221,35 @@ class ObserverDesign:
         return cov
 
 
+def _doubling_dare(a, b, q, r, tol: float = 1e-12, max_iter: int = 100) -> np.ndarray:
+    """X of ``X = a' X a - a' X b (r + b' X b)^-1 b' X a + q`` (the DARE of
+    :func:`scipy.linalg.solve_discrete_are`) by the structured doubling algorithm
+    (quadratic convergence; Chu, Fan, Lin and Wang 2004)."""
+    n = a.shape[0]
+    A, G, H, eye = a.copy(), b @ np.linalg.solve(r, b.T), q.copy(), np.eye(n)
+    for _ in range(max_iter):
+        W = eye + G @ H
+        V1 = np.linalg.solve(W, A)
+        V2 = np.linalg.solve(W, G)
+        G_next = G + A @ V2 @ A.T
+        H_next = H + V1.T @ H @ A
+        A = A @ V1
+        G, H_prev, H = 0.5 * (G_next + G_next.T), H, 0.5 * (H_next + H_next.T)
+        if np.max(np.abs(H - H_prev)) <= tol * np.max(np.abs(H)):
+            return H
+    raise np.linalg.LinAlgError(f"the doubling iteration did not converge in {max_iter} steps")
+
+
+#: Largest relative DARE residual of a solution :func:`design_observer` keeps (the plausible
+#: designs solve to 1e-4 or better; a solver that fails silently leaves 1 or more).
+_DARE_RESIDUAL = 1e-3
+
+#: The DARE solvers :func:`design_observer` tries, in order.
+_DARE_SOLVERS = (solve_discrete_are,
+                 lambda a, b, q, r: solve_discrete_are(a, b, q, r, balanced=False),
+                 _doubling_dare)
+
+
 def continuous_model(vehicle: Vehicle, road_a: float):
     """(A, B, C, D) of the augmented continuous model of this module's docstring."""
     ss = state_space(vehicle)
@@ -264,7 +294,7 @@ def design_observer(vehicle: Vehicle, sensors: SensorSet, settings: KalmanObserv
         If the sample times differ, or the DARE has no stabilising solution.
     """
     settings = settings or KalmanObserver()
-    T = sensors.sample_time if sample_time is None else float(sample_time)
+    T = plausible("sample_time", sensors.sample_time if sample_time is None else sample_time, "sample_time")
     sensors.check_sample_time(T)
     a, b = road_shaping_filter(settings.road_class, settings.speed)
     A, B, C, D = continuous_model(vehicle, a)
@@ -293,22 +323,35 @@ def design_observer(vehicle: Vehicle, sensors: SensorSet, settings: KalmanObserv
         raise ParameterError(f"sensor(s) {zero} have zero noise; give each a positive `noise_density` "
                              "(the Kalman gain needs R > 0)")
     Rm = np.diag(R)
-    try:
-        P = solve_discrete_are(Phi.T, C.T, Qd, Rm)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ParameterError(f"the observer's Riccati equation has no stabilising solution ({exc}); "
-                             "check the sensors' noise and `force_noise`") from None
-    P = 0.5 * (P + P.T)
-    S = C @ P @ C.T + Rm
-    K = np.linalg.solve(S, C @ P).T
-    Ppost = P - K @ C @ P
-    Ppost = 0.5 * (Ppost + Ppost.T)
-    # Certificate: the DARE residual and the error map's spectral radius.
-    res = Phi @ Ppost @ Phi.T + Qd - P
-    residual = float(np.max(np.abs(res)) / max(1e-300, np.max(np.abs(P))))
-    rho = float(np.max(np.abs(np.linalg.eigvals((np.eye(n) - K @ C) @ Phi))))
-    if not rho < 1.0:
-        raise ParameterError(f"the observer is not stable (spectral radius {rho:.6f} >= 1)")
+    # The DARE is badly scaled (metres of road beside m/s^2 of bias, a road pole of 1e-5 per
+    # sample): scipy's balanced solver fails on some plausible designs (ISO H at 62 m/s, 1 kHz)
+    # that its unbalanced one or the doubling iteration solve. The first stabilising solution
+    # is kept, so a design the balanced solver solves is unchanged.
+    failure = ""
+    for solve in _DARE_SOLVERS:
+        try:
+            P = solve(Phi.T, C.T, Qd, Rm)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            failure = failure or str(exc)
+            continue
+        if not np.all(np.isfinite(P)):
+            continue
+        P = 0.5 * (P + P.T)
+        S = C @ P @ C.T + Rm
+        K = np.linalg.solve(S, C @ P).T
+        Ppost = P - K @ C @ P
+        Ppost = 0.5 * (Ppost + Ppost.T)
+        # Certificate: the DARE residual and the error map's spectral radius.
+        res = Phi @ Ppost @ Phi.T + Qd - P
+        residual = float(np.max(np.abs(res)) / max(1e-300, np.max(np.abs(P))))
+        rho = float(np.max(np.abs(np.linalg.eigvals((np.eye(n) - K @ C) @ Phi))))
+        if rho < 1.0 and residual <= _DARE_RESIDUAL:
+            break
+        failure = failure or (f"the error map's spectral radius is {rho:.6f} >= 1" if not rho < 1.0 else
+                              f"its residual is {residual:.2g} of P")
+    else:
+        raise ParameterError(f"the observer's Riccati equation has no stabilising solution ({failure}); "
+                             "check the sensors' noise and `force_noise`")
     P0 = np.diag(np.asarray(settings.initial_std) ** 2)
     return ObserverDesign(Phi=Phi, Gamma=Gamma, C=C, D=D, Q=Qd, R=R, K=K, P_prior=P, P_post=Ppost,
                           P0=P0, settings=settings, sample_time=T, dare_residual=residual,
