@@ -600,6 +600,19 @@ def test_the_observer_designs_over_the_plausible_box(warm):
         design_observer(Vehicle(), SensorSet(sample_time=10.0))
 
 
+def test_a_null_sensitivity_says_why(files, warm, tmp_path, capsys):
+    """An axis with no effect (the actuator's delay under the passive controller) has a null
+    S and Spearman and a note saying why, in the JSON and in report.md; not an error."""
+    import json
+    pytest.importorskip("pyarrow")
+    assert main(["sweep", files["study_ok_toml"], "--out", str(tmp_path / "s"), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["sweep-report", str(tmp_path / "s"), "--no-plots"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)["ranking"]
+    assert r["S"] is None and r["spearman"] is None and "the same in every" in r["note"]
+    assert "actuator.delay_ms: the metric is the same" in (tmp_path / "s" / "report" / "report.md").read_text()
+
+
 def test_a_preview_sensor_refuses_a_number_written_as_text(warm):
     from mrsuspension.errors import ParameterError
     from mrsuspension.preview_sensor import PreviewSensor

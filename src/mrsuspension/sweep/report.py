@@ -41,7 +41,7 @@ from .._jsonutil import clean, dumps
 from .store import read_results
 from .study import METRIC_UNITS, Study, load_study, study_to_toml
 
-__all__ = ["make_report", "SweepReport", "main_effect", "MAX_LEVELS", "N_BINS"]
+__all__ = ["make_report", "SweepReport", "main_effect", "null_reason", "MAX_LEVELS", "N_BINS"]
 
 #: Axes with at most this many distinct values are grouped by value, others binned.
 MAX_LEVELS = 12
@@ -67,7 +67,8 @@ def _groups(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def main_effect(x: np.ndarray, y: np.ndarray) -> float:
     """Main-effect index ``Var(E[y | x]) / Var(y)`` with the grouping of the module docstring.
 
-    Returns NaN when ``y`` is constant or fewer than two groups exist.
+    Returns NaN when ``y`` is constant (up to round-off) or fewer than two groups exist
+    (:func:`null_reason` says which).
     """
     x = np.asarray(x)
     y = np.asarray(y, dtype=float)
@@ -75,7 +76,7 @@ def main_effect(x: np.ndarray, y: np.ndarray) -> float:
         return math.nan
     total = float(np.sum((y - y.mean()) ** 2))
     labels, _ = _groups(x)
-    if total <= 0 or np.unique(labels).size < 2:
+    if _constant(y) or np.unique(labels).size < 2:
         return math.nan
     between = 0.0
     for g in np.unique(labels):
@@ -84,8 +85,31 @@ def main_effect(x: np.ndarray, y: np.ndarray) -> float:
     return float(between / total)
 
 
+def _constant(y: np.ndarray) -> bool:
+    """Whether ``y`` is one value up to round-off (a spread of 1e-12 of its size): its
+    variance shares would be ratios of round-off."""
+    y = np.asarray(y, dtype=float)
+    return y.size < 2 or float(np.ptp(y)) <= 1e-12 * float(np.max(np.abs(y)))
+
+
+def null_reason(x: np.ndarray, y: np.ndarray) -> str | None:
+    """Why :func:`main_effect` (or the rank correlation) of axis values ``x`` for metric
+    values ``y`` is undefined; None when both are defined."""
+    x = np.asarray(x)
+    if np.asarray(y).size < 2:
+        return "fewer than 2 finished, non-diverged runs"
+    if np.unique(x).size < 2:
+        return "the axis takes one value in the finished, non-diverged runs"
+    if _constant(y):
+        return ("the metric is the same in every finished, non-diverged run: no axis changes it "
+                "(e.g. an actuator axis under the passive controller)")
+    if x.dtype.kind not in "fiub":
+        return "the axis is not numeric: no rank correlation"
+    return None
+
+
 def _spearman(x: np.ndarray, y: np.ndarray) -> float:
-    if x.dtype.kind not in "fiub" or np.unique(x).size < 2 or np.unique(y).size < 2:
+    if x.dtype.kind not in "fiub" or np.unique(x).size < 2 or _constant(y):
         return math.nan
     from scipy.stats import spearmanr
     return float(spearmanr(x.astype(float), y).statistic)
@@ -108,9 +132,10 @@ class SweepReport:
     metric : str
         The metric that ranks the headline worst cases.
     ranking : list of dict
-        Axes ranked by main effect on ``metric``: key, S, spearman.
+        Axes ranked by main effect on ``metric``: key, S, spearman (and ``note``, why,
+        when S or spearman is null: :func:`null_reason`).
     sensitivity : dict
-        metric -> axis key -> {"S", "spearman"}.
+        metric -> axis key -> {"S", "spearman"[, "note"]}.
     worst : dict
         metric -> list of rows (highest first).
     diverged : list of dict
@@ -226,9 +251,13 @@ def make_report(directory: str | Path, *, out: str | Path | None = None, metric:
     sensitivity: dict[str, dict] = {}
     for m in metrics:
         y = np.asarray(cols[m], dtype=float)[ok]
-        sensitivity[m] = {a.key: {"S": _clean(main_effect(cols[a.key][ok], y)),
-                                  "spearman": _clean(_spearman(cols[a.key][ok], y))}
-                          for a in ranked_axes}
+        sensitivity[m] = {}
+        for a in ranked_axes:
+            entry = {"S": _clean(main_effect(cols[a.key][ok], y)),
+                     "spearman": _clean(_spearman(cols[a.key][ok], y))}
+            if entry["S"] is None or entry["spearman"] is None:     # say why it is null
+                entry["note"] = null_reason(cols[a.key][ok], y)
+            sensitivity[m][a.key] = entry
     ranking = sorted(({"axis": k, **v} for k, v in sensitivity[metric].items()),
                      key=lambda r: -1.0 if r["S"] is None else -r["S"])
 
@@ -369,6 +398,9 @@ def _markdown(study, manifest, directory, n, state, metric, metrics, summary, ra
           "| rank | axis | S | Spearman |", "|---|---|---|---|"]
     for i, r in enumerate(ranking, 1):
         L.append(f"| {i} | {r['axis']} | {_fmt(r['S'])} | {_fmt(r['spearman'])} |")
+    notes = [f"- {r['axis']}: {r['note']}" for r in ranking if r.get("note")]
+    if notes:
+        L += ["", "-- (undefined):", "", *notes]
     if len(metrics) > 1 and axes:
         L += ["", "All metrics (S):", "", "| axis | " + " | ".join(metrics) + " |",
               "|---" * (len(metrics) + 1) + "|"]
