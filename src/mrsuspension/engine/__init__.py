@@ -4,6 +4,6 @@
 (numba's ``register_jitable``), types parameter layouts, and writes each
 kernel variant to a module file of its own that numba's disk cache stamps;
 :mod:`.lanes` is the ``<8 x double>`` lane type the quarter-car kernel
-advances eight scenarios with. Nothing here imports numba until a kernel is
-used.
+advances eight scenarios with; :mod:`.driver` is the chunk loop both engines'
+drivers run. Nothing here imports numba until a kernel is used.
 """

@@ -23,6 +23,7 @@ from ..actuator import lag_step
 from ..control import laws, registry
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
+from ..engine.driver import chunk_bounds, drive
 from ..errors import ParameterError
 from ..mathfn import use_compiled_ufunc
 from ..roads import ou_parameters
@@ -467,14 +468,14 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     # before it (the filtered-noise roads, the costly ones, are stepped inside
     # the compiled kernel), so the kernel's threads have the cores to themselves.
     stops = {int(k) for k in checkpoints if 0 < int(k) < total}
-    bounds = sorted(set(range(0, total, chunk)) | stops) + [total]
-    for k0, k1 in zip(bounds[:-1], bounds[1:]):
-        Z = feeder.chunk(2 * (k1 - k0))
-        stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec)
+
+    def at_boundary(k1: int) -> None:
         if on_checkpoint is not None and (k1 in stops or k1 == total):
             on_checkpoint(k1, st)
-        if progress is not None:
-            progress(min(1.0, k1 / total))
+
+    drive(chunk_bounds(total, chunk, stops), feeder.chunk,
+          lambda k0, k1, Z: stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec),
+          progress=progress, at_boundary=at_boundary)
     return _result(scenarios, grid, b, st, rec_x, rec, engine_name)
 
 

@@ -36,8 +36,6 @@ car is the one-corner case: the arithmetic is that of
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any, Callable, Sequence
@@ -58,6 +56,7 @@ from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
 from ..simulate import running
 from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
+from ..engine.driver import chunk_bounds, drive
 from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
@@ -907,23 +906,12 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     ms = int(np.ceil(metrics_start / grid.dt - 1e-9))
     total = grid.n_steps + 1
     chunk = CHUNK_STEPS if plan.n_fed else LONG_CHUNK_STEPS
-    bounds = [(k, min(k + chunk, total)) for k in range(0, total, chunk)]
     # The next chunk's fed roads are generated in a thread while the stepper runs (the
     # compiled kernel releases the GIL); each stream is still read in order. With every
     # road stepped in the kernel there is no road chunk and no thread.
-    with ThreadPoolExecutor(max_workers=1) if plan.n_fed else nullcontext() as pool:
-        def roads(c: int):
-            m = 2 * (bounds[c][1] - bounds[c][0])
-            return pool.submit(feeder.chunk, m) if pool is not None else feeder.chunk(0)
-
-        pending = roads(0)
-        for c, (k0, k1) in enumerate(bounds):
-            Z = pending.result() if pool is not None else pending
-            if c + 1 < len(bounds):
-                pending = roads(c + 1)
-            stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec)
-            if progress is not None:
-                progress(min(1.0, k1 / total))
+    drive(chunk_bounds(total, chunk), feeder.chunk,
+          lambda k0, k1, Z: stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec),
+          prefetch=bool(plan.n_fed), progress=progress)
     return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
 
 
