@@ -469,6 +469,14 @@ row("simulate --sensing estimated --road iso-B --speed 1e-300", ("--speed", "lim
 row("simulate --sensing estimated --control-dt 5 --t-end 10", ("--control-dt", "limit 0.25 s"))
 row("simulate --sensing estimated --vehicle {vehicle_ok_toml} --control-dt 5 --t-end 10", ("--control-dt", "0.25 s"))
 
+# A predictive law's horizon in controller samples: named by the options that set it.
+for cmd, dt in (("simulate --t-end 0.05 --dt 1e-4", "--control-dt"),
+                ("simulate --t-end 0.05 --dt 1e-4 --vehicle {vehicle_ok_toml}", "--control-dt"),
+                ("export --layout replace --out {dir}/e8", "--sample-time")):
+    row(f"{cmd} --controller pred_lqr --delay-ms 1000 {dt} 1e-4", ("--delay-ms", dt, "10000 controller samples",
+                                                                   "at most 120"))
+row("simulate --t-end 0.05 --controller mpc --param horizon=0.5", ("`horizon`", "--control-dt", "shorter horizon"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))

@@ -9,7 +9,8 @@ from ..control.registry import (controller_class, load_controller_file, make_con
                                 parse_param)
 from ..errors import ParameterError
 
-__all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit"]
+__all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit",
+           "check_horizon"]
 
 
 def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
@@ -139,3 +140,23 @@ def current_file_limit(choices, damper, args) -> None:
         raise ParameterError(f"`--current-file` {args.current_file!r} reaches {top:g} A, above the damper's "
                              f"max_current {damper.max_current:g} A" + (" (--damper)" if args.damper else "")
                              + "; scale the currents down")
+
+
+def check_horizon(ctrl, delay: float, dt: float, dt_option: str, delay_option: str = "--delay-ms") -> None:
+    """Refuse a predictive law whose horizon (its ``horizon`` parameter, else the actuator
+    delay ``delay`` [s]) is more controller samples of ``dt`` [s] than its ring holds,
+    naming the options (the law's own message names ``control_dt`` and ``horizon``)."""
+    law = ctrl if hasattr(ctrl, "horizon_samples") else getattr(ctrl, "controller", None)   # or PerCorner's
+    if not hasattr(law, "horizon_samples"):
+        return
+    from ..control.predict import PRED_RING
+    horizon = getattr(law, "horizon", None)
+    tau = delay if horizon is None else horizon
+    n = int(round(tau / dt))
+    if n > PRED_RING:
+        source = (f"`{delay_option}` {1000 * tau:g} ms" if horizon is None else
+                  f"the law's `horizon` parameter {horizon:g} s (--param or --controller-file)")
+        raise ParameterError(f"{source} is {n} controller samples of `{dt_option}` {dt:g} s; the prediction "
+                             f"horizon of `{getattr(law, 'name', type(law).__name__)}` holds at "
+                             f"most {PRED_RING}: give a coarser {dt_option} (at least {tau / PRED_RING:.3g} s) "
+                             f"or a shorter {'delay' if horizon is None else 'horizon'}")

@@ -41,6 +41,8 @@ def build_runtime(args, backend: str = "auto"):
                              f"got {len(choices)}")
     # The delay-aware sliding-mode laws design for the actuator delay unless told otherwise.
     ctrl = choices[0].build(design_delay=args.delay_ms / 1000.0)
+    from ._controllers import check_horizon
+    check_horizon(ctrl, args.delay_ms / 1000.0, args.sample_time, "--sample-time")
     sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.sample_time)
     damper = SigmoidDamper()
     if args.damper:

@@ -34,7 +34,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ..vehicle import PerCorner, VehicleRoad, VehicleScenario
     from ..vehicle.control import VEHICLE_CONTROLLERS
     from ..vehicle.io import load_vehicle
-    from ._controllers import _fields, controller_choices, current_file_limit
+    from ._controllers import _fields, check_horizon, controller_choices, current_file_limit
     from ._args import simulate_seeds as _seeds
 
     damper = SigmoidDamper()
@@ -111,6 +111,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
             has = "design_delay" in {f.name for f in dataclasses.fields(type(choice.build()))}
             extra = {"design_delay": dd} if (dd is not None and has and not own) else {}
             ctrl = PerCorner(choice.build(**extra), design_delay_from_actuator=dd is None and not own)
+            check_horizon(ctrl, delay, args.control_dt, "--control-dt")
         base = make_road(args.road, speed=args.speed, seed=seed)
         # A deterministic road (bump, zero) has one profile: "independent" tracks are the same profile.
         tracks = vf.tracks if hasattr(base, "seed") or vf.tracks != "independent" else "identical"

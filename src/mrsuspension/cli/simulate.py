@@ -10,7 +10,7 @@ import numpy as np
 from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, naming, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
-from ._controllers import add_controller_args, controller_choices, current_file_limit
+from ._controllers import add_controller_args, check_horizon, controller_choices, current_file_limit
 from ..errors import ParameterError
 
 __all__ = ["register", "build_scenarios", "record_plan", "load_stops", "quarter_vehicle", "RECORD_BUDGET"]
@@ -171,6 +171,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
         if name in ("dd_smc", "smc", "smith", "dd_smc_comfort") and "design_delay" not in choice.params:
             params["design_delay"] = delay if dd is None else dd
         ctrl = choice.build(**params)
+        check_horizon(ctrl, delay, args.control_dt, "--control-dt")
         road = make_road(args.road, speed=args.speed, seed=seed)
         act = Actuator(delay=delay, reading=args.reading, max_delay=max_delay)
         scenarios.append(Scenario(controller=ctrl, road=road, actuator=act, damper=damper,
