@@ -76,3 +76,18 @@ def test_record_plan_bounds_memory():
     assert record_plan("7", 600, 10.0, 1e-4) == (True, 7)              # explicit choice wins
     with pytest.raises(ValueError, match="`--record-every`"):
         record_plan("0", 1, 1.0, 1e-4)
+
+
+def test_a_warning_is_one_line_naming_the_command(capsys):
+    """A warning of the package during a command (here the full car at 17 m/s, whose
+    wheelbase delay 2.7 m / 17 m/s is not a whole number of road steps) reaches the
+    user as one line naming the command, not as Python's source-line format."""
+    from pathlib import Path
+    car = Path(__file__).resolve().parents[1] / "examples" / "vehicle_full.toml"
+    rc = main(["simulate", "--vehicle", str(car), "--controller", "passive", "--road", "iso-C", "--speed", "17",
+               "--t-end", "0.01", "--engine", "numpy", "--json"])
+    err = capsys.readouterr().err
+    assert rc == 0
+    lines = [ln for ln in err.splitlines() if "wheelbase delay" in ln]
+    assert len(lines) == 1 and lines[0].startswith("mrsuspension simulate: warning: wheelbase delay L/v")
+    assert "UserWarning" not in err and ".py:" not in err

@@ -10,6 +10,8 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
+from functools import partial
 
 from ..errors import MrSuspensionError, ParameterError
 
@@ -55,34 +57,49 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from ._args import release_outputs
     failed = True
-    try:
-        if getattr(args, "law_module", None):
-            from ..control.registry import load_law_module
-            for spec in args.law_module:
-                try:
-                    load_law_module(spec)
-                except SystemExit as exc:      # the module's own exit: not this command's result
-                    raise ParameterError(f"`--law-module` {spec!r} called sys.exit({exc.code!r}) while it was "
-                                         "imported; a law module should only define and register laws") from None
-        rc = int(args.func(args) or 0)
-        failed = False
-        return rc
-    except KeyboardInterrupt as exc:
-        # Ctrl-C: no traceback; a sweep says how to resume (SweepInterruptedError).
-        print(f"mrsuspension {args.command}: {_one_line(exc) if str(exc) else 'interrupted'}",
-              file=sys.stderr)
-        return 130
-    except (MrSuspensionError, OSError, ValueError) as exc:
-        # Bad input or an unusable file: one clear line, no traceback (the message
-        # names the parameter or the path). A TypeError or any other exception from
-        # the package's own code is a bug and keeps its traceback.
-        # MRSUSPENSION_DEBUG=1 shows the traceback of these too.
-        if os.environ.get("MRSUSPENSION_DEBUG"):
-            raise
-        print(f"mrsuspension {args.command}: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    finally:
-        release_outputs(failed)
+    with warnings.catch_warnings():
+        if not os.environ.get("MRSUSPENSION_DEBUG"):
+            warnings.showwarning = partial(_show_warning, args.command)
+        try:
+            rc = _run(args)
+            failed = False
+            return rc
+        except KeyboardInterrupt as exc:
+            # Ctrl-C: no traceback; a sweep says how to resume (SweepInterruptedError).
+            print(f"mrsuspension {args.command}: {_one_line(exc) if str(exc) else 'interrupted'}",
+                  file=sys.stderr)
+            return 130
+        except (MrSuspensionError, OSError, ValueError) as exc:
+            # Bad input or an unusable file: one clear line, no traceback (the message
+            # names the parameter or the path). A TypeError or any other exception from
+            # the package's own code is a bug and keeps its traceback.
+            # MRSUSPENSION_DEBUG=1 shows the traceback of these too.
+            if os.environ.get("MRSUSPENSION_DEBUG"):
+                raise
+            print(f"mrsuspension {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        finally:
+            release_outputs(failed)
+
+
+def _show_warning(command: str, message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line naming the command (not the source line that raised it;
+    MRSUSPENSION_DEBUG=1 keeps Python's own format)."""
+    print(f"mrsuspension {command}: warning: {' '.join(str(message).split())}",
+          file=sys.stderr if file is None else file)
+
+
+def _run(args) -> int:
+    """The command's own function, after loading the ``--law-module`` modules; its exit code."""
+    if getattr(args, "law_module", None):
+        from ..control.registry import load_law_module
+        for spec in args.law_module:
+            try:
+                load_law_module(spec)
+            except SystemExit as exc:      # the module's own exit: not this command's result
+                raise ParameterError(f"`--law-module` {spec!r} called sys.exit({exc.code!r}) while it was "
+                                     "imported; a law module should only define and register laws") from None
+    return int(args.func(args) or 0)
 
 
 def _one_line(exc: BaseException) -> str:
