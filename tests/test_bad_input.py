@@ -477,6 +477,13 @@ for cmd, dt in (("simulate --t-end 0.05 --dt 1e-4", "--control-dt"),
                                                                    "at most 120"))
 row("simulate --t-end 0.05 --controller mpc --param horizon=0.5", ("`horizon`", "--control-dt", "shorter horizon"))
 
+# The LMI's gain bound and the rightmost root's delay: a traceback (OverflowError, TypeError)
+# or a wrong root before.
+row("design --gamma 1e300", ("--gamma", "beyond 100000", "give no `--gamma`"))
+row("design --gamma 1e6", ("--gamma", "LMI solver fails"))
+row("margin --A [[-1]] --Ad [[0]] --tau 1e300", ("--tau", "beyond 1e+06 s", "seconds"))
+row("margin --A [[-1]] --Ad [[0.5]] --tau -1", ("--tau", "non-negative"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))
@@ -619,6 +626,14 @@ def test_a_null_sensitivity_says_why(files, warm, tmp_path, capsys):
     (r,) = json.loads(capsys.readouterr().out)["ranking"]
     assert r["S"] is None and r["spearman"] is None and "the same in every" in r["note"]
     assert "actuator.delay_ms: the metric is the same" in (tmp_path / "s" / "report" / "report.md").read_text()
+
+
+def test_rightmost_roots_of_an_all_real_spectrum(warm):
+    """A collocation whose eigenvalues are all real (numpy returns them as a real array) is
+    refined by Newton in complex numbers (it raised TypeError)."""
+    from mrsuspension.design.spectral import rightmost_roots
+    r = rightmost_roots(np.array([[-1.0]]), [(np.array([[0.0]]), 1e300)])
+    assert np.iscomplexobj(r.roots)
 
 
 def test_a_preview_sensor_refuses_a_number_written_as_text(warm):

@@ -134,8 +134,9 @@ def _run(args) -> int:
         raise ParameterError(f"`--tau-max` must be in (0, 10] s (got {args.tau_max:g}); e.g. 0.2")
     if not 0 < args.tol < args.tau_max:
         raise ParameterError(f"`--tol` must be positive and below --tau-max (got {args.tol:g})")
-    if args.gamma is not None and args.gamma <= 0:
-        raise ParameterError(f"`--gamma` must be positive (got {args.gamma:g})")
+    if args.gamma is not None:
+        from ..design.lmi import check_gamma
+        check_gamma("--gamma", args.gamma)
     if args.gamma is not None and args.criterion not in ("paper", "paper_eq18"):
         raise ParameterError("`--gamma` needs `--criterion paper` or `paper_eq18`")
     if args.table:

@@ -13,6 +13,7 @@ import os
 
 import numpy as np
 
+from .._validate import finite
 from ..errors import ParameterError
 from ._args import dump_json
 
@@ -58,6 +59,11 @@ def read_matrix(text: str, name: str) -> np.ndarray:
     return a
 
 
+#: Largest ``--tau`` [s]: the Chebyshev collocation of the rightmost roots returned wrong roots
+#: near 1e100 s (dx = -x + 0.5 x(t - tau)) and 1e300 s (Ad = 0); 1e6 s (11.6 days) is far beyond
+#: any actuator or sensor delay and well inside its precision (right to 1e10 s there).
+MAX_TAU = 1e6
+
 #: Largest magnitude of a matrix entry (a suspension's A has entries of k/m, about 1e3-1e4 1/s^2).
 MAX_ENTRY = 1e12
 
@@ -81,6 +87,13 @@ def margin_report(A: np.ndarray, Ad: np.ndarray, *, tau: float | None = None,
     from ..design.exact import delay_margin
     from ..design.spectral import rightmost_roots
 
+    if tau is not None:      # before the margin and the LMI scans
+        finite("--tau", tau, "s")
+        if tau < 0:
+            raise ParameterError(f"`--tau` must be non-negative (got {tau:g})")
+        if tau > MAX_TAU:
+            raise ParameterError(f"`--tau` = {tau:g} s is beyond {MAX_TAU:g} s, where the rightmost-root "
+                                 "collocation loses its precision (a unit slip?); give seconds, e.g. 0.028")
     ex = delay_margin(A, Ad)
     bounds, statuses = {}, {}
     for name in CRITERIA:
@@ -95,8 +108,6 @@ def margin_report(A: np.ndarray, Ad: np.ndarray, *, tau: float | None = None,
         bounds[name], statuses[name] = r.delay, r.status
     if tau is None:
         tau = ex.margin if ex.margin is not None and math.isfinite(ex.margin) else 0.0
-    if tau < 0:
-        raise ParameterError(f"`--tau` must be non-negative (got {tau:g})")
     rr = rightmost_roots(A, [(Ad, tau)])
     root = rr.rightmost
     return {"exact": ex.as_dict(), "lmi_margin_s": bounds, "lmi_status": statuses,

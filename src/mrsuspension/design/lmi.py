@@ -167,7 +167,7 @@ class SynthesisProblem:
         self.t = cp.Variable()
         self.Kfixed = None if K is None else sc.K_scaled(np.asarray(K, float).reshape(1, n))
         self.M = cp.Variable((1, n)) if K is None else self.Kfixed @ self.L
-        g2 = None if gamma is None else float(gamma) ** 2
+        g2 = None if gamma is None else check_gamma("gamma", gamma) ** 2
         omega = _paper_lmi(self.As, self.Bs, self.Es, self.Cs, self.Ds, self.tau, self.rt,
                            self.L, self.M, self.N, self.J, self.S, self.T, g2)
         dim = omega.shape[0]
@@ -393,12 +393,28 @@ def _criterion_problem(criterion: str, plant: StateSpace, gamma, K=None):
                      f"(got {criterion!r})")
 
 
+#: Largest L2-gain bound ``gamma``: its square sits in the LMI beside entries of order one, and
+#: the solver fails beyond (the paper's critical delay at gamma 1e5 is 9.39 ms, the nominal 10.16
+#: ms; at 1e6 Clarabel fails, at 3e7 the problem reads unbounded). A gamma that large is the
+#: nominal design: give none.
+MAX_GAMMA = 1e5
+
+
+def check_gamma(name: str, gamma: float) -> float:
+    """``gamma`` as a float in (0, :data:`MAX_GAMMA`], or ParameterError naming ``name``."""
+    gamma = positive(name, gamma)
+    if gamma > MAX_GAMMA:
+        raise ParameterError(f"`{name}` = {gamma:g} is beyond {MAX_GAMMA:g}, where the LMI solver fails "
+                             f"(gamma^2 swamps the other entries); for the nominal design give no `{name}`")
+    return gamma
+
+
 def _check_common(delay, plant, gamma):
     plant = plant if plant is not None else state_space()
     if not isinstance(plant, StateSpace):
         raise ParameterTypeError(f"`plant` must be a model.StateSpace (got {type(plant).__name__})")
     if gamma is not None:
-        gamma = positive("gamma", gamma)
+        gamma = check_gamma("gamma", gamma)
     return plant, gamma
 
 

@@ -191,7 +191,7 @@ def rightmost_roots(A0, delayed: Sequence = (), *, n_nodes: int | None = None, c
     A0e, active = _split(A0, delayed)
     tau_max = max((tk for _, tk in active), default=0.0)
     if tau_max == 0.0:
-        ev = np.linalg.eigvals(A0e)
+        ev = np.linalg.eigvals(A0e).astype(complex)
         M = 0
     else:
         M = int(n_nodes) - 1
@@ -202,7 +202,7 @@ def rightmost_roots(A0, delayed: Sequence = (), *, n_nodes: int | None = None, c
         G[:n, :n] += A0e
         for Ak, tk in active:
             G[:n, :] += np.kron(_lagrange_row(theta, -tk)[None, :], Ak)
-        ev = np.linalg.eigvals(G)
+        ev = np.linalg.eigvals(G).astype(complex)     # all-real eigenvalues come back as a real array
     order = np.lexsort((-ev.imag, -np.round(ev.real, 12)))
     ev = ev[order][:count]
     refined = np.zeros(ev.size, dtype=bool)
