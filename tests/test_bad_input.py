@@ -154,6 +154,7 @@ def files(tmp_path_factory):
     put("tune_t_end0.toml", _tune(t_end=0.0))
     put("tune_dt_neg.toml", _tune(dt=-1e-4))
     put("tune_long.toml", _tune(t_end=1e7))
+    put("tune_t_end_tiny.toml", _tune(t_end=1e-300))
     put("sensors_latin1.toml", latin1)
     put("damper_latin1.json", latin1)
     put("damper_broken.toml", "[damper\nb1 = 1\n")
@@ -484,6 +485,25 @@ row("design --gamma 1e6", ("--gamma", "LMI solver fails"))
 row("margin --A [[-1]] --Ad [[0]] --tau 1e300", ("--tau", "beyond 1e+06 s", "seconds"))
 row("margin --A [[-1]] --Ad [[0.5]] --tau -1", ("--tau", "non-negative"))
 
+# The library's own checks name the options that set their parameters (they named `dt`,
+# `control_dt`, `t_end`, `substep`, `max_iter`, `workers`, `window`, `preview_points`, `frequencies`).
+row("simulate --t-end 0.05 --dt 1e300", ("`--dt`", "too coarse"))
+row("simulate --t-end 0.05 --control-dt 1e-300", ("`--control-dt`", "whole multiple of `--dt`"))
+row("simulate --vehicle {vehicle_ok_toml} --t-end 0.05 --control-dt 1e-300", ("`--control-dt`", "`--dt`"))
+row("bound --t-end 0.05 --dt 1e300", ("`--control-dt`", "`--dt`"))
+row("bound --t-end 0.05 --control-dt 1e300", ("`--t-end`", "controller samples"))
+row("bound --t-end 0.05 --substep 1e300", ("`--substep`", "`--control-dt`"))
+row("bound --max-iter 0", ("`--max-iter`", "positive integer"))
+row("bound --workers 0", ("`--workers`", "positive integer"))
+row("bound --t-end 1e-300", ("`--t-end`", "longer than the delay"))
+row("freq --f-min 1e300", ("`--f-min`", "below `--f-max`"))
+row("freq --f-min 1 --f-max 2 --control-dt 1e300", ("`--f-max`", "--control-dt", "quarter of the controller rate"))
+row("freq --n-frequencies 2 --f-min 1 --f-max 2 --window 1e-300", ("`--window`", "resolves"))
+row("freq --dt 1e300", ("`--dt`", "too coarse"))
+row("export --controller skyhook --out {dir}/e9 --preview-points -1", ("`--preview-points`", "0..2001"))
+row("tune {tune_ok_toml} --out {dir}/t15 --t-end 1e-300", ("`--t-end`", "run.control_dt"))
+row("tune {tune_t_end_tiny_toml} --out {dir}/t16", ("tune_t_end_tiny.toml", "`run.t_end`", "controller sample"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))
@@ -524,6 +544,7 @@ def test_tune_refuses_without_creating_its_database(files, warm, capsys):
     from pathlib import Path
     out = Path(files["dir"]) / "tune_refused"
     assert main(["tune", files["tune_t_end0_toml"], "--out", str(out)]) == 2
+    assert main(["tune", files["tune_ok_toml"], "--out", str(out), "--t-end", "1e-300"]) == 2
     assert not (out / "tune.db").exists()
 
 

@@ -458,6 +458,29 @@ def naming(option: str):
         raise ParameterError(f"`{option}`: {exc}") from None
 
 
+@contextlib.contextmanager
+def options_named(names: dict[str, str]):
+    """Re-raise a ParameterError whose message names a library parameter (```dt```) with
+    the option that sets it instead (```--dt```): ``names`` maps the one to the other."""
+    try:
+        yield
+    except ParameterError as exc:
+        text = str(exc)
+        new = re.sub(r"`(\w+)`", lambda m: f"`{names[m[1]]}`" if m[1] in names else m[0], text)
+        if new != text:
+            exc.args = (new,) + exc.args[1:]
+        raise
+
+
+def named(func, **names):
+    """``func(args)`` under :func:`options_named` (``names``: library parameter -> option)."""
+    def run(args):
+        with options_named(names):
+            return func(args)
+    run.__wrapped__ = func
+    return run
+
+
 def damper_option(path, option: str):
     """The damper of a ``--damper``-like option's file
     (:func:`mrsuspension.lab.load_damper`), its errors naming the option."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ._args import add_budget_args, check_run_size, dump_json, output_dir
+from ._args import add_budget_args, check_run_size, dump_json, named, output_dir
 
 __all__ = ["register"]
 
@@ -50,7 +50,9 @@ def register(sub) -> None:
     p.add_argument("--out", default=None,
                    help="directory for current.csv (time,current: the commanded current), "
                         "bound.npz and bound.json")
-    p.set_defaults(func=_main)
+    # the solver's own messages name its parameters; these are their options
+    p.set_defaults(func=named(_main, t_end="--t-end", dt="--dt", control_dt="--control-dt", substep="--substep",
+                              max_iter="--max-iter", workers="--workers"))
 
 
 def _main(args) -> int:

@@ -2,7 +2,7 @@
 (``mrs_controller.c`` / ``mrs_controller.h``)."""
 from __future__ import annotations
 
-from ._args import dump_json, output_dir
+from ._args import dump_json, named, output_dir
 from ._runtime_args import add_runtime_arguments, build_runtime
 
 __all__ = ["register"]
@@ -21,7 +21,7 @@ def register(sub) -> None:
                         "0 (default): no preview")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    p.set_defaults(func=_main)
+    p.set_defaults(func=named(_main, preview_points="--preview-points"))
 
 
 #: Parameters that make a law delay-aware (its design delay or prediction horizon).

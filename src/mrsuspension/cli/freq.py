@@ -5,7 +5,7 @@ import sys
 
 import numpy as np
 
-from ._args import add_budget_args, check_run_size, dump_json, parse_values, plot_file
+from ._args import add_budget_args, check_run_size, dump_json, named, parse_values, plot_file
 
 __all__ = ["register"]
 
@@ -50,7 +50,9 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, help="PNG of the gains")
     add_budget_args(p)
-    p.set_defaults(func=_main)
+    p.set_defaults(func=named(_main, dt="--dt", control_dt="--control-dt", window="--window", settle="--settle",
+                              min_window="--min-window", reference_settle="--reference-settle",
+                              velocity_amplitude="--velocity"))
 
 
 def _main(args) -> int:
@@ -72,6 +74,12 @@ def _main(args) -> int:
     tm = resolve_timing(args.layout == "parallel", args.window, args.settle, args.reference_settle,
                         args.min_window)
     plausible("--velocity", args.velocity, "road_velocity")
+    if not args.f_min < args.f_max:
+        raise ParameterError(f"`--f-min` ({args.f_min:g} Hz) must be below `--f-max` ({args.f_max:g} Hz)")
+    if args.f_max >= 0.25 / args.control_dt:     # the law samples each sine at least 4 times a cycle
+        raise ParameterError(f"`--f-max` {args.f_max:g} Hz must stay below a quarter of the controller rate, "
+                             f"1 / (4 --control-dt) = {0.25 / args.control_dt:g} Hz; lower --f-max or give a "
+                             "finer --control-dt")
     if args.bound_settle < 0:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 2:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, naming, parse_values,  # noqa: F401
+from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, named, naming, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import add_controller_args, check_horizon, controller_choices, current_file_limit
@@ -91,7 +91,7 @@ def register(sub) -> None:
                         "road heights ahead (with --vehicle: ahead of the front axle, the rear laws L/v "
                         "further); see examples/preview_250ms.toml")
     # --- end vehicle ---
-    p.set_defaults(func=_main)
+    p.set_defaults(func=named(_main, t_end="--t-end", dt="--dt", control_dt="--control-dt"))
 
 
 def _names() -> list[str]:

@@ -238,6 +238,9 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
     if float(run.get("dt", 1e-4)) > float(run.get("control_dt", 1e-3)):
         raise ParameterError(f"{source}: `run.dt` ({run.get('dt')!r} s) must not exceed `run.control_dt` "
                              f"({run.get('control_dt', 1e-3)!r} s); the plant steps within a controller sample")
+    if float(run.get("t_end", 10.0)) < float(run.get("control_dt", 1e-3)):
+        raise ParameterError(f"{source}: `run.t_end` ({run.get('t_end')!r} s) must cover at least one controller "
+                             f"sample (`run.control_dt` = {run.get('control_dt', 1e-3)!r} s)")
     seed = run.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
         raise ParameterError(f"{source}: `run.seed` must be an integer in [0, 2**32) (got {seed!r})")
