@@ -216,6 +216,7 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
     profiles: dict[int, np.ndarray] = {}
     python_laws: list = [None] * n
     used = 1
+    packs: dict = {}
     for i, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise ParameterTypeError(f"`scenarios[{i}]` must be a Scenario (got {type(sc).__name__})")
@@ -223,7 +224,7 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
         pv[:, i] = veh.plant_array()
         pd[:8, i] = sc.damper.plant_array()  # f0 at rest: docs/errata.md §2
         pd[8:, i] = sc.design_damper.plant_array()
-        packed = _pack(sc, state_space(sc.design_vehicle), grid.control_dt)
+        packed = packed_law(packs, sc.controller, sc.design_vehicle, sc.design_damper, sc.actuator, grid.control_dt)
         law_spec(packed.kind)  # unknown kinds are refused here, never run as a 0 A damper
         kind[i] = packed.kind
         if packed.kind == laws.KIND_OPEN_LOOP:
@@ -330,13 +331,28 @@ def open_loop_profile(packed, grid: StepGrid, scenario: int) -> np.ndarray:
     return prof[: grid.n_control]
 
 
-def _pack(sc: Scenario, plant, control_dt: float):
-    """``controller.pack`` with the scenario's actuator (controllers written
-    before the actuator argument existed take three arguments)."""
-    pack = sc.controller.pack
+def packed_law(packs: dict, controller, vehicle: Vehicle, damper: SigmoidDamper, actuator, control_dt: float):
+    """``controller.pack`` on the state space of ``vehicle`` (the car the law is
+    designed with), with ``damper`` and ``actuator``; kept in ``packs`` (one dict
+    per batch) so that the scenarios or corners sharing controller, car, damper and
+    actuator (a batch of many road seeds) design the law once. Packing is a
+    function of these alone; a law with unhashable fields is packed each time.
+    Controllers written before the actuator argument existed take three arguments."""
+    try:
+        key = (controller, vehicle, damper, actuator, control_dt)
+        hash(key)
+    except TypeError:
+        key = None
+    if key is not None and key in packs:
+        return packs[key]
+    pack = controller.pack
     if "actuator" in inspect.signature(pack).parameters:
-        return pack(plant, sc.design_damper, control_dt, actuator=sc.actuator)
-    return pack(plant, sc.design_damper, control_dt)
+        out = pack(state_space(vehicle), damper, control_dt, actuator=actuator)
+    else:
+        out = pack(state_space(vehicle), damper, control_dt)
+    if key is not None:
+        packs[key] = out
+    return out
 
 
 def _profile_array(profiles: dict, n_control: int, n: int) -> np.ndarray:

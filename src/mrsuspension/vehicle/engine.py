@@ -51,14 +51,13 @@ from ..errors import ParameterError
 from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
                                  track_settings)
 from ..mathfn import use_compiled_ufunc
-from ..model import state_space as quarter_state_space
 from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
 from ..simulate import running
 from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..engine.driver import chunk_bounds, drive
 from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND
-from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile
+from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile, packed_law
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
 from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, N_ACC, N_CH, NB_MAX, acc_index
@@ -304,6 +303,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     used = 1
     profiles: dict = {}
     python_laws: dict = {}
+    packs: dict = {}          # each law designed once per batch (simulate.scenario.packed_law)
     tv: dict = {}
     ds = 0.5 * grid.dt
     for s, sc in enumerate(scenarios):
@@ -338,7 +338,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         else:
             qcars = corner_quarter_cars(sc.design_vehicle, passive_damping=keep)
             for i, (c, cc) in enumerate(zip(veh.corners, ctrl.corner_controllers(veh))):
-                packed = cc.pack(quarter_state_space(qcars[i]), sc.design_damper(i), grid.control_dt, c.actuator)
+                packed = packed_law(packs, cc, qcars[i], sc.design_damper(i), c.actuator, grid.control_dt)
                 law_spec(packed.kind)        # unknown kinds are refused here
                 if packed.kind == laws.KIND_PYTHON:
                     python_laws[s, i] = packed.python_law
