@@ -347,3 +347,19 @@ def test_vectorised_normals_are_the_scalar_draws_bit_for_bit():
             _, fast = c.normal_fast(base, np.arange(j0, j0 + 30000, dtype=np.uint64))
         assert (~fast).sum() > 200
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("name", ["eq22", "iso-C", "iso-B"])
+def test_short_reads_of_a_filtered_noise_road_equal_one_long_read_to_the_bit(name):
+    """The filtered-noise recurrence z_{j+1} = phi z_j + sigma e_j runs in a Python loop
+    for short reads and in scipy.signal.lfilter for long ones: the same two roundings
+    per sample, so reading 2e4 samples in short chunks or at once gives the same bits
+    (the reference is scipy's lfilter on the long read)."""
+    from mrsuspension.roads import _OU_LOOP_SAMPLES
+    road = make_road(name, speed=20.0, seed=11)
+    short, whole = road.stream(5e-5), road.stream(5e-5)
+    parts = [short.next(1)] + [short.next(997) for _ in range(20)] + [short.next(20_000 - 1 - 20 * 997)]
+    long = whole.next(20_000)
+    assert 20_000 > _OU_LOOP_SAMPLES >= 997
+    np.testing.assert_array_equal(np.concatenate(parts), long)
+    assert np.array_equal(short.next(5), whole.next(5))

@@ -240,6 +240,12 @@ def _ou_parameters(dt: float, a: float, b: float, seed: int, initial: str) -> OU
     return OUParameters(phi, sigma, int(stream_base(seed, OU_INCREMENT_KEY)), z0)
 
 
+#: Samples of one :meth:`_OUStream.next` up to which the recurrence runs in a Python
+#: loop (about 0.1 ms per thousand) instead of :func:`scipy.signal.lfilter`, whose
+#: first use imports scipy.signal (about 1 s).
+_OU_LOOP_SAMPLES = 8192
+
+
 class _OUStream:
     """Exact discretisation of dz = -a z dt + b w dt, w of unit one-sided PSD.
 
@@ -264,8 +270,19 @@ class _OUStream:
         e = self._sigma * standard_normals(self._base, self._j, n)
         self._j += n
         # y_i = phi y_{i-1} + e_i with y_{-1} = z_j, so y_i = z_{j+i+1}.
-        from scipy.signal import lfilter  # scipy.signal loads on first use
-        y, _ = lfilter([1.0], [1.0, -self._phi], e, zi=[self._phi * self._z])
+        if n <= _OU_LOOP_SAMPLES:
+            # A short request (a small batch's chunk, the first sample of a feeder) in a
+            # Python loop: the same two roundings per sample as lfilter's, without the
+            # second of scipy.signal's import (tests/test_roads.py checks the bits).
+            phi, z = self._phi, self._z
+            y = e.tolist()
+            for i, ei in enumerate(y):
+                z = phi * z + ei
+                y[i] = z
+            y = np.asarray(y)
+        else:
+            from scipy.signal import lfilter  # scipy.signal loads on first use
+            y, _ = lfilter([1.0], [1.0, -self._phi], e, zi=[self._phi * self._z])
         out[0] = self._z
         out[1:] = y[:-1]
         self._z = float(y[-1])
