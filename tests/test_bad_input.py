@@ -504,6 +504,13 @@ row("export --controller skyhook --out {dir}/e9 --preview-points -1", ("`--previ
 row("tune {tune_ok_toml} --out {dir}/t15 --t-end 1e-300", ("`--t-end`", "run.control_dt"))
 row("tune {tune_t_end_tiny_toml} --out {dir}/t16", ("tune_t_end_tiny.toml", "`run.t_end`", "controller sample"))
 
+row("runtime replay {sensors_csv} --controller skyhook --road-class Z", ("`--road-class`", "A, B"))
+row("export --controller skyhook --out {dir}/e10 --road-class Z", ("`--road-class`", "A, B"))
+# Refused before the long computation, not after it (a bound solved at 1e300 Hz; steps untimed).
+row("freq --bound-frequencies 1e300 --n-frequencies 2 --f-min 1 --f-max 2", ("--bound-frequencies", "250 Hz"))
+row("damper response {steps_csv} --settle-window 1e300,1e301", ("--settle-window", "beyond the record", "steps.csv"))
+row("damper response {steps_csv} --pre-window 1e-300", ("--pre-window", "fewer than 5 samples", "0.005 s"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))

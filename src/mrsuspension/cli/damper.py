@@ -134,6 +134,8 @@ def _ms(v):
 def _response(args) -> int:
     # The lab (scipy.optimize, scipy.stats) loads only when the command runs,
     # so `mrsuspension --help` stays fast.
+    import numpy as np
+
     from ..lab.io import load_damper
     from ..lab.response import analyze_response, plot_response
     from ..lab.synthetic import PAPER_FALL_T95, PAPER_RISE_T95, PAPER_STEP_CURRENTS
@@ -152,6 +154,15 @@ def _response(args) -> int:
     settle = parse_values(args.settle_window, "--settle-window")
     if len(settle) != 2:
         raise ParameterError(f"`--settle-window` must be START,END (got {args.settle_window!r})")
+    # Each step's two straight lines need 5 samples (analyze_response): refused here, not
+    # reported as untimed steps.
+    dt = float(np.median(np.diff(rec["time"]))) if len(rec) > 1 else 0.0
+    if args.pre_window < 5 * dt:
+        raise ParameterError(f"`--pre-window` {args.pre_window:g} s holds fewer than 5 samples of {rec.source} "
+                             f"(one every {dt:.3g} s); give at least {5 * dt:.3g} s, e.g. 0.08")
+    if settle[0] >= span:
+        raise ParameterError(f"`--settle-window` starts {settle[0]:g} s after each step, beyond the record "
+                             f"{rec.source} ({span:.4g} s); give seconds after the step, e.g. 0.1,0.25")
     damper = load_damper(args.damper) if args.damper else None
     try:
         res = analyze_response(rec["time"], rec["force"], rec["current"],

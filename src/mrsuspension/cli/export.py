@@ -21,7 +21,7 @@ def register(sub) -> None:
                         "0 (default): no preview")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    p.set_defaults(func=named(_main, preview_points="--preview-points"))
+    p.set_defaults(func=named(_main, preview_points="--preview-points", road_class="--road-class"))
 
 
 #: Parameters that make a law delay-aware (its design delay or prediction horizon).

@@ -117,6 +117,9 @@ def _main(args) -> int:
         if bad_f:
             raise ParameterError(f"`--bound-frequencies`: {bad_f[0]:g} Hz is not a positive multiple of "
                                  f"1/--bound-window = {1 / args.bound_window:g} Hz")
+        if max(fb) >= 0.25 / args.control_dt:      # as the benchmark's own frequencies (--f-max)
+            raise ParameterError(f"`--bound-frequencies`: {max(fb):g} Hz must stay below a quarter of the "
+                                 f"controller rate, 1 / (4 --control-dt) = {0.25 / args.control_dt:g} Hz")
     res = frequency_benchmark(names, delays, frequencies=f, velocity_amplitude=args.velocity,
                               settle=tm["settle"], window=args.window, start=args.start,
                               min_window=None if args.window is not None else tm["min_window"],

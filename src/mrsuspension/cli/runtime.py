@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._args import dump_json, output_file
+from ._args import dump_json, named, output_file
 from ._runtime_args import add_runtime_arguments, build_runtime
 
 __all__ = ["register"]
@@ -26,7 +26,7 @@ def register(sub) -> None:
     r.add_argument("--backend", choices=("auto", "numba", "python"), default="auto",
                    help="run the step compiled by numba (auto: when it imports) or as plain Python")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
-    r.set_defaults(func=_replay)
+    r.set_defaults(func=named(_replay, road_class="--road-class"))
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
