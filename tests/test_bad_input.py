@@ -144,6 +144,9 @@ def files(tmp_path_factory):
     put("study_speed.toml", _study(speed=3.6e9))
     put("study_mass.toml", _study(mass=1e12))
     put("study_long.toml", _study(t_end=1e9))
+    put("study_cdt.toml", _study().replace("control_dt_ms = 1.0", "control_dt_ms = 1e300"))
+    put("study_dt2.toml", _study().replace("\ndt_ms = 1.0", "\ndt_ms = 2.0"))
+    put("study_delay_huge.toml", _study(delays="[0, 1e9]"))
     put("study_huge.toml", _study(delays="{start = 0, stop = 40, num = 100000000}"))
     put("study_wide.toml", _study(t_end=200.0, delays="{start = 0, stop = 40, num = 100}").replace(
         "[axes]\n", "[axes]\nvehicle.sprung_mass_kg = {start = 200, stop = 400, num = 100}\n"))
@@ -510,6 +513,12 @@ row("export --controller skyhook --out {dir}/e10 --road-class Z", ("`--road-clas
 row("freq --bound-frequencies 1e300 --n-frequencies 2 --f-min 1 --f-max 2", ("--bound-frequencies", "250 Hz"))
 row("damper response {steps_csv} --settle-window 1e300,1e301", ("--settle-window", "beyond the record", "steps.csv"))
 row("damper response {steps_csv} --pre-window 1e-300", ("--pre-window", "fewer than 5 samples", "0.005 s"))
+
+# Study files: a control step beyond t_end (an engine overflow in the workers), the engine's
+# names for the study's keys, and an actuator delay in ms whose fix said "give seconds".
+row("sweep {study_cdt_toml} --out {dir}/s7", ("`study.control_dt`", "`study.t_end`", "control_dt_ms"))
+row("sweep {study_dt2_toml} --out {dir}/s8 --dry-run", ("`study.control_dt`", "whole multiple of `study.dt`"))
+row("sweep {study_delay_huge_toml} --out {dir}/s9 --dry-run", ("`actuator.delay_ms` = 1000000000.0", "limit 1 s"))
 
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))

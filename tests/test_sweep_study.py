@@ -216,7 +216,7 @@ BAD = [
     ("[axes]\ncontroller.design_delay_ms = { same_as = \"vehicle.sprung_mass_kg\" }",
      "`axes.controller.design_delay_ms.same_as`: vehicle.sprung_mass_kg is a mass"),
     ("[axes]\nvehicle.sprung_mass_kg = [-5]", "scenario 0 (vehicle.sprung_mass_kg = -5.0): `sprung_mass` must be positive"),
-    ("[axes]\nactuator.delay_s = [28]", "`delay` = 28 s is implausible for a damper"),
+    ("[axes]\nactuator.delay_s = [28]", "`actuator.delay_s` = 28.0 (28 s) is implausible for a road vehicle (limit 1 s)"),
     ("[axes]\nactuator.delay_s = [0.5]", "`delay` = 0.5 s is beyond the buffer"),
     ("[axes]\nfoo.bar = [1]", "unknown axis `axes.foo.bar`"),
 ]
@@ -230,7 +230,7 @@ def test_bad_study_files_name_the_key(extra, message):
 
 BAD_BASE = [
     (BASE.replace("engine = \"numpy\"", "engine = \"gpu\""), "`study.engine` must be one of"),
-    (BASE.replace("dt_ms = 0.5", "dt_ms = 0.3"), "[study]: `control_dt` (0.001 s) must be a whole multiple"),
+    (BASE.replace("dt_ms = 0.5", "dt_ms = 0.3"), "[study]: `study.control_dt` (0.001 s) must be a whole multiple"),
     (BASE.replace("delay_ms = 28\n", "delay_ms = 28\ndelay_s = 0.028\n", 1),
      "`base.actuator.delay_s` sets delay again"),
     (BASE.replace("type = \"iso8608\"", ""), "`base.road.type` is required"),

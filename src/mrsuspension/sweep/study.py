@@ -91,6 +91,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 import tomllib
 import warnings
 import zlib
@@ -268,7 +269,8 @@ _PLAUSIBLE_KINDS = {("road", "speed"): "speed", ("vehicle", "sprung_mass"): "spr
                     ("vehicle", "unsprung_mass"): "unsprung_mass",
                     ("vehicle", "spring_stiffness"): "stiffness",
                     ("vehicle", "tire_stiffness"): "stiffness",
-                    ("vehicle", "passive_damping"): "damping"}   # (the actuator checks its delays)
+                    ("vehicle", "passive_damping"): "damping",
+                    ("actuator", "delay"): "delay"}   # (its own message would say "give seconds")
 
 
 def _to_si(k: _Key, value: Any) -> Any:
@@ -615,11 +617,15 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
     if settings["metrics_start"] >= settings["t_end"]:
         raise _fail(f"`study.metrics_start` ({settings['metrics_start']:g} s) must be before `study.t_end` "
                     f"({settings['t_end']:g} s): no sample would enter the metrics; lower it or raise t_end")
+    if settings["control_dt"] > settings["t_end"]:      # as simulate's --control-dt and --t-end
+        raise _fail(f"`study.control_dt` ({settings['control_dt']:g} s) must not exceed `study.t_end` "
+                    f"({settings['t_end']:g} s): the law would sample once; give the controller sample time, "
+                    "e.g. control_dt_ms = 1.0")
     try:
         from ..simulate.scenario import make_grid
         make_grid(settings["t_end"], settings["dt"], settings["control_dt"], 1)
-    except ValueError as exc:
-        raise _fail(f"[study]: {exc}") from None
+    except ValueError as exc:     # its names are the study's keys
+        raise _fail("[study]: " + re.sub(r"`(t_end|dt|control_dt)`", r"`study.\1`", str(exc))) from None
 
     # [base] and [axes]: first learn which controllers and roads are in play,
     # since they decide which keys are allowed.
