@@ -520,6 +520,12 @@ row("sweep {study_cdt_toml} --out {dir}/s7", ("`study.control_dt`", "`study.t_en
 row("sweep {study_dt2_toml} --out {dir}/s8 --dry-run", ("`study.control_dt`", "whole multiple of `study.dt`"))
 row("sweep {study_delay_huge_toml} --out {dir}/s9 --dry-run", ("`actuator.delay_ms` = 1000000000.0", "limit 1 s"))
 
+# Seeds: the road generator is 64-bit (seed 2**64 gave seed 0's road, recorded as 2**64).
+row("simulate --seed 18446744073709551616", ("`--seed`", "2**64", "seed 0's road"))
+row("simulate --seeds 0,18446744073709551616", ("`--seeds`", "2**64"))
+row("bound --seed 18446744073709551616", ("`--seed`", "2**64"))
+row("simulate --controller mpc --param horizon=1e300", ("`horizon`", "1e+303 controller samples"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))

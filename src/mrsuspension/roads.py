@@ -101,11 +101,19 @@ _HARMONIC_BLOCK = 512
 # ---------------------------------------------------------------------------
 # validation helpers local to roads
 # ---------------------------------------------------------------------------
+#: Seeds are below 2**64: the counter generator (counter_rng) reduces a seed modulo 2**64, so
+#: seed + 2**64 would give seed's road again.
+SEED_LIMIT = 2 ** 64
+
+
 def _seed(value) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"`seed` must be a non-negative integer (got {value!r})")
     if value < 0:
         raise ValueError(f"`seed` must be a non-negative integer (got {value})")
+    if value >= SEED_LIMIT:
+        raise ValueError(f"`seed` must be below 2**64 (got {value}): the road generator is 64-bit, so it "
+                         f"would repeat seed {value % SEED_LIMIT}'s road")
     return int(value)
 
 

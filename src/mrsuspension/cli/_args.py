@@ -120,7 +120,7 @@ def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[in
     if not count:
         if not re.fullmatch(r"\d+", s):
             raise bad
-        return [int(s)]
+        return [_below_limit(int(s), option)]
     if re.fullmatch(r"\d+", s):
         n = int(s)
         if n < 1:
@@ -136,13 +136,23 @@ def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[in
             raise bad
         if (hi - lo) // step + 1 > MAX_SEEDS:
             raise ParameterError(f"`{option}` {text!r} is more than {MAX_SEEDS} seeds; run fewer")
+        _below_limit(hi, option)
         return list(range(lo, hi + 1, step))
     parts = [p.strip() for p in s.split(",") if p.strip()]     # "100," is the list [100]
     if not parts or not all(re.fullmatch(r"\d+", p) for p in parts):
         raise bad
     if len(parts) > MAX_SEEDS:
         raise ParameterError(f"`{option}` lists more than {MAX_SEEDS} seeds; run fewer")
-    return [int(p) for p in parts]
+    return [_below_limit(int(p), option) for p in parts]
+
+
+def _below_limit(seed: int, option: str) -> int:
+    """``seed``, or ParameterError naming ``option`` when the 64-bit road generator would alias it."""
+    from ..roads import SEED_LIMIT
+    if seed >= SEED_LIMIT:
+        raise ParameterError(f"`{option}` seed {seed} is not below 2**64: the road generator is 64-bit and "
+                             f"would repeat seed {seed % SEED_LIMIT}'s road; give a smaller seed")
+    return seed
 
 
 def dump_json(obj, **kw) -> str:

@@ -152,11 +152,12 @@ def check_horizon(ctrl, delay: float, dt: float, dt_option: str, delay_option: s
     from ..control.predict import PRED_RING
     horizon = getattr(law, "horizon", None)
     tau = delay if horizon is None else horizon
-    n = int(round(tau / dt))
+    n = round(tau / dt)
     if n > PRED_RING:
         source = (f"`{delay_option}` {1000 * tau:g} ms" if horizon is None else
                   f"the law's `horizon` parameter {horizon:g} s (--param or --controller-file)")
-        raise ParameterError(f"{source} is {n} controller samples of `{dt_option}` {dt:g} s; the prediction "
+        shown = f"{n:.4g}" if n >= 1e6 else str(int(n))
+        raise ParameterError(f"{source} is {shown} controller samples of `{dt_option}` {dt:g} s; the prediction "
                              f"horizon of `{getattr(law, 'name', type(law).__name__)}` holds at "
                              f"most {PRED_RING}: give a coarser {dt_option} (at least {tau / PRED_RING:.3g} s) "
                              f"or a shorter {'delay' if horizon is None else 'horizon'}")

@@ -70,6 +70,8 @@ def _main(args) -> int:
     plausible("--delay-ms", args.delay_ms, "delay_ms")
     if args.seed < 0:
         raise ParameterError(f"`--seed` must be a non-negative integer (got {args.seed})")
+    from ._args import _below_limit
+    _below_limit(args.seed, "--seed")
     for opt in ("t_end", "dt", "control_dt", "substep"):
         if not getattr(args, opt) > 0:
             raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive [s] (got {getattr(args, opt):g})")
