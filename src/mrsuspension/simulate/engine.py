@@ -223,8 +223,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
     cols = np.arange(n)
     h = grid.dt
     sub = grid.substeps
-    groups = _groups(b.kind)
-    group_params = [(kd, idx, b.params[:, idx]) for kd, idx in groups]
+    groups = law_groups(b.kind, b.params)
     x = st.x
     for k in range(k0, k1):
         local = 2 * (k - k0)
@@ -236,7 +235,9 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             xl, zl = (x, zr0) if sensing is None else sensing.estimate(j, st, b, grid)
             if st.preview.width:
                 _write_windows(st, j)
-            y = _law_outputs(group_params, b, st, xl, zl, u_old, j, k * h)
+            y = law_outputs(groups, st.cs, xl, zl, u_old, j, k * h, profile=lambda j_, c: b.profile[j_, c],
+                            python_law=b.python_laws.__getitem__, memory=st.py_memory.__getitem__,
+                            imax=b.pd[15], outputs_current=b.outputs_current)
             st.hist_buf[j % b.hist_len] = y
             cmd = physics.command_from_law(y, xl, b.pd[8:], b.outputs_current, b.ideal)
             if sensing is not None:
@@ -358,40 +359,55 @@ def _scalar_law(kind: int):
     return _SCALAR_LAW[kind]
 
 
-def _law_outputs(group_params, b: Batch, st: EngineState, x, zr0, u_old, j: int, t: float) -> np.ndarray:
-    """Every scenario's law output at controller sample ``j`` (time ``t``).
+def law_groups(kind: np.ndarray, params: np.ndarray) -> list:
+    """``(kind, rows, params of those rows)`` per law kind of a batch: ``kind`` (n,),
+    ``params`` (P, n); ``rows`` a slice when one kind runs every row. Built once per
+    chunk for :func:`law_outputs`."""
+    return [(kd, idx, params[:, idx]) for kd, idx in _groups(kind)]
 
-    Row-wise laws run on the batch rows of their group; scalar laws (the
-    predictor) and plain-Python laws run scenario by scenario; the open-loop
-    kind reads its current sequence.
+
+def law_outputs(groups, cs, x, zr0, u_old, j: int, t: float, *, profile, python_law, memory, imax,
+                outputs_current, where: str = "", out: np.ndarray | None = None) -> np.ndarray:
+    """Every row's law output at controller sample ``j`` (time ``t``): the quarter
+    car's scenarios, or one corner of every scenario of a vehicle batch.
+
+    Row-wise laws run on the rows of their group; scalar laws (the predictor) and
+    plain-Python laws run row by row (a built-in scalar law compiled once per
+    process, :func:`_scalar_law`); the open-loop kind reads ``profile(j, rows)``.
+    ``groups`` from :func:`law_groups`; ``cs`` (S, n) the laws' states, updated in
+    place (a view of the engine's state); ``x`` (4, n) the state each law reads;
+    ``python_law(i)`` and ``memory(i)`` row i's plain-Python law and the dict it
+    keeps its state in; ``imax`` (n,) the law's damper's largest current (a
+    plain-Python current law's output is clipped to [0, imax] like the built-ins');
+    ``where`` names the corner in the error of a non-finite output; ``out`` (n,)
+    holds on entry the outputs of rows no group covers (the vehicles' modal law).
     """
-    n = b.n
-    y = np.empty(n)
-    for kd, idx, p in group_params:
+    n = x.shape[1]
+    y = np.empty(n) if out is None else out
+    for kd, idx, p in groups:
         cols = np.arange(n) if isinstance(idx, slice) else idx
         if kd == laws.KIND_OPEN_LOOP:
-            y[cols] = b.profile[j, cols]
+            y[cols] = profile(j, cols)
         elif kd == laws.KIND_PYTHON:
             for i in cols:
-                v = float(b.python_laws[i](t, x[:, i].copy(), float(zr0[i]), st.py_memory[i]))
-                # A current law's output is clipped to the damper's range like the built-ins'.
-                y[i] = min(max(v, 0.0), b.pd[15, i]) if b.outputs_current[i] else v
+                v = float(python_law(i)(t, x[:, i].copy(), float(zr0[i]), memory(i)))
+                y[i] = min(max(v, 0.0), imax[i]) if outputs_current[i] else v
         elif law_spec(kd).scalar:
             step = _scalar_law(kd)
             for c, i in enumerate(cols):
-                cs_i = np.ascontiguousarray(st.cs[:, i])
+                cs_i = np.ascontiguousarray(cs[:, i])
                 y[i] = step(kd, np.ascontiguousarray(p[:, c]), cs_i, np.ascontiguousarray(x[:, i]),
                             float(zr0[i]), float(u_old[i]))
-                st.cs[:, i] = cs_i
+                cs[:, i] = cs_i
         elif isinstance(idx, slice):
-            y[:] = registry.apply(kd, p, st.cs, x, zr0, u_old)
+            y[:] = registry.apply(kd, p, cs, x, zr0, u_old)
         else:
-            cs_sub = st.cs[:, idx]
+            cs_sub = cs[:, idx]
             y[idx] = registry.apply(kd, p, cs_sub, x[:, idx], zr0[idx], u_old[idx])
-            st.cs[:, idx] = cs_sub
+            cs[:, idx] = cs_sub
     if not np.all(np.isfinite(y)):
         i = int(np.flatnonzero(~np.isfinite(y))[0])
-        raise ParameterError(f"the controller of scenario {i} returned a non-finite output at t = {t:g} s")
+        raise ParameterError(f"the controller of scenario {i}{where} returned a non-finite output at t = {t:g} s")
     return y
 
 

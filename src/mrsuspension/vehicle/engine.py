@@ -43,7 +43,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..actuator import lag_gains, lag_step
-from ..control import Controller, Passive, laws, registry
+from ..control import Controller, Passive, laws
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
@@ -56,7 +56,7 @@ from ..simulate import physics as qphysics
 from ..simulate import running
 from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..engine.driver import chunk_bounds, drive
-from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND
+from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND, law_groups, law_outputs
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile, packed_law
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
@@ -614,10 +614,13 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
     fs = np.empty((nc, n))
     f1 = np.empty((nc, n))
     xn = np.empty((nx, n))
+    # Per corner: the rows of the modal law (it reads the body's state) and the other
+    # laws' groups (simulate.engine.law_outputs, the quarter car's law step).
+    modal = [np.flatnonzero(b.lkind[:, i] == KIND_MODAL) for i in range(nc)]
     groups = []
     for i in range(nc):
-        kinds = np.unique(b.lkind[:, i])
-        groups.append([(int(kd), np.flatnonzero(b.lkind[:, i] == kd)) for kd in kinds])
+        params_i = b.params[:, i, :].T
+        groups.append([g for g in law_groups(b.lkind[:, i], params_i) if g[0] != KIND_MODAL])
     a = st.acc
     for k in range(k0, k1):
         local = 2 * (k - k0)
@@ -639,33 +642,13 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                 u_old = np.where((b.window[:, i] > 0) & (back >= 0),
                                  st.hist_buf[cols, i, back % b.hist_len], 0.0)
                 y = np.empty(n)
-                for kd, idx in groups[i]:
-                    if kd == KIND_MODAL:
-                        y[idx] = modal_law(b.params[idx, i, :].T, X[:, idx], nb, nv)
-                    elif kd == laws.KIND_OPEN_LOOP:
-                        y[idx] = b.profile[idx, i, j]
-                    elif kd == laws.KIND_PYTHON:
-                        # A plain-Python law on the corner's states (as the quarter car calls it); a
-                        # current law's output is clipped to the damper's range like the built-ins'.
-                        for s_ in idx:
-                            mem = st.py_memory.setdefault((int(s_), i), {})
-                            v = float(b.python_laws[int(s_), i](k * h, np.array([c[s_] for c in xi]), float(zl[s_]),
-                                                                mem))
-                            y[s_] = min(max(v, 0.0), b.pd[s_, i, 7]) if b.oc[s_, i] else v
-                    elif law_spec(kd).scalar:
-                        # Laws that loop over integers (the predictor) run scenario by scenario.
-                        for s_ in idx:
-                            y[s_] = registry.apply(kd, b.params[s_, i], st.cs[s_, i], tuple(c[s_] for c in xi),
-                                                   zl[s_], u_old[s_])
-                    else:
-                        csv = np.ascontiguousarray(st.cs[idx, i, :].T)
-                        y[idx] = registry.apply(kd, b.params[idx, i, :].T, csv, tuple(c[idx] for c in xi),
-                                                zl[idx], u_old[idx])
-                        st.cs[idx, i, :] = csv.T
-                if not np.all(np.isfinite(y)):
-                    s_bad = int(np.flatnonzero(~np.isfinite(y))[0])
-                    raise ParameterError(f"the controller of scenario {s_bad} (corner {i}) returned a "
-                                         f"non-finite output at t = {k * h:g} s")
+                if modal[i].size:
+                    y[modal[i]] = modal_law(b.params[modal[i], i, :].T, X[:, modal[i]], nb, nv)
+                y = law_outputs(groups[i], st.cs[:, i, :].T, np.stack(xi), zl, u_old, j, k * h,
+                                profile=lambda j_, c, i=i: b.profile[c, i, j_],
+                                python_law=lambda s_, i=i: b.python_laws[int(s_), i],
+                                memory=lambda s_, i=i: st.py_memory.setdefault((int(s_), i), {}),
+                                imax=b.pdm[:, i, 7], outputs_current=b.oc[:, i], where=f" (corner {i})", out=y)
                 st.hist_buf[:, i, j % b.hist_len] = y
                 cmd = qphysics.command_from_law(y, xi, pdm[i], oc[i], ideal[i])
                 if sensing is not None:
