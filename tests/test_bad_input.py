@@ -526,6 +526,9 @@ row("simulate --seeds 0,18446744073709551616", ("`--seeds`", "2**64"))
 row("bound --seed 18446744073709551616", ("`--seed`", "2**64"))
 row("simulate --controller mpc --param horizon=1e300", ("`horizon`", "1e+303 controller samples"))
 
+row("sweep {dir} --out {dir}/s10", ("study file", "is a directory"))
+row("tune {dir} --out {dir}/t17", ("tune file", "is a directory"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))
@@ -669,6 +672,8 @@ def test_a_null_sensitivity_says_why(files, warm, tmp_path, capsys):
     (r,) = json.loads(capsys.readouterr().out)["ranking"]
     assert r["S"] is None and r["spearman"] is None and "the same in every" in r["note"]
     assert "actuator.delay_ms: the metric is the same" in (tmp_path / "s" / "report" / "report.md").read_text()
+    assert main(["sweep-report", str(tmp_path / "s"), "--no-plots", "--metric", "nosuch"]) == 2
+    assert "`--metric` 'nosuch' is not in this sweep" in capsys.readouterr().err
 
 
 def test_rightmost_roots_of_an_all_real_spectrum(warm):

@@ -250,7 +250,7 @@ def test_bad_settings_name_the_key(text, message):
 def test_missing_file_and_cli_error_line(tmp_path, capsys):
     from mrsuspension.cli import main
 
-    with pytest.raises(FileNotFoundError, match="not found"):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
         load_study(tmp_path / "nope.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text(BASE + "\n[axes]\nactuator.delay_kg = [1]\n")

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 from ..errors import ParameterError
-from ._args import add_budget_args, check_run_size, dump_json, output_dir
+from ._args import add_budget_args, check_run_size, dump_json, named, output_dir
 
 __all__ = ["register"]
 
@@ -47,7 +47,7 @@ def register(subparsers) -> None:
                    help="metric that ranks the worst cases (default body_acc_rms_m_s2 if kept)")
     r.add_argument("--top", type=int, default=5, help="worst cases listed per metric (default 5)")
     r.add_argument("--no-plots", action="store_true", help="skip the figures")
-    r.set_defaults(func=_report)
+    r.set_defaults(func=named(_report, metric="--metric", top="--top"))
 
 
 def _need_pyarrow() -> None:

@@ -266,9 +266,9 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
 
 def load_tune_file(path) -> TuneSpec:
     """Read and validate a tune TOML file (see ``examples/tune_pred_lqr.toml``)."""
-    path = Path(path)
+    from .._files import read_text, require_file
+    path = require_file(path, "tune file")      # a directory is named as one, not "Is a directory"
     try:
-        from .._files import read_text
         data = tomllib.loads(read_text(path, "tune file"))
     except FileNotFoundError:
         raise

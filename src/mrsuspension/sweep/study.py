@@ -566,10 +566,8 @@ def load_study(path: str | Path) -> Study:
         a bad distribution or parameters a dataclass rejects; the message
         names the key.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"study file {str(path)!r} not found")
-    from .._files import read_text
+    from .._files import read_text, require_file
+    path = require_file(path, "study file")      # a directory is named as one
     text = read_text(path, "study file")
     return parse_study(text, source_name=str(path))
 
