@@ -248,17 +248,9 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             delay = b.delay_steps[j if b.delay_steps.shape[0] > 1 else 0]
         else:
             delay = b.delay_steps[k // sub if b.delay_steps.shape[0] > 1 else 0]
-        # Current reading: the command is late by `delay`; force reading: the force is.
-        cur_delay = np.where(b.force_reading > 0, 0, delay)
-        jd = (k - cur_delay) // sub
-        target = np.where(jd >= 0, st.cmd_buf[jd % b.cmd_len, cols], 0.0)
-        applied = lag_step(st.io[0], target, b.gain_rise, b.gain_fall)
+        applied, f_del = actuator_step(k, sub, delay, b.force_reading, st.cmd_buf, st.io[0], b.gain_rise,
+                                       b.gain_fall, st.force_buf, x, b.pd)
         st.io[0] = applied
-        fmag = physics.delayed_force_magnitude(applied, x, b.pd)
-        st.force_buf[k % b.force_len] = fmag
-        kd_f = k - delay
-        f_del = np.where(kd_f >= 0, st.force_buf[kd_f % b.force_len, cols],
-                         physics.delayed_force_magnitude(0.0, x, b.pd))
         stepping = k < n_steps
         if stepping:
             x0n, x1n, x2n, x3n, f1 = physics.rk4_step(
@@ -300,6 +292,28 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
                 st.alive[newly] = 0.0
             x = np.where(st.alive > 0, new, x)
     st.x = x
+
+
+def actuator_step(k: int, sub: int, delay, force_reading, cmd_buf, applied, gain_rise, gain_fall, force_buf, x,
+                  pd, with_force: bool = True):
+    """One plant step of every row's actuator (the numpy steppers of both engines):
+    the command of controller sample ``(k - delay) // sub`` (current reading; under
+    the force reading the command is not late) through the asymmetric lag, and the
+    damper force's magnitude ``delay`` steps ago (the force reading's; into the ring
+    ``force_buf``). ``cmd_buf`` and ``force_buf`` (ring length, n) are views of the
+    engine's rings, ``applied`` (n,) the lag's output before the step, ``x`` the
+    corner's 4 states, ``pd`` its damper. Returns (applied, delayed |F|), the latter
+    None without ``with_force``."""
+    cols = np.arange(applied.shape[0])
+    jd = (k - np.where(force_reading > 0, 0, delay)) // sub
+    target = np.where(jd >= 0, cmd_buf[jd % cmd_buf.shape[0], cols], 0.0)
+    applied = lag_step(applied, target, gain_rise, gain_fall)
+    if not with_force:
+        return applied, None
+    force_buf[k % force_buf.shape[0]] = physics.delayed_force_magnitude(applied, x, pd)
+    kf = k - delay
+    f_del = np.where(kf >= 0, force_buf[kf % force_buf.shape[0], cols], physics.delayed_force_magnitude(0.0, x, pd))
+    return applied, f_del
 
 
 _WRITE_WINDOW = []

@@ -42,7 +42,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..actuator import lag_gains, lag_step
+from ..actuator import lag_gains
 from ..control import Controller, Passive, laws
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
@@ -56,7 +56,7 @@ from ..simulate import physics as qphysics
 from ..simulate import running
 from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..engine.driver import chunk_bounds, drive
-from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND, law_groups, law_outputs
+from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND, actuator_step, law_groups, law_outputs
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile, packed_law
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
@@ -659,16 +659,12 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
         row = b.delay_tv[min(k // sub, b.delay_tv.shape[0] - 1)]
         for i in range(nc):
             d = np.where(row >= 0, row, b.delay_steps[:, i])
-            # Current reading: the command is late by d; force reading: the force is.
-            jd = (k - np.where(fr[i] > 0, 0, d)) // sub
-            target = np.where(jd >= 0, st.cmd_buf[cols, i, jd % b.cmd_len], 0.0)
-            applied[i] = lag_step(applied[i], target, b.gain_rise[:, i], b.gain_fall[:, i])
+            applied[i], f_i = actuator_step(k, sub, d, fr[i], st.cmd_buf[:, i, :].T, applied[i], b.gain_rise[:, i],
+                                            b.gain_fall[:, i], st.force_buf[:, i, :].T,
+                                            corner_state(X, T, nb, nc, i) if any_force else None, pd[i],
+                                            with_force=any_force)
             if any_force:
-                xi = corner_state(X, T, nb, nc, i)
-                st.force_buf[:, i, k % b.force_len] = qphysics.delayed_force_magnitude(applied[i], xi, pd[i])
-                kf = k - d
-                fd[i] = np.where(kf >= 0, st.force_buf[cols, i, kf % b.force_len],
-                                 qphysics.delayed_force_magnitude(0.0, xi, pd[i]))
+                fd[i] = f_i
         stepping = k < n_steps
         if stepping:
             vehicle_rk4(X, h, applied, fd, zr0, Z[:, :nc, local + 1].T, Z[:, :nc, local + 2].T, T, mass, cp, pc,
