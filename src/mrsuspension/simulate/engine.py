@@ -5,7 +5,11 @@ packing, road chunks, allocation and the result. It hands each chunk of
 steps to a *stepper*: :func:`step_chunk_numpy` here (readable, vectorised
 over the batch) or the compiled kernel of :mod:`.kernel`, which has the same
 signature. The per-step physics and the laws are shared elementwise
-functions (:mod:`.physics`, :mod:`mrsuspension.control.laws`).
+functions (:mod:`.physics`, :mod:`mrsuspension.control.laws`). The numpy
+stepper's law step (:func:`law_outputs`), actuator step (:func:`actuator_step`)
+and running metrics (:func:`.running.accumulate_corner`) also serve each corner
+of the vehicles' numpy stepper (:func:`mrsuspension.vehicle.engine.step_chunk_numpy`),
+and both drivers run the chunk loop of :mod:`mrsuspension.engine.driver`.
 
 Per controller sample (every ``substeps`` plant steps, zero-order hold):
 law -> inverse damper model -> current ring buffer. Per plant step: delayed
@@ -31,7 +35,7 @@ from . import physics, running
 from .result import PLANT_METRICS, SUMMARY_KEYS, SimulationResult, status_messages
 from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
 
-__all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS"]
+__all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS", "law_groups", "law_outputs", "actuator_step"]
 
 #: Plant steps per road chunk: bounds the memory of generated road samples.
 CHUNK_STEPS = 4000

@@ -24,7 +24,7 @@ from ..errors import ParameterError, ParameterTypeError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 
-__all__ = ["Scenario", "Batch", "pack_batch", "StepGrid", "make_grid", "DIVERGENCE_LIMITS"]
+__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "StepGrid", "make_grid", "DIVERGENCE_LIMITS"]
 
 #: |state| beyond these marks a scenario as diverged: 1 m of body travel or
 #: suspension stroke, 50 m/s of velocity -- far outside any physical car.
