@@ -62,13 +62,17 @@ def finite_array(name: str, value, shape: tuple | None = None) -> np.ndarray:
 
 #: Fastest plausible road speed [m/s] (400 km/h); a larger value is a unit slip.
 MAX_PLAUSIBLE_SPEED = 400.0 / 3.6
+#: Slowest plausible road speed [m/s] (1 mm/s).
+MIN_PLAUSIBLE_SPEED = 1e-3
 
 #: The one table of plausible road-vehicle quantities, used by ``simulate``, the
 #: vehicle files, the study files and ``bound``/``runtime``/``export``:
 #: kind -> (low, high, unit, low inclusive, hint). Beyond these a value is a unit
 #: slip or a typo (the limits are generous: a 1 kg lab rig to a 100 t truck).
 PLAUSIBLE: dict[str, tuple[float, float, str, bool, str]] = {
-    "speed": (0.0, MAX_PLAUSIBLE_SPEED, "m/s", False, "give metres per second, e.g. 20 for 72 km/h"),
+    # 1 mm/s: below any road or rig test (a 10 cm bump then takes 100 s), the floor of the
+    # observer's road model too; a smaller value never lets a road arrive within a run.
+    "speed": (MIN_PLAUSIBLE_SPEED, MAX_PLAUSIBLE_SPEED, "m/s", True, "give metres per second, e.g. 20 for 72 km/h"),
     "sprung_mass": (0.0, 1e5, "kg", False, "give kilograms, e.g. 1500 for a car body"),
     "unsprung_mass": (0.0, 1e4, "kg", False, "give kilograms, e.g. 40 for a wheel"),
     "inertia": (0.0, 1e7, "kg m^2", False, "give kg m^2, e.g. 2500 for a car's pitch inertia"),
@@ -92,7 +96,7 @@ PLAUSIBLE: dict[str, tuple[float, float, str, bool, str]] = {
     "sample_time": (1e-4, 0.25, "s", True, "give seconds, e.g. 0.001 for 1 kHz"),
     # The observer's ISO 8608 road model is of a moving car; its road pole 2 pi n00 v vanishes
     # with v (the Riccati equation fails near 1e-8 m/s), so 1 mm/s, a parked car, is the floor.
-    "road_model_speed": (1e-3, MAX_PLAUSIBLE_SPEED, "m/s", True,
+    "road_model_speed": (MIN_PLAUSIBLE_SPEED, MAX_PLAUSIBLE_SPEED, "m/s", True,
                          "give the car's speed in metres per second, e.g. 20 for 72 km/h"),
 }
 
@@ -120,5 +124,5 @@ def plausible(name: str, value: float, kind: str) -> float:
 
 
 def plausible_speed(name: str, value: float) -> float:
-    """Return a vehicle speed [m/s], or raise if it is not positive or beyond 400 km/h."""
+    """Return a vehicle speed [m/s], or raise if it is below 1 mm/s or beyond 400 km/h."""
     return plausible(name, value, "speed")
