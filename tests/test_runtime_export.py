@@ -279,3 +279,15 @@ int main(void) {{
     c = np.loadtxt(subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.splitlines())
     assert c.size == py.size and np.max(np.abs(c - py)) <= 1e-9
     assert py.std() > 0.01
+
+
+def test_the_road_class_option_takes_either_case(tmp_path):
+    """`--road-class c` is ISO 8608 class C, as `--road iso-c` is (make_road's case rule):
+    the exported controller is the same file as with `--road-class C`."""
+    from mrsuspension.cli import main
+    for cls in ("c", "C"):
+        assert main(["export", "--controller", "skyhook", "--road-class", cls, "--out", str(tmp_path / cls)]) == 0
+    files = sorted(p.name for p in (tmp_path / "C").iterdir())
+    assert files and files == sorted(p.name for p in (tmp_path / "c").iterdir())
+    for name in files:
+        assert (tmp_path / "c" / name).read_bytes() == (tmp_path / "C" / name).read_bytes(), name

@@ -19,7 +19,8 @@ def add_runtime_arguments(p) -> None:
     p.add_argument("--layout", choices=("parallel", "replace"), default="parallel",
                    help="MR damper beside c_s (Eq. 3) or replacing it")
     p.add_argument("--damper", default=None, help="damper parameter file (JSON/TOML from `damper fit`)")
-    p.add_argument("--road-class", default="B", help="ISO 8608 class of the observer's road model")
+    p.add_argument("--road-class", default="B", type=lambda v: v.strip().upper(),
+                   help="ISO 8608 class (A-H, either case, as --road iso-b) of the observer's road model")
     p.add_argument("--speed", type=float, default=20.0, help="vehicle speed of the observer's road model [m/s]")
 
 
