@@ -662,6 +662,7 @@ def test_the_observer_designs_over_the_plausible_box(warm):
         design_observer(Vehicle(), SensorSet(sample_time=10.0))
 
 
+@pytest.mark.slow    # a whole sweep: its workers compile or load the kernel (35 s in a clean CI run)
 def test_a_null_sensitivity_says_why(files, warm, tmp_path, capsys):
     """An axis with no effect (the actuator's delay under the passive controller) has a null
     S and Spearman and a note saying why, in the JSON and in report.md; not an error."""
