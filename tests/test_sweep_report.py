@@ -111,3 +111,16 @@ def test_report_of_a_partial_sweep_and_bad_arguments(tmp_path):
         make_report(tmp_path / "sweep", metric="lift_off", plots=False)
     with pytest.raises(FileNotFoundError, match="holds no sweep"):
         make_report(tmp_path / "nothing")
+
+
+def test_null_reason_names_why_a_sensitivity_is_undefined():
+    """The reasons :func:`null_reason` gives (the slow sweep test in test_bad_input runs them
+    end to end): too few runs, a one-valued axis, a constant metric (to round-off), a
+    non-numeric axis; None where the main effect and the rank correlation are defined."""
+    from mrsuspension.sweep.report import main_effect, null_reason
+    x, y = np.array([0.0, 1.0, 2.0, 3.0]), np.array([1.0, 2.0, 2.5, 4.0])
+    assert null_reason(x, y) is None and 0.0 < main_effect(x, y) <= 1.0
+    assert "fewer than 2" in null_reason(x[:1], y[:1])
+    assert "one value" in null_reason(np.zeros(4), y)
+    assert "the same in every" in null_reason(x, np.full(4, 0.5) * (1.0 + 1e-15 * np.arange(4)))
+    assert "not numeric" in null_reason(np.array(["a", "b", "a", "b"]), y)
