@@ -112,8 +112,8 @@ def _current_file(path, args):
     from ..control.openloop import read_current_file
     from ._args import naming
     with naming("--current-file"):
-        t, _ = read_current_file(path)
-        ol = OpenLoop.from_csv(path)
+        t, currents = read_current_file(path)      # read once: its times are checked below
+        ol = OpenLoop.from_samples(t, currents, where=path)
     if abs(t[0]) > 1e-9:
         raise ParameterError(f"`--current-file` {str(path)!r} starts at t = {t[0]:g} s; it must start at 0 "
                              "(one row per controller sample from t = 0)")

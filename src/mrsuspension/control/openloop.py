@@ -68,13 +68,20 @@ class OpenLoop(Controller):
     def from_csv(cls, path) -> "OpenLoop":
         """From a ``time,current`` CSV at a constant sample time."""
         t, i = read_current_file(path)
+        return cls.from_samples(t, i, where=path)
+
+    @classmethod
+    def from_samples(cls, time, currents, *, where="current sequence") -> "OpenLoop":
+        """From the samples' times [s] and currents [A] (as :func:`read_current_file`
+        returns them) at a constant sample time; ``where`` names them in an error."""
+        t = np.asarray(time, dtype=float)
         if t.size >= 2:
             dt = np.diff(t)
             if np.ptp(dt) > 1e-6 * max(abs(dt.mean()), 1e-12) or dt.mean() <= 0:
-                raise ParameterError(f"{path}: `time` must be equally spaced and increasing "
+                raise ParameterError(f"{where}: `time` must be equally spaced and increasing "
                                      "(one row per controller sample)")
-            return cls(currents=i, sample_time=float(dt.mean()))
-        return cls(currents=i)
+            return cls(currents=currents, sample_time=float(dt.mean()))
+        return cls(currents=currents)
 
     def pack(self, plant: StateSpace, damper: SigmoidDamper, control_dt: float,
              actuator=None) -> PackedLaw:
