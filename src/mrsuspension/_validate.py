@@ -7,6 +7,7 @@ with one line naming the parameter and the fix.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -126,3 +127,10 @@ def plausible(name: str, value: float, kind: str) -> float:
 def plausible_speed(name: str, value: float) -> float:
     """Return a vehicle speed [m/s], or raise if it is below 1 mm/s or beyond 400 km/h."""
     return plausible(name, value, "speed")
+
+
+def renamed(message: str, names: dict[str, str]) -> str:
+    """``message`` with each backticked parameter name (```dt```) that ``names`` maps
+    replaced by what the caller calls it (```--dt``` on the CLI, ```study.dt``` in a
+    study file): a library check's message in the words of its caller."""
+    return re.sub(r"`(\w+)`", lambda m: f"`{names[m[1]]}`" if m[1] in names else m[0], message)

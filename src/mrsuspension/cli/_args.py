@@ -475,8 +475,9 @@ def options_named(names: dict[str, str]):
     try:
         yield
     except ParameterError as exc:
+        from .._validate import renamed
         text = str(exc)
-        new = re.sub(r"`(\w+)`", lambda m: f"`{names[m[1]]}`" if m[1] in names else m[0], text)
+        new = renamed(text, names)
         if new != text:
             exc.args = (new,) + exc.args[1:]
         raise

@@ -91,7 +91,6 @@ import hashlib
 import itertools
 import json
 import math
-import re
 import tomllib
 import warnings
 import zlib
@@ -102,6 +101,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .._validate import renamed
 from ..control import CONTROLLER_NAMES, make_controller
 from ..errors import ParameterError, ParameterTypeError, StudyFileError
 from ..params import Actuator, SigmoidDamper, Vehicle
@@ -623,7 +623,8 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
         from ..simulate.scenario import make_grid
         make_grid(settings["t_end"], settings["dt"], settings["control_dt"], 1)
     except ValueError as exc:     # its names are the study's keys
-        raise _fail("[study]: " + re.sub(r"`(t_end|dt|control_dt)`", r"`study.\1`", str(exc))) from None
+        raise _fail("[study]: " + renamed(str(exc), {k: f"study.{k}" for k in ("t_end", "dt", "control_dt")})) \
+            from None
 
     # [base] and [axes]: first learn which controllers and roads are in play,
     # since they decide which keys are allowed.
