@@ -111,9 +111,7 @@ def predict_over_delay(p, cs, x, zr):
     for m in range(n_pred):
         target = cs[PRED_STATE + (pos + m) % n_pred]
         for s in range(n_sub):
-            z0 = window_road(cs, t / dtc, zr, vr, dtc)
-            zm = window_road(cs, (t + 0.5 * h) / dtc, zr, vr, dtc)
-            z1 = window_road(cs, (t + h) / dtc, zr, vr, dtc)
+            z0, zm, z1 = _window_heights(cs, t, h, zr, vr, dtc)
             x0, x1, x2, x3, cur = _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd)
             t = t + h
         if m == 0:
@@ -138,13 +136,9 @@ def road_ahead(cs, zr, vr, dtc, h, n_pred, n_sub, out):
     for m in range(n_pred):
         for s in range(n_sub):
             if windowed:
-                out[q] = window_road(cs, t / dtc, zr, vr, dtc)
-                out[q + 1] = window_road(cs, (t + 0.5 * h) / dtc, zr, vr, dtc)
-                out[q + 2] = window_road(cs, (t + h) / dtc, zr, vr, dtc)
+                out[q], out[q + 1], out[q + 2] = _window_heights(cs, t, h, zr, vr, dtc)
             else:
-                out[q] = zr + vr * t
-                out[q + 1] = zr + vr * (t + 0.5 * h)
-                out[q + 2] = zr + vr * (t + h)
+                out[q], out[q + 1], out[q + 2] = _extrapolated_heights(zr, vr, t, h)
             t = t + h
             q = q + 3
 
@@ -188,14 +182,26 @@ def predict_extrapolated(x0, x1, x2, x3, cur, vr, zr, ring, pos, n_pred, n_sub, 
     for m in range(n_pred):
         target = ring_value(ring, (pos + m) % n_pred)
         for s in range(n_sub):
-            z0 = zr + vr * t
-            zm = zr + vr * (t + 0.5 * h)
-            z1 = zr + vr * (t + h)
+            z0, zm, z1 = _extrapolated_heights(zr, vr, t, h)
             x0, x1, x2, x3, cur = _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd)
             t = t + h
         if m == 0:
             cur_next = cur
     return x0, x1, x2, x3, cur, cur_next
+
+
+def _window_heights(cs, t, h, zr, vr, dtc):
+    """The preview window's road (:func:`.preview.window_road`) at the start, middle and
+    end of the predictor substep that starts ``t`` [s] from now."""
+    return (window_road(cs, t / dtc, zr, vr, dtc), window_road(cs, (t + 0.5 * h) / dtc, zr, vr, dtc),
+            window_road(cs, (t + h) / dtc, zr, vr, dtc))
+
+
+def _extrapolated_heights(zr, vr, t, h):
+    """The road extrapolated from its height ``zr`` with the velocity estimate ``vr`` at
+    the start, middle and end of the predictor substep that starts ``t`` [s] from now
+    (elementwise: scalars or a lane group's lanes)."""
+    return zr + vr * t, zr + vr * (t + 0.5 * h), zr + vr * (t + h)
 
 
 def _substep(x0, x1, x2, x3, cur, target, gr, gf, h, z0, zm, z1, pv, pd):
