@@ -29,20 +29,14 @@ def read_matrix(text: str, name: str) -> np.ndarray:
                 a = np.loadtxt(text, delimiter=",", ndmin=2)
             else:
                 from .._files import read_text
-                doc = json.loads(read_text(text, "matrix file"))
-                if _has_non_number(doc):
-                    raise TypeError("an entry is not a number")
-                a = np.asarray(doc, dtype=float)
+                a = _json_matrix(read_text(text, "matrix file"))
         except (ValueError, TypeError, OSError) as exc:
             raise ParameterError(f"`{name}`: cannot read a matrix from {text!r} ({exc})") from None
     else:
         if text.lower().endswith((".csv", ".json")):
             raise FileNotFoundError(f"`{name}`: no such file {text!r}")
         try:
-            doc = json.loads(text)
-            if _has_non_number(doc):
-                raise TypeError("not a number")
-            a = np.asarray(doc, dtype=float)
+            a = _json_matrix(text)
         except (ValueError, TypeError):
             raise ParameterError(f"`{name}` must be a JSON matrix of numbers such as '[[0, 1], [-1, 0]]' or a "
                                  f".json/.csv file (got {text!r})") from None
@@ -66,6 +60,15 @@ MAX_TAU = 1e6
 
 #: Largest magnitude of a matrix entry (a suspension's A has entries of k/m, about 1e3-1e4 1/s^2).
 MAX_ENTRY = 1e12
+
+
+def _json_matrix(text: str) -> np.ndarray:
+    """The float array of a JSON document of numbers in lists; TypeError for a bool, a
+    string or anything else (numpy would read true as 1.0), ValueError for bad JSON."""
+    doc = json.loads(text)
+    if _has_non_number(doc):
+        raise TypeError("an entry is not a number")
+    return np.asarray(doc, dtype=float)
 
 
 def _has_non_number(doc) -> bool:
