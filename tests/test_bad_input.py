@@ -162,6 +162,8 @@ def files(tmp_path_factory):
     put("damper_latin1.json", latin1)
     put("damper_broken.toml", "[damper\nb1 = 1\n")
     put("matrix_object.json", '{"a": 1}')
+    put("matrix_empty.csv", "")
+    put("matrix_big.json", str(np.eye(31).tolist()))
     lines = "\n".join(f"{x:.3f},{0.0},{0.0},{0.0},3500.0" for x in t)
     put("rig.csv", "time [s],road [m],body_acceleration [m/s^2],suspension_deflection [m],tire_load [N]\n"
         + lines + "\n")
@@ -488,6 +490,10 @@ row("design --gamma 1e300", ("--gamma", "beyond 100000", "give no `--gamma`"))
 row("design --gamma 1e6", ("--gamma", "LMI solver fails"))
 row("margin --A [[-1]] --Ad [[0]] --tau 1e300", ("--tau", "beyond 1e+06 s", "seconds"))
 row("margin --A [[-1]] --Ad [[0.5]] --tau -1", ("--tau", "non-negative"))
+# An empty CSV matrix (numpy's warning line before the error) and a matrix too large for the
+# exact margin (a MemoryError traceback at 300 states, hours of work at 60).
+row("margin --A {matrix_empty_csv} --Ad [[0]] --no-lmi", ("`--A`", "matrix_empty.csv", "no numbers"))
+row("margin --A {matrix_big_json} --Ad {matrix_big_json} --no-lmi", ("`--A`", "31 states", "more than 30"))
 
 # The library's own checks name the options that set their parameters (they named `dt`,
 # `control_dt`, `t_end`, `substep`, `max_iter`, `workers`, `window`, `preview_points`, `frequencies`).
@@ -691,3 +697,13 @@ def test_a_preview_sensor_refuses_a_number_written_as_text(warm):
     from mrsuspension.preview_sensor import PreviewSensor
     with pytest.raises(ParameterError, match="lookahead_s"):
         PreviewSensor(lookahead_s="0.25")
+
+
+def test_margin_warns_that_the_lmi_bounds_of_a_large_system_take_minutes(warm, monkeypatch):
+    import mrsuspension.design.criteria as criteria
+    from mrsuspension.cli import margin
+    monkeypatch.setattr(margin, "LMI_QUICK_ORDER", 0)       # a 1-state system stands in for a large one
+    monkeypatch.setattr(criteria, "max_certified_delay",
+                        lambda *a, **k: type("R", (), {"delay": 1.0, "status": "ok"})())
+    with pytest.warns(UserWarning, match="--no-lmi skips them"):
+        margin.margin_report(np.array([[0.0]]), np.array([[-1.0]]))

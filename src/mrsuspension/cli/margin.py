@@ -10,12 +10,13 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 
 import numpy as np
 
 from .._validate import finite
 from ..errors import ParameterError
-from ._args import dump_json
+from ._args import dump_json, options_named
 
 __all__ = ["register", "read_matrix", "margin_report"]
 
@@ -26,7 +27,11 @@ def read_matrix(text: str, name: str) -> np.ndarray:
     if os.path.isfile(text):
         try:
             if text.lower().endswith(".csv"):
-                a = np.loadtxt(text, delimiter=",", ndmin=2)
+                with warnings.catch_warnings():     # an empty file: refused below, in one line
+                    warnings.simplefilter("ignore", UserWarning)
+                    a = np.loadtxt(text, delimiter=",", ndmin=2)
+                if a.size == 0:
+                    raise ValueError("the file holds no numbers")
             else:
                 from .._files import read_text
                 a = _json_matrix(read_text(text, "matrix file"))
@@ -57,6 +62,9 @@ def read_matrix(text: str, name: str) -> np.ndarray:
 #: near 1e100 s (dx = -x + 0.5 x(t - tau)) and 1e300 s (Ad = 0); 1e6 s (11.6 days) is far beyond
 #: any actuator or sensor delay and well inside its precision (right to 1e10 s there).
 MAX_TAU = 1e6
+
+#: Most states whose four LMI bounds take under a minute (6 states took 30 s, 12 over two minutes).
+LMI_QUICK_ORDER = 6
 
 #: Largest magnitude of a matrix entry (a suspension's A has entries of k/m, about 1e3-1e4 1/s^2).
 MAX_ENTRY = 1e12
@@ -98,6 +106,9 @@ def margin_report(A: np.ndarray, Ad: np.ndarray, *, tau: float | None = None,
             raise ParameterError(f"`--tau` = {tau:g} s is beyond {MAX_TAU:g} s, where the rightmost-root "
                                  "collocation loses its precision (a unit slip?); give seconds, e.g. 0.028")
     ex = delay_margin(A, Ad)
+    if lmi and np.shape(A)[0] > LMI_QUICK_ORDER and ex.margin is not None and ex.margin > 0.0:
+        warnings.warn(f"the LMI bounds of a {np.shape(A)[0]}-state system take minutes (the Bessel-Legendre "
+                      "N = 3 blocks are 5 n wide, solved at every step of a bisection); --no-lmi skips them")
     bounds, statuses = {}, {}
     for name in CRITERIA:
         if not lmi:
@@ -126,7 +137,8 @@ def _run(args) -> int:
         raise ParameterError(f"`--A` must be square (got shape {A.shape})")
     if Ad.shape != A.shape:
         raise ParameterError(f"`--Ad` must have the shape of `--A`, {A.shape} (got {Ad.shape})")
-    doc = margin_report(A, Ad, tau=args.tau, lmi=not args.no_lmi)
+    with options_named({"A0": "--A", "A1": "--Ad"}):
+        doc = margin_report(A, Ad, tau=args.tau, lmi=not args.no_lmi)
     if args.json:
         print(dump_json(doc))
         return 0

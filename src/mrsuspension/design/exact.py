@@ -298,6 +298,11 @@ def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
                              freqs, float(tau_max), True, status, msg)
 
 
+#: Most states :func:`delay_margin` takes: its quadratic eigenvalue problem has 2 n^2 rows, so
+#: the work grows as n^6 (30 states took 22 s, 300 would need 60 GiB for one matrix).
+MAX_ORDER = 30
+
+
 def delay_margin(A0, A1, *, tau_max: float | None = None) -> DelayMarginResult:
     """Exact delay margin of ``dx/dt = A0 x(t) + A1 x(t - tau)`` (Chen, Gu & Nett 1995).
 
@@ -328,6 +333,10 @@ def delay_margin(A0, A1, *, tau_max: float | None = None) -> DelayMarginResult:
     """
     A0 = square_matrix("A0", A0)
     A1 = matching_matrix("A1", A1, A0.shape[0])
+    if A0.shape[0] > MAX_ORDER:
+        raise ParameterError(f"`A0` has {A0.shape[0]} states, more than {MAX_ORDER}: the Chen-Gu-Nett pencil "
+                             f"has 2 n^2 = {2 * A0.shape[0] ** 2} rows (minutes to hours of work and gigabytes "
+                             "of memory); reduce the model, e.g. to its dominant modes")
     if tau_max is not None:
         tau_max = finite("tau_max", tau_max, "s")
         if tau_max <= 0:
