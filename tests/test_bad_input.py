@@ -172,6 +172,8 @@ def files(tmp_path_factory):
     x = 0.025 * np.sin(2 * np.pi * t)
     put("loops_zero.csv", "time [s],displacement [m],current [A],force [N]\n" + "\n".join(
         f"{a:.4f},{b:.6f},{c:.1f},0.0" for a, b, c in zip(t, x, np.repeat([0.0, 1.0], t.size // 2))) + "\n")
+    put("loops_huge.csv", "time [s],displacement [m],current [A],force [N]\n" + "\n".join(
+        f"{a:.4f},{b * 1e300:.6g},{c:.1f},{1e300 * (1 + b)}" for a, b, c in zip(t, x, np.repeat([0.0, 1.0], t.size // 2))) + "\n")
     put("loops.csv", "time [s],displacement [m],current [A],force [N]\n" + "\n".join(
         f"{a:.4f},{b:.6f},{c:.1f},{e:.3f}" for a, b, c, e in
         zip(t, x, np.repeat([0.0, 1.0], t.size // 2), 500 * np.sign(np.cos(2 * np.pi * t))
@@ -384,6 +386,14 @@ row("freq --settle -1", ("--settle",))
 row("freq --n-frequencies 0", ("--n-frequencies",))
 row("damper response {steps_csv} --smooth 1e6", ("--smooth", "steps.csv"))
 row("damper response {steps_csv} --smooth -1", ("--smooth", "non-negative"))
+# The lab's own parameter names (`min_step`, `settle_window`) in place of the options, a reversed
+# window refused only after reading the record, and a damper file's error naming no option.
+row("damper response {steps_csv} --min-step 1e300", ("`--min-step`", "steps.csv", "lower `--min-step`"))
+row("damper response {steps_csv} --settle-window 0.25,0.1", ("`--settle-window`", "START < END"))
+row("damper response {steps_csv} --settle-window=-0.1,0.2", ("`--settle-window`", "0 <= START"))
+row("damper response {steps_csv} --damper {damper_broken_toml}", ("`--damper`", "damper_broken.toml"))
+# Values whose squares overflow: a page of numpy warnings, then scipy's "array must not contain infs".
+row("damper fit {loops_huge_csv}", ("loops_huge.csv", "`force` peaks at", "corrupt"))
 row("damper fit {loops_csv} --confidence 1.5", ("--confidence", "(0, 1)"))
 row("damper fit {loops_zero_csv}", ("loops_zero.csv", "force", "variance"))
 row("simulate --param sky_damping=true --controller skyhook", ("sky_damping", "boolean"))

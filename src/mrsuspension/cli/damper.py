@@ -9,7 +9,7 @@ import argparse
 
 from ..errors import DataFileError, ParameterError
 from ..params import SigmoidDamper
-from ._args import dump_json, output_file, parse_values, plot_file
+from ._args import damper_option, dump_json, output_file, parse_values, plot_file
 
 __all__ = ["register"]
 
@@ -110,9 +110,16 @@ def _loop_samples(rec):
     return rec["displacement"], v, rec["force"], rec["current"]
 
 
+#: The lab's parameters -> the options that set them (its messages name the option).
+_OPTIONS = {"min_step": "--min-step", "pre_window": "--pre-window", "settle_window": "--settle-window",
+            "smooth": "--smooth", "damper": "--damper", "method": "--method", "confidence": "--confidence",
+            "current_tolerance": "--current-tolerance"}
+
+
 def _in_file(record, exc: Exception) -> DataFileError:
+    from .._validate import renamed
     cols = ", ".join(f"{q} <- {h!r}" for q, h in record.headers.items())
-    return DataFileError(f"{record.source} ({cols}): {exc}")
+    return DataFileError(f"{record.source} ({cols}): {renamed(str(exc), _OPTIONS)}")
 
 
 class _Records:
@@ -136,7 +143,6 @@ def _response(args) -> int:
     # so `mrsuspension --help` stays fast.
     import numpy as np
 
-    from ..lab.io import load_damper
     from ..lab.response import analyze_response, plot_response
     from ..lab.synthetic import PAPER_FALL_T95, PAPER_RISE_T95, PAPER_STEP_CURRENTS
 
@@ -152,8 +158,9 @@ def _response(args) -> int:
         raise ParameterError(f"`--smooth` {args.smooth:g} s is more than a tenth of the record "
                              f"{rec.source} ({span:.4g} s); give a width of a few ms, e.g. 0.002")
     settle = parse_values(args.settle_window, "--settle-window")
-    if len(settle) != 2:
-        raise ParameterError(f"`--settle-window` must be START,END (got {args.settle_window!r})")
+    if len(settle) != 2 or not 0 <= settle[0] < settle[1]:
+        raise ParameterError(f"`--settle-window` must be START,END with 0 <= START < END [s after each step], "
+                             f"e.g. 0.1,0.25 (got {args.settle_window!r})")
     # Each step's two straight lines need 5 samples (analyze_response): refused here, not
     # reported as untimed steps.
     dt = float(np.median(np.diff(rec["time"]))) if len(rec) > 1 else 0.0
@@ -163,7 +170,7 @@ def _response(args) -> int:
     if settle[0] >= span:
         raise ParameterError(f"`--settle-window` starts {settle[0]:g} s after each step, beyond the record "
                              f"{rec.source} ({span:.4g} s); give seconds after the step, e.g. 0.1,0.25")
-    damper = load_damper(args.damper) if args.damper else None
+    damper = damper_option(args.damper, "--damper") if args.damper else None
     try:
         res = analyze_response(rec["time"], rec["force"], rec["current"],
                                rec.columns.get("displacement"), rec.columns.get("velocity"),

@@ -478,15 +478,24 @@ def _fit_joint(x, v, f, i, labels, levels, confidence, max_current, extra_start=
 PLAUSIBLE_CAR_DAMPER = {"force": (20.0, 5e4), "displacement": (1e-4, 0.5), "velocity": (1e-3, 10.0)}
 
 
+#: A peak this many times the plausible range's top is refused (no unit slip is that large).
+ABSURD_FACTOR = 1e6
+
+
 def _warn_if_implausible(x, v, f) -> None:
     """Warn when the record's peaks lie outside what a car damper does (a unit slip:
-    kN read as N, mm read as m); the fit still runs."""
+    kN read as N, mm read as m); the fit still runs. Refuse a peak beyond
+    :data:`ABSURD_FACTOR` times that range, where the fit would overflow."""
     import warnings
 
     for name, data, unit, other in (("force", f, "N", "kN"), ("displacement", x, "m", "mm"),
                                     ("velocity", v, "m/s", "mm/s")):
         lo, hi = PLAUSIBLE_CAR_DAMPER[name]
         peak = float(np.max(np.abs(data))) if data.size else 0.0
+        if peak > ABSURD_FACTOR * hi:    # the fit's sums of squares overflow: refused, not a page of warnings
+            raise ParameterError(f"`{name}` peaks at {peak:.4g} {unit}, over {ABSURD_FACTOR:g} times the {hi:g} "
+                                 f"{unit} of a car damper test: no unit slip is that large; the column holds "
+                                 "corrupt values (or the wrong quantity): fix it before fitting")
         if not lo <= peak <= hi:
             warnings.warn(f"`{name}` peaks at {peak:.4g} {unit}, outside the {lo:g}-{hi:g} {unit} of a car "
                           f"damper test: check the column's unit (e.g. --unit {name}={other}); the fitted "
