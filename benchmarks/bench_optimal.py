@@ -5,7 +5,8 @@
                                                              # (bench_freq.py: the README command)
     python benchmarks/bench_optimal.py tune [GENERATIONS]    # pred_lqr, 32 candidates x 10 roads x 10 s
     python benchmarks/bench_optimal.py solvers [T_END]       # IPOPT and FATROP on ISO-B seeds 100-102
-    python benchmarks/bench_optimal.py starts [T_END [all]]  # which start wins, ISO-B seeds 0-9
+    python benchmarks/bench_optimal.py starts [T_END [all|alone]]  # which start wins, ISO-B seeds 0-9
+                                                             # (alone: also reproduce's one start)
     python benchmarks/bench_optimal.py ipopt [SEEDS]         # the README bound (5 s ISO-B, 28 ms):
                                                              # earlier settings against the new ones
 
@@ -150,21 +151,38 @@ def bench_solvers(t_end: float) -> None:
 
 def bench_starts(t_end: float, which: str = "default") -> None:
     """How often each start of the multi-start gives the kept result, on training seeds 0-9
-    (``which``: "default" for :data:`DEFAULT_STARTS`, "all" for every registered law)."""
+    (``which``: "default" for :data:`DEFAULT_STARTS`, "all" for every registered law;
+    "alone": the default starts together, then the first of them alone, as ``reproduce``
+    solves it, :data:`mrsuspension.report.optimal.REPRODUCE_STARTS`; a start alone sets
+    the cost's scale j_ref itself, so its IPOPT run differs from the same start's in the
+    multi-start)."""
     from collections import Counter
     from mrsuspension.optimal.bound import DEFAULT_STARTS, optimal_bound
+    from mrsuspension.report.optimal import REPRODUCE_STARTS
     wins = Counter()
     starts = "all" if which == "all" else DEFAULT_STARTS
+    worst = 0.0
     for seed in range(10):
         t = _clock()
         res = optimal_bound(_iso_b(seed), t_end=t_end, engine="numba", starts=starts)
         wall, _ = _since(t)
         best = min(res.starts, key=lambda s: s.cost)
         wins[best.name] += 1
-        print(f"seed {seed}: best {best.name} {best.cost:.6g}; "
-              + ", ".join(f"{s.name} {100 * (s.cost / best.cost - 1):+.2f} %" for s in res.starts)
-              + f" ({wall:.1f} s)", flush=True)
+        line = (f"seed {seed}: best {best.name} {best.cost:.6g}; "
+                + ", ".join(f"{s.name} {100 * (s.cost / best.cost - 1):+.2f} %" for s in res.starts)
+                + f" ({wall:.1f} s)")
+        if which == "alone":
+            t = _clock()
+            one = optimal_bound(_iso_b(seed), t_end=t_end, engine="numba", starts=REPRODUCE_STARTS)
+            wall1, _ = _since(t)
+            rel = one.cost / best.cost - 1
+            worst = max(worst, rel)
+            line += (f"; {'+'.join(REPRODUCE_STARTS)} alone {one.cost:.6g} ({100 * rel:+.2f} % against the "
+                     f"multi-start, {one.iterations} it, {wall1:.1f} s)")
+        print(line, flush=True)
     print("wins:", dict(wins))
+    if which == "alone":
+        print(f"the start alone is at most {100 * worst:+.2f} % above the multi-start's best")
 
 
 def bench_ipopt(seeds) -> None:

@@ -292,6 +292,30 @@ def test_the_compiled_nlp_does_not_depend_on_the_starts(tmp_path, monkeypatch):
     by_name = {st.name: st for st in two.starts}
     assert by_name["skyhook"].start_cost < by_name["constant"].start_cost == one.starts[0].start_cost
 
+
+def test_prepared_nlp_is_the_one_the_bound_loads(tmp_path, monkeypatch):
+    """``prepare_bound`` compiles, without simulating, the NLP the bound with the same
+    arguments solves: the bound then compiles nothing (one cached library) and returns,
+    bit for bit, the history of a bound in an empty cache (its NLP's cost is J / j_ref
+    with j_ref a parameter, so the NLP does not depend on the starts)."""
+    from mrsuspension.optimal.bound import jit_cache_dir, prepare_bound
+    sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
+    kw = dict(t_end=0.2, substep=2e-4, jit=True)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "fresh"))
+    fresh = optimal_bound(sc, workers=1, engine="numba", **kw)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "prepared"))
+    assert prepare_bound(sc, **kw) > 0
+    libs = sorted(jit_cache_dir().glob("nlp_*.so"))
+    assert len(libs) == 1
+    res = optimal_bound(sc, workers=1, engine="numba", **kw)
+    assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs     # loaded, not compiled again
+    assert res.success and fresh.success
+    np.testing.assert_array_equal(res.current, fresh.current)
+    assert [s.iterations for s in res.starts] == [s.iterations for s in fresh.starts]
+    with pytest.raises(ParameterError, match="weight"):
+        prepare_bound(sc, t_end=0.2, weights="body_acc=-1")
+
+
 #: The bound of the README record (ISO B, 20 m/s, seed 100, 5 s, 28 ms, layout replace,
 #: body_acc=1) with the earlier IPOPT settings, measured on 2026-12-17 at commit d9cabbd:
 #: ``mrsuspension bound --road iso-B --speed 20 --seed 100 --t-end 5 --layout replace

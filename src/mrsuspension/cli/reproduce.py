@@ -62,9 +62,9 @@ def _main(args) -> int:
     store = StepStore(Path(args.out) / ".resume", {"quick": args.quick, "setup": setup.as_dict()}, say,
                       reuse=not args.fresh)
     # The kernel's compile (one variant serves every section) runs first, in a process of
-    # its own, while the background process computes the LMI criteria; then the bound, the
-    # estimated-state section and the preview benchmark run in the background process
-    # beside the paper's sections and the control benchmark here.
+    # its own, while the background process computes the LMI criteria and compiles the
+    # bound's NLP; then the bound, the estimated-state section and the preview benchmark
+    # run in the background process beside the paper's sections and the control benchmark here.
     from ..experiments.background import Background
     from ..experiments.reproduce import BENCHMARK_STEP, CRITICAL_STEP, critical_delays
     from ..sensing import ADXL357_NOISE_DENSITY, Sensor, SensorSet
@@ -82,7 +82,7 @@ def _main(args) -> int:
     sensing_kw = dict(sensors=production, seeds=(100,) if args.quick else tuple(range(100, 110)),
                       t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
                       params=setup.controller_params or None, faults=BENCHMARK_FAULTS)
-    from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section
+    from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section, prepare_bound_section
     from ..experiments.preview_benchmark import run_preview_benchmark
     preview_label = "preview benchmark (preview sensor, pred_lqr and mpc, held-out seeds)"
     preview_kw = dict(seeds=(100, 101) if args.quick else tuple(range(100, 110)),
@@ -100,8 +100,9 @@ def _main(args) -> int:
         jobs: dict = {}
 
         def queue_background() -> None:
-            # The bound (NLP build and IPOPT starts on worker processes of its own) first,
-            # beside the paper's sections and the control benchmark here.
+            # The bound (its NLP from the disk cache, IPOPT from one start:
+            # report.optimal.REPRODUCE_STARTS) first, beside the paper's sections and the
+            # control benchmark here.
             if not store.has(BOUND_STEP):
                 jobs["bound"] = bg.submit(bound_section, **bound_kwargs(args.quick, setup.engine))
             if not store.has(sensing_label):
@@ -120,6 +121,10 @@ def _main(args) -> int:
         if setup.engine == "numba" and not store.has(BENCHMARK_STEP):
             from ..simulate.kernel import warmup
             warm = compiler.submit(warmup)
+            # The bound's NLP needs no kernel: it is compiled (into its disk cache) here,
+            # beside the kernel's compile, and the bound later loads it.
+            if not store.has(BOUND_STEP):
+                jobs["bound_nlp"] = bg.submit(prepare_bound_section, **bound_kwargs(args.quick, setup.engine))
         else:
             queue_background()
         compile_row = []
@@ -179,6 +184,13 @@ def _main(args) -> int:
         say("preview benchmark ...")
         preview = store.run(preview_label, lambda: beside_step(
             jobs.get("preview"), preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
+        nlp_s = None
+        if "bound_nlp" in jobs:
+            try:
+                nlp_s = bg.result(jobs["bound_nlp"])[1]
+            except Exception as exc:  # noqa: BLE001 - the bound then built its NLP itself
+                say(f"the bound's NLP in the background process failed ({type(exc).__name__}: {exc}); "
+                    "the bound built it itself")
     faulted = fault_row(sens, FAULT_TARGET)
     sens = {k: v for k, v in sens.items() if k != "faults"}
     write_text(report, report.read_text() + "\n" + sensing_markdown(sens) + "\n" + fault_row_markdown(faulted))
@@ -203,7 +215,7 @@ def _main(args) -> int:
     doc.setdefault("extra", {})["timings_s"] = {k: round(v, 3) for k, v in store.compute_s.items()}
     write_text(results, dumps(doc, indent=1))
     table = timings_markdown(store.compute_s, store.loaded, total_s=time.perf_counter() - t0, beside=beside,
-                             kernel=compile_row[0] if compile_row else None)
+                             kernel=compile_row[0] if compile_row else None, bound_nlp_s=nlp_s)
     write_text(report, report.read_text() + "\n" + table)
     print(table, file=sys.stderr)
     say("done")

@@ -61,7 +61,7 @@ from ..simulate import Scenario, kernel_available, simulate
 from ._symbolic import IntervalSpec, casadi_numpy, interval_function, terminal_cost_function, wk_sections
 
 __all__ = ["CostWeights", "BoundStart", "BoundResult", "BoundSolverError", "ReplayCheck",
-           "optimal_bound", "replay", "gap_table", "DEFAULT_STARTS", "MAX_INTERVALS",
+           "optimal_bound", "prepare_bound", "replay", "gap_table", "DEFAULT_STARTS", "MAX_INTERVALS",
            "SIGNALS", "IPOPT_OPTIONS", "builtin_controllers", "controller_for", "jit_cache_dir"]
 
 #: (weight name, metric key) of the signals a cost can weigh; SI units in the key.
@@ -465,6 +465,141 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     """
     t0 = time.perf_counter()
     say = progress or (lambda msg: None)
+    st = _setup(scenario, t_end=t_end, dt=dt, control_dt=control_dt, substep=substep, weights=weights,
+                starts=starts, constant_current=constant_current, max_iter=max_iter, tol=tol,
+                clip_width=clip_width, polish_iter=polish_iter, cost_start=cost_start, engine=engine,
+                workers=workers, solver=solver, ipopt_options=ipopt_options)
+    weights, solver, engine, names, settings = st.weights, st.solver, st.engine, st.names, st.settings
+    N, m, dq, nfree, ideal, i_max, w_tuple = st.N, st.m, st.dq, st.nfree, st.ideal, st.i_max, st.w_tuple
+    tr, main, smooth = st.transcriptions(clip_width)
+    compiler = _compiler(jit)
+    settings["jit"] = compiler is not None
+    settings["ipopt_options"] = {**IPOPT_OPTIONS, **st.ipopt_options}
+    settings["solver"] = solver
+    # IPOPT's NLP (J / j_ref, j_ref its parameter) before the starts: it needs none of them.
+    if solver == "ipopt":
+        nlp_solver, polisher = st.ipopt_solvers(tr, main, smooth, max_iter=max_iter, tol=tol,
+                                                polish_iter=polish_iter, compiler=compiler)
+        say(f"bound: NLP built in {time.perf_counter() - t0:.1f} s")
+
+    # Start histories from the simulator (commanded currents per controller sample).
+    say(f"bound: {N} intervals x {m} RK4 substeps, {nfree} free commands; simulating starts {names}")
+    histories = _start_histories(scenario, names, t_end, dt, control_dt, st.sub, st.constant_current, engine,
+                                 nfree, explicit=starts is not None)
+    start_data = []
+    for name, u in histories:
+        Xs, ms = tr.forward(u)
+        start_data.append((name, u, Xs, float(np.dot(w_tuple, ms))))
+    finite = [c for *_, c in start_data if np.isfinite(c)]
+    j_ref = min(finite) if finite else 1.0
+    lbu, ubu = (-np.inf, np.inf) if ideal else (0.0, i_max)
+    if solver == "fatrop":   # FATROP's stage form takes j_ref as a constant
+        nlp_solver, polisher = main.stage_solver(j_ref, {"max_iter": max_iter, "tol": tol}, compiler), None
+        say(f"bound: NLP built in {time.perf_counter() - t0:.1f} s")
+    say(f"bound: solving from {len(start_data)} start(s)"
+        + (f" (smoothed clip, {clip_width:g} W, then {polish_iter} exact iterations)" if smooth else ""))
+
+    def solve_start(item):
+        name, u, Xs, c0 = item
+        ts = time.perf_counter()
+        u_opt, status, iters = main.solve(nlp_solver, Xs, u, lbu, ubu, j_ref)
+        if polisher is not None:
+            Xp, _ = tr.forward(u_opt)
+            u_pol, st_pol, it_pol = tr.solve(polisher, Xp, u_opt, lbu, ubu, j_ref)
+            iters += it_pol
+            # Keep the polish only where it helps the exact cost (it may stop at its limit).
+            if float(np.dot(w_tuple, tr.forward(u_pol)[1])) < float(np.dot(w_tuple, tr.forward(u_opt)[1])):
+                u_opt = u_pol
+        return u_opt, status, iters, time.perf_counter() - ts
+
+    n_workers = _workers(workers, len(start_data))
+    settings["workers"] = n_workers
+    solved_starts = _map_starts(solve_start, start_data, n_workers, say)
+    records = []
+    candidates = []  # (cost, kind, name, u, status, success, iterations)
+    for (name, u, Xs, c0), (u_opt, status, iters, solve_s) in zip(start_data, solved_starts):
+        if not ideal:
+            u_opt = np.clip(u_opt, 0.0, i_max)
+        # The certificate: the returned history simulated again in the exact transcription.
+        _, ms = tr.forward(u_opt)
+        c = float(np.dot(w_tuple, ms))
+        ok = status in _SOLVED and np.isfinite(c)
+        rec = BoundStart(name=name, start_cost=c0, cost=c, status=status, success=ok,
+                         iterations=iters, solve_s=solve_s)
+        records.append(rec)
+        say(f"bound: start {name}: J {c0:.6g} -> {c:.6g} ({status}, {iters} iterations, "
+            f"{rec.solve_s:.1f} s)")
+        if np.isfinite(c):
+            candidates.append((c, "ipopt", name, u_opt, status, ok, iters))
+        if np.isfinite(c0):
+            candidates.append((c0, "start", name, u, "start_kept", True, 0))
+
+    solved = [cd for cd in candidates if cd[1] == "ipopt" and cd[5]]
+    any_solved = bool(solved)
+    pool = candidates if any_solved else [cd for cd in candidates if cd[1] == "ipopt"]
+    if not pool:
+        pool = candidates
+    if not pool:
+        raise BoundSolverError("bound: no start gave a finite cost (every IPOPT run and start "
+                               "history diverged)", None)  # type: ignore[arg-type]
+    cost, kind, best_name, u_best, status, _, iters = min(pool, key=lambda cd: cd[0])
+    Xs, ms = tr.forward(u_best)
+    metrics = {key: float(math.sqrt(max(v, 0.0))) for (_, key), v in zip(SIGNALS, ms)}
+    if w_tuple[4] == 0:
+        metrics.pop("body_acc_weighted_rms_m_s2")
+    metrics["cost"] = cost
+    current = np.concatenate([u_best, np.full(N + 1 - nfree, u_best[-1])])
+    applied = np.concatenate([np.zeros(dq), u_best])[:N]
+    total_iters = sum(rc.iterations for rc in records)
+    if any_solved:
+        msg = (f"best found: J = {cost:.6g} from start {best_name!r} "
+               f"({solver.upper() + ' ' + status if kind == 'ipopt' else 'its own history beat every ' + solver.upper() + ' result'}); "
+               f"{sum(rc.success for rc in records)}/{len(records)} starts solved, "
+               f"{total_iters} iterations in all")
+    else:
+        msg = (f"{solver.upper()} solved no start (statuses: {', '.join(sorted({rc.status for rc in records}))}); "
+               f"the best iterate (J = {cost:.6g}, start {best_name!r}) is kept but carries no "
+               "optimality certificate: raise `max_iter`, loosen `tol` or shorten the record")
+    return BoundResult(success=any_solved, status=status, message=msg, cost=cost, metrics=metrics,
+                       time=np.arange(N + 1) * control_dt, current=current, applied=applied,
+                       states=Xs[:4].T.copy(), starts=tuple(records), best_start=best_name,
+                       iterations=iters, total_iterations=total_iters,
+                       solve_s=time.perf_counter() - t0, weights=weights, scenario=scenario,
+                       settings=settings)
+
+
+def prepare_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control_dt: float = 1e-3,
+                  substep: float = 5e-4, weights: CostWeights | str | None = None, max_iter: int = 1000,
+                  tol: float = 1e-6, clip_width: float = 1.0, polish_iter: int = 0, jit: bool | None = None,
+                  cost_start: float = 0.0, ipopt_options: dict | None = None) -> float:
+    """Build the IPOPT NLP that :func:`optimal_bound` with the same arguments solves, and
+    compile it into the disk cache (:func:`jit_cache_dir`), without simulating anything.
+
+    The NLP does not depend on the starts (its cost is J / j_ref with j_ref a parameter),
+    so a process without a compiled simulator can build it: ``reproduce`` does while the
+    simulator's kernel compiles, and the bound then loads it. The arguments are
+    :func:`optimal_bound`'s (checked the same way).
+
+    Returns
+    -------
+    float
+        The build's wall time [s] (about a second when the NLP is in the cache already).
+    """
+    t0 = time.perf_counter()
+    st = _setup(scenario, t_end=t_end, dt=dt, control_dt=control_dt, substep=substep, weights=weights,
+                starts=None, constant_current=None, max_iter=max_iter, tol=tol, clip_width=clip_width,
+                polish_iter=polish_iter, cost_start=cost_start, engine="numpy", workers=None, solver="ipopt",
+                ipopt_options=ipopt_options)
+    tr, main, smooth = st.transcriptions(clip_width)
+    st.ipopt_solvers(tr, main, smooth, max_iter=max_iter, tol=tol, polish_iter=polish_iter,
+                     compiler=_compiler(jit))
+    return time.perf_counter() - t0
+
+def _setup(scenario: Scenario, *, t_end: float, dt: float, control_dt: float, substep: float, weights,
+           starts, constant_current, max_iter: int, tol: float, clip_width: float, polish_iter: int,
+           cost_start: float, engine, workers, solver: str, ipopt_options) -> "_Setup":
+    """The checks of :func:`optimal_bound`'s arguments and everything it builds from them
+    before any simulation: grid, cost, the road's samples, the interval specification."""
     _check_scenario(scenario)
     if weights is None:
         weights = CostWeights()
@@ -548,103 +683,56 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     mask = (np.arange(N) >= first).astype(float)
     count = int(mask.sum()) * m + 1            # samples of the means (the engine's: every plant step)
     nfree = N - dq
+    return _Setup(weights=weights, ipopt_options=ipopt_options, solver=solver, sub=sub, m=m, N=N, dq=dq,
+                  nfree=nfree, ideal=ideal, i_max=i_max, constant_current=constant_current, engine=engine,
+                  names=names, w_tuple=w_tuple, spec=spec, settings=settings, Z=Z, z_last=float(z_half[-1]),
+                  x0=x0, mask=mask, count=count)
 
-    # Start histories from the simulator (commanded currents per controller sample).
-    say(f"bound: {N} intervals x {m} RK4 substeps, {nfree} free commands; simulating starts {names}")
-    histories = _start_histories(scenario, names, t_end, dt, control_dt, sub, constant_current, engine,
-                                 nfree, explicit=starts is not None)
 
-    tr = _Transcription(spec, N, dq, Z, float(z_half[-1]), x0, w_tuple, count, mask)
-    start_data = []
-    for name, u in histories:
-        Xs, ms = tr.forward(u)
-        start_data.append((name, u, Xs, float(np.dot(w_tuple, ms))))
-    finite = [c for *_, c in start_data if np.isfinite(c)]
-    j_ref = min(finite) if finite else 1.0
-    lbu, ubu = (-np.inf, np.inf) if ideal else (0.0, i_max)
-    smooth = clip_width > 0 and not ideal
-    main = _Transcription(replace(spec, clip_width=clip_width), N, dq, Z, float(z_half[-1]), x0, w_tuple,
-                          count, mask) if smooth else tr
-    compiler = _compiler(jit)
-    settings["jit"] = compiler is not None
-    settings["ipopt_options"] = {**IPOPT_OPTIONS, **ipopt_options}
-    settings["solver"] = solver
-    if solver == "fatrop":
-        nlp_solver = main.stage_solver(j_ref, {"max_iter": max_iter, "tol": tol}, compiler)
-    else:
-        nlp_solver = main.solver({**ipopt_options, "max_iter": max_iter, "tol": tol}, "exact", compiler)
-    polisher = (tr.solver({**ipopt_options, "max_iter": polish_iter, "tol": tol}, "limited-memory", compiler)
-                if smooth and polish_iter > 0 else None)
-    say(f"bound: NLP built in {time.perf_counter() - t0:.1f} s; solving from {len(start_data)} start(s)"
-        + (f" (smoothed clip, {clip_width:g} W, then {polish_iter} exact iterations)" if smooth else ""))
+@dataclass(frozen=True)
+class _Setup:
+    """What :func:`_setup` builds from the bound's arguments (checked) before any simulation."""
 
-    def solve_start(item):
-        name, u, Xs, c0 = item
-        ts = time.perf_counter()
-        u_opt, status, iters = main.solve(nlp_solver, Xs, u, lbu, ubu, j_ref)
-        if polisher is not None:
-            Xp, _ = tr.forward(u_opt)
-            u_pol, st_pol, it_pol = tr.solve(polisher, Xp, u_opt, lbu, ubu, j_ref)
-            iters += it_pol
-            # Keep the polish only where it helps the exact cost (it may stop at its limit).
-            if float(np.dot(w_tuple, tr.forward(u_pol)[1])) < float(np.dot(w_tuple, tr.forward(u_opt)[1])):
-                u_opt = u_pol
-        return u_opt, status, iters, time.perf_counter() - ts
+    weights: CostWeights
+    ipopt_options: dict
+    solver: str
+    sub: int                # plant steps per controller sample
+    m: int                  # RK4 substeps per interval
+    N: int                  # intervals (controller samples)
+    dq: int                 # the delay in controller samples
+    nfree: int              # free commands (N - dq)
+    ideal: bool
+    i_max: float            # [A]
+    constant_current: float  # [A]
+    engine: str
+    names: list             # the starts
+    w_tuple: tuple
+    spec: IntervalSpec
+    settings: dict
+    Z: np.ndarray           # (2 m + 1, N) road heights per interval [m]
+    z_last: float           # [m]
+    x0: np.ndarray
+    mask: np.ndarray        # (N,) 1 where an interval counts in the cost
+    count: int              # samples of the means
 
-    n_workers = _workers(workers, len(start_data))
-    settings["workers"] = n_workers
-    solved_starts = _map_starts(solve_start, start_data, n_workers, say)
-    records = []
-    candidates = []  # (cost, kind, name, u, status, success, iterations)
-    for (name, u, Xs, c0), (u_opt, status, iters, solve_s) in zip(start_data, solved_starts):
-        if not ideal:
-            u_opt = np.clip(u_opt, 0.0, i_max)
-        # The certificate: the returned history simulated again in the exact transcription.
-        _, ms = tr.forward(u_opt)
-        c = float(np.dot(w_tuple, ms))
-        ok = status in _SOLVED and np.isfinite(c)
-        rec = BoundStart(name=name, start_cost=c0, cost=c, status=status, success=ok,
-                         iterations=iters, solve_s=solve_s)
-        records.append(rec)
-        say(f"bound: start {name}: J {c0:.6g} -> {c:.6g} ({status}, {iters} iterations, "
-            f"{rec.solve_s:.1f} s)")
-        if np.isfinite(c):
-            candidates.append((c, "ipopt", name, u_opt, status, ok, iters))
-        if np.isfinite(c0):
-            candidates.append((c0, "start", name, u, "start_kept", True, 0))
+    def transcriptions(self, clip_width: float):
+        """(exact, solved, smoothed): the exact transcription, the one IPOPT solves (the
+        clip smoothed over ``clip_width`` W, unless the actuator is ideal) and whether
+        they differ."""
+        tr = _Transcription(self.spec, self.N, self.dq, self.Z, self.z_last, self.x0, self.w_tuple,
+                            self.count, self.mask)
+        smooth = clip_width > 0 and not self.ideal
+        main = _Transcription(replace(self.spec, clip_width=clip_width), self.N, self.dq, self.Z, self.z_last,
+                              self.x0, self.w_tuple, self.count, self.mask) if smooth else tr
+        return tr, main, smooth
 
-    solved = [cd for cd in candidates if cd[1] == "ipopt" and cd[5]]
-    any_solved = bool(solved)
-    pool = candidates if any_solved else [cd for cd in candidates if cd[1] == "ipopt"]
-    if not pool:
-        pool = candidates
-    if not pool:
-        raise BoundSolverError("bound: no start gave a finite cost (every IPOPT run and start "
-                               "history diverged)", None)  # type: ignore[arg-type]
-    cost, kind, best_name, u_best, status, _, iters = min(pool, key=lambda cd: cd[0])
-    Xs, ms = tr.forward(u_best)
-    metrics = {key: float(math.sqrt(max(v, 0.0))) for (_, key), v in zip(SIGNALS, ms)}
-    if w_tuple[4] == 0:
-        metrics.pop("body_acc_weighted_rms_m_s2")
-    metrics["cost"] = cost
-    current = np.concatenate([u_best, np.full(N + 1 - nfree, u_best[-1])])
-    applied = np.concatenate([np.zeros(dq), u_best])[:N]
-    total_iters = sum(rc.iterations for rc in records)
-    if any_solved:
-        msg = (f"best found: J = {cost:.6g} from start {best_name!r} "
-               f"({solver.upper() + ' ' + status if kind == 'ipopt' else 'its own history beat every ' + solver.upper() + ' result'}); "
-               f"{sum(rc.success for rc in records)}/{len(records)} starts solved, "
-               f"{total_iters} iterations in all")
-    else:
-        msg = (f"{solver.upper()} solved no start (statuses: {', '.join(sorted({rc.status for rc in records}))}); "
-               f"the best iterate (J = {cost:.6g}, start {best_name!r}) is kept but carries no "
-               "optimality certificate: raise `max_iter`, loosen `tol` or shorten the record")
-    return BoundResult(success=any_solved, status=status, message=msg, cost=cost, metrics=metrics,
-                       time=np.arange(N + 1) * control_dt, current=current, applied=applied,
-                       states=Xs[:4].T.copy(), starts=tuple(records), best_start=best_name,
-                       iterations=iters, total_iterations=total_iters,
-                       solve_s=time.perf_counter() - t0, weights=weights, scenario=scenario,
-                       settings=settings)
+    def ipopt_solvers(self, tr, main, smooth: bool, *, max_iter: int, tol: float, polish_iter: int, compiler):
+        """IPOPT on ``main`` and, with ``polish_iter``, the exact polisher (each from the disk
+        cache of compiled NLPs where it is there)."""
+        nlp_solver = main.solver({**self.ipopt_options, "max_iter": max_iter, "tol": tol}, "exact", compiler)
+        polisher = (tr.solver({**self.ipopt_options, "max_iter": polish_iter, "tol": tol}, "limited-memory",
+                              compiler) if smooth and polish_iter > 0 else None)
+        return nlp_solver, polisher
 
 
 #: NLP solvers of the bound: IPOPT (the default and the reference) and FATROP (the same NLP
@@ -825,9 +913,8 @@ class _Transcription:
         return Xall, s / self.count
 
     def solver(self, ipopt: dict, hessian: str, compiler: str | None):
-        """IPOPT on the NLP. Its cost is J / j_ref with j_ref a parameter of the NLP (given
-        to :meth:`solve`), not a constant in it: the same bits, and the NLP and its compiled
-        form do not depend on the starts (another set of starts loads it from the cache)."""
+        """IPOPT on the NLP; its cost is J / j_ref with j_ref the NLP's parameter (given to
+        :meth:`solve`), so the NLP, and its compiled form, does not depend on the starts."""
         with casadi_numpy() as ca:
             # The interval function stays one SX function mapped over the record; with
             # a C compiler the NLP's functions are generated once (the map is a loop)
@@ -878,9 +965,8 @@ def _nlpsol(ca, plugin: str, nlp: dict, opts: dict, compiler: str | None):
     compiled from that source is kept in :func:`jit_cache_dir` under the
     SHA-256 of the NLP's serialised expression graph (its constants, the road
     among them, included): a later bound of the same NLP (the same record,
-    car, damper, delay and cost, whatever the starts: the cost's scale j_ref is
-    the NLP's parameter) loads it instead of compiling again (the compilation is
-    most of the NLP's build). A cache that cannot be written
+    car, damper, delay and cost) loads it instead of compiling again (the
+    compilation is most of the NLP's build). A cache that cannot be written
     only costs the compilation.
     """
     if not compiler:

@@ -15,10 +15,33 @@ __all__ = ["bound_section", "frequency_section", "gap_markdown", "frequency_figu
            "write_optimal_section"]
 
 
+def _bound_scenario(road: str, speed: float, seed: int, delay: float, layout: str):
+    from ..params import Actuator
+    from ..roads import make_road
+    from ..simulate import Scenario
+    return Scenario(road=make_road(road, speed=speed, seed=seed), passive_damping=layout == "parallel",
+                    actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
+
+
+def prepare_bound_section(*, road: str = "iso-B", speed: float = 20.0, seed: int = 100, t_end: float = 2.0,
+                          delay: float = 0.028, layout: str = "replace", weights: str = "body_acc=1",
+                          starts=None, engine: str | None = None) -> float:
+    """Compile :func:`bound_section`'s NLP into the disk cache without simulating
+    (:func:`mrsuspension.optimal.bound.prepare_bound`): ``reproduce`` runs it while the
+    simulator's kernel compiles. Returns its wall time [s]. ``starts`` and ``engine``
+    are accepted (the arguments are :func:`bound_kwargs`') and not used: the NLP does not
+    depend on them."""
+    from ..optimal.bound import prepare_bound
+    return prepare_bound(_bound_scenario(road, speed, seed, delay, layout), t_end=t_end, weights=weights)
+
+
 def bound_section(*, road: str = "iso-B", speed: float = 20.0, seed: int = 100, t_end: float = 2.0,
                   delay: float = 0.028, layout: str = "replace", weights: str = "body_acc=1",
-                  controllers=None, engine: str | None = None, progress=None) -> dict:
+                  controllers=None, starts=None, engine: str | None = None, progress=None) -> dict:
     """The bound and the gap table on one record (layout replace, 28 ms by default), as plain data.
+
+    ``starts``: the bound's starts (:func:`mrsuspension.optimal.bound.optimal_bound`; its
+    default starts when None); ``controllers``: the gap table's.
 
     Returns
     -------
@@ -29,13 +52,8 @@ def bound_section(*, road: str = "iso-B", speed: float = 20.0, seed: int = 100, 
         ``record`` (road, speed, seed, t_end_s, delay_s, layout).
     """
     from ..optimal.bound import gap_table, optimal_bound, replay
-    from ..params import Actuator
-    from ..roads import make_road
-    from ..simulate import Scenario
-
-    sc = Scenario(road=make_road(road, speed=speed, seed=seed), passive_damping=layout == "parallel",
-                  actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
-    res = optimal_bound(sc, t_end=t_end, weights=weights, engine=engine, progress=progress)
+    sc = _bound_scenario(road, speed, seed, delay, layout)
+    res = optimal_bound(sc, t_end=t_end, weights=weights, starts=starts, engine=engine, progress=progress)
     check = replay(res, engine=engine)
     rows = gap_table(res, controllers, reference=check.metrics, engine=engine)
     return {"bound": res.to_dict(), "replay": check.to_dict(), "gap": rows,
@@ -56,7 +74,14 @@ def frequency_section(controllers=("passive", "skyhook", "clipped_lqr", "pred_lq
 def gap_markdown(section: dict) -> str:
     """The gap table of :func:`bound_section` as a Markdown table (numbers from the data)."""
     b, rec, rep = section["bound"], section["record"], section["replay"]
-    lines = [f"Bound ({b['label']}, {b.get('solver', 'ipopt').upper()} {b['status']}, best of {len(b['starts'])} starts, "
+    names = [s["name"] for s in b["starts"]]
+    from ..optimal.bound import DEFAULT_STARTS
+    more = [n for n in DEFAULT_STARTS if n not in names]
+    starts = (f"from the {names[0]} start" if len(names) == 1
+              else f"best of {len(names)} starts ({', '.join(names)})")
+    if more:
+        starts += f"; `mrsuspension bound` also solves from {', '.join(more)} by default"
+    lines = [f"Bound ({b['label']}, {b.get('solver', 'ipopt').upper()} {b['status']}, {starts}, "
              f"{b['iterations']} iterations) on {rec['road']} at {rec['speed_m_s']:g} m/s, seed "
              f"{rec['seed']}, {rec['t_end_s']:g} s, layout {rec['layout']}, delay "
              f"{1000 * rec['delay_s']:g} ms: a_b RMS {b['body_acc_rms_m_s2']:.4f} m/s^2 in the "
@@ -157,11 +182,20 @@ def write_optimal_section(out, *, bound: dict | None = None, frequency: dict | N
 
 #: The step label of the bound in ``reproduce``'s resume store.
 BOUND_STEP = "clairvoyant optimal bound"
+#: The bound's starts in ``reproduce``: skyhook's history alone. On the training records
+#: (ISO B, 20 m/s, 28 ms, replace, 5 s, seeds 0-9; ``python benchmarks/bench_optimal.py
+#: starts 5 alone``, 2026-12-18) it ended between 0.19 % below and 0.26 % above the best of
+#: the default two starts (:data:`mrsuspension.optimal.bound.DEFAULT_STARTS`; alone it sets
+#: the cost's scale j_ref itself, so IPOPT takes another path), in about half their CPU
+#: time. ``mrsuspension bound`` keeps both: there they run side by side on two cores, so the
+#: second costs no wall time, but in ``reproduce`` every core is busy and it would cost its
+#: whole solve.
+REPRODUCE_STARTS = ("skyhook",)
 
 
 def bound_kwargs(quick: bool, engine: str | None) -> dict:
     """The arguments of :func:`bound_section` in ``reproduce``."""
-    return dict(t_end=0.5 if quick else 5.0, engine=engine)
+    return dict(t_end=0.5 if quick else 5.0, starts=REPRODUCE_STARTS, engine=engine)
 
 
 def reproduce_optimal(out, *, quick: bool = False, engine: str | None = None, progress=None,

@@ -5,7 +5,7 @@ __all__ = ["timings_markdown"]
 
 
 def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tuple | None = None,
-                     beside=()) -> str:
+                     beside=(), bound_nlp_s: float | None = None) -> str:
     """One row per section: its wall time [s] and whether it was computed or loaded.
 
     ``compute_s`` maps a section's label to the wall time it took when it was
@@ -18,6 +18,9 @@ def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tupl
     ``beside`` ran in a background process beside the others
     (:mod:`mrsuspension.experiments.background`): their time overlaps the
     rest, so the sum of the sections exceeds the command's wall time.
+    ``bound_nlp_s``: the time of the clairvoyant bound's NLP compiled into its
+    disk cache in the background process beside the kernel's compile (the
+    bound's own row then only loads it), its own row.
     """
     loaded, beside = set(loaded), set(beside)
     lines = ["## Run times", "",
@@ -25,7 +28,11 @@ def timings_markdown(compute_s: dict, loaded=(), *, total_s: float, kernel: tupl
     if kernel is not None:
         seconds, message = kernel
         lines.append(f"| compiled kernel (one variant for every section) | {seconds:.1f} | {message}; "
-                     "in a process of its own, while the background process computed the LMI criteria |")
+                     "in a process of its own, while the background process computed the LMI criteria"
+                     + (" and compiled the bound's NLP" if bound_nlp_s is not None else "") + " |")
+    if bound_nlp_s is not None:
+        lines.append(f"| clairvoyant bound's NLP, compiled into its disk cache | {bound_nlp_s:.1f} | "
+                     "in the background process, beside the kernel's compile (the bound then loads it) |")
     for label, s in compute_s.items():
         how = "loaded (time of the earlier run)" if label in loaded else "computed"
         if label in beside and label not in loaded:
