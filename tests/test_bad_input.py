@@ -352,6 +352,7 @@ row("design --tau-max 1e9", ("--tau-max", "(0, 10]"))
 row("design --tau-max 0", ("--tau-max",))
 row("design --tol 1", ("--tol",))
 row("design --delay 5", ("--delay",))
+row("design --tol 1e-300", ("`--tol`", "finer than 1e-09", "scan end"))   # bisected for ever
 
 # 6. Every error names its source: files carry the path (and the TOML line), options the option.
 row("simulate --controller-file {latin1_toml}", ("latin1.toml", "UTF-8"))

@@ -90,3 +90,8 @@ def test_bad_input():
         lmi_stability(A_CLASSIC, [[1.0]], 1.0)
     with pytest.raises(ValueError, match="finite"):
         max_certified_delay(A_CLASSIC, [[np.nan, 0], [0, 0]])
+    # below the spacing of floats near the boundary the bisection never ended
+    with pytest.raises(ValueError, match="`tol` = 1e-300 s is finer"):
+        max_certified_delay(A_CLASSIC, AD_CLASSIC, tol=1e-300)
+    with pytest.raises(ValueError, match="`A0` has 31 states"):
+        delay_margin(np.eye(31), np.eye(31))

@@ -134,6 +134,8 @@ def _run(args) -> int:
         raise ParameterError(f"`--tau-max` must be in (0, 10] s (got {args.tau_max:g}); e.g. 0.2")
     if not 0 < args.tol < args.tau_max:
         raise ParameterError(f"`--tol` must be positive and below --tau-max (got {args.tol:g})")
+    from ..design._common import bisection_tol
+    bisection_tol("--tol", args.tol, args.tau_max)
     if args.gamma is not None:
         from ..design.lmi import check_gamma
         check_gamma("--gamma", args.gamma)

@@ -8,10 +8,10 @@ from scipy.linalg import matrix_balance
 
 from ..errors import ParameterError, ParameterTypeError
 from .._jsonutil import json_float  # noqa: F401  (re-exported for design/)
-from .._validate import finite_array, nonnegative
+from .._validate import finite_array, nonnegative, positive
 
 __all__ = ["square_matrix", "matching_matrix", "delay_terms", "auto_scaling", "json_float",
-           "first_boundary"]
+           "first_boundary", "bisection_tol"]
 
 
 def square_matrix(name: str, value) -> np.ndarray:
@@ -72,6 +72,23 @@ def auto_scaling(*mats: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 
+#: Finest bisection tolerance relative to the scan end: the SDP solver's own tolerances
+#: (about 1e-10) blur the boundary long before, and a tolerance below the spacing of
+#: floats near the boundary never ends the bisection (``--tol 1e-300`` ran for ever).
+MIN_RELATIVE_TOL = 1e-9
+
+
+def bisection_tol(name: str, tol: float, h_max: float) -> float:
+    """``tol`` [s] of a scan-and-bisect over (0, ``h_max``], or ParameterError naming ``name``
+    when it is not positive or finer than :data:`MIN_RELATIVE_TOL` of ``h_max``."""
+    tol = positive(name, tol, "s")
+    if tol < MIN_RELATIVE_TOL * h_max:
+        raise ParameterError(f"`{name}` = {tol:g} s is finer than {MIN_RELATIVE_TOL:g} of the scan end "
+                             f"{h_max:g} s, below what the LMI solver resolves; give at least "
+                             f"{MIN_RELATIVE_TOL * h_max:.3g} s, e.g. 1e-4")
+    return tol
+
+
 def first_boundary(test, h_max: float, n_scan: int, tol: float):
     """Scan (0, h_max] and bisect the first feasible -> infeasible boundary.
 
@@ -98,6 +115,7 @@ def first_boundary(test, h_max: float, n_scan: int, tol: float):
         The last feasible result (None if none), ``"ok"``, ``"whole_scan"``
         (feasible at every scan point) or None, and the scan as (h, margin) pairs.
     """
+    tol = bisection_tol("tol", tol, h_max)
     scan = []
     good = None
     grid = np.linspace(h_max / n_scan, h_max, n_scan)
@@ -129,6 +147,8 @@ def first_boundary(test, h_max: float, n_scan: int, tol: float):
     hi = bad_h
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:       # adjacent floats: nothing left to bisect
+            break
         c = test(mid)
         if c.feasible:
             good, lo = c, mid
