@@ -381,6 +381,8 @@ row("tune {tune_text_bounds_toml} --out {dir}/t4", ("params.sky_damping", "numbe
 row("compare {rig_csv} --lag-ms abc", ("--lag-ms",))
 row("compare {rig_csv} --lag-ms 21", ("--lag-ms", "RISE,FALL"))
 row("runtime replay {sensors_csv} --controller skyhook --sample-time 0", ("--sample-time", "positive"))
+row("runtime replay {sensors_csv} --controller skyhook --damper {steps_csv}", ("`--damper`", "steps.csv", ".json or .toml"))
+row("damper fit {loops_csv} --save {loops_csv}", ("`--save`", "is the input file"))
 row("export --controller skyhook --out {dir}/e4 --sample-time 0", ("--sample-time", "positive"))
 row("freq --bound-window 0", ("--bound-window", "positive"))
 row("freq --settle -1", ("--settle",))
@@ -718,3 +720,15 @@ def test_margin_warns_that_the_lmi_bounds_of_a_large_system_take_minutes(warm, m
                         lambda *a, **k: type("R", (), {"delay": 1.0, "status": "ok"})())
     with pytest.warns(UserWarning, match="--no-lmi skips them"):
         margin.margin_report(np.array([[0.0]]), np.array([[-1.0]]))
+
+
+def test_replay_refuses_to_write_over_its_input(files, warm, tmp_path, capsys):
+    src = tmp_path / "sensors.csv"
+    src.write_text(Path(files["sensors_csv"]).read_text())
+    before = src.read_bytes()
+    rc = main(["runtime", "replay", str(src), "--controller", "skyhook", "--backend", "python",
+               "--out", str(tmp_path / "." / "sensors.csv")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "`--out`" in err and "is the input file" in err
+    assert src.read_bytes() == before          # it was replaced by the current commands

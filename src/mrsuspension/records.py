@@ -391,8 +391,11 @@ def load_damper(path: str | Path) -> SigmoidDamper:
         else:
             data = json.loads(text)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise DataFileError(f"{path}: not a valid {path.suffix.lstrip('.').upper() or 'JSON'} "
-                            f"damper file ({exc})") from None
+        kind = "TOML" if path.suffix.lower() == ".toml" else "JSON"
+        hint = ("" if path.suffix.lower() in (".json", ".toml") else
+                f"; a {path.suffix or 'suffix-less'} file is read as JSON: give the .json or .toml "
+                "file `damper fit --save` writes")
+        raise DataFileError(f"{path}: not a valid {kind} damper file ({exc}){hint}") from None
     if isinstance(data, dict) and isinstance(data.get("damper"), dict):
         data = data["damper"]
     if not isinstance(data, dict):

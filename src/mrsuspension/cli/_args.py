@@ -230,12 +230,13 @@ def output_dir(path, option: str, *, lock: bool = False) -> Path | None:
     return p
 
 
-def output_file(path, option: str, suffixes: tuple[str, ...] = ()) -> Path | None:
+def output_file(path, option: str, suffixes: tuple[str, ...] = (), inputs=()) -> Path | None:
     """Check an output file option before any computation, by trying.
 
-    A directory, a suffix not in ``suffixes`` (when given), a parent that is
-    a file or cannot be written, or an existing file that cannot be opened for
-    writing raises :class:`~mrsuspension.errors.ParameterError` naming ``option``.
+    A directory, a suffix not in ``suffixes`` (when given), one of the command's
+    ``inputs`` (writing would replace it), a parent that is a file or cannot be
+    written, or an existing file that cannot be opened for writing raises
+    :class:`~mrsuspension.errors.ParameterError` naming ``option``.
     The parent folder is created; an existing file is left as it is.
     """
     if path is None:
@@ -243,6 +244,10 @@ def output_file(path, option: str, suffixes: tuple[str, ...] = ()) -> Path | Non
     if not str(path).strip():
         raise ParameterError(f"`{option}` is empty; give a file name")
     p = Path(path)
+    for q in inputs:
+        if q is not None and p.exists() and Path(q).exists() and os.path.samefile(p, q):
+            raise ParameterError(f"`{option}` {str(p)!r} is the input file {str(q)!r}: writing it would "
+                                 "replace the input; give another file name")
     if p.is_dir() or str(path).endswith(("/", os.sep)):
         raise ParameterError(f"`{option}` {str(p)!r} is a directory; give a file name "
                              f"(e.g. {str(p / ('out' + (suffixes[0] if suffixes else '')))!r})")

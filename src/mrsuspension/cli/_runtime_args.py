@@ -47,8 +47,8 @@ def build_runtime(args, backend: str = "auto"):
     sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.sample_time)
     damper = SigmoidDamper()
     if args.damper:
-        from ..lab import load_damper
-        damper = load_damper(args.damper)
+        from ._args import damper_option
+        damper = damper_option(args.damper, "--damper")
     kind = "time_varying" if args.observer == "kalman_tv" else "steady"
     observer = KalmanObserver(kind=kind, road_class=args.road_class, speed=args.speed)
     delay = args.delay_ms / 1000.0

@@ -230,7 +230,7 @@ def _fit(args) -> int:
     from ..lab.identify import JOINT_PARAMETERS, fit_sigmoid, plot_loops
     from ..lab.io import save_damper
 
-    output_file(args.save, "--save", (".json", ".toml"))
+    output_file(args.save, "--save", (".json", ".toml"), inputs=args.files)
     plot_file(args.plot, "--plot")
     if not 0 < args.confidence < 1:
         raise ParameterError(f"`--confidence` must lie in (0, 1) (got {args.confidence:g})")

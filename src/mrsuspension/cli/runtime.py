@@ -34,7 +34,7 @@ def _replay(args) -> int:
     from ..runtime import read_sensor_csv, replay
 
     from .._validate import plausible
-    output_file(args.out, "--out")
+    output_file(args.out, "--out", inputs=(args.file,))
     plausible("--sample-time", args.sample_time, "sample_time")
     read_sensor_csv(args.file, sample_time=args.sample_time)     # bad input fails before compiling
     rt = build_runtime(args, backend=args.backend)
