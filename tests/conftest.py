@@ -17,7 +17,7 @@ import pytest
 # The kernels compile at LLVM optimisation level 1, as `reproduce` compiles them
 # (numba's documented NUMBA_OPT, 3 by default): the kernels' arithmetic is written on
 # explicit lanes without fast-math, so the code gives the same bits, and the compile
-# takes about 15 % less (README, Speed). Set here, before anything imports numba.
+# takes about 15 % less (benchmarks/README.md, Measurement log). Set here, before anything imports numba.
 os.environ.setdefault("NUMBA_OPT", "1")
 
 

@@ -245,7 +245,7 @@ class _Batch:
     groups of one horizon (a group of them predicts on lanes; a mixed group
     predicts lane by lane) and run first, and read back in the parts' order
     (the benchmark's 1850 records of 20 s: 29-35 s against 45 s in twenty
-    calls; README, Speed). Every scenario is computed on its own lanes, so each
+    calls; benchmarks/README.md, Measurement log). Every scenario is computed on its own lanes, so each
     part's numbers are the ones its own call gives
     (``tests/test_control_benchmark.py``)."""
 
