@@ -341,6 +341,9 @@ row("simulate --vehicle {vehicle_stops_toml}", ("vehicle_stops.toml", "[stops]",
 row("simulate --vehicle {vehicle_ok_toml} --tire-damping -1", ("--tire-damping", "non-negative"))
 row("simulate --vehicle {vehicle_ok_toml} --stops {dir}/none.toml", ("--stops", "does not exist"))
 row("simulate --vehicle {examples}/vehicle_full.toml --model-vehicle {vehicle_ok_toml}", ("--model-vehicle", "full car"))
+row("simulate --preview --t-end 0.05", ("`--preview`", "needs --vehicle", "--preview-sensor"))   # was ignored
+row("export --controller open_loop --out {dir}/e11", ("open_loop", "simulator only"))   # asked for an absent option
+row("runtime replay {sensors_csv} --controller open_loop", ("open_loop", "simulator only"))
 row("simulate --vehicle {vehicle_ok_toml} --model-damper {dir}/none.json", ("--model-damper", "does not exist"))
 row("simulate --delay-file {dir}/none.csv", ("--delay-file", "none.csv"))
 row("simulate --delay-file {delay_short_csv} --t-end 1", ("--delay-file", "ends at", "t_end"))
@@ -732,3 +735,25 @@ def test_replay_refuses_to_write_over_its_input(files, warm, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "`--out`" in err and "is the input file" in err
     assert src.read_bytes() == before          # it was replaced by the current commands
+
+
+@pytest.mark.parametrize("argv, option", [
+    ("export --controller skyhook --out {dir}/e12 --preview-points 5", "--preview-points"),
+    ("simulate --controller skyhook --t-end 0.01 --engine numpy --preview-sensor {examples}/preview_250ms.toml",
+     "--preview-sensor"),
+    ("simulate --vehicle {examples}/vehicle_full.toml --controller skyhook --t-end 0.01 --engine numpy --preview",
+     "--preview"),
+])
+def test_a_preview_no_law_reads_is_named_in_one_warning(argv, option, files, warm, tmp_path, capsys):
+    rc = main([a.format(**{**files, "dir": str(tmp_path)}) for a in argv.split()])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    warned = [ln for ln in err.splitlines() if "warning:" in ln]
+    assert len(warned) == 1 and f"`{option}` is ignored" in warned[0] and "skyhook reads no preview" in warned[0]
+
+
+def test_a_preview_a_law_reads_is_not_warned_about(files, warm, tmp_path, capsys):
+    rc = main(["export", "--controller", "pred_lqr", "--delay-ms", "28", "--layout", "replace",
+               "--out", str(tmp_path / "e"), "--preview-points", "5"])
+    assert rc == 0
+    assert "warning" not in capsys.readouterr().err

@@ -10,7 +10,7 @@ from ..control.registry import (controller_class, load_controller_file, make_con
 from ..errors import ParameterError
 
 __all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit",
-           "check_horizon"]
+           "check_horizon", "warn_unread_preview"]
 
 
 def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
@@ -97,6 +97,10 @@ def controller_choices(names: list[str], args) -> list[ControllerChoice]:
                 c.params.setdefault("sample_time", ol.sample_time)
     for c in choices:
         if c.name == "open_loop" and "currents" not in c.params:
+            if not hasattr(args, "current_file"):       # runtime, export: no --current-file option
+                raise ParameterError("--controller open_loop replays a recorded current in the simulator only "
+                                     "(simulate --current-file); the runtime and export run feedback laws: "
+                                     "choose another controller")
             raise ParameterError("--controller open_loop needs --current-file FILE.csv (columns time,current)")
         if c.name == "python":
             raise ParameterError("the `python` controller takes a callable; use it from the API "
@@ -161,3 +165,17 @@ def check_horizon(ctrl, delay: float, dt: float, dt_option: str, delay_option: s
                              f"horizon of `{getattr(law, 'name', type(law).__name__)}` holds at "
                              f"most {PRED_RING}: give a coarser {dt_option} (at least {tau / PRED_RING:.3g} s) "
                              f"or a shorter {'delay' if horizon is None else 'horizon'}")
+
+
+def warn_unread_preview(names, option: str) -> None:
+    """One warning line naming ``option`` when none of the controllers ``names`` reads a
+    preview window: the package's own laws read one only when predictor-based (pred_*,
+    mpc); a law of a ``--law-module`` may read it (no warning then)."""
+    import warnings
+
+    from ..control.predictive import _Predictive
+    names = list(dict.fromkeys(names))
+    own = [n for n in names if controller_class(n).__module__.startswith("mrsuspension.")]
+    if names and len(own) == len(names) and not any(issubclass(controller_class(n), _Predictive) for n in own):
+        warnings.warn(f"`{option}` is ignored: {', '.join(own)} read{'s' if len(own) == 1 else ''} no preview "
+                      "window (only the predictor-based laws do: pred_lqr, pred_skyhook, pred_sh_add, mpc)")

@@ -34,7 +34,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ..vehicle import PerCorner, VehicleRoad, VehicleScenario
     from ..vehicle.control import VEHICLE_CONTROLLERS
     from ..vehicle.io import load_vehicle
-    from ._controllers import _fields, check_horizon, controller_choices, current_file_limit
+    from ._controllers import _fields, check_horizon, controller_choices, current_file_limit, warn_unread_preview
     from ._args import simulate_seeds as _seeds
 
     damper = SigmoidDamper()
@@ -102,6 +102,8 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
         if preview:
             raise ParameterError("give --preview (the rear laws read the front road passed) or "
                                  "--preview-sensor (every corner reads the sensor), not both")
+    if (preview or sensor is not None) and all(c is not None for _, c in entries):   # vehicle laws: may read it
+        warn_unread_preview([c.name for _, c in entries], "--preview" if preview else "--preview-sensor")
     scenarios, labels = [], []
     for (name, choice), delay, dd, seed in itertools.product(entries, delays, design or [None], seeds):
         if choice is None:

@@ -79,6 +79,9 @@ def _main(args) -> int:
     _delay_and_layout(args)
     output_dir(args.out, "--out", lock=True)
     rt = build_runtime(args, backend="python")
+    if args.preview_points:
+        from ._controllers import warn_unread_preview
+        warn_unread_preview([rt.controller.name], "--preview-points")
     res = export_c(rt, args.out)
     if args.json:
         print(dump_json(dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,

@@ -10,7 +10,8 @@ import numpy as np
 from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, named, naming, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
-from ._controllers import add_controller_args, check_horizon, controller_choices, current_file_limit
+from ._controllers import (add_controller_args, check_horizon, controller_choices, current_file_limit,
+                           warn_unread_preview)
 from ..errors import ParameterError
 
 __all__ = ["register", "build_scenarios", "record_plan", "load_stops", "quarter_vehicle", "RECORD_BUDGET"]
@@ -164,6 +165,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
         preview = load_preview_sensor(args.preview_sensor)
         with naming("--preview-sensor"):
             preview.samples(args.control_dt)     # its times must be whole controller samples
+        warn_unread_preview([c.name for c in choices], "--preview-sensor")
     scenarios, labels = [], []
     for choice, delay, dd, seed in itertools.product(choices, delays, design or [None], seeds):
         name = choice.name
@@ -198,6 +200,9 @@ def _main(args) -> int:
     if getattr(args, "vehicle", None):  # --- vehicle: the half/full car engine ---
         from ._vehicle import main_vehicle
         return main_vehicle(args)
+    if getattr(args, "preview", False):
+        raise ParameterError("`--preview` needs --vehicle (the rear laws read the road the front wheels passed); "
+                             "the quarter car has no front axle: give --preview-sensor FILE.toml instead")
     from ..simulate import simulate
     from ..summary import scenario_metrics
 
