@@ -35,7 +35,8 @@ from . import physics, running
 from .result import PLANT_METRICS, SUMMARY_KEYS, SimulationResult, status_messages
 from .scenario import Batch, Scenario, StepGrid, make_grid, pack_batch
 
-__all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS", "law_groups", "law_outputs", "actuator_step"]
+__all__ = ["run", "step_chunk_numpy", "EngineState", "CHUNK_STEPS", "law_groups", "law_outputs", "actuator_step",
+           "divergence_step"]
 
 #: Plant steps per road chunk: bounds the memory of generated road samples.
 CHUNK_STEPS = 4000
@@ -288,14 +289,22 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             rec[r, 5] = applied
             rec[r, 6] = f1
         if stepping:
-            new = np.stack((x0n, x1n, x2n, x3n))
-            bad = ~np.all(np.isfinite(new) & (np.abs(new) <= b.limits[:, None]), axis=0)
-            newly = bad & (st.alive > 0)
-            if newly.any():
-                st.diverged_at[newly] = (k + 1) * h
-                st.alive[newly] = 0.0
-            x = np.where(st.alive > 0, new, x)
+            x = divergence_step(np.stack((x0n, x1n, x2n, x3n)), x, b.limits, st.alive, st.diverged_at, (k + 1) * h)
     st.x = x
+
+
+def divergence_step(new: np.ndarray, x: np.ndarray, limits: np.ndarray, alive: np.ndarray,
+                    diverged_at: np.ndarray, t: float) -> np.ndarray:
+    """The state after a plant step, for both numpy steppers: ``new`` (nx, n) where a
+    scenario is alive, its last state ``x`` where it is not. A scenario whose new state
+    is non-finite or beyond ``limits`` (nx,) stops here: ``alive`` 0 and ``diverged_at``
+    ``t`` (both (n,), updated in place)."""
+    bad = ~np.all(np.isfinite(new) & (np.abs(new) <= limits[:, None]), axis=0)
+    newly = bad & (alive > 0)
+    if newly.any():
+        diverged_at[newly] = t
+        alive[newly] = 0.0
+    return np.where(alive > 0, new, x)
 
 
 def actuator_step(k: int, sub: int, delay, force_reading, cmd_buf, applied, gain_rise, gain_fall, force_buf, x,

@@ -56,7 +56,8 @@ from ..simulate import physics as qphysics
 from ..simulate import running
 from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..engine.driver import chunk_bounds, drive
-from ..simulate.engine import LONG_CHUNK_STEPS, SETTLING_REL_BAND, actuator_step, law_groups, law_outputs
+from ..simulate.engine import (LONG_CHUNK_STEPS, SETTLING_REL_BAND, actuator_step, divergence_step, law_groups,
+                               law_outputs)
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile, packed_law
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
@@ -731,12 +732,7 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid, metric
                 rec_c[:, r, 5, i] = applied[i]
                 rec_c[:, r, 6, i] = f1[i]
         if stepping:
-            bad = ~np.all(np.isfinite(xn) & (np.abs(xn) <= b.limits[:, None]), axis=0)
-            newly = bad & (st.alive > 0)
-            if newly.any():
-                st.diverged_at[newly] = (k + 1) * h
-                st.alive[newly] = 0.0
-            X = np.where(st.alive > 0, xn, X)
+            X = divergence_step(xn, X, b.limits, st.alive, st.diverged_at, (k + 1) * h)
     st.x = np.ascontiguousarray(X.T)
     st.io[:, 0, :] = applied.T
 
