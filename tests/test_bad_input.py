@@ -426,6 +426,14 @@ row("simulate --seeds 5:2", ("--seeds",))
 row("simulate --seed 1.5", ("--seed", "integer seed"))
 row("simulate --seed 3 --seeds 2", ("--seed", "--seeds", "not both"))
 row("bound --seed 1.5", ("--seed", "integer"))
+# An empty entry inside a list (a value lost, e.g. an empty shell variable) was skipped silently;
+# a trailing comma ("100,") is still the list [100].
+for opt, text in (("--seeds", "100,,101"), ("--seeds", ",100"), ("--delay-ms", "0,,28"), ("--controller", "skyhook,,passive")):
+    row(["simulate", opt, text], (f"`{opt}` has an empty entry", text))
+row("simulate --vehicle {vehicle_ok_toml} --controller skyhook,,passive", ("`--controller` has an empty entry",))
+row("freq --controller passive,,skyhook", ("`--controller` has an empty entry",))
+row("bound --starts skyhook,,pred_lqr", ("`--starts` has an empty entry",))
+row("bound --gap-controllers skyhook,,pred_lqr", ("`--gap-controllers` has an empty entry",))
 
 # 8. Files and options whose defects got through: a traceback, exit 0 or a message naming
 #    an internal name instead of the option or the file.
@@ -476,6 +484,8 @@ row("freq --delay-ms 1e9", ("--delay-ms", "implausible"))
 row(["freq", "--controller", ""], ("--controller", "names no controller"))
 row("freq --n-frequencies 2 --window 0.2 --settle 0.1", ("comfort band", "--n-frequencies", "--window"))
 row("freq --n-frequencies 1", ("--n-frequencies", ">= 2"))
+row("freq --bound-window 4", ("`--bound-window`", "--bound-frequencies"))    # was silently ignored
+row("freq --bound-settle 1", ("`--bound-settle`", "--bound-frequencies"))
 row("sweep-report {sweep_list}", ("manifest.json", "JSON list"))
 row("export --controller-file {ctrl_delay_text_toml} --out {dir}/e5", ("controller file", "delay_ms", "string"))
 row("export --controller-file {ctrl_delay_huge_toml} --out {dir}/e6", ("controller file", "delay_ms", "implausible"))

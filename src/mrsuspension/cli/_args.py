@@ -21,7 +21,7 @@ from .._files import DirectoryLock, LOCK_NAME
 from .._jsonutil import dumps
 from ..errors import ParameterError
 
-__all__ = ["Parser", "finite_float", "strict_int", "parse_values", "parse_seeds", "dump_json",
+__all__ = ["Parser", "finite_float", "strict_int", "comma_list", "parse_values", "parse_seeds", "dump_json",
            "output_dir", "output_file", "plot_file", "plot_suffixes", "add_budget_args",
            "check_run_size", "parse_bytes", "release_outputs", "DEFAULT_MAX_STEPS",
            "DEFAULT_MAX_MEMORY", "record_plan", "RECORD_BUDGET", "simulate_seeds", "say_seeds", "precheck_simulate", "load_stops"]
@@ -71,6 +71,18 @@ class Parser(argparse.ArgumentParser):
 RECORD_BUDGET = 4e6
 
 
+def comma_list(text, option: str) -> list[str]:
+    """The stripped entries of a comma list option; a trailing comma is allowed ("100,"),
+    an empty entry elsewhere ("100,,101", ",100": a value lost, e.g. an empty shell variable)
+    raises ParameterError naming ``option``."""
+    s = str(text).strip()
+    parts = [p.strip() for p in (s[:-1] if s.endswith(",") else s).split(",")]
+    if len(parts) > 1 and not all(parts):
+        raise ParameterError(f"`{option}` has an empty entry (got {text!r}); remove the extra comma or "
+                             "fill in the missing value")
+    return [p for p in parts if p]
+
+
 def parse_values(text: str, name: str) -> list[float]:
     """Parse ``"28"``, ``"0,5,28"`` or an inclusive range ``"0:45:5"`` into floats.
 
@@ -91,7 +103,7 @@ def parse_values(text: str, name: str) -> list[float]:
                                      "use a coarser step")
             values = [lo + i * step for i in range(n)]
         else:
-            values = [float(p) for p in text.split(",") if p.strip()]
+            values = [float(p) for p in comma_list(text, name)]
     except ValueError as exc:
         if isinstance(exc, ParameterError):
             raise
@@ -138,7 +150,7 @@ def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[in
             raise ParameterError(f"`{option}` {text!r} is more than {MAX_SEEDS} seeds; run fewer")
         _below_limit(hi, option)
         return list(range(lo, hi + 1, step))
-    parts = [p.strip() for p in s.split(",") if p.strip()]     # "100," is the list [100]
+    parts = comma_list(s, option)      # "100," is the list [100]; "100,,101" is refused
     if not parts or not all(re.fullmatch(r"\d+", p) for p in parts):
         raise bad
     if len(parts) > MAX_SEEDS:
@@ -416,7 +428,7 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
             if d is not None:
                 plausible(opt, d, "delay_ms")
     text = args.controller if args.controller is not None else "passive"
-    n_ctrl = len([c for c in text.split(",") if c.strip()]) + len(getattr(args, "controller_file", []) or [])
+    n_ctrl = len(comma_list(text, "--controller")) + len(getattr(args, "controller_file", []) or [])
     n = max(1, n_ctrl) * len(delays) * len(design) * len(seeds) * corners
     steps = n * (args.t_end / args.dt)
     record = bool(args.out) or str(args.record_every) != "auto"

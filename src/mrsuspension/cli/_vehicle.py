@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ._args import damper_option, delay_file_option, dump_json, naming, parse_values
+from ._args import comma_list, damper_option, delay_file_option, dump_json, naming, parse_values
 
 __all__ = ["build_vehicle_scenarios", "main_vehicle"]
 
@@ -53,7 +53,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     plant = _plant_options(args)
     text = args.controller if args.controller is not None else (
         "" if getattr(args, "controller_file", None) else "passive")
-    names = [c.strip() for c in text.split(",") if c.strip()]
+    names = comma_list(text, "--controller")
     # Vehicle-only controllers (modal_skyhook) take `--param [modal_skyhook.]NAME=VALUE`;
     # every other name goes through the registry as for the quarter car.
     vehicle_params: dict = {n: {} for n in names if n in VEHICLE_CONTROLLERS}

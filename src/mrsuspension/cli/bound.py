@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ._args import add_budget_args, check_run_size, dump_json, named, output_dir
+from ._args import add_budget_args, check_run_size, comma_list, dump_json, named, output_dir
 
 __all__ = ["register"]
 
@@ -83,17 +83,16 @@ def _main(args) -> int:
         raise ParameterError(f"`--delay-ms` must be non-negative (got {args.delay_ms:g})")
     damper = SigmoidDamper()
     if args.damper:
-        from ..lab import load_damper
-        damper = load_damper(args.damper)
+        from ._args import damper_option
+        damper = damper_option(args.damper, "--damper")
     delay = args.delay_ms / 1000.0
     road = make_road(args.road, speed=args.speed, seed=args.seed)
     sc = Scenario(road=road, damper=damper, passive_damping=args.layout == "parallel",
                   actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
-    starts = None if args.starts is None else [s.strip() for s in args.starts.split(",") if s.strip()]
+    starts = None if args.starts is None else comma_list(args.starts, "--starts")
     if starts == ["all"]:
         starts = "all"
-    gap_names = None if args.gap_controllers is None else [
-        s.strip() for s in args.gap_controllers.split(",") if s.strip()]
+    gap_names = None if args.gap_controllers is None else comma_list(args.gap_controllers, "--gap-controllers")
     if gap_names is not None:
         from ..control import controller_names
         bad = [n for n in gap_names if n not in controller_names()]

@@ -5,7 +5,7 @@ import sys
 
 import numpy as np
 
-from ._args import add_budget_args, check_run_size, dump_json, named, parse_values, plot_file
+from ._args import add_budget_args, check_run_size, comma_list, dump_json, named, parse_values, plot_file
 
 __all__ = ["register"]
 
@@ -45,8 +45,8 @@ def register(sub) -> None:
     p.add_argument("--bound-frequencies", default=None,
                    help="also the clairvoyant optimal bound's gains at these frequencies [Hz], comma "
                         "list of multiples of 1/--bound-window (one NLP each: slow)")
-    p.add_argument("--bound-window", type=float, default=2.0, help="the bound's measured window [s]")
-    p.add_argument("--bound-settle", type=float, default=0.5, help="the bound's transient left out [s]")
+    p.add_argument("--bound-window", type=float, default=None, help="the bound's measured window [s] (2)")
+    p.add_argument("--bound-settle", type=float, default=None, help="the bound's transient left out [s] (0.5)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, help="PNG of the gains")
     add_budget_args(p)
@@ -80,11 +80,17 @@ def _main(args) -> int:
         raise ParameterError(f"`--f-max` {args.f_max:g} Hz must stay below a quarter of the controller rate, "
                              f"1 / (4 --control-dt) = {0.25 / args.control_dt:g} Hz; lower --f-max or give a "
                              "finer --control-dt")
+    given = [opt for opt, v in (("--bound-window", args.bound_window), ("--bound-settle", args.bound_settle))
+             if v is not None]
+    if given and not args.bound_frequencies:
+        raise ParameterError(f"`{given[0]}` sets the optimal bound's run: give --bound-frequencies too, or drop it")
+    args.bound_window = 2.0 if args.bound_window is None else args.bound_window
+    args.bound_settle = 0.5 if args.bound_settle is None else args.bound_settle
     if args.bound_settle < 0:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 2:
         raise ParameterError(f"`--n-frequencies` must be an integer >= 2 (got {args.n_frequencies})")
-    names = [c.strip() for c in args.controller.split(",") if c.strip()]
+    names = comma_list(args.controller, "--controller")
     if not names:
         raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. passive,skyhook")
     bad = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._args import (RECORD_BUDGET, add_budget_args, damper_option, delay_file_option, dump_json, load_stops, named, naming, parse_values,  # noqa: F401
+from ._args import (RECORD_BUDGET, add_budget_args, comma_list, damper_option, delay_file_option, dump_json, load_stops, named, naming, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import (add_controller_args, check_horizon, controller_choices, current_file_limit,
@@ -140,7 +140,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
 
     text = args.controller if args.controller is not None else (
         "" if getattr(args, "controller_file", None) else "passive")
-    choices = controller_choices([c.strip() for c in text.split(",") if c.strip()], args)
+    choices = controller_choices(comma_list(text, "--controller"), args)
     if not choices:
         raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. "
                              "--controller passive,skyhook")
