@@ -82,7 +82,8 @@ def _main(args) -> int:
     sensing_kw = dict(sensors=production, seeds=(100,) if args.quick else tuple(range(100, 110)),
                       t_end=1.0 if args.quick else 8.0, metrics_start=0.2 if args.quick else 2.0,
                       params=setup.controller_params or None, faults=BENCHMARK_FAULTS)
-    from ..report.optimal import BOUND_STEP, bound_kwargs, bound_section, prepare_bound_section
+    from ..report.optimal import (BOUND_STEP, FREQUENCY_STEP, bound_kwargs, bound_section, frequency_kwargs,
+                                  frequency_section, prepare_bound_section)
     from ..experiments.preview_benchmark import run_preview_benchmark
     preview_label = "preview benchmark (preview sensor, pred_lqr and mpc, held-out seeds)"
     preview_kw = dict(seeds=(100, 101) if args.quick else tuple(range(100, 110)),
@@ -110,6 +111,11 @@ def _main(args) -> int:
             # The preview benchmark (quarter car, compiled engine) after it.
             if not store.has(preview_label):
                 jobs["preview"] = bg.submit(run_preview_benchmark, **preview_kw)
+            # The frequency benchmark last: it runs here if it has not started there by
+            # the time this process needs it (when the bound takes longer than the
+            # sections here), and there if the background process got to it first.
+            if not store.has(FREQUENCY_STEP):
+                jobs["freq"] = bg.submit(frequency_section, **frequency_kwargs(args.quick, setup.engine))
 
         # The LMI criteria first, in the background process beside the compile (this
         # process then never loads the LMI solvers: about 45 MB less at its peak).
@@ -156,6 +162,10 @@ def _main(args) -> int:
             t = time.perf_counter()
             return compute(), time.perf_counter() - t
 
+        def beside_if_started(job, label, compute):
+            """:func:`beside_step`, but computed here if the job has not started yet there."""
+            return beside_step(None if job is None or job.cancel() else job, label, compute)
+
         rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
                       before_kernel=wait_for_kernel if warm is not None else None,
                       critical_step=lambda: beside_step(jobs.get("critical"), CRITICAL_STEP, critical_delays),
@@ -170,7 +180,9 @@ def _main(args) -> int:
         say("clairvoyant optimal bound and frequency-domain benchmark ...")
         op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store,
                                bound_step=lambda: beside_step(jobs.get("bound"), BOUND_STEP, lambda: bound_section(
-                                   **bound_kwargs(args.quick, setup.engine), progress=say)))
+                                   **bound_kwargs(args.quick, setup.engine), progress=say)),
+                               frequency_step=lambda: beside_if_started(jobs.get("freq"), FREQUENCY_STEP, lambda: (
+                                   frequency_section(**frequency_kwargs(args.quick, setup.engine)))))
         report = Path(paths["report"])
         from .._files import write_text
         write_text(report, report.read_text() + "\n" + Path(op["markdown"]).read_text())

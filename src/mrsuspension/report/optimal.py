@@ -180,8 +180,9 @@ def write_optimal_section(out, *, bound: dict | None = None, frequency: dict | N
     return paths
 
 
-#: The step label of the bound in ``reproduce``'s resume store.
+#: The step labels of the bound and the frequency benchmark in ``reproduce``'s resume store.
 BOUND_STEP = "clairvoyant optimal bound"
+FREQUENCY_STEP = "frequency-domain benchmark"
 #: The bound's starts in ``reproduce``: skyhook's history alone. On the training records
 #: (ISO B, 20 m/s, 28 ms, replace, 5 s, seeds 0-9; ``python benchmarks/bench_optimal.py
 #: starts 5 alone``, 2026-12-18) it ended between 0.19 % below and 0.26 % above the best of
@@ -198,22 +199,32 @@ def bound_kwargs(quick: bool, engine: str | None) -> dict:
     return dict(t_end=0.5 if quick else 5.0, starts=REPRODUCE_STARTS, engine=engine)
 
 
+def frequency_kwargs(quick: bool, engine: str | None) -> dict:
+    """The arguments of :func:`frequency_section` in ``reproduce`` (``quick``: 8
+    frequencies, 1 s settles)."""
+    kw = dict(settle=1.0, reference_settle=1.0, frequencies=np.array([0.5, 1.0, 1.5, 2.5, 4.0, 7.0, 12.0, 20.0])) \
+        if quick else {}
+    return dict(engine=engine, **kw)
+
+
 def reproduce_optimal(out, *, quick: bool = False, engine: str | None = None, progress=None,
-                      store=None, bound_step=None) -> dict:
+                      store=None, bound_step=None, frequency_step=None) -> dict:
     """The one call ``reproduce`` makes: the bound and gap table on ISO-B (seed 100, 20 m/s,
     layout replace, 28 ms) and the frequency benchmark at 0 and 28 ms, written by
     :func:`write_optimal_section` into ``out``. ``quick``: a 0.5 s record and 8 frequencies
     (1 s settles).
     ``store`` (:class:`mrsuspension.experiments.resume.StepStore`) keeps and reloads both steps;
-    ``bound_step`` (optional) returns (bound, seconds) instead of computing it here (the
-    result of a background process)."""
+    ``bound_step`` and ``frequency_step`` (optional) return (bound, seconds) and
+    (frequency benchmark, seconds) instead of computing them here (the results of a
+    background process)."""
     from ..experiments.resume import StepStore
     store = store or StepStore(None, {})
-    kw = dict(settle=1.0, reference_settle=1.0, frequencies=np.array([0.5, 1.0, 1.5, 2.5, 4.0, 7.0, 12.0, 20.0])) \
-        if quick else {}
     # The frequency benchmark first: with the bound in a background process it runs
     # while the bound finishes, instead of after waiting for it.
-    frequency = store.run("frequency-domain benchmark", lambda: frequency_section(engine=engine, **kw))
+    if frequency_step is not None:
+        frequency = store.run(FREQUENCY_STEP, frequency_step, timed=True)
+    else:
+        frequency = store.run(FREQUENCY_STEP, lambda: frequency_section(**frequency_kwargs(quick, engine)))
     if bound_step is not None:
         bound = store.run(BOUND_STEP, bound_step, timed=True)
     else:
