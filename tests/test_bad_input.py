@@ -417,6 +417,11 @@ row("sweep-report {sweep_dir} --top 0", ("--top",))
 row("bound --seed -1", ("--seed",))
 row("bound --t-end 0", ("--t-end", "positive"))
 row("bound --gap-controllers nosuch", ("--gap-controllers", "nosuch"))
+# Each ran a whole solve: a wrapped iteration limit (0 iterations), a gap list --no-gap drops,
+# a road that leaves the car at rest (its replay check failed after the solve).
+row("bound --max-iter 100000000000000000000000", ("`--max-iter`", "32-bit", "at most 2147483647"))
+row("bound --no-gap --gap-controllers skyhook", ("`--gap-controllers`", "`--no-gap`"))
+row("bound --road zero", ("`--road zero`", "at rest"))
 
 # 7. One seed vocabulary.
 row("simulate --seeds 1.5,", ("--seeds", "1.5,"))

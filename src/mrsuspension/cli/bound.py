@@ -15,7 +15,7 @@ def register(sub) -> None:
         description="Best found commanded-current history with the whole road known in advance "
                     "(same car, damper, delay and layout as `simulate`), its replay through the "
                     "simulator, and the gap of every controller to it.")
-    p.add_argument("--road", default="bump", help="bump | random | eq22 | iso-A..iso-H | zero")
+    p.add_argument("--road", default="bump", help="bump | random | eq22 | iso-A..iso-H")
     p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: the paper's)")
     p.add_argument("--seed", type=int, default=0, help="road seed (random roads)")
     p.add_argument("--t-end", type=float, default=2.0, help="record length [s]")
@@ -55,6 +55,10 @@ def register(sub) -> None:
                               max_iter="--max-iter", workers="--workers"))
 
 
+#: Largest ``--max-iter``: IPOPT and FATROP count iterations in a C int.
+MAX_ITER = 2 ** 31 - 1
+
+
 def _main(args) -> int:
     from ..errors import ParameterError
     from ..optimal.bound import CostWeights, gap_table, optimal_bound, replay
@@ -75,6 +79,15 @@ def _main(args) -> int:
     for opt in ("t_end", "dt", "control_dt", "substep"):
         if not getattr(args, opt) > 0:
             raise ParameterError(f"`--{opt.replace('_', '-')}` must be positive [s] (got {getattr(args, opt):g})")
+    if args.max_iter > MAX_ITER:      # IPOPT's counter is a C int: a larger one wrapped to no iteration at all
+        raise ParameterError(f"`--max-iter` {args.max_iter} is beyond the solver's 32-bit iteration counter "
+                             f"(at most {MAX_ITER}); give e.g. 1000")
+    if args.no_gap and args.gap_controllers is not None:
+        raise ParameterError("`--gap-controllers` lists the controllers of the gap table that `--no-gap` skips; "
+                             "give one of them, not both")
+    if str(args.road).strip().lower() == "zero":
+        raise ParameterError("`--road zero` leaves the car at rest: the bound has nothing to reject (its replay "
+                             "check then fails on signals of zero); give a road, e.g. --road bump or iso-B")
     check_run_size(f"bound ({args.t_end:g} s at dt {args.dt:g} s)", steps=args.t_end / args.dt * 20,
                    memory=args.t_end / args.substep * 2e4, args=args,
                    hint="shorten --t-end or coarsen --dt/--substep")
