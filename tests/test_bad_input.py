@@ -200,6 +200,8 @@ def files(tmp_path_factory):
     put("tune_speed_neg.toml", _tune().replace("speeds = [20.0]", "speeds = [-20.0]", 1))
     put("tune_bump_text.toml", _tune().replace("[test]\n", '[test]\nbump = "yes"\n'))
     put("tune_dt_big.toml", _tune(dt=0.5))
+    put("tune_dup_objective.toml", _tune().replace('["body_acc", "tire_load"]', '["body_acc", "body_acc"]', 1))
+    put("tune_passive.toml", _tune().replace('controller = "skyhook"', 'controller = "passive"', 1))
     put("tune_training_list.toml", 'training = ["iso-B"]\n' + _tune().replace(
         '[training]\nroads = ["iso-B"]\nspeeds = [20.0]\nseeds = [0]\n', ""))
     put("sensors_2ms.toml", "sample_time = 0.002\n")
@@ -481,6 +483,8 @@ row("tune {tune_speed_text_toml} --out {dir}/t10", ("tune_speed_text.toml", "tra
 row("tune {tune_speed_neg_toml} --out {dir}/t11", ("tune_speed_neg.toml", "training.speeds", "positive"))
 row("tune {tune_bump_text_toml} --out {dir}/t12", ("tune_bump_text.toml", "test.bump", "true or false"))
 row("tune {tune_dt_big_toml} --out {dir}/t13", ("tune_dt_big.toml", "run.dt", "run.control_dt"))
+row("tune {tune_dup_objective_toml} --out {dir}/t18", ("`objectives`", "'body_acc' twice"))   # was tuned as one
+row("tune {tune_passive_toml} --out {dir}/t19", ("'passive' has no parameter 'sky_damping'", "(none)"))  # a TypeError's text
 row("tune {tune_training_list_toml} --out {dir}/t14", ("tune_training_list.toml", "`training`", "table"))
 row("compare {rig_csv} --lag-ms 1e9,1e9", ("--lag-ms", "implausible"))
 row(["bound", "--gap-controllers", ""], ("--gap-controllers", "names no controller"))

@@ -275,7 +275,7 @@ def make_controller(name: str, **params):
     _check_name(name)
     valid = _parameter_names(name)
     unknown = sorted(set(params) - set(valid))
-    if unknown and valid:
+    if unknown and (valid or dataclasses.is_dataclass(_CLASSES[name])):
         raise ParameterError(f"controller {name!r} has no parameter {unknown[0]!r}; "
                              f"its parameters: {', '.join(valid) or '(none)'}")
     try:

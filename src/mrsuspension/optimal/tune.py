@@ -123,9 +123,9 @@ def parameter_bounds(controller: str, overrides: Mapping[str, Any] | None = None
     bounds = {k: tuple(v) for k, v in dict(getattr(cls, "TUNABLE", {}) or {}).items()}
     fixed: dict = {}
     for name, v in dict(overrides or {}).items():
-        if fields_ and name not in fields_:
+        if dataclasses.is_dataclass(cls) and name not in fields_:
             raise ParameterError(f"tune file: controller {controller!r} has no parameter {name!r}; "
-                                 f"its parameters: {', '.join(sorted(fields_))}")
+                                 f"its parameters: {', '.join(sorted(fields_)) or '(none)'}")
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             fixed[name] = float(v)
             bounds.pop(name, None)
@@ -209,6 +209,10 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
     if bad or not objectives:
         raise ParameterError(f"{source}: `objectives` must be names among {', '.join(OBJECTIVES)} "
                              f"(got {list(objectives)})")
+    if len(set(objectives)) < len(objectives):
+        twice = next(o for o in objectives if objectives.count(o) > 1)
+        raise ParameterError(f"{source}: `objectives` names {twice!r} twice (got {list(objectives)}); "
+                             "list each objective once")
     run = dict(data.get("run", {}))
     known_run = {"generations", "population", "t_end", "dt", "control_dt", "delay_ms", "layout", "seed",
                  "engine"}
