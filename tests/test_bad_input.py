@@ -200,6 +200,7 @@ def files(tmp_path_factory):
     put("tune_speed_neg.toml", _tune().replace("speeds = [20.0]", "speeds = [-20.0]", 1))
     put("tune_bump_text.toml", _tune().replace("[test]\n", '[test]\nbump = "yes"\n'))
     put("tune_dt_big.toml", _tune(dt=0.5))
+    put("ctrl_ok.toml", 'controller = "skyhook"\n[params]\nsky_damping = 2000.0\n')
     put("tune_dup_objective.toml", _tune().replace('["body_acc", "tire_load"]', '["body_acc", "body_acc"]', 1))
     put("tune_passive.toml", _tune().replace('controller = "skyhook"', 'controller = "passive"', 1))
     put("tune_training_list.toml", 'training = ["iso-B"]\n' + _tune().replace(
@@ -441,6 +442,15 @@ row("simulate --vehicle {vehicle_ok_toml} --controller skyhook,,passive", ("`--c
 row("freq --controller passive,,skyhook", ("`--controller` has an empty entry",))
 row("bound --starts skyhook,,pred_lqr", ("`--starts` has an empty entry",))
 row("bound --gap-controllers skyhook,,pred_lqr", ("`--gap-controllers` has an empty entry",))
+# The same scenario twice (twice the work, a duplicated row) or a file's data read twice.
+for cmd, word in (("simulate --seeds 1,01", "`--seeds` lists 1 twice"), ("simulate --delay-ms 0,0.0", "`--delay-ms` lists 0.0"),
+                  ("simulate --controller skyhook,skyhook", "`--controller` lists 'skyhook'"),
+                  ("simulate --vehicle {vehicle_ok_toml} --controller skyhook,skyhook", "`--controller` lists"),
+                  ("freq --delay-ms 0,0", "`--delay-ms` lists"), ("bound --starts skyhook,skyhook", "`--starts` lists"),
+                  ("simulate --controller-file {ctrl_ok_toml} --controller-file {dir}/./ctrl_ok.toml", "same file"),
+                  ("damper fit {loops_csv} {dir}/./loops.csv", "same file"),
+                  ("compare {rig_csv} {dir}/./rig.csv", "given twice")):
+    row(cmd, (word,))
 
 # 8. Files and options whose defects got through: a traceback, exit 0 or a message naming
 #    an internal name instead of the option or the file.

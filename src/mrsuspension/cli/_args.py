@@ -21,7 +21,7 @@ from .._files import DirectoryLock, LOCK_NAME
 from .._jsonutil import dumps
 from ..errors import ParameterError
 
-__all__ = ["Parser", "finite_float", "strict_int", "comma_list", "parse_values", "parse_seeds", "dump_json",
+__all__ = ["Parser", "finite_float", "strict_int", "comma_list", "no_repeats", "same_files", "parse_values", "parse_seeds", "dump_json",
            "output_dir", "output_file", "plot_file", "plot_suffixes", "add_budget_args",
            "check_run_size", "parse_bytes", "release_outputs", "DEFAULT_MAX_STEPS",
            "DEFAULT_MAX_MEMORY", "record_plan", "RECORD_BUDGET", "simulate_seeds", "say_seeds", "precheck_simulate", "load_stops"]
@@ -81,6 +81,27 @@ def comma_list(text, option: str) -> list[str]:
         raise ParameterError(f"`{option}` has an empty entry (got {text!r}); remove the extra comma or "
                              "fill in the missing value")
     return [p for p in parts if p]
+
+
+def no_repeats(items, option: str) -> list:
+    """``items``, or ParameterError naming ``option`` when one is listed twice (the same
+    scenario run twice: twice the work for a duplicated row)."""
+    items = list(items)
+    seen = set()
+    for x in items:
+        if x in seen:
+            raise ParameterError(f"`{option}` lists {x!r} twice; give each once")
+        seen.add(x)
+    return items
+
+
+def same_files(paths, option: str) -> None:
+    """ParameterError naming ``option`` when two of ``paths`` are one file (its data read twice)."""
+    paths = [Path(p) for p in paths]
+    for i, p in enumerate(paths):
+        for q in paths[:i]:
+            if p.exists() and q.exists() and os.path.samefile(p, q):
+                raise ParameterError(f"`{option}`: {str(p)!r} and {str(q)!r} are the same file; give it once")
 
 
 def parse_values(text: str, name: str) -> list[float]:
@@ -155,7 +176,7 @@ def parse_seeds(text, option: str = "--seeds", *, count: bool = True) -> list[in
         raise bad
     if len(parts) > MAX_SEEDS:
         raise ParameterError(f"`{option}` lists more than {MAX_SEEDS} seeds; run fewer")
-    return [_below_limit(int(p), option) for p in parts]
+    return no_repeats([_below_limit(int(p), option) for p in parts], option)
 
 
 def _below_limit(seed: int, option: str) -> int:
@@ -419,16 +440,18 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
     if args.control_dt > args.t_end:
         raise ParameterError(f"`--control-dt` ({args.control_dt:g} s) must not exceed `--t-end` ({args.t_end:g} s): "
                              "the law would sample once; give the controller sample time in s, e.g. 0.001")
-    delays = parse_values(args.delay_ms, "--delay-ms")
-    design = [None] if args.design_delay_ms is None else parse_values(args.design_delay_ms,
-                                                                      "--design-delay-ms")
+    delays = no_repeats(parse_values(args.delay_ms, "--delay-ms"), "--delay-ms")
+    design = [None] if args.design_delay_ms is None else no_repeats(
+        parse_values(args.design_delay_ms, "--design-delay-ms"), "--design-delay-ms")
     from .._validate import plausible
     for opt, values in (("--delay-ms", delays), ("--design-delay-ms", design)):
         for d in values:
             if d is not None:
                 plausible(opt, d, "delay_ms")
     text = args.controller if args.controller is not None else "passive"
-    n_ctrl = len(comma_list(text, "--controller")) + len(getattr(args, "controller_file", []) or [])
+    n_ctrl = len(no_repeats(comma_list(text, "--controller"), "--controller")) \
+        + len(getattr(args, "controller_file", []) or [])
+    same_files(getattr(args, "controller_file", []) or [], "--controller-file")
     n = max(1, n_ctrl) * len(delays) * len(design) * len(seeds) * corners
     steps = n * (args.t_end / args.dt)
     record = bool(args.out) or str(args.record_every) != "auto"

@@ -54,6 +54,12 @@ def _main(args) -> int:
                          f"got {len(names)}")
     if len(names) == 1:
         names = names * len(args.files)
+    import os
+    for i, (path, name) in enumerate(zip(args.files, names)):
+        for q, m in list(zip(args.files, names))[:i]:
+            if name == m and os.path.exists(path) and os.path.exists(q) and os.path.samefile(path, q):
+                raise ParameterError(f"rig run {path!r} is given twice with controller {name!r} (as {q!r}); "
+                                     "give it once")
     if args.lag_ms:
         parts = parse_values(args.lag_ms, "--lag-ms")
         if len(parts) != 2 or "," not in args.lag_ms or min(parts) <= 0:

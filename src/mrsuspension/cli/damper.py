@@ -9,7 +9,7 @@ import argparse
 
 from ..errors import DataFileError, ParameterError
 from ..params import SigmoidDamper
-from ._args import damper_option, dump_json, output_file, parse_values, plot_file
+from ._args import damper_option, dump_json, output_file, parse_values, plot_file, same_files
 
 __all__ = ["register"]
 
@@ -238,6 +238,7 @@ def _fit(args) -> int:
         raise ParameterError(f"`--current-tolerance` must be positive [A] (got {args.current_tolerance:g})")
     import numpy as np
 
+    same_files(args.files, "FILE")
     records = [_read(args, ("displacement", "force", "current"), ("velocity", "time"), path=p,
                      monotonic_time=False) for p in args.files]
     parts = [_loop_samples(r) for r in records]

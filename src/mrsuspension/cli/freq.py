@@ -5,7 +5,8 @@ import sys
 
 import numpy as np
 
-from ._args import add_budget_args, check_run_size, comma_list, dump_json, named, parse_values, plot_file
+from ._args import (add_budget_args, check_run_size, comma_list, dump_json, named, no_repeats, parse_values,
+                    plot_file)
 
 __all__ = ["register"]
 
@@ -90,13 +91,14 @@ def _main(args) -> int:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 2:
         raise ParameterError(f"`--n-frequencies` must be an integer >= 2 (got {args.n_frequencies})")
-    names = comma_list(args.controller, "--controller")
+    names = no_repeats(comma_list(args.controller, "--controller"), "--controller")
     if not names:
         raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. passive,skyhook")
     bad = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
     if bad:
         raise ParameterError(f"`--controller`: {bad[0]!r} is not a registered closed-loop controller")
-    delays = [plausible("--delay-ms", d, "delay_ms") / 1000.0 for d in parse_values(args.delay_ms, "--delay-ms")]
+    delays = [plausible("--delay-ms", d, "delay_ms") / 1000.0
+              for d in no_repeats(parse_values(args.delay_ms, "--delay-ms"), "--delay-ms")]
     n_runs = args.n_frequencies * (max(1, len(names)) + 2) * len(delays)
     record = max(tm["settle"], tm["reference_settle"]) + (args.window or tm["min_window"] or 0.0)
     # The shortest record first: a huge --n-frequencies is refused before its grid is built.
