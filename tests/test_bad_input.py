@@ -344,6 +344,10 @@ row("simulate --vehicle {vehicle_stops_toml}", ("vehicle_stops.toml", "[stops]",
 row("simulate --vehicle {vehicle_ok_toml} --tire-damping -1", ("--tire-damping", "non-negative"))
 row("simulate --vehicle {vehicle_ok_toml} --stops {dir}/none.toml", ("--stops", "does not exist"))
 row("simulate --vehicle {examples}/vehicle_full.toml --model-vehicle {vehicle_ok_toml}", ("--model-vehicle", "full car"))
+row("simulate --design-delay-ms 10 --controller skyhook", ("`--design-delay-ms`", "(skyhook)"))   # was ignored
+row("simulate --vehicle {examples}/vehicle_full.toml --design-delay-ms 10 --controller modal_skyhook",
+    ("`--design-delay-ms`", "(modal_skyhook)"))
+row("simulate --design-delay-ms 10 --controller dd_smc --param design_delay=0.01", ("`--design-delay-ms`", "(dd_smc)"))
 row("simulate --preview --t-end 0.05", ("`--preview`", "needs --vehicle", "--preview-sensor"))   # was ignored
 row("export --controller open_loop --out {dir}/e11", ("open_loop", "simulator only"))   # asked for an absent option
 row("runtime replay {sensors_csv} --controller open_loop", ("open_loop", "simulator only"))

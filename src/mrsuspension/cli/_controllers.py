@@ -10,7 +10,7 @@ from ..control.registry import (controller_class, load_controller_file, make_con
 from ..errors import ParameterError
 
 __all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit",
-           "check_horizon", "warn_unread_preview"]
+           "check_horizon", "warn_unread_preview", "check_design_delay_used"]
 
 
 def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
@@ -179,3 +179,15 @@ def warn_unread_preview(names, option: str) -> None:
     if names and len(own) == len(names) and not any(issubclass(controller_class(n), _Predictive) for n in own):
         warnings.warn(f"`{option}` is ignored: {', '.join(own)} read{'s' if len(own) == 1 else ''} no preview "
                       "window (only the predictor-based laws do: pred_lqr, pred_skyhook, pred_sh_add, mpc)")
+
+
+def check_design_delay_used(choices, args, shown=None) -> None:
+    """Refuse ``--design-delay-ms`` when no listed controller takes it (a law with a
+    ``design_delay`` parameter that its ``--param``/file does not set already): it was
+    ignored, each of its values running the same scenario again."""
+    if getattr(args, "design_delay_ms", None) is None:
+        return
+    if not any("design_delay" in _fields(c.name) and "design_delay" not in c.params for c in choices):
+        names = ", ".join(shown if shown is not None else [c.label for c in choices]) or "(none)"
+        raise ParameterError(f"`--design-delay-ms` is the design delay of dd_smc, smc, smith and dd_smc_comfort; "
+                             f"no listed controller ({names}) takes it: drop it or add one of them")

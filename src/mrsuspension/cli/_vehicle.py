@@ -34,7 +34,8 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ..vehicle import PerCorner, VehicleRoad, VehicleScenario
     from ..vehicle.control import VEHICLE_CONTROLLERS
     from ..vehicle.io import load_vehicle
-    from ._controllers import _fields, check_horizon, controller_choices, current_file_limit, warn_unread_preview
+    from ._controllers import (_fields, check_design_delay_used, check_horizon, controller_choices,
+                               current_file_limit, warn_unread_preview)
     from ._args import simulate_seeds as _seeds
 
     damper = SigmoidDamper()
@@ -78,6 +79,8 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     sub = argparse.Namespace(**{**vars(args), "param": rest})
     choices = controller_choices(reg, sub) if (reg or getattr(args, "controller_file", None)) else []
     current_file_limit(choices, damper, args)
+    # a vehicle law (modal_skyhook) has no design delay either
+    check_design_delay_used(choices, args, shown=names + [c.label for c in choices if c.source is not None])
     for n, kw in vehicle_params.items():
         VEHICLE_CONTROLLERS[n](**kw)            # validates the gains now, before any run
     by_name = iter(c for c in choices if c.source is None)
