@@ -390,6 +390,9 @@ row("runtime replay {latin1_csv} --controller skyhook", ("latin1.csv", "UTF-8"))
 row("tune {tune_text_bounds_toml} --out {dir}/t4", ("params.sky_damping", "numbers"))
 row("compare {rig_csv} --lag-ms abc", ("--lag-ms",))
 row("compare {rig_csv} --lag-ms 21", ("--lag-ms", "RISE,FALL"))
+row("compare {rig_csv} --controller skyhook --design-delay-ms 10", ("`--design-delay-ms`", "(skyhook)"))  # was ignored
+row("compare {rig_csv} --controller nosuch", ("`--controller` 'nosuch'", "closed-loop"))   # named the file
+row("compare {rig_csv} --damper {steps_csv}", ("`--damper`", "steps.csv"))
 row("runtime replay {sensors_csv} --controller skyhook --sample-time 0", ("--sample-time", "positive"))
 row("runtime replay {sensors_csv} --controller skyhook --damper {steps_csv}", ("`--damper`", "steps.csv", ".json or .toml"))
 row("damper fit {loops_csv} --save {loops_csv}", ("`--save`", "is the input file"))

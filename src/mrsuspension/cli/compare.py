@@ -41,7 +41,8 @@ def register(subparsers) -> None:
 
 def _main(args) -> int:
     from ..lab.compare import compare_run, comparison_table, plot_psd
-    from ..lab.io import load_damper, parse_assignments, read_record
+    from ..lab.io import parse_assignments, read_record
+    from ._args import damper_option
 
     from .._validate import plausible
     plot_file(args.plot, "--plot")
@@ -54,6 +55,14 @@ def _main(args) -> int:
                          f"got {len(names)}")
     if len(names) == 1:
         names = names * len(args.files)
+    from ..control import controller_names
+    unknown = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
+    if unknown:
+        raise ParameterError(f"`--controller` {unknown[0]!r} is not a registered closed-loop controller; choose "
+                             f"one of {', '.join(n for n in controller_names() if n not in ('open_loop', 'python'))}")
+    if args.design_delay_ms is not None and not any(n in ("dd_smc", "smc", "smith") for n in names):
+        raise ParameterError(f"`--design-delay-ms` is the design delay of dd_smc, smc and smith; no run's "
+                             f"controller ({', '.join(dict.fromkeys(names))}) takes it: drop it")
     import os
     for i, (path, name) in enumerate(zip(args.files, names)):
         for q, m in list(zip(args.files, names))[:i]:
@@ -69,7 +78,7 @@ def _main(args) -> int:
         actuator = Actuator.from_response_times(parts[0] / 1e3, parts[1] / 1e3)
     else:
         actuator = Actuator(delay=args.delay_ms / 1e3, max_delay=max(0.1, 1.5e-3 * args.delay_ms))
-    damper = load_damper(args.damper) if args.damper else None
+    damper = damper_option(args.damper, "--damper") if args.damper else None
     column_map = parse_assignments(args.column, "--column")
     units = parse_assignments(args.unit, "--unit")
     runs = []
