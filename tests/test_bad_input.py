@@ -200,6 +200,8 @@ def files(tmp_path_factory):
     put("tune_speed_neg.toml", _tune().replace("speeds = [20.0]", "speeds = [-20.0]", 1))
     put("tune_bump_text.toml", _tune().replace("[test]\n", '[test]\nbump = "yes"\n'))
     put("tune_dt_big.toml", _tune(dt=0.5))
+    put("sensors_text.toml", 'sample_time = "0.001"\n')
+    put("sensors_bool.toml", "sample_time = 0.001\n[body_acc]\nbias = true\n")
     put("ctrl_ok.toml", 'controller = "skyhook"\n[params]\nsky_damping = 2000.0\n')
     put("tune_dup_objective.toml", _tune().replace('["body_acc", "tire_load"]', '["body_acc", "body_acc"]', 1))
     put("tune_passive.toml", _tune().replace('controller = "skyhook"', 'controller = "passive"', 1))
@@ -394,6 +396,9 @@ row("compare {rig_csv} --controller skyhook --design-delay-ms 10", ("`--design-d
 row("compare {rig_csv} --controller nosuch", ("`--controller` 'nosuch'", "closed-loop"))   # named the file
 row("compare {rig_csv} --damper {steps_csv}", ("`--damper`", "steps.csv"))
 row("runtime replay {sensors_csv} --controller skyhook --sample-time 0", ("--sample-time", "positive"))
+# A number written as text or a boolean in a sensor file was read as one ("0.001" -> 0.001, true -> 1.0).
+row("runtime replay {sensors_csv} --controller skyhook --sensors {sensors_text_toml}", ("sensors_text.toml", "`sample_time`", "string"))
+row("simulate --sensing estimated --sensors {sensors_bool_toml}", ("sensors_bool.toml", "[body_acc] `bias`", "boolean"))
 row("runtime replay {sensors_csv} --controller skyhook --damper {steps_csv}", ("`--damper`", "steps.csv", ".json or .toml"))
 row("damper fit {loops_csv} --save {loops_csv}", ("`--save`", "is the input file"))
 row("export --controller skyhook --out {dir}/e4 --sample-time 0", ("--sample-time", "positive"))

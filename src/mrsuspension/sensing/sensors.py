@@ -69,12 +69,11 @@ DEFAULT_STUCK_TIME = 0.02
 
 
 def _number(where: str, name: str, value, *, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{where}`{name}` must be a number (got {value!r})") from None
-    if not math.isfinite(v):
-        raise ParameterError(f"{where}`{name}` must be finite (got {v})")
+    from .._validate import finite
+    try:      # a string ("0.001") or a boolean (true) is not read as a number
+        v = finite(name, value)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}{exc}") from None
     if positive and v <= 0:
         raise ParameterError(f"{where}`{name}` must be positive (got {v:g})")
     if nonneg and v < 0:
