@@ -494,6 +494,14 @@ row("simulate --tire-damping 1e12", ("--tire-damping", "implausible"))
 row("simulate --control-dt 10 --t-end 1", ("--control-dt", "--t-end"))
 row("simulate --sensing estimated --sensors {sensors_2ms_toml}", ("--sensors", "sample_time"))
 row(["simulate", "--out", ""], ("--out", "is empty"))
+# An empty input option (an unset shell variable) ran with the default instead.
+for opt in ("--damper", "--sensors", "--stops", "--vehicle", "--model-vehicle", "--model-damper", "--preview-sensor"):
+    row(["simulate", opt, ""], (f"`{opt}` is empty", "leave the option out"))
+row(["simulate", "--delay-file", ""], ("`--delay-file` is empty",))      # was "lab file '.' is a directory"
+row(["runtime", "replay", "{sensors_csv}", "--controller", "skyhook", "--sensors", ""], ("`--sensors` is empty",))
+row(["export", "--controller", "skyhook", "--out", "{dir}/e13", "--damper", ""], ("`--damper` is empty",))
+row(["damper", "response", "{steps_csv}", "--damper", ""], ("`--damper` is empty",))
+row(["sweep", "{study_ok_toml}", "--out", "{dir}/s11", "--scheduler", ""], ("`--scheduler` is empty",))
 row(["sweep", "{study_ok_toml}", "--out", ""], ("--out", "is empty"))
 row("simulate --vehicle {vehicle_ok_toml} --speed 1e-9", ("--speed", "implausible", "limit 0.001 m/s"))
 row("bound --speed 1e-300 --t-end 0.5", ("--speed", "implausible", "limit 0.001 m/s"))

@@ -89,8 +89,26 @@ def _show_warning(command: str, message, category, filename, lineno, file=None, 
           file=sys.stderr if file is None else file)
 
 
+#: Options naming an input file (or module, or address): an empty value ("--damper ''", an
+#: unset shell variable) read as "not given" and ran with the default instead.
+_INPUT_OPTIONS = ("damper", "model_damper", "sensors", "stops", "vehicle", "model_vehicle", "preview_sensor",
+                  "delay_file", "current_file", "controller_file", "law_module", "scheduler")
+
+
+def _refuse_empty_inputs(args) -> None:
+    for dest in _INPUT_OPTIONS:
+        v = getattr(args, dest, None)
+        for x in (v if isinstance(v, list) else [v]):
+            if isinstance(x, str) and not x.strip():
+                raise ParameterError(f"`--{dest.replace('_', '-')}` is empty; give a "
+                                     + ("scheduler address" if dest == "scheduler" else
+                                        "module or file" if dest == "law_module" else "file name")
+                                     + ", or leave the option out")
+
+
 def _run(args) -> int:
     """The command's own function, after loading the ``--law-module`` modules; its exit code."""
+    _refuse_empty_inputs(args)
     if getattr(args, "law_module", None):
         from ..control.registry import load_law_module
         for spec in args.law_module:
