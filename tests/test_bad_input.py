@@ -806,3 +806,15 @@ def test_a_preview_a_law_reads_is_not_warned_about(files, warm, tmp_path, capsys
                "--out", str(tmp_path / "e"), "--preview-points", "5"])
     assert rc == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def test_replay_of_faulty_cells_prints_no_numpy_warning(warm, tmp_path, capsys):
+    """inf/-inf cells are faults the runtime drops and counts; the Python backend printed
+    'invalid value encountered in scalar subtract' for them."""
+    src = tmp_path / "faulty.csv"
+    src.write_text("time,body_acc,wheel_acc,deflection\n"
+                   + "".join(f"{k * 1e-3:.3f},inf,-inf,1e308\n" for k in range(20)))
+    rc = main(["runtime", "replay", str(src), "--controller", "pred_lqr", "--delay-ms", "28",
+               "--backend", "python"])
+    err = capsys.readouterr().err
+    assert rc == 0 and "warning" not in err, err

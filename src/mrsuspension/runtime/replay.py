@@ -216,7 +216,10 @@ def replay(path: str | Path, runtime) -> ReplayResult:
     out = np.empty(rec.time.size)
     mode = np.zeros(rec.time.size, dtype=np.int8)
     for i in range(rec.time.size):
-        c = runtime.step(rec.measurements[i])
+        # A nan/inf reading is a fault the step drops and counts (its test `y - y != 0` is
+        # nan for them): no numpy warning per faulty cell on the Python backend.
+        with np.errstate(invalid="ignore", over="ignore"):
+            c = runtime.step(rec.measurements[i])
         mode[i] = runtime.mode
         if not math.isfinite(c):
             return ReplayResult(rec.time[:i], out[:i], False, "failed",
