@@ -58,6 +58,18 @@ def test_resume_keeps_finished_generations(tmp_path):
         tune(other, tmp_path, evaluate=quadratic, progress=None)
 
 
+@pytest.mark.parametrize("field, value", [("t_end", 0.1), ("delay", 0.0), ("layout", "parallel"),
+                                          ("fixed", {"ground_damping": 900.0})])
+def test_resume_refuses_a_run_whose_objectives_would_differ(tmp_path, field, value):
+    """A resume with another record length, delay, layout or fixed parameter mixed the old
+    trials' objectives with the new ones in one front."""
+    from dataclasses import replace
+    spec = parse_tune({**BASE, "run": {**BASE["run"], "generations": 1, "population": 4}})
+    tune(spec, tmp_path, evaluate=quadratic, progress=None)
+    with pytest.raises(ParameterError, match=f"another problem.*its {field} was"):
+        tune(replace(spec, **{field: value}), tmp_path, evaluate=quadratic, progress=None)
+
+
 @pytest.mark.slow
 def test_simulated_tuning_in_process_and_on_dask(tmp_path):
     distributed = pytest.importorskip("distributed")

@@ -449,13 +449,19 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                                 directions=["minimize"] * len(metrics), load_if_exists=True)
     signature = {"controller": spec.controller, "objectives": list(spec.objectives),
                  "bounds": {k: list(v) for k, v in spec.bounds.items()},
-                 "training": [c.label() for c in spec.training], "population": spec.population}
+                 "training": [c.label() for c in spec.training], "population": spec.population,
+                 # what a trial's objectives depend on: resuming with another record length, step,
+                 # delay, layout or fixed parameter mixed trials of two problems in one front
+                 "t_end": spec.t_end, "dt": spec.dt, "control_dt": spec.control_dt, "delay": spec.delay,
+                 "layout": spec.layout, "fixed": dict(spec.fixed)}
     old = study.user_attrs.get("signature")
     if old is None:
         study.set_user_attr("signature", signature)
-    elif old != signature:
+    elif any(old.get(k, v) != v for k, v in signature.items()):     # a key a database lacks: not compared
+        diff = next(k for k, v in signature.items() if old.get(k, v) != v)
         raise ParameterError(f"`--out` {out} holds a tuning of another problem ({old['controller']}, "
-                             f"{old['objectives']}); use a new directory")
+                             f"{old['objectives']}; its {diff} was {old[diff]!r}, now {signature[diff]!r}); "
+                             "use a new directory")
     # An interrupted generation: its unfinished trials are failed and the generation runs again.
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
         study.tell(t.number, state=optuna.trial.TrialState.FAIL)
