@@ -818,3 +818,14 @@ def test_replay_of_faulty_cells_prints_no_numpy_warning(warm, tmp_path, capsys):
                "--backend", "python"])
     err = capsys.readouterr().err
     assert rc == 0 and "warning" not in err, err
+
+
+def test_replay_reads_the_controller_files_delay_and_layout(files, warm, tmp_path, capsys):
+    """export took delay_ms / layout from a controller file; runtime replay ignored them and
+    replayed the law at 0 ms in the parallel layout."""
+    import json
+    cf = tmp_path / "pred.toml"
+    cf.write_text('controller = "pred_lqr"\ndelay_ms = 28.0\nlayout = "replace"\n')
+    rc = main(["runtime", "replay", files["sensors_csv"], "--controller-file", str(cf), "--backend", "python", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["delay_s"] == pytest.approx(0.028) and doc["layout"] == "replace"

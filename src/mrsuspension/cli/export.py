@@ -42,9 +42,9 @@ def _file_settings(args) -> dict:
     return out
 
 
-def _delay_and_layout(args) -> None:
+def _delay_and_layout(args, require: bool = True) -> None:
     """Fill ``--delay-ms`` / ``--layout`` from the controller file or the defaults
-    (0 ms, parallel); a delay-aware law must have both stated."""
+    (0 ms, parallel); with ``require`` (export) a delay-aware law must have both stated."""
     from dataclasses import fields
 
     from ..control import controller_class
@@ -66,7 +66,7 @@ def _delay_and_layout(args) -> None:
             raise ParameterError(f"controller file: `layout` must be 'parallel' or 'replace' (got {given['layout']!r})")
         args.layout = given["layout"]
     missing = [opt for opt, v in (("--delay-ms", args.delay_ms), ("--layout", args.layout)) if v is None]
-    if aware and missing:
+    if require and aware and missing:
         raise ParameterError(f"`{name}` is delay-aware: give {' and '.join(missing)} (e.g. --delay-ms 28 "
                              "--layout replace, as benchmarked) or `delay_ms`/`layout` in the controller file")
     args.delay_ms = 0.0 if args.delay_ms is None else args.delay_ms

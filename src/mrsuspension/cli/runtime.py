@@ -21,6 +21,8 @@ def register(sub) -> None:
                                     "time,current,mode and print the fault counters and fallback spans.")
     r.add_argument("file", help="sensor CSV file")
     add_runtime_arguments(r)
+    # None: the controller file's top-level delay_ms / layout, else 0 ms and parallel (as export reads them)
+    r.set_defaults(delay_ms=None, layout=None)
     r.add_argument("--out", default=None,
                    help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
     r.add_argument("--backend", choices=("auto", "numba", "python"), default="auto",
@@ -34,6 +36,8 @@ def _replay(args) -> int:
     from ..runtime import read_sensor_csv, replay
 
     from .._validate import plausible
+    from .export import _delay_and_layout
+    _delay_and_layout(args, require=False)
     output_file(args.out, "--out", inputs=(args.file,))
     plausible("--sample-time", args.sample_time, "sample_time")
     read_sensor_csv(args.file, sample_time=args.sample_time)     # bad input fails before compiling
@@ -45,7 +49,7 @@ def _replay(args) -> int:
             f"{t!r},{c!r},{m}\n" for t, c, m in zip(res.time.tolist(), res.current.tolist(),
                                                     res.mode.tolist())))
     summary = dict(res.summary(), controller=rt.controller.describe(), observer=args.observer,
-                   backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay,
+                   backend=rt.backend, sample_time_s=rt.sample_time, delay_s=rt.actuator.delay, layout=args.layout,
                    out=args.out)
     if args.json:
         print(dump_json(summary))
