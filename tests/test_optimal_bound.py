@@ -274,44 +274,36 @@ def test_new_ipopt_defaults_and_cached_nlp_match_the_earlier_settings(tmp_path, 
     assert abs(plain.cost - new.cost) <= 0.005 * new.cost, (plain.cost, new.cost)
 
 
-def test_the_compiled_nlp_does_not_depend_on_the_starts(tmp_path, monkeypatch):
+def test_the_compiled_nlp_does_not_depend_on_the_starts_and_can_be_prepared(tmp_path, monkeypatch):
     """The NLP's cost is J / j_ref with j_ref (the best start's cost) a parameter of the
     NLP, not a constant in it: a bound from other starts on the same record, whose best
     start and so j_ref differ (skyhook's history beats the constant current's here),
-    loads the NLP the first one compiled (one cached library)."""
-    from mrsuspension.optimal.bound import jit_cache_dir
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    loads the NLP the first one compiled (one cached library). ``prepare_bound``
+    compiles, without simulating, that same NLP: a bound after it compiles nothing and
+    returns, bit for bit, the history of the bound that compiled its own."""
+    from mrsuspension.optimal.bound import jit_cache_dir, prepare_bound
     sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
-    kw = dict(t_end=0.2, substep=2e-4, jit=True, workers=1, engine="numba")
-    one = optimal_bound(sc, starts=("constant",), **kw)
+    kw = dict(t_end=0.2, substep=2e-4, jit=True)
+    run = dict(workers=1, engine="numba", **kw)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "fresh"))
+    one = optimal_bound(sc, starts=("constant",), **run)
     libs = sorted(jit_cache_dir().glob("nlp_*.so"))
     assert len(libs) == 1
-    two = optimal_bound(sc, starts=("constant", "skyhook"), **kw)
+    two = optimal_bound(sc, starts=("constant", "skyhook"), **run)
     assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs     # loaded, not compiled again
     assert one.success and two.success
     by_name = {st.name: st for st in two.starts}
     assert by_name["skyhook"].start_cost < by_name["constant"].start_cost == one.starts[0].start_cost
 
-
-def test_prepared_nlp_is_the_one_the_bound_loads(tmp_path, monkeypatch):
-    """``prepare_bound`` compiles, without simulating, the NLP the bound with the same
-    arguments solves: the bound then compiles nothing (one cached library) and returns,
-    bit for bit, the history of a bound in an empty cache (its NLP's cost is J / j_ref
-    with j_ref a parameter, so the NLP does not depend on the starts)."""
-    from mrsuspension.optimal.bound import jit_cache_dir, prepare_bound
-    sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
-    kw = dict(t_end=0.2, substep=2e-4, jit=True)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "fresh"))
-    fresh = optimal_bound(sc, workers=1, engine="numba", **kw)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "prepared"))
     assert prepare_bound(sc, **kw) > 0
     libs = sorted(jit_cache_dir().glob("nlp_*.so"))
     assert len(libs) == 1
-    res = optimal_bound(sc, workers=1, engine="numba", **kw)
+    res = optimal_bound(sc, starts=("constant",), **run)
     assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs     # loaded, not compiled again
-    assert res.success and fresh.success
-    np.testing.assert_array_equal(res.current, fresh.current)
-    assert [s.iterations for s in res.starts] == [s.iterations for s in fresh.starts]
+    assert res.success
+    np.testing.assert_array_equal(res.current, one.current)
+    assert [s.iterations for s in res.starts] == [s.iterations for s in one.starts]
     with pytest.raises(ParameterError, match="weight"):
         prepare_bound(sc, t_end=0.2, weights="body_acc=-1")
 
