@@ -21,7 +21,8 @@ from .._files import DirectoryLock, LOCK_NAME
 from .._jsonutil import dumps
 from ..errors import ParameterError
 
-__all__ = ["Parser", "finite_float", "strict_int", "comma_list", "no_repeats", "same_files", "parse_values", "parse_seeds", "dump_json",
+__all__ = ["Parser", "finite_float", "strict_int", "comma_list", "no_repeats", "same_files", "parse_values",
+           "parse_seeds", "dump_json",
            "output_dir", "output_file", "plot_file", "plot_suffixes", "add_budget_args",
            "check_run_size", "parse_bytes", "release_outputs", "DEFAULT_MAX_STEPS",
            "DEFAULT_MAX_MEMORY", "record_plan", "RECORD_BUDGET", "simulate_seeds", "say_seeds", "precheck_simulate", "load_stops"]
