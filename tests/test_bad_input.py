@@ -829,3 +829,21 @@ def test_replay_reads_the_controller_files_delay_and_layout(files, warm, tmp_pat
     rc = main(["runtime", "replay", files["sensors_csv"], "--controller-file", str(cf), "--backend", "python", "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0 and doc["delay_s"] == pytest.approx(0.028) and doc["layout"] == "replace"
+
+
+def test_a_long_run_on_the_numpy_engine_is_announced_in_one_warning():
+    """``--engine numpy`` steps about 2e3 plant time steps per second whatever the batch
+    (measured: 1e4 steps of 1-50 skyhook scenarios in 5-6 s through the CLI), so a 20 s
+    record (2e5 steps) takes minutes: the check before the run says so, and points to the
+    compiled engine; a short record, or the default engine, gets no warning."""
+    import warnings
+    from mrsuspension.cli import build_parser
+    from mrsuspension.cli._args import precheck_simulate, warn_numpy_engine
+    parser = build_parser()
+    with pytest.warns(UserWarning, match=r"--engine numpy .* take 2 min or more .*; the compiled engine"):
+        precheck_simulate(parser.parse_args(["simulate", "--engine", "numpy", "--t-end", "20"]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        precheck_simulate(parser.parse_args(["simulate", "--engine", "numpy", "--t-end", "3"]))
+        precheck_simulate(parser.parse_args(["simulate", "--t-end", "20"]))
+        warn_numpy_engine(1.2e5)                 # one minute: no warning yet

@@ -25,7 +25,8 @@ __all__ = ["Parser", "finite_float", "strict_int", "comma_list", "no_repeats", "
            "parse_seeds", "dump_json",
            "output_dir", "output_file", "plot_file", "plot_suffixes", "add_budget_args",
            "check_run_size", "parse_bytes", "release_outputs", "DEFAULT_MAX_STEPS",
-           "DEFAULT_MAX_MEMORY", "record_plan", "RECORD_BUDGET", "simulate_seeds", "say_seeds", "precheck_simulate", "load_stops"]
+           "DEFAULT_MAX_MEMORY", "record_plan", "RECORD_BUDGET", "simulate_seeds", "say_seeds", "precheck_simulate", "load_stops",
+           "warn_numpy_engine", "NUMPY_STEPS_PER_S"]
 
 #: Plant steps (scenarios x steps) a command runs without ``--max-steps``: about a minute
 #: of the compiled engine on one core.
@@ -463,7 +464,29 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
         samples = min(samples, 2 * RECORD_BUDGET)
     check_run_size(f"simulate ({n:g} scenario(s) of {args.t_end:g} s at dt {args.dt:g} s)",
                    steps=steps, memory=samples * 12 * 8, args=args)
+    if getattr(args, "engine", None) == "numpy":
+        warn_numpy_engine(args.t_end / args.dt)
     return seeds
+
+
+#: Plant time steps per second of the numpy reference engine, whatever the batch (it steps
+#: every scenario at once; 2-core AMD EPYC, 2026-12-18: 1e4 steps of 1 to 50 skyhook
+#: scenarios in 5-6 s, of 5 pred_lqr ones in 9 s, start-up included).
+NUMPY_STEPS_PER_S = 2e3
+
+
+def warn_numpy_engine(time_steps: float) -> None:
+    """One warning line when ``--engine numpy`` will take over a minute for ``time_steps``
+    plant time steps (the reference engine is for checking, not for long runs). The
+    estimate is a floor: a step of a large batch, or of the predictor laws (scalar on the
+    numpy engine), takes longer."""
+    seconds = time_steps / NUMPY_STEPS_PER_S
+    if seconds > 60.0:
+        import warnings
+        warnings.warn(f"--engine numpy steps about {NUMPY_STEPS_PER_S:.0e} plant time steps per second, so "
+                      f"this run's {time_steps:.3g} take {seconds / 60:.0f} min or more (more for large "
+                      "batches and the predictor laws); the compiled engine "
+                      "(--engine numba, or auto) runs them in seconds")
 
 
 def say_seeds(seeds: list[int]) -> None:

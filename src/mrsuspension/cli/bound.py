@@ -119,6 +119,9 @@ def _main(args) -> int:
     def say(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
+    if args.engine == "numpy":     # the starts, the replay and the gap table are simulated records
+        from ._args import warn_numpy_engine
+        warn_numpy_engine((1 if args.no_gap else 3) * args.t_end / args.dt)
     res = optimal_bound(sc, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
                         substep=args.substep, weights=weights, starts=starts, max_iter=args.max_iter,
                         jit=False if args.no_jit else None, engine=args.engine, workers=args.workers,

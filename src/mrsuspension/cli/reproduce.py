@@ -40,6 +40,10 @@ def _main(args) -> int:
         print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     setup = Setup(engine=args.engine or default_engine())
+    if args.engine == "numpy" and not args.quick:
+        import warnings
+        warnings.warn("--engine numpy runs every section on the numpy reference engine (about 2e3 plant "
+                      "time steps per second): hours instead of minutes; it is meant for --quick checks")
     if args.damper:
         from ..lab import load_damper
         setup = setup.with_(damper=load_damper(args.damper))
