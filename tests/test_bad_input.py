@@ -847,3 +847,20 @@ def test_a_long_run_on_the_numpy_engine_is_announced_in_one_warning():
         precheck_simulate(parser.parse_args(["simulate", "--engine", "numpy", "--t-end", "3"]))
         precheck_simulate(parser.parse_args(["simulate", "--t-end", "20"]))
         warn_numpy_engine(1.2e5)                 # one minute: no warning yet
+
+
+def test_seeds_on_a_deterministic_road_are_announced_as_identical_runs():
+    """The bump (Eq. 21) and the flat road do not depend on the seed: several seeds on them
+    run identical scenarios unless sensors or a preview sensor draw noise from the seed."""
+    import warnings
+    from mrsuspension.cli import build_parser
+    from mrsuspension.cli._args import precheck_simulate
+    parser = build_parser()
+    with pytest.warns(UserWarning, match="--road bump is the same for every seed: the 3 seeds"):
+        precheck_simulate(parser.parse_args(["simulate", "--seeds", "3"]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        precheck_simulate(parser.parse_args(["simulate", "--seeds", "3", "--road", "iso-C"]))
+        precheck_simulate(parser.parse_args(["simulate", "--seed", "4"]))
+        precheck_simulate(parser.parse_args(["simulate", "--seeds", "3", "--sensing", "estimated",
+                                             "--speed", "20"]))

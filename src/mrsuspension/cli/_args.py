@@ -427,6 +427,13 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
     if args.speed is not None:
         plausible_speed("--speed", args.speed)
     seeds = simulate_seeds(args.seeds, getattr(args, "seed", None))
+    road = str(getattr(args, "road", "") or "").strip().lower()
+    if len(seeds) > 1 and road in ("bump", "zero") and getattr(args, "sensing", "true") != "estimated" \
+            and not getattr(args, "preview_sensor", None):
+        import warnings
+        warnings.warn(f"--road {road} is the same for every seed: the {len(seeds)} seeds run "
+                      f"{len(seeds)} identical scenarios (a seed changes only the sensors' and the preview "
+                      "sensor's noise); give one seed, or a random road (eq22, iso-A..iso-H)")
     if args.t_end <= 0:
         raise ParameterError(f"`--t-end` must be positive [s] (got {args.t_end:g})")
     if args.dt <= 0:
