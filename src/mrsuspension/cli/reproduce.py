@@ -115,9 +115,9 @@ def _main(args) -> int:
             # The preview benchmark (quarter car, compiled engine) after it.
             if not store.has(preview_label):
                 jobs["preview"] = bg.submit(run_preview_benchmark, **preview_kw)
-            # The frequency benchmark last: it runs here if it has not started there by
-            # the time this process needs it (when the bound takes longer than the
-            # sections here), and there if the background process got to it first.
+            # The frequency benchmark last. Whatever of these three has not started there
+            # when this process is done with its own sections runs here (claim_pending):
+            # when the bound takes longer than the sections here.
             if not store.has(FREQUENCY_STEP):
                 jobs["freq"] = bg.submit(frequency_section, **frequency_kwargs(args.quick, setup.engine))
 
@@ -166,9 +166,25 @@ def _main(args) -> int:
             t = time.perf_counter()
             return compute(), time.perf_counter() - t
 
-        def beside_if_started(job, label, compute):
-            """:func:`beside_step`, but computed here if the job has not started yet there."""
-            return beside_step(None if job is None or job.cancel() else job, label, compute)
+        claimed: dict = {}   # background jobs this process took over: (result, seconds)
+
+        def claim_pending() -> None:
+            """Run here the background jobs that have not started there yet: once this
+            process is done with its own sections the other one may still be solving
+            the bound, and its queue would wait for it."""
+            pending = (("freq", FREQUENCY_STEP, lambda: frequency_section(**frequency_kwargs(args.quick, setup.engine))),
+                       ("preview", preview_label, lambda: run_preview_benchmark(**preview_kw)),
+                       ("sensing", sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)))
+            for key, label, compute in pending:
+                job = jobs.get(key)
+                if job is not None and job.cancel():
+                    say(f"{label} ... (here: the background process is still busy)")
+                    t = time.perf_counter()
+                    claimed[key] = (compute(), time.perf_counter() - t)
+
+        def taken(key, label, compute):
+            """A claimed job's result, else :func:`beside_step`'s."""
+            return claimed.pop(key) if key in claimed else beside_step(jobs.get(key), label, compute)
 
         rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
                       before_kernel=wait_for_kernel if warm is not None else None,
@@ -176,6 +192,7 @@ def _main(args) -> int:
                       benchmark_margins=lambda: beside_step(jobs.get("margins"), "dd_smc_comfort margins",
                                                             comfort_smc_margins)[0])
         paths = write_report(rep, Path(args.out))
+        claim_pending()
         # The clairvoyant bound (layout replace, 28 ms) and the frequency-domain benchmark.
         import json
 
@@ -185,7 +202,7 @@ def _main(args) -> int:
         op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store,
                                bound_step=lambda: beside_step(jobs.get("bound"), BOUND_STEP, lambda: bound_section(
                                    **bound_kwargs(args.quick, setup.engine), progress=say)),
-                               frequency_step=lambda: beside_if_started(jobs.get("freq"), FREQUENCY_STEP, lambda: (
+                               frequency_step=lambda: taken("freq", FREQUENCY_STEP, lambda: (
                                    frequency_section(**frequency_kwargs(args.quick, setup.engine)))))
         report = Path(paths["report"])
         from .._files import write_text
@@ -194,12 +211,12 @@ def _main(args) -> int:
         # and (the control benchmark's faulted row) with sensor faults, in the batch of the estimated run.
         say("estimated against true states (sensors, Kalman observer), and with sensor faults ...")
 
-        sens = store.run(sensing_label, lambda: beside_step(
-            jobs.get("sensing"), sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)),
+        sens = store.run(sensing_label, lambda: taken(
+            "sensing", sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)),
             timed=True)
         say("preview benchmark ...")
-        preview = store.run(preview_label, lambda: beside_step(
-            jobs.get("preview"), preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
+        preview = store.run(preview_label, lambda: taken(
+            "preview", preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
         nlp_s = None
         if "bound_nlp" in jobs:
             try:
