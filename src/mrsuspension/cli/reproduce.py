@@ -166,24 +166,26 @@ def _main(args) -> int:
             t = time.perf_counter()
             return compute(), time.perf_counter() - t
 
-        claimed: dict = {}   # background jobs this process took over: (result, seconds)
+        # The background jobs that may run here instead: (label, computation).
+        movable = {"freq": (FREQUENCY_STEP, lambda: frequency_section(**frequency_kwargs(args.quick, setup.engine))),
+                   "preview": (preview_label, lambda: run_preview_benchmark(**preview_kw)),
+                   "sensing": (sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw))}
+        claimed: dict = {}   # those this process took over: (result, seconds)
 
         def claim_pending() -> None:
-            """Run here the background jobs that have not started there yet: once this
+            """Run here the movable jobs that have not started there yet: once this
             process is done with its own sections the other one may still be solving
             the bound, and its queue would wait for it."""
-            pending = (("freq", FREQUENCY_STEP, lambda: frequency_section(**frequency_kwargs(args.quick, setup.engine))),
-                       ("preview", preview_label, lambda: run_preview_benchmark(**preview_kw)),
-                       ("sensing", sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)))
-            for key, label, compute in pending:
+            for key, (label, compute) in movable.items():
                 job = jobs.get(key)
                 if job is not None and job.cancel():
                     say(f"{label} ... (here: the background process is still busy)")
                     t = time.perf_counter()
                     claimed[key] = (compute(), time.perf_counter() - t)
 
-        def taken(key, label, compute):
-            """A claimed job's result, else :func:`beside_step`'s."""
+        def taken(key):
+            """A movable job's result: claimed here, else :func:`beside_step`'s."""
+            label, compute = movable[key]
             return claimed.pop(key) if key in claimed else beside_step(jobs.get(key), label, compute)
 
         rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
@@ -202,8 +204,7 @@ def _main(args) -> int:
         op = reproduce_optimal(Path(args.out), quick=args.quick, engine=setup.engine, progress=say, store=store,
                                bound_step=lambda: beside_step(jobs.get("bound"), BOUND_STEP, lambda: bound_section(
                                    **bound_kwargs(args.quick, setup.engine), progress=say)),
-                               frequency_step=lambda: taken("freq", FREQUENCY_STEP, lambda: (
-                                   frequency_section(**frequency_kwargs(args.quick, setup.engine)))))
+                               frequency_step=lambda: taken("freq"))
         report = Path(paths["report"])
         from .._files import write_text
         write_text(report, report.read_text() + "\n" + Path(op["markdown"]).read_text())
@@ -211,12 +212,9 @@ def _main(args) -> int:
         # and (the control benchmark's faulted row) with sensor faults, in the batch of the estimated run.
         say("estimated against true states (sensors, Kalman observer), and with sensor faults ...")
 
-        sens = store.run(sensing_label, lambda: taken(
-            "sensing", sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw)),
-            timed=True)
+        sens = store.run(sensing_label, lambda: taken("sensing"), timed=True)
         say("preview benchmark ...")
-        preview = store.run(preview_label, lambda: taken(
-            "preview", preview_label, lambda: run_preview_benchmark(**preview_kw)), timed=True)
+        preview = store.run(preview_label, lambda: taken("preview"), timed=True)
         nlp_s = None
         if "bound_nlp" in jobs:
             try:
