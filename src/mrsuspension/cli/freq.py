@@ -105,9 +105,6 @@ def _main(args) -> int:
     check_run_size(f"freq ({n_runs} sine runs of at least {record:g} s)",
                    steps=n_runs * record / args.dt, args=args,
                    hint="shorten --settle/--window, coarsen --dt or ask for fewer frequencies")
-    if args.engine == "numpy":
-        from ._args import warn_numpy_engine
-        warn_numpy_engine(2 * record / args.dt)     # two batches: the laws', the references'
     f = frequency_grid(args.f_min, args.f_max, args.n_frequencies, window=args.window)
     for what, band in (("comfort", COMFORT_BAND_HZ), ("road-holding", ROAD_HOLDING_BAND_HZ)):
         inside = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
