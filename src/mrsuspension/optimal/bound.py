@@ -595,6 +595,7 @@ def prepare_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                      compiler=_compiler(jit))
     return time.perf_counter() - t0
 
+
 def _setup(scenario: Scenario, *, t_end: float, dt: float, control_dt: float, substep: float, weights,
            starts, constant_current, max_iter: int, tol: float, clip_width: float, polish_iter: int,
            cost_start: float, engine, workers, solver: str, ipopt_options) -> "_Setup":
@@ -913,8 +914,9 @@ class _Transcription:
         return Xall, s / self.count
 
     def solver(self, ipopt: dict, hessian: str, compiler: str | None):
-        """IPOPT on the NLP; its cost is J / j_ref with j_ref the NLP's parameter (given to
-        :meth:`solve`), so the NLP, and its compiled form, does not depend on the starts."""
+        """IPOPT on the NLP. Its cost is J / j_ref with j_ref a parameter of the NLP (given
+        to :meth:`solve`), not a constant in it: the same bits, and the NLP and its compiled
+        form do not depend on the starts (another set of starts loads it from the cache)."""
         with casadi_numpy() as ca:
             # The interval function stays one SX function mapped over the record; with
             # a C compiler the NLP's functions are generated once (the map is a loop)
@@ -965,8 +967,9 @@ def _nlpsol(ca, plugin: str, nlp: dict, opts: dict, compiler: str | None):
     compiled from that source is kept in :func:`jit_cache_dir` under the
     SHA-256 of the NLP's serialised expression graph (its constants, the road
     among them, included): a later bound of the same NLP (the same record,
-    car, damper, delay and cost) loads it instead of compiling again (the
-    compilation is most of the NLP's build). A cache that cannot be written
+    car, damper, delay and cost, whatever the starts: the cost's scale j_ref is
+    the NLP's parameter) loads it instead of compiling again (the compilation is
+    most of the NLP's build). A cache that cannot be written
     only costs the compilation.
     """
     if not compiler:
