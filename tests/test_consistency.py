@@ -194,8 +194,11 @@ actuator.delay_ms = [0, 10, 20]
 """
 
 
-def test_unreachable_scheduler_fails_fast_and_leaves_nothing(tmp_path, capsys):
+def test_unreachable_scheduler_fails_fast_and_leaves_nothing(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
+    from mrsuspension.sweep import runner
+    # A 1 s connect timeout instead of runner.CONNECT_TIMEOUT_S (5 s): the same refusal, a shorter wait.
+    monkeypatch.setattr(runner._connect, "__defaults__", (1.0,))
     study = tmp_path / "s.toml"
     study.write_text(TINY_STUDY)
     out = tmp_path / "sweep"
