@@ -104,9 +104,13 @@ def test_vehicle_on_stationary_roads_tracks_no_settling_and_changes_nothing_else
     no settling states and report none; every other metric is bit for bit that of the same
     car in a batch with a bump car, which tracks them."""
     rnd = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=_iso(1))
-    bump = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=VehicleRoad(Bump()))
-    alone = run_vehicles([rnd], t_end=0.3, engine=engine, record=False)
-    mixed = run_vehicles([rnd, bump], t_end=0.3, engine=engine, record=False)
+    # A 25 cm bump: the front-left body acceleration settles at 0.158 s and stays settled
+    # to 0.3 s (measured), so a 0.2 s run reports a settling time (the 2 m bump of Eq. 21
+    # settles only at 0.288 s, and a 0.3 s run costs the numpy engine 1.5x as many steps).
+    bump = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"),
+                           road=VehicleRoad(Bump(length=0.25)))
+    alone = run_vehicles([rnd], t_end=0.2, engine=engine, record=False)
+    mixed = run_vehicles([rnd, bump], t_end=0.2, engine=engine, record=False)
     m_alone, m_mixed = alone.metrics(0), mixed.metrics(0)
     assert m_alone == m_mixed
     for c in alone.corner_names:
