@@ -70,8 +70,9 @@ def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():
            VehicleScenario(vehicle=v28.with_plant(tire_contact="unilateral", tire_damping=120.0),
                            controller=make_vehicle_controller("passive_mr", current=0.0), passive_damping=False,
                            road=VehicleRoad(Bump(height=0.15, length=1.0, speed=40.0 / 3.6)))]
-    a = run_vehicles(scs, t_end=0.15, engine="numpy")
-    b = run_vehicles(scs, t_end=0.15, engine="numba")
+    # 0.1 s: the bump car's front wheels have lifted off (at 0.07 s) and hit the stops (measured).
+    a = run_vehicles(scs, t_end=0.1, engine="numpy")
+    b = run_vehicles(scs, t_end=0.1, engine="numba")
     assert a.success and b.success and a.message == b.message
     front = a.summary["corners"]["front_left"]
     assert front["lift_off_count"][-1] >= 1 and front["stop_contact_time_s"][-1] > 0
@@ -392,8 +393,8 @@ def test_open_loop_runs_per_corner_on_both_vehicle_engines():
                            passive_damping=False),
            VehicleScenario(vehicle=v, controller=make_controller("passive_mr", current=0.5), road=road,
                            passive_damping=False)]
-    a = run_vehicles(scs, t_end=0.15, engine="numpy")
-    b = run_vehicles(scs, t_end=0.15, engine="numba")
+    a = run_vehicles(scs, t_end=0.1, engine="numpy")
+    b = run_vehicles(scs, t_end=0.1, engine="numba")
     assert a.success and b.success
     for s in range(3):
         assert np.abs(a.states[s] - b.states[s]).max() <= 1e-9 * np.abs(a.states[s]).max()
@@ -414,11 +415,12 @@ def test_time_varying_delay_on_the_vehicle_is_the_quarter_cars(engine):
     road = make_road("iso-C", speed=20.0, seed=4)
     prof = 0.0175 + 0.0125 * np.sin(np.arange(201) * 0.07)
     ctrl = make_controller("skyhook")
-    ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=prof), t_end=0.2)
+    # 0.15 s (five delays): the profile has moved the states by 1e-3 since 0.12 s (measured; at 0.1 s not yet).
+    ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=prof), t_end=0.15)
     res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ctrl, road=road,
-                                       delay_profile=prof), t_end=0.2, engine=engine)
+                                       delay_profile=prof), t_end=0.15, engine=engine)
     c = res.corner(0)
-    const = simulate(Scenario(controller=ctrl, road=road, actuator=act), t_end=0.2)
+    const = simulate(Scenario(controller=ctrl, road=road, actuator=act), t_end=0.15)
     assert np.abs(const.states[0] - ref.states[0]).max() > 1e-6       # the profile matters
     for attr in ("states", "current_applied"):
         got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
@@ -438,8 +440,9 @@ def test_time_varying_delay_full_car_kernel_equals_numpy():
                            delay_profile=prof) for n in ("skyhook", "pred_lqr")]
     scs += [VehicleScenario(vehicle=v, controller=make_vehicle_controller("skyhook"), road=road,
                             passive_damping=False, delay_profile=p) for p in (None, np.full(301, 0.028))]
-    a = run_vehicles(scs, t_end=0.15, engine="numpy")
-    b = run_vehicles(scs, t_end=0.15, engine="numba")
+    # 0.1 s: the profile has moved the states by 1e-3 against the constant delay (measured).
+    a = run_vehicles(scs, t_end=0.1, engine="numpy")
+    b = run_vehicles(scs, t_end=0.1, engine="numba")
     for s_ in range(len(scs)):
         assert np.abs(a.states[s_] - b.states[s_]).max() <= 1e-9 * np.abs(a.states[s_]).max(), s_
     assert np.abs(a.states[0] - a.states[2]).max() > 1e-6
@@ -513,16 +516,17 @@ def test_model_mismatch_on_the_vehicle_is_the_quarter_cars(engine):
     d = SigmoidDamper()
     md = replace(d, f0=1.2 * d.f0, b1=1.2 * d.b1, b2=1.2 * d.b2, c1=1.2 * d.c1, c2=1.2 * d.c2)
     ctrl = make_controller("clipped_lqr")
+    # 0.12 s (four delays): the mismatch has moved the command by 0.8 A (measured).
     ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, passive_damping=False, model_vehicle=model,
-                            model_damper=md), t_end=0.2, engine="numpy")
+                            model_damper=md), t_end=0.12, engine="numpy")
     res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ctrl, road=road,
                                        passive_damping=False, model_vehicle=VehicleModel.quarter(model),
-                                       model_damper=md), t_end=0.2, engine=engine)
+                                       model_damper=md), t_end=0.12, engine=engine)
     c = res.corner(0)
     for attr in ("states", "current_command", "damper_force"):
         got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
         assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), attr
-    nominal = simulate(Scenario(controller=ctrl, road=road, actuator=act, passive_damping=False), t_end=0.2,
+    nominal = simulate(Scenario(controller=ctrl, road=road, actuator=act, passive_damping=False), t_end=0.12,
                        engine="numpy")
     assert np.abs(nominal.current_command[0] - ref.current_command[0]).max() > 1e-3   # the model matters
     with pytest.raises(ParameterError, match="`model_vehicle` must be a full car"):
@@ -584,25 +588,25 @@ def test_delay_file_on_the_cli_is_the_api_delay_profile(tmp_path, capsys):
     ``delay_profile`` built by hand from the same samples (bit for bit), and the
     profile changes the run against the constant 28 ms."""
     f = tmp_path / "delay.csv"
-    f.write_text("time [s],delay [ms]\n0,10\n0.1,30\n0.2,5\n0.3,20\n")
-    n = 301                                                     # 0 .. 0.3 s at 1 ms
-    prof = np.select([np.arange(n) < 100, np.arange(n) < 200, np.arange(n) < 300], [0.010, 0.030, 0.005], 0.020)
+    f.write_text("time [s],delay [ms]\n0,10\n0.03,30\n0.06,5\n0.1,20\n")
+    n = 101                                                     # 0 .. 0.1 s at 1 ms
+    prof = np.select([np.arange(n) < 30, np.arange(n) < 60, np.arange(n) < 100], [0.010, 0.030, 0.005], 0.020)
     act = Actuator(delay=0.028, max_delay=0.1)
     road = make_road("iso-C", speed=20.0, seed=0)
     ctrl = make_controller("skyhook")
     common = ["--controller", "skyhook", "--road", "iso-C", "--speed", "20", "--seeds", "0,", "--delay-ms", "28",
-              "--t-end", "0.3", "--json", "--engine", "numpy"]
+              "--t-end", "0.1", "--json", "--engine", "numpy"]
     assert main(["simulate", *common, "--delay-file", str(f)]) == 0
     row = json.loads(capsys.readouterr().out)["scenarios"][0]
     assert row["delay_file"] == str(f) and row["delay_max_s"] == 0.03
-    ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=prof), t_end=0.3, engine="numpy")
+    ref = simulate(Scenario(controller=ctrl, road=road, actuator=act, delay_profile=prof), t_end=0.1, engine="numpy")
     assert row["metrics"]["body_acc_rms_m_s2"] == float(ref.summary["body_acc_rms"][0])
-    const = simulate(Scenario(controller=ctrl, road=road, actuator=act), t_end=0.3, engine="numpy")
+    const = simulate(Scenario(controller=ctrl, road=road, actuator=act), t_end=0.1, engine="numpy")
     assert const.summary["body_acc_rms"][0] != ref.summary["body_acc_rms"][0]
     assert main(["simulate", "--vehicle", str(EXAMPLES / "vehicle_full.toml"), *common[:-1], "numba",
                  "--delay-file", str(f)]) == 0
     row = json.loads(capsys.readouterr().out)["scenarios"][0]
     res = run_vehicles(VehicleScenario(vehicle=FULL.with_delay(0.028), controller=make_vehicle_controller("skyhook"),
                                        road=VehicleRoad(road, tracks=FULL.tracks, side=FULL.side), delay_profile=prof),
-                       t_end=0.3, engine="numba")
+                       t_end=0.1, engine="numba")
     assert row["metrics"]["heave_acc_rms_m_s2"] == float(res.summary["body"]["heave"]["acc_rms"][0])
