@@ -181,7 +181,8 @@ def test_every_semi_active_law_respects_passivity():
             act = Actuator.from_response_times(0.021, 0.027, delay=0.028, reading=reading)
             sc.append(Scenario(controller=make_controller(name, **kw), road=road, actuator=act,
                                passive_damping=(i % 2 == 0)))
-    res = simulate(sc, t_end=0.3, dt=1e-4, control_dt=1e-3)
+    # 0.2 s: past the whole bump (0.18 s); the constraint is checked at every step.
+    res = simulate(sc, t_end=0.2, dt=1e-4, control_dt=1e-3)
     assert res.success
     power = res.damper_force * res.states[..., 3]            # N m/s, dissipated if >= 0
     assert np.all(power >= -1e-12), [sc[i].controller.name for i in np.flatnonzero((power < -1e-12).any(1))]
@@ -219,7 +220,9 @@ def resonance_runs():
     }
     sc = [Scenario(controller=c, road=body if k[0] == "body" else wheel, passive_damping=k[2])
           for k, c in cases.items()]
-    res = simulate(sc, t_end=t_end, dt=2e-4, control_dt=1e-3, metrics_start=1.0)
+    # On the compiled kernel (the numpy reference's numbers to the printed digits; kernel =
+    # numpy: test_kernel): 0.5 s with its load instead of 6 s on the numpy engine.
+    res = simulate(sc, t_end=t_end, dt=2e-4, control_dt=1e-3, metrics_start=1.0, engine="numba")
     assert res.success
     return {k: {m: res.summary[m][i] for m in ("body_acc_rms", "tire_load_rms")}
             for i, k in enumerate(cases)}
