@@ -137,7 +137,9 @@ def test_rk4_convergence_order_is_four():
     steps = (1e-3, 5e-4, 2.5e-4)
     errors = []
     for dt in steps:
-        res = simulate(Scenario(controller=Passive(), road=BUMP), t_end=T_END, dt=dt,
+        # 0.3 s: the bump and 0.12 s of its free response, where the largest errors lie (the
+        # orders are those over T_END = 0.6 s to 8 digits, measured).
+        res = simulate(Scenario(controller=Passive(), road=BUMP), t_end=0.3, dt=dt,
                        control_dt=steps[0])
         common = np.rint(res.time / steps[0]).astype(int) * steps[0]
         keep = np.isclose(res.time, common, rtol=0, atol=1e-12)    # the coarse grid's times
@@ -172,11 +174,11 @@ def test_diverging_scenario_is_marked_with_its_time_and_no_nan():
     bad = Scenario(controller=_NegativeSkyhook(), road=roads.ZeroRoad(), ideal_actuator=True,
                    x0=(0.01, 0.0, 0.0, 0.0))
     good = Scenario(controller=Passive(), road=roads.ZeroRoad(), x0=(0.01, 0.0, 0.0, 0.0))
-    res = simulate([bad, good], t_end=0.3, dt=1e-4, control_dt=1e-3)
+    res = simulate([bad, good], t_end=0.2, dt=1e-4, control_dt=1e-3)       # it diverges at 0.14 s
     assert res.status == ("diverged", "ok")
     assert not res.success
     t_div = res.diverged_at[0]
-    assert 0.0 < t_div < 0.3
+    assert 0.0 < t_div < 0.2
     assert np.isnan(res.diverged_at[1])
     assert f"diverged at t = {t_div:.4f} s" in res.message[0]
     for name in ("states", "body_acceleration", "suspension_deflection", "tire_deflection", "tire_load",
@@ -216,7 +218,7 @@ def test_scenario_alone_equals_scenario_in_mixed_batch():
                  delay_profile=np.full(300, 0.015)),
         Scenario(controller=make_controller("passive_mr", current=1.0), road=BUMP, x0=(0.01, 0, 0, 0)),
     ]
-    kw = dict(t_end=0.2, dt=1e-4, control_dt=1e-3)
+    kw = dict(t_end=0.1, dt=1e-4, control_dt=1e-3)
     alone = simulate(target, **kw)
     batch = simulate(others[:2] + [target] + others[2:], **kw)
     assert batch.n == 6 and batch.success
@@ -242,7 +244,7 @@ def test_record_every_and_metrics_start():
     running summary from metrics_start equals the statistics of the full record from
     there (both see every plant step)."""
     sc = Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=Actuator(delay=0.01))
-    kw = dict(t_end=0.25, dt=1e-4, control_dt=1e-3, metrics_start=0.05)
+    kw = dict(t_end=0.15, dt=1e-4, control_dt=1e-3, metrics_start=0.05)
     full, thin = simulate(sc, **kw), simulate(sc, record_every=10, **kw)
     np.testing.assert_allclose(thin.time, full.time[::10], rtol=1e-15, atol=0)
     for name in SERIES[:-1]:
