@@ -66,8 +66,9 @@ def test_stationary_roads_track_no_settling_and_change_nothing_else(engine):
     the RMS and peaks are bit for bit those of the same scenario in a batch with a bump,
     which tracks them (the trackers only read the plant's outputs)."""
     rnd = Scenario(controller=make_controller("dd_smc"), road=Eq22Road(seed=100), actuator=Actuator(delay=0.02))
-    alone = simulate([rnd], t_end=0.4, engine=engine, record=False)
-    mixed = simulate([rnd, Scenario(controller=make_controller("skyhook"), road=Bump())], t_end=0.4,
+    # 0.2 s: past the bump (0.18 s), which the second car tracks the settling of.
+    alone = simulate([rnd], t_end=0.2, engine=engine, record=False)
+    mixed = simulate([rnd, Scenario(controller=make_controller("skyhook"), road=Bump())], t_end=0.2,
                      engine=engine, record=False)
     assert Eq22Road.stationary and not Bump.stationary
     assert not any(k.endswith("settling_time") for k in alone.running)
@@ -78,4 +79,4 @@ def test_stationary_roads_track_no_settling_and_change_nothing_else(engine):
         np.testing.assert_array_equal(v[0], mixed.running[key][0], err_msg=key)
     for key, v in alone.summary.items():
         np.testing.assert_array_equal(v[0], mixed.summary[key][0], err_msg=key)
-    assert "body_acc_settling_time_s" in scenario_metrics(mixed, 1)   # the bump's (None: not settled by 0.4 s)
+    assert "body_acc_settling_time_s" in scenario_metrics(mixed, 1)   # the bump's (None: not settled by 0.2 s)
