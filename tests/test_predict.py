@@ -224,8 +224,10 @@ def test_lane_groups_predict_at_once_with_windows_and_mpc_to_the_bit():
             ("skyhook", None), ("mpc", near), ("pred_lqr", far), ("mpc", None)]
     scs = [Scenario(controller=make_controller(name), road=roads.make_road("iso-B", seed=s, speed=20.0),
                     actuator=act, preview=pv, label=f"{name} {s}") for s, (name, pv) in enumerate(plan)]
-    ref = simulate(scs, t_end=0.3, engine="numpy")
-    fast = simulate(scs, t_end=0.3, engine="numba")
+    # 0.2 s: seven delays, about four of the far sensor's dropouts (20 per s); the numpy engine
+    # runs these scalar laws row by row: 2.1 s for 0.2 s here instead of 3.4 s for 0.3 s.
+    ref = simulate(scs, t_end=0.2, engine="numpy")
+    fast = simulate(scs, t_end=0.2, engine="numba")
     assert ref.status == fast.status and all(s == "ok" for s in ref.status)
     for name in ("states", "body_acceleration", "tire_load", "current_command", "current_applied", "damper_force"):
         a, b = getattr(ref, name), getattr(fast, name)
