@@ -104,13 +104,14 @@ def test_vehicle_on_stationary_roads_tracks_no_settling_and_changes_nothing_else
     no settling states and report none; every other metric is bit for bit that of the same
     car in a batch with a bump car, which tracks them."""
     rnd = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=_iso(1))
-    # A 25 cm bump: the front-left body acceleration settles at 0.158 s and stays settled
-    # to 0.3 s (measured), so a 0.2 s run reports a settling time (the 2 m bump of Eq. 21
-    # settles only at 0.288 s, and a 0.3 s run costs the numpy engine 1.5x as many steps).
-    bump = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"),
+    # A groundhook car over a 25 cm bump: its front-left body acceleration settles at 0.132 s
+    # and stays settled to 0.3 s (measured), so a 0.15 s run reports a settling time (a skyhook
+    # car over the 2 m bump of Eq. 21 settles only at 0.288 s; the numpy engine's cost is its
+    # number of steps).
+    bump = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("groundhook"),
                            road=VehicleRoad(Bump(length=0.25)))
-    alone = run_vehicles([rnd], t_end=0.2, engine=engine, record=False)
-    mixed = run_vehicles([rnd, bump], t_end=0.2, engine=engine, record=False)
+    alone = run_vehicles([rnd], t_end=0.15, engine=engine, record=False)
+    mixed = run_vehicles([rnd, bump], t_end=0.15, engine=engine, record=False)
     m_alone, m_mixed = alone.metrics(0), mixed.metrics(0)
     assert m_alone == m_mixed
     for c in alone.corner_names:
