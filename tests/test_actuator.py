@@ -172,7 +172,7 @@ def test_force_reading_delays_the_force_magnitude():
     d = 0.01
     m = round(d / DT)
     res = simulate(Scenario(controller=make_controller("skyhook"), road=BUMP,
-                            actuator=Actuator(delay=d, reading="force")), t_end=0.3, **KW)
+                            actuator=Actuator(delay=d, reading="force")), t_end=0.2, **KW)   # the bump: 0.18 s
     x = res.states[0]
     cur = res.current_applied[0]
     np.testing.assert_allclose(cur, res.current_command[0], **ULP_TOL)   # no delay on the current

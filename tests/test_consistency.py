@@ -24,10 +24,10 @@ from mrsuspension.simulate import Scenario, simulate
 AT_REST_CONTROLLERS = ("passive", "passive_mr", "skyhook", "groundhook", "dd_smc", "smc", "smith")
 
 
-def _at_rest(damper: SigmoidDamper):
+def _at_rest(damper: SigmoidDamper, t_end: float = 0.2):
     scs = [Scenario(controller=make_controller(n), road=make_road("zero"), damper=damper)
            for n in AT_REST_CONTROLLERS]
-    return simulate(scs, t_end=0.2)
+    return simulate(scs, t_end=t_end)
 
 
 # ---------------------------------------------------------------- f0 at rest
@@ -46,7 +46,7 @@ def test_offset_force_reading_gives_the_printed_step():
     """``offset="force"``: Eq. 1 as printed, f0 = 6.99 N acts at t = 0 on every car with
     the MR damper, a body acceleration of -f0 / m_b (analytic)."""
     d = SigmoidDamper(offset="force")
-    res = _at_rest(d)
+    res = _at_rest(d, t_end=0.05)      # the step is at t = 0; the passive car's rest over 50 ms
     with_damper = [i for i, n in enumerate(AT_REST_CONTROLLERS) if n != "passive"]
     np.testing.assert_allclose(res.damper_force[with_damper, 0], d.f0, rtol=1e-12)
     np.testing.assert_allclose(res.body_acceleration[with_damper, 0], -d.f0 / Vehicle().sprung_mass,

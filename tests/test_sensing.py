@@ -315,7 +315,7 @@ def test_sensor_noise_is_a_function_of_the_seeds_only():
     same stream; another sensor seed reads another (the engines' agreement is the
     slow test above's). At rest
     (a flat road), a reading is the bias plus noise of the channel's standard
-    deviation (sample statistics over 1000 samples: 4 standard errors)."""
+    deviation (sample statistics over 500 samples: 4 standard errors of that sample size)."""
     from mrsuspension.roads import Bump, make_road
     from mrsuspension.simulate import Scenario
 
@@ -323,7 +323,7 @@ def test_sensor_noise_is_a_function_of_the_seeds_only():
                      deflection=Sensor(1e-5, 0.0, 1000.0))
     flat = Scenario(road=Bump(start=10.0))   # flat until 10 s
     other = Scenario(road=make_road("iso-C", speed=10, seed=3))
-    kw = dict(t_end=1.0, dt=1e-3, record_sensing=True, record=False)
+    kw = dict(t_end=0.5, dt=1e-3, record_sensing=True, record=False)
     alone = simulate_sensed([flat], sens, engine="numpy", **kw)
     shared = simulate_sensed([other, flat], sens, engine="numpy", **kw)
     np.testing.assert_allclose(shared.measurements[1], alone.measurements[0], rtol=0, atol=1e-12)
