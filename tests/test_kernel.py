@@ -177,7 +177,8 @@ def test_batch_size_and_order_independence(engine):
     """The same scenario alone and at position 37 of a shuffled batch of 50
     (other controllers, delays, buffer lengths and roads) gives identical results."""
     probe = _one()
-    alone = simulate(probe, t_end=0.15, engine=engine)
+    # 0.1 s: more than twice the largest delay of the batch (45 ms).
+    alone = simulate(probe, t_end=0.1, engine=engine)
     rng = np.random.default_rng(3)
     others = []
     for i in range(49):
@@ -187,7 +188,7 @@ def test_batch_size_and_order_independence(engine):
                                                  reading=("current", "force")[i % 2])))
     order = list(rng.permutation(49))
     batch = [others[i] for i in order[:37]] + [probe] + [others[i] for i in order[37:]]
-    inside = simulate(batch, t_end=0.15, engine=engine)
+    inside = simulate(batch, t_end=0.1, engine=engine)
     for name in CHANNELS:
         np.testing.assert_array_equal(getattr(alone, name)[0], getattr(inside, name)[37], err_msg=name)
     for key in alone.summary:
