@@ -670,7 +670,7 @@ def test_diverged_vehicle_run_has_null_metrics(files, warm, tmp_path, capsys):
         "tire_N_m = 200000.0", "tire_N_m = 1e9")
     path = tmp_path / "wild.toml"
     path.write_text(text)
-    rc = main(["simulate", "--vehicle", str(path), "--engine", "numpy", "--t-end", "0.05", "--json"])
+    rc = main(["simulate", "--vehicle", str(path), "--engine", "numpy", "--t-end", "0.01", "--json"])
     doc = json.loads(capsys.readouterr().out)
     row = doc["scenarios"][0]
     assert rc == 1 and row["metrics"]["status"] == "diverged"

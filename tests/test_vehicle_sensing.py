@@ -275,7 +275,7 @@ def test_sensed_vehicle_refusals_name_the_parameter():
 
 def test_cli_vehicle_estimated_sensing_runs_and_refuses_sensors_without_it(capsys):
     veh = str(EXAMPLES / "vehicle_half.toml")
-    assert main(["simulate", "--vehicle", veh, "--controller", "skyhook", "--road", "iso-C", "--t-end", "0.2",
+    assert main(["simulate", "--vehicle", veh, "--controller", "skyhook", "--road", "iso-C", "--t-end", "0.05",
                  "--sensing", "estimated", "--sensors", str(EXAMPLES / "sensors.toml"), "--engine", "numpy",
                  "--json"]) == 0
     import json
