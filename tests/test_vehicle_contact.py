@@ -159,8 +159,9 @@ def test_simulate_vehicle_tyre_stops_json_and_text(capsys, tmp_path):
     stops = tmp_path / "stops.toml"
     stops.write_text("[stops]\nfree_travel_compression_m = 0.01\nfree_travel_rebound_m = 0.01\n"
                      "stiffness_N_m = 1e5\nprogression_N_m3 = 1e8\n")
+    # 0.05 s: the front corner is on its compression stop from 0.037 s (measured: 13 ms of contact).
     argv = ["simulate", "--vehicle", str(EXAMPLES / "vehicle_half.toml"), "--controller", "passive_mr",
-            "--layout", "replace", "--road", "bump", "--t-end", "0.1", "--dt", "2e-4", "--engine", "numpy",
+            "--layout", "replace", "--road", "bump", "--t-end", "0.05", "--dt", "2e-4", "--engine", "numpy",
             "--tyre", "unilateral",
             "--tire-damping", "100", "--stops", str(stops)]
     assert main([*argv, "--json"]) == 0

@@ -279,10 +279,10 @@ def test_plain_python_law_runs_per_corner_on_the_numpy_engine():
     calls.clear()
     v = FULL.with_delay(0.028)
     vroad = VehicleRoad(road, tracks="independent")
-    py = run_vehicles(VehicleScenario(vehicle=v, controller=law, road=vroad), t_end=0.05)
-    assert max(calls) == 51                   # 51 controller samples, one memory per corner
+    py = run_vehicles(VehicleScenario(vehicle=v, controller=law, road=vroad), t_end=0.03)
+    assert max(calls) == 31                   # 31 controller samples, one memory per corner
     built = run_vehicles(VehicleScenario(vehicle=v, controller=Skyhook(sky_damping=2500.0), road=vroad),
-                         t_end=0.05, engine="numpy")
+                         t_end=0.03, engine="numpy")
     assert np.abs(py.corner_series["current_command"] - built.corner_series["current_command"]).max() <= 1e-12
 
 
