@@ -28,7 +28,7 @@ from ..mathfn import pow2
 
 from .jit import NJIT
 
-__all__ = ["LANES", "LanesType"]
+__all__ = ["LANES", "LanesType", "load_row", "store_row", "scratch_store"]
 
 #: Scenarios per lane group. One RK4 step is a chain of four dependent tanh
 #: evaluations, so a scenario alone is latency-bound; a group's G scenarios
@@ -343,6 +343,50 @@ def gather_col(a, c, idx):  # pragma: no cover - compiled
     return _make((a[idx[0], c], a[idx[1], c], a[idx[2], c], a[idx[3], c], a[idx[4], c], a[idx[5], c], a[idx[6], c], a[idx[7], c],))
 
 
+def _row_pointer(context, builder, aryty, ary, r, rty, g):
+    """``&a[r, 0]`` of a C-contiguous 2-D float64 array as a ``<g x double>*``."""
+    arr = context.make_array(aryty)(context, builder, ary)
+    stride0 = builder.extract_value(arr.strides, 0)
+    offset = builder.mul(context.cast(builder, r, rty, nbtypes.intp), stride0)
+    byte = builder.gep(builder.bitcast(arr.data, llvmir.IntType(8).as_pointer()), [offset])
+    return builder.bitcast(byte, _vec_type(g).as_pointer())
+
+
+def _c_rows(a) -> bool:
+    return (isinstance(a, nbtypes.Array) and a.ndim == 2 and a.layout == "C"
+            and a.dtype == nbtypes.float64)
+
+
+@intrinsic
+def _load_row(typingctx, a, r):
+    """Row ``r`` of a C-contiguous (rows, >= G) float64 array as lanes: one vector load
+    of its first G entries (the same values as G element loads)."""
+    if not (_c_rows(a) and isinstance(r, nbtypes.Integer)):
+        return None
+    lt = _lanes_type(LANES)
+
+    def codegen(context, builder, sig, args):
+        return builder.load(_row_pointer(context, builder, sig.args[0], args[0], args[1], sig.args[1], lt.g),
+                            align=8)
+
+    return lt(a, r), codegen
+
+
+@intrinsic
+def _store_row(typingctx, v, a, r):
+    """The lanes of ``v`` into the first G entries of row ``r`` of a C-contiguous
+    float64 array: one vector store."""
+    if not (isinstance(v, LanesType) and v.g == LANES and _c_rows(a) and isinstance(r, nbtypes.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        builder.store(args[0], _row_pointer(context, builder, sig.args[1], args[1], args[2], sig.args[2], v.g),
+                      align=8)
+        return context.get_dummy_value()
+
+    return nbtypes.none(v, a, r), codegen
+
+
 @_inline
 def from_scratch(a, r):  # pragma: no cover - compiled
     """Lanes of row ``r`` of a (rows, G) scratch array."""
@@ -360,6 +404,39 @@ def to_scratch(v, a, r):  # pragma: no cover - compiled
     a[r, 5] = _lane(v, 5)
     a[r, 6] = _lane(v, 6)
     a[r, 7] = _lane(v, 7)
+
+
+#: One vector load / store of a C-contiguous scratch row (the vehicle kernel's RK4 step:
+#: its straight-line code's loads and stores then compile about a third faster than as
+#: G element loads and inserts; the quarter car's kernel, whose scratches LLVM keeps in
+#: registers through the element form, ran 5-10 % slower with them, so it keeps that form).
+load_row = _load_row
+store_row = _store_row
+
+
+def scratch_store(a, r, v):
+    """Row ``r`` of a (rows, G) C-contiguous scratch array = the lanes of ``v`` (a number:
+    in every lane), by one vector store (:data:`store_row`).
+
+    The store of a lane group's straight-line code (:func:`mrsuspension.vehicle.codegen.rk4_source`
+    with ``lanes``), whose traced values are lanes or, where the trace folded them, constants.
+    """
+    if isinstance(v, (int, float)):
+        a[r, :] = v
+    else:  # pragma: no cover - lanes exist in compiled code only
+        raise TypeError("scratch_store: lanes are compiled values")
+
+
+@overload(scratch_store, jit_options=NJIT)
+def _scratch_store(a, r, v):
+    if isinstance(v, LanesType):
+        return lambda a, r, v: _store_row(v, a, r)
+    if isinstance(v, _NUMERIC):
+        def fill(a, r, v):
+            for lane in range(a.shape[1]):
+                a[r, lane] = v
+        return fill
+    return None
 
 
 @_inline

@@ -32,7 +32,10 @@ from mrsuspension.counter_rng import ou_plant_step as _ou_plant_step
 from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
+from mrsuspension.engine.lanes import load_row as _ld
 from mrsuspension.engine.jit import NJIT
+from mrsuspension.engine.lanes import LANES as _LANES
+from mrsuspension.engine.lanes import scratch_store as _st
 from mrsuspension.estimation.health import fallback_command as _fallback_command
 from mrsuspension.estimation.observer import sensor_lowpass_signals as _sensor_lowpass_signals
 from mrsuspension.estimation.sample import SP_DELAY as _SP_DELAY
@@ -97,8 +100,14 @@ def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
 
 
 @register_jitable(**NJIT)
-def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
-    """Steps ``G_.k0 .. G_.k1 - 1`` of scenario ``s``: one iteration of
+def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
+    """Steps ``G_.k0 .. G_.k1 - 1`` of lane group ``g``: the :data:`_LANES` scenarios from
+    ``g * _LANES`` (the last group's pad lanes repeat its last scenario and write nothing).
+
+    Per step, each scenario's roads, law and actuator (lane by lane, on scalars), then the
+    RK4 step of the whole group at once on lanes (``_rk4_step``, traced with ``lanes``: each
+    lane rounds as the scalar step does), then each scenario's sensors, metrics, records and
+    divergence check (lane by lane): one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, in the same order."""
     k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
         G_.k0, G_.k1, G_.n_steps, G_.h, G_.sub, G_.record_every, G_.metrics_start_step, G_.nb, G_.nc)
@@ -114,269 +123,302 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     hist_len = hist_buf.shape[2]
     cmd_len = cmd_buf.shape[2]
     force_len = force_buf.shape[2]
-    X = x[s].copy()
-    wkc, wec, seat, settle0, rel_band = B.wk, B.we, B.seat[s], B.settle_start[s], B.rel_band
-    Ts = T[s]
-    Ps = P[s]
-    cps = cp[s]
-    pcs = pc[s]
-    pds = pd[s]          # the plant's dampers (the force reading's |F|)
-    pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
-    ids = ideal[s]
-    applied = io[s, 0].copy()
-    d0 = np.empty(nx)
-    f1 = np.empty(nc)
-    tl = np.empty(3 * nc)   # per corner: tyre load, linear tyre load, stops' force at t_k (the RK4's first stage)
-    targets = np.zeros(nc)
-    fdel = np.zeros(nc)
-    # The command's delay: the corner's own, 0 under the force reading (the force is late).
-    cmd_delay = np.empty(nc, dtype=np.int64)
-    phase = np.empty(nc, dtype=np.int64)
-    for i in range(nc):
-        cmd_delay[i] = 0 if fr[s, i] > 0 else delay[s, i]
-        phase[i] = cmd_delay[i] % sub
-    xn = np.empty(nx)
-    zr0 = np.empty(nc)
-    zrm = np.empty(nc)
-    zr1 = np.empty(nc)
-    live = alive[s]
+    wkc, wec, rel_band = B.wk, B.we, B.rel_band
     sensed = SE.on[0] > 0
     Z = R.Z
-    zrow = R.zrow[s]
-    own = R.own[s] > 0
+    s0 = g * _LANES
+    nl = min(_LANES, x.shape[0] - s0)
+    n_par = P.shape[1]
+    # The group's (rows, lanes) scratches of the RK4 step: state, parameters, applied
+    # currents, delayed forces, roads in; new state, first-stage forces, derivative and
+    # tyre/stop forces out. Pad lanes hold the last scenario's state and parameters.
+    Xs = np.empty((nx, _LANES))
+    Pg = np.empty((n_par, _LANES))
+    apps = np.zeros((nc, _LANES))
+    fds = np.zeros((nc, _LANES))
+    z0s = np.zeros((nc, _LANES))
+    zms = np.zeros((nc, _LANES))
+    z1s = np.zeros((nc, _LANES))
+    xns = np.empty((nx, _LANES))
+    d0s = np.empty((nx, _LANES))
+    f1s = np.empty((nc, _LANES))
+    tls = np.empty((3 * nc, _LANES))   # per corner: tyre load, linear tyre load, stops' force at t_k
+    # Each scenario's own values, lane by lane: its state and derivative as rows (the
+    # scalar code's 1-D arrays), live flag, command delays, held targets, tracks.
+    XL = np.empty((_LANES, nx))
+    D0L = np.empty((_LANES, nx))
+    live_l = np.zeros(_LANES)
+    targets = np.zeros((_LANES, nc))
+    cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
+    phase = np.empty((_LANES, nc), dtype=np.int64)
+    fv = np.empty((_LANES, 2, 3))
+    zt = np.empty((_LANES, 2))
+    p_ring = np.zeros(_LANES, dtype=np.int64)
+    r_ring = np.zeros(_LANES, dtype=np.int64)
+    n_ring = R.ring.shape[2]
     n_sides = 0
     for i in range(nc):
         n_sides = max(n_sides, R.corner_side[i] + 1)
-    # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
-    # rules): each side's front track by its recurrence (the right one the left one with
-    # identical tracks), its heights into the side's ring (road step q at q % n_ring); a
-    # rear corner reads its side's ring d road steps back, the first height before the
-    # start; a flat side 0. fv[side] = the front heights at road steps 2k, 2k + 1, 2k + 2.
-    ring = R.ring[s]
-    n_ring = ring.shape[1]
-    d_rear = R.delay[s]
-    copy_right = R.copy[s] > 0
-    fv = np.empty((2, 3))
-    zt = np.empty(2)
-    for sd in range(2):
-        zt[sd] = R.z[s, sd]
-    # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
-    p_ring = (2 * k0) % n_ring
-    r_ring = (2 * k0 - d_rear) % n_ring
+    for l in range(_LANES):
+        s = s0 + min(l, nl - 1)
+        for c in range(nx):
+            XL[l, c] = x[s, c]
+            Xs[c, l] = x[s, c]
+        for q in range(n_par):
+            Pg[q, l] = P[s, q]
+        for i in range(nc):
+            apps[i, l] = io[s, 0, i]
+    for l in range(nl):
+        s = s0 + l
+        live_l[l] = alive[s]
+        for i in range(nc):
+            cmd_delay[l, i] = 0 if fr[s, i] > 0 else delay[s, i]
+            phase[l, i] = cmd_delay[l, i] % sub
+        # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
+        # rules): each side's front track by its recurrence (the right one the left one with
+        # identical tracks), its heights into the side's ring (road step q at q % n_ring); a
+        # rear corner reads its side's ring d road steps back, the first height before the
+        # start; a flat side 0. fv[l, side] = the front heights at road steps 2k, 2k + 1, 2k + 2.
+        for sd in range(2):
+            zt[l, sd] = R.z[s, sd]
+        # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
+        p_ring[l] = (2 * k0) % n_ring
+        r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
     # k // sub, k % sub and k % record_every as counters (no division per step).
     j_k = k0 // sub
     r_k = k0 % sub
     r_rec = k0 % record_every
     for k in range(k0, k1):
         local = 2 * (k - k0)
-        if own:
-            q0 = 2 * k
-            p1 = _wrap(p_ring + 1, n_ring)
-            p2 = _wrap(p_ring + 2, n_ring)
-            for sd in range(n_sides):
-                if sd == 1 and copy_right:
-                    zm, z1 = fv[0, 1], fv[0, 2]
-                else:
-                    zm, z1 = _track_step(zt[sd], R.phi[s, sd], R.sigma[s, sd], R.base[s, sd], q0)
-                fv[sd, 0] = zt[sd]     # the copied right track's height is the left one's too
-                fv[sd, 1] = zm
-                fv[sd, 2] = z1
-                zt[sd] = z1
-                ring[sd, p1] = zm
-                ring[sd, p2] = z1
-            r1 = _wrap(r_ring + 1, n_ring)
-            r2 = _wrap(r_ring + 2, n_ring)
-            q = q0 - d_rear
-            for i in range(nc):
-                sd = R.corner_side[i]
-                if R.mute[s, sd] > 0:
-                    zr0[i] = 0.0
-                    zrm[i] = 0.0
-                    zr1[i] = 0.0
-                elif R.corner_rear[i] == 0:
-                    zr0[i] = fv[sd, 0]
-                    zrm[i] = fv[sd, 1]
-                    zr1[i] = fv[sd, 2]
-                else:
-                    zr0[i] = ring[sd, r_ring] if q >= 0 else R.z0[s, sd]
-                    zrm[i] = ring[sd, r1] if q + 1 >= 0 else R.z0[s, sd]
-                    zr1[i] = ring[sd, r2] if q + 2 >= 0 else R.z0[s, sd]
-            p_ring = p2
-            r_ring = r2
-        else:
-            for i in range(nc):
-                zr0[i] = Z[zrow, i, local]
-                zrm[i] = Z[zrow, i, local + 1]
-                zr1[i] = Z[zrow, i, local + 2]
-        if r_k == 0:
-            j = j_k
-            if sensed:
-                # Every corner's observer (its command of one delay ago), then the
-                # estimated wheelbase tracks' point j (the front observer's road).
+        j = j_k
+        for l in range(nl):
+            s = s0 + l
+            X = XL[l]
+            Ts = T[s]
+            pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
+            ids = ideal[s]
+            own = R.own[s] > 0
+            zrow = R.zrow[s]
+            if own:
+                ring = R.ring[s]
+                q0 = 2 * k
+                p1 = _wrap(p_ring[l] + 1, n_ring)
+                p2 = _wrap(p_ring[l] + 2, n_ring)
+                for sd in range(n_sides):
+                    if sd == 1 and R.copy[s] > 0:
+                        zm, z1 = fv[l, 0, 1], fv[l, 0, 2]
+                    else:
+                        zm, z1 = _track_step(zt[l, sd], R.phi[s, sd], R.sigma[s, sd], R.base[s, sd], q0)
+                    fv[l, sd, 0] = zt[l, sd]     # the copied right track's height is the left one's too
+                    fv[l, sd, 1] = zm
+                    fv[l, sd, 2] = z1
+                    zt[l, sd] = z1
+                    ring[sd, p1] = zm
+                    ring[sd, p2] = z1
+                r1 = _wrap(r_ring[l] + 1, n_ring)
+                r2 = _wrap(r_ring[l] + 2, n_ring)
+                q = q0 - R.delay[s]
                 for i in range(nc):
-                    r = s * nc + i
-                    jd = j - 1 - int(SE.sp[r, _SP_DELAY])
-                    target = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-                    _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
-                                     pms[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
-                                     SE.values, SE.held[r], SE.meas[r])
-                    _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
-                    _body_velocity(SE.bv[r], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r], SE.ss[r, _SS_U])
-                    if j < SE.bv_rec.shape[0]:
-                        SE.bv_rec[j, r] = SE.bv[r, _BV_V]
+                    sd = R.corner_side[i]
+                    if R.mute[s, sd] > 0:
+                        z0s[i, l] = 0.0
+                        zms[i, l] = 0.0
+                        z1s[i, l] = 0.0
+                    elif R.corner_rear[i] == 0:
+                        z0s[i, l] = fv[l, sd, 0]
+                        zms[i, l] = fv[l, sd, 1]
+                        z1s[i, l] = fv[l, sd, 2]
+                    else:
+                        z0s[i, l] = ring[sd, r_ring[l]] if q >= 0 else R.z0[s, sd]
+                        zms[i, l] = ring[sd, r1] if q + 1 >= 0 else R.z0[s, sd]
+                        z1s[i, l] = ring[sd, r2] if q + 2 >= 0 else R.z0[s, sd]
+                p_ring[l] = p2
+                r_ring[l] = r2
+            else:
                 for i in range(nc):
-                    f = W.source[s, i]
-                    if f >= 0:
-                        r = s * nc + f
-                        _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r],
-                                     SE.ss[r, _SS_U], W.tf[s, i])
-            for i in range(nc):
-                xl = _corner_state(X, Ts, nb, nc, i)
-                zl = zr0[i] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
+                    z0s[i, l] = Z[zrow, i, local]
+                    zms[i, l] = Z[zrow, i, local + 1]
+                    z1s[i, l] = Z[zrow, i, local + 2]
+            if r_k == 0:
                 if sensed:
-                    r = s * nc + i
-                    xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
-                    zl = SE.os[r, 4]
-                win = window[s, i]
-                back = j - win
-                u_old = 0.0
-                if win > 0 and back >= 0:
-                    u_old = hist_buf[s, i, back % hist_len]
-                kd = lkind[s, i]
-                if W.look[s, i] >= 0:   # the wheelbase preview window (control.preview)
-                    _write_window(cs[s, i], _PREVIEW_AT, j, W.heights[s, i], W.good[s, i], W.look[s, i],
-                                  W.lat[s, i], W.ts[s, i])
-                if kd == KIND_MODAL:
-                    y = _modal_law(params[s, i], X, nb, nv)
-                elif kd == _KIND_OPEN_LOOP:
-                    y = B.profile[s, i, j]
-                else:
-                    y = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
-                hist_buf[s, i, j % hist_len] = y
-                c_new = _command_from_law(y, xl, pms[i], oc[s, i], ids[i])
-                if sensed:   # the fallback's command in the degraded mode
-                    c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i], pms[i],
-                                              c_new)
-                cmd_buf[s, i, j % cmd_len] = c_new
-                io[s, 1, i] = c_new
-                io[s, 2, i] = _desired_force(y, xl, pms[i], oc[s, i])
-        # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
-        # only where (k - d) % sub == 0: look it up there and at the chunk's start.
-        # A time-varying delay (delay_tv >= 0) is looked up at every step.
-        dtv = B.delay_tv[min(j_k, B.delay_tv.shape[0] - 1), s]
-        for i in range(nc):
-            if dtv >= 0:
-                jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
-                targets[i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-            elif k == k0 or r_k == phase[i]:
-                jd = (k - cmd_delay[i]) // sub
-                targets[i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-            applied[i] = _lag_step(applied[i], targets[i], gain_rise[s, i], gain_fall[s, i])
-            if _HAS_FORCE:
-                xl = _corner_state(X, Ts, nb, nc, i)
-                force_buf[s, i, k % force_len] = _delayed_force_magnitude(applied[i], xl, pds[i])
-                kf = k - (dtv if dtv >= 0 else delay[s, i])
-                fdel[i] = force_buf[s, i, kf % force_len] if kf >= 0 else _delayed_force_magnitude(0.0, xl, pds[i])
+                    # Every corner's observer (its command of one delay ago), then the
+                    # estimated wheelbase tracks' point j (the front observer's road).
+                    for i in range(nc):
+                        r = s * nc + i
+                        jd = j - 1 - int(SE.sp[r, _SP_DELAY])
+                        target = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                        _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
+                                         pms[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
+                                         SE.values, SE.held[r], SE.meas[r])
+                        _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
+                        _body_velocity(SE.bv[r], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r], SE.ss[r, _SS_U])
+                        if j < SE.bv_rec.shape[0]:
+                            SE.bv_rec[j, r] = SE.bv[r, _BV_V]
+                    for i in range(nc):
+                        f = W.source[s, i]
+                        if f >= 0:
+                            r = s * nc + f
+                            _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r],
+                                         SE.meas[r], SE.ss[r, _SS_U], W.tf[s, i])
+                for i in range(nc):
+                    xl = _corner_state(X, Ts, nb, nc, i)
+                    zl = z0s[i, l] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
+                    if sensed:
+                        r = s * nc + i
+                        xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
+                        zl = SE.os[r, 4]
+                    win = window[s, i]
+                    back = j - win
+                    u_old = 0.0
+                    if win > 0 and back >= 0:
+                        u_old = hist_buf[s, i, back % hist_len]
+                    kd = lkind[s, i]
+                    if W.look[s, i] >= 0:   # the wheelbase preview window (control.preview)
+                        _write_window(cs[s, i], _PREVIEW_AT, j, W.heights[s, i], W.good[s, i], W.look[s, i],
+                                      W.lat[s, i], W.ts[s, i])
+                    if kd == KIND_MODAL:
+                        y = _modal_law(params[s, i], X, nb, nv)
+                    elif kd == _KIND_OPEN_LOOP:
+                        y = B.profile[s, i, j]
+                    else:
+                        y = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
+                    hist_buf[s, i, j % hist_len] = y
+                    c_new = _command_from_law(y, xl, pms[i], oc[s, i], ids[i])
+                    if sensed:   # the fallback's command in the degraded mode
+                        c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i],
+                                                  pms[i], c_new)
+                    cmd_buf[s, i, j % cmd_len] = c_new
+                    io[s, 1, i] = c_new
+                    io[s, 2, i] = _desired_force(y, xl, pms[i], oc[s, i])
+            # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
+            # only where (k - d) % sub == 0: look it up there and at the chunk's start.
+            # A time-varying delay (delay_tv >= 0) is looked up at every step.
+            dtv = B.delay_tv[min(j_k, B.delay_tv.shape[0] - 1), s]
+            for i in range(nc):
+                if dtv >= 0:
+                    jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
+                    targets[l, i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                elif k == k0 or r_k == phase[l, i]:
+                    jd = (k - cmd_delay[l, i]) // sub
+                    targets[l, i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                apps[i, l] = _lag_step(apps[i, l], targets[l, i], gain_rise[s, i], gain_fall[s, i])
+                if _HAS_FORCE:
+                    xl = _corner_state(X, Ts, nb, nc, i)
+                    force_buf[s, i, k % force_len] = _delayed_force_magnitude(apps[i, l], xl, pd[s, i])
+                    kf = k - (dtv if dtv >= 0 else delay[s, i])
+                    fds[i, l] = (force_buf[s, i, kf % force_len] if kf >= 0
+                                 else _delayed_force_magnitude(0.0, xl, pd[s, i]))
+            for c in range(nx):
+                Xs[c, l] = X[c]
         stepping = k < n_steps
         # The last recorded step only needs d0 and f1 (its xn is not committed).
-        _rk4_step(X, h, applied, fdel, zr0, zrm, zr1, Ps, xn, f1, d0, tl)
-        if sensed:   # the sensors see each corner's true signals at t_k
-            for i in range(nc):
-                r = s * nc + i
-                sf = _sensor_lowpass_signals(SE.ss[r, _SS_FILT], SE.ss[r, _SS_FILT + 1], SE.ss[r, _SS_FILT + 2],
-                                             SE.gain[r, 0], SE.gain[r, 1], SE.gain[r, 2],
-                                             _corner_value(d0, nv, Ts, nb, i), d0[nv + nb + i], X[nb + i])
-                SE.ss[r, _SS_FILT] = sf[0]
-                SE.ss[r, _SS_FILT + 1] = sf[1]
-                SE.ss[r, _SS_FILT + 2] = sf[2]
-        # Every step from k = 0 (the numpy reference's order): the weighted body
-        # channels (the seat's vertical acceleration through Wk, pitch and roll
-        # through We), each corner's Wk filter and settling states; the sums of
-        # squares and the other running metrics from metrics_start_step.
+        _rk4_step(Xs, h, apps, fds, z0s, zms, z1s, Pg, xns, f1s, d0s, tls)
         summing = k >= metrics_start_step
-        sa = 0.0
-        for jb in range(nb):
-            sa += seat[jb] * d0[nv + jb]
-        for c in range(nb):
-            zb = WEIGHTED0 + WEIGHTED_ACC * c
-            if c == 0:
-                y, z = _wk_step(sa, acc[s, zb + 1:zb + 1 + 2 * _WKS], wkc)
-            else:
-                y, z = _wk_step(d0[nv + c], acc[s, zb + 1:zb + 1 + 2 * _WKS], wec)
-            for r in range(2 * _WKS):
-                acc[s, zb + 1 + r] = z[r]
-            if summing:
-                acc[s, zb] += live * y * y
         k_f = float(k)
-        msk = live * (1.0 if k_f >= settle0 else 0.0)
-        for i in range(nc):
-            ca = _corner_value(d0, nv, Ts, nb, i)
-            defl = X[nb + i]
-            xl = _corner_state(X, Ts, nb, nc, i)
-            td = xl[0] - defl - zr0[i]
-            load, lin = tl[3 * i], tl[3 * i + 1]
-            b = _CORNER0 + _PER_CORNER * i
-            aw, z = _wk_step(ca, acc[s, b + CORNER_WK:b + CORNER_WK + 2 * _WKS], wkc)
-            for r in range(2 * _WKS):
-                acc[s, b + CORNER_WK + r] = z[r]
-            sig = (ca, defl, td, load)
-            for g in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
-                o = b + CORNER_SETTLING + _SETF * g
-                ns = _settling_step(acc[s, o], acc[s, o + 1], acc[s, o + 2], acc[s, o + 3], acc[s, o + 4], sig[g],
-                                    k_f, msk, rel_band)
-                for f in range(_SETF):
-                    acc[s, o + f] = ns[f]
-            if summing:
-                f_stop = tl[3 * i + 2]
-                acc[s, b + _WK_SUM] += live * aw * aw
-                acc[s, b + _ACC_SQ] += live * ca * ca
-                acc[s, b + _DEFL_SQ] += live * defl * defl
-                acc[s, b + _TDEFL_SQ] += live * td * td
-                acc[s, b + _LOAD_SQ] += live * load * load
-                acc[s, b + _ACC_PEAK] = max(acc[s, b + _ACC_PEAK], live * abs(ca))
-                acc[s, b + _DEFL_PEAK] = max(acc[s, b + _DEFL_PEAK], live * abs(defl))
-                acc[s, b + _TDEFL_PEAK] = max(acc[s, b + _TDEFL_PEAK], live * abs(td))
-                acc[s, b + _LOAD_PEAK] = max(acc[s, b + _LOAD_PEAK], live * abs(load))
-                if load >= static[s, i]:
-                    acc[s, b + _LIFT] += live
-                cb = b + CORNER_CONTACT
-                ct = _contact_step(acc[s, cb], acc[s, cb + 1], acc[s, cb + 2], acc[s, cb + 3], acc[s, cb + 4],
-                                   acc[s, cb + 5], acc[s, cb + 6], acc[s, cb + 7], acc[s, cb + 8],
-                                   acc[s, cb + 9], lin - pcs[i, _STATIC], load, f_stop, k * h, h, live)
-                for r in range(len(ct)):
-                    acc[s, cb + r] = ct[r]
-        if summing:
-            for jb in range(nb):
-                aj = d0[nv + jb]
-                acc[s, _BODY_SQ + jb] += live * aj * aj
-                acc[s, _BODY_PEAK + jb] = max(acc[s, _BODY_PEAK + jb], live * abs(aj))
-            acc[s, ACC_COUNT] += live
-        if do_record and r_rec == 0:
-            r = k // record_every
+        for l in range(nl):
+            s = s0 + l
+            X = XL[l]
+            d0 = D0L[l]
             for c in range(nx):
-                rec_x[s, r, c] = X[c]
+                d0[c] = d0s[c, l]
+            Ts = T[s]
+            live = live_l[l]
+            if sensed:   # the sensors see each corner's true signals at t_k
+                for i in range(nc):
+                    r = s * nc + i
+                    sf = _sensor_lowpass_signals(SE.ss[r, _SS_FILT], SE.ss[r, _SS_FILT + 1],
+                                                 SE.ss[r, _SS_FILT + 2], SE.gain[r, 0], SE.gain[r, 1],
+                                                 SE.gain[r, 2], _corner_value(d0, nv, Ts, nb, i), d0[nv + nb + i],
+                                                 X[nb + i])
+                    SE.ss[r, _SS_FILT] = sf[0]
+                    SE.ss[r, _SS_FILT + 1] = sf[1]
+                    SE.ss[r, _SS_FILT + 2] = sf[2]
+            # Every step from k = 0 (the numpy reference's order): the weighted body
+            # channels (the seat's vertical acceleration through Wk, pitch and roll
+            # through We), each corner's Wk filter and settling states; the sums of
+            # squares and the other running metrics from metrics_start_step.
+            seat = B.seat[s]
+            sa = 0.0
             for jb in range(nb):
-                rec_b[s, r, jb] = d0[nv + jb]
+                sa += seat[jb] * d0[nv + jb]
+            for c in range(nb):
+                zb = WEIGHTED0 + WEIGHTED_ACC * c
+                if c == 0:
+                    y, z = _wk_step(sa, acc[s, zb + 1:zb + 1 + 2 * _WKS], wkc)
+                else:
+                    y, z = _wk_step(d0[nv + c], acc[s, zb + 1:zb + 1 + 2 * _WKS], wec)
+                for r in range(2 * _WKS):
+                    acc[s, zb + 1 + r] = z[r]
+                if summing:
+                    acc[s, zb] += live * y * y
+            msk = live * (1.0 if k_f >= B.settle_start[s] else 0.0)
             for i in range(nc):
+                ca = _corner_value(d0, nv, Ts, nb, i)
+                defl = X[nb + i]
                 xl = _corner_state(X, Ts, nb, nc, i)
-                rec_c[s, r, 0, i] = _corner_value(d0, nv, Ts, nb, i)
-                rec_c[s, r, 1, i] = tl[3 * i]
-                rec_c[s, r, 2, i] = zr0[i]
-                rec_c[s, r, 3, i] = io[s, 2, i]
-                rec_c[s, r, 4, i] = io[s, 1, i]
-                rec_c[s, r, 5, i] = applied[i]
-                rec_c[s, r, 6, i] = f1[i]
-        if stepping:
-            ok = True
-            for c in range(nx):
-                if not (abs(xn[c]) <= limits[c]):
-                    ok = False
-            if live > 0 and not ok:
-                diverged_at[s] = (k + 1) * h
-                live = 0.0
-            if live > 0:
+                td = xl[0] - defl - z0s[i, l]
+                load, lin = tls[3 * i, l], tls[3 * i + 1, l]
+                b = _CORNER0 + _PER_CORNER * i
+                aw, z = _wk_step(ca, acc[s, b + CORNER_WK:b + CORNER_WK + 2 * _WKS], wkc)
+                for r in range(2 * _WKS):
+                    acc[s, b + CORNER_WK + r] = z[r]
+                sig = (ca, defl, td, load)
+                for gs in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
+                    o = b + CORNER_SETTLING + _SETF * gs
+                    ns = _settling_step(acc[s, o], acc[s, o + 1], acc[s, o + 2], acc[s, o + 3], acc[s, o + 4],
+                                        sig[gs], k_f, msk, rel_band)
+                    for f in range(_SETF):
+                        acc[s, o + f] = ns[f]
+                if summing:
+                    f_stop = tls[3 * i + 2, l]
+                    acc[s, b + _WK_SUM] += live * aw * aw
+                    acc[s, b + _ACC_SQ] += live * ca * ca
+                    acc[s, b + _DEFL_SQ] += live * defl * defl
+                    acc[s, b + _TDEFL_SQ] += live * td * td
+                    acc[s, b + _LOAD_SQ] += live * load * load
+                    acc[s, b + _ACC_PEAK] = max(acc[s, b + _ACC_PEAK], live * abs(ca))
+                    acc[s, b + _DEFL_PEAK] = max(acc[s, b + _DEFL_PEAK], live * abs(defl))
+                    acc[s, b + _TDEFL_PEAK] = max(acc[s, b + _TDEFL_PEAK], live * abs(td))
+                    acc[s, b + _LOAD_PEAK] = max(acc[s, b + _LOAD_PEAK], live * abs(load))
+                    if load >= static[s, i]:
+                        acc[s, b + _LIFT] += live
+                    cb = b + CORNER_CONTACT
+                    ct = _contact_step(acc[s, cb], acc[s, cb + 1], acc[s, cb + 2], acc[s, cb + 3], acc[s, cb + 4],
+                                       acc[s, cb + 5], acc[s, cb + 6], acc[s, cb + 7], acc[s, cb + 8],
+                                       acc[s, cb + 9], lin - pc[s, i, _STATIC], load, f_stop, k * h, h, live)
+                    for r in range(len(ct)):
+                        acc[s, cb + r] = ct[r]
+            if summing:
+                for jb in range(nb):
+                    aj = d0[nv + jb]
+                    acc[s, _BODY_SQ + jb] += live * aj * aj
+                    acc[s, _BODY_PEAK + jb] = max(acc[s, _BODY_PEAK + jb], live * abs(aj))
+                acc[s, ACC_COUNT] += live
+            if do_record and r_rec == 0:
+                r = k // record_every
                 for c in range(nx):
-                    X[c] = xn[c]
+                    rec_x[s, r, c] = X[c]
+                for jb in range(nb):
+                    rec_b[s, r, jb] = d0[nv + jb]
+                for i in range(nc):
+                    rec_c[s, r, 0, i] = _corner_value(d0, nv, Ts, nb, i)
+                    rec_c[s, r, 1, i] = tls[3 * i, l]
+                    rec_c[s, r, 2, i] = z0s[i, l]
+                    rec_c[s, r, 3, i] = io[s, 2, i]
+                    rec_c[s, r, 4, i] = io[s, 1, i]
+                    rec_c[s, r, 5, i] = apps[i, l]
+                    rec_c[s, r, 6, i] = f1s[i, l]
+            if stepping:
+                ok = True
+                for c in range(nx):
+                    if not (abs(xns[c, l]) <= limits[c]):
+                        ok = False
+                if live > 0 and not ok:
+                    diverged_at[s] = (k + 1) * h
+                    live_l[l] = 0.0
+                if live_l[l] > 0:
+                    for c in range(nx):
+                        X[c] = xns[c, l]
         r_k += 1
         if r_k == sub:
             r_k = 0
@@ -384,25 +426,27 @@ def _scenario_chunk(s, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         r_rec += 1
         if r_rec == record_every:
             r_rec = 0
-    for c in range(nx):
-        x[s, c] = X[c]
-    for i in range(nc):
-        io[s, 0, i] = applied[i]
-    alive[s] = live
-    if own:
-        for sd in range(n_sides):
-            R.z[s, sd] = zt[sd]
+    for l in range(nl):
+        s = s0 + l
+        for c in range(nx):
+            x[s, c] = XL[l, c]
+        for i in range(nc):
+            io[s, 0, i] = apps[i, l]
+        alive[s] = live_l[l]
+        if R.own[s] > 0:
+            for sd in range(n_sides):
+                R.z[s, sd] = zt[l, sd]
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(s0, s1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
-    """Scenarios ``s0 .. s1 - 1`` of the batch (scenario-outer, time-inner). ``nogil``:
-    the engine runs scenario blocks on worker threads (:mod:`mrsuspension.engine.threads`).
-    The scenario's steps are a registered function rather than a compiled entry point of
+def _chunk_kernel(g0, g1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
+    """Lane groups ``g0 .. g1 - 1`` of the batch (group-outer, time-inner). ``nogil``:
+    the engine runs blocks of groups on worker threads (:mod:`mrsuspension.engine.threads`).
+    The group's steps are a registered function rather than a compiled entry point of
     their own: numba keys a registered function's compiled code by whether its caller is
     an entry point, so the shared functions it calls compile once."""
-    for s in range(s0, s1):
-        _scenario_chunk(s, G_, B, S, R, W, REC, SE)
+    for g in range(g0, g1):
+        _group_chunk(g, G_, B, S, R, W, REC, SE)
 
 
 # ---- the structure's RK4 step (generated by mrsuspension.vehicle.kernel) ----

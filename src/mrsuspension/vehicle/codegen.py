@@ -143,7 +143,9 @@ class Sym:
 
     # -- comparisons: 1.0 / 0.0 as in float arithmetic on a bool ------------
     def _cmp(self, op: str, o):
-        return self.tape.emit((op, self.name, _name(o)), f"1.0 if {self.name} {op} {_name(o)} else 0.0")
+        # Written as the comparison itself: on the kernel's lanes it is already 1.0 / 0.0 per
+        # lane (mrsuspension.engine.lanes), which is what a bool gives in float arithmetic.
+        return self.tape.emit((op, self.name, _name(o)), f"({self.name} {op} {_name(o)}) * 1.0")
 
     def __ge__(self, o):
         return self._cmp(">=", o)
@@ -169,7 +171,7 @@ class Sym:
             if ufunc is np.negative:
                 return -inputs[0]
             return self.tape.emit((one[ufunc], _name(inputs[0])), f"{one[ufunc]}({_name(inputs[0])})")
-        two = {np.maximum: "max", np.minimum: "min"}
+        two = {np.maximum: "np.maximum", np.minimum: "np.minimum"}
         if ufunc in two and len(inputs) == 2:
             a, b = inputs
             return self.tape.emit((two[ufunc], _name(a), _name(b)), f"{two[ufunc]}({_name(a)}, {_name(b)})")
@@ -259,21 +261,35 @@ def _call_stop(tape):
     return stop
 
 
-def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = True, force: bool = False) -> str:
+def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = True, force: bool = False,
+               lanes: bool = False) -> str:
     """Source of the straight-line RK4 step of a vehicle with ``nb`` body coordinates,
     ``nc`` corners and anti-roll partners ``partner`` (traced from :func:`.physics.vehicle_rk4`);
     ``contact``: with every corner's tyre contact, tyre damping and stops; ``force``: with
-    the force reading (module docstring)."""
+    the force reading (module docstring).
+
+    ``lanes``: every array argument (``h`` apart) is a (rows, G) scratch of a lane group
+    (:mod:`mrsuspension.engine.lanes`), read as ``_ld(a, row)`` (the lanes of a row,
+    :data:`mrsuspension.engine.lanes.load_row`) and written as ``_st(a, row, value)``
+    (:func:`mrsuspension.engine.lanes.scratch_store`), so the step advances G scenarios in
+    lock-step, each lane rounding as the scalar step does. Otherwise the arrays are one
+    scenario's 1-D arrays, read and written by index."""
     tape = _Tape()
     nx = 2 * (nb + nc)
     lay = param_layout(nb, nc, contact, force)
     head = []
 
+    def load(src, k):
+        return f"_ld({src}, {k})" if lanes else f"{src}[{k}]"
+
+    def store(dst, k, v):
+        return f"    _st({dst}, {k}, {_name(v)})" if lanes else f"    {dst}[{k}] = {_name(v)}"
+
     def leaves(prefix, count, src):
         out = np.empty(count, dtype=object)
         for k in range(count):
             nm = f"{prefix}{k}"
-            head.append(f"    {nm} = {src}[{k}]")
+            head.append(f"    {nm} = {load(src, k)}")
             out[k] = Sym(nm, tape)
         return out
 
@@ -286,7 +302,7 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
     flat = np.empty(lay["size"], dtype=object)
     for k in range(lay["size"]):
         nm = f"p{k}"
-        head.append(f"    {nm} = P[{k}]")
+        head.append(f"    {nm} = {load('P', k)}")
         flat[k] = Sym(nm, tape)
 
     def block(key, shape):
@@ -332,14 +348,14 @@ def rk4_source(nb: int, nc: int, partner, name: str = "rk4", contact: bool = Tru
                             np.asarray(partner, dtype=np.int64), nb, nc, w, u, fs, f1, xn)
     finally:
         physics.tire_force, physics.stop_force = real
-    tail = ([f"    xn[{k}] = {_name(xn[k])}" for k in range(nx)]
-            + [f"    f1[{k}] = {_name(f1[k])}" for k in range(nc)]
-            + [f"    d0[{k}] = {_name(w[0, k])}" for k in range(nx)]
-            + [f"    tl[{3 * i + r}] = {_name(v)}" for i in range(nc)
+    tail = ([store("xn", k, xn[k]) for k in range(nx)]
+            + [store("f1", k, f1[k]) for k in range(nc)]
+            + [store("d0", k, w[0, k]) for k in range(nx)]
+            + [store("tl", 3 * i + r, v) for i in range(nc)
                for r, v in enumerate((*first_tire[i], first_stop[i]))])
     used = set()
     for line in tail:
-        used.update(_WORD.findall(line.split(" = ", 1)[1]))
+        used.update(_WORD.findall(line.split(", ", 2)[2] if lanes else line.split(" = ", 1)[1]))
     body = _live_lines(head + tape.lines, used)
     lines = [f"def {name}(x, h, applied, fd, zr0, zrm, zr1, P, xn, f1, d0, tl):",
              f'    """RK4 step traced from physics.vehicle_rk4 (nb={nb}, nc={nc}, partner={list(partner)}, '

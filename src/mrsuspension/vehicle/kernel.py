@@ -64,6 +64,7 @@ from ..control import laws
 from ..control.preview import write_window
 from ..dynamics import stop_force, tire_force
 from ..engine import jit
+from ..engine.lanes import LANES
 from ..engine.threads import run_groups
 from ..control.registry import law_spec
 from ..errors import ParameterError
@@ -114,10 +115,12 @@ def kernel_source_files() -> tuple[str, ...]:
     """Every source file the vehicle kernel is compiled from: the kernel body,
     this module, the tracer and the traced physics, every shared function's
     module and the modules those import from."""
-    from .. import dynamics, model
+    from .. import _layout, dynamics, model
     from ..control import predict
+    from ..engine import lanes
     from . import layout
-    mods = (physics, codegen, layout, model, dynamics, predict, qphysics)   # the body imports through qphysics
+    mods = (physics, codegen, layout, model, dynamics, predict, qphysics,   # the body imports through qphysics
+            lanes, _layout)
     files = set(jit.source_files(*_SHARED)) | {os.path.abspath(m.__file__) for m in mods}
     files |= {_BODY_FILE, os.path.abspath(__file__), os.path.abspath(jit.__file__)}
     return tuple(sorted(files))
@@ -147,7 +150,7 @@ def _kernel_for(nb: int, nc: int, partner, user_kinds: tuple[int, ...] = (), for
            + ("_force" if force else ""))
     with open(_BODY_FILE, encoding="utf-8") as fh:
         text = fh.read()
-    rk4 = codegen.rk4_source(*key[:3], name="_rk4_py", force=bool(force))
+    rk4 = codegen.rk4_source(*key[:3], name="_rk4_py", force=bool(force), lanes=True)
     text += ("\n\n" + rk4 + "\n\n_rk4_step = register_jitable(**NJIT)(_rk4_py)\n"
              + ("_HAS_FORCE = True\n" if force else ""))
     text += jit.law_dispatcher_source(user_kinds)
@@ -226,7 +229,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                  _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64),
                                  st.preview.tf),
             record, _EMPTY_SENSING if sensing is None else _sensing_args(sensing, k0, k1, grid))
-    run_groups(kernel, b.n, args)
+    run_groups(kernel, -(-b.n // LANES), args)
     bad = ~np.isfinite(st.hist_buf)
     if bad.any():
         s_bad, corner = (int(v[0]) for v in np.nonzero(bad.any(axis=2)))
