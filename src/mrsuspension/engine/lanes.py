@@ -28,7 +28,7 @@ from ..mathfn import pow2
 
 from .jit import NJIT
 
-__all__ = ["LANES", "LanesType", "load_row", "store_row", "scratch_store"]
+__all__ = ["LANES", "LanesType", "load_row", "row_loader", "store_row", "scratch_store"]
 
 #: Scenarios per lane group. One RK4 step is a chain of four dependent tanh
 #: evaluations, so a scenario alone is latency-bound; a group's G scenarios
@@ -357,26 +357,40 @@ def _c_rows(a) -> bool:
             and a.dtype == nbtypes.float64)
 
 
-@intrinsic
-def _load_row(typingctx, a, r):
-    """Row ``r`` of a C-contiguous (rows, >= G) float64 array as lanes: one vector load
-    of its first G entries (the same values as G element loads)."""
-    if not (_c_rows(a) and isinstance(r, nbtypes.Integer)):
-        return None
-    lt = _lanes_type(LANES)
+_ROW_LOADERS: dict = {}
 
-    def codegen(context, builder, sig, args):
-        return builder.load(_row_pointer(context, builder, sig.args[0], args[0], args[1], sig.args[1], lt.g),
-                            align=8)
 
-    return lt(a, r), codegen
+def row_loader(g: int):
+    """The intrinsic ``load(a, r)``: row ``r`` of a C-contiguous (rows, >= g) float64
+    array as g lanes, by one vector load of its first g entries (the same values as g
+    element loads). One intrinsic per width g (:data:`load_row`: G = :data:`LANES`)."""
+    if g in _ROW_LOADERS:
+        return _ROW_LOADERS[g]
+
+    @intrinsic
+    def load(typingctx, a, r):
+        if not (_c_rows(a) and isinstance(r, nbtypes.Integer)):
+            return None
+        lt = _lanes_type(g)
+
+        def codegen(context, builder, sig, args):
+            return builder.load(_row_pointer(context, builder, sig.args[0], args[0], args[1], sig.args[1], g),
+                                align=8)
+
+        return lt(a, r), codegen
+
+    _ROW_LOADERS[g] = load
+    return load
+
+
+_load_row = row_loader(LANES)
 
 
 @intrinsic
 def _store_row(typingctx, v, a, r):
-    """The lanes of ``v`` into the first G entries of row ``r`` of a C-contiguous
-    float64 array: one vector store."""
-    if not (isinstance(v, LanesType) and v.g == LANES and _c_rows(a) and isinstance(r, nbtypes.Integer)):
+    """The lanes of ``v`` (of any width g) into the first g entries of row ``r`` of a
+    C-contiguous float64 array: one vector store."""
+    if not (isinstance(v, LanesType) and _c_rows(a) and isinstance(r, nbtypes.Integer)):
         return None
 
     def codegen(context, builder, sig, args):

@@ -1,4 +1,4 @@
-"""Template of the vehicle's compiled chunk kernel (over a range of scenarios).
+"""Template of the vehicle's compiled chunk kernel (over a range of lane groups of scenarios).
 
 Not imported as it stands: :func:`mrsuspension.vehicle.kernel._kernel_for`
 writes this text, followed by the straight-line RK4 step of one vehicle
@@ -32,9 +32,8 @@ from mrsuspension.counter_rng import ou_plant_step as _ou_plant_step
 from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
-from mrsuspension.engine.lanes import load_row as _ld
+from mrsuspension.engine.lanes import row_loader as _row_loader
 from mrsuspension.engine.jit import NJIT
-from mrsuspension.engine.lanes import LANES as _LANES
 from mrsuspension.engine.lanes import scratch_store as _st
 from mrsuspension.estimation.health import fallback_command as _fallback_command
 from mrsuspension.estimation.observer import sensor_lowpass_signals as _sensor_lowpass_signals
@@ -57,10 +56,14 @@ from mrsuspension.simulate.running import SETTLING_FIELDS as _SETF
 from mrsuspension.simulate.running import WK_SECTIONS as _WKS
 from mrsuspension.vehicle.control import KIND_MODAL
 from mrsuspension.vehicle.control import modal_law as _modal_law
+from mrsuspension.vehicle.layout import VEHICLE_LANES as _LANES
 from mrsuspension.vehicle.layout import (ACC_COUNT, CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING,
                                          CORNER_SQ, CORNER_WK, NB_MAX, WEIGHTED0, WEIGHTED_ACC)
 from mrsuspension.vehicle.physics import corner_state as _corner_state
 from mrsuspension.vehicle.physics import corner_value as _corner_value
+
+# One vector load of a scratch row: _LANES lanes.
+_ld = _row_loader(_LANES)
 
 # The law dispatcher: the built-in laws (a variant with registered laws redefines it
 # after this text, mrsuspension.engine.jit.law_dispatcher_source).
@@ -97,6 +100,24 @@ def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
     on the draws 2k and 2k + 1 of the track's stream)."""
     return _ou_plant_step(z, phi, _ou_increment(sigma, base, np.uint64(q0)),
                           _ou_increment(sigma, base, np.uint64(q0 + 1)))
+
+
+@register_jitable(**NJIT)
+def _wk_state(a, o):  # pragma: no cover - compiled
+    """The 2 WK_SECTIONS filter states in rows o .. o + 7 of a lane scratch, as lanes."""
+    return (_ld(a, o), _ld(a, o + 1), _ld(a, o + 2), _ld(a, o + 3), _ld(a, o + 4), _ld(a, o + 5), _ld(a, o + 6),
+            _ld(a, o + 7))
+
+
+@register_jitable(**NJIT)
+def _wk_store(a, o, z):  # pragma: no cover - compiled
+    """The filter states ``z`` (8 lanes) into rows o .. o + 7 of a lane scratch."""
+    for r in range(8):
+        _st(a, o + r, z[r])
+
+
+if 2 * _WKS != 8:  # pragma: no cover - _wk_state is written out for 4 sections
+    raise ImportError("the vehicle kernel's lane Wk filter states are written for 4 sections")
 
 
 @register_jitable(**NJIT)
@@ -147,7 +168,15 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     # scalar code's 1-D arrays), live flag, command delays, held targets, tracks.
     XL = np.empty((_LANES, nx))
     D0L = np.empty((_LANES, nx))
-    live_l = np.zeros(_LANES)
+    # The group's running metrics on lanes: accumulators, live flags (pad lanes 0),
+    # seat weights, settling starts, static tyre loads (lift-off count; the plant's, contact).
+    n_acc = acc.shape[1]
+    accS = np.zeros((n_acc, _LANES))
+    liveS = np.zeros((1, _LANES))
+    seatS = np.zeros((nb, _LANES))
+    settleS = np.zeros((1, _LANES))
+    staticS = np.zeros((nc, _LANES))
+    pcstatS = np.zeros((nc, _LANES))
     targets = np.zeros((_LANES, nc))
     cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
     phase = np.empty((_LANES, nc), dtype=np.int64)
@@ -170,7 +199,16 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             apps[i, l] = io[s, 0, i]
     for l in range(nl):
         s = s0 + l
-        live_l[l] = alive[s]
+        liveS[0, l] = alive[s]
+        seatS[:, l] = 0.0
+        for jb in range(nb):
+            seatS[jb, l] = B.seat[s, jb]
+        settleS[0, l] = B.settle_start[s]
+        for i in range(nc):
+            staticS[i, l] = static[s, i]
+            pcstatS[i, l] = pc[s, i, _STATIC]
+        for c in range(n_acc):
+            accS[c, l] = acc[s, c]
         for i in range(nc):
             cmd_delay[l, i] = 0 if fr[s, i] > 0 else delay[s, i]
             phase[l, i] = cmd_delay[l, i] % sub
@@ -315,15 +353,16 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         _rk4_step(Xs, h, apps, fds, z0s, zms, z1s, Pg, xns, f1s, d0s, tls)
         summing = k >= metrics_start_step
         k_f = float(k)
-        for l in range(nl):
-            s = s0 + l
-            X = XL[l]
-            d0 = D0L[l]
-            for c in range(nx):
-                d0[c] = d0s[c, l]
-            Ts = T[s]
-            live = live_l[l]
-            if sensed:   # the sensors see each corner's true signals at t_k
+        if do_record or sensed:   # the scalar code's rows of the derivative at t_k
+            for l in range(nl):
+                for c in range(nx):
+                    D0L[l, c] = d0s[c, l]
+        if sensed:   # the sensors see each corner's true signals at t_k
+            for l in range(nl):
+                s = s0 + l
+                X = XL[l]
+                d0 = D0L[l]
+                Ts = T[s]
                 for i in range(nc):
                     r = s * nc + i
                     sf = _sensor_lowpass_signals(SE.ss[r, _SS_FILT], SE.ss[r, _SS_FILT + 1],
@@ -333,67 +372,71 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     SE.ss[r, _SS_FILT] = sf[0]
                     SE.ss[r, _SS_FILT + 1] = sf[1]
                     SE.ss[r, _SS_FILT + 2] = sf[2]
-            # Every step from k = 0 (the numpy reference's order): the weighted body
-            # channels (the seat's vertical acceleration through Wk, pitch and roll
-            # through We), each corner's Wk filter and settling states; the sums of
-            # squares and the other running metrics from metrics_start_step.
-            seat = B.seat[s]
-            sa = 0.0
-            for jb in range(nb):
-                sa += seat[jb] * d0[nv + jb]
-            for c in range(nb):
-                zb = WEIGHTED0 + WEIGHTED_ACC * c
-                if c == 0:
-                    y, z = _wk_step(sa, acc[s, zb + 1:zb + 1 + 2 * _WKS], wkc)
-                else:
-                    y, z = _wk_step(d0[nv + c], acc[s, zb + 1:zb + 1 + 2 * _WKS], wec)
-                for r in range(2 * _WKS):
-                    acc[s, zb + 1 + r] = z[r]
-                if summing:
-                    acc[s, zb] += live * y * y
-            msk = live * (1.0 if k_f >= B.settle_start[s] else 0.0)
-            for i in range(nc):
-                ca = _corner_value(d0, nv, Ts, nb, i)
-                defl = X[nb + i]
-                xl = _corner_state(X, Ts, nb, nc, i)
-                td = xl[0] - defl - z0s[i, l]
-                load, lin = tls[3 * i, l], tls[3 * i + 1, l]
-                b = _CORNER0 + _PER_CORNER * i
-                aw, z = _wk_step(ca, acc[s, b + CORNER_WK:b + CORNER_WK + 2 * _WKS], wkc)
-                for r in range(2 * _WKS):
-                    acc[s, b + CORNER_WK + r] = z[r]
-                sig = (ca, defl, td, load)
-                for gs in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
-                    o = b + CORNER_SETTLING + _SETF * gs
-                    ns = _settling_step(acc[s, o], acc[s, o + 1], acc[s, o + 2], acc[s, o + 3], acc[s, o + 4],
-                                        sig[gs], k_f, msk, rel_band)
-                    for f in range(_SETF):
-                        acc[s, o + f] = ns[f]
-                if summing:
-                    f_stop = tls[3 * i + 2, l]
-                    acc[s, b + _WK_SUM] += live * aw * aw
-                    acc[s, b + _ACC_SQ] += live * ca * ca
-                    acc[s, b + _DEFL_SQ] += live * defl * defl
-                    acc[s, b + _TDEFL_SQ] += live * td * td
-                    acc[s, b + _LOAD_SQ] += live * load * load
-                    acc[s, b + _ACC_PEAK] = max(acc[s, b + _ACC_PEAK], live * abs(ca))
-                    acc[s, b + _DEFL_PEAK] = max(acc[s, b + _DEFL_PEAK], live * abs(defl))
-                    acc[s, b + _TDEFL_PEAK] = max(acc[s, b + _TDEFL_PEAK], live * abs(td))
-                    acc[s, b + _LOAD_PEAK] = max(acc[s, b + _LOAD_PEAK], live * abs(load))
-                    if load >= static[s, i]:
-                        acc[s, b + _LIFT] += live
-                    cb = b + CORNER_CONTACT
-                    ct = _contact_step(acc[s, cb], acc[s, cb + 1], acc[s, cb + 2], acc[s, cb + 3], acc[s, cb + 4],
-                                       acc[s, cb + 5], acc[s, cb + 6], acc[s, cb + 7], acc[s, cb + 8],
-                                       acc[s, cb + 9], lin - pc[s, i, _STATIC], load, f_stop, k * h, h, live)
-                    for r in range(len(ct)):
-                        acc[s, cb + r] = ct[r]
+        # The running metrics of the whole group on lanes (accS: the group's
+        # accumulators, pad lanes live 0), every step from k = 0 (the numpy reference's
+        # order): the weighted body channels (the seat's vertical acceleration through Wk,
+        # pitch and roll through We), each corner's Wk filter and settling states; the
+        # sums of squares and the other running metrics from metrics_start_step
+        # (mrsuspension.simulate.running.accumulate_corner's arithmetic).
+        live = _ld(liveS, 0)
+        sa = _ld(seatS, 0) * _ld(d0s, nv)
+        for jb in range(1, nb):
+            sa = sa + _ld(seatS, jb) * _ld(d0s, nv + jb)
+        for c in range(nb):
+            zb = WEIGHTED0 + WEIGHTED_ACC * c
+            y, z = _wk_step(sa if c == 0 else _ld(d0s, nv + c), _wk_state(accS, zb + 1), wkc if c == 0 else wec)
+            _wk_store(accS, zb + 1, z)
             if summing:
-                for jb in range(nb):
-                    aj = d0[nv + jb]
-                    acc[s, _BODY_SQ + jb] += live * aj * aj
-                    acc[s, _BODY_PEAK + jb] = max(acc[s, _BODY_PEAK + jb], live * abs(aj))
-                acc[s, ACC_COUNT] += live
+                _st(accS, zb, _ld(accS, zb) + live * y * y)
+        msk = live * (k_f >= _ld(settleS, 0))
+        for i in range(nc):
+            ca = _ld(Pg, i * nb) * _ld(d0s, nv)
+            zc = _ld(Pg, i * nb) * _ld(Xs, 0)
+            for jb in range(1, nb):
+                ca = ca + _ld(Pg, i * nb + jb) * _ld(d0s, nv + jb)
+                zc = zc + _ld(Pg, i * nb + jb) * _ld(Xs, jb)
+            defl = _ld(Xs, nb + i)
+            td = zc - defl - _ld(z0s, i)
+            load = _ld(tls, 3 * i)
+            b = _CORNER0 + _PER_CORNER * i
+            aw, z = _wk_step(ca, _wk_state(accS, b + CORNER_WK), wkc)
+            _wk_store(accS, b + CORNER_WK, z)
+            sig = (ca, defl, td, load)
+            for gs in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
+                o = b + CORNER_SETTLING + _SETF * gs
+                ns = _settling_step(_ld(accS, o), _ld(accS, o + 1), _ld(accS, o + 2), _ld(accS, o + 3),
+                                    _ld(accS, o + 4), sig[gs], k_f, msk, rel_band)
+                for f in range(_SETF):
+                    _st(accS, o + f, ns[f])
+            if summing:
+                _st(accS, b + _WK_SUM, _ld(accS, b + _WK_SUM) + live * aw * aw)
+                _st(accS, b + _ACC_SQ, _ld(accS, b + _ACC_SQ) + live * ca * ca)
+                _st(accS, b + _DEFL_SQ, _ld(accS, b + _DEFL_SQ) + live * defl * defl)
+                _st(accS, b + _TDEFL_SQ, _ld(accS, b + _TDEFL_SQ) + live * td * td)
+                _st(accS, b + _LOAD_SQ, _ld(accS, b + _LOAD_SQ) + live * load * load)
+                _st(accS, b + _ACC_PEAK, np.maximum(_ld(accS, b + _ACC_PEAK), live * np.abs(ca)))
+                _st(accS, b + _DEFL_PEAK, np.maximum(_ld(accS, b + _DEFL_PEAK), live * np.abs(defl)))
+                _st(accS, b + _TDEFL_PEAK, np.maximum(_ld(accS, b + _TDEFL_PEAK), live * np.abs(td)))
+                _st(accS, b + _LOAD_PEAK, np.maximum(_ld(accS, b + _LOAD_PEAK), live * np.abs(load)))
+                _st(accS, b + _LIFT, _ld(accS, b + _LIFT) + live * (load >= _ld(staticS, i)))
+                cb = b + CORNER_CONTACT
+                ct = _contact_step(_ld(accS, cb), _ld(accS, cb + 1), _ld(accS, cb + 2), _ld(accS, cb + 3),
+                                   _ld(accS, cb + 4), _ld(accS, cb + 5), _ld(accS, cb + 6), _ld(accS, cb + 7),
+                                   _ld(accS, cb + 8), _ld(accS, cb + 9), _ld(tls, 3 * i + 1) - _ld(pcstatS, i),
+                                   load, _ld(tls, 3 * i + 2), k * h, h, live)
+                for r in range(len(ct)):
+                    _st(accS, cb + r, ct[r])
+        if summing:
+            for jb in range(nb):
+                aj = _ld(d0s, nv + jb)
+                _st(accS, _BODY_SQ + jb, _ld(accS, _BODY_SQ + jb) + live * aj * aj)
+                _st(accS, _BODY_PEAK + jb, np.maximum(_ld(accS, _BODY_PEAK + jb), live * np.abs(aj)))
+            _st(accS, ACC_COUNT, _ld(accS, ACC_COUNT) + live)
+        for l in range(nl):
+            s = s0 + l
+            X = XL[l]
+            d0 = D0L[l]
+            Ts = T[s]
             if do_record and r_rec == 0:
                 r = k // record_every
                 for c in range(nx):
@@ -413,10 +456,10 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 for c in range(nx):
                     if not (abs(xns[c, l]) <= limits[c]):
                         ok = False
-                if live > 0 and not ok:
+                if liveS[0, l] > 0 and not ok:
                     diverged_at[s] = (k + 1) * h
-                    live_l[l] = 0.0
-                if live_l[l] > 0:
+                    liveS[0, l] = 0.0
+                if liveS[0, l] > 0:
                     for c in range(nx):
                         X[c] = xns[c, l]
         r_k += 1
@@ -432,7 +475,9 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             x[s, c] = XL[l, c]
         for i in range(nc):
             io[s, 0, i] = apps[i, l]
-        alive[s] = live_l[l]
+        alive[s] = liveS[0, l]
+        for c in range(n_acc):
+            acc[s, c] = accS[c, l]
         if R.own[s] > 0:
             for sd in range(n_sides):
                 R.z[s, sd] = zt[l, sd]

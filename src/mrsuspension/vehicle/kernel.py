@@ -30,11 +30,21 @@ the quarter car kernel's recurrence (:func:`mrsuspension.counter_rng.ou_plant_st
 on the draws of :func:`mrsuspension.counter_rng.ou_increment`), the rear
 wheels reading a ring of the front heights a wheelbase back -- the heights
 :class:`.roads.TrackFeeder` gives, bit for bit, without a road chunk from
-Python; the other roads are fed in chunks. The loop is scenario-outer (blocks of
-scenarios on worker threads, :func:`mrsuspension.engine.threads.run_groups`)
-and time-inner; one scenario's state and parameters stay in L1
-for a whole chunk, and the four corners' damper evaluations of an RK4 stage
-give the CPU four independent ``tanh`` chains.
+Python; the other roads are fed in chunks.
+
+Lanes: the loop is over lane groups of :data:`~mrsuspension.engine.lanes.LANES`
+consecutive scenarios (blocks of groups on worker threads,
+:func:`mrsuspension.engine.threads.run_groups`) and time-inner, as in the
+quarter car's kernel. Per plant step each scenario's roads, law and actuator
+run lane by lane on scalars; the traced RK4 step (:func:`.codegen.rk4_source`
+with ``lanes``) and the running metrics (the Wk/We filters, settling, sums,
+peaks, lift-off and contact state) advance the whole group at once on
+``<8 x double>`` lanes (:mod:`mrsuspension.engine.lanes`), each lane rounding
+as the scalar code does, so the numbers are the ones the scenario-by-scenario
+kernel gave, bit for bit; sensors, records and the divergence check run lane
+by lane again. The group's state, parameters and accumulators stay in
+(rows, lanes) scratches for a whole chunk, read and written a row at a time by
+one vector load or store (:data:`~mrsuspension.engine.lanes.load_row`).
 
 A batch with a corner on the force reading (Eq. 3 read literally: the
 magnitude of the damper force of one delay ago, with the present stroke
@@ -64,7 +74,6 @@ from ..control import laws
 from ..control.preview import write_window
 from ..dynamics import stop_force, tire_force
 from ..engine import jit
-from ..engine.lanes import LANES
 from ..engine.threads import run_groups
 from ..control.registry import law_spec
 from ..errors import ParameterError
@@ -75,6 +84,7 @@ from ..simulate import physics as qphysics
 from ..simulate.running import contact_step, settling_step, wk_step
 from . import codegen, physics
 from .control import KIND_MODAL, modal_law
+from .layout import VEHICLE_LANES
 
 __all__ = ["step_chunk_numba", "kernel_source_files", "VehicleKernelGrid", "VehicleKernelBatch",
            "VehicleKernelState", "VehicleKernelRecord", "VehicleKernelRoad"]
@@ -229,7 +239,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                  _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64),
                                  st.preview.tf),
             record, _EMPTY_SENSING if sensing is None else _sensing_args(sensing, k0, k1, grid))
-    run_groups(kernel, -(-b.n // LANES), args)
+    run_groups(kernel, -(-b.n // VEHICLE_LANES), args)
     bad = ~np.isfinite(st.hist_buf)
     if bad.any():
         s_bad, corner = (int(v[0]) for v in np.nonzero(bad.any(axis=2)))
