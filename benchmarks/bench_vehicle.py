@@ -34,6 +34,16 @@ per-corner law (skyhook, 28 ms delay) every 1 ms. Printed:
    car's compiled kernel (quarter-car steps per second);
 5. the load average before and after.
 
+``--sizes`` instead measures how the rate depends on the batch size (the
+kernel's lane groups of four scenarios pad a small batch): ``run_vehicles`` on
+one thread, metrics only, for batches of 1, 2, 4, 8 and 16 full cars (ISO C,
+20 m/s, skyhook, 28 ms; 24 s of driving in all for the batches below 8 cars,
+3 s per car above), vehicle steps per CPU second of the process, best of 3, in
+a subprocess; with ``--baseline-src DIR`` the same on that code, alternating::
+
+    python benchmarks/bench_vehicle.py --sizes --baseline-src <checkout before>/src
+
+
 The targets: 2e6 full-car steps/s of the kernel on 2 cores, 4e6 end to end
 through the CLI; the script says whether the measured wall-clock rates reach
 them.
@@ -185,6 +195,55 @@ def cli_rate(seeds: int, t_end: float, repeats: int = 1, baseline_src=None) -> d
     return out
 
 
+#: The child of ``--sizes``: vehicle steps per CPU second of ``run_vehicles`` on one
+#: thread, metrics only, per batch size (JSON on stdout).
+_SIZES_CHILD = """
+import json, sys, time
+import numba
+numba.set_num_threads(1)
+from mrsuspension.roads import make_road
+from mrsuspension.vehicle import VehicleRoad, VehicleScenario, make_vehicle_controller, run_vehicles
+from mrsuspension.vehicle.io import load_vehicle
+vehicle = load_vehicle(sys.argv[1]).with_delay(0.028)
+def cars(n):
+    return [VehicleScenario(vehicle=vehicle, controller=make_vehicle_controller("skyhook"),
+                            road=VehicleRoad(make_road("iso-C", speed=20.0, seed=s), tracks="independent"))
+            for s in range(n)]
+run_vehicles(cars(1), t_end=0.01, engine="numba", record=False)      # compile / load
+out = {}
+for n in (1, 2, 4, 8, 16):
+    scs = cars(n)
+    t_end = 24.0 / n if n < 8 else 3.0
+    best = float("inf")
+    for _ in range(3):
+        c0 = time.process_time()
+        run_vehicles(scs, t_end=t_end, engine="numba", record=False)
+        best = min(best, time.process_time() - c0)
+    out[str(n)] = n * round(t_end / 1e-4) / best
+print(json.dumps(out))
+"""
+
+
+def size_rates(baseline_src=None) -> dict:
+    """Vehicle steps per CPU second by batch size (``--sizes``), this code and, with
+    ``baseline_src``, that checkout's, alternating (two rounds, best of each)."""
+    sides = {"this": None} | ({} if baseline_src is None else {"baseline": baseline_src})
+    best: dict = {name: {} for name in sides}
+    for _ in range(2):
+        for name, src in sides.items():
+            env = dict(os.environ)
+            if src is not None:
+                env["PYTHONPATH"] = str(src)
+            done = subprocess.run([sys.executable, "-c", _SIZES_CHILD, str(ROOT / "examples" / "vehicle_full.toml")],
+                                  check=True, capture_output=True, env=env)
+            for n, rate in json.loads(done.stdout.decode()).items():
+                best[name][n] = max(best[name].get(n, 0.0), rate)
+    out = {"steps_per_cpu_s": best, "load_average": os.getloadavg()}
+    if baseline_src is not None:
+        out["this_over_baseline"] = {n: best["this"][n] / best["baseline"][n] for n in best["this"]}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -193,7 +252,20 @@ def main() -> None:
     ap.add_argument("--baseline-src", default=None, metavar="DIR",
                     help="the src directory of another checkout: its CLI alternates with this one's")
     ap.add_argument("--cli-only", action="store_true", help="time the CLI alone (and the kernel on 2 threads)")
+    ap.add_argument("--sizes", action="store_true",
+                    help="vehicle steps per CPU second by batch size (1 thread), against --baseline-src if given")
     args = ap.parse_args()
+    if args.sizes:
+        out = size_rates(args.baseline_src)
+        print(json.dumps(out, indent=2))
+        for name, rates in out["steps_per_cpu_s"].items():
+            print(f"{name}: " + ", ".join(f"{n} car(s) {r:.3g}" for n, r in rates.items())
+                  + " vehicle steps per CPU second (1 thread, best of 3 and of 2 rounds)")
+        if "this_over_baseline" in out:
+            print("this / baseline: " + ", ".join(f"{n}: {r:.2f}x" for n, r in out["this_over_baseline"].items()))
+        if args.json:
+            Path(args.json).write_text(json.dumps(out, indent=2))
+        return
     n, t_end, repeats = (8, 0.8, 1) if args.quick else (16, 4.0, 3)
     steps = int(round(t_end / 1e-4)) // vengine.CHUNK_STEPS * vengine.CHUNK_STEPS
     load0 = os.getloadavg()
