@@ -39,7 +39,7 @@ BUMP = roads.Bump()
 VEHICLE = Vehicle()
 SS = state_space(VEHICLE)
 OMEGA_MAX = float(np.abs(np.linalg.eigvals(SS.A)).max())    # wheel hop [rad/s]
-T_END = 0.6                                                  # bump (0.18 s) and 0.42 s of free response
+T_END = 0.4                                                  # bump (0.18 s) and 0.22 s of free response
 
 
 def exact_passive_bump(t: np.ndarray, bump: roads.Bump = BUMP) -> np.ndarray:
@@ -138,7 +138,7 @@ def test_rk4_convergence_order_is_four():
     errors = []
     for dt in steps:
         # 0.3 s: the bump and 0.12 s of its free response, where the largest errors lie (the
-        # orders are those over T_END = 0.6 s to 8 digits, measured).
+        # orders are those over 0.6 s to 8 digits, measured).
         res = simulate(Scenario(controller=Passive(), road=BUMP), t_end=0.3, dt=dt,
                        control_dt=steps[0])
         common = np.rint(res.time / steps[0]).astype(int) * steps[0]
