@@ -1,11 +1,21 @@
 """How the suite is shared among the pytest-xdist workers (``--dist loadgroup``).
 
 Each test file is one group (as ``--dist loadfile`` would have it: a module's
-fixtures are computed once), except the vehicle files (``test_vehicle*.py``),
-which form one group: they compile the half and full cars' kernels, and two
-workers starting two of those files at once compiled the same kernel twice
-(about 25 s each, cold). In one group the first file compiles and the others
-load from the disk cache, while the other worker runs the rest of the suite.
+fixtures are computed once), except:
+
+* the vehicle files (``test_vehicle*.py``), which form one group: they compile
+  the half and full cars' kernels, and two workers starting two of those files
+  at once compiled the same kernel twice (about 25 s each, cold). In one group
+  the first file compiles and the others load from the disk cache, while the
+  other worker runs the rest of the suite;
+* the files that run the ``mpc`` law on the numpy engine, and those that run
+  the sensed loop's observer (the sensing, fault and runtime files):
+  :data:`SHARED`. The numpy engine compiles those functions in memory, once
+  per process, warm cache or cold (``simulate.engine._scalar_law``,
+  ``sensing.closed_loop._batch_function``: about 4 s each on the 2-core
+  machine), so each set shares one worker and compiles them once instead of
+  once per worker.
+
 The kernels compile at optimisation level 1 (below).
 """
 from __future__ import annotations
@@ -21,8 +31,18 @@ import pytest
 os.environ.setdefault("NUMBA_OPT", "1")
 
 
+#: Test file -> the group it shares (module docstring); the other files are groups of their own.
+SHARED = {
+    "test_predict.py": "numpy-mpc-law", "test_controllers.py": "numpy-mpc-law",
+    "test_preview_benchmark.py": "numpy-mpc-law",
+    "test_sensing.py": "observer-and-runtime", "test_faults.py": "observer-and-runtime",
+    "test_runtime_export.py": "observer-and-runtime", "test_cli_runtime.py": "observer-and-runtime",
+}
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         path = item.nodeid.split("::", 1)[0]
         name = os.path.basename(path)
-        item.add_marker(pytest.mark.xdist_group("vehicle-kernels" if name.startswith("test_vehicle") else path))
+        group = "vehicle-kernels" if name.startswith("test_vehicle") else SHARED.get(name, path)
+        item.add_marker(pytest.mark.xdist_group(group))
