@@ -44,7 +44,9 @@ def smc_family():
     """The three variants at tau = tau_d = 0 and at tau = tau_d = 28 ms, real damper, bump."""
     sc = [Scenario(controller=make_controller(v, design_delay=d), road=BUMP, actuator=Actuator(delay=d))
           for d in (0.0, 0.028) for v in ("dd_smc", "smc", "smith")]
-    return simulate(sc, t_end=0.3, dt=1e-4, control_dt=1e-3)
+    # 0.2 s: the whole bump (0.18 s); by then the variants at 28 ms differ by 4.7e-3 or more in
+    # their states (measured; the test asks 1e-6), as over 0.3 s.
+    return simulate(sc, t_end=0.2, dt=1e-4, control_dt=1e-3)
 
 
 def test_smc_variants_identical_at_zero_delay(smc_family):

@@ -114,7 +114,7 @@ def test_kernel_on_its_own_roads_equals_the_numpy_reference(vehicle):
              else [VehicleRoad(make_road("iso-C", speed=SPEED, seed=3)),
                    VehicleRoad(Eq22Road(speed=SPEED, seed=5, initial="stationary"))])
     scs = [_sc(vehicle, r, ctrl) for r, ctrl in zip(roads, ("skyhook", "dd_smc", "passive"))]
-    t_end = 0.12
+    t_end = 0.1       # the rear wheels on the road from L / v = 67.5 ms (SPEED)
     a = run_vehicles(scs, t_end=t_end, engine="numpy")
     b = run_vehicles(scs, t_end=t_end, engine="numba")
     assert a.success and b.success
