@@ -37,11 +37,13 @@ per-corner law (skyhook, 28 ms delay) every 1 ms. Printed:
 ``--sizes`` instead measures how the rate depends on the batch size (the
 kernel's lane groups of four scenarios pad a small batch): ``run_vehicles`` on
 one thread, metrics only, for batches of 1, 2, 4, 8 and 16 full cars (ISO C,
-20 m/s, skyhook, 28 ms; 24 s of driving in all for the batches below 8 cars,
-3 s per car above), vehicle steps per CPU second of the process, best of 3, in
-a subprocess; with ``--baseline-src DIR`` the same on that code, alternating::
+20 m/s, 28 ms, every corner on ``--law``, skyhook by default; 24 s of driving in
+all for the batches below 8 cars, 3 s per car above), vehicle steps per CPU
+second of the process, best of 3, in a subprocess; with ``--baseline-src DIR``
+the same on that code, alternating::
 
     python benchmarks/bench_vehicle.py --sizes --baseline-src <checkout before>/src
+    python benchmarks/bench_vehicle.py --sizes --law pred_lqr --baseline-src <checkout before>/src
 
 
 The targets: 2e6 full-car steps/s of the kernel on 2 cores, 4e6 end to end
@@ -205,8 +207,9 @@ from mrsuspension.roads import make_road
 from mrsuspension.vehicle import VehicleRoad, VehicleScenario, make_vehicle_controller, run_vehicles
 from mrsuspension.vehicle.io import load_vehicle
 vehicle = load_vehicle(sys.argv[1]).with_delay(0.028)
+law = sys.argv[2]
 def cars(n):
-    return [VehicleScenario(vehicle=vehicle, controller=make_vehicle_controller("skyhook"),
+    return [VehicleScenario(vehicle=vehicle, controller=make_vehicle_controller(law),
                             road=VehicleRoad(make_road("iso-C", speed=20.0, seed=s), tracks="independent"))
             for s in range(n)]
 run_vehicles(cars(1), t_end=0.01, engine="numba", record=False)      # compile / load
@@ -224,9 +227,9 @@ print(json.dumps(out))
 """
 
 
-def size_rates(baseline_src=None) -> dict:
-    """Vehicle steps per CPU second by batch size (``--sizes``), this code and, with
-    ``baseline_src``, that checkout's, alternating (two rounds, best of each)."""
+def size_rates(baseline_src=None, law: str = "skyhook") -> dict:
+    """Vehicle steps per CPU second by batch size (``--sizes``) with every corner on ``law``,
+    this code and, with ``baseline_src``, that checkout's, alternating (two rounds, best of each)."""
     sides = {"this": None} | ({} if baseline_src is None else {"baseline": baseline_src})
     best: dict = {name: {} for name in sides}
     for _ in range(2):
@@ -234,11 +237,11 @@ def size_rates(baseline_src=None) -> dict:
             env = dict(os.environ)
             if src is not None:
                 env["PYTHONPATH"] = str(src)
-            done = subprocess.run([sys.executable, "-c", _SIZES_CHILD, str(ROOT / "examples" / "vehicle_full.toml")],
+            done = subprocess.run([sys.executable, "-c", _SIZES_CHILD, str(ROOT / "examples" / "vehicle_full.toml"), law],
                                   check=True, capture_output=True, env=env)
             for n, rate in json.loads(done.stdout.decode()).items():
                 best[name][n] = max(best[name].get(n, 0.0), rate)
-    out = {"steps_per_cpu_s": best, "load_average": os.getloadavg()}
+    out = {"law": law, "steps_per_cpu_s": best, "load_average": os.getloadavg()}
     if baseline_src is not None:
         out["this_over_baseline"] = {n: best["this"][n] / best["baseline"][n] for n in best["this"]}
     return out
@@ -254,9 +257,10 @@ def main() -> None:
     ap.add_argument("--cli-only", action="store_true", help="time the CLI alone (and the kernel on 2 threads)")
     ap.add_argument("--sizes", action="store_true",
                     help="vehicle steps per CPU second by batch size (1 thread), against --baseline-src if given")
+    ap.add_argument("--law", default="skyhook", help="with --sizes: every corner's law (default skyhook)")
     args = ap.parse_args()
     if args.sizes:
-        out = size_rates(args.baseline_src)
+        out = size_rates(args.baseline_src, args.law)
         print(json.dumps(out, indent=2))
         for name, rates in out["steps_per_cpu_s"].items():
             print(f"{name}: " + ", ".join(f"{n} car(s) {r:.3g}" for n, r in rates.items())
