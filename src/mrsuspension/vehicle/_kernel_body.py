@@ -25,6 +25,16 @@ from numba.extending import register_jitable
 from mrsuspension.actuator import lag_step as _lag_step
 from mrsuspension.control.laws import KIND_OPEN_LOOP as _KIND_OPEN_LOOP
 from mrsuspension.control.laws import apply_law as _builtin_law
+from mrsuspension.control.laws import KIND_PREDICTIVE as _KIND_PREDICTIVE
+from mrsuspension.control.laws import predictive_decision as _predictive_decision
+from mrsuspension.control.predict import PRED_LAYOUT as _PRED_LAYOUT
+from mrsuspension.control.predict import PRED_NPV as _PRED_NPV
+from mrsuspension.control.predict import PRED_RING as _PRED_RING
+from mrsuspension.control.predict import PRED_STATE as _PRED_STATE
+from mrsuspension.control.predict import predict_extrapolated as _predict_extrapolated
+from mrsuspension.control.predict import predict_tabled as _predict_tabled
+from mrsuspension.control.predict import road_ahead as _road_ahead
+from mrsuspension.control.predict import road_velocity_update as _road_velocity_update
 from mrsuspension.control.preview import PREVIEW_AT as _PREVIEW_AT
 from mrsuspension.control.preview import write_window as _write_window
 from mrsuspension.counter_rng import ou_increment as _ou_increment
@@ -33,6 +43,7 @@ from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
 from mrsuspension.engine.lanes import row_loader as _row_loader
+from mrsuspension.engine.lanes import store_row as _store_row
 from mrsuspension.engine.jit import NJIT
 from mrsuspension.engine.lanes import scratch_store as _st
 from mrsuspension.estimation.health import fallback_command as _fallback_command
@@ -118,6 +129,110 @@ def _wk_store(a, o, z):  # pragma: no cover - compiled
 
 if 2 * _WKS != 8:  # pragma: no cover - _wk_state is written out for 4 sections
     raise ImportError("the vehicle kernel's lane Wk filter states are written for 4 sections")
+
+
+# The predictor laws' prediction on lanes: a corner pair's lanes (the group's scenarios at
+# two corners: 2 x _LANES = 8, the width of control.predict's lane functions) predict at
+# once when all of them run a predictor law (KIND_PREDICTIVE) with one horizon and
+# substep count; each lane rounds as its scalar call (the quarter car's kernel does the
+# same for its lane groups).
+_PLANES = 2 * _LANES
+_ld8 = _row_loader(_PLANES)
+_P_NPRED, _P_NSUB, _P_H, _P_GR, _P_GF, _P_PV, _P_PD, _P_DTC = (_PRED_LAYOUT[k] for k in (
+    "n_pred", "n_sub", "h", "gr", "gf", "pv", "pd", "dtc"))
+if _PLANES != 8 or _PRED_NPV != 12:  # pragma: no cover - the lane reads below are written for these
+    raise ImportError("the vehicle kernel's lane prediction is written for 8 lanes and 12 plant fields")
+#: Rows of a pair's parameter lanes: h, gr, gf, the plant vector (12), the damper (8).
+_PP_ROWS = 3 + _PRED_NPV + 8
+
+
+@register_jitable(**NJIT)
+def _pair_lane(q, s0, nl, nc, p):  # pragma: no cover - compiled
+    """(scenario, corner) of lane q of corner pair p (pad lanes repeat the group's last scenario)."""
+    half = q // _LANES
+    return s0 + min(q - half * _LANES, nl - 1), min(2 * p + half, nc - 1)
+
+
+@register_jitable(**NJIT)
+def _predict_pair(p, s0, nl, nc, cs, params, look, lin, n_pred, n_sub, pp, ring, road_rows, road, pr):  # pragma: no cover - compiled
+    """The predictions of corner pair p's lanes into ``pr`` (6, 8): the scalar
+    :func:`mrsuspension.control.predict.predict_over_delay` of each lane, on lanes."""
+    windowed = False
+    for q in range(_PLANES):
+        s, i = _pair_lane(q, s0, nl, nc, p)
+        pos = int(cs[s, i, 0])
+        for m in range(n_pred):
+            ring[m, q] = cs[s, i, _PRED_STATE + (pos + m) % n_pred]
+        if look[s, i] >= 0:
+            windowed = True
+    lx = np.empty((7, _PLANES))   # the law's state and road, the applied-current and road-velocity estimates
+    for q in range(_PLANES):
+        s, i = _pair_lane(q, s0, nl, nc, p)
+        l = q - (q // _LANES) * _LANES
+        for c in range(5):
+            lx[c, q] = lin[min(l, nl - 1), i, c]
+        lx[5, q] = cs[s, i, 1]
+        lx[6, q] = cs[s, i, 2]
+    pv = (_ld8(pp, 3), _ld8(pp, 4), _ld8(pp, 5), _ld8(pp, 6), _ld8(pp, 7), _ld8(pp, 8), _ld8(pp, 9), _ld8(pp, 10),
+          _ld8(pp, 11), _ld8(pp, 12), _ld8(pp, 13), _ld8(pp, 14))
+    pd = (_ld8(pp, 15), _ld8(pp, 16), _ld8(pp, 17), _ld8(pp, 18), _ld8(pp, 19), _ld8(pp, 20), _ld8(pp, 21),
+          _ld8(pp, 22))
+    if windowed:
+        n_road = 3 * n_pred * n_sub
+        for q in range(_PLANES):
+            s, i = _pair_lane(q, s0, nl, nc, p)
+            _road_ahead(cs[s, i], lx[4, q], cs[s, i, 2], params[s, i, _P_DTC], params[s, i, _P_H], n_pred, n_sub,
+                        road_rows[q])
+            for r in range(n_road):
+                road[r, q] = road_rows[q, r]
+        out = _predict_tabled(_ld8(lx, 0), _ld8(lx, 1), _ld8(lx, 2), _ld8(lx, 3), _ld8(lx, 5), road, ring, 0,
+                              n_pred, n_sub, _ld8(pp, 0), _ld8(pp, 1), _ld8(pp, 2), pv, pd)
+    else:
+        out = _predict_extrapolated(_ld8(lx, 0), _ld8(lx, 1), _ld8(lx, 2), _ld8(lx, 3), _ld8(lx, 5), _ld8(lx, 6),
+                                    _ld8(lx, 4), ring, 0, n_pred, n_sub, _ld8(pp, 0), _ld8(pp, 1), _ld8(pp, 2), pv,
+                                    pd)
+    for c in range(6):
+        _store_row(out[c], pr, c)
+
+
+@register_jitable(**NJIT)
+def _pair_setup(s0, nl, nc, lkind, params):  # pragma: no cover - compiled
+    """Which corner pairs of the group predict on lanes (every lane a predictor law with
+    one horizon and substep count), their horizons, substeps and parameter lanes."""
+    n_pairs = (nc + 1) // 2
+    pair_pred = np.zeros(n_pairs, dtype=np.bool_)
+    pair_npred = np.zeros(n_pairs, dtype=np.int64)
+    pair_nsub = np.zeros(n_pairs, dtype=np.int64)
+    pps = np.zeros((n_pairs, _PP_ROWS, _PLANES))
+    n_road_max = 0
+    for pp_ in range(n_pairs):
+        s_, i_ = _pair_lane(0, s0, nl, nc, pp_)
+        ok_ = True
+        for q in range(_PLANES):   # lane 0 first: the others' rows are compared only with a predictor's
+            s, i = _pair_lane(q, s0, nl, nc, pp_)
+            if lkind[s, i] != _KIND_PREDICTIVE or params[s, i, _P_NPRED] != params[s_, i_, _P_NPRED] \
+                    or params[s, i, _P_NSUB] != params[s_, i_, _P_NSUB]:
+                ok_ = False
+                break
+        pair_pred[pp_] = ok_
+        if ok_:
+            pair_npred[pp_] = int(params[s_, i_, _P_NPRED])
+            pair_nsub[pp_] = int(params[s_, i_, _P_NSUB])
+            n_road_max = max(n_road_max, 3 * pair_npred[pp_] * pair_nsub[pp_])
+            for q in range(_PLANES):
+                s, i = _pair_lane(q, s0, nl, nc, pp_)
+                pps[pp_, 0, q] = params[s, i, _P_H]
+                pps[pp_, 1, q] = params[s, i, _P_GR]
+                pps[pp_, 2, q] = params[s, i, _P_GF]
+                for r in range(_PRED_NPV):
+                    pps[pp_, 3 + r, q] = params[s, i, _P_PV + r]
+                for r in range(8):
+                    pps[pp_, 3 + _PRED_NPV + r, q] = params[s, i, _P_PD + r]
+    any_pred = False
+    for pp_ in range(n_pairs):
+        if pair_pred[pp_]:
+            any_pred = True
+    return pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred
 
 
 @register_jitable(**NJIT)
@@ -222,6 +337,16 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
         p_ring[l] = (2 * k0) % n_ring
         r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
+    # Corner pairs whose lanes all run a predictor law with one horizon and substep count
+    # predict on lanes (_predict_pair); their parameters' lanes once per chunk.
+    n_pairs = (nc + 1) // 2
+    pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred = _pair_setup(s0, nl, nc, lkind, params)
+    lin = np.zeros((_LANES, nc, 5))          # each lane's law inputs: state and road it reads
+    ys = np.zeros((_LANES, nc))              # ... and its law's output (not a predictor's)
+    pring = np.empty((_PRED_RING if any_pred else 0, _PLANES))
+    road_rows = np.empty((_PLANES, n_road_max))
+    road_l = np.empty((n_road_max, _PLANES))
+    prs = np.empty((n_pairs, 6, _PLANES))
     # k // sub, k % sub and k % record_every as counters (no division per step).
     j_k = k0 // sub
     r_k = k0 % sub
@@ -314,20 +439,41 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     if W.look[s, i] >= 0:   # the wheelbase preview window (control.preview)
                         _write_window(cs[s, i], _PREVIEW_AT, j, W.heights[s, i], W.good[s, i], W.look[s, i],
                                       W.lat[s, i], W.ts[s, i])
-                    if kd == KIND_MODAL:
-                        y = _modal_law(params[s, i], X, nb, nv)
+                    for c in range(4):
+                        lin[l, i, c] = xl[c]
+                    lin[l, i, 4] = zl
+                    if pair_pred[i // 2]:   # predicts with its pair's lanes (below), then decides
+                        _road_velocity_update(params[s, i], cs[s, i], zl)
+                    elif kd == KIND_MODAL:
+                        ys[l, i] = _modal_law(params[s, i], X, nb, nv)
                     elif kd == _KIND_OPEN_LOOP:
-                        y = B.profile[s, i, j]
+                        ys[l, i] = B.profile[s, i, j]
                     else:
-                        y = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
+                        ys[l, i] = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
+        if r_k == 0 and any_pred:
+            for pp_ in range(n_pairs):
+                if pair_pred[pp_]:
+                    _predict_pair(pp_, s0, nl, nc, cs, params, W.look, lin, pair_npred[pp_], pair_nsub[pp_],
+                                  pps[pp_], pring, road_rows, road_l, prs[pp_])
+        for l in range(nl):
+            s = s0 + l
+            if r_k == 0:   # each corner's command from its law's output (a predictor: its decision)
+                for i in range(nc):
+                    y = ys[l, i]
+                    if pair_pred[i // 2]:
+                        q = (i - 2 * (i // 2)) * _LANES + l
+                        y = _predictive_decision(params[s, i], cs[s, i], prs[i // 2, 0, q], prs[i // 2, 1, q],
+                                                 prs[i // 2, 2, q], prs[i // 2, 3, q], prs[i // 2, 4, q],
+                                                 prs[i // 2, 5, q])
+                    xl = (lin[l, i, 0], lin[l, i, 1], lin[l, i, 2], lin[l, i, 3])
                     hist_buf[s, i, j % hist_len] = y
-                    c_new = _command_from_law(y, xl, pms[i], oc[s, i], ids[i])
+                    c_new = _command_from_law(y, xl, B.pdm[s, i], oc[s, i], ideal[s, i])
                     if sensed:   # the fallback's command in the degraded mode
                         c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i],
-                                                  pms[i], c_new)
+                                                  B.pdm[s, i], c_new)
                     cmd_buf[s, i, j % cmd_len] = c_new
                     io[s, 1, i] = c_new
-                    io[s, 2, i] = _desired_force(y, xl, pms[i], oc[s, i])
+                    io[s, 2, i] = _desired_force(y, xl, B.pdm[s, i], oc[s, i])
             # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
             # only where (k - d) % sub == 0: look it up there and at the chunk's start.
             # A time-varying delay (delay_tv >= 0) is looked up at every step.
@@ -341,13 +487,13 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     targets[l, i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
                 apps[i, l] = _lag_step(apps[i, l], targets[l, i], gain_rise[s, i], gain_fall[s, i])
                 if _HAS_FORCE:
-                    xl = _corner_state(X, Ts, nb, nc, i)
+                    xl = _corner_state(XL[l], T[s], nb, nc, i)
                     force_buf[s, i, k % force_len] = _delayed_force_magnitude(apps[i, l], xl, pd[s, i])
                     kf = k - (dtv if dtv >= 0 else delay[s, i])
                     fds[i, l] = (force_buf[s, i, kf % force_len] if kf >= 0
                                  else _delayed_force_magnitude(0.0, xl, pd[s, i]))
             for c in range(nx):
-                Xs[c, l] = X[c]
+                Xs[c, l] = XL[l, c]
         stepping = k < n_steps
         # The last recorded step only needs d0 and f1 (its xn is not committed).
         _rk4_step(Xs, h, apps, fds, z0s, zms, z1s, Pg, xns, f1s, d0s, tls)

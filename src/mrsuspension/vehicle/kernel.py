@@ -71,6 +71,7 @@ import numpy as np
 from .. import counter_rng
 from ..actuator import lag_step
 from ..control import laws
+from ..control import predict
 from ..control.preview import write_window
 from ..dynamics import stop_force, tire_force
 from ..engine import jit
@@ -113,7 +114,8 @@ VehicleKernelRoad = namedtuple("VehicleKernelRoad", "Z zrow own copy mute phi si
 _SHARED = (physics.corner_value, physics.corner_state, laws.apply_law, modal_law, qphysics.command_from_law,
            qphysics.desired_force, qphysics.delayed_force_magnitude, lag_step, tire_force, stop_force, contact_step, wk_step, settling_step,
            write_window, sensed_estimate, sensor_lowpass_signals, fallback_command, record_sample, track_point,
-           body_velocity, counter_rng.ou_increment, counter_rng.ou_plant_step)
+           body_velocity, counter_rng.ou_increment, counter_rng.ou_plant_step, laws.predictive_decision,
+           predict.predict_extrapolated, predict.predict_tabled, predict.road_ahead, predict.road_velocity_update)
 for _f in _SHARED:
     jit.jitable(_f)
 
@@ -126,7 +128,6 @@ def kernel_source_files() -> tuple[str, ...]:
     this module, the tracer and the traced physics, every shared function's
     module and the modules those import from."""
     from .. import _layout, dynamics, model
-    from ..control import predict
     from ..engine import lanes
     from . import layout
     mods = (physics, codegen, layout, model, dynamics, predict, qphysics,   # the body imports through qphysics
