@@ -240,11 +240,15 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of lane group ``g``: the :data:`_LANES` scenarios from
     ``g * _LANES`` (the last group's pad lanes repeat its last scenario and write nothing).
 
-    Per step, each scenario's roads, law and actuator (lane by lane, on scalars), then the
-    RK4 step of the whole group at once on lanes (``_rk4_step``, traced with ``lanes``: each
-    lane rounds as the scalar step does), then each scenario's sensors, metrics, records and
-    divergence check (lane by lane): one iteration of
-    :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, in the same order."""
+    Per step: each scenario's roads and, at a controller sample, its sensors and laws,
+    lane by lane on scalars (a predictor law only reads its inputs and advances its road
+    velocity there); the predictions of the corner pairs whose lanes all run a predictor
+    law, on lanes (:func:`_predict_pair`); each scenario's commands (a predictor's
+    decision on its prediction) and actuator, lane by lane; the RK4 step of the whole
+    group on lanes (``_rk4_step``, traced with ``lanes``); the sensors' signals lane by
+    lane; the running metrics of the whole group on lanes; the records and the divergence
+    check lane by lane. Each lane rounds as the scalar code does: one iteration of
+    :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, to the same bits."""
     k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
         G_.k0, G_.k1, G_.n_steps, G_.h, G_.sub, G_.record_every, G_.metrics_start_step, G_.nb, G_.nc)
     T, P, cp, pc, pd, static, lkind, params, window, oc, ideal, delay, gain_rise, gain_fall, limits = (
@@ -280,7 +284,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     f1s = np.empty((nc, _LANES))
     tls = np.empty((3 * nc, _LANES))   # per corner: tyre load, linear tyre load, stops' force at t_k
     # Each scenario's own values, lane by lane: its state and derivative as rows (the
-    # scalar code's 1-D arrays), live flag, command delays, held targets, tracks.
+    # scalar code's 1-D arrays), then (below) its command delays, held targets, tracks.
     XL = np.empty((_LANES, nx))
     D0L = np.empty((_LANES, nx))
     # The group's running metrics on lanes: accumulators, live flags (pad lanes 0),
