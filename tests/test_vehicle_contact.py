@@ -87,7 +87,7 @@ def test_half_car_over_a_bump_lifts_off_hits_the_stops_and_says_so():
     car = HALF.vehicle.with_plant(tire_contact="unilateral")
     scs = [VehicleScenario(vehicle=v, controller=ctrl, road=road, passive_damping=False)
            for v in (car, car.with_plant(stops=None))]
-    # 0.12 s: by then the front wheel has lifted off (at 0.07 s) and hit the compression and
+    # 0.12 s: by then the front wheel has lifted off (at 0.073 s) and hit the compression and
     # rebound stops (measured).
     res = run_vehicles(scs, t_end=0.12, dt=2e-4, engine="numpy", record_every=5)
     assert res.success

@@ -70,7 +70,7 @@ def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():
            VehicleScenario(vehicle=v28.with_plant(tire_contact="unilateral", tire_damping=120.0),
                            controller=make_vehicle_controller("passive_mr", current=0.0), passive_damping=False,
                            road=VehicleRoad(Bump(height=0.15, length=1.0, speed=40.0 / 3.6)))]
-    # 0.1 s: the bump car's front wheels have lifted off (at 0.07 s) and hit the stops (measured).
+    # 0.1 s: the bump car's front wheels have lifted off (at 0.073 s) and hit the stops (measured).
     a = run_vehicles(scs, t_end=0.1, engine="numpy")
     b = run_vehicles(scs, t_end=0.1, engine="numba")
     assert a.success and b.success and a.message == b.message
