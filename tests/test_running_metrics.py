@@ -53,8 +53,9 @@ def test_metrics_only_equals_series_metrics(engine, t_end):
 
 def test_running_metrics_agree_between_engines():
     sc = _batch()
-    a = simulate(sc, t_end=0.4, engine="numpy", record=False)
-    b = simulate(sc, t_end=0.4, engine="numba", record=False)
+    # 0.25 s: past both bumps (the later one ends at 0.23 s); every accumulator is compared.
+    a = simulate(sc, t_end=0.25, engine="numpy", record=False)
+    b = simulate(sc, t_end=0.25, engine="numba", record=False)
     for key in a.running:
         np.testing.assert_allclose(b.running[key], a.running[key], rtol=1e-9, atol=0, err_msg=key)
 
