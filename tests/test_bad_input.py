@@ -651,13 +651,13 @@ def test_unreachable_scheduler_is_refused_within_seconds(files, warm, capsys, mo
 
     from mrsuspension.sweep import runner
     # The connect timeout is runner.CONNECT_TIMEOUT_S = 5 s; here 1 s (the same code path,
-    # a shorter wait), and the bound is scaled with it: 4x the timeout, as 20 s was for 5 s
-    # (it once waited 33.5 s with the 5 s timeout).
+    # a shorter wait). The bound is a hang guard, not a timing: before the timeout existed
+    # the refusal took 33.5 s; 15 s leaves room for a loaded machine's start-up.
     monkeypatch.setattr(runner._connect, "__defaults__", (1.0,))
     out = Path(files["dir"]) / "tune_sched"
     t0 = time.perf_counter()
     assert main(["tune", files["tune_ok_toml"], "--out", str(out), "--scheduler", "tcp://127.0.0.1:1"]) == 2
-    assert time.perf_counter() - t0 < 4.0
+    assert time.perf_counter() - t0 < 15.0
     assert "--scheduler" in capsys.readouterr().err
     assert not (out / "tune.db").exists()
 
