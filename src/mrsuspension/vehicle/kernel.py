@@ -32,19 +32,21 @@ wheels reading a ring of the front heights a wheelbase back -- the heights
 :class:`.roads.TrackFeeder` gives, bit for bit, without a road chunk from
 Python; the other roads are fed in chunks.
 
-Lanes: the loop is over lane groups of :data:`~mrsuspension.engine.lanes.LANES`
+Lanes: the loop is over lane groups of :data:`.layout.VEHICLE_LANES` (four)
 consecutive scenarios (blocks of groups on worker threads,
 :func:`mrsuspension.engine.threads.run_groups`) and time-inner, as in the
-quarter car's kernel. Per plant step each scenario's roads, law and actuator
-run lane by lane on scalars; the traced RK4 step (:func:`.codegen.rk4_source`
-with ``lanes``) and the running metrics (the Wk/We filters, settling, sums,
-peaks, lift-off and contact state) advance the whole group at once on
-``<8 x double>`` lanes (:mod:`mrsuspension.engine.lanes`), each lane rounding
-as the scalar code does, so the numbers are the ones the scenario-by-scenario
+quarter car's kernel (eight lanes there). Per plant step each scenario's
+roads, laws and actuator run lane by lane on scalars; the traced RK4 step
+(:func:`.codegen.rk4_source` with ``lanes``) and the running metrics (the
+Wk/We filters, settling, sums, peaks, lift-off and contact state) advance the
+whole group at once on ``<4 x double>`` lanes (:mod:`mrsuspension.engine.lanes`),
+and the predictor laws' predictions two corners' lanes at once (eight lanes,
+the functions of :mod:`mrsuspension.control.predict`), each lane rounding as
+the scalar code does, so the numbers are the ones the scenario-by-scenario
 kernel gave, bit for bit; sensors, records and the divergence check run lane
-by lane again. The group's state, parameters and accumulators stay in
-(rows, lanes) scratches for a whole chunk, read and written a row at a time by
-one vector load or store (:data:`~mrsuspension.engine.lanes.load_row`).
+by lane. The group's state, parameters and accumulators stay in (rows, lanes)
+scratches for a whole chunk, read and written a row at a time by one vector
+load or store (:func:`mrsuspension.engine.lanes.row_loader`).
 
 A batch with a corner on the force reading (Eq. 3 read literally: the
 magnitude of the damper force of one delay ago, with the present stroke
