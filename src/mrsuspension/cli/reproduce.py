@@ -103,23 +103,24 @@ def _main(args) -> int:
     # the latest measurement (README, Speed). Later processes load that code from the disk cache.
     with Background() as bg, Background(env={"NUMBA_OPT": "1"}) as compiler:
         jobs: dict = {}
+        # The background jobs queued after the bound, in their order there: the
+        # estimated-state section, the preview benchmark (quarter car, compiled engine), the
+        # frequency benchmark. Whatever of them has not started there when this process is
+        # done with its own sections runs here (claim_pending): when the bound takes longer
+        # than the sections here. Key -> (step label, function, positional and keyword arguments).
+        movable = {"sensing": (sensing_label, sensing_comparison, (("pred_lqr",),), sensing_kw),
+                   "preview": (preview_label, run_preview_benchmark, (), preview_kw),
+                   "freq": (FREQUENCY_STEP, frequency_section, (), frequency_kwargs(args.quick, setup.engine))}
 
         def queue_background() -> None:
             # The bound (its NLP from the disk cache, IPOPT from one start:
             # report.optimal.REPRODUCE_STARTS) first, beside the paper's sections and the
-            # control benchmark here.
+            # control benchmark here; then the movable jobs.
             if not store.has(BOUND_STEP):
                 jobs["bound"] = bg.submit(bound_section, **bound_kwargs(args.quick, setup.engine))
-            if not store.has(sensing_label):
-                jobs["sensing"] = bg.submit(sensing_comparison, ("pred_lqr",), **sensing_kw)
-            # The preview benchmark (quarter car, compiled engine) after it.
-            if not store.has(preview_label):
-                jobs["preview"] = bg.submit(run_preview_benchmark, **preview_kw)
-            # The frequency benchmark last. Whatever of these three has not started there
-            # when this process is done with its own sections runs here (claim_pending):
-            # when the bound takes longer than the sections here.
-            if not store.has(FREQUENCY_STEP):
-                jobs["freq"] = bg.submit(frequency_section, **frequency_kwargs(args.quick, setup.engine))
+            for key, (label, func, pos, kw) in movable.items():
+                if not store.has(label):
+                    jobs[key] = bg.submit(func, *pos, **kw)
 
         # The LMI criteria first, in the background process beside the compile (this
         # process then never loads the LMI solvers: about 45 MB less at its peak).
@@ -166,27 +167,25 @@ def _main(args) -> int:
             t = time.perf_counter()
             return compute(), time.perf_counter() - t
 
-        # The background jobs that may run here instead: (label, computation).
-        movable = {"freq": (FREQUENCY_STEP, lambda: frequency_section(**frequency_kwargs(args.quick, setup.engine))),
-                   "preview": (preview_label, lambda: run_preview_benchmark(**preview_kw)),
-                   "sensing": (sensing_label, lambda: sensing_comparison(("pred_lqr",), **sensing_kw))}
-        claimed: dict = {}   # those this process took over: (result, seconds)
+        claimed: dict = {}   # the movable jobs this process took over: (result, seconds)
 
         def claim_pending() -> None:
-            """Run here the movable jobs that have not started there yet: once this
-            process is done with its own sections the other one may still be solving
-            the bound, and its queue would wait for it."""
-            for key, (label, compute) in movable.items():
+            """Run here the movable jobs that have not started there yet (the last queued
+            first): once this process is done with its own sections the other one may
+            still be solving the bound, and its queue would wait for it."""
+            for key in reversed(movable):
+                label, func, pos, kw = movable[key]
                 job = jobs.get(key)
                 if job is not None and job.cancel():
                     say(f"{label} ... (here: the background process is still busy)")
                     t = time.perf_counter()
-                    claimed[key] = (compute(), time.perf_counter() - t)
+                    claimed[key] = (func(*pos, **kw), time.perf_counter() - t)
 
         def taken(key):
             """A movable job's result: claimed here, else :func:`beside_step`'s."""
-            label, compute = movable[key]
-            return claimed.pop(key) if key in claimed else beside_step(jobs.get(key), label, compute)
+            label, func, pos, kw = movable[key]
+            return claimed.pop(key) if key in claimed else beside_step(jobs.get(key), label,
+                                                                      lambda: func(*pos, **kw))
 
         rep = run_all(quick=args.quick, setup=setup, progress=say, store=store,
                       before_kernel=wait_for_kernel if warm is not None else None,
