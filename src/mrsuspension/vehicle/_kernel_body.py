@@ -319,7 +319,6 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     for l in range(nl):
         s = s0 + l
         liveS[0, l] = alive[s]
-        seatS[:, l] = 0.0
         for jb in range(nb):
             seatS[jb, l] = B.seat[s, jb]
         settleS[0, l] = B.settle_start[s]
@@ -343,8 +342,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
     # Corner pairs whose lanes all run a predictor law with one horizon and substep count
     # predict on lanes (_predict_pair); their parameters' lanes once per chunk.
-    n_pairs = (nc + 1) // 2
     pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred = _pair_setup(s0, nl, nc, lkind, params)
+    n_pairs = pair_pred.shape[0]
     lin = np.zeros((_LANES, nc, 5))          # each lane's law inputs: state and road it reads
     ys = np.zeros((_LANES, nc))              # ... and its law's output (not a predictor's)
     pring = np.empty((_PRED_RING if any_pred else 0, _PLANES))
