@@ -55,11 +55,11 @@ def _main(args) -> int:
                          f"got {len(names)}")
     if len(names) == 1:
         names = names * len(args.files)
-    from ..control import controller_names
-    unknown = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
+    from ..control import closed_loop_names
+    unknown = [n for n in names if n not in closed_loop_names()]
     if unknown:
         raise ParameterError(f"`--controller` {unknown[0]!r} is not a registered closed-loop controller; choose "
-                             f"one of {', '.join(n for n in controller_names() if n not in ('open_loop', 'python'))}")
+                             f"one of {', '.join(closed_loop_names())}")
     if args.design_delay_ms is not None and not any(n in ("dd_smc", "smc", "smith") for n in names):
         raise ParameterError(f"`--design-delay-ms` is the design delay of dd_smc, smc and smith; no run's "
                              f"controller ({', '.join(dict.fromkeys(names))}) takes it: drop it")

@@ -58,7 +58,7 @@ def register(sub) -> None:
 
 def _main(args) -> int:
     from .._validate import plausible
-    from ..control import controller_names
+    from ..control import closed_loop_names
     from ..errors import ParameterError
     from ..optimal.freq import (COMFORT_BAND_HZ, ROAD_HOLDING_BAND_HZ, cycle_windows, frequency_benchmark,
                                 frequency_grid, resolve_timing)
@@ -94,7 +94,7 @@ def _main(args) -> int:
     names = no_repeats(comma_list(args.controller, "--controller"), "--controller")
     if not names:
         raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. passive,skyhook")
-    bad = [n for n in names if n not in controller_names() or n in ("open_loop", "python")]
+    bad = [n for n in names if n not in closed_loop_names()]
     if bad:
         raise ParameterError(f"`--controller`: {bad[0]!r} is not a registered closed-loop controller")
     delays = [plausible("--delay-ms", d, "delay_ms") / 1000.0

@@ -10,12 +10,12 @@ from .mpc import MPC
 from .openloop import OpenLoop, PythonLaw
 from .passive import Passive, PassiveMR
 from .predictive import PredictiveLQR, PredictiveSkyhook, PredictiveSkyhookADD, SkyhookADD
-from .registry import (LawSpec, controller_class, controller_names, law_spec, load_controller_file,
+from .registry import (LawSpec, closed_loop_names, controller_class, controller_names, law_spec, load_controller_file,
                        make_controller, parse_param, register_controller, register_law)
 from .semiactive import ADD, Groundhook, Hybrid, Skyhook, SkyhookOnOff
 from .smc import ComfortSlidingMode, PAPER_ALPHA, PAPER_BETA, PAPER_H, PAPER_K, PAPER_MU, SlidingMode
 
-__all__ = ["Controller", "PackedLaw", "make_controller", "CONTROLLER_NAMES", "controller_names",
+__all__ = ["Controller", "PackedLaw", "make_controller", "CONTROLLER_NAMES", "controller_names", "closed_loop_names",
            "controller_class", "register_law", "register_controller", "law_spec", "LawSpec",
            "parse_param", "load_controller_file", "Passive", "PassiveMR", "SlidingMode", "Skyhook",
            "SkyhookOnOff", "Groundhook", "Hybrid", "ADD", "ClippedLQR", "lqr_gain", "SkyhookADD",

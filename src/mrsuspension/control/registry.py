@@ -52,7 +52,7 @@ from ..errors import ParameterError
 from . import laws
 
 __all__ = ["LawSpec", "register_law", "law_spec", "law_specs", "register_controller",
-           "make_controller", "controller_names", "controller_class", "parse_param",
+           "make_controller", "controller_names", "closed_loop_names", "controller_class", "parse_param",
            "load_controller_file", "load_law_module", "apply", "USER_KIND_BASE"]
 
 #: First kind number handed to a user's law.
@@ -247,6 +247,17 @@ def register_controller(name: str, builder: Callable[..., Any] | None = None, *,
 def controller_names() -> tuple[str, ...]:
     """Every registered controller name, in registration order."""
     return tuple(_CONTROLLERS)
+
+
+#: Registered controllers that are not closed-loop laws running with their defaults: a
+#: replayed current sequence and a Python callable (both need more than parameters).
+NOT_CLOSED_LOOP = ("open_loop", "python")
+
+
+def closed_loop_names() -> tuple[str, ...]:
+    """The registered controllers that run as closed-loop laws with their defaults (every
+    name of :func:`controller_names` but :data:`NOT_CLOSED_LOOP`), in registration order."""
+    return tuple(n for n in _CONTROLLERS if n not in NOT_CLOSED_LOOP)
 
 
 def controller_class(name: str) -> type:

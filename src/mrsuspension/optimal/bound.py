@@ -305,14 +305,11 @@ class BoundResult:
         return {"current_csv": str(csv), "npz": str(npz)}
 
 
-#: Registered controllers that need more than their defaults (a sequence, a callable).
-_NOT_STANDALONE = ("open_loop", "python")
-
-
 def builtin_controllers() -> tuple[str, ...]:
-    """Registered controller names that run with their defaults (all but open-loop and Python laws)."""
-    from ..control import controller_names
-    return tuple(n for n in controller_names() if n not in _NOT_STANDALONE)
+    """Registered controller names that run with their defaults (all but open-loop and Python
+    laws: :func:`mrsuspension.control.closed_loop_names`)."""
+    from ..control import closed_loop_names
+    return closed_loop_names()
 
 
 def controller_for(name: str, delay: float):

@@ -194,13 +194,13 @@ def _roads(section: Mapping, where: str, source: str = "tune file") -> tuple:
 
 def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
     """Validate a tune document (the TOML of :func:`load_tune_file`)."""
-    from ..control import controller_names
+    from ..control import closed_loop_names
     allowed = {"controller", "params", "objectives", "training", "test", "run", "choose"}
     extra = sorted(set(data) - allowed)
     if extra:
         raise ParameterError(f"{source}: unknown key {extra[0]!r}; known: {', '.join(sorted(allowed))}")
     name = data.get("controller")
-    if name not in controller_names() or name in ("open_loop", "python"):
+    if name not in closed_loop_names():
         raise ParameterError(f"{source}: `controller` must name a registered closed-loop controller "
                              f"(got {name!r})")
     bounds, fixed = parameter_bounds(name, data.get("params", {}))
