@@ -10,11 +10,12 @@ fixtures are computed once), except:
   other worker runs the rest of the suite;
 * the files that run the ``mpc`` law on the numpy engine, and those that run
   the sensed loop's observer (the sensing, fault and runtime files):
-  :data:`SHARED`. The numpy engine compiles those functions in memory, once
-  per process, warm cache or cold (``simulate.engine._scalar_law``,
-  ``sensing.closed_loop._batch_function``: about 4 s each on the 2-core
-  machine), so each set shares one worker and compiles them once instead of
-  once per worker.
+  :data:`SHARED`. The numpy engine compiles those functions on their first use
+  (``simulate.engine._scalar_law``, ``sensing.closed_loop._batch_function``,
+  through ``engine.jit.compiled``: about 4 s each on the 2-core machine) and
+  keeps them in numba's disk cache; on a cold cache (a clean CI run) two
+  workers would compile the same ones side by side, so each set shares one
+  worker.
 
 The kernels compile at optimisation level 1 (below).
 """

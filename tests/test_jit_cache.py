@@ -107,3 +107,34 @@ def test_kernel_modules_follow_every_source_file(tmp_path):
         assert after[1] != base[1], rel
     assert edited("vehicle/physics.py")[1] != base[1]
     assert edited("cli/simulate.py") == base
+
+
+def test_compiled_functions_are_cached_on_disk_and_follow_their_sources(tmp_path):
+    """``jit.compiled`` (the numpy engine's scalar laws, the sensed loop's batch
+    functions, the runtime step): a second process loads the function from numba's
+    disk cache; after an edit of the function it calls (same file) a third process
+    compiles it again and runs the edited code. A function typed at a prompt (no
+    source file) still compiles, in memory."""
+    dep = tmp_path / "dep_law.py"
+    dep.write_text("def inner(x):\n    return 2.0 * x\n\n\ndef outer(x, y):\n    return inner(x) + y\n")
+    code = f'''
+        import json, sys
+        sys.path.insert(0, {str(tmp_path)!r})
+        import dep_law
+        from mrsuspension.engine import jit
+        f = jit.compiled(dep_law.outer)
+        y = f(3.0, 1.0)
+        ns = {{}}
+        exec("def typed(x):\\n    return x + 0.5\\n", ns)
+        print(json.dumps({{"y": y, "hits": sum(f.stats.cache_hits.values()),
+                          "misses": sum(f.stats.cache_misses.values()),
+                          "typed": jit.compiled(ns["typed"])(1.0)}}))
+    '''
+    env = _env(tmp_path, os.pathsep.join([str(PACKAGE.parent), os.environ.get("PYTHONPATH", "")]))
+    first = _child(code, env)
+    second = _child(code, env)
+    assert (first["y"], first["misses"], first["hits"], first["typed"]) == (7.0, 1, 0, 1.5)
+    assert (second["y"], second["misses"], second["hits"]) == (7.0, 0, 1)
+    dep.write_text("def inner(x):\n    return 3.0 * x\n\n\ndef outer(x, y):\n    return inner(x) + y\n")
+    third = _child(code, env)
+    assert (third["y"], third["misses"], third["hits"]) == (10.0, 1, 0)

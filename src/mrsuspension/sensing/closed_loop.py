@@ -78,11 +78,12 @@ _BATCH_FNS: dict = {}
 
 def _batch_function(fn):
     """``fn`` (a batch loop: :func:`mrsuspension.estimation.sample.estimate_all`,
-    :func:`fallback_all`) compiled by the kernel's :func:`compiled` when numba imports
-    (one call per controller sample), else as Python; each compiled on its first use."""
+    :func:`fallback_all`) compiled by :func:`mrsuspension.engine.jit.compiled` (kept in
+    numba's disk cache) when numba imports (one call per controller sample), else as
+    Python; each compiled or loaded on its first use."""
     if fn not in _BATCH_FNS:
         try:
-            from ..simulate.kernel import compiled
+            from ..engine.jit import compiled
             _BATCH_FNS[fn] = compiled(fn)
         except ImportError:
             _BATCH_FNS[fn] = fn

@@ -363,8 +363,8 @@ def _scalar_law(kind: int):
 
     Run in Python it costs ~9 ms per controller sample and scenario; so a
     built-in scalar law runs as the numba compilation of the *same* source
-    (:func:`mrsuspension.engine.jit.compiled`, no disk cache, compiled
-    once per process) when numba imports, else in Python. User laws run as
+    (:func:`mrsuspension.engine.jit.compiled`, kept in numba's disk cache:
+    compiled once, loaded by later processes) when numba imports, else in Python. User laws run as
     written; a law the package itself registers (the ``mpc`` law) is compiled
     like the built-ins.
     """
