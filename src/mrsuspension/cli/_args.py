@@ -73,16 +73,18 @@ class Parser(argparse.ArgumentParser):
 RECORD_BUDGET = 4e6
 
 
-def comma_list(text, option: str) -> list[str]:
+def comma_list(text, option: str, unique: bool = False) -> list[str]:
     """The stripped entries of a comma list option; a trailing comma is allowed ("100,"),
     an empty entry elsewhere ("100,,101", ",100": a value lost, e.g. an empty shell variable)
-    raises ParameterError naming ``option``."""
+    raises ParameterError naming ``option``; with ``unique`` so does an entry listed twice
+    (:func:`no_repeats`)."""
     s = str(text).strip()
     parts = [p.strip() for p in (s[:-1] if s.endswith(",") else s).split(",")]
     if len(parts) > 1 and not all(parts):
         raise ParameterError(f"`{option}` has an empty entry (got {text!r}); remove the extra comma or "
                              "fill in the missing value")
-    return [p for p in parts if p]
+    out = [p for p in parts if p]
+    return no_repeats(out, option) if unique else out
 
 
 def no_repeats(items, option: str) -> list:
@@ -458,7 +460,7 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
             if d is not None:
                 plausible(opt, d, "delay_ms")
     text = args.controller if args.controller is not None else "passive"
-    n_ctrl = len(no_repeats(comma_list(text, "--controller"), "--controller")) \
+    n_ctrl = len(comma_list(text, "--controller", unique=True)) \
         + len(getattr(args, "controller_file", []) or [])
     same_files(getattr(args, "controller_file", []) or [], "--controller-file")
     n = max(1, n_ctrl) * len(delays) * len(design) * len(seeds) * corners

@@ -173,10 +173,9 @@ def warn_unread_preview(names, option: str) -> None:
     mpc); a law of a ``--law-module`` may read it (no warning then)."""
     import warnings
 
-    from ..control.predictive import _Predictive
     names = list(dict.fromkeys(names))
     own = [n for n in names if controller_class(n).__module__.startswith("mrsuspension.")]
-    if names and len(own) == len(names) and not any(issubclass(controller_class(n), _Predictive) for n in own):
+    if names and len(own) == len(names) and not any(controller_class(n).reads_preview for n in own):
         warnings.warn(f"`{option}` is ignored: {', '.join(own)} read{'s' if len(own) == 1 else ''} no preview "
                       "window (only the predictor-based laws do: pred_lqr, pred_skyhook, pred_sh_add, mpc)")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ._args import add_budget_args, check_run_size, comma_list, dump_json, named, no_repeats, output_dir
+from ._args import add_budget_args, check_run_size, comma_list, dump_json, named, output_dir
 
 __all__ = ["register"]
 
@@ -102,11 +102,11 @@ def _main(args) -> int:
     road = make_road(args.road, speed=args.speed, seed=args.seed)
     sc = Scenario(road=road, damper=damper, passive_damping=args.layout == "parallel",
                   actuator=Actuator(delay=delay, max_delay=max(0.1, delay + 0.01)))
-    starts = None if args.starts is None else no_repeats(comma_list(args.starts, "--starts"), "--starts")
+    starts = None if args.starts is None else comma_list(args.starts, "--starts", unique=True)
     if starts == ["all"]:
         starts = "all"
-    gap_names = None if args.gap_controllers is None else no_repeats(comma_list(args.gap_controllers, "--gap-controllers"),
-                                                                        "--gap-controllers")
+    gap_names = None if args.gap_controllers is None else comma_list(args.gap_controllers, "--gap-controllers",
+                                                                        unique=True)
     if gap_names is not None:
         from ..control import controller_names
         bad = [n for n in gap_names if n not in controller_names()]

@@ -91,7 +91,7 @@ def _main(args) -> int:
         raise ParameterError(f"`--bound-settle` must be non-negative (got {args.bound_settle:g})")
     if args.n_frequencies < 2:
         raise ParameterError(f"`--n-frequencies` must be an integer >= 2 (got {args.n_frequencies})")
-    names = no_repeats(comma_list(args.controller, "--controller"), "--controller")
+    names = comma_list(args.controller, "--controller", unique=True)
     if not names:
         raise ParameterError(f"`--controller` {args.controller!r} names no controller; give e.g. passive,skyhook")
     bad = [n for n in names if n not in closed_loop_names()]

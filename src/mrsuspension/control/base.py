@@ -60,6 +60,9 @@ class Controller:
     """Base class. Subclasses set ``name`` and implement :meth:`pack`."""
 
     name: ClassVar[str] = "controller"
+    #: Whether the law reads the preview window of a preview source (the
+    #: predictor-based laws of :mod:`.predictive` do; a user's law may).
+    reads_preview: ClassVar[bool] = False
 
     def pack(self, plant: StateSpace, damper: SigmoidDamper, control_dt: float,
              actuator=None) -> PackedLaw:

@@ -110,6 +110,8 @@ class _Predictive(Controller):
         study model mismatch.
     """
 
+    reads_preview: ClassVar[bool] = True
+
     horizon: float | None = None
     substeps: int = 1
     road_velocity_tau: float = 0.01
