@@ -236,7 +236,7 @@ def test_closed_loop_sensing_is_seeded_and_tracks_the_stroke():
     sens = load_sensors(EXAMPLES / "sensors.toml")
     sc = Scenario(controller=make_controller("skyhook"), road=make_road("iso-B", speed=20, seed=101),
                   actuator=Actuator(delay=0.028), passive_damping=False)
-    kw = dict(t_end=1.0, dt=1e-3, record_sensing=True)
+    kw = dict(t_end=1.0, dt=1e-3, record_sensing=True, engine="numpy")
     a = simulate_sensed([sc], sens, **kw)
     b = simulate_sensed([sc], sens, **kw)
     truth = simulate([sc], t_end=1.0, dt=1e-3)

@@ -318,19 +318,36 @@ def test_delay_profile_too_short_for_the_run():
         simulate(sc, t_end=0.1, dt=1e-4, control_dt=1e-3)
 
 
-def test_auto_engine_runs_tiny_row_law_batches_on_numpy_and_the_rest_compiled():
-    """engine="auto": a batch within AUTO_NUMPY_STEPS of built-in row laws runs on the
-    numpy reference (the kernel's cache load costs more); a predictor law, a larger
-    batch or a preview window takes the kernel. The result names the engine; the
-    numbers are the engines' own (equal to rounding, tests/test_kernel.py)."""
-    from mrsuspension.simulate import AUTO_NUMPY_STEPS
-    from mrsuspension.simulate import _auto_engine
+def test_auto_engine_runs_tiny_row_law_batches_on_numpy_and_the_rest_compiled(monkeypatch):
+    """engine="auto": a batch of built-in row laws whose numpy cost (plant steps weighted
+    by the batch width) is within AUTO_NUMPY_STEPS runs on the numpy reference (the
+    kernel's first load costs more), in a process that has not loaded the kernel; a
+    predictor law, a longer or wider batch, a preview window, or a process with the
+    kernel loaded take the kernel. The result names the engine; the numbers are the
+    engines' own (equal to rounding, tests/test_kernel.py)."""
+    import sys
+    import types
 
+    from mrsuspension.simulate import AUTO_NUMPY_STEPS, AUTO_NUMPY_WIDTH, _auto_engine, numpy_cost
+
+    name = "mrsuspension.simulate.kernel"
+    loaded = sys.modules.get(name) or types.ModuleType(name)
+    monkeypatch.delitem(sys.modules, name, raising=False)
     tiny = [Scenario(controller=make_controller("skyhook"))]
     assert _auto_engine(tiny, 0.01, 1e-4, 1e-3) == "numpy"
     res = simulate(tiny, t_end=0.01, engine="auto")
     assert res.engine == "numpy"
-    assert _auto_engine(tiny, AUTO_NUMPY_STEPS * 1e-4 * 1.01, 1e-4, 1e-3) == "numba"
+    # One scenario: the limit is AUTO_NUMPY_STEPS plant steps, less the width's weight.
+    limit_s = AUTO_NUMPY_STEPS / (1 + 1 / AUTO_NUMPY_WIDTH) * 1e-4
+    assert _auto_engine(tiny, 0.99 * limit_s, 1e-4, 1e-3) == "numpy"
+    assert _auto_engine(tiny, 1.01 * limit_s, 1e-4, 1e-3) == "numba"
+    assert numpy_cost(2 * AUTO_NUMPY_WIDTH, 100) == 300.0
+    widest = int((AUTO_NUMPY_STEPS / 100 - 1) * AUTO_NUMPY_WIDTH)   # 100 steps x (1 + n / width) at the limit
+    wide = tiny * widest
+    assert _auto_engine(wide, 0.01, 1e-4, 1e-3) == "numpy"
+    assert _auto_engine(wide + tiny, 0.01, 1e-4, 1e-3) == "numba"
     assert _auto_engine([Scenario(controller=make_controller("pred_lqr"))], 0.01, 1e-4, 1e-3) == "numba"
     from mrsuspension.sensing import PreviewSensor
     assert _auto_engine([Scenario(preview=PreviewSensor(lookahead_s=0.01))], 0.01, 1e-4, 1e-3) == "numba"
+    monkeypatch.setitem(sys.modules, name, loaded)     # loaded: it costs nothing to start now
+    assert _auto_engine(tiny, 0.01, 1e-4, 1e-3) == "numba"

@@ -305,9 +305,13 @@ class SensedResult:
         return self.result.success
 
 
-#: ``engine="auto"`` runs a sensed batch of at most this many scenario-steps on the
-#: numpy reference (the sensed kernel variant costs a compile on a first run).
-AUTO_NUMPY_STEPS = 50_000
+#: ``engine="auto"`` runs a sensed batch on the numpy reference when its
+#: :func:`mrsuspension.simulate.numpy_cost` is at most this (plant steps of one
+#: scenario), as :func:`mrsuspension.simulate.simulate` does with its own limit: the
+#: sensed numpy step took 1.29 ms for one scenario and the sensed kernel's first call
+#: 0.97 s (``python benchmarks/bench_auto_engine.py``, 2026-12-18), the sensed setup
+#: (observer design, sensors) about 0.9 s on either engine.
+AUTO_NUMPY_STEPS = 500
 
 
 def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | None = None, *,
@@ -322,9 +326,9 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     the sensors' ``[faults]`` table for every scenario), so faulted and
     unfaulted runs share a batch (and, per road seed, the noise). ``engine``:
     "numba" (the compiled kernel, its sensing code on), "numpy" (the
-    reference) or "auto" (numpy for at most :data:`AUTO_NUMPY_STEPS`
-    scenario-steps, else numba); both run the same sensed sample and agree to
-    rounding.
+    reference) or "auto" (numpy for a batch whose
+    :func:`mrsuspension.simulate.numpy_cost` is at most :data:`AUTO_NUMPY_STEPS`,
+    else numba); both run the same sensed sample and agree to rounding.
 
     Raises
     ------
@@ -333,7 +337,7 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
         scenario has the ideal actuator, ``engine`` is unknown, or the observer
         cannot be designed.
     """
-    from ..simulate import Scenario
+    from ..simulate import Scenario, numpy_cost
     from ..simulate.engine import run, step_chunk_numpy
 
     if isinstance(scenarios, Scenario):
@@ -348,8 +352,7 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
                              "fallback) commands a coil current; use the damper (ideal_actuator=False)")
     hook = SensingHook(scenarios, sensors, observer or KalmanObserver(), record=record_sensing, faults=faults)
     if engine == "auto":
-        steps = len(scenarios) * (t_end / dt)
-        engine = "numpy" if steps <= AUTO_NUMPY_STEPS else "numba"
+        engine = "numpy" if numpy_cost(len(scenarios), t_end / dt) <= AUTO_NUMPY_STEPS else "numba"
     if engine == "numba":
         from ..simulate.kernel import step_chunk_numba
         stepper = partial(step_chunk_numba, sensing=hook)

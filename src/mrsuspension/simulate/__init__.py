@@ -8,27 +8,45 @@ from .result import SUMMARY_KEYS, SimulationResult
 from .scenario import Scenario
 
 __all__ = ["Scenario", "simulate", "SimulationResult", "SUMMARY_KEYS", "ENGINES", "AUTO_NUMPY_STEPS",
+           "AUTO_NUMPY_WIDTH", "numpy_cost",
            "kernel_available"]
 
 ENGINES = ("numpy", "numba", "auto")
 
-#: ``engine="auto"`` runs a batch of at most this many scenario-steps on the numpy
-#: reference when no law needs a compiled function (no predictor, no registered law,
-#: no preview): loading the compiled kernel from the disk cache (about 0.3 s, plus
-#: numba's import) costs more than stepping such a batch in numpy.
-AUTO_NUMPY_STEPS = 20_000
+#: ``engine="auto"`` runs a batch on the numpy reference when no law needs a compiled
+#: function (no predictor, no registered law, no preview) and its cost there,
+#: :func:`numpy_cost` (plant steps weighted by the batch width), is at most this: such
+#: a batch ends there about when the compiled kernel would have loaded. On the 2-core
+#: machine (``python benchmarks/bench_auto_engine.py``, 2026-12-18) the numpy reference
+#: took 0.68-0.81 ms per plant step for one scenario, 0.83-0.84 ms for 16 and 1.9-2.0
+#: ms for 64, and the kernel's first call in a process 0.80-1.2 s (numba's import and
+#: the disk-cache load): one scenario breaks even at about 1000-1500 plant steps.
+AUTO_NUMPY_STEPS = 1000
+#: The batch width at which a numpy-reference step costs twice one scenario's (the
+#: per-call overhead of numpy's small-array operations dominates below it).
+AUTO_NUMPY_WIDTH = 30
+
+
+def numpy_cost(n_scenarios: int, n_steps: float) -> float:
+    """The numpy reference's cost of a batch in plant steps of one scenario:
+    ``n_steps * (1 + n_scenarios / AUTO_NUMPY_WIDTH)`` (see :data:`AUTO_NUMPY_STEPS`)."""
+    return float(n_steps) * (1.0 + n_scenarios / AUTO_NUMPY_WIDTH)
 
 
 def _auto_engine(scenarios, t_end: float, dt: float, control_dt: float) -> str:
-    """The engine ``engine="auto"`` picks (see :data:`AUTO_NUMPY_STEPS`)."""
+    """The engine ``engine="auto"`` picks (see :data:`AUTO_NUMPY_STEPS`): the kernel
+    too where this process has loaded it already (it then costs nothing to start)."""
     import importlib.util
+    import sys
 
     from ..control import laws
     from .scenario import make_grid, pack_batch
     if importlib.util.find_spec("numba") is None:
         return "numpy"
     scs = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
-    if not scs or len(scs) * t_end / dt > AUTO_NUMPY_STEPS or any(sc.preview is not None for sc in scs):
+    if not scs or numpy_cost(len(scs), t_end / dt) > AUTO_NUMPY_STEPS or any(sc.preview is not None for sc in scs):
+        return "numba"
+    if __name__ + ".kernel" in sys.modules:
         return "numba"
     kinds = set(pack_batch(scs, make_grid(t_end, dt, control_dt, 1)).kind.tolist())
     if kinds & set(laws.SCALAR_KINDS) or not kinds <= set(laws.BUILTIN_KINDS):
@@ -70,10 +88,12 @@ def simulate(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt
         Time [s] from which the running metrics accumulate.
     engine : {"numpy", "numba", "auto"}
         The readable numpy reference or the compiled kernel; same results.
-        "auto": the kernel, except for a batch of at most
-        :data:`AUTO_NUMPY_STEPS` scenario-steps of built-in row laws (no
-        predictor, no registered law, no preview), which the numpy reference
-        runs faster than the kernel loads. The result's ``engine`` says which ran.
+        "auto": the kernel, except for a batch of built-in row laws (no
+        predictor, no registered law, no preview) whose :func:`numpy_cost` is
+        at most :data:`AUTO_NUMPY_STEPS` (about 1000 plant steps of one
+        scenario), which the numpy reference ends before the kernel has
+        loaded, in a process that has not loaded the kernel yet. The result's
+        ``engine`` says which ran.
     progress : callable, optional
         Called with the completed fraction after each chunk.
 
