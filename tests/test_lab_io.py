@@ -140,3 +140,18 @@ def test_cli_no_detectable_step_names_the_column(tmp_path, capsys):
     assert main(["damper", "response", str(p)]) == 2
     err = capsys.readouterr().err
     assert "current <- 'current [A]'" in err and "no command step larger than" in err
+
+
+def test_unit_suffixes_in_the_packages_key_style_are_read(tmp_path):
+    """Headers in the key style of the package's own outputs (``delay_ms``, ``body_acc_m_s2``:
+    quantity, then unit, ``_`` for ``/``) read as the bracket form does; a suffix that is
+    no unit of the quantity leaves the column unrecognised, as before."""
+    p = _write(tmp_path, "time_s,delay_ms,body_acc_m_s2,displacement_mm\n0,5,1,2\n0.5,30,2,3\n1,10,3,4\n")
+    rec = read_record(p, required=("time", "delay", "body_acceleration", "displacement"))
+    np.testing.assert_allclose(rec["delay"], [0.005, 0.030, 0.010])     # ms -> s
+    np.testing.assert_allclose(rec["displacement"], [0.002, 0.003, 0.004])
+    assert rec.units == {"time": "s", "delay": "ms", "body_acceleration": "m/s2", "displacement": "mm"}
+    assert rec.headers["delay"] == "delay_ms"
+    bad = _write(tmp_path, "time_s,delay_kg\n0,1\n1,2\n", name="bad.csv")
+    with pytest.raises(DataFileError, match=r"missing column\(s\) \['delay'\].*'time_s'"):
+        read_record(bad, required=("time", "delay"))

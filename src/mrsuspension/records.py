@@ -2,7 +2,9 @@
 
 A lab record is a CSV file with one header row and one sample per row. Header
 cells name a quantity and may carry a unit in brackets or parentheses,
-``force [kN]``, ``time (ms)``; values are converted to SI on reading. Lines that
+``force [kN]``, ``time (ms)``, or as a suffix in the package's own key style,
+``time_s``, ``delay_ms``, ``body_acc_m_s2`` (``_`` between the parts of a unit
+reads as ``/``); values are converted to SI on reading. Lines that
 start with ``#`` are comments (free-form metadata). Comma, semicolon and tab
 delimiters are recognised.
 
@@ -117,6 +119,19 @@ def _canonical(header_name: str) -> str | None:
     return None
 
 
+def _unit_suffix(header_name: str) -> tuple[str, str] | None:
+    """(name, unit) of a header in the unit-suffix style, ``time_s`` -> ("time", "s"),
+    ``body_acc_m_s2`` -> ("body_acc", "m/s2"): the longest leading name that is a known
+    quantity whose SI dimension has the rest as a unit; None when there is none."""
+    parts = header_name.strip().replace("-", "_").split("_")
+    for k in range(len(parts) - 1, 0, -1):
+        name, unit = "_".join(parts[:k]), "/".join(parts[k:])
+        quantity = _canonical(name)
+        if quantity is not None and unit.lower() in UNITS[QUANTITIES[quantity][0]]:
+            return name, unit
+    return None
+
+
 def _unit_factor(path: str, quantity: str, header: str, unit: str | None) -> tuple[float, str]:
     si, _ = QUANTITIES[quantity]
     if unit is None or unit.strip() == "":
@@ -222,7 +237,10 @@ def read_record(path: str | Path, *, required: Sequence[str],
     parsed = []
     for cell in header_cells:
         m = _HEADER.match(cell)
-        parsed.append((m.group("name"), m.group("unit")) if m else (cell.strip(), None))
+        name, unit = (m.group("name"), m.group("unit")) if m else (cell.strip(), None)
+        if unit is None and _canonical(name) is None:
+            name, unit = _unit_suffix(name) or (name, None)
+        parsed.append((name, unit))
 
     # Which file column holds which quantity.
     wanted = list(dict.fromkeys(list(required) + list(optional)))
@@ -254,7 +272,8 @@ def read_record(path: str | Path, *, required: Sequence[str],
         raise DataFileError(
             f"{src}: missing column(s) {missing}; the header has {header_cells} "
             f"(recognised names: "
-            + ", ".join(f"{q}: {'/'.join(QUANTITIES[q][1][:3])}" for q in missing) + f"){hint}")
+            + ", ".join(f"{q}: {'/'.join(QUANTITIES[q][1][:3])}" for q in missing)
+            + f"; a unit in brackets or as a suffix, 'time [s]' or 'time_s'){hint}")
 
     factors, file_units = {}, {}
     for quantity, idx in where.items():

@@ -18,9 +18,10 @@ def _common(p: argparse.ArgumentParser, several: bool = False) -> None:
     if several:
         p.add_argument("files", nargs="+", metavar="FILE",
                        help="CSV file(s), e.g. one per current as rigs export them (header row; "
-                            "units in brackets, e.g. 'force [kN]')")
+                            "units in brackets or as a suffix, e.g. 'force [kN]' or 'force_kN')")
     else:
-        p.add_argument("file", help="CSV file (header row; units in brackets, e.g. 'force [kN]')")
+        p.add_argument("file", help="CSV file (header row; units in brackets or as a suffix, e.g. 'force [kN]' or "
+                                          "'force_kN')")
     p.add_argument("--column", action="append", metavar="NAME=HEADER",
                    help="map a quantity to a header of the file, e.g. --column force=Kraft "
                         "(repeatable)")

@@ -30,8 +30,8 @@ def register(sub) -> None:
     p.add_argument("--speed", type=float, default=None, help="vehicle speed [m/s] (default: the paper's)")
     p.add_argument("--delay-ms", default="0", help="actuator delay(s) [ms], e.g. 28 or 0:45:5")
     p.add_argument("--delay-file", default=None, metavar="FILE.csv",
-                   help="time-varying delay tau(t): a CSV with columns time,delay (units in brackets, "
-                        "e.g. 'time [s],delay [ms]'), held between its samples, from 0 to at least --t-end; "
+                   help="time-varying delay tau(t): a CSV with columns time,delay (units in brackets "
+                        "or as a suffix, e.g. 'time [s],delay [ms]' or 'time_s,delay_ms'), held between its samples, from 0 to at least --t-end; "
                         "it replaces the constant delay of the plant (--delay-ms stays the laws' design delay)")
     p.add_argument("--design-delay-ms", default=None,
                    help="controller design delay(s) [ms]; default: equal to the actuator delay")

@@ -32,7 +32,8 @@ __all__ = ["OpenLoop", "PythonLaw", "read_current_file"]
 
 def read_current_file(path) -> tuple[np.ndarray, np.ndarray]:
     """(time [s], current [A]) from a CSV with a header ``time,current``
-    (units in brackets accepted, e.g. ``time [s],current [A]``)."""
+    (units in brackets or as a suffix accepted, e.g. ``time [s],current [A]`` or
+    ``time_s,current_A``)."""
     from ..records import read_record
     rec = read_record(path, required=("time", "current"), min_rows=1)
     return rec["time"], rec["current"]

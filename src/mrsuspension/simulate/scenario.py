@@ -279,7 +279,8 @@ def checked_delay_profile(value, max_delay: float, limit: str) -> np.ndarray:
 
 def read_delay_file(path, control_dt: float, t_end: float) -> np.ndarray:
     """A delay profile tau(t) [s] on the controller grid from a CSV file with the
-    columns ``time`` and ``delay`` (units in brackets, e.g. ``time [s],delay [ms]``).
+    columns ``time`` and ``delay`` (units in brackets or as a suffix, e.g. ``time [s],delay [ms]`` or
+    ``time_s,delay_ms``).
 
     The delay at controller sample j is the file's value at its last time at or
     before j ``control_dt`` (held between the file's samples). The file must
