@@ -29,7 +29,7 @@ from scipy.linalg import expm
 from scipy.signal import lsim
 
 from mrsuspension import Actuator, Vehicle, roads
-from mrsuspension.control import Controller, PackedLaw, Passive, make_controller
+from mrsuspension.control import Controller, PackedLaw, Passive, make_controller, register_law
 from mrsuspension.control import laws
 from mrsuspension.model import state_space
 from mrsuspension.simulate import Scenario, simulate
@@ -349,5 +349,41 @@ def test_auto_engine_runs_tiny_row_law_batches_on_numpy_and_the_rest_compiled(mo
     assert _auto_engine([Scenario(controller=make_controller("pred_lqr"))], 0.01, 1e-4, 1e-3) == "numba"
     from mrsuspension.sensing import PreviewSensor
     assert _auto_engine([Scenario(preview=PreviewSensor(lookahead_s=0.01))], 0.01, 1e-4, 1e-3) == "numba"
+    from mrsuspension.control import PythonLaw
+    python = [Scenario(controller=PythonLaw(lambda t, x, zr, memory: 0.0, output="force"))]
+    assert _auto_engine(python, 10.0, 1e-4, 1e-3) == "numpy"      # only numpy runs it
+    assert _auto_engine([Scenario(controller=make_controller("mpc"))], 0.01, 1e-4, 1e-3) == "numba"
     monkeypatch.setitem(sys.modules, name, loaded)     # loaded: it costs nothing to start now
     assert _auto_engine(tiny, 0.01, 1e-4, 1e-3) == "numba"
+
+
+def _probe_law(p, cs, x, zr, u_old):
+    return p[0] * x[2]
+
+
+_PROBE_KIND = None
+
+
+@dataclass(frozen=True)
+class _Probe(Controller):
+    """A controller of a user-registered law (registered once per process)."""
+
+    name: ClassVar[str] = "auto_engine_probe"
+
+    def pack(self, plant, damper, control_dt, actuator=None):
+        global _PROBE_KIND
+        if _PROBE_KIND is None:
+            _PROBE_KIND = register_law("auto_engine_probe", _probe_law)
+        return PackedLaw(_PROBE_KIND, np.array([1000.0]))
+
+
+def test_auto_engine_runs_a_short_batch_of_a_new_registered_law_on_numpy():
+    """A user-registered law's kernel variant compiles on its first use (17-25 s): "auto"
+    takes numpy for a batch the numpy reference ends in about that time
+    (AUTO_NUMPY_COMPILE_STEPS), the kernel beyond it."""
+    from mrsuspension.simulate import AUTO_NUMPY_COMPILE_STEPS, AUTO_NUMPY_WIDTH, _auto_engine
+
+    one = [Scenario(controller=_Probe())]
+    limit_s = AUTO_NUMPY_COMPILE_STEPS / (1 + 1 / AUTO_NUMPY_WIDTH) * 1e-4
+    assert _auto_engine(one, 0.99 * limit_s, 1e-4, 1e-3) == "numpy"
+    assert _auto_engine(one, 1.01 * limit_s, 1e-4, 1e-3) == "numba"

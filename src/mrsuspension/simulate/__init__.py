@@ -8,7 +8,7 @@ from .result import SUMMARY_KEYS, SimulationResult
 from .scenario import Scenario
 
 __all__ = ["Scenario", "simulate", "SimulationResult", "SUMMARY_KEYS", "ENGINES", "AUTO_NUMPY_STEPS",
-           "AUTO_NUMPY_WIDTH", "numpy_cost",
+           "AUTO_NUMPY_COMPILE_STEPS", "AUTO_NUMPY_WIDTH", "numpy_cost",
            "kernel_available"]
 
 ENGINES = ("numpy", "numba", "auto")
@@ -22,6 +22,11 @@ ENGINES = ("numpy", "numba", "auto")
 #: ms for 64, and the kernel's first call in a process 0.80-1.2 s (numba's import and
 #: the disk-cache load): one scenario breaks even at about 1000-1500 plant steps.
 AUTO_NUMPY_STEPS = 1000
+#: ``engine="auto"`` runs a batch with a user-registered law on the numpy reference when
+#: its :func:`numpy_cost` is at most this: the kernel variant of a new set of registered
+#: laws compiles first (17-25 s on the 2-core machine, then it is in the disk cache), about
+#: the numpy reference's time for this many steps.
+AUTO_NUMPY_COMPILE_STEPS = 20_000
 #: The batch width at which a numpy-reference step costs twice one scenario's (the
 #: per-call overhead of numpy's small-array operations dominates below it).
 AUTO_NUMPY_WIDTH = 30
@@ -35,21 +40,29 @@ def numpy_cost(n_scenarios: int, n_steps: float) -> float:
 
 def _auto_engine(scenarios, t_end: float, dt: float, control_dt: float) -> str:
     """The engine ``engine="auto"`` picks (see :data:`AUTO_NUMPY_STEPS`): the kernel
-    too where this process has loaded it already (it then costs nothing to start)."""
+    too where this process has loaded it already (it then costs nothing to start);
+    numpy for a batch with a plain-Python law (:class:`~mrsuspension.control.PythonLaw`),
+    which only the numpy reference runs."""
     import importlib.util
     import sys
 
-    from ..control import laws
+    from ..control import PythonLaw, laws
+    from ..control.registry import law_spec
     from .scenario import make_grid, pack_batch
-    if importlib.util.find_spec("numba") is None:
-        return "numpy"
     scs = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
-    if not scs or numpy_cost(len(scs), t_end / dt) > AUTO_NUMPY_STEPS or any(sc.preview is not None for sc in scs):
-        return "numba"
-    if __name__ + ".kernel" in sys.modules:
+    if importlib.util.find_spec("numba") is None or any(isinstance(sc.controller, PythonLaw) for sc in scs):
+        return "numpy"      # a plain-Python law runs on the numpy reference only
+    if not (isinstance(dt, (int, float)) and dt > 0):
+        return "numpy"      # which refuses the step by name
+    cost = numpy_cost(len(scs), t_end / dt)
+    if not scs or cost > AUTO_NUMPY_COMPILE_STEPS or any(sc.preview is not None for sc in scs):
         return "numba"
     kinds = set(pack_batch(scs, make_grid(t_end, dt, control_dt, 1)).kind.tolist())
-    if kinds & set(laws.SCALAR_KINDS) or not kinds <= set(laws.BUILTIN_KINDS):
+    if any(law_spec(k).scalar for k in kinds):
+        return "numba"      # the predictor laws, mpc: scenario by scenario on numpy
+    if not kinds <= set(laws.BUILTIN_KINDS):
+        return "numpy"      # a registered law: its kernel variant may first have to compile
+    if cost > AUTO_NUMPY_STEPS or __name__ + ".kernel" in sys.modules:
         return "numba"
     return "numpy"
 
@@ -65,7 +78,7 @@ def kernel_available() -> bool:
 
 def simulate(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: float = 1e-4,
              control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
-             metrics_start: float = 0.0, engine: str = "numpy",
+             metrics_start: float = 0.0, engine: str = "auto",
              progress: Callable[[float], None] | None = None) -> SimulationResult:
     """Simulate a batch of scenarios.
 
@@ -86,9 +99,11 @@ def simulate(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt
         then does not grow with ``t_end``.
     metrics_start : float
         Time [s] from which the running metrics accumulate.
-    engine : {"numpy", "numba", "auto"}
-        The readable numpy reference or the compiled kernel; same results.
-        "auto": the kernel, except for a batch of built-in row laws (no
+    engine : {"auto", "numpy", "numba"}
+        The readable numpy reference or the compiled kernel; the same results
+        to the bit. "auto" (the default; "numpy" before 2026-12-18, when a
+        10 s record of one scenario took about 70 s there against 1 s on the
+        kernel): the kernel, except for a batch of built-in row laws (no
         predictor, no registered law, no preview) whose :func:`numpy_cost` is
         at most :data:`AUTO_NUMPY_STEPS` (about 1000 plant steps of one
         scenario), which the numpy reference ends before the kernel has

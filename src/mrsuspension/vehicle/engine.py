@@ -802,7 +802,7 @@ class _Feeders:
 
 def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_end: float = 3.0,
                  dt: float = 1e-4, control_dt: float = 1e-3, record_every: int = 1, record: bool = True,
-                 metrics_start: float = 0.0, engine: str = "numpy",
+                 metrics_start: float = 0.0, engine: str = "auto",
                  progress: Callable[[float], None] | None = None, sensors=None, observer=None,
                  record_sensing: bool = False, faults=None, kernel_roads: bool = True):
     """Simulate a batch of vehicle scenarios on one fixed grid.
@@ -812,10 +812,11 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     scenarios : VehicleScenario or sequence of them (one vehicle kind per batch)
     t_end, dt, control_dt, record_every, record, metrics_start, progress
         As for :func:`mrsuspension.simulate.simulate`.
-    engine : {"numpy", "numba", "auto"}
+    engine : {"auto", "numpy", "numba"}
         The numpy reference (:func:`step_chunk_numpy`) or the compiled kernel
-        (:func:`.kernel.step_chunk_numba`); same elementwise physics. "auto":
-        the kernel, or numpy when a corner runs a plain-Python law
+        (:func:`.kernel.step_chunk_numba`); same elementwise physics. "auto"
+        (the default; "numpy" before 2026-12-18, about 3 ms per plant step of
+        a full car): the kernel, or numpy when a corner runs a plain-Python law
         (:class:`mrsuspension.control.PythonLaw`, numpy only).
     sensors : SensorSet, optional
         Sensors and an observer in the loop at every corner, as the quarter
