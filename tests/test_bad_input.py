@@ -870,3 +870,24 @@ def test_seeds_on_a_deterministic_road_are_announced_as_identical_runs():
         precheck_simulate(parser.parse_args(["simulate", "--seed", "4"]))
         precheck_simulate(parser.parse_args(["simulate", "--seeds", "3", "--sensing", "estimated",
                                              "--speed", "20"]))
+
+
+def test_series_beyond_the_machines_memory_are_refused_before_the_run(monkeypatch):
+    """``record=True`` on a batch whose time series would not fit (here: a machine of 1 MiB)
+    is one ParameterError naming ``record`` and the fix, raised before anything runs, on
+    the quarter car and the vehicles; ``record=False`` (metrics only) runs."""
+    from mrsuspension.engine import driver
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.simulate import Scenario, simulate
+    from mrsuspension.vehicle import VehicleModel, VehicleScenario, run_vehicles
+
+    monkeypatch.setattr(driver, "physical_memory", lambda: float(2 ** 16))
+    t0 = time.perf_counter()
+    # 0.05 s at 0.1 ms: 501 samples x 14 arrays x 8 bytes = 56 kB > half of 64 KiB
+    with pytest.raises(ParameterError, match=r"`record=True` would keep .* GiB .*pass record=False"):
+        simulate([Scenario()], t_end=0.05, engine="numpy")
+    with pytest.raises(ParameterError, match=r"`record=True` would keep"):
+        run_vehicles([VehicleScenario(vehicle=VehicleModel.quarter())], t_end=0.05, engine="numpy")
+    assert time.perf_counter() - t0 < 2.0      # refused before the run
+    assert simulate([Scenario()], t_end=0.01, engine="numpy").success       # 101 samples: 11 kB fit
+    assert simulate([Scenario()], t_end=0.05, engine="numpy", record=False).success

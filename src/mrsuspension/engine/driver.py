@@ -11,11 +11,40 @@ their whole state between chunks).
 """
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from typing import Callable, Sequence
 
-__all__ = ["chunk_bounds", "drive"]
+from ..errors import ParameterError
+
+__all__ = ["chunk_bounds", "drive", "check_record_memory", "RECORD_MEMORY_FRACTION"]
+
+#: A run whose time series would need more than this fraction of the machine's
+#: physical memory is refused before it starts (the arrays are filled as the run
+#: goes: such a run would be killed for memory part way, its results lost).
+RECORD_MEMORY_FRACTION = 0.5
+
+
+def physical_memory() -> float:
+    """Bytes of physical memory of this machine (inf where the OS does not say)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return float("inf")
+
+
+def check_record_memory(n_bytes: float, n_scenarios: int, n_samples: int) -> None:
+    """Refuse, in one line naming ``record`` and the fix, a run whose recorded series
+    (``n_bytes``: ``n_scenarios`` x ``n_samples`` samples of every channel) need more
+    than :data:`RECORD_MEMORY_FRACTION` of :func:`physical_memory`."""
+    limit = RECORD_MEMORY_FRACTION * physical_memory()
+    if n_bytes > limit:
+        raise ParameterError(
+            f"`record=True` would keep {n_bytes / 2 ** 30:.3g} GiB of time series ({n_scenarios} scenarios x "
+            f"{n_samples} samples), more than {RECORD_MEMORY_FRACTION:.0%} of this machine's memory "
+            f"({physical_memory() / 2 ** 30:.3g} GiB); pass record=False (the running metrics need no "
+            "series), a larger `record_every`, or fewer scenarios per batch")
 
 
 def chunk_bounds(total: int, chunk: int, stops: Sequence[int] = ()) -> list[tuple[int, int]]:

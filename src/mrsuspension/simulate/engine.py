@@ -27,7 +27,7 @@ from ..actuator import lag_step
 from ..control import laws, registry
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
-from ..engine.driver import chunk_bounds, drive
+from ..engine.driver import check_record_memory, chunk_bounds, drive
 from ..errors import ParameterError
 from ..mathfn import use_compiled_ufunc
 from ..roads import ou_parameters
@@ -496,6 +496,8 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     grid = make_grid(t_end, dt, control_dt, record_every)
     if not np.isfinite(metrics_start) or metrics_start < 0:
         raise ParameterError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
+    if record:    # states, channels and the result's derived copies, before any packing
+        check_record_memory(8.0 * grid.n_record * len(scenarios) * (4 + N_REC + 3), len(scenarios), grid.n_record)
     b = pack_batch(scenarios, grid)
     stepper = stepper or step_chunk_numpy
     plan, ou_z = _road_plan(scenarios, 0.5 * grid.dt, bool(getattr(stepper, "steps_filtered_roads", False)))

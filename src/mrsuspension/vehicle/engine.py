@@ -55,7 +55,7 @@ from ..params import SigmoidDamper
 from ..simulate import physics as qphysics
 from ..simulate import running
 from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
-from ..engine.driver import chunk_bounds, drive
+from ..engine.driver import check_record_memory, chunk_bounds, drive
 from ..simulate.engine import (LONG_CHUNK_STEPS, SETTLING_REL_BAND, actuator_step, divergence_step, law_groups,
                                law_outputs)
 from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile, packed_law
@@ -859,6 +859,12 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         raise ParameterError(f"`engine` must be 'numpy', 'numba' or 'auto' (got {engine!r})")
     if not isinstance(kernel_roads, (bool, np.bool_)):
         raise ParameterError(f"`kernel_roads` must be True or False (got {kernel_roads!r})")
+    if record:    # states, body and corner channels, before any packing
+        v0 = scenarios[0].vehicle if scenarios and isinstance(scenarios[0], VehicleScenario) else None
+        if v0 is not None:
+            nb, nc = v0.n_body, v0.n_corners
+            check_record_memory(8.0 * grid.n_record * len(scenarios) * (2 * (nb + nc) + nb + N_CH * nc),
+                                len(scenarios), grid.n_record)
     b = pack_vehicles(scenarios, grid)
     if engine == "auto":
         engine = "numpy" if b.python_laws else "numba"
