@@ -104,14 +104,14 @@ def test_vehicle_on_stationary_roads_tracks_no_settling_and_changes_nothing_else
     no settling states and report none; every other metric is bit for bit that of the same
     car in a batch with a bump car, which tracks them."""
     rnd = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("skyhook"), road=_iso(1))
-    # A groundhook car over a 25 cm bump: its front-left body acceleration settles at 0.132 s
-    # and stays settled to 0.3 s (measured), so a 0.15 s run reports a settling time (a skyhook
-    # car over the 2 m bump of Eq. 21 settles only at 0.288 s; the numpy engine's cost is its
-    # number of steps).
+    # A groundhook car over a 25 cm bump: its front-left body acceleration settles at 0.105 s
+    # (measured at 0.5 ms and at 0.1 ms steps, 0.1046 and 0.1047 s) and stays settled to 0.3 s,
+    # so a 0.15 s run reports a settling time. The 0.5 ms step keeps the numpy reference to
+    # 300 steps (its cost is its number of steps); the property tested does not depend on it.
     bump = VehicleScenario(vehicle=FULL, controller=make_vehicle_controller("groundhook"),
                            road=VehicleRoad(Bump(length=0.25)))
-    alone = run_vehicles([rnd], t_end=0.15, engine=engine, record=False)
-    mixed = run_vehicles([rnd, bump], t_end=0.15, engine=engine, record=False)
+    alone = run_vehicles([rnd], t_end=0.15, dt=5e-4, engine=engine, record=False)
+    mixed = run_vehicles([rnd, bump], t_end=0.15, dt=5e-4, engine=engine, record=False)
     m_alone, m_mixed = alone.metrics(0), mixed.metrics(0)
     assert m_alone == m_mixed
     for c in alone.corner_names:
