@@ -335,3 +335,17 @@ def test_sensor_noise_is_a_function_of_the_seeds_only():
     assert np.all(np.abs(m.std(axis=0) / std - 1) < 4 / np.sqrt(2 * n))
     reseeded = simulate_sensed([flat], sens.with_(seed=sens.seed + 1), engine="numpy", **kw)
     assert not np.allclose(reseeded.measurements[0, 1:], m)
+
+
+def test_auto_engine_runs_a_sensed_python_law_on_numpy():
+    """``engine="auto"``: a sensed batch beyond the numpy limit (AUTO_NUMPY_STEPS) goes to
+    the kernel, except one with a plain-Python law, which only the numpy reference runs
+    (the kernel refuses it)."""
+    from mrsuspension.control import PythonLaw
+    from mrsuspension.sensing.closed_loop import AUTO_NUMPY_STEPS
+    from mrsuspension.simulate import Scenario
+
+    t_end = 1.2 * AUTO_NUMPY_STEPS * 1e-4          # beyond the limit for one scenario
+    law = PythonLaw(lambda t, x, zr, memory: 0.5, output="current")
+    res = simulate_sensed([Scenario(controller=law)], SensorSet(), t_end=t_end, record=False)
+    assert res.success and res.result.engine == "numpy+sensing"

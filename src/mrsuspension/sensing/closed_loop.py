@@ -327,8 +327,9 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     unfaulted runs share a batch (and, per road seed, the noise). ``engine``:
     "numba" (the compiled kernel, its sensing code on), "numpy" (the
     reference) or "auto" (numpy for a batch whose
-    :func:`mrsuspension.simulate.numpy_cost` is at most :data:`AUTO_NUMPY_STEPS`,
-    else numba); both run the same sensed sample and agree to rounding.
+    :func:`mrsuspension.simulate.numpy_cost` is at most :data:`AUTO_NUMPY_STEPS`
+    or with a plain-Python law, else numba); both run the same sensed sample and
+    agree to rounding.
 
     Raises
     ------
@@ -352,7 +353,9 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
                              "fallback) commands a coil current; use the damper (ideal_actuator=False)")
     hook = SensingHook(scenarios, sensors, observer or KalmanObserver(), record=record_sensing, faults=faults)
     if engine == "auto":
-        engine = "numpy" if numpy_cost(len(scenarios), t_end / dt) <= AUTO_NUMPY_STEPS else "numba"
+        from ..control import PythonLaw
+        python = any(isinstance(sc.controller, PythonLaw) for sc in scenarios)   # numpy only
+        engine = "numpy" if python or numpy_cost(len(scenarios), t_end / dt) <= AUTO_NUMPY_STEPS else "numba"
     if engine == "numba":
         from ..simulate.kernel import step_chunk_numba
         stepper = partial(step_chunk_numba, sensing=hook)
