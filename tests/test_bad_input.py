@@ -873,7 +873,7 @@ def test_seeds_on_a_deterministic_road_are_announced_as_identical_runs():
 
 
 def test_series_beyond_the_machines_memory_are_refused_before_the_run(monkeypatch):
-    """``record=True`` on a batch whose time series would not fit (here: a machine of 1 MiB)
+    """``record=True`` on a batch whose time series would not fit (here: a machine of 64 KiB)
     is one ParameterError naming ``record`` and the fix, raised before anything runs, on
     the quarter car and the vehicles; ``record=False`` (metrics only) runs."""
     from mrsuspension.engine import driver
