@@ -128,6 +128,7 @@ def files(tmp_path_factory):
     quarter = ('[vehicle]\nkind = "quarter"\nsprung_mass_kg = 320.0\n[front]\nunsprung_mass_kg = 40.0\n'
                'spring_N_m = 22000.0\ndamping_N_s_m = 1317.0\ntire_N_m = 200000.0\n')
     put("vehicle_quarter_rear.toml", quarter + "[rear]\nunsprung_mass_kg = 35.0\n")
+    put("vehicle_quarter.toml", quarter)
     put("sensors_noise.toml", "sample_time = 0.001\n[body_acc]\nnoise_density = 1e300\n")
     for name, line in (("preview_noise.toml", "height_noise_rms_m = 1e300"), ("preview_bias.toml", "bias_m = -5.0"),
                        ("preview_scan.toml", "sample_time_s = 1e6")):
@@ -336,6 +337,8 @@ row("simulate --sensing estimated --sensors {dir}", ("sensor file", "is a direct
 row("simulate --damper {dir}", ("--damper", "is a directory"))
 row("simulate --vehicle {vehicle_quarter_rear_toml}", ("vehicle_quarter_rear.toml", "[rear]", "quarter"))
 row("simulate --vehicle {vehicle_quarter_pitch_toml}", ("vehicle_quarter_pitch.toml", "pitch_inertia_kg_m2", "quarter"))
+row("simulate --vehicle {vehicle_quarter_toml} --controller pred_lqr --preview", ("`--preview`", "half or full car",
+                                                                              "--preview-sensor"))
 row("simulate --vehicle {vehicle_half_roll_toml}", ("vehicle_half_roll.toml", "roll_inertia_kg_m2", "full"))
 row("simulate --vehicle {vehicle_front_toml}", ("vehicle_front.toml", "front_axle_to_cg", "implausible"))
 row("simulate --vehicle {vehicle_seat_toml}", ("vehicle_seat.toml", "seat_position", "implausible"))
@@ -891,3 +894,13 @@ def test_series_beyond_the_machines_memory_are_refused_before_the_run(monkeypatc
     assert time.perf_counter() - t0 < 2.0      # refused before the run
     assert simulate([Scenario()], t_end=0.01, engine="numpy").success       # 101 samples: 11 kB fit
     assert simulate([Scenario()], t_end=0.05, engine="numpy", record=False).success
+
+
+def test_wheelbase_preview_on_a_quarter_car_is_refused_by_name():
+    """``VehicleScenario(preview=True)`` on a quarter car has no rear wheel to give a window:
+    refused by name (it ran without any window before), pointing to the preview sensor."""
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.vehicle import VehicleModel, VehicleScenario
+
+    with pytest.raises(ParameterError, match=r"`preview` \(wheelbase preview\) needs a half or full car.*preview_sensor"):
+        VehicleScenario(vehicle=VehicleModel.quarter(), preview=True)

@@ -96,6 +96,10 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
               else [d / 1000.0 for d in parse_values(args.design_delay_ms, "--design-delay-ms")])
     seeds = _seeds(args.seeds, getattr(args, "seed", None))
     preview = bool(getattr(args, "preview", False))
+    if preview and vf.vehicle.kind == "quarter":
+        raise ParameterError(f"`--preview` (wheelbase preview) needs a half or full car, and {args.vehicle} is a "
+                             "quarter car (no rear wheel); give --preview-sensor FILE.toml (a sensor ahead of "
+                             "the wheel) instead")
     sensor = None
     if getattr(args, "preview_sensor", None):
         from ..preview_sensor import load_preview_sensor

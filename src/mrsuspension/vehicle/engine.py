@@ -179,6 +179,10 @@ class VehicleScenario:
             object.__setattr__(self, "delay_profile", checked_delay_profile(
                 self.delay_profile, min(c.actuator.max_delay for c in self.vehicle.corners),
                 "the corners' max_delay"))
+        if self.preview and self.vehicle.kind == "quarter":
+            raise ParameterError("`preview` (wheelbase preview) needs a half or full car: a quarter car has no "
+                                 "rear wheel to read the road its front wheel passed; give `preview_sensor` "
+                                 "(a sensor ahead of the wheel) instead")
         if self.preview_sensor is not None:
             from ..preview_sensor import PreviewSensor
             if not isinstance(self.preview_sensor, PreviewSensor):
