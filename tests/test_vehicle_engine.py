@@ -610,3 +610,42 @@ def test_delay_file_on_the_cli_is_the_api_delay_profile(tmp_path, capsys):
                                        road=VehicleRoad(road, tracks=FULL.tracks, side=FULL.side), delay_profile=prof),
                        t_end=0.1, engine="numba")
     assert row["metrics"]["heave_acc_rms_m_s2"] == float(res.summary["body"]["heave"]["acc_rms"][0])
+
+
+def _probe_corner_law(p, cs, x, zr, u_old):
+    return p[0] * x[2]
+
+
+_PROBE = []   # the probe law's kind, registered once per process
+
+
+def test_auto_engine_of_the_vehicles_runs_a_short_registered_law_on_numpy():
+    """run_vehicles(engine="auto"): built-in laws take the kernel; a short batch of a
+    user-registered row law takes numpy (its kernel variant would compile first, as on the
+    quarter car: mrsuspension.simulate.AUTO_NUMPY_COMPILE_STEPS), a long one the kernel."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from mrsuspension.control import Controller, PackedLaw, register_law
+    from mrsuspension.simulate import AUTO_NUMPY_COMPILE_STEPS
+    from mrsuspension.simulate.scenario import make_grid
+    from mrsuspension.vehicle.engine import auto_engine, pack_vehicles
+
+    if not _PROBE:
+        _PROBE.append(register_law("vehicle_auto_probe", _probe_corner_law))
+
+    @dataclass(frozen=True)
+    class Probe(Controller):
+        name: ClassVar[str] = "vehicle_auto_probe"
+
+        def pack(self, plant, damper, control_dt, actuator=None):
+            return PackedLaw(_PROBE[0], np.array([2500.0]))
+
+    grid = make_grid(0.01, 1e-4, 1e-3, 1)
+    car = FULL.vehicle
+    own = pack_vehicles([VehicleScenario(vehicle=car, controller=Probe())], grid)
+    builtin = pack_vehicles([VehicleScenario(vehicle=car, controller=make_vehicle_controller("skyhook"))], grid)
+    per_step = 4 * (1 + 4 / 30)                   # one full car: four corners, four corner rows
+    assert auto_engine(own, int(0.99 * AUTO_NUMPY_COMPILE_STEPS / per_step)) == "numpy"
+    assert auto_engine(own, int(1.01 * AUTO_NUMPY_COMPILE_STEPS / per_step)) == "numba"
+    assert auto_engine(builtin, 10) == "numba"

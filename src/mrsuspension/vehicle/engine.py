@@ -67,7 +67,7 @@ from .params import VehicleModel
 from .physics import N_CP, corner_forces, corner_state, corner_value, vehicle_rhs, vehicle_rk4
 from .roads import CORNER_TRACKS, TrackFeeder, VehicleRoad
 
-__all__ = ["VehicleScenario", "VehicleBatch", "pack_vehicles", "run_vehicles", "step_chunk_numpy",
+__all__ = ["VehicleScenario", "VehicleBatch", "pack_vehicles", "run_vehicles", "step_chunk_numpy", "auto_engine",
            "N_ACC", "acc_index", "N_CH", "CHANNELS", "CHUNK_STEPS"]
 
 CHUNK_STEPS = 4000
@@ -821,7 +821,8 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         (:func:`.kernel.step_chunk_numba`); same elementwise physics. "auto"
         (the default; "numpy" before 2026-12-18, about 3 ms per plant step of
         a full car): the kernel, or numpy when a corner runs a plain-Python law
-        (:class:`mrsuspension.control.PythonLaw`, numpy only).
+        (:class:`mrsuspension.control.PythonLaw`, numpy only) and for a short
+        batch with a user-registered law (:func:`auto_engine`).
     sensors : SensorSet, optional
         Sensors and an observer in the loop at every corner, as the quarter
         car's :func:`mrsuspension.sensing.closed_loop.simulate_sensed`: each
@@ -871,7 +872,7 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
                                 len(scenarios), grid.n_record)
     b = pack_vehicles(scenarios, grid)
     if engine == "auto":
-        engine = "numpy" if b.python_laws else "numba"
+        engine = auto_engine(b, grid.n_steps)
     if engine == "numpy":
         stepper = step_chunk_numpy
     else:
@@ -899,6 +900,22 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
           lambda k0, k1, Z: stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec),
           prefetch=bool(plan.n_fed), progress=progress)
     return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
+
+
+def auto_engine(b: VehicleBatch, n_steps: int) -> str:
+    """The engine ``run_vehicles(engine="auto")`` runs a packed batch on: numpy for a
+    plain-Python law (numpy only) and for a short batch with a user-registered row law,
+    whose kernel variant would compile first (numpy cost, plant steps x corners x
+    (1 + corner rows / 30), at most :data:`mrsuspension.simulate.AUTO_NUMPY_COMPILE_STEPS`:
+    a corner step costs about one quarter-car step there); the kernel otherwise."""
+    from ..simulate import AUTO_NUMPY_COMPILE_STEPS, numpy_cost
+    if b.python_laws:
+        return "numpy"
+    own = {int(k) for k in np.unique(b.lkind)} - {KIND_MODAL} - set(laws.BUILTIN_KINDS)
+    if own and not any(law_spec(k).scalar for k in own) \
+            and b.nc * numpy_cost(b.n * b.nc, n_steps) <= AUTO_NUMPY_COMPILE_STEPS:
+        return "numpy"
+    return "numba"
 
 
 def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: bool, faults):
