@@ -38,12 +38,12 @@ def check_record_memory(n_bytes: float, n_scenarios: int, n_samples: int) -> Non
     """Refuse, in one line naming ``record`` and the fix, a run whose recorded series
     (``n_bytes``: ``n_scenarios`` x ``n_samples`` samples of every channel) need more
     than :data:`RECORD_MEMORY_FRACTION` of :func:`physical_memory`."""
-    limit = RECORD_MEMORY_FRACTION * physical_memory()
-    if n_bytes > limit:
+    total = physical_memory()
+    if n_bytes > RECORD_MEMORY_FRACTION * total:
         raise ParameterError(
             f"`record=True` would keep {n_bytes / 2 ** 30:.3g} GiB of time series ({n_scenarios} scenarios x "
             f"{n_samples} samples), more than {RECORD_MEMORY_FRACTION:.0%} of this machine's memory "
-            f"({physical_memory() / 2 ** 30:.3g} GiB); pass record=False (the running metrics need no "
+            f"({total / 2 ** 30:.3g} GiB); pass record=False (the running metrics need no "
             "series), a larger `record_every`, or fewer scenarios per batch")
 
 

@@ -864,13 +864,9 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         raise ParameterError(f"`engine` must be 'numpy', 'numba' or 'auto' (got {engine!r})")
     if not isinstance(kernel_roads, (bool, np.bool_)):
         raise ParameterError(f"`kernel_roads` must be True or False (got {kernel_roads!r})")
-    if record:    # states, body and corner channels, before any packing
-        v0 = scenarios[0].vehicle if scenarios and isinstance(scenarios[0], VehicleScenario) else None
-        if v0 is not None:
-            nb, nc = v0.n_body, v0.n_corners
-            check_record_memory(8.0 * grid.n_record * len(scenarios) * (2 * (nb + nc) + nb + N_CH * nc),
-                                len(scenarios), grid.n_record)
     b = pack_vehicles(scenarios, grid)
+    if record:    # states, body and corner channels, before the run allocates them
+        check_record_memory(8.0 * grid.n_record * b.n * (b.nx + b.nb + N_CH * b.nc), b.n, grid.n_record)
     if engine == "auto":
         engine = auto_engine(b, grid.n_steps)
     if engine == "numpy":
