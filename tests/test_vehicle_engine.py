@@ -53,6 +53,34 @@ def test_quarter_kind_is_the_quarter_car_engine(name, engine):
         assert c.summary[key][0] == pytest.approx(v[0], rel=1e-12), key
 
 
+@pytest.mark.parametrize("name", ["pred_lqr", "pred_sh_add"])
+def test_quarter_kind_predicts_with_the_corners_tyre_damping_contact_and_stops(name):
+    """A predictor law on a quarter car with tyre damping, the unilateral tyre and
+    travel stops over a bump that lifts the wheel and hits a stop: the vehicle front
+    door with kind = "quarter" reproduces mrsuspension.simulate (the reference of
+    Eq. 3-4 with its contact and stops) to 1e-12 relative, so the corner's law predicts
+    with the corner's own tyre and stops. (It did not while the corner's design model
+    dropped them: c_t alone moved the predicted state.)"""
+    from mrsuspension.params import TravelStops, Vehicle
+    from mrsuspension.summary import scenario_metrics
+    act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
+    car = Vehicle(tire_damping=300.0, tire_contact="unilateral",
+                  stops=TravelStops(free_travel_compression=0.02, free_travel_rebound=0.03, stiffness=0.0,
+                                    progression=1.94e8))
+    road = Bump(height=0.08, length=1.0, speed=40.0 / 3.6)
+    ctrl = make_controller(name)
+    ref = simulate(Scenario(vehicle=car, controller=ctrl, road=road, actuator=act, passive_damping=False),
+                   t_end=0.25, engine="numpy")
+    res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(car, actuator=act), controller=ctrl,
+                                       road=road, passive_damping=False), t_end=0.25, engine="numpy")
+    c = res.corner(0)
+    m = scenario_metrics(ref, 0)
+    assert m["lift_off_count"] >= 1 and m["stop_contact_time_s"] > 0
+    for attr in ("states", "current_command", "damper_force", "tire_load"):
+        got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), attr
+
+
 def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():
     """Per-corner laws, the modal skyhook, delays, lags and preview in one batch, and a
     car with unilateral damped tyres and the example's stops over a 15 cm bump at 0 A

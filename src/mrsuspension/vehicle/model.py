@@ -157,7 +157,10 @@ def corner_quarter_cars(vehicle: VehicleModel, *, passive_damping: bool = True):
 
     Sprung mass: the corner's static share of the body weight
     (:func:`static_equilibrium`) divided by g, with the corner's spring, c_s,
-    unsprung mass and tyre. For the quarter kind this is the car itself.
+    unsprung mass and tyre (stiffness, damping c_t and contact) and its travel
+    stops, so that a law's model and predictor, and an observer, see the
+    corner's own plant as on the quarter car. For the quarter kind this is
+    the car itself.
 
     Returns
     -------
@@ -170,7 +173,8 @@ def corner_quarter_cars(vehicle: VehicleModel, *, passive_damping: bool = True):
         masses = static_equilibrium(vehicle).sprung_load / GRAVITY
     return tuple(Vehicle(sprung_mass=float(m), unsprung_mass=c.unsprung_mass,
                          spring_stiffness=c.spring_stiffness, tire_stiffness=c.tire_stiffness,
-                         passive_damping=c.passive_damping if passive_damping else 0.0)
+                         passive_damping=c.passive_damping if passive_damping else 0.0,
+                         tire_damping=c.tire_damping, tire_contact=c.tire_contact, stops=c.stops)
                  for m, c in zip(masses, vehicle.corners))
 
 
@@ -178,16 +182,15 @@ def corner_plant_arrays(vehicle: VehicleModel) -> np.ndarray:
     """(n_c, len(PLANT_FIELDS)) plant vector of every corner (:data:`mrsuspension.dynamics.PLANT_FIELDS`).
 
     Each row is :meth:`mrsuspension.params.Vehicle.plant_array` of the corner's
-    quarter car (:func:`corner_quarter_cars`) with the corner's tyre damping,
-    tyre contact and stops, its static tyre load replaced by the vehicle's own
-    (:func:`static_equilibrium`): the rows that
+    quarter car (:func:`corner_quarter_cars`), its static tyre load replaced by
+    the vehicle's own (:func:`static_equilibrium`): the rows that
     :func:`mrsuspension.dynamics.tire_force` and
     :func:`~mrsuspension.dynamics.stop_force` read for that corner.
     """
     static = static_equilibrium(vehicle).tire_load
     rows = []
-    for q, c, f in zip(corner_quarter_cars(vehicle), vehicle.corners, static):
-        pv = q.with_(tire_damping=c.tire_damping, tire_contact=c.tire_contact, stops=c.stops).plant_array()
+    for q, f in zip(corner_quarter_cars(vehicle), static):
+        pv = q.plant_array()
         pv[_STATIC] = f
         rows.append(pv)
     return np.array(rows)

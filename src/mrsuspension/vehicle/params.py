@@ -80,8 +80,9 @@ class Corner:
     stops : TravelStops, optional
         This corner's compression and rebound stops (none by default).
 
-    The laws design with the linear corner (:func:`.model.corner_quarter_cars`);
-    only the plant reads the last three fields.
+    The laws, their predictors and the observers design with the corner's
+    quarter car (:func:`.model.corner_quarter_cars`), these three fields
+    included, as on the quarter car.
     """
 
     unsprung_mass: float = 40.0
