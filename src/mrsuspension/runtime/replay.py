@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataFileError
-from ..lab.io import UNITS
+from ..records import UNITS
 
 __all__ = ["SENSOR_COLUMNS", "SensorRecord", "read_sensor_csv", "write_sensor_csv", "replay",
            "ReplayResult"]
