@@ -275,35 +275,31 @@ def test_new_ipopt_defaults_and_cached_nlp_match_the_earlier_settings(tmp_path, 
 
 
 def test_the_compiled_nlp_does_not_depend_on_the_starts_and_can_be_prepared(tmp_path, monkeypatch):
-    """The NLP's cost is J / j_ref with j_ref (the best start's cost) a parameter of the
-    NLP, not a constant in it: a bound from other starts on the same record, whose best
-    start and so j_ref differ (skyhook's history beats the constant current's here),
-    loads the NLP the first one compiled (one cached library). ``prepare_bound``
-    compiles, without simulating, that same NLP: a bound after it compiles nothing and
-    returns, bit for bit, the history of the bound that compiled its own."""
+    """``prepare_bound`` compiles, without simulating, the NLP the bound solves: a bound
+    after it compiles nothing (one cached library). The NLP's cost is J / j_ref with
+    j_ref (the best start's cost) a parameter of the NLP, not a constant in it: a bound
+    from other starts on the same record, whose best start and so j_ref differ
+    (skyhook's history beats the constant current's here), loads that same library
+    too, and its constant start reaches the first bound's optimum. (One compile of
+    about 5 s serves the whole test.)"""
     from mrsuspension.optimal.bound import jit_cache_dir, prepare_bound
     sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
     kw = dict(t_end=0.2, substep=2e-4, jit=True)
     run = dict(workers=1, engine="numba", **kw)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "fresh"))
-    one = optimal_bound(sc, starts=("constant",), **run)
-    libs = sorted(jit_cache_dir().glob("nlp_*.so"))
-    assert len(libs) == 1
-    two = optimal_bound(sc, starts=("constant", "skyhook"), **run)
-    assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs     # loaded, not compiled again
-    assert one.success and two.success
-    by_name = {st.name: st for st in two.starts}
-    assert by_name["skyhook"].start_cost < by_name["constant"].start_cost == one.starts[0].start_cost
-
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "prepared"))
     assert prepare_bound(sc, **kw) > 0
     libs = sorted(jit_cache_dir().glob("nlp_*.so"))
     assert len(libs) == 1
-    res = optimal_bound(sc, starts=("constant",), **run)
+    one = optimal_bound(sc, starts=("constant",), **run)
     assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs     # loaded, not compiled again
-    assert res.success
-    np.testing.assert_array_equal(res.current, one.current)
-    assert [s.iterations for s in res.starts] == [s.iterations for s in one.starts]
+    two = optimal_bound(sc, starts=("constant", "skyhook"), **run)
+    assert sorted(jit_cache_dir().glob("nlp_*.so")) == libs
+    assert one.success and two.success
+    by_name = {st.name: st for st in two.starts}
+    assert by_name["skyhook"].start_cost < by_name["constant"].start_cost == one.starts[0].start_cost
+    # The same optimum from the same start (IPOPT's tol = 1e-6 on the NLP, whose
+    # scaling j_ref differs between the two bounds, so not iteration for iteration).
+    assert by_name["constant"].cost == pytest.approx(one.starts[0].cost, rel=1e-5)
     with pytest.raises(ParameterError, match="weight"):
         prepare_bound(sc, t_end=0.2, weights="body_acc=-1")
 
