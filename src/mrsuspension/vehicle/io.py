@@ -40,8 +40,9 @@ Keys carry their SI unit (as the study files do)::
 
 For ``kind = "quarter"`` only ``sprung_mass_kg`` and ``[front]`` are used (the
 quarter car of Eq. 3). Unknown keys and tables are refused by name.
-``tyre``, ``tire_damping_N_s_m`` and the stops act on the plant only (the
-laws design with the linear corners).
+``tyre``, ``tire_damping_N_s_m`` and the stops act on the plant and on the
+corner quarter cars the laws predict with and the observers are designed on
+(:func:`.model.corner_quarter_cars`).
 """
 from __future__ import annotations
 
