@@ -80,6 +80,28 @@ def test_quarter_kind_predicts_with_the_corners_tyre_damping_contact_and_stops()
         assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), attr
 
 
+@pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
+def test_quarter_kind_reads_its_preview_sensor(engine):
+    """A preview sensor (1 mm noise, 10 ms latency) on a quarter-kind vehicle gives its
+    law the window mrsuspension.simulate gives it (pred_lqr and mpc: the same commands
+    to 1e-12 A), not the no-preview run (it ran without a window before)."""
+    from mrsuspension.preview_sensor import PreviewSensor
+    act = Actuator(delay=0.028, max_delay=0.1)
+    road = make_road("iso-B", speed=20.0, seed=101)
+    ps = PreviewSensor(lookahead_s=0.1, height_noise_rms_m=1e-3, latency_s=0.01, seed=3)
+    scs = [Scenario(controller=make_controller(n), road=road, actuator=act, passive_damping=False, preview=p)
+           for n in ("pred_lqr", "mpc") for p in (ps, None)]
+    ref = simulate(scs, t_end=0.3, engine="numpy")
+    res = run_vehicles([VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=sc.controller,
+                                        road=road, passive_damping=False, preview_sensor=sc.preview)
+                        for sc in scs], t_end=0.3, engine=engine)
+    got = res.corner(0).current_command
+    assert np.abs(got - ref.current_command).max() <= 1e-12 * np.abs(ref.current_command).max()
+    assert res.preview_covers_delay[[0, 2], 0].all()
+    for with_window, without in ((0, 1), (2, 3)):
+        assert np.abs(got[with_window] - got[without]).max() > 0.1      # [A]: the window moves the law
+
+
 def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():
     """Per-corner laws, the modal skyhook, delays, lags and preview in one batch, and a
     car with unilateral damped tyres and the example's stops over a 15 cm bump at 0 A

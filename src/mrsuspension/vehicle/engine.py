@@ -361,25 +361,26 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
                     ideal[s, i] = 1.0
         if sc.x0 is not None:
             x0[s] = sc.x0
-        if kind != "quarter":
-            d, exact = sc.road.wheelbase_delay_samples(veh.wheelbase, ds)
-            wb_s[s], wb_d[s] = exact, d
-            if sc.preview_sensor is not None:
-                sensor_look, _, _ = sc.preview_sensor.samples(grid.control_dt)
-                wb = int(math.floor(exact / grid.control_dt + 1e-9))
-                for i, front in enumerate(veh.is_front()):
-                    prev[s, i] = sensor_look if front else sensor_look + wb
-                    covers[s, i] = prev[s, i] * grid.control_dt >= c_delay[i] - 1e-12
-            if sc.preview:
-                # The rear law's window reaches the points its wheel meets within L / v
-                # (whole controller samples): the front wheel has passed them.
-                look = int(math.floor(exact / grid.control_dt + 1e-9))
-                for i, front in enumerate(veh.is_front()):
-                    if not front and look >= 1:
-                        prev[s, i] = look
-                        covers[s, i] = look * grid.control_dt >= c_delay[i] - 1e-12
-                    elif not front:
-                        covers[s, i] = False
+        # (The quarter car: no wheelbase, d = 0; its one corner is a front corner, so a
+        # preview sensor's window reaches lookahead_s ahead, as on mrsuspension.simulate.)
+        d, exact = sc.road.wheelbase_delay_samples(veh.wheelbase, ds)
+        wb_s[s], wb_d[s] = exact, d
+        if sc.preview_sensor is not None:
+            sensor_look, _, _ = sc.preview_sensor.samples(grid.control_dt)
+            wb = int(math.floor(exact / grid.control_dt + 1e-9))
+            for i, front in enumerate(veh.is_front()):
+                prev[s, i] = sensor_look if front else sensor_look + wb
+                covers[s, i] = prev[s, i] * grid.control_dt >= c_delay[i] - 1e-12
+        if sc.preview:
+            # The rear law's window reaches the points its wheel meets within L / v
+            # (whole controller samples): the front wheel has passed them.
+            look = int(math.floor(exact / grid.control_dt + 1e-9))
+            for i, front in enumerate(veh.is_front()):
+                if not front and look >= 1:
+                    prev[s, i] = look
+                    covers[s, i] = look * grid.control_dt >= c_delay[i] - 1e-12
+                elif not front:
+                    covers[s, i] = False
     seat = np.zeros((n, NB_MAX))
     for s, sc in enumerate(scenarios):
         seat[s, :nb] = seat_geometry(sc.vehicle.seat_position, sc.vehicle.body_dofs)
