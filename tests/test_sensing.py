@@ -256,6 +256,16 @@ def test_sensing_needs_the_controller_sample_time():
         simulate_sensed([Scenario()], SensorSet(sample_time=2e-3), t_end=0.01)
 
 
+def test_quarter_car_refuses_the_vehicle_corners_body_velocity_filter():
+    """The complementary body-velocity filter is the vehicle corners' (run_vehicles);
+    the quarter car's sensed loop read the observer's velocity whatever it was set to,
+    so it is refused by name instead of ignored."""
+    from mrsuspension.sensing import KalmanObserver
+    from mrsuspension.simulate import Scenario
+    with pytest.raises(ParameterError, match="`body_velocity_crossover` = 0.6 Hz .* leave it None"):
+        simulate_sensed([Scenario()], SensorSet(), KalmanObserver(body_velocity_crossover=0.6), t_end=0.01)
+
+
 def test_report_data_puts_estimated_beside_true():
     from mrsuspension.sensing.report import sensing_comparison
     out = sensing_comparison(("skyhook",), seeds=(100,), t_end=0.4, metrics_start=0.1, dt=1e-3,

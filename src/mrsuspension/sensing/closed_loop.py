@@ -335,8 +335,9 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     ------
     ParameterError
         If the sensors' sample time is not the controller sample time, a
-        scenario has the ideal actuator, ``engine`` is unknown, or the observer
-        cannot be designed.
+        scenario has the ideal actuator, ``engine`` is unknown, the observer
+        cannot be designed, or it sets ``body_velocity_crossover`` (read by
+        the vehicle corners only).
     """
     from ..simulate import Scenario, numpy_cost
     from ..simulate.engine import run, step_chunk_numpy
@@ -351,6 +352,13 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     if any(getattr(sc, "ideal_actuator", False) for sc in scenarios):
         raise ParameterError("`ideal_actuator` cannot run with sensing: the sensed controller (and its "
                              "fallback) commands a coil current; use the damper (ideal_actuator=False)")
+    if observer is not None and isinstance(observer, KalmanObserver) \
+            and observer.body_velocity_crossover is not None:
+        # The quarter car's laws read the observer's own body velocity (its model is the
+        # plant); the complementary filter is the vehicle corners' (run_vehicles).
+        raise ParameterError(f"`body_velocity_crossover` = {observer.body_velocity_crossover:g} Hz is read by "
+                             "the corners of a half or full car (mrsuspension.vehicle.run_vehicles); the "
+                             "quarter car's laws read the observer's body velocity: leave it None")
     hook = SensingHook(scenarios, sensors, observer or KalmanObserver(), record=record_sensing, faults=faults)
     if engine == "auto":
         from ..control import PythonLaw

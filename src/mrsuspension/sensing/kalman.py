@@ -123,6 +123,9 @@ class KalmanObserver:
         default observer sets
         :data:`mrsuspension.vehicle.engine.VEHICLE_BODY_VELOCITY_CROSSOVER_HZ` on a
         half or full car. The observer's own estimates do not depend on it.
+        The quarter car's sensed loop
+        (:func:`mrsuspension.sensing.closed_loop.simulate_sensed`) refuses it:
+        its laws read the observer's estimate.
     """
 
     kind: Literal["steady", "time_varying"] = "steady"
