@@ -102,6 +102,39 @@ def test_quarter_kind_reads_its_preview_sensor(engine):
         assert np.abs(got[with_window] - got[without]).max() > 0.1      # [A]: the window moves the law
 
 
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_quarter_kind_runs_on_the_quarter_cars_engine(engine):
+    """kind = "quarter" runs through mrsuspension.simulate (vehicle.quarter): the
+    VehicleResult carries the quarter car's own numbers bit for bit (states, every
+    channel, summary and running metrics), its corner(0) is the quarter car's result,
+    with the plant's c_s kept or replaced, a time-varying delay and an initial state.
+    The modal skyhook, a law of the body's modes, still runs on the vehicle engine."""
+    from mrsuspension.vehicle.quarter import quarter_scenario
+    act = Actuator(delay=0.028, max_delay=0.1)
+    road = make_road("iso-C", speed=20.0, seed=4)
+    prof = 0.02 + 0.005 * np.sin(np.arange(201) * 0.05)
+    scs = [VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=make_controller(n), road=road,
+                           passive_damping=keep, delay_profile=p, x0=x0, label=n)
+           for n, keep, p, x0 in (("skyhook", True, None, None), ("pred_lqr", False, prof, None),
+                                  ("dd_smc", True, None, (0.01, 0.005, 0.0, 0.1)))]
+    res = run_vehicles(scs, t_end=0.2, engine=engine)
+    ref = simulate([quarter_scenario(sc) for sc in scs], t_end=0.2, engine=engine)
+    assert res.engine == ref.engine == engine and res.kind == "quarter"
+    c = res.corner(0)
+    assert isinstance(c.scenarios[0], Scenario) and c.scenarios[0].label == "skyhook front"
+    np.testing.assert_array_equal(res.states, ref.states)
+    for ch, series in res.corner_series.items():
+        np.testing.assert_array_equal(series[:, :, 0], getattr(ref, ch))
+    for key, v in (ref.summary | ref.running).items():
+        np.testing.assert_array_equal(res.summary["corners"]["front"][key], v)
+    np.testing.assert_array_equal(res.summary["body"]["heave"]["acc_rms"], ref.summary["body_acc_rms"])
+    np.testing.assert_array_equal(res.summary["comfort"]["seat_a_wz"], ref.running["body_acc_weighted_rms"])
+    assert not scs[1].keeps_passive_damping and ref.scenarios[1].passive_damping is False
+    modal = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ModalSkyhook(),
+                                         road=road), t_end=0.05, engine="numpy")
+    assert modal.success and modal.corner(0).states.shape == (1, 501, 4)
+
+
 def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():
     """Per-corner laws, the modal skyhook, delays, lags and preview in one batch, and a
     car with unilateral damped tyres and the example's stops over a 15 cm bump at 0 A

@@ -356,9 +356,10 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
             and observer.body_velocity_crossover is not None:
         # The quarter car's laws read the observer's own body velocity (its model is the
         # plant); the complementary filter is the vehicle corners' (run_vehicles).
-        raise ParameterError(f"`body_velocity_crossover` = {observer.body_velocity_crossover:g} Hz is read by "
-                             "the corners of a half or full car (mrsuspension.vehicle.run_vehicles); the "
-                             "quarter car's laws read the observer's body velocity: leave it None")
+        raise ParameterError(f"`body_velocity_crossover` = {observer.body_velocity_crossover:g} Hz is for the "
+                             "corners of a half or full car (mrsuspension.vehicle.run_vehicles), whose "
+                             "quarter-car observer is not the plant; a quarter car's laws read the "
+                             "observer's body velocity: leave it None")
     hook = SensingHook(scenarios, sensors, observer or KalmanObserver(), record=record_sensing, faults=faults)
     if engine == "auto":
         from ..control import PythonLaw

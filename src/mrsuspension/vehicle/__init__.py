@@ -1,11 +1,13 @@
 """Half car (4 DOF) and full car (7 DOF) with per-corner MR dampers, delays and controllers.
 
-The quarter car of Zhu et al. (2022) is the one-corner case of the same
-engine. Modules: :mod:`.params` (corners and body), :mod:`.model` (matrices,
+The quarter car of Zhu et al. (2022) is the one-corner kind; it runs on the
+quarter car's own engine (:mod:`.quarter`, through :func:`mrsuspension.simulate.simulate`).
+Modules: :mod:`.params` (corners and body), :mod:`.model` (matrices,
 static loads), :mod:`.physics` (the elementwise step both engines run),
 :mod:`.roads` (wheel tracks: wheelbase delay, left/right coherence),
 :mod:`.control` (per-corner laws, modal skyhook, wheelbase preview),
-:mod:`.engine` (batched driver and numpy reference), :mod:`.kernel`
+:mod:`.engine` (batched driver and numpy reference), :mod:`.quarter` (the
+quarter kind on the quarter car's engine), :mod:`.kernel`
 (numba), :mod:`.result`, :mod:`.comfort` (ISO 2631-1 a_v), :mod:`.io`
 (vehicle TOML files).
 """

@@ -847,6 +847,14 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         :class:`VehicleRoadPlan`); False feeds every road from Python
         (:class:`.roads.TrackFeeder`), the path of the other roads.
 
+    A batch of quarter cars (``kind = "quarter"``, without the modal skyhook)
+    runs on the quarter car's engine (:mod:`.quarter`:
+    :func:`mrsuspension.simulate.simulate`, with ``sensors``
+    :func:`mrsuspension.sensing.closed_loop.simulate_sensed`, whose
+    ``engine="auto"`` rule it follows and whose kernel steps its roads;
+    ``kernel_roads`` has no effect there): the same code and numbers as the
+    quarter car's front door, after the same checks as any vehicle batch.
+
     Returns
     -------
     VehicleResult
@@ -868,6 +876,12 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     b = pack_vehicles(scenarios, grid)
     if record:    # states, body and corner channels, before the run allocates them
         check_record_memory(8.0 * grid.n_record * b.n * (b.nx + b.nb + N_CH * b.nc), b.n, grid.n_record)
+    from .quarter import routes_to_quarter_engine, run_quarter_kind
+    if routes_to_quarter_engine(scenarios):     # the quarter car's own engine (.quarter)
+        return run_quarter_kind(scenarios, b, t_end=t_end, dt=dt, control_dt=control_dt,
+                                record_every=record_every, record=record, metrics_start=metrics_start,
+                                engine=engine, progress=progress, sensors=sensors, observer=observer,
+                                record_sensing=record_sensing, faults=faults)
     if engine == "auto":
         engine = auto_engine(b, grid.n_steps)
     if engine == "numpy":
@@ -940,10 +954,9 @@ def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: b
         for i, c in enumerate(sc.vehicle.corners):
             rows.append(SensedCorner(qcars[i], c.actuator, sc.road.base, corner=i))
             row_faults.append(faults[s])
-    if observer is None:
-        quarter = b.kind == "quarter"
-        observer = KalmanObserver(body_acc_model_std=0.0 if quarter else VEHICLE_BODY_ACC_MODEL_STD,
-                                  body_velocity_crossover=None if quarter else VEHICLE_BODY_VELOCITY_CROSSOVER_HZ)
+    if observer is None:      # a half or full car (a sensed quarter car runs on .quarter)
+        observer = KalmanObserver(body_acc_model_std=VEHICLE_BODY_ACC_MODEL_STD,
+                                  body_velocity_crossover=VEHICLE_BODY_VELOCITY_CROSSOVER_HZ)
     hook = SensingHook(rows, sensors, observer, record=record, faults=row_faults)
     hook.prepare_rows(b.ud.reshape(-1), b.pdm.reshape(-1, 8), grid)
     hook.bv = np.stack([body_velocity_settings(d.settings.body_velocity_crossover, grid.control_dt)

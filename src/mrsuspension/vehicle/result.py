@@ -18,7 +18,7 @@ from ..simulate.running import SETTLING_SIGNALS, corner_metrics, weighted_rms
 from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, acc_index
 from .model import corner_quarter_cars
 
-__all__ = ["VehicleResult", "build_result"]
+__all__ = ["VehicleResult", "build_result", "vehicle_messages"]
 
 
 @dataclass(frozen=True)
@@ -174,6 +174,14 @@ def _stop_note(corners: dict, i: int) -> str:
     return f"; hit the travel stops ({', '.join(hit)}; peak stop force {peak:.3g} N)" if hit else ""
 
 
+def vehicle_messages(diverged_at: np.ndarray, corners: dict) -> tuple[tuple, tuple]:
+    """(status, message) per scenario of a vehicle batch: its divergence time and,
+    for a completed run, the stops each corner (``corners``: name -> metrics) touched."""
+    status, message = status_messages(diverged_at, "(1 m of travel or stroke, 1 rad, 50 m/s or rad/s)")
+    return tuple(status), tuple(m + (_stop_note(corners, i) if st_ == "ok" else "")
+                                for i, (st_, m) in enumerate(zip(status, message)))
+
+
 def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> VehicleResult:
     veh = scenarios[0].vehicle
     count = np.maximum(st.acc[:, ACC_COUNT], 1.0)
@@ -194,9 +202,7 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
     for j, dof in enumerate(veh.body_dofs):
         if dof != "heave":
             comfort[f"{dof}_a_w"] = weighted_rms(acc[:, acc_index("weighted_sum", j)], count, b.has_wk)
-    status, message = status_messages(st.diverged_at, "(1 m of travel or stroke, 1 rad, 50 m/s or rad/s)")
-    message = tuple(m + (_stop_note(corners, i) if st_ == "ok" else "")
-                    for i, (st_, m) in enumerate(zip(status, message)))
+    status, message = vehicle_messages(st.diverged_at, corners)
     time = np.arange(grid.n_record) * grid.dt * grid.record_every
     if rec is None:
         states = body_acc = None
