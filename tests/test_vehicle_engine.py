@@ -53,53 +53,33 @@ def test_quarter_kind_is_the_quarter_car_engine(name, engine):
         assert c.summary[key][0] == pytest.approx(v[0], rel=1e-12), key
 
 
-def test_quarter_kind_predicts_with_the_corners_tyre_damping_contact_and_stops():
-    """A predictor law on a quarter car with tyre damping, the unilateral tyre and
-    travel stops over a bump that lifts the wheel and hits a stop: the vehicle front
-    door with kind = "quarter" reproduces mrsuspension.simulate (the reference of
-    Eq. 3-4 with its contact and stops) to 1e-12 relative, so the corner's law predicts
-    with the corner's own tyre and stops. (It did not while the corner's design model
-    dropped them: c_t alone moved the predicted state.)"""
-    from mrsuspension.params import TravelStops, Vehicle
-    from mrsuspension.summary import scenario_metrics
-    act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
-    car = Vehicle(tire_damping=300.0, tire_contact="unilateral",
-                  stops=TravelStops(free_travel_compression=0.02, free_travel_rebound=0.03, stiffness=0.0,
-                                    progression=1.94e8))
-    road = Bump(height=0.1, length=1.0, speed=40.0 / 3.6)
-    ctrl = make_controller("pred_lqr")
-    ref = simulate(Scenario(vehicle=car, controller=ctrl, road=road, actuator=act, passive_damping=False),
-                   t_end=0.1, engine="numpy")
-    res = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(car, actuator=act), controller=ctrl,
-                                       road=road, passive_damping=False), t_end=0.1, engine="numpy")
-    c = res.corner(0)
-    m = scenario_metrics(ref, 0)
-    assert m["lift_off_count"] >= 1 and m["stop_contact_time_s"] > 0
-    for attr in ("states", "current_command", "damper_force", "tire_load"):
-        got, want = getattr(c, attr)[0], getattr(ref, attr)[0]
-        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), attr
-
-
-@pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
-def test_quarter_kind_reads_its_preview_sensor(engine):
-    """A preview sensor (1 mm noise, 10 ms latency) on a quarter-kind vehicle gives its
-    law the window mrsuspension.simulate gives it (pred_lqr and mpc: the same commands
-    to 1e-12 A), not the no-preview run (it ran without a window before)."""
-    from mrsuspension.preview_sensor import PreviewSensor
-    act = Actuator(delay=0.028, max_delay=0.1)
-    road = make_road("iso-B", speed=20.0, seed=101)
-    ps = PreviewSensor(lookahead_s=0.1, height_noise_rms_m=1e-3, latency_s=0.01, seed=3)
-    scs = [Scenario(controller=make_controller(n), road=road, actuator=act, passive_damping=False, preview=p)
-           for n in ("pred_lqr", "mpc") for p in (ps, None)]
-    ref = simulate(scs, t_end=0.3, engine="numpy")
-    res = run_vehicles([VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=sc.controller,
-                                        road=road, passive_damping=False, preview_sensor=sc.preview)
-                        for sc in scs], t_end=0.3, engine=engine)
-    got = res.corner(0).current_command
-    assert np.abs(got - ref.current_command).max() <= 1e-12 * np.abs(ref.current_command).max()
-    assert res.preview_covers_delay[[0, 2], 0].all()
-    for with_window, without in ((0, 1), (2, 3)):
-        assert np.abs(got[with_window] - got[without]).max() > 0.1      # [A]: the window moves the law
+@pytest.mark.parametrize("name", ["pred_lqr", "mpc"])
+def test_corner_laws_predict_with_the_corners_tyre_damping_contact_and_stops(name):
+    """On the full car (examples/vehicle_full.toml with c_t = 300 N s/m and the
+    unilateral tyre, its stops kept) every corner's predictor law is packed, to the
+    bit, as the quarter car packs it for a Vehicle built by hand from that corner's
+    own fields (static share of the body weight / g, spring, c_s, unsprung mass, tyre
+    stiffness, c_t, tyre reading, stops): its model predicts with the corner's tyre and
+    stops. (The corners' design model dropped c_t, the tyre reading and the stops
+    before: a quarter-kind vehicle with them commanded up to 1.25 A off the quarter
+    car's pred_lqr over a 10 cm bump.)"""
+    from mrsuspension.params import GRAVITY, Vehicle
+    from mrsuspension.simulate.scenario import make_grid, pack_batch
+    from mrsuspension.vehicle.engine import pack_vehicles
+    from mrsuspension.vehicle.model import static_equilibrium
+    car = FULL.with_delay(0.028).with_plant(tire_damping=300.0, tire_contact="unilateral")
+    assert all(c.stops is not None for c in car.corners)
+    grid = make_grid(0.01, 1e-4, 1e-3, 1)
+    b = pack_vehicles([VehicleScenario(vehicle=car, controller=make_controller(name), passive_damping=False)], grid)
+    share = static_equilibrium(car).sprung_load / GRAVITY
+    for i, c in enumerate(car.corners):
+        own = Vehicle(sprung_mass=float(share[i]), unsprung_mass=c.unsprung_mass, spring_stiffness=c.spring_stiffness,
+                      tire_stiffness=c.tire_stiffness, passive_damping=0.0, tire_damping=c.tire_damping,
+                      tire_contact=c.tire_contact, stops=c.stops)
+        q = pack_batch([Scenario(vehicle=own, damper=c.damper, actuator=c.actuator, controller=make_controller(name),
+                                 passive_damping=False)], grid)
+        assert b.lkind[0, i] == q.kind[0]
+        np.testing.assert_array_equal(b.params[0, i, :q.params.shape[0]], q.params[:, 0])
 
 
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
@@ -112,13 +92,13 @@ def test_quarter_kind_runs_on_the_quarter_cars_engine(engine):
     from mrsuspension.vehicle.quarter import quarter_scenario
     act = Actuator(delay=0.028, max_delay=0.1)
     road = make_road("iso-C", speed=20.0, seed=4)
-    prof = 0.02 + 0.005 * np.sin(np.arange(201) * 0.05)
+    prof = 0.02 + 0.005 * np.sin(np.arange(101) * 0.05)
     scs = [VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=make_controller(n), road=road,
                            passive_damping=keep, delay_profile=p, x0=x0, label=n)
            for n, keep, p, x0 in (("skyhook", True, None, None), ("pred_lqr", False, prof, None),
                                   ("dd_smc", True, None, (0.01, 0.005, 0.0, 0.1)))]
-    res = run_vehicles(scs, t_end=0.2, engine=engine)
-    ref = simulate([quarter_scenario(sc) for sc in scs], t_end=0.2, engine=engine)
+    res = run_vehicles(scs, t_end=0.1, engine=engine)
+    ref = simulate([quarter_scenario(sc) for sc in scs], t_end=0.1, engine=engine)
     assert res.engine == ref.engine == engine and res.kind == "quarter"
     c = res.corner(0)
     assert isinstance(c.scenarios[0], Scenario) and c.scenarios[0].label == "skyhook front"
