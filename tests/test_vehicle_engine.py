@@ -87,8 +87,7 @@ def test_quarter_kind_runs_on_the_quarter_cars_engine(engine):
     """kind = "quarter" runs through mrsuspension.simulate (vehicle.quarter): the
     VehicleResult carries the quarter car's own numbers bit for bit (states, every
     channel, summary and running metrics), its corner(0) is the quarter car's result,
-    with the plant's c_s kept or replaced, a time-varying delay and an initial state.
-    The modal skyhook, a law of the body's modes, still runs on the vehicle engine."""
+    with the plant's c_s kept or replaced, a time-varying delay and an initial state."""
     from mrsuspension.vehicle.quarter import quarter_scenario
     act = Actuator(delay=0.028, max_delay=0.1)
     road = make_road("iso-C", speed=20.0, seed=4)
@@ -110,9 +109,29 @@ def test_quarter_kind_runs_on_the_quarter_cars_engine(engine):
     np.testing.assert_array_equal(res.summary["body"]["heave"]["acc_rms"], ref.summary["body_acc_rms"])
     np.testing.assert_array_equal(res.summary["comfort"]["seat_a_wz"], ref.running["body_acc_weighted_rms"])
     assert not scs[1].keeps_passive_damping and ref.scenarios[1].passive_damping is False
-    modal = run_vehicles(VehicleScenario(vehicle=VehicleModel.quarter(actuator=act), controller=ModalSkyhook(),
-                                         road=road), t_end=0.05, engine="numpy")
-    assert modal.success and modal.corner(0).states.shape == (1, 501, 4)
+
+
+def test_modal_skyhook_on_a_quarter_car_is_its_heave_skyhook(monkeypatch):
+    """On a quarter car the modal skyhook (one mode, one corner: u = G dz_b) runs as the
+    continuous skyhook with c_sky = G on the quarter car's engine; the vehicle engine's
+    modal law (the independent reference, reached by turning the routing off) gives the
+    same series bit for bit, its gain from the damping ratio or given, with the plant's
+    c_s kept or replaced, the ideal actuator and a model car that differs."""
+    import mrsuspension.vehicle.quarter as quarter
+    from mrsuspension.params import Vehicle
+    act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
+    q = VehicleModel.quarter(actuator=act)
+    scs = [VehicleScenario(vehicle=q, controller=ModalSkyhook(), road=make_road("iso-C", speed=20.0, seed=4)),
+           VehicleScenario(vehicle=q, controller=ModalSkyhook(heave_sky=3000.0), road=Bump(), passive_damping=False),
+           VehicleScenario(vehicle=q, controller=ModalSkyhook(damping_ratio=0.3), road=Bump(), ideal_actuator=True,
+                           model_vehicle=VehicleModel.quarter(Vehicle(sprung_mass=380.0), actuator=act))]
+    new = run_vehicles(scs, t_end=0.1, engine="numpy")
+    assert new.corner(0).scenarios[2].controller.name == "skyhook"
+    monkeypatch.setattr(quarter, "routes_to_quarter_engine", lambda scenarios: False)
+    old = run_vehicles(scs, t_end=0.1, engine="numpy")
+    np.testing.assert_array_equal(new.states, old.states)
+    for ch, series in old.corner_series.items():
+        np.testing.assert_array_equal(new.corner_series[ch], series)
 
 
 def test_numba_kernel_equals_the_numpy_reference_on_the_full_car():

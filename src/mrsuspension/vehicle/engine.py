@@ -847,8 +847,7 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         :class:`VehicleRoadPlan`); False feeds every road from Python
         (:class:`.roads.TrackFeeder`), the path of the other roads.
 
-    A batch of quarter cars (``kind = "quarter"``, without the modal skyhook)
-    runs on the quarter car's engine (:mod:`.quarter`:
+    A batch of quarter cars (``kind = "quarter"``) runs on the quarter car's engine (:mod:`.quarter`:
     :func:`mrsuspension.simulate.simulate`, with ``sensors``
     :func:`mrsuspension.sensing.closed_loop.simulate_sensed`, whose
     ``engine="auto"`` rule it follows and whose kernel steps its roads;

@@ -10,8 +10,10 @@ car's result is read back into a :class:`.result.VehicleResult` whose
 is the same code and gives the same numbers, and every quarter-car feature
 (its eight-lane kernel, its compiled variants) serves the quarter kind.
 
-The one exception is :class:`.control.ModalSkyhook`, a law of the rigid body's
-modes, which the vehicle engine runs (:func:`routes_to_quarter_engine`).
+On a quarter car the modal skyhook (:class:`.control.ModalSkyhook`) has one mode,
+heave, and one corner: its corner force ``G dz_b`` is the continuous skyhook's
+``c_sky dz_b`` with ``c_sky = G`` (:class:`mrsuspension.control.Skyhook`, the
+same force to the bit), which is what runs.
 """
 from __future__ import annotations
 
@@ -26,8 +28,17 @@ __all__ = ["routes_to_quarter_engine", "quarter_scenario", "run_quarter_kind"]
 
 def routes_to_quarter_engine(scenarios) -> bool:
     """True when a (packed, so valid) batch runs on the quarter car's engine: every
-    vehicle is a quarter car and no scenario runs the modal skyhook."""
-    return all(sc.vehicle.kind == "quarter" and not isinstance(sc.controller, ModalSkyhook) for sc in scenarios)
+    vehicle is a quarter car."""
+    return all(sc.vehicle.kind == "quarter" for sc in scenarios)
+
+
+def _corner_law(sc):
+    """The quarter car's law of the one corner."""
+    if isinstance(sc.controller, ModalSkyhook):
+        from ..control import Skyhook
+        # G of the one mode and corner: pinv([[1]]) c_z = c_z exactly.
+        return Skyhook(sky_damping=float(sc.controller.distribution(sc.design_vehicle)[0, 0]))
+    return sc.controller.corner_controllers(sc.vehicle)[0]
 
 
 def quarter_scenario(sc):
@@ -41,7 +52,7 @@ def quarter_scenario(sc):
         model_damper = sc.model_vehicle.corners[0].damper
     if sc.model_damper is not None:
         model_damper = sc.model_damper
-    return Scenario(controller=sc.controller.corner_controllers(veh)[0], road=sc.road.base,
+    return Scenario(controller=_corner_law(sc), road=sc.road.base,
                     vehicle=corner_quarter_cars(veh)[0], damper=corner.damper, actuator=corner.actuator,
                     passive_damping=sc.passive_damping, delay_profile=sc.delay_profile,
                     ideal_actuator=sc.ideal_actuator, x0=sc.x0,
