@@ -700,15 +700,18 @@ def _probe_corner_law(p, cs, x, zr, u_old):
 _PROBE = []   # the probe law's kind, registered once per process
 
 
-def test_auto_engine_of_the_vehicles_runs_a_short_registered_law_on_numpy():
-    """run_vehicles(engine="auto"): built-in laws take the kernel; a short batch of a
-    user-registered row law takes numpy (its kernel variant would compile first, as on the
-    quarter car: mrsuspension.simulate.AUTO_NUMPY_COMPILE_STEPS), a long one the kernel."""
+def test_auto_engine_of_the_vehicles_runs_a_short_registered_law_on_numpy(monkeypatch):
+    """run_vehicles(engine="auto"): a short batch of a user-registered row law takes numpy
+    (its kernel variant would compile first, as on the quarter car:
+    mrsuspension.simulate.AUTO_NUMPY_COMPILE_STEPS), a long one the kernel; built-in row
+    laws take numpy only for a batch within AUTO_NUMPY_STEPS in a process that has not
+    loaded the vehicle kernel (as the quarter car's rule), the predictor laws the kernel."""
+    import sys
     from dataclasses import dataclass
     from typing import ClassVar
 
     from mrsuspension.control import Controller, PackedLaw, register_law
-    from mrsuspension.simulate import AUTO_NUMPY_COMPILE_STEPS
+    from mrsuspension.simulate import AUTO_NUMPY_COMPILE_STEPS, AUTO_NUMPY_STEPS
     from mrsuspension.simulate.scenario import make_grid
     from mrsuspension.vehicle.engine import auto_engine, pack_vehicles
 
@@ -729,4 +732,10 @@ def test_auto_engine_of_the_vehicles_runs_a_short_registered_law_on_numpy():
     per_step = 4 * (1 + 4 / 30)                   # one full car: four corners, four corner rows
     assert auto_engine(own, int(0.99 * AUTO_NUMPY_COMPILE_STEPS / per_step)) == "numpy"
     assert auto_engine(own, int(1.01 * AUTO_NUMPY_COMPILE_STEPS / per_step)) == "numba"
-    assert auto_engine(builtin, 10) == "numba"
+    pred = pack_vehicles([VehicleScenario(vehicle=car, controller=make_vehicle_controller("pred_lqr"))], grid)
+    short, long_ = int(0.99 * AUTO_NUMPY_STEPS / per_step), int(1.01 * AUTO_NUMPY_STEPS / per_step)
+    monkeypatch.delitem(sys.modules, "mrsuspension.vehicle.kernel", raising=False)
+    assert auto_engine(builtin, short) == "numpy" and auto_engine(builtin, long_) == "numba"
+    assert auto_engine(pred, 10) == "numba"
+    monkeypatch.setitem(sys.modules, "mrsuspension.vehicle.kernel", object())     # loaded
+    assert auto_engine(builtin, short) == "numba"
