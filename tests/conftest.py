@@ -47,3 +47,13 @@ def pytest_collection_modifyitems(config, items):
         name = os.path.basename(path)
         group = "vehicle-kernels" if name.startswith("test_vehicle") else SHARED.get(name, path)
         item.add_marker(pytest.mark.xdist_group(group))
+
+
+@pytest.fixture
+def vehicle_engine_for_quarter_cars(monkeypatch):
+    """Run quarter-kind vehicle batches on the vehicle engine, its one-corner case,
+    instead of the quarter car's engine (``run_vehicles`` routes them there:
+    ``mrsuspension.vehicle.quarter``), so that a test can check the vehicle engine
+    against :func:`mrsuspension.simulate.simulate`."""
+    import mrsuspension.vehicle.quarter as quarter
+    monkeypatch.setattr(quarter, "routes_to_quarter_engine", lambda scenarios: False)

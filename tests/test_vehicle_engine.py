@@ -34,10 +34,12 @@ FULL = load_vehicle(EXAMPLES / "vehicle_full.toml")
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 @pytest.mark.parametrize("name", ["passive", "skyhook", "dd_smc", "skyhook_onoff"])
-def test_quarter_kind_is_the_quarter_car_engine(name, engine):
+def test_quarter_kind_is_the_quarter_car_engine(name, engine, vehicle_engine_for_quarter_cars):
     """kind = "quarter" reproduces mrsuspension.simulate (numpy reference) to 1e-12
     relative on a random road with the 28 ms delay and the lag of Tables 1-2 (0.2 s:
-    seven delays long)."""
+    seven delays long).
+    On the vehicle engine's one-corner case (the fixture turns off the routing of
+    quarter cars to the quarter car's engine)."""
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
     road = make_road("iso-C", speed=20.0, seed=4)
     ctrl = make_controller(name)
@@ -111,13 +113,12 @@ def test_quarter_kind_runs_on_the_quarter_cars_engine(engine):
     assert not scs[1].keeps_passive_damping and ref.scenarios[1].passive_damping is False
 
 
-def test_modal_skyhook_on_a_quarter_car_is_its_heave_skyhook(monkeypatch):
+def test_modal_skyhook_on_a_quarter_car_is_its_heave_skyhook(request):
     """On a quarter car the modal skyhook (one mode, one corner: u = G dz_b) runs as the
     continuous skyhook with c_sky = G on the quarter car's engine; the vehicle engine's
     modal law (the independent reference, reached by turning the routing off) gives the
     same series bit for bit, its gain from the damping ratio or given, with the plant's
     c_s kept or replaced, the ideal actuator and a model car that differs."""
-    import mrsuspension.vehicle.quarter as quarter
     from mrsuspension.params import Vehicle
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
     q = VehicleModel.quarter(actuator=act)
@@ -127,7 +128,7 @@ def test_modal_skyhook_on_a_quarter_car_is_its_heave_skyhook(monkeypatch):
                            model_vehicle=VehicleModel.quarter(Vehicle(sprung_mass=380.0), actuator=act))]
     new = run_vehicles(scs, t_end=0.1, engine="numpy")
     assert new.corner(0).scenarios[2].controller.name == "skyhook"
-    monkeypatch.setattr(quarter, "routes_to_quarter_engine", lambda scenarios: False)
+    request.getfixturevalue("vehicle_engine_for_quarter_cars")      # the vehicle engine from here
     old = run_vehicles(scs, t_end=0.1, engine="numpy")
     np.testing.assert_array_equal(new.states, old.states)
     for ch, series in old.corner_series.items():
@@ -331,13 +332,15 @@ def test_every_registered_law_runs_per_corner_in_both_engines():
                      t_end=0.01, engine="numba")
 
 
-def test_plain_python_law_runs_per_corner_on_the_numpy_engine():
+def test_plain_python_law_runs_per_corner_on_the_numpy_engine(vehicle_engine_for_quarter_cars):
     """A plain-Python law per corner (numpy engine; ``engine="auto"`` picks it):
     on kind = "quarter" it reproduces the quarter car with the same law
     (mrsuspension.simulate, to 1e-12 of scale), and on the full car a Python
     skyhook force ``c dz_b`` commands what the built-in skyhook (the same
     force through the same inverse damper model) commands, to 1e-12 A. Its
-    ``memory`` is kept per corner."""
+    ``memory`` is kept per corner.
+    On the vehicle engine's one-corner case (the fixture turns off the routing of
+    quarter cars to the quarter car's engine)."""
     from mrsuspension.control import PythonLaw, Skyhook
     act = Actuator(delay=0.028, max_delay=0.1)
     road = make_road("iso-C", speed=20.0, seed=4)
@@ -488,10 +491,12 @@ def test_open_loop_runs_per_corner_on_both_vehicle_engines():
 
 
 @pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
-def test_time_varying_delay_on_the_vehicle_is_the_quarter_cars(engine):
+def test_time_varying_delay_on_the_vehicle_is_the_quarter_cars(engine, vehicle_engine_for_quarter_cars):
     """A delay profile tau(t) (5 ms .. 30 ms, Fig. 9's range) on a kind = "quarter"
     vehicle reproduces mrsuspension.simulate with the same profile (numpy reference) to
-    1e-12 relative; a profile beyond the corners' max_delay is refused."""
+    1e-12 relative; a profile beyond the corners' max_delay is refused.
+    On the vehicle engine's one-corner case (the fixture turns off the routing of
+    quarter cars to the quarter car's engine)."""
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
     road = make_road("iso-C", speed=20.0, seed=4)
     prof = 0.0175 + 0.0125 * np.sin(np.arange(201) * 0.07)
@@ -533,11 +538,13 @@ def test_time_varying_delay_full_car_kernel_equals_numpy():
 
 
 @pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
-def test_force_reading_on_the_vehicle_is_the_quarter_cars(engine):
+def test_force_reading_on_the_vehicle_is_the_quarter_cars(engine, vehicle_engine_for_quarter_cars):
     """The force reading of Eq. 3 (``|F_MRD|(t - tau) sgn(ds)``) on a kind = "quarter"
     vehicle reproduces mrsuspension.simulate with the same actuator (numpy reference)
     to 1e-12 relative over 0.12 s (four delays), with the lag of Tables 1-2, a
-    constant delay and a delay profile; it differs from the current reading."""
+    constant delay and a delay profile; it differs from the current reading.
+    On the vehicle engine's one-corner case (the fixture turns off the routing of
+    quarter cars to the quarter car's engine)."""
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028, reading="force")
     road = make_road("iso-C", speed=20.0, seed=4)
     prof = 0.0175 + 0.0125 * np.sin(np.arange(121) * 0.07)
@@ -581,13 +588,15 @@ def test_force_reading_full_car_kernel_equals_numpy(capsys):
 
 
 @pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
-def test_model_mismatch_on_the_vehicle_is_the_quarter_cars(engine):
+def test_model_mismatch_on_the_vehicle_is_the_quarter_cars(engine, vehicle_engine_for_quarter_cars):
     """``model_vehicle`` / ``model_damper`` on a kind = "quarter" vehicle reproduce
     mrsuspension.simulate's model mismatch (numpy reference) to 1e-12 relative: the
     clipped LQR designs with a car of 0.8x the sprung mass and a damper of 1.2x the
     force, and its inverse model is that damper's; the plant keeps Table 3. The
     mismatch changes the run. (The predictor laws with a mismatched model: the
-    full-car test below.)"""
+    full-car test below.)
+    On the vehicle engine's one-corner case (the fixture turns off the routing of
+    quarter cars to the quarter car's engine)."""
     from dataclasses import replace
     from mrsuspension.params import SigmoidDamper, Vehicle
     act = Actuator(delay=0.028)

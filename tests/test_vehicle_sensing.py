@@ -39,10 +39,12 @@ FAULTS_EARLY = FaultSchedule((FaultEvent("nan", "body_acc", start=0.05, duration
 
 @pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("name", ["skyhook", "pred_lqr"])
-def test_sensed_quarter_kind_is_the_sensed_quarter_car(name, engine):
+def test_sensed_quarter_kind_is_the_sensed_quarter_car(name, engine, vehicle_engine_for_quarter_cars):
     """kind = "quarter" with sensors, observer, a NaN burst and a stuck stroke sensor
     (fallback entered and left) reproduces the quarter car's sensed loop: plant,
-    estimates, modes and counters (numpy to 1e-12 of scale, the kernel to 1e-10)."""
+    estimates, modes and counters (numpy to 1e-12 of scale, the kernel to 1e-10).
+    On the vehicle engine's one-corner case (the fixture turns off the routing of
+    quarter cars to the quarter car's engine)."""
     act = Actuator(delay=0.028, max_delay=0.1)
     road = make_road("iso-B", speed=20, seed=101)
     ref = simulate_sensed([Scenario(controller=make_controller(name), road=road, actuator=act,

@@ -964,9 +964,10 @@ def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: b
         for i, c in enumerate(sc.vehicle.corners):
             rows.append(SensedCorner(qcars[i], c.actuator, sc.road.base, corner=i))
             row_faults.append(faults[s])
-    if observer is None:      # a half or full car (a sensed quarter car runs on .quarter)
-        observer = KalmanObserver(body_acc_model_std=VEHICLE_BODY_ACC_MODEL_STD,
-                                  body_velocity_crossover=VEHICLE_BODY_VELOCITY_CROSSOVER_HZ)
+    if observer is None:      # (run_vehicles runs a quarter-kind batch on .quarter)
+        quarter = b.kind == "quarter"
+        observer = KalmanObserver(body_acc_model_std=0.0 if quarter else VEHICLE_BODY_ACC_MODEL_STD,
+                                  body_velocity_crossover=None if quarter else VEHICLE_BODY_VELOCITY_CROSSOVER_HZ)
     hook = SensingHook(rows, sensors, observer, record=record, faults=row_faults)
     hook.prepare_rows(b.ud.reshape(-1), b.pdm.reshape(-1, 8), grid)
     hook.bv = np.stack([body_velocity_settings(d.settings.body_velocity_crossover, grid.control_dt)
