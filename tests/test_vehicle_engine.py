@@ -256,6 +256,26 @@ def test_vehicle_file_refuses_unknown_keys_by_name(tmp_path):
         load_vehicle(tmp_path / "arb.toml")
 
 
+def test_one_track_cars_refuse_a_one_sided_road_by_name(tmp_path, capsys):
+    """A half or quarter car runs on one track, so a road under one side only
+    (``side``, a full car's left or right track) has no meaning there: refused by name,
+    from the API and from the vehicle file through the CLI (exit 2, one line), instead
+    of running the road under both wheels as before. The left/right ``tracks`` rule is
+    read as the one track (every rule gives it)."""
+    half = load_vehicle(EXAMPLES / "vehicle_half.toml").vehicle
+    road = make_road("iso-C", speed=20.0, seed=1)
+    for car in (half, VehicleModel.quarter()):
+        with pytest.raises(ParameterError, match="`side` = 'left' puts the road under one side of a full car"):
+            VehicleScenario(vehicle=car, road=VehicleRoad(road, side="left"))
+        VehicleScenario(vehicle=car, road=VehicleRoad(road, tracks="independent"))     # the one track
+    text = (EXAMPLES / "vehicle_half.toml").read_text() + '\n[road]\nside = "right"\n'
+    (tmp_path / "half_right.toml").write_text(text)
+    assert main(["simulate", "--vehicle", str(tmp_path / "half_right.toml"), "--controller", "skyhook",
+                 "--road", "bump", "--t-end", "0.01"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "`[road] side` = 'right'" in err[0] and "half car runs on one track" in err[0]
+
+
 def test_quarter_vehicle_file_is_the_table3_car(tmp_path):
     p = tmp_path / "q.toml"
     p.write_text('[vehicle]\nkind = "quarter"\nsprung_mass_kg = 320.0\n[front]\nunsprung_mass_kg = 40.0\n'

@@ -197,6 +197,10 @@ class VehicleScenario:
             object.__setattr__(self, "road", Bump())
         if not isinstance(self.road, VehicleRoad):
             object.__setattr__(self, "road", VehicleRoad(self.road))
+        if self.vehicle.kind != "full" and self.road.side != "both":
+            # (tracks is read as the one track there: every left/right rule gives it.)
+            raise ParameterError(f"VehicleRoad `side` = {self.road.side!r} puts the road under one side of a full "
+                                 f"car; a {self.vehicle.kind} car runs on one track: give side='both'")
         if self.x0 is not None:
             nx = 2 * (self.vehicle.n_body + self.vehicle.n_corners)
             x0 = np.asarray(self.x0, dtype=float)

@@ -256,6 +256,10 @@ def parse_vehicle(data: dict, *, base_dir: str | Path = ".", damper: SigmoidDamp
         raise ParameterError(f"`[road] tracks` must be one of {', '.join(TRACK_MODELS)} (got {tracks!r})")
     if side not in SIDES:
         raise ParameterError(f"`[road] side` must be one of {', '.join(SIDES)} (got {side!r})")
+    if kind != "full" and side != "both":
+        # (tracks is read as the one track there: every left/right rule gives it.)
+        raise ParameterError(f"`[road] side` = {side!r} puts the road under one side of a full car; a {kind} "
+                             "car runs on one track: remove it (or give side = 'both')")
     return VehicleFile(vehicle=vehicle, axle_delay_s={"front": fd, "rear": rd}, tracks=tracks, side=side,
                        path=path)
 
