@@ -254,6 +254,10 @@ def test_vehicle_file_refuses_unknown_keys_by_name(tmp_path):
         text = base.replace("tire_N_m = 200000.0\n\n[rear]", "tire_N_m = 200000.0\nanti_roll_N_m = 100.0\n\n[rear]")
         (tmp_path / "arb.toml").write_text(text)
         load_vehicle(tmp_path / "arb.toml")
+    with pytest.raises(ParameterError, match="`\\[front\\] anti_roll_N_m` needs kind = 'full' \\(a quarter car"):
+        parse_vehicle({"vehicle": {"kind": "quarter", "sprung_mass_kg": 320.0},      # accepted and unused before
+                       "front": {"unsprung_mass_kg": 40.0, "spring_N_m": 2e4, "damping_N_s_m": 1317.0,
+                                 "tire_N_m": 2.2e5, "anti_roll_N_m": 1000.0}})
 
 
 def test_one_track_cars_refuse_a_one_sided_road_by_name(tmp_path, capsys):

@@ -228,10 +228,10 @@ def parse_vehicle(data: dict, *, base_dir: str | Path = ".", damper: SigmoidDamp
     arb = (0.0, 0.0)
     if kind == "full":
         arb = tuple(_number(t, "anti_roll_N_m", data[t].get("anti_roll_N_m", 0.0)) for t in ("front", "rear"))
-    elif kind == "half":
-        for t in ("front", "rear"):
+    else:
+        for t in ("front",) if kind == "quarter" else ("front", "rear"):
             if data[t].get("anti_roll_N_m", 0.0):
-                raise ParameterError(f"`[{t}] anti_roll_N_m` needs kind = 'full' (a half car has no "
+                raise ParameterError(f"`[{t}] anti_roll_N_m` needs kind = 'full' (a {kind} car has no "
                                      "left/right pair); remove it")
 
     def num(key, positive=True):
