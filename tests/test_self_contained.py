@@ -17,6 +17,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ("src", "tests", "examples", "benchmarks", "docs")
 TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".ini", ".rst", ".json", ".yaml", ".yml"}
+#: Written by the site build (autosummary pages, the gallery, the HTML) from the checked
+#: sources and ignored by git: a clean clone has none of them.
+GENERATED = ("docs/api", "docs/auto_examples", "docs/_build", "docs/sg_execution_times.rst")
 
 # Built from pieces so that this file does not match itself.
 _FORBIDDEN = [
@@ -40,8 +43,10 @@ def shipped_files() -> list[Path]:
         if not base.is_dir():
             continue
         for p in sorted(base.rglob("*")):
+            rel = p.relative_to(ROOT)
             if p.is_file() and p.suffix in TEXT_SUFFIXES and "__pycache__" not in p.parts \
-                    and not any(part.startswith(".") for part in p.relative_to(ROOT).parts):
+                    and not any(part.startswith(".") for part in rel.parts) \
+                    and not any(rel.as_posix() == g or rel.as_posix().startswith(g + "/") for g in GENERATED):
                 files.append(p)
     return files
 
