@@ -352,8 +352,7 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     if any(getattr(sc, "ideal_actuator", False) for sc in scenarios):
         raise ParameterError("`ideal_actuator` cannot run with sensing: the sensed controller (and its "
                              "fallback) commands a coil current; use the damper (ideal_actuator=False)")
-    if observer is not None and isinstance(observer, KalmanObserver) \
-            and observer.body_velocity_crossover is not None:
+    if isinstance(observer, KalmanObserver) and observer.body_velocity_crossover is not None:
         # The quarter car's laws read the observer's own body velocity (its model is the
         # plant); the complementary filter is the vehicle corners' (run_vehicles).
         raise ParameterError(f"`body_velocity_crossover` = {observer.body_velocity_crossover:g} Hz is for the "

@@ -934,11 +934,11 @@ def auto_engine(b: VehicleBatch, n_steps: int) -> str:
         return "numpy"
     kinds = {int(k) for k in np.unique(b.lkind)} - {KIND_MODAL}
     own = kinds - set(laws.BUILTIN_KINDS)
+    scalar = {k for k in kinds if law_spec(k).scalar}
     cost = b.nc * numpy_cost(b.n * b.nc, n_steps)
-    if own and not any(law_spec(k).scalar for k in own) and cost <= AUTO_NUMPY_COMPILE_STEPS:
+    if own and not own & scalar and cost <= AUTO_NUMPY_COMPILE_STEPS:
         return "numpy"
-    if cost <= AUTO_NUMPY_STEPS and not any(law_spec(k).scalar for k in kinds) \
-            and f"{__package__}.kernel" not in sys.modules:
+    if cost <= AUTO_NUMPY_STEPS and not scalar and f"{__package__}.kernel" not in sys.modules:
         return "numpy"
     return "numba"
 
