@@ -387,3 +387,30 @@ def test_auto_engine_runs_a_short_batch_of_a_new_registered_law_on_numpy():
     limit_s = AUTO_NUMPY_COMPILE_STEPS / (1 + 1 / AUTO_NUMPY_WIDTH) * 1e-4
     assert _auto_engine(one, 0.99 * limit_s, 1e-4, 1e-3) == "numpy"
     assert _auto_engine(one, 1.01 * limit_s, 1e-4, 1e-3) == "numba"
+
+
+def test_the_sensed_loop_and_the_vehicles_pick_their_engine_by_the_quarter_cars_rule(monkeypatch):
+    """One rule (``choose_engine``) for simulate, simulate_sensed and run_vehicles: a
+    sensed batch of a user-registered law within AUTO_NUMPY_COMPILE_STEPS runs on numpy
+    (its kernel variant would compile first; before, beyond the sensed limit of 500
+    steps, it took the kernel), and a vehicle batch that mixes a registered law with a
+    predictor law takes the kernel (the predictor laws run scenario by scenario on
+    numpy; before, the registered law sent it to numpy)."""
+    import sys
+
+    from mrsuspension.sensing import SensorSet
+    from mrsuspension.sensing.closed_loop import AUTO_NUMPY_STEPS, simulate_sensed
+    from mrsuspension.simulate import batch_kinds, choose_engine
+
+    res = simulate_sensed([Scenario(controller=_Probe())], SensorSet(), t_end=2 * AUTO_NUMPY_STEPS * 1e-4,
+                          record=False)
+    assert res.success and res.result.engine == "numpy+sensing"
+    kernel = "mrsuspension.vehicle.kernel"
+    monkeypatch.delitem(sys.modules, kernel, raising=False)
+    own, pred = batch_kinds([Scenario(controller=_Probe()),
+                             Scenario(controller=make_controller("pred_lqr"), actuator=Actuator(delay=0.028))],
+                            0.01, 1e-4, 1e-3)()
+    rule = dict(python_law=False, cost=100.0, kernel_module=kernel)
+    assert choose_engine(lambda: {own}, **rule) == "numpy"
+    assert choose_engine(lambda: {own, pred}, **rule) == "numba"
+    assert choose_engine(lambda: {own, pred}, **{**rule, "python_law": True}) == "numpy"

@@ -305,9 +305,10 @@ class SensedResult:
         return self.result.success
 
 
-#: ``engine="auto"`` runs a sensed batch on the numpy reference when its
-#: :func:`mrsuspension.simulate.numpy_cost` is at most this (plant steps of one
-#: scenario), as :func:`mrsuspension.simulate.simulate` does with its own limit: the
+#: ``engine="auto"`` runs a sensed batch of built-in row laws on the numpy reference when
+#: its :func:`mrsuspension.simulate.numpy_cost` is at most this (plant steps of one
+#: scenario; :func:`mrsuspension.simulate.choose_engine`), as
+#: :func:`mrsuspension.simulate.simulate` does with its own limit: the
 #: sensed numpy step took 1.29 ms for one scenario and the sensed kernel's first call
 #: 0.97 s (``python benchmarks/bench_auto_engine.py``, 2026-12-18), the sensed setup
 #: (observer design, sensors) about 0.9 s on either engine.
@@ -326,10 +327,12 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     the sensors' ``[faults]`` table for every scenario), so faulted and
     unfaulted runs share a batch (and, per road seed, the noise). ``engine``:
     "numba" (the compiled kernel, its sensing code on), "numpy" (the
-    reference) or "auto" (numpy for a batch whose
-    :func:`mrsuspension.simulate.numpy_cost` is at most :data:`AUTO_NUMPY_STEPS`
-    or with a plain-Python law, else numba); both run the same sensed sample and
-    agree to rounding.
+    reference) or "auto" (the quarter car's rule,
+    :func:`mrsuspension.simulate.choose_engine`, with this loop's
+    :data:`AUTO_NUMPY_STEPS`: numpy for a plain-Python law, a short batch of a
+    user-registered law, and built-in row laws within :data:`AUTO_NUMPY_STEPS` in
+    a process that has not loaded the kernel; else numba); both run the same
+    sensed sample and agree to rounding.
 
     Raises
     ------
@@ -339,7 +342,7 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
         cannot be designed, or it sets ``body_velocity_crossover`` (read by
         the vehicle corners only).
     """
-    from ..simulate import Scenario, numpy_cost
+    from ..simulate import Scenario, batch_kinds, choose_engine, numpy_cost
     from ..simulate.engine import run, step_chunk_numpy
 
     if isinstance(scenarios, Scenario):
@@ -362,8 +365,12 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     hook = SensingHook(scenarios, sensors, observer or KalmanObserver(), record=record_sensing, faults=faults)
     if engine == "auto":
         from ..control import PythonLaw
-        python = any(isinstance(sc.controller, PythonLaw) for sc in scenarios)   # numpy only
-        engine = "numpy" if python or numpy_cost(len(scenarios), t_end / dt) <= AUTO_NUMPY_STEPS else "numba"
+        engine = choose_engine(batch_kinds(scenarios, t_end, dt, control_dt),
+                               python_law=any(isinstance(sc.controller, PythonLaw) for sc in scenarios),
+                               cost=numpy_cost(len(scenarios), t_end / dt),
+                               kernel_module="mrsuspension.simulate.kernel",
+                               preview=any(sc.preview is not None for sc in scenarios),
+                               numpy_steps=AUTO_NUMPY_STEPS)
     if engine == "numba":
         from ..simulate.kernel import step_chunk_numba
         stepper = partial(step_chunk_numba, sensing=hook)

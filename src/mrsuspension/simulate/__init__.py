@@ -1,14 +1,14 @@
 """Batched fixed-step simulation: one engine, a scenario is a batch of one."""
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Callable, Iterable, Sequence
 
 from .engine import run
 from .result import SUMMARY_KEYS, SimulationResult
 from .scenario import Scenario
 
 __all__ = ["Scenario", "simulate", "SimulationResult", "SUMMARY_KEYS", "ENGINES", "AUTO_NUMPY_STEPS",
-           "AUTO_NUMPY_COMPILE_STEPS", "AUTO_NUMPY_WIDTH", "numpy_cost",
+           "AUTO_NUMPY_COMPILE_STEPS", "AUTO_NUMPY_WIDTH", "numpy_cost", "choose_engine", "batch_kinds",
            "kernel_available"]
 
 ENGINES = ("numpy", "numba", "auto")
@@ -38,33 +38,78 @@ def numpy_cost(n_scenarios: int, n_steps: float) -> float:
     return float(n_steps) * (1.0 + n_scenarios / AUTO_NUMPY_WIDTH)
 
 
-def _auto_engine(scenarios, t_end: float, dt: float, control_dt: float) -> str:
-    """The engine ``engine="auto"`` picks (see :data:`AUTO_NUMPY_STEPS`): the kernel
-    too where this process has loaded it already (it then costs nothing to start);
-    numpy for a batch with a plain-Python law (:class:`~mrsuspension.control.PythonLaw`),
-    which only the numpy reference runs."""
+def choose_engine(kinds: Callable[[], Iterable[int]], *, python_law: bool, cost: float, kernel_module: str,
+                  preview: bool = False, numpy_steps: float = AUTO_NUMPY_STEPS) -> str:
+    """The one rule of ``engine="auto"``: the quarter car (:func:`simulate`), the
+    sensed quarter car (:func:`mrsuspension.sensing.simulate_sensed`) and the half
+    and full car (:func:`mrsuspension.vehicle.run_vehicles`) each call it with
+    their batch's figures.
+
+    Parameters
+    ----------
+    kinds : callable
+        Returns the batch's law kinds (asked only where the rule needs them:
+        packing a batch costs milliseconds).
+    python_law : bool
+        The batch has a plain-Python law (:class:`~mrsuspension.control.PythonLaw`),
+        which only the numpy reference runs.
+    cost : float
+        The batch's numpy cost in plant steps of one scenario (:func:`numpy_cost`).
+    kernel_module : str
+        The compiled kernel's module: once this process has loaded it, the kernel
+        costs nothing to start.
+    preview : bool
+        A scenario reads a preview window (the kernel's).
+    numpy_steps : float
+        The numpy cost up to which built-in row laws run on numpy
+        (:data:`AUTO_NUMPY_STEPS`; the sensed loop's is its own).
+
+    Returns
+    -------
+    str
+        "numpy" for a plain-Python law or without numba; "numba" beyond
+        :data:`AUTO_NUMPY_COMPILE_STEPS`, with a preview window or a predictor law
+        (scenario by scenario on numpy); "numpy" for a user-registered law (its
+        kernel variant may first have to compile); "numba" beyond ``numpy_steps``
+        or where the kernel is loaded; "numpy" otherwise.
+    """
     import importlib.util
     import sys
 
-    from ..control import PythonLaw, laws
+    from ..control import laws
     from ..control.registry import law_spec
-    from .scenario import make_grid, pack_batch
-    scs = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
-    if importlib.util.find_spec("numba") is None or any(isinstance(sc.controller, PythonLaw) for sc in scs):
-        return "numpy"      # a plain-Python law runs on the numpy reference only
-    if not (isinstance(dt, (int, float)) and dt > 0):
-        return "numpy"      # which refuses the step by name
-    cost = numpy_cost(len(scs), t_end / dt)
-    if not scs or cost > AUTO_NUMPY_COMPILE_STEPS or any(sc.preview is not None for sc in scs):
+    if python_law or importlib.util.find_spec("numba") is None:
+        return "numpy"
+    if cost > AUTO_NUMPY_COMPILE_STEPS or preview:
         return "numba"
-    kinds = set(pack_batch(scs, make_grid(t_end, dt, control_dt, 1)).kind.tolist())
-    if any(law_spec(k).scalar for k in kinds):
+    found = {int(k) for k in kinds()}
+    if any(law_spec(k).scalar for k in found):
         return "numba"      # the predictor laws, mpc: scenario by scenario on numpy
-    if not kinds <= set(laws.BUILTIN_KINDS):
+    if not found <= set(laws.BUILTIN_KINDS):
         return "numpy"      # a registered law: its kernel variant may first have to compile
-    if cost > AUTO_NUMPY_STEPS or __name__ + ".kernel" in sys.modules:
+    if cost > numpy_steps or kernel_module in sys.modules:
         return "numba"
     return "numpy"
+
+
+def batch_kinds(scenarios, t_end: float, dt: float, control_dt: float) -> Callable[[], list]:
+    """The ``kinds`` argument of :func:`choose_engine` for a quarter-car batch."""
+    from .scenario import make_grid, pack_batch
+    return lambda: pack_batch(scenarios, make_grid(t_end, dt, control_dt, 1)).kind.tolist()
+
+
+def _auto_engine(scenarios, t_end: float, dt: float, control_dt: float) -> str:
+    """The engine ``engine="auto"`` picks for :func:`simulate` (:func:`choose_engine`)."""
+    from ..control import PythonLaw
+    scs = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
+    if not scs:
+        return "numba"
+    if not (isinstance(dt, (int, float)) and dt > 0):
+        return "numpy"      # which refuses the step by name
+    return choose_engine(batch_kinds(scs, t_end, dt, control_dt),
+                         python_law=any(isinstance(sc.controller, PythonLaw) for sc in scs),
+                         cost=numpy_cost(len(scs), t_end / dt), kernel_module=__name__ + ".kernel",
+                         preview=any(sc.preview is not None for sc in scs))
 
 
 def kernel_available() -> bool:

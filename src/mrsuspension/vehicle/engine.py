@@ -36,7 +36,6 @@ car is the one-corner case: the arithmetic is that of
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any, Callable, Sequence
@@ -918,29 +917,17 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
 
 
 def auto_engine(b: VehicleBatch, n_steps: int) -> str:
-    """The engine ``run_vehicles(engine="auto")`` runs a packed batch on.
-
-    The numpy cost of a batch is plant steps x corners x (1 + corner rows / 30)
+    """The engine ``run_vehicles(engine="auto")`` runs a packed batch on: the quarter
+    car's rule (:func:`mrsuspension.simulate.choose_engine`) with the numpy cost of a
+    vehicle batch, plant steps x corners x (1 + corner rows / 30)
     (:func:`mrsuspension.simulate.numpy_cost` per corner: a corner step costs about
-    one quarter-car step there). numpy for a plain-Python law (numpy only); for a
-    batch with a user-registered row law whose cost is at most
-    :data:`mrsuspension.simulate.AUTO_NUMPY_COMPILE_STEPS` (its kernel variant would
-    compile first); and, as on the quarter car, for a batch of row laws whose cost is
-    at most :data:`mrsuspension.simulate.AUTO_NUMPY_STEPS` in a process that has not
-    loaded the vehicle kernel (loading it from the disk cache takes longer than such a
-    run: 0.7 s against 0.3 s for 0.01 s of a full car). The kernel otherwise."""
-    from ..simulate import AUTO_NUMPY_COMPILE_STEPS, AUTO_NUMPY_STEPS, numpy_cost
-    if b.python_laws:
-        return "numpy"
-    kinds = {int(k) for k in np.unique(b.lkind)} - {KIND_MODAL}
-    own = kinds - set(laws.BUILTIN_KINDS)
-    scalar = {k for k in kinds if law_spec(k).scalar}
-    cost = b.nc * numpy_cost(b.n * b.nc, n_steps)
-    if own and not own & scalar and cost <= AUTO_NUMPY_COMPILE_STEPS:
-        return "numpy"
-    if cost <= AUTO_NUMPY_STEPS and not scalar and f"{__package__}.kernel" not in sys.modules:
-        return "numpy"
-    return "numba"
+    one quarter-car step there), and this package's vehicle kernel (loading it from
+    the disk cache takes longer than a run within
+    :data:`mrsuspension.simulate.AUTO_NUMPY_STEPS`: 0.7 s against 0.3 s for 0.01 s of
+    a full car)."""
+    from ..simulate import choose_engine, numpy_cost
+    return choose_engine(lambda: set(np.unique(b.lkind).tolist()) - {KIND_MODAL}, python_law=bool(b.python_laws),
+                         cost=b.nc * numpy_cost(b.n * b.nc, n_steps), kernel_module=f"{__package__}.kernel")
 
 
 def _sensing_hook(scenarios, b: VehicleBatch, grid, sensors, observer, record: bool, faults):
