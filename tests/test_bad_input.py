@@ -904,3 +904,13 @@ def test_wheelbase_preview_on_a_quarter_car_is_refused_by_name():
 
     with pytest.raises(ParameterError, match=r"`preview` \(wheelbase preview\) needs a half or full car.*preview_sensor"):
         VehicleScenario(vehicle=VehicleModel.quarter(), preview=True)
+
+
+@pytest.mark.parametrize("name", ["passive_damping", "ideal_actuator", "preview"])
+def test_vehicle_scenario_flags_are_booleans(name):
+    """A flag given as text was read by its truth value (``ideal_actuator="no"`` ran the
+    ideal actuator); it is refused by name."""
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.vehicle import VehicleModel, VehicleScenario
+    with pytest.raises(ParameterError, match=rf"`{name}` must be True or False \(got 'no'\)"):
+        VehicleScenario(vehicle=VehicleModel.quarter(), **{name: "no"})

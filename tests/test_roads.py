@@ -320,6 +320,10 @@ def test_make_road_rejects_unknown_specs(spec):
     (lambda: SampledRoad(time=[0.0], height=[0.0]), ValueError, "at least 2 samples"),
     (lambda: make_road("bump", speed=0.0), ValueError, "`speed` must be positive"),
     (lambda: make_road(3), TypeError, "`road` must be a string"),
+    (lambda: make_road("iso-Z"), ValueError, "`road` 'iso-Z' is unknown"),
+    (lambda: make_road("iso-C", seed=-1), ValueError, "`seed` must be a non-negative integer"),
+    (lambda: make_road("iso-C", seed="3"), TypeError, "`seed` must be a non-negative integer"),
+    (lambda: make_road("eq22", seed=2 ** 64), ValueError, "`seed` must be below 2\\*\\*64"),
     (lambda: Bump().stream(0.0), ValueError, "`dt` must be positive"),
     (lambda: Eq22Road().stream(-1e-3), ValueError, "`dt` must be positive"),
     (lambda: ISO8608Road().stream(float("nan")), ValueError, "`dt` must be finite"),
@@ -328,8 +332,10 @@ def test_make_road_rejects_unknown_specs(spec):
     (lambda: Eq22Road().psd([-1.0]), ValueError, "`f` must be non-negative"),
 ])
 def test_bad_input_is_rejected(build, exc, match):
-    with pytest.raises(exc, match=match):
+    from mrsuspension.errors import ParameterError
+    with pytest.raises(exc, match=match) as info:
         build()
+    assert isinstance(info.value, ParameterError)      # the API's refusal, not a bare ValueError
 
 
 def test_vectorised_normals_are_the_scalar_draws_bit_for_bit():

@@ -359,3 +359,11 @@ def test_auto_engine_runs_a_sensed_python_law_on_numpy():
     law = PythonLaw(lambda t, x, zr, memory: 0.5, output="current")
     res = simulate_sensed([Scenario(controller=law)], SensorSet(), t_end=t_end, record=False)
     assert res.success and res.result.engine == "numpy+sensing"
+
+
+def test_a_sensor_seed_that_would_repeat_another_corners_noise_is_refused():
+    """Corner k's noise stream is keyed by k * 2**24 + seed: seed 2**24 on the front left
+    corner drew the front right corner's noise of seed 0."""
+    with pytest.raises(ParameterError, match=r"`seed` must be below 2\*\*24"):
+        SensorSet(seed=2 ** 24)
+    assert SensorSet(seed=2 ** 24 - 1).seed == 2 ** 24 - 1

@@ -301,6 +301,25 @@ def test_scenario_rejects_bad_parts():
         simulate(Scenario(controller=make_controller("skyhook_onoff"), ideal_actuator=True), t_end=0.01)
 
 
+@pytest.mark.parametrize("kw, match", [
+    (dict(vehicle={"sprung_mass": 320.0}), r"`vehicle` must be a Vehicle"),
+    (dict(damper=None), r"`damper` must be a SigmoidDamper"),
+    (dict(actuator=0.028), r"`actuator` must be an Actuator"),
+    (dict(model_vehicle={"sprung_mass": 320.0}), r"`model_vehicle` must be a Vehicle"),
+    # a string's truth value: "no" kept c_s and ran the ideal actuator
+    (dict(passive_damping="no"), r"`passive_damping` must be True or False"),
+    (dict(ideal_actuator="no"), r"`ideal_actuator` must be True or False"),
+    (dict(label=5), r"`label` must be a string"),
+])
+def test_scenario_refuses_parts_of_the_wrong_type_by_name(kw, match):
+    """A part of the wrong type was taken as given: an AttributeError deep in the packing,
+    or a flag read by its truth value (``passive_damping="no"`` ran as True)."""
+    from mrsuspension.errors import ParameterError
+    with pytest.raises(ParameterError, match=match):
+        Scenario(**kw)
+    assert Scenario(passive_damping=np.bool_(False)).passive_damping is False
+
+
 @pytest.mark.parametrize("spec", ["iso-Z", "iso-", "cobblestone", "iso-C:wavelet"])
 def test_unknown_road_class_is_rejected(spec):
     with pytest.raises(ValueError, match=r"`road` .* is unknown; valid: bump, eq22, iso-A"):

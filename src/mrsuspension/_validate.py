@@ -48,6 +48,14 @@ def finite(name: str, value: float, unit: str = "") -> float:
     return v
 
 
+def flag(name: str, value) -> bool:
+    """Return ``value`` as bool, or raise unless it is True or False (a string such as
+    ``"no"`` or a number would otherwise be read by its truth value)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterTypeError(f"`{name}` must be True or False (got {value!r})")
+    return bool(value)
+
+
 def finite_array(name: str, value, shape: tuple | None = None) -> np.ndarray:
     """Return ``value`` as a float array; raise on NaN/inf or a wrong shape."""
     try:

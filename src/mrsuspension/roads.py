@@ -54,6 +54,7 @@ from typing import ClassVar, Literal, Protocol, runtime_checkable
 import numpy as np
 
 from ._validate import finite_array, nonnegative, positive
+from .errors import ParameterError, ParameterTypeError
 from .counter_rng import standard_normals, stream_base
 
 __all__ = [
@@ -108,26 +109,26 @@ SEED_LIMIT = 2 ** 64
 
 def _seed(value) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"`seed` must be a non-negative integer (got {value!r})")
+        raise ParameterTypeError(f"`seed` must be a non-negative integer (got {value!r})")
     if value < 0:
-        raise ValueError(f"`seed` must be a non-negative integer (got {value})")
+        raise ParameterError(f"`seed` must be a non-negative integer (got {value})")
     if value >= SEED_LIMIT:
-        raise ValueError(f"`seed` must be below 2**64 (got {value}): the road generator is 64-bit, so it "
+        raise ParameterError(f"`seed` must be below 2**64 (got {value}): the road generator is 64-bit, so it "
                          f"would repeat seed {value % SEED_LIMIT}'s road")
     return int(value)
 
 
 def _count(name: str, value, minimum: int = 0) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"`{name}` must be an integer (got {value!r})")
+        raise ParameterTypeError(f"`{name}` must be an integer (got {value!r})")
     if value < minimum:
-        raise ValueError(f"`{name}` must be an integer >= {minimum} (got {value})")
+        raise ParameterError(f"`{name}` must be an integer >= {minimum} (got {value})")
     return int(value)
 
 
 def _road_class(value) -> str:
     if not isinstance(value, str) or value.upper() not in ISO8608_CLASSES:
-        raise ValueError(f"`road_class` must be one of the ISO 8608 classes "
+        raise ParameterError(f"`road_class` must be one of the ISO 8608 classes "
                          f"{', '.join(ISO8608_CLASSES)} (got {value!r})")
     return value.upper()
 
@@ -143,7 +144,7 @@ def _rng(seed: int) -> np.random.Generator:
 def _frequency(f) -> np.ndarray:
     f = finite_array("f", f)
     if np.any(f < 0):
-        raise ValueError("`f` must be non-negative frequencies [Hz]")
+        raise ParameterError("`f` must be non-negative frequencies [Hz]")
     return f
 
 
@@ -171,7 +172,7 @@ def iso8608_spatial_psd(n, Gd_n0: float, *, waviness: float = 2.0, n0: float = 0
     """
     n = finite_array("n", n)
     if np.any(n <= 0):
-        raise ValueError("`n` must be positive spatial frequencies [cycles/m]")
+        raise ParameterError("`n` must be positive spatial frequencies [cycles/m]")
     positive("Gd_n0", Gd_n0, "m^3")
     positive("waviness", waviness)
     positive("n0", n0, "1/m")
@@ -500,13 +501,13 @@ class Eq22Road(_FilteredWhiteNoise):
 
 def _check_initial(initial) -> None:
     if initial not in ("zero", "stationary"):
-        raise ValueError(f"`initial` must be 'zero' or 'stationary' (got {initial!r})")
+        raise ParameterError(f"`initial` must be 'zero' or 'stationary' (got {initial!r})")
 
 
 def _resolve_gd(obj, default_class: str) -> None:
     """Fill ``road_class``/``Gd_n0`` from each other; both given is ambiguous."""
     if obj.Gd_n0 is not None and obj.road_class is not None:
-        raise ValueError("give either `road_class` or `Gd_n0`, not both "
+        raise ParameterError("give either `road_class` or `Gd_n0`, not both "
                          f"(got road_class={obj.road_class!r}, Gd_n0={obj.Gd_n0!r})")
     if obj.Gd_n0 is None:
         cls = _road_class(default_class if obj.road_class is None else obj.road_class)
@@ -638,12 +639,12 @@ class ISO8608Road(Road):
         positive("speed", self.speed, "m/s")
         _set(self, "seed", _seed(self.seed))
         if self.method not in _ISO_METHODS:
-            raise ValueError(f"`method` must be one of {', '.join(_ISO_METHODS)} "
+            raise ParameterError(f"`method` must be one of {', '.join(_ISO_METHODS)} "
                              f"(got {self.method!r})")
         positive("n_min", self.n_min, "1/m")
         positive("n_max", self.n_max, "1/m")
         if not self.n_min < self.n_max:
-            raise ValueError(f"`n_min` must be below `n_max` (got {self.n_min:g} >= {self.n_max:g} 1/m)")
+            raise ParameterError(f"`n_min` must be below `n_max` (got {self.n_min:g} >= {self.n_max:g} 1/m)")
         _set(self, "n_harmonics", _count("n_harmonics", self.n_harmonics, 1))
         positive("waviness", self.waviness)
         positive("length", self.length, "m")
@@ -651,10 +652,10 @@ class ISO8608Road(Road):
         positive("n00", self.n00, "1/m")
         _check_initial(self.initial)
         if self.method == "filtered" and self.waviness != 2.0:
-            raise ValueError(f"`waviness` must be 2 with method='filtered' (a first-order "
+            raise ParameterError(f"`waviness` must be 2 with method='filtered' (a first-order "
                              f"filter); got {self.waviness:g}; use method='harmonic'")
         if self.method == "ifft" and math.floor(self.n_max * self.length) < math.ceil(self.n_min * self.length):
-            raise ValueError(f"`length` {self.length:g} m holds no harmonic k/length in "
+            raise ParameterError(f"`length` {self.length:g} m holds no harmonic k/length in "
                              f"[{self.n_min:g}, {self.n_max:g}] 1/m; make it longer")
 
     # -- spectra -----------------------------------------------------------
@@ -761,13 +762,13 @@ class SampledRoad(Road):
         t = finite_array("time", self.time)
         h = finite_array("height", self.height)
         if t.ndim != 1 or t.size < 2:
-            raise ValueError(f"`time` must be a 1-D array of at least 2 samples (got shape {t.shape})")
+            raise ParameterError(f"`time` must be a 1-D array of at least 2 samples (got shape {t.shape})")
         if h.shape != t.shape:
-            raise ValueError(f"`height` must have the shape of `time` {t.shape} (got {h.shape})")
+            raise ParameterError(f"`height` must have the shape of `time` {t.shape} (got {h.shape})")
         if np.any(np.diff(t) <= 0):
-            raise ValueError("`time` must be strictly increasing")
+            raise ParameterError("`time` must be strictly increasing")
         if self.extrapolate not in ("hold", "zero", "error"):
-            raise ValueError(f"`extrapolate` must be 'hold', 'zero' or 'error' (got {self.extrapolate!r})")
+            raise ParameterError(f"`extrapolate` must be 'hold', 'zero' or 'error' (got {self.extrapolate!r})")
         t, h = t.copy(), h.copy()
         t.flags.writeable = False
         h.flags.writeable = False
@@ -778,7 +779,7 @@ class SampledRoad(Road):
         """Linear interpolation of the record at times ``t`` [s]."""
         t = np.asarray(t, dtype=float)
         if self.extrapolate == "error" and t.size and (t.min() < self.time[0] or t.max() > self.time[-1]):
-            raise ValueError(f"`SampledRoad` record covers [{self.time[0]:g}, {self.time[-1]:g}] s; "
+            raise ParameterError(f"`SampledRoad` record covers [{self.time[0]:g}, {self.time[-1]:g}] s; "
                              f"asked for t in [{t.min():g}, {t.max():g}] s; set extrapolate='hold' "
                              "or 'zero', or give a longer record")
         if self.extrapolate == "zero":
@@ -841,7 +842,7 @@ def make_road(spec: str, *, speed: float | None = None, seed: int = 0) -> Road:
         invalid speed/seed.
     """
     if not isinstance(spec, str):
-        raise TypeError(f"`road` must be a string such as 'bump' or 'iso-C' (got {spec!r})")
+        raise ParameterTypeError(f"`road` must be a string such as 'bump' or 'iso-C' (got {spec!r})")
     kw = {} if speed is None else {"speed": positive("speed", speed, "m/s")}
     name, _, method = spec.strip().lower().partition(":")
     valid = ", ".join(ROAD_SPECS) + " (iso-X may end in :filtered, :harmonic or :ifft)"
@@ -858,6 +859,6 @@ def make_road(spec: str, *, speed: float | None = None, seed: int = 0) -> Road:
     if name.startswith("iso-") and len(name) == 5 and name[4].upper() in ISO8608_CLASSES:
         method = method or DEFAULT_ISO_METHOD
         if method not in _ISO_METHODS:
-            raise ValueError(f"`road` method {method!r} in {spec!r} is unknown; valid: {valid}")
+            raise ParameterError(f"`road` method {method!r} in {spec!r} is unknown; valid: {valid}")
         return ISO8608Road(road_class=name[4].upper(), seed=seed, method=method, **kw)
-    raise ValueError(f"`road` {spec!r} is unknown; valid: {valid}")
+    raise ParameterError(f"`road` {spec!r} is unknown; valid: {valid}")

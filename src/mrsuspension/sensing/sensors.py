@@ -52,6 +52,11 @@ __all__ = ["Sensor", "SensorSet", "Health", "load_sensors", "SENSOR_CHANNELS", "
 #: (m/s^2)/sqrt(Hz) with g = 9.80665 m/s^2.
 ADXL357_NOISE_DENSITY = 75e-6 * 9.80665
 
+#: Sensor seeds are below 2**24: the simulator keys corner k's noise stream by
+#: ``k << 24`` plus the seed (``closed_loop.SENSOR_NOISE_KEY``), so a larger seed would
+#: repeat another corner's noise.
+SENSOR_SEED_LIMIT = 1 << 24
+
 _UNITS = {"body_acc": "m/s^2", "wheel_acc": "m/s^2", "deflection": "m"}
 
 _G = 9.80665
@@ -250,6 +255,10 @@ class SensorSet:
         _number("", "sample_time", self.sample_time, positive=True)
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ParameterError(f"`seed` must be a non-negative integer (got {self.seed!r})")
+        if self.seed >= SENSOR_SEED_LIMIT:
+            raise ParameterError(f"`seed` must be below 2**24 = {SENSOR_SEED_LIMIT} (got {self.seed}): corner k's "
+                                 "noise stream is keyed by k * 2**24 + seed, so a larger seed repeats another "
+                                 "corner's noise; give a smaller seed")
 
     @property
     def channels(self) -> tuple[Sensor, Sensor, Sensor]:

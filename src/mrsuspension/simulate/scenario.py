@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .._validate import finite_array
+from .._validate import finite_array, flag
 from ..actuator import lag_gains
 from ..control import Controller, Passive
 from ..control import laws
@@ -88,10 +88,17 @@ class Scenario:
             from ..preview_sensor import PreviewSensor
             if not isinstance(self.preview, PreviewSensor):
                 raise ParameterTypeError(f"`preview` must be a PreviewSensor (got {type(self.preview).__name__})")
-        if self.model_vehicle is not None and not isinstance(self.model_vehicle, Vehicle):
-            raise TypeError(f"`model_vehicle` must be a Vehicle (got {type(self.model_vehicle).__name__})")
-        if self.model_damper is not None and not isinstance(self.model_damper, SigmoidDamper):
-            raise TypeError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
+        for name, cls in (("vehicle", Vehicle), ("damper", SigmoidDamper), ("actuator", Actuator),
+                          ("model_vehicle", Vehicle), ("model_damper", SigmoidDamper)):
+            value = getattr(self, name)
+            if not isinstance(value, cls) and not (value is None and name.startswith("model_")):
+                article = "an" if cls.__name__[0] in "AEIOU" else "a"
+                raise ParameterTypeError(f"`{name}` must be {article} {cls.__name__} from mrsuspension.params "
+                                         f"(got {type(value).__name__})")
+        for name in ("passive_damping", "ideal_actuator"):
+            object.__setattr__(self, name, flag(name, getattr(self, name)))
+        if not isinstance(self.label, str):
+            raise ParameterTypeError(f"`label` must be a string (got {type(self.label).__name__})")
         if self.road is None:
             from ..roads import Bump
             object.__setattr__(self, "road", Bump())

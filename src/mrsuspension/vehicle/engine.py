@@ -48,7 +48,8 @@ from ..control import Controller, Passive, laws
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
-from ..errors import ParameterError
+from .._validate import flag
+from ..errors import ParameterError, ParameterTypeError
 from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
                                  track_settings)
 from ..mathfn import use_compiled_ufunc
@@ -171,6 +172,10 @@ class VehicleScenario:
                                      f"(got {self.model_vehicle.kind!r})")
         if self.model_damper is not None and not isinstance(self.model_damper, SigmoidDamper):
             raise ParameterError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
+        for name in ("passive_damping", "ideal_actuator", "preview"):
+            object.__setattr__(self, name, flag(name, getattr(self, name)))
+        if not isinstance(self.label, str):
+            raise ParameterTypeError(f"`label` must be a string (got {type(self.label).__name__})")
         if isinstance(self.controller, Controller):
             object.__setattr__(self, "controller", PerCorner(self.controller))
         if not isinstance(self.controller, (PerCorner, ModalSkyhook)):
