@@ -289,6 +289,18 @@ def test_unknown_controller_parameter_is_rejected():
         make_controller("skyhook", gain=3.0)
 
 
+@pytest.mark.parametrize("name, weight", [("clipped_lqr", "q_tire"), ("pred_lqr", "q_tire"),
+                                          ("dd_smc_comfort", "q_deflection")])
+def test_lqr_weights_without_a_riccati_solution_are_named(name, weight):
+    """An overflowing weight failed in scipy's Riccati solver with its own words
+    ('Reordering of (A, B) failed ...') and a numpy cast warning, naming no weight."""
+    from mrsuspension.errors import ParameterError
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError, match=rf"the LQR weights \(.*{weight}=1e\+300.*give weights within"):
+            simulate(Scenario(controller=make_controller(name, **{weight: 1e300})), t_end=0.002, engine="numpy")
+
+
 def test_sliding_mode_parameter_errors():
     with pytest.raises(ValueError, match=r"`variant` must be 'dd_smc', 'smc' or 'smith'"):
         SlidingMode(variant="pid")

@@ -8,12 +8,14 @@ with its ``s`` argument.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
 from .._validate import nonnegative, positive
+from ..errors import ParameterError
 from ..model import StateSpace
 from ..params import SigmoidDamper
 from . import laws
@@ -37,9 +39,22 @@ def lqr_solution(plant: StateSpace, q_body_acc: float, q_deflection: float, q_ti
     Q = q_body_acc * C1.T @ C1 + q_deflection * c2.T @ c2 + q_tire * c3.T @ c3
     N = q_body_acc * C1.T @ D1
     R = q_body_acc * D1.T @ D1 + r
-    from scipy.linalg import solve_continuous_are  # scipy.linalg loads on first design
-    X = solve_continuous_are(plant.A, plant.B, Q, R, s=N)
-    return np.linalg.solve(R, plant.B.T @ X + N.T), X
+    from scipy.linalg import LinAlgError, solve_continuous_are  # scipy.linalg loads on first design
+    fix = (f"the LQR weights (q_body_acc={q_body_acc:g}, q_deflection={q_deflection:g}, q_tire={q_tire:g}, "
+           f"r={r:g}) {{}}; give weights within a few orders of magnitude of the defaults "
+           "(clipped_lqr: q_body_acc=1, q_deflection=1e4, q_tire=1e5, r=1e-6)")
+    with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
+        warnings.simplefilter("always")
+        try:
+            X = solve_continuous_are(plant.A, plant.B, Q, R, s=N)
+            K = np.linalg.solve(R, plant.B.T @ X + N.T)
+        except (ValueError, LinAlgError):
+            X = K = np.full(1, np.nan)
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(X))):
+        raise ParameterError(fix.format("give no finite stabilising Riccati solution"))
+    for w in caught:     # a solve that succeeded keeps its warnings
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return K, X
 
 
 def check_lqr_weights(obj) -> None:
