@@ -209,6 +209,8 @@ def files(tmp_path_factory):
     put("tune_training_list.toml", 'training = ["iso-B"]\n' + _tune().replace(
         '[training]\nroads = ["iso-B"]\nspeeds = [20.0]\nseeds = [0]\n', ""))
     put("sensors_2ms.toml", "sample_time = 0.002\n")
+    put("ctrl_replace.toml", 'controller = "pred_lqr"\ndelay_ms = 28.0\nlayout = "replace"\n')
+    put("ctrl_layout_typo.toml", 'controller = "skyhook"\nlayout = "replce"\n')
     for name, delay in (("ctrl_delay_text.toml", '"28"'), ("ctrl_delay_huge.toml", "1e9")):
         put(name, f'controller = "skyhook"\ndelay_ms = {delay}\n[params]\nsky_damping = 100.0\n')
     for name, text in (("sweep_list", b"[1, 2]"), ("sweep_latin1", latin1)):
@@ -603,6 +605,15 @@ row("simulate --controller mpc --param horizon=1e300", ("`horizon`", "1e+303 con
 
 row("sweep {dir} --out {dir}/s10", ("study file", "is a directory"))
 row("tune {dir} --out {dir}/t17", ("tune file", "is a directory"))
+
+# A controller file's `layout` / `delay_ms` (what export builds the law for) ran ignored in the
+# simulator, unchecked ("replce" too), against the options that set them there.
+row("simulate --controller-file {ctrl_replace_toml}", ("ctrl_replace.toml", "`layout` = 'replace'", "--layout replace"))
+row("simulate --controller-file {ctrl_replace_toml} --layout replace --delay-ms 0,28",
+    ("ctrl_replace.toml", "`delay_ms` = 28", "`--delay-ms` is 0,28", "give --delay-ms 28"))
+row("simulate --vehicle {vehicle_ok_toml} --controller-file {ctrl_replace_toml}", ("`layout` = 'replace'", "--layout"))
+row("simulate --controller-file {ctrl_layout_typo_toml}", ("ctrl_layout_typo.toml", "`layout` must be 'parallel' or 'replace'"))
+row("runtime replay {sensors_csv} --controller-file {ctrl_layout_typo_toml}", ("ctrl_layout_typo.toml", "`layout`"))
 
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))

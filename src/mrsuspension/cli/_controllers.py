@@ -10,7 +10,7 @@ from ..control.registry import (controller_class, load_controller_file, make_con
 from ..errors import ParameterError
 
 __all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit",
-           "check_horizon", "warn_unread_preview", "check_design_delay_used"]
+           "check_horizon", "warn_unread_preview", "check_design_delay_used", "check_file_settings_used"]
 
 
 def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
@@ -190,3 +190,28 @@ def check_design_delay_used(choices, args, shown=None) -> None:
         names = ", ".join(shown if shown is not None else [c.label for c in choices]) or "(none)"
         raise ParameterError(f"`--design-delay-ms` is the design delay of dd_smc, smc, smith and dd_smc_comfort; "
                              f"no listed controller ({names}) takes it: drop it or add one of them")
+
+
+def check_file_settings_used(choices, args) -> None:
+    """Refuse a controller file's ``layout`` or ``delay_ms`` (what ``export`` builds the law
+    for) that the simulator's own options contradict: ``--layout`` and ``--delay-ms`` (or
+    ``--design-delay-ms``) set them here, and the file's value was silently ignored."""
+    from ..control.registry import controller_file_settings
+    from ._args import parse_values
+    delays = parse_values(args.delay_ms, "--delay-ms")
+    design = None if args.design_delay_ms is None else parse_values(args.design_delay_ms, "--design-delay-ms")
+    for c in choices:
+        if c.source is None:
+            continue
+        given = controller_file_settings(c.source)
+        layout = given.get("layout", args.layout)
+        if layout != args.layout:
+            raise ParameterError(f"controller file {c.source}: `layout` = {layout!r}, but this run's `--layout` is "
+                                 f"{args.layout!r} (the simulator takes the layout from its option): give "
+                                 f"--layout {layout} or remove `layout` from the file")
+        d, target = given.get("delay_ms"), delays if design is None else design
+        if d is not None and not (len(target) == 1 and abs(target[0] - d) <= 1e-9 * max(1.0, d)):
+            option = "--delay-ms" if design is None else "--design-delay-ms"
+            raise ParameterError(f"controller file {c.source}: `delay_ms` = {d:g}, but this run's `{option}` is "
+                                 f"{getattr(args, option[2:].replace('-', '_'))} (the simulator takes the delay "
+                                 f"from its options): give {option} {d:g} or remove `delay_ms` from the file")

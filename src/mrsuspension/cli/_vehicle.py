@@ -34,7 +34,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     from ..vehicle import PerCorner, VehicleRoad, VehicleScenario
     from ..vehicle.control import VEHICLE_CONTROLLERS
     from ..vehicle.io import load_vehicle
-    from ._controllers import (_fields, check_design_delay_used, check_horizon, controller_choices,
+    from ._controllers import (_fields, check_design_delay_used, check_file_settings_used, check_horizon, controller_choices,
                                current_file_limit, warn_unread_preview)
     from ._args import simulate_seeds as _seeds
 
@@ -81,6 +81,7 @@ def build_vehicle_scenarios(args) -> tuple[list, list[dict], object]:
     current_file_limit(choices, damper, args)
     # a vehicle law (modal_skyhook) has no design delay either
     check_design_delay_used(choices, args, shown=names + [c.label for c in choices if c.source is not None])
+    check_file_settings_used(choices, args)
     for n, kw in vehicle_params.items():
         VEHICLE_CONTROLLERS[n](**kw)            # validates the gains now, before any run
     by_name = iter(c for c in choices if c.source is None)

@@ -29,16 +29,11 @@ _DELAY_FIELDS = ("design_delay", "horizon")
 
 
 def _file_settings(args) -> dict:
-    """Top-level ``delay_ms`` / ``layout`` of the controller file(s), if any."""
-    import tomllib
+    """Top-level ``delay_ms`` / ``layout`` of the controller file(s), if any (validated)."""
+    from ..control.registry import controller_file_settings
     out: dict = {}
     for f in getattr(args, "controller_file", []) or []:
-        try:
-            with open(f, "rb") as fh:
-                data = tomllib.load(fh)
-        except (OSError, tomllib.TOMLDecodeError):
-            continue  # controller_choices reports the file
-        out |= {k: data[k] for k in ("delay_ms", "layout") if k in data}
+        out |= controller_file_settings(f)
     return out
 
 
@@ -56,14 +51,8 @@ def _delay_and_layout(args, require: bool = True) -> None:
     aware = cls is not None and any(f.name in _DELAY_FIELDS for f in fields(cls))
     given = _file_settings(args)
     if args.delay_ms is None and "delay_ms" in given:
-        from .._validate import plausible
-        try:      # the file's own name for it, not --delay-ms ("28" or true are not read as numbers)
-            args.delay_ms = plausible("delay_ms", given["delay_ms"], "delay_ms")
-        except ParameterError as exc:
-            raise ParameterError(f"controller file: {exc}") from None
+        args.delay_ms = given["delay_ms"]
     if args.layout is None and "layout" in given:
-        if given["layout"] not in ("parallel", "replace"):
-            raise ParameterError(f"controller file: `layout` must be 'parallel' or 'replace' (got {given['layout']!r})")
         args.layout = given["layout"]
     missing = [opt for opt, v in (("--delay-ms", args.delay_ms), ("--layout", args.layout)) if v is None]
     if require and aware and missing:

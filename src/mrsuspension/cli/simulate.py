@@ -11,7 +11,7 @@ from ._args import (RECORD_BUDGET, add_budget_args, comma_list, damper_option, d
                     metric_text as _f, precheck_simulate as precheck, record_plan,
                     say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import (add_controller_args, check_horizon, controller_choices, current_file_limit,
-                           check_design_delay_used, warn_unread_preview)
+                           check_design_delay_used, check_file_settings_used, warn_unread_preview)
 from ..errors import ParameterError
 
 __all__ = ["register", "build_scenarios", "record_plan", "load_stops", "quarter_vehicle", "RECORD_BUDGET"]
@@ -153,6 +153,7 @@ def build_scenarios(args) -> tuple[list, list[dict]]:
         damper = damper_option(args.damper, "--damper")
     current_file_limit(choices, damper, args)
     check_design_delay_used(choices, args)
+    check_file_settings_used(choices, args)
     vehicle = plant_vehicle(args)
     model_vehicle = quarter_vehicle(args.model_vehicle) if getattr(args, "model_vehicle", None) else None
     model_damper = None

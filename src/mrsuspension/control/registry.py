@@ -346,4 +346,34 @@ def load_controller_file(path) -> tuple[str, dict]:
         if valid and k not in valid:
             raise ParameterError(f"{path}: controller {name!r} has no parameter {k!r}; "
                                  f"its parameters: {', '.join(valid)}")
+    controller_file_settings(path, data)     # a `layout = "replce"` is refused wherever the file is read
     return name, params
+
+
+#: The top-level keys of a controller file that say what ``export`` builds the law for.
+CONTROLLER_FILE_SETTINGS = ("delay_ms", "layout")
+
+
+def controller_file_settings(path, data: dict | None = None) -> dict:
+    """The validated top-level ``delay_ms`` [ms] and ``layout`` of a controller file
+    (those it gives; ``data``: the file's parsed TOML, read from ``path`` if None)."""
+    path = Path(path)
+    if data is None:
+        from .._files import read_text
+        try:
+            data = tomllib.loads(read_text(path, "controller file"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+    out = {}
+    if "delay_ms" in data:
+        from .._validate import plausible
+        try:      # the file's own name for it ("28" or true are not read as numbers)
+            out["delay_ms"] = plausible("delay_ms", data["delay_ms"], "delay_ms")
+        except ParameterError as exc:
+            raise ParameterError(f"controller file {path}: {exc}") from None
+    if "layout" in data:
+        if data["layout"] not in ("parallel", "replace"):
+            raise ParameterError(f"controller file {path}: `layout` must be 'parallel' or 'replace' "
+                                 f"(got {data['layout']!r})")
+        out["layout"] = data["layout"]
+    return out
