@@ -209,6 +209,10 @@ def files(tmp_path_factory):
     put("tune_training_list.toml", 'training = ["iso-B"]\n' + _tune().replace(
         '[training]\nroads = ["iso-B"]\nspeeds = [20.0]\nseeds = [0]\n', ""))
     put("sensors_2ms.toml", "sample_time = 0.002\n")
+    put("stops_typo.toml", "[stops]\nfree_travel_compression_m = 0.02\nfree_travel_rebound_m = 0.08\n"
+        "stiffnes_N_m = 1e5\n")
+    put("stops_neg.toml", "[stops]\nfree_travel_compression_m = -0.02\nfree_travel_rebound_m = 0.08\n"
+        "stiffness_N_m = 1e5\n")
     put("ctrl_replace.toml", 'controller = "pred_lqr"\ndelay_ms = 28.0\nlayout = "replace"\n')
     put("ctrl_layout_typo.toml", 'controller = "skyhook"\nlayout = "replce"\n')
     for name, delay in (("ctrl_delay_text.toml", '"28"'), ("ctrl_delay_huge.toml", "1e9")):
@@ -605,6 +609,10 @@ row("simulate --controller mpc --param horizon=1e300", ("`horizon`", "1e+303 con
 
 row("sweep {dir} --out {dir}/s10", ("study file", "is a directory"))
 row("tune {dir} --out {dir}/t17", ("tune file", "is a directory"))
+
+# A stops file's key or value errors named neither the option nor the file.
+row("simulate --stops {stops_typo_toml}", ("`--stops`", "stops_typo.toml", "'stiffnes_N_m'"))
+row("simulate --stops {stops_neg_toml}", ("`--stops`", "stops_neg.toml", "`free_travel_compression` must be positive"))
 
 # A controller file's `layout` / `delay_ms` (what export builds the law for) ran ignored in the
 # simulator, unchecked ("replce" too), against the options that set them there.

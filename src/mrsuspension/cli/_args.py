@@ -528,7 +528,10 @@ def load_stops(path: str | Path):
         raise ParameterError(f"`--stops`: {exc}") from None
     if set(data) != {"stops"}:
         raise ParameterError(f"`--stops`: {path} must hold one [stops] table (found {sorted(data)})")
-    return TravelStops.from_dict(data["stops"])
+    try:
+        return TravelStops.from_dict(data["stops"])
+    except ValueError as exc:      # a value's or a key's error: in the words of the file
+        raise ParameterError(f"`--stops`: {path}: {exc}") from None
 
 
 @contextlib.contextmanager
