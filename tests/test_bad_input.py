@@ -610,6 +610,10 @@ row("simulate --controller mpc --param horizon=1e300", ("`horizon`", "1e+303 con
 row("sweep {dir} --out {dir}/s10", ("study file", "is a directory"))
 row("tune {dir} --out {dir}/t17", ("tune file", "is a directory"))
 
+# A t_end off the plant's step grid was rounded to the nearest step while the output kept it.
+for cmd in ("simulate", "simulate --vehicle {vehicle_ok_toml}", "bound", "tune {tune_ok_toml} --out {dir}/t20"):
+    row(f"{cmd} --t-end 0.50005", ("`--t-end` (0.50005 s) must be a whole number of steps", "give 0.5 or 0.5001"))
+
 # A stops file's key or value errors named neither the option nor the file.
 row("simulate --stops {stops_typo_toml}", ("`--stops`", "stops_typo.toml", "'stiffnes_N_m'"))
 row("simulate --stops {stops_neg_toml}", ("`--stops`", "stops_neg.toml", "`free_travel_compression` must be positive"))

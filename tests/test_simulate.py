@@ -288,6 +288,14 @@ def test_other_grid_errors():
         simulate(Scenario(), t_end=0.1, engine="fortran")
 
 
+def test_t_end_off_the_step_grid_is_refused():
+    """t_end = 0.01005 s at dt = 0.1 ms ran 100 steps (0.01 s) while reporting 0.01005 s."""
+    with pytest.raises(ValueError, match=r"`t_end` \(0.01005 s\) must be a whole number of steps of `dt` "
+                                         r"\(0.0001 s\); give 0.01 or 0.0101"):
+        simulate(Scenario(), t_end=0.01005, engine="numpy")
+    assert simulate(Scenario(), t_end=0.3, engine="numpy", record=False).success     # 0.3 / 1e-4 rounds off
+
+
 def test_scenario_rejects_bad_parts():
     with pytest.raises(TypeError, match=r"`road` must be a road"):
         Scenario(road="bump")

@@ -43,10 +43,14 @@ def _main(args) -> int:
         if not args.t_end > 0:
             raise ParameterError("`--t-end` must be positive [s]")
         over["t_end"] = args.t_end
-    spec = replace(spec, **over)
     if args.t_end is not None and args.t_end < spec.control_dt:
         raise ParameterError(f"`--t-end` ({args.t_end:g} s) must cover at least one controller sample "
                              f"(`run.control_dt` = {spec.control_dt:g} s of {args.file})")
+    try:
+        spec = replace(spec, **over)
+    except ParameterError as exc:       # the grid's check, in the words of the option
+        raise ParameterError(str(exc).replace("`run.t_end`", "`--t-end`") if "t_end" in over else str(exc)) \
+            from None
     # Every check before tune.db is created or a scheduler is waited for (the file's own
     # values are checked by load_tune_file).
     roads = len(spec.training) + len(spec.test)

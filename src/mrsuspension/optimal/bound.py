@@ -348,7 +348,8 @@ def _grid(t_end: float, dt: float, control_dt: float, substep: float, delay: flo
     m = _whole(f"`substep` ({substep:g} s) must divide `control_dt` ({control_dt:g} s) into whole "
                "substeps", control_dt / substep)
     q = _whole(f"`substep` ({substep:g} s) must be a whole multiple of `dt` ({dt:g} s)", substep / dt)
-    n_steps = int(round(t_end / dt))
+    from ..simulate.scenario import whole_steps
+    n_steps = whole_steps(t_end, dt)
     if n_steps % sub:
         raise ParameterError(f"`t_end` ({t_end:g} s) must be a whole number of controller samples "
                              f"({control_dt:g} s)")

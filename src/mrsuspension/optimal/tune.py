@@ -105,6 +105,15 @@ class TuneSpec:
     choose: dict = field(default_factory=dict)
     engine: str | None = None
 
+    def __post_init__(self) -> None:
+        from .._validate import renamed
+        from ..simulate.scenario import make_grid
+        try:        # the grid every generation runs on, checked before the first
+            make_grid(self.t_end, self.dt, self.control_dt, 1)
+        except ParameterError as exc:
+            raise ParameterError(renamed(str(exc), {k: f"run.{k}" for k in ("t_end", "dt", "control_dt")})) \
+                from None
+
     @property
     def plant_steps_per_generation(self) -> int:
         return self.population * len(self.training) * int(round(self.t_end / self.dt))

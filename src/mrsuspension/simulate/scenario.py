@@ -24,7 +24,8 @@ from ..errors import ParameterError, ParameterTypeError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 
-__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "StepGrid", "make_grid", "DIVERGENCE_LIMITS"]
+__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "StepGrid", "make_grid", "whole_steps",
+           "DIVERGENCE_LIMITS"]
 
 #: |state| beyond these marks a scenario as diverged: 1 m of body travel or
 #: suspension stroke, 50 m/s of velocity -- far outside any physical car.
@@ -153,6 +154,17 @@ class StepGrid:
         return self.n_steps // self.record_every + 1
 
 
+def whole_steps(t_end: float, dt: float) -> int:
+    """The number of plant steps of ``dt`` in ``t_end`` (both positive [s]), or raise
+    unless it is a whole number (a remainder was once rounded off, unsaid)."""
+    n = int(round(t_end / dt))
+    if abs(t_end / dt - n) > 1e-6 + 1e-12 * n:
+        lo, hi = math.floor(t_end / dt), math.ceil(t_end / dt)
+        raise ParameterError(f"`t_end` ({t_end:.10g} s) must be a whole number of steps of `dt` ({dt:g} s); "
+                             f"give {lo * dt:.10g} or {hi * dt:.10g}")
+    return n
+
+
 def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> StepGrid:
     """Validate the step sizes and build the grid."""
     for name, v in (("t_end", t_end), ("dt", dt), ("control_dt", control_dt)):
@@ -163,7 +175,7 @@ def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> 
     sub = control_dt / dt
     if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
         raise ParameterError(f"`control_dt` ({control_dt:g} s) must be a whole multiple of `dt` ({dt:g} s)")
-    n = int(round(t_end / dt))
+    n = whole_steps(t_end, dt)
     if n < 1:
         raise ParameterError(f"`t_end` ({t_end:g} s) must cover at least one step of `dt` ({dt:g} s)")
     if not isinstance(record_every, (int, np.integer)) or record_every < 1:
