@@ -209,6 +209,12 @@ def files(tmp_path_factory):
     put("tune_training_list.toml", 'training = ["iso-B"]\n' + _tune().replace(
         '[training]\nroads = ["iso-B"]\nspeeds = [20.0]\nseeds = [0]\n', ""))
     put("sensors_2ms.toml", "sample_time = 0.002\n")
+    put("stops_typo.toml", "[stops]\nfree_travel_compression_m = 0.02\nfree_travel_rebound_m = 0.08\n"
+        "stiffnes_N_m = 1e5\n")
+    put("stops_neg.toml", "[stops]\nfree_travel_compression_m = -0.02\nfree_travel_rebound_m = 0.08\n"
+        "stiffness_N_m = 1e5\n")
+    put("ctrl_replace.toml", 'controller = "pred_lqr"\ndelay_ms = 28.0\nlayout = "replace"\n')
+    put("ctrl_layout_typo.toml", 'controller = "skyhook"\nlayout = "replce"\n')
     for name, delay in (("ctrl_delay_text.toml", '"28"'), ("ctrl_delay_huge.toml", "1e9")):
         put(name, f'controller = "skyhook"\ndelay_ms = {delay}\n[params]\nsky_damping = 100.0\n')
     for name, text in (("sweep_list", b"[1, 2]"), ("sweep_latin1", latin1)):
@@ -604,6 +610,23 @@ row("simulate --controller mpc --param horizon=1e300", ("`horizon`", "1e+303 con
 row("sweep {dir} --out {dir}/s10", ("study file", "is a directory"))
 row("tune {dir} --out {dir}/t17", ("tune file", "is a directory"))
 
+# A t_end off the plant's step grid was rounded to the nearest step while the output kept it.
+for cmd in ("simulate", "simulate --vehicle {vehicle_ok_toml}", "bound", "tune {tune_ok_toml} --out {dir}/t20"):
+    row(f"{cmd} --t-end 0.50005", ("`--t-end` (0.50005 s) must be a whole number of steps", "give 0.5 or 0.5001"))
+
+# A stops file's key or value errors named neither the option nor the file.
+row("simulate --stops {stops_typo_toml}", ("`--stops`", "stops_typo.toml", "'stiffnes_N_m'"))
+row("simulate --stops {stops_neg_toml}", ("`--stops`", "stops_neg.toml", "`free_travel_compression` must be positive"))
+
+# A controller file's `layout` / `delay_ms` (what export builds the law for) ran ignored in the
+# simulator, unchecked ("replce" too), against the options that set them there.
+row("simulate --controller-file {ctrl_replace_toml}", ("ctrl_replace.toml", "`layout` = 'replace'", "--layout replace"))
+row("simulate --controller-file {ctrl_replace_toml} --layout replace --delay-ms 0,28",
+    ("ctrl_replace.toml", "`delay_ms` = 28", "`--delay-ms` is 0,28", "give --delay-ms 28"))
+row("simulate --vehicle {vehicle_ok_toml} --controller-file {ctrl_replace_toml}", ("`layout` = 'replace'", "--layout"))
+row("simulate --controller-file {ctrl_layout_typo_toml}", ("ctrl_layout_typo.toml", "`layout` must be 'parallel' or 'replace'"))
+row("runtime replay {sensors_csv} --controller-file {ctrl_layout_typo_toml}", ("ctrl_layout_typo.toml", "`layout`"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))
@@ -904,3 +927,13 @@ def test_wheelbase_preview_on_a_quarter_car_is_refused_by_name():
 
     with pytest.raises(ParameterError, match=r"`preview` \(wheelbase preview\) needs a half or full car.*preview_sensor"):
         VehicleScenario(vehicle=VehicleModel.quarter(), preview=True)
+
+
+@pytest.mark.parametrize("name", ["passive_damping", "ideal_actuator", "preview"])
+def test_vehicle_scenario_flags_are_booleans(name):
+    """A flag given as text was read by its truth value (``ideal_actuator="no"`` ran the
+    ideal actuator); it is refused by name."""
+    from mrsuspension.errors import ParameterError
+    from mrsuspension.vehicle import VehicleModel, VehicleScenario
+    with pytest.raises(ParameterError, match=rf"`{name}` must be True or False \(got 'no'\)"):
+        VehicleScenario(vehicle=VehicleModel.quarter(), **{name: "no"})

@@ -288,6 +288,14 @@ def test_other_grid_errors():
         simulate(Scenario(), t_end=0.1, engine="fortran")
 
 
+def test_t_end_off_the_step_grid_is_refused():
+    """t_end = 0.01005 s at dt = 0.1 ms ran 100 steps (0.01 s) while reporting 0.01005 s."""
+    with pytest.raises(ValueError, match=r"`t_end` \(0.01005 s\) must be a whole number of steps of `dt` "
+                                         r"\(0.0001 s\); give 0.01 or 0.0101"):
+        simulate(Scenario(), t_end=0.01005, engine="numpy")
+    assert simulate(Scenario(), t_end=0.3, engine="numpy", record=False).success     # 0.3 / 1e-4 rounds off
+
+
 def test_scenario_rejects_bad_parts():
     with pytest.raises(TypeError, match=r"`road` must be a road"):
         Scenario(road="bump")
@@ -299,6 +307,25 @@ def test_scenario_rejects_bad_parts():
         Scenario(x0=(0.0, 0.0))
     with pytest.raises(ValueError, match=r"`ideal_actuator` needs a force law"):
         simulate(Scenario(controller=make_controller("skyhook_onoff"), ideal_actuator=True), t_end=0.01)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(vehicle={"sprung_mass": 320.0}), r"`vehicle` must be a Vehicle"),
+    (dict(damper=None), r"`damper` must be a SigmoidDamper"),
+    (dict(actuator=0.028), r"`actuator` must be an Actuator"),
+    (dict(model_vehicle={"sprung_mass": 320.0}), r"`model_vehicle` must be a Vehicle"),
+    # a string's truth value: "no" kept c_s and ran the ideal actuator
+    (dict(passive_damping="no"), r"`passive_damping` must be True or False"),
+    (dict(ideal_actuator="no"), r"`ideal_actuator` must be True or False"),
+    (dict(label=5), r"`label` must be a string"),
+])
+def test_scenario_refuses_parts_of_the_wrong_type_by_name(kw, match):
+    """A part of the wrong type was taken as given: an AttributeError deep in the packing,
+    or a flag read by its truth value (``passive_damping="no"`` ran as True)."""
+    from mrsuspension.errors import ParameterError
+    with pytest.raises(ParameterError, match=match):
+        Scenario(**kw)
+    assert Scenario(passive_damping=np.bool_(False)).passive_damping is False
 
 
 @pytest.mark.parametrize("spec", ["iso-Z", "iso-", "cobblestone", "iso-C:wavelet"])

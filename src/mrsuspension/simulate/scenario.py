@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .._validate import finite_array
+from .._validate import finite_array, flag
 from ..actuator import lag_gains
 from ..control import Controller, Passive
 from ..control import laws
@@ -24,7 +24,8 @@ from ..errors import ParameterError, ParameterTypeError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 
-__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "StepGrid", "make_grid", "DIVERGENCE_LIMITS"]
+__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "StepGrid", "make_grid", "whole_steps",
+           "DIVERGENCE_LIMITS"]
 
 #: |state| beyond these marks a scenario as diverged: 1 m of body travel or
 #: suspension stroke, 50 m/s of velocity -- far outside any physical car.
@@ -88,10 +89,17 @@ class Scenario:
             from ..preview_sensor import PreviewSensor
             if not isinstance(self.preview, PreviewSensor):
                 raise ParameterTypeError(f"`preview` must be a PreviewSensor (got {type(self.preview).__name__})")
-        if self.model_vehicle is not None and not isinstance(self.model_vehicle, Vehicle):
-            raise TypeError(f"`model_vehicle` must be a Vehicle (got {type(self.model_vehicle).__name__})")
-        if self.model_damper is not None and not isinstance(self.model_damper, SigmoidDamper):
-            raise TypeError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
+        for name, cls in (("vehicle", Vehicle), ("damper", SigmoidDamper), ("actuator", Actuator),
+                          ("model_vehicle", Vehicle), ("model_damper", SigmoidDamper)):
+            value = getattr(self, name)
+            if not isinstance(value, cls) and not (value is None and name.startswith("model_")):
+                article = "an" if cls.__name__[0] in "AEIOU" else "a"
+                raise ParameterTypeError(f"`{name}` must be {article} {cls.__name__} from mrsuspension.params "
+                                         f"(got {type(value).__name__})")
+        for name in ("passive_damping", "ideal_actuator"):
+            object.__setattr__(self, name, flag(name, getattr(self, name)))
+        if not isinstance(self.label, str):
+            raise ParameterTypeError(f"`label` must be a string (got {type(self.label).__name__})")
         if self.road is None:
             from ..roads import Bump
             object.__setattr__(self, "road", Bump())
@@ -146,6 +154,17 @@ class StepGrid:
         return self.n_steps // self.record_every + 1
 
 
+def whole_steps(t_end: float, dt: float) -> int:
+    """The number of plant steps of ``dt`` in ``t_end`` (both positive [s]), or raise
+    unless it is a whole number (a remainder was once rounded off, unsaid)."""
+    n = int(round(t_end / dt))
+    if abs(t_end / dt - n) > 1e-6 + 1e-12 * n:
+        lo, hi = math.floor(t_end / dt), math.ceil(t_end / dt)
+        raise ParameterError(f"`t_end` ({t_end:.10g} s) must be a whole number of steps of `dt` ({dt:g} s); "
+                             f"give {lo * dt:.10g} or {hi * dt:.10g}")
+    return n
+
+
 def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> StepGrid:
     """Validate the step sizes and build the grid."""
     for name, v in (("t_end", t_end), ("dt", dt), ("control_dt", control_dt)):
@@ -156,7 +175,7 @@ def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> 
     sub = control_dt / dt
     if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
         raise ParameterError(f"`control_dt` ({control_dt:g} s) must be a whole multiple of `dt` ({dt:g} s)")
-    n = int(round(t_end / dt))
+    n = whole_steps(t_end, dt)
     if n < 1:
         raise ParameterError(f"`t_end` ({t_end:g} s) must cover at least one step of `dt` ({dt:g} s)")
     if not isinstance(record_every, (int, np.integer)) or record_every < 1:
