@@ -288,12 +288,18 @@ def test_other_grid_errors():
         simulate(Scenario(), t_end=0.1, engine="fortran")
 
 
-def test_t_end_off_the_step_grid_is_refused():
-    """t_end = 0.01005 s at dt = 0.1 ms ran 100 steps (0.01 s) while reporting 0.01005 s."""
+def test_t_end_off_the_step_grid_is_refused_where_it_is_typed_and_rounded_where_computed():
+    """``--t-end 0.01005`` at dt = 0.1 ms ran 100 steps (0.01 s) while reporting 0.01005 s:
+    the readers of typed values (the CLI, study and tune files) refuse it with
+    ``exact=True``; the API rounds a computed t_end to the nearest step, and the
+    result's time says where it ended."""
+    from mrsuspension.simulate.scenario import make_grid
     with pytest.raises(ValueError, match=r"`t_end` \(0.01005 s\) must be a whole number of steps of `dt` "
                                          r"\(0.0001 s\); give 0.01 or 0.0101"):
-        simulate(Scenario(), t_end=0.01005, engine="numpy")
-    assert simulate(Scenario(), t_end=0.3, engine="numpy", record=False).success     # 0.3 / 1e-4 rounds off
+        make_grid(0.01005, 1e-4, 1e-3, 1, exact=True)
+    assert make_grid(0.3, 1e-4, 1e-3, 1, exact=True).n_steps == 3000      # 0.3 / 1e-4 rounds off
+    res = simulate(Scenario(), t_end=0.01004, engine="numpy")
+    assert res.time[-1] == pytest.approx(0.01, abs=1e-15)
 
 
 def test_scenario_rejects_bad_parts():

@@ -448,6 +448,12 @@ def precheck_simulate(args, corners: int = 1) -> list[int]:
         plausible("--control-dt", args.control_dt, "sample_time")
         if args.speed is not None:
             plausible("--speed", args.speed, "road_model_speed")
+    from .._validate import renamed
+    from ..simulate.scenario import whole_steps
+    try:        # a typed --t-end off the step grid would be rounded off unsaid
+        whole_steps(args.t_end, args.dt)
+    except ParameterError as exc:
+        raise ParameterError(renamed(str(exc), {"t_end": "--t-end", "dt": "--dt"})) from None
     if args.control_dt > args.t_end:
         raise ParameterError(f"`--control-dt` ({args.control_dt:g} s) must not exceed `--t-end` ({args.t_end:g} s): "
                              "the law would sample once; give the controller sample time in s, e.g. 0.001")

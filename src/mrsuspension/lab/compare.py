@@ -204,7 +204,7 @@ def compare_run(time, road, body_acceleration, suspension_deflection, tire_load=
                         passive_damping=passive_damping, label=f"replay of {source or 'rig run'}")
     every = h / dt
     record_every = int(round(every)) if abs(every - round(every)) < 1e-6 and round(every) >= 1 else 1
-    res = simulate(scenario, t_end=dt * round(duration / dt), dt=dt, control_dt=control_dt,   # on the grid
+    res = simulate(scenario, t_end=duration, dt=dt, control_dt=control_dt,
                    record_every=record_every, engine=engine)
     sim_raw = {"body_acceleration": res.body_acceleration[0],
                "suspension_deflection": res.suspension_deflection[0],
@@ -315,7 +315,7 @@ def rig_example(path, *, duration: float = 12.0, sample_rate: float = 500.0, see
     car = Vehicle(sprung_mass=352.0)
     scenario = Scenario(controller=make_controller(controller), road=SampledRoad(t, z),
                         vehicle=car, actuator=Actuator.from_response_times(0.021, 0.027))
-    res = simulate(scenario, t_end=1e-4 * round(float(t[-1]) / 1e-4), dt=1e-4, record_every=int(round(1 / (fs * 1e-4))),
+    res = simulate(scenario, t_end=float(t[-1]), dt=1e-4, record_every=int(round(1 / (fs * 1e-4))),
                    engine="numba")
     res.raise_if_diverged()
     k = np.minimum(np.arange(n), res.time.size - 1)

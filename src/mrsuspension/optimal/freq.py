@@ -532,7 +532,7 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
             steps = np.rint(windows / dt).astype(int)
             out, plant_steps, n_sim = [], 0, sum(len(b) for b in batches)
             for group, s_g in zip(batches, (settle, tm["reference_settle"])):
-                t_g = dt * max(1, round((s_g + span) / dt))     # the span's whole cycles, on the plant grid
+                t_g = s_g + span
                 if progress:
                     progress(f"freq: {len(group)} scenarios x {t_g:g} s on the {engine} engine")
                 res, a_g, l_g = _window_rms(group, t_g, np.tile(steps, len(group) // nf), dt=dt,

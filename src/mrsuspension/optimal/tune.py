@@ -109,7 +109,7 @@ class TuneSpec:
         from .._validate import renamed
         from ..simulate.scenario import make_grid
         try:        # the grid every generation runs on, checked before the first
-            make_grid(self.t_end, self.dt, self.control_dt, 1)
+            make_grid(self.t_end, self.dt, self.control_dt, 1, exact=True)
         except ParameterError as exc:
             raise ParameterError(renamed(str(exc), {k: f"run.{k}" for k in ("t_end", "dt", "control_dt")})) \
                 from None

@@ -156,7 +156,11 @@ class StepGrid:
 
 def whole_steps(t_end: float, dt: float) -> int:
     """The number of plant steps of ``dt`` in ``t_end`` (both positive [s]), or raise
-    unless it is a whole number (a remainder was once rounded off, unsaid)."""
+    unless it is a whole number. The readers of what a user types (the CLI's ``--t-end``,
+    study and tune files, the bound's record) call it: a remainder there was rounded
+    off unsaid (``--t-end 0.01005`` ran 0.01 s and reported 0.01005 s).
+    :func:`make_grid` rounds a computed ``t_end`` to the nearest step (the result's
+    ``time`` gives the end it ran to)."""
     n = int(round(t_end / dt))
     if abs(t_end / dt - n) > 1e-6 + 1e-12 * n:
         lo, hi = math.floor(t_end / dt), math.ceil(t_end / dt)
@@ -165,8 +169,9 @@ def whole_steps(t_end: float, dt: float) -> int:
     return n
 
 
-def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> StepGrid:
-    """Validate the step sizes and build the grid."""
+def make_grid(t_end: float, dt: float, control_dt: float, record_every: int, *, exact: bool = False) -> StepGrid:
+    """Validate the step sizes and build the grid: ``t_end`` rounded to the nearest plant
+    step, or with ``exact`` refused unless it is a whole number of them (:func:`whole_steps`)."""
     for name, v in (("t_end", t_end), ("dt", dt), ("control_dt", control_dt)):
         if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
             raise ParameterError(f"`{name}` must be a positive number of seconds (got {v!r})")
@@ -175,7 +180,7 @@ def make_grid(t_end: float, dt: float, control_dt: float, record_every: int) -> 
     sub = control_dt / dt
     if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
         raise ParameterError(f"`control_dt` ({control_dt:g} s) must be a whole multiple of `dt` ({dt:g} s)")
-    n = whole_steps(t_end, dt)
+    n = whole_steps(t_end, dt) if exact else int(round(t_end / dt))
     if n < 1:
         raise ParameterError(f"`t_end` ({t_end:g} s) must cover at least one step of `dt` ({dt:g} s)")
     if not isinstance(record_every, (int, np.integer)) or record_every < 1:

@@ -621,7 +621,7 @@ def parse_study(text_or_data: str | Mapping, *, source_name: str = "<study>") ->
                     "e.g. control_dt_ms = 1.0")
     try:
         from ..simulate.scenario import make_grid
-        make_grid(settings["t_end"], settings["dt"], settings["control_dt"], 1)
+        make_grid(settings["t_end"], settings["dt"], settings["control_dt"], 1, exact=True)
     except ValueError as exc:     # its names are the study's keys
         raise _fail("[study]: " + renamed(str(exc), {k: f"study.{k}" for k in ("t_end", "dt", "control_dt")})) \
             from None
