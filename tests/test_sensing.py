@@ -256,6 +256,22 @@ def test_sensing_needs_the_controller_sample_time():
         simulate_sensed([Scenario()], SensorSet(sample_time=2e-3), t_end=0.01)
 
 
+@pytest.mark.parametrize("kw, match", [
+    (dict(scenarios=None), r"`scenarios` must be a Scenario or a sequence of them"),
+    (dict(scenarios=["x"]), r"`scenarios\[0\]` must be a Scenario \(got str\)"),
+    (dict(progress=5), r"`progress` must be None or a callable"),
+    (dict(record="no"), r"`record` must be True or False"),
+    (dict(record_sensing=1), r"`record_sensing` must be True or False \(got 1\)"),
+    (dict(record_every=2.5), r"`record_every` must be a positive integer \(got 2.5\)"),
+])
+def test_sensed_loop_refuses_bad_run_arguments_by_name(kw, match):
+    from mrsuspension.simulate import Scenario
+    kw = dict(kw)
+    scs = kw.pop("scenarios", [Scenario()])
+    with pytest.raises(ParameterError, match=match):
+        simulate_sensed(scs, SensorSet(), t_end=0.01, engine="numpy", **kw)
+
+
 def test_quarter_car_refuses_the_vehicle_corners_body_velocity_filter():
     """The complementary body-velocity filter is the vehicle corners' (run_vehicles);
     the quarter car's sensed loop read the observer's velocity whatever it was set to,

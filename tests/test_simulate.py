@@ -288,6 +288,38 @@ def test_other_grid_errors():
         simulate(Scenario(), t_end=0.1, engine="fortran")
 
 
+#: Arguments every batched run (simulate, simulate_sensed, run_vehicles) refuses by
+#: name before any work: a bare TypeError from inside, or silently read by truth value.
+BAD_RUN_ARGUMENTS = [
+    ("scenarios", dict(scenarios=None), TypeError, r"`scenarios` must be a \w+ or a sequence of them \(got NoneType\)"),
+    ("scenarios", dict(scenarios="x"), TypeError, r"`scenarios` must be a \w+ or a sequence of them \(got str\)"),
+    ("scenarios", dict(scenarios=[]), ValueError, r"`scenarios` is empty; give at least one \w+"),
+    ("scenarios", dict(scenarios=["x"]), TypeError, r"`scenarios\[0\]` must be a \w+ \(got str\)"),
+    ("progress", dict(progress=5), TypeError, r"`progress` must be None or a callable"),
+    ("record", dict(record="no"), TypeError, r"`record` must be True or False \(got 'no'\)"),
+    ("record", dict(record=0), TypeError, r"`record` must be True or False \(got 0\)"),
+    ("record_every", dict(record_every=True), TypeError, r"`record_every` must be a positive integer \(got True\)"),
+    ("record_every", dict(record_every=2.5), TypeError, r"`record_every` must be a positive integer \(got 2.5\)"),
+    ("record_every", dict(record_every=0), ValueError, r"`record_every` must be a positive integer \(got 0\)"),
+]
+
+
+@pytest.mark.parametrize("name, kw, exc, match", BAD_RUN_ARGUMENTS, ids=[f"{r[0]}-{i}" for i, r in
+                                                                         enumerate(BAD_RUN_ARGUMENTS)])
+def test_simulate_refuses_bad_run_arguments_by_name(name, kw, exc, match):
+    from mrsuspension.errors import ParameterError
+    kw = dict(kw)
+    scs = kw.pop("scenarios", Scenario())
+    with pytest.raises(exc, match=match) as info:
+        simulate(scs, t_end=0.01, engine="auto", **kw)      # "auto" too: refused before the engine is chosen
+    assert isinstance(info.value, ParameterError)
+
+
+def test_simulate_keeps_numpy_integers_and_booleans_of_the_run_arguments():
+    res = simulate([Scenario()], t_end=0.002, engine="numpy", record_every=np.int64(2), record=np.True_)
+    assert res.time.shape == (11,)
+
+
 def test_t_end_off_the_step_grid_is_refused_where_it_is_typed_and_rounded_where_computed():
     """``--t-end 0.01005`` at dt = 0.1 ms ran 100 steps (0.01 s) while reporting 0.01005 s:
     the readers of typed values (the CLI, study and tune files) refuse it with

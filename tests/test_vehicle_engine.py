@@ -239,6 +239,22 @@ def test_vibration_total_value_uses_wk_we_and_the_axis_factors():
     assert out2["seat_a_wz_m_s2"] > 0.1
 
 
+@pytest.mark.parametrize("kw, match", [
+    (dict(scenarios=None), r"`scenarios` must be a VehicleScenario or a sequence of them"),
+    (dict(scenarios=[]), r"`scenarios` is empty; give at least one VehicleScenario"),
+    (dict(scenarios=[Scenario()]), r"`scenarios\[0\]` must be a VehicleScenario \(got Scenario\)"),
+    (dict(progress=5), r"`progress` must be None or a callable"),
+    (dict(record="no"), r"`record` must be True or False"),
+    (dict(record_sensing=1), r"`record_sensing` must be True or False \(got 1\)"),
+    (dict(record_every=True), r"`record_every` must be a positive integer \(got True\)"),
+])
+def test_run_vehicles_refuses_bad_run_arguments_by_name(kw, match):
+    kw = dict(kw)
+    scs = kw.pop("scenarios", [VehicleScenario(vehicle=FULL.vehicle)])
+    with pytest.raises(ParameterError, match=match):
+        run_vehicles(scs, t_end=0.01, engine="numpy", **kw)
+
+
 def test_vehicle_file_refuses_unknown_keys_by_name(tmp_path):
     base = (EXAMPLES / "vehicle_half.toml").read_text()
     bad = tmp_path / "bad.toml"

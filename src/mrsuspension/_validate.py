@@ -56,6 +56,50 @@ def flag(name: str, value) -> bool:
     return bool(value)
 
 
+def positive_int(name: str, value) -> int:
+    """Return ``value`` as int, or raise unless it is a whole number >= 1 (an int or a
+    numpy integer; a boolean or a float such as 2.5 is refused, not truncated)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ParameterTypeError(f"`{name}` must be a positive integer (got {value!r})")
+    if value < 1:
+        raise ParameterError(f"`{name}` must be a positive integer (got {value!r})")
+    return int(value)
+
+
+def batch(scenarios, kind: type) -> tuple:
+    """Return the scenarios of a batch as a tuple: one ``kind`` is a batch of one, else a
+    non-empty sequence of ``kind`` (an empty batch has no result to give, so it is
+    refused, as is anything that is not a scenario)."""
+    name = kind.__name__
+    if isinstance(scenarios, kind):
+        return (scenarios,)
+    if scenarios is None or isinstance(scenarios, (str, bytes, dict)) or not hasattr(scenarios, "__iter__"):
+        raise ParameterTypeError(f"`scenarios` must be a {name} or a sequence of them "
+                                 f"(got {type(scenarios).__name__})")
+    scs = tuple(scenarios)
+    if not scs:
+        raise ParameterError(f"`scenarios` is empty; give at least one {name}")
+    for i, sc in enumerate(scs):
+        if not isinstance(sc, kind):
+            raise ParameterTypeError(f"`scenarios[{i}]` must be a {name} (got {type(sc).__name__})")
+    return scs
+
+
+def run_arguments(scenarios, kind: type, *, record, record_every, progress, **flags) -> tuple:
+    """The checks every batched run (the quarter car, the sensed loop, the vehicles)
+    makes before any work: ``scenarios`` (:func:`batch`, returned as a tuple),
+    ``record`` and each of ``flags`` True or False, ``record_every`` a positive
+    integer, ``progress`` None or a callable."""
+    scs = batch(scenarios, kind)
+    for k, v in {"record": record, **flags}.items():
+        flag(k, v)
+    positive_int("record_every", record_every)
+    if progress is not None and not callable(progress):
+        raise ParameterTypeError(f"`progress` must be None or a callable taking the completed fraction "
+                                 f"(got {progress!r})")
+    return scs
+
+
 def finite_array(name: str, value, shape: tuple | None = None) -> np.ndarray:
     """Return ``value`` as a float array; raise on NaN/inf or a wrong shape."""
     try:

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from functools import partial
 import numpy as np
 
+from .._validate import run_arguments
 from ..actuator import lag_gains
 from ..errors import ParameterError
 from ..roads import ISO8608_CLASSES
@@ -345,8 +346,8 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     from ..simulate import Scenario, batch_kinds, choose_engine, numpy_cost
     from ..simulate.engine import run, step_chunk_numpy
 
-    if isinstance(scenarios, Scenario):
-        scenarios = [scenarios]
+    scenarios = run_arguments(scenarios, Scenario, record=record, record_every=record_every, progress=progress,
+                              record_sensing=record_sensing)
     if not isinstance(sensors, SensorSet):
         raise ParameterError(f"`sensors` must be a SensorSet (got {type(sensors).__name__})")
     if engine not in ("auto", "numpy", "numba"):

@@ -102,8 +102,6 @@ def _auto_engine(scenarios, t_end: float, dt: float, control_dt: float) -> str:
     """The engine ``engine="auto"`` picks for :func:`simulate` (:func:`choose_engine`)."""
     from ..control import PythonLaw
     scs = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
-    if not scs:
-        return "numba"
     if not (isinstance(dt, (int, float)) and dt > 0):
         return "numpy"      # which refuses the step by name
     return choose_engine(batch_kinds(scs, t_end, dt, control_dt),
@@ -161,9 +159,10 @@ def simulate(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt
     -------
     SimulationResult
     """
-    from .._validate import finite
+    from .._validate import finite, run_arguments
     from ..errors import ParameterError
 
+    scenarios = run_arguments(scenarios, Scenario, record=record, record_every=record_every, progress=progress)
     t_end_s = finite("t_end", t_end, "s")
     start_s = finite("metrics_start", metrics_start, "s")
     if t_end_s > 0 and start_s >= t_end_s:

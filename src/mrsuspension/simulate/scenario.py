@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .._validate import finite_array, flag
+from .._validate import batch, finite_array, flag, positive_int
 from ..actuator import lag_gains
 from ..control import Controller, Passive
 from ..control import laws
@@ -183,9 +183,7 @@ def make_grid(t_end: float, dt: float, control_dt: float, record_every: int, *, 
     n = whole_steps(t_end, dt) if exact else int(round(t_end / dt))
     if n < 1:
         raise ParameterError(f"`t_end` ({t_end:g} s) must cover at least one step of `dt` ({dt:g} s)")
-    if not isinstance(record_every, (int, np.integer)) or record_every < 1:
-        raise ParameterError(f"`record_every` must be a positive integer (got {record_every!r})")
-    return StepGrid(float(dt), float(control_dt), n, int(round(sub)), int(record_every))
+    return StepGrid(float(dt), float(control_dt), n, int(round(sub)), positive_int("record_every", record_every))
 
 
 @dataclass
@@ -217,9 +215,8 @@ class Batch:
 
 def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
     """Pack scenarios into engine arrays; validates what depends on the grid."""
+    scenarios = batch(scenarios, Scenario)
     n = len(scenarios)
-    if n == 0:
-        raise ParameterError("`scenarios` is empty; give at least one Scenario")
     pv = np.empty((len(PLANT_FIELDS), n))
     pd = np.empty((16, n))
     kind = np.empty(n, dtype=np.int64)
@@ -242,8 +239,6 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
     used = 1
     packs: dict = {}
     for i, sc in enumerate(scenarios):
-        if not isinstance(sc, Scenario):
-            raise ParameterTypeError(f"`scenarios[{i}]` must be a Scenario (got {type(sc).__name__})")
         veh = sc.plant_vehicle
         pv[:, i] = veh.plant_array()
         pd[:8, i] = sc.damper.plant_array()  # f0 at rest: docs/errata.md §2

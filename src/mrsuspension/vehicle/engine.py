@@ -47,7 +47,7 @@ from ..control import Controller, Passive, laws
 from ..control.preview import PREVIEW_AT
 from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
-from .._validate import flag
+from .._validate import batch, flag, run_arguments
 from ..errors import ParameterError, ParameterTypeError
 from ..estimation.sample import (BV_V, SP_DELAY, SS_U, TF_LEN, body_velocity, body_velocity_settings, track_point,
                                  track_settings)
@@ -279,12 +279,8 @@ class VehicleBatch:
 
 def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     """Pack scenarios into engine arrays (all of one vehicle kind)."""
+    scenarios = batch(scenarios, VehicleScenario)
     n = len(scenarios)
-    if n == 0:
-        raise ParameterError("`scenarios` is empty; give at least one VehicleScenario")
-    for i, sc in enumerate(scenarios):
-        if not isinstance(sc, VehicleScenario):
-            raise ParameterError(f"`scenarios[{i}]` must be a VehicleScenario (got {type(sc).__name__})")
     kind = scenarios[0].vehicle.kind
     if any(sc.vehicle.kind != kind for sc in scenarios):
         raise ParameterError("all scenarios of a vehicle batch must have the same `kind`; run each kind "
@@ -868,9 +864,8 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     VehicleResult
     """
     from .result import build_result
-    if isinstance(scenarios, VehicleScenario):
-        scenarios = [scenarios]
-    scenarios = tuple(scenarios)
+    scenarios = run_arguments(scenarios, VehicleScenario, record=record, record_every=record_every,
+                              progress=progress, record_sensing=record_sensing, kernel_roads=kernel_roads)
     try:
         grid = make_grid(t_end, dt, control_dt, record_every)
     except ValueError as exc:
@@ -879,8 +874,6 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
         raise ParameterError(f"`metrics_start` must be a non-negative time in s (got {metrics_start!r})")
     if engine not in ("numpy", "numba", "auto"):
         raise ParameterError(f"`engine` must be 'numpy', 'numba' or 'auto' (got {engine!r})")
-    if not isinstance(kernel_roads, (bool, np.bool_)):
-        raise ParameterError(f"`kernel_roads` must be True or False (got {kernel_roads!r})")
     b = pack_vehicles(scenarios, grid)
     if record:    # states, body and corner channels, before the run allocates them
         check_record_memory(8.0 * grid.n_record * b.n * (b.nx + b.nb + N_CH * b.nc), b.n, grid.n_record)
