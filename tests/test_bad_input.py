@@ -937,3 +937,33 @@ def test_vehicle_scenario_flags_are_booleans(name):
     from mrsuspension.vehicle import VehicleModel, VehicleScenario
     with pytest.raises(ParameterError, match=rf"`{name}` must be True or False \(got 'no'\)"):
         VehicleScenario(vehicle=VehicleModel.quarter(), **{name: "no"})
+
+
+class _Stop(Exception):
+    pass
+
+
+@pytest.mark.parametrize("keys, named", [
+    ('delay_ms = 28\nlayout = "replace"\n', "`delay_ms` = 28 and `layout` = 'replace' are not used"),
+    ('layout = "replace"\n', "`layout` = 'replace' is not used"),
+])
+def test_reproduce_warns_in_one_line_that_a_controller_files_delay_and_layout_are_not_used(
+        keys, named, warm, tmp_path, capsys, monkeypatch):
+    """reproduce runs every controller at the report's own delays and layouts: a controller
+    file's delay_ms and layout (export's) cannot apply there, so one warning line says so
+    (its [params] are used) before any step runs (the step store is where it stops here)."""
+    import mrsuspension.experiments.resume as resume
+
+    def stop(*a, **k):
+        raise _Stop
+    monkeypatch.setattr(resume, "StepStore", stop)
+    f = tmp_path / "c.toml"
+    f.write_text(f'controller = "skyhook"\n{keys}[params]\nsky_damping = 3000.0\n')
+    with pytest.raises(_Stop):
+        main(["reproduce", "--quick", "--out", str(tmp_path / "r"), "--controller-file", str(f)])
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "warning:" in ln]
+    assert len(warned) == 1 and named in warned[0] and "only its [params] are" in warned[0], warned
+    f.write_text('controller = "skyhook"\n[params]\nsky_damping = 3000.0\n')
+    with pytest.raises(_Stop):
+        main(["reproduce", "--quick", "--out", str(tmp_path / "r2"), "--controller-file", str(f)])
+    assert "warning" not in capsys.readouterr().err

@@ -10,7 +10,8 @@ from ..control.registry import (controller_class, load_controller_file, make_con
 from ..errors import ParameterError
 
 __all__ = ["add_controller_args", "ControllerChoice", "controller_choices", "current_file_limit",
-           "check_horizon", "warn_unread_preview", "check_design_delay_used", "check_file_settings_used"]
+           "check_horizon", "warn_unread_preview", "check_design_delay_used", "check_file_settings_used",
+           "warn_file_settings_unread"]
 
 
 def add_controller_args(p, *, current_file: bool = True, law_module: bool = True) -> None:
@@ -215,3 +216,19 @@ def check_file_settings_used(choices, args) -> None:
             raise ParameterError(f"controller file {c.source}: `delay_ms` = {d:g}, but this run's `{option}` is "
                                  f"{getattr(args, option[2:].replace('-', '_'))} (the simulator takes the delay "
                                  f"from its options): give {option} {d:g} or remove `delay_ms` from the file")
+
+
+def warn_file_settings_unread(choices, command: str, why: str) -> None:
+    """One warning line per controller file that gives ``delay_ms`` or ``layout`` (what
+    ``export`` builds the law for) to ``command``, which cannot use them (``why``): only
+    the file's ``[params]`` are read there. Not refused: the same file serves ``export``."""
+    import warnings
+
+    from ..control.registry import controller_file_settings
+    for c in choices:
+        given = {} if c.source is None else controller_file_settings(c.source)
+        if given:
+            keys = " and ".join(f"`{k}` = {v:g}" if k == "delay_ms" else f"`{k}` = {v!r}"
+                                for k, v in given.items())
+            warnings.warn(f"controller file {c.source}: {keys} {'is' if len(given) == 1 else 'are'} not used by "
+                          f"`{command}`, {why}; only its [params] are (the keys are for export)")

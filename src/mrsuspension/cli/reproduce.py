@@ -51,7 +51,7 @@ def _main(args) -> int:
         from ..control import controller_names
         from ..experiments.control_benchmark import BENCHMARK_CONTROLLERS
         from ..experiments.setup import ALL_CONTROLLERS
-        from ._controllers import controller_choices
+        from ._controllers import controller_choices, warn_file_settings_unread
         known = set(controller_names())
         # every controller the report runs (the paper's, the baselines, the benchmark's)
         names = [n for n in dict.fromkeys(ALL_CONTROLLERS + BENCHMARK_CONTROLLERS)
@@ -60,6 +60,8 @@ def _main(args) -> int:
             from ..control.registry import load_controller_file
             names = [n for n in names if n not in {load_controller_file(f)[0] for f in args.controller_file}]
         choices = controller_choices(names, args)
+        warn_file_settings_unread(choices, "reproduce", "which runs each controller at the report's own "
+                                  "delays (0-45 ms) and layouts")
         setup = setup.with_(controller_params={c.name: dict(c.params) for c in choices if c.params})
     # Every finished step is kept in OUT/.resume: an interrupted run resumes, and a rerun
     # with the same inputs and code loads what it finished (--fresh: compute again).
