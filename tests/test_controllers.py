@@ -193,6 +193,27 @@ def test_every_semi_active_law_respects_passivity():
     assert np.all(np.abs(res.damper_force).max(axis=1) > 10.0)   # every damper did something
 
 
+def test_mpc_keeps_a_zero_prediction_horizon_and_a_block_growth_below_one():
+    """Both are meaningful, so both stay: ``horizon`` = 0 is the predictor's horizon (the
+    QP's is ``horizon_s``, refused at 0), the law without delay compensation; a
+    ``block_growth`` below 1 mirrors the move blocking (long blocks first), still a
+    partition of the QP's horizon. Both pack to finite law parameters."""
+    from mrsuspension.control.mpc import MPC, _blocks
+    assert MPC(horizon=0.0).horizon_samples(1e-3, Actuator(delay=0.028)) == 0
+    blocks = _blocks(250, 8, 0.5)
+    lengths = [n for _, n in blocks]
+    assert blocks[0] == (0, 1) and sum(lengths) == 250 and lengths[1:] == sorted(lengths[1:], reverse=True)
+    assert all(a + n == b for (a, n), (b, _) in zip(blocks[:-1], blocks[1:]))
+    with pytest.raises(ValueError, match=r"`horizon_s` must be positive"):
+        MPC(horizon_s=0.0)
+    with pytest.raises(ValueError, match=r"`block_growth` must be positive"):
+        MPC(block_growth=0.0)
+    from mrsuspension.params import SigmoidDamper
+    for kw in (dict(horizon=0.0), dict(block_growth=0.5)):
+        packed = MPC(**kw).pack(SS, SigmoidDamper(), 1e-3, Actuator(delay=0.028))
+        assert np.all(np.isfinite(packed.params)), kw
+
+
 # ---------------------------------------------------------------------------
 # physics direction: skyhook at the body resonance, groundhook at wheel hop
 # ---------------------------------------------------------------------------

@@ -384,9 +384,12 @@ class MPC(_Predictive):
         Force blocks (decision variables), 1..8: the first block is one
         sample, the others split the rest of the horizon (default 8).
     block_growth : float
-        Ratio of the lengths of successive force blocks after the first
-        (default 1.5: short blocks near the present, long ones at the end;
-        1: even).
+        Ratio of the lengths of successive force blocks after the first, any
+        positive number (default 1.5: short blocks near the present, long ones
+        at the end; 1: even; below 1 the mirror image, long blocks first and
+        short ones where the terminal cost takes over: a coarser but valid
+        move blocking, the QP as well posed). Blocks that round to no sample
+        are dropped, at either extreme.
     road_block_growth : float
         The same ratio for the preview term's road blocks (default 1.15).
     terminal_weight : float
@@ -422,7 +425,8 @@ class MPC(_Predictive):
         Box re-linearisations (and solves) per sample (default 1).
     horizon, substeps, model_vehicle, model_damper
         The predictor's, as for ``pred_lqr`` (``horizon``: the prediction over the
-        delay, not the QP's).
+        delay, not the QP's; 0 predicts nothing, the law's uncompensated
+        baseline against the actuator delay).
     """
 
     horizon_s: float = 0.25
