@@ -366,6 +366,27 @@ def test_scenario_refuses_parts_of_the_wrong_type_by_name(kw, match):
     assert Scenario(passive_damping=np.bool_(False)).passive_damping is False
 
 
+def test_parameter_sets_store_numpy_numbers_as_floats_of_the_same_value():
+    """``Vehicle(sprung_mass=np.array(320.))`` kept the 0-d array in the frozen dataclass;
+    every numpy number of a parameter set is now stored as the Python float of its
+    value, and a 0-d boolean or string array is refused as its scalar is."""
+    from mrsuspension.errors import ParameterTypeError
+    from mrsuspension.params import Actuator, SigmoidDamper, TravelStops, Vehicle
+    from mrsuspension.vehicle.params import VehicleModel
+    v = Vehicle(sprung_mass=np.array(320.0), unsprung_mass=np.float32(40.5), spring_stiffness=np.int64(20000))
+    assert [type(x) for x in (v.sprung_mass, v.unsprung_mass, v.spring_stiffness)] == [float] * 3
+    assert (v.sprung_mass, v.unsprung_mass, v.spring_stiffness) == (320.0, 40.5, 20000.0)
+    assert v == Vehicle(sprung_mass=320.0, unsprung_mass=40.5, spring_stiffness=20000.0)
+    assert type(Actuator(delay=np.array(0.028)).delay) is float and Actuator(delay=np.array(0.028)).delay == 0.028
+    assert type(SigmoidDamper(a=np.float64(2.0)).a) is float
+    assert type(TravelStops(np.array(0.05), 0.05, 1e5).free_travel_compression) is float
+    assert type(VehicleModel.quarter().with_(sprung_mass=np.array(320.0)).sprung_mass) is float
+    assert Vehicle(sprung_mass=3, unsprung_mass=40).sprung_mass == 3      # a Python number is kept as given
+    for bad in (np.array(True), np.array("320")):
+        with pytest.raises(ParameterTypeError, match=r"`sprung_mass` must be a real number"):
+            Vehicle(sprung_mass=bad)
+
+
 @pytest.mark.parametrize("spec", ["iso-Z", "iso-", "cobblestone", "iso-C:wavelet"])
 def test_unknown_road_class_is_rejected(spec):
     with pytest.raises(ValueError, match=r"`road` .* is unknown; valid: bump, eq22, iso-A"):

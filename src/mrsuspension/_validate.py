@@ -35,6 +35,9 @@ def finite(name: str, value: float, unit: str = "") -> float:
     (a boolean is not a number: ``true`` is refused, not read as 1.0)."""
     if isinstance(value, (bool, np.bool_)):
         raise ParameterTypeError(f"`{name}` must be a real number, not a boolean (got {value!r})")
+    if isinstance(value, np.ndarray) and value.dtype.kind not in "iuf":
+        # float(np.array(True)) or float(np.array("320")) would succeed
+        raise ParameterTypeError(f"`{name}` must be a real number (got {value!r})")
     if isinstance(value, (str, bytes)):
         # float("320") would succeed and leave a string in a frozen dataclass
         raise ParameterTypeError(f"`{name}` must be a real number, not a string (got {value!r}); "
@@ -46,6 +49,18 @@ def finite(name: str, value: float, unit: str = "") -> float:
     if not math.isfinite(v):
         raise ParameterError(f"`{name}` must be finite (got {v}{' ' + unit if unit else ''})")
     return v
+
+
+def numbers_as_float(obj) -> None:
+    """Store each numpy number among the fields of the dataclass ``obj`` (a numpy scalar
+    or a 0-d numeric array such as ``np.array(320.0)``) as the Python float of the same
+    value, in place (a frozen dataclass too); the field checks then see floats. Booleans,
+    strings and arrays of more than one element are left for the checks to refuse."""
+    import dataclasses
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, (np.generic, np.ndarray)) and np.ndim(v) == 0 and np.asarray(v).dtype.kind in "iuf":
+            object.__setattr__(obj, f.name, float(v))
 
 
 def flag(name: str, value) -> bool:

@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import ParameterError, ParameterTypeError
-from ._validate import finite, nonnegative, positive
+from ._validate import finite, nonnegative, numbers_as_float, positive
 
 __all__ = ["Vehicle", "TravelStops", "SigmoidDamper", "Actuator", "LN20", "SIGMOID_FIELDS", "TIRE_CONTACTS",
            "GRAVITY"]
@@ -74,6 +74,7 @@ class TravelStops:
     progression: float = 0.0
 
     def __post_init__(self) -> None:
+        numbers_as_float(self)
         positive("free_travel_compression", self.free_travel_compression, "m")
         positive("free_travel_rebound", self.free_travel_rebound, "m")
         nonnegative("stiffness", self.stiffness, "N/m")
@@ -146,6 +147,7 @@ class Vehicle:
     stops: TravelStops | None = None
 
     def __post_init__(self) -> None:
+        numbers_as_float(self)
         for name, unit in (("sprung_mass", "kg"), ("unsprung_mass", "kg"),
                            ("spring_stiffness", "N/m"), ("tire_stiffness", "N/m")):
             positive(name, getattr(self, name), unit)
@@ -240,6 +242,7 @@ class SigmoidDamper:
     offset: Literal["preload", "force"] = "preload"
 
     def __post_init__(self) -> None:
+        numbers_as_float(self)
         if self.offset not in ("preload", "force"):
             raise ParameterError(f"`offset` must be 'preload' (f0 absorbed in the static equilibrium) "
                                  f"or 'force' (f0 acts as Eq. 1 prints it) (got {self.offset!r})")
@@ -326,6 +329,7 @@ class Actuator:
     max_delay: float = 0.1
 
     def __post_init__(self) -> None:
+        numbers_as_float(self)
         d = finite("delay", self.delay, "s")
         if d < 0:
             raise ParameterError(f"`delay` must be non-negative (got {d:g} s); a delay cannot be negative")

@@ -23,7 +23,7 @@ from typing import Literal
 
 import numpy as np
 
-from .._validate import nonnegative, plausible
+from .._validate import nonnegative, numbers_as_float, plausible
 from ..errors import ParameterError
 from ..params import TIRE_CONTACTS, Actuator, SigmoidDamper, TravelStops, Vehicle
 
@@ -96,6 +96,7 @@ class Corner:
     stops: TravelStops | None = None
 
     def __post_init__(self) -> None:
+        numbers_as_float(self)
         for name, kind in (("unsprung_mass", "unsprung_mass"), ("spring_stiffness", "stiffness"),
                            ("tire_stiffness", "stiffness"), ("passive_damping", "damping"),
                            ("tire_damping", "damping")):
@@ -159,6 +160,7 @@ class VehicleModel:
     seat_position: tuple = (0.0, 0.0)
 
     def __post_init__(self) -> None:
+        numbers_as_float(self)
         if self.kind not in KINDS:
             raise ParameterError(f"`kind` must be one of {', '.join(KINDS)} (got {self.kind!r})")
         _check(plausible, "sprung_mass", self.sprung_mass, "sprung_mass")
