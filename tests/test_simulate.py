@@ -288,6 +288,38 @@ def test_other_grid_errors():
         simulate(Scenario(), t_end=0.1, engine="fortran")
 
 
+#: Arguments every batched run (simulate, simulate_sensed, run_vehicles) refuses by
+#: name before any work: a bare TypeError from inside, or silently read by truth value.
+BAD_RUN_ARGUMENTS = [
+    ("scenarios", dict(scenarios=None), TypeError, r"`scenarios` must be a \w+ or a sequence of them \(got NoneType\)"),
+    ("scenarios", dict(scenarios="x"), TypeError, r"`scenarios` must be a \w+ or a sequence of them \(got str\)"),
+    ("scenarios", dict(scenarios=[]), ValueError, r"`scenarios` is empty; give at least one \w+"),
+    ("scenarios", dict(scenarios=["x"]), TypeError, r"`scenarios\[0\]` must be a \w+ \(got str\)"),
+    ("progress", dict(progress=5), TypeError, r"`progress` must be None or a callable"),
+    ("record", dict(record="no"), TypeError, r"`record` must be True or False \(got 'no'\)"),
+    ("record", dict(record=0), TypeError, r"`record` must be True or False \(got 0\)"),
+    ("record_every", dict(record_every=True), TypeError, r"`record_every` must be a positive integer \(got True\)"),
+    ("record_every", dict(record_every=2.5), TypeError, r"`record_every` must be a positive integer \(got 2.5\)"),
+    ("record_every", dict(record_every=0), ValueError, r"`record_every` must be a positive integer \(got 0\)"),
+]
+
+
+@pytest.mark.parametrize("name, kw, exc, match", BAD_RUN_ARGUMENTS, ids=[f"{r[0]}-{i}" for i, r in
+                                                                         enumerate(BAD_RUN_ARGUMENTS)])
+def test_simulate_refuses_bad_run_arguments_by_name(name, kw, exc, match):
+    from mrsuspension.errors import ParameterError
+    kw = dict(kw)
+    scs = kw.pop("scenarios", Scenario())
+    with pytest.raises(exc, match=match) as info:
+        simulate(scs, t_end=0.01, engine="auto", **kw)      # "auto" too: refused before the engine is chosen
+    assert isinstance(info.value, ParameterError)
+
+
+def test_simulate_keeps_numpy_integers_and_booleans_of_the_run_arguments():
+    res = simulate([Scenario()], t_end=0.002, engine="numpy", record_every=np.int64(2), record=np.True_)
+    assert res.time.shape == (11,)
+
+
 def test_t_end_off_the_step_grid_is_refused_where_it_is_typed_and_rounded_where_computed():
     """``--t-end 0.01005`` at dt = 0.1 ms ran 100 steps (0.01 s) while reporting 0.01005 s:
     the readers of typed values (the CLI, study and tune files) refuse it with
@@ -332,6 +364,27 @@ def test_scenario_refuses_parts_of_the_wrong_type_by_name(kw, match):
     with pytest.raises(ParameterError, match=match):
         Scenario(**kw)
     assert Scenario(passive_damping=np.bool_(False)).passive_damping is False
+
+
+def test_parameter_sets_store_numpy_numbers_as_floats_of_the_same_value():
+    """``Vehicle(sprung_mass=np.array(320.))`` kept the 0-d array in the frozen dataclass;
+    every numpy number of a parameter set is now stored as the Python float of its
+    value, and a 0-d boolean or string array is refused as its scalar is."""
+    from mrsuspension.errors import ParameterTypeError
+    from mrsuspension.params import Actuator, SigmoidDamper, TravelStops, Vehicle
+    from mrsuspension.vehicle.params import VehicleModel
+    v = Vehicle(sprung_mass=np.array(320.0), unsprung_mass=np.float32(40.5), spring_stiffness=np.int64(20000))
+    assert [type(x) for x in (v.sprung_mass, v.unsprung_mass, v.spring_stiffness)] == [float] * 3
+    assert (v.sprung_mass, v.unsprung_mass, v.spring_stiffness) == (320.0, 40.5, 20000.0)
+    assert v == Vehicle(sprung_mass=320.0, unsprung_mass=40.5, spring_stiffness=20000.0)
+    assert type(Actuator(delay=np.array(0.028)).delay) is float and Actuator(delay=np.array(0.028)).delay == 0.028
+    assert type(SigmoidDamper(a=np.float64(2.0)).a) is float
+    assert type(TravelStops(np.array(0.05), 0.05, 1e5).free_travel_compression) is float
+    assert type(VehicleModel.quarter().with_(sprung_mass=np.array(320.0)).sprung_mass) is float
+    assert Vehicle(sprung_mass=3, unsprung_mass=40).sprung_mass == 3      # a Python number is kept as given
+    for bad in (np.array(True), np.array("320")):
+        with pytest.raises(ParameterTypeError, match=r"`sprung_mass` must be a real number"):
+            Vehicle(sprung_mass=bad)
 
 
 @pytest.mark.parametrize("spec", ["iso-Z", "iso-", "cobblestone", "iso-C:wavelet"])
