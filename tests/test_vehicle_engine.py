@@ -247,6 +247,8 @@ def test_vibration_total_value_uses_wk_we_and_the_axis_factors():
     (dict(record="no"), r"`record` must be True or False"),
     (dict(record_sensing=1), r"`record_sensing` must be True or False \(got 1\)"),
     (dict(record_every=True), r"`record_every` must be a positive integer \(got True\)"),
+    # it was ignored without a word: there are no readings to keep without sensors
+    (dict(record_sensing=True), r"`record_sensing` keeps the sensors' readings and estimates: give `sensors`"),
 ])
 def test_run_vehicles_refuses_bad_run_arguments_by_name(kw, match):
     kw = dict(kw)

@@ -866,6 +866,9 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     from .result import build_result
     scenarios = run_arguments(scenarios, VehicleScenario, record=record, record_every=record_every,
                               progress=progress, record_sensing=record_sensing, kernel_roads=kernel_roads)
+    if record_sensing and sensors is None:
+        raise ParameterError("`record_sensing` keeps the sensors' readings and estimates: give `sensors` "
+                             "(a SensorSet), or leave it False")
     try:
         grid = make_grid(t_end, dt, control_dt, record_every)
     except ValueError as exc:
