@@ -249,6 +249,30 @@ def test_full_car_on_identical_tracks_has_no_roll_and_is_the_lumped_half_car():
     assert _rel_err(tl[:, 0] + tl[:, 1], rh.corner_series["tire_load"][0, :, 0]) <= 1e-9
 
 
+@pytest.mark.parametrize("make", [_half, _full])
+def test_corner_view_uses_each_scenarios_own_geometry(make):
+    """A batch of two cars with different CG positions and track: each scenario's
+    corner view (``corner(i)``: body height and velocity above the corner, tyre
+    deflection) is that car's own T_i q, the same as the scenario run alone (the
+    reference: a batch of one) bit for bit. (The view read the first scenario's
+    corner map for every scenario before: z and dz above the corner 7 % off here.)"""
+    cars = [make(), make(front_axle_to_cg=1.0, rear_axle_to_cg=1.8,
+                     **({"track_width": 1.4} if make is _full else {}))]
+    scs = [VehicleScenario(vehicle=v, controller=PassiveMR(current=1.0), road=Bump(speed=SPEED)) for v in cars]
+    both = run_vehicles(scs, t_end=0.05, engine="numpy")
+    alone = run_vehicles(scs[1], t_end=0.05, engine="numpy")
+    np.testing.assert_array_equal(both.states[1], alone.states[0])
+    T = cars[1].corner_map()
+    nb, nc = cars[1].n_body, cars[1].n_corners
+    for i in range(nc):
+        got = both.corner(i)
+        np.testing.assert_array_equal(got.states[1], alone.corner(i).states[0])
+        np.testing.assert_array_equal(got.tire_deflection[1], alone.corner(i).tire_deflection[0])
+        np.testing.assert_allclose(got.states[1, :, 0], alone.states[0, :, :nb] @ T[i], rtol=1e-15, atol=0)
+        np.testing.assert_allclose(got.states[1, :, 2], alone.states[0, :, nb + nc:2 * nb + nc] @ T[i],
+                                   rtol=1e-15, atol=0)
+
+
 # ---------------------------------------------------------------------------
 # roads under the car
 # ---------------------------------------------------------------------------

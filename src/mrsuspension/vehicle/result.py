@@ -125,12 +125,18 @@ class VehicleResult(ScenarioStatus):
                                 "current_applied", "damper_force"))
         if self.states is not None:
             sc0 = self.scenarios[0].vehicle
-            T = sc0.corner_map()
             nb, nc = sc0.n_body, sc0.n_corners
             nv = nb + nc
             X = self.states
-            z = X[:, :, :nb] @ T[i]
-            dz = X[:, :, nv:nv + nb] @ T[i]
+            # Each scenario's own corner map: a batch may mix geometries (CG, wheelbase,
+            # track), and the body above corner i is T_i q of that scenario's car.
+            rows = np.array([sc.vehicle.corner_map()[i] for sc in self.scenarios])
+            z = np.empty(X.shape[:2])
+            dz = np.empty(X.shape[:2])
+            for row in np.unique(rows, axis=0):
+                same = np.flatnonzero((rows == row).all(axis=1))
+                z[same] = X[same, :, :nb] @ row
+                dz[same] = X[same, :, nv:nv + nb] @ row
             states = np.stack((z, X[:, :, nb + i], dz, X[:, :, nv + nb + i]), axis=-1)
             cs = self.corner_series
             road = cs["road"][:, :, i]
