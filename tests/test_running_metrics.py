@@ -51,6 +51,28 @@ def test_metrics_only_equals_series_metrics(engine, t_end):
     assert scenario_metrics(bare, 0, excitation_start=0.05)["body_acc_settling_time_s"] > 0
 
 
+def test_series_metrics_count_from_metrics_start_as_the_running_ones():
+    """With ``metrics_start`` > 0 the metrics a recorded run computes from its series
+    (Wk, tyre-load peak and index, lift-off fraction) use the window of its running
+    metrics, so a recorded run and a metrics-only run (the reference: the running
+    accumulators, which count from ``metrics_start``) give the same metrics. (The
+    series' ones counted from t = 0 before: here Wk 2-17 % and a tyre-load peak 45 % off.)"""
+    sc = _batch()
+    full = simulate(sc, t_end=0.3, engine="numpy", metrics_start=0.1)
+    bare = simulate(sc, t_end=0.3, engine="numpy", metrics_start=0.1, record=False)
+    assert full.metrics_start == bare.metrics_start == pytest.approx(0.1, abs=1e-12)
+    for i, s in enumerate(sc):
+        start = getattr(s.road, "start", 0.0)
+        want = scenario_metrics(bare, i, excitation_start=start)
+        got = scenario_metrics(full, i, excitation_start=start)
+        assert set(got) == set(want)
+        for key, ref in want.items():
+            if isinstance(ref, float):
+                assert got[key] == pytest.approx(ref, rel=1e-9, abs=0), (i, key)
+            else:
+                assert got[key] == ref, (i, key)
+
+
 def test_running_metrics_agree_between_engines():
     sc = _batch()
     # 0.25 s: past both bumps (the later one ends at 0.23 s); every accumulator is compared.

@@ -98,6 +98,25 @@ def test_running_metrics_follow_the_1_khz_records(vehicle, ctrl, road):
                 assert got == pytest.approx(want, abs=1e-3), (c, key)
 
 
+def test_recorded_metrics_count_from_metrics_start_as_the_running_ones():
+    """With ``metrics_start`` > 0 a recorded run's metrics (a_v and its components, each
+    corner's Wk, tyre-load peak and index, from the 10 kHz series) count from
+    ``metrics_start`` as the running ones do (the reference: the same run without
+    records, whose accumulators count from there), to rounding. (The series' values
+    counted from t = 0 before: 1-18 % off here.)"""
+    sc = VehicleScenario(vehicle=HALF, controller=make_vehicle_controller("skyhook"), road=VehicleRoad(Bump()))
+    full = run_vehicles(sc, t_end=0.3, engine="numpy", metrics_start=0.1)
+    bare = run_vehicles(sc, t_end=0.3, engine="numpy", metrics_start=0.1, record=False)
+    assert full.metrics_start == bare.metrics_start == full.corner(0).metrics_start == pytest.approx(0.1, abs=1e-12)
+    got, want = full.metrics(0), bare.metrics(0)
+    for key, v in want["metrics"].items():
+        assert got["metrics"][key] == (v if not isinstance(v, float) else pytest.approx(v, rel=1e-9)), key
+    for c in full.corner_names:
+        for key in ("body_acc_weighted_rms_m_s2", "tire_load_peak_N", "tire_load_rms_over_static",
+                    "lift_off_fraction"):
+            assert got["corners"][c][key] == pytest.approx(want["corners"][c][key], rel=1e-9, abs=1e-12), (c, key)
+
+
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_vehicle_on_stationary_roads_tracks_no_settling_and_changes_nothing_else(engine):
     """As on the quarter car (``test_running_metrics``): full cars on random roads alone track

@@ -13,7 +13,7 @@ from . import metrics
 from .simulate import SimulationResult
 from .simulate.result import RUNNING_METRICS, running_metrics
 
-__all__ = ["scenario_metrics", "running_metrics", "SIGNALS", "RUNNING_METRICS", "METRIC_UNITS",
+__all__ = ["scenario_metrics", "running_metrics", "series_start", "SIGNALS", "RUNNING_METRICS", "METRIC_UNITS",
            "metric_key"]
 
 #: (result attribute, key prefix, unit suffix)
@@ -58,7 +58,9 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
     None (null in JSON).
 
     RMS and peaks come from the engine's running metrics (every plant step).
-    Settling, Wk and the tyre-load index come from the recorded series, or,
+    Settling, Wk, the tyre-load peak and index come from the recorded series
+    (Wk, the tyre-load peak and index over the running metrics' window, from the
+    run's ``metrics_start``: :func:`series_start`), or,
     for a metrics-only result (``record=False``), from the engine's running
     accumulators, which follow the same definitions at every plant step
     (settling only for the default band and the road's own excitation start).
@@ -72,17 +74,19 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
     if result.states is not None and result.status[i] == "ok":
         t = result.time
         fs = 1.0 / (t[1] - t[0])
-        out["tire_load_peak_N"] = float(metrics.peak(result.tire_load[i]))
+        # The series' metrics over the running metrics' window (from metrics_start).
+        start = series_start(result)
+        out["tire_load_peak_N"] = float(metrics.peak(result.tire_load[i], t=t, start=start))
         if settling:
             for attr, key, unit in SIGNALS:
                 st = metrics.settling(t, getattr(result, attr)[i], start=excitation_start, rel_band=rel_band)
                 out[f"{key}_settling_time_s"] = None if np.isnan(st.time) else float(st.time)
         if weighted and t.size > 64 and fs > 200.0:
-            c = metrics.comfort(result.body_acceleration[i], fs)
+            c = metrics.comfort(result.body_acceleration[i], fs, start=start)
             out["body_acc_weighted_rms_m_s2"] = float(c.weighted_rms)
             out["comfort_class"] = " / ".join(c.labels)
         veh = result.scenarios[i].vehicle
-        tl = metrics.tire_load_index(result.tire_load[i], veh, t=t)
+        tl = metrics.tire_load_index(result.tire_load[i], veh, t=t, start=start)
         out["tire_load_rms_over_static"] = float(tl.relative_rms)
         out["wheel_lift_off"] = bool(tl.lifted_off)
         out["lift_off_fraction"] = float(tl.lift_off_fraction)
@@ -97,6 +101,19 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
     out["status"] = result.status[i]
     out["diverged_at_s"] = None if np.isnan(result.diverged_at[i]) else float(result.diverged_at[i])
     return out
+
+
+def series_start(result) -> float | None:
+    """The start [s] of the window the running metrics of ``result`` count (its
+    ``metrics_start``), for the metrics computed from its recorded series; None
+    (every sample) when that is 0. A hair early (1e-9 of the record spacing), so
+    that the record of the first counted plant step is in the window whatever the
+    rounding of its time."""
+    start = float(getattr(result, "metrics_start", 0.0))
+    if start <= 0.0:
+        return None
+    t = result.time
+    return start - (1e-9 * (t[1] - t[0]) if t.size > 1 else 0.0)
 
 
 def _running_series_metrics(out: dict, result: SimulationResult, i: int, excitation_start: float,

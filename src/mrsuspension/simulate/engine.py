@@ -521,7 +521,7 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
     drive(chunk_bounds(total, chunk, stops), feeder.chunk,
           lambda k0, k1, Z: stepper(k0, k1, grid.n_steps, Z, grid, metrics_start_step, b, st, rec_x, rec),
           progress=progress, at_boundary=at_boundary)
-    return _result(scenarios, grid, b, st, rec_x, rec, engine_name)
+    return _result(scenarios, grid, b, st, rec_x, rec, engine_name, metrics_start_step)
 
 
 #: The keys ``SimulationResult.running`` starts with (then the settling times and
@@ -529,7 +529,7 @@ def run(scenarios: Scenario | Sequence[Scenario], *, t_end: float = 3.0, dt: flo
 _RUNNING_FIRST = ("tire_load_peak", "body_acc_weighted_rms", "lift_off_fraction")
 
 
-def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult:
+def _result(scenarios, grid, b, st, rec_x, rec, engine_name, metrics_start_step: int = 0) -> SimulationResult:
     count = np.maximum(st.acc[running.ACC_COUNT], 1.0)
     mp = st.metric
     m = running.corner_metrics(st.acc[:running.ACC_COUNT], count, t_end=grid.n_steps * grid.dt, dt=grid.dt,
@@ -557,4 +557,4 @@ def _result(scenarios, grid, b, st, rec_x, rec, engine_name) -> SimulationResult
     return SimulationResult(time=time, status=tuple(status), message=tuple(message),
                             diverged_at=st.diverged_at.copy(), summary=summary,
                             scenarios=tuple(scenarios), engine=engine_name, running=running_metrics,
-                            **series)
+                            metrics_start=metrics_start_step * grid.dt, **series)

@@ -133,6 +133,10 @@ class SimulationResult(ScenarioStatus):
         where the response did not settle in the +-5 % band of its peak;
         absent when every road of the batch is stationary,
         :func:`.running.tracks_settling`), and the tyre-contact and travel-stop metrics of :data:`PLANT_METRICS`.
+    metrics_start : float
+        Time [s] of the first plant step the running metrics count (``metrics_start``
+        rounded up to a whole plant step); the metrics computed from the recorded
+        series (:func:`mrsuspension.summary.scenario_metrics`) use the same window.
     """
 
     time: np.ndarray
@@ -153,6 +157,7 @@ class SimulationResult(ScenarioStatus):
     scenarios: tuple
     engine: str = "numpy"
     running: dict = field(default_factory=dict)
+    metrics_start: float = 0.0
 
     def metrics(self, i: int = 0) -> dict:
         """Summary metrics of scenario ``i`` as a JSON-ready dict under unit-named keys

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from .. import metrics as qmetrics
-from ..summary import scenario_metrics as quarter_metrics
+from ..summary import scenario_metrics as quarter_metrics, series_start
 
 __all__ = ["AXIS_FACTORS", "seat_geometry", "seat_acceleration", "vibration_total_value", "running_total_value",
            "total_value", "scenario_metrics"]
@@ -134,7 +134,7 @@ def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
     if result.body_acceleration is not None and t.size > 64 and 1.0 / (t[1] - t[0]) > 200.0:
         veh = result.scenarios[i].vehicle
         body.update(vibration_total_value(result.body_acceleration[i], 1.0 / (t[1] - t[0]),
-                                          veh.seat_position, result.body_dofs))
+                                          veh.seat_position, result.body_dofs, start=series_start(result)))
     elif result.body_acceleration is None:
         body.update(running_total_value(result, i))
     ok = result.status[i] == "ok"

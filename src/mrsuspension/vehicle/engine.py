@@ -914,7 +914,7 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     drive(chunk_bounds(total, chunk), feeder.chunk,
           lambda k0, k1, Z: stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec),
           prefetch=bool(plan.n_fed), progress=progress)
-    return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
+    return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook, ms)
 
 
 def auto_engine(b: VehicleBatch, n_steps: int) -> str:

@@ -100,7 +100,7 @@ def _vehicle_result(scenarios, b, res, sensed, dt):
         body_dofs=veh.body_dofs, corner_names=veh.corner_names, static_tire_load=b.static_load.copy(),
         wheelbase_delay_s=b.wheelbase_delay_s.copy(),
         wheelbase_delay_applied_s=b.wheelbase_delay_samples * (0.5 * dt),
-        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensed))
+        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensed), metrics_start=res.metrics_start)
     out._corners[0] = res          # the quarter car's own result is the corner's view
     return out
 

@@ -75,6 +75,9 @@ class VehicleResult(ScenarioStatus):
         height each rear corner's window holds for each sample (the front
         corner's reconstructed road, :func:`mrsuspension.estimation.sample.track_point`;
         0 for the corners without one). None without sensors.
+    metrics_start : float
+        Time [s] of the first plant step the running metrics count; the metrics
+        computed from the recorded series (:meth:`metrics`) use the same window.
     """
 
     time: np.ndarray
@@ -95,6 +98,7 @@ class VehicleResult(ScenarioStatus):
     wheelbase_delay_applied_s: np.ndarray
     preview_covers_delay: np.ndarray
     sensing: dict | None = None
+    metrics_start: float = 0.0
     _corners: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def corner(self, c: int | str) -> SimulationResult:
@@ -153,7 +157,7 @@ class VehicleResult(ScenarioStatus):
         running = {k: own[k].copy() for k in PLANT_METRICS + _CORNER_RUNNING if k in own}
         return SimulationResult(time=self.time, status=self.status, message=self.message,
                                 diverged_at=self.diverged_at.copy(), summary=summ, scenarios=tuple(qcars),
-                                engine=self.engine, running=running, **series)
+                                engine=self.engine, running=running, metrics_start=self.metrics_start, **series)
 
     def metrics(self, i: int = 0, *, excitation_start: float = 0.0) -> dict:
         """JSON-ready metrics of scenario ``i``: the body's and each corner's (:mod:`.comfort`)."""
@@ -188,7 +192,7 @@ def vehicle_messages(diverged_at: np.ndarray, corners: dict) -> tuple[tuple, tup
                                 for i, (st_, m) in enumerate(zip(status, message)))
 
 
-def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> VehicleResult:
+def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None, metrics_start_step: int = 0) -> VehicleResult:
     veh = scenarios[0].vehicle
     count = np.maximum(st.acc[:, ACC_COUNT], 1.0)
     acc = st.acc
@@ -224,7 +228,8 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         body_dofs=veh.body_dofs, corner_names=veh.corner_names, static_tire_load=b.static_load.copy(),
         wheelbase_delay_s=b.wheelbase_delay_s.copy(),
         wheelbase_delay_applied_s=b.wheelbase_delay_samples * ds,
-        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st))
+        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st),
+        metrics_start=metrics_start_step * grid.dt)
 
 
 def _sensing(hook, b, grid, st) -> dict | None:
