@@ -250,6 +250,36 @@ def test_closed_loop_sensing_is_seeded_and_tracks_the_stroke():
     assert np.sqrt(np.mean(err ** 2)) < 3e-4
 
 
+@pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
+def test_accelerometers_read_the_plants_accelerations_with_contact_damping_and_stops(engine):
+    """Noise-free sensors without low-pass read the plant's own signals: at each
+    controller sample j (the signals of plant step j*sub - 1) the body accelerometer
+    is the recorded body acceleration (the plant's outputs, stop force included) and
+    the wheel accelerometer the wheel's ddz_t = (-m_b ddz_b - F_tyre) / m_t from the
+    recorded dynamic tyre load, on a car with tyre damping, a unilateral tyre (two
+    lift-offs) and stops (hit), to 1e-9 of scale (the stroke sensor to 1 nm). (The quarter car's sensors read the
+    linear Eq. 3 before, without c_t, contact or stops: 92 % and 100 % of scale off.)"""
+    from mrsuspension.control import make_controller
+    from mrsuspension.params import TravelStops
+    from mrsuspension.roads import Bump
+    from mrsuspension.simulate import Scenario
+    car = Vehicle(tire_damping=300.0, tire_contact="unilateral", stops=TravelStops(0.01, 0.01, 2e5, 1e8))
+    exact = SensorSet(body_acc=Sensor(1e-12, 0.0, 0.0), wheel_acc=Sensor(1e-12, 0.0, 0.0),
+                      deflection=Sensor(1e-12, 0.0, 0.0))
+    sc = Scenario(controller=make_controller("skyhook"), road=Bump(height=0.12, length=0.5), vehicle=car,
+                  actuator=Actuator(delay=0.01))
+    r = simulate_sensed(sc, exact, t_end=0.3, record_sensing=True, engine=engine)
+    res = r.result
+    assert res.running["lift_off_count"][0] == 2 and res.running["stop_contact_time_s"][0] > 0.2
+    k = np.rint(r.control_time / (res.time[1] - res.time[0])).astype(int)[1:] - 1
+    acc_b = res.body_acceleration[0]
+    acc_t = (-car.sprung_mass * acc_b - res.tire_load[0]) / car.unsprung_mass
+    m = r.measurements[0, 1:]
+    assert np.abs(m[:, 0] - acc_b[k]).max() <= 1e-9 * np.abs(acc_b).max()
+    assert np.abs(m[:, 1] - acc_t[k]).max() <= 1e-9 * np.abs(acc_t).max()
+    assert np.abs(m[:, 2] - res.suspension_deflection[0, k]).max() <= 1e-9     # [m]; the 1e-12 noise density
+
+
 def test_sensing_needs_the_controller_sample_time():
     from mrsuspension.simulate import Scenario
     with pytest.raises(ParameterError, match="sample time"):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from ..actuator import lag_step
 from ..damper import damper_force
-from ..model import rhs
+from ..dynamics import plant_rhs
 
 __all__ = ["NX", "NY", "O_PHI", "O_GAMMA", "O_C", "O_D", "O_K", "OP_LEN", "OS_LEN",
            "C_P", "C_PCT", "C_S", "C_SINV", "C_T", "COV_LEN", "Q_Q", "Q_R", "CQ_LEN",
@@ -190,9 +190,12 @@ def sensor_lowpass_signals(f0, f1, f2, g0, g1, g2, acc_b, acc_rel, defl):
     return (f0 + g0 * (acc_b - f0), f1 + g1 * (acc_b - acc_rel - f1), f2 + g2 * (defl - f2))
 
 
-def sensor_lowpass_step(f0, f1, f2, g0, g1, g2, x, force, zr, pv):
-    """:func:`sensor_lowpass_signals` on the quarter car's signals (Eq. 3 with the
-    applied force ``force`` at the state ``x``)."""
-    _, _, acc_b, acc_rel = rhs(x, force, zr, pv)
+def sensor_lowpass_step(f0, f1, f2, g0, g1, g2, x, force, zr, zrd, pv):
+    """:func:`sensor_lowpass_signals` on the quarter car's signals: the plant's own
+    accelerations at the state ``x`` (:func:`mrsuspension.dynamics.plant_rhs`: Eq. 3
+    with the applied force ``force``, the tyre contact and damping at the road
+    height ``zr`` and velocity ``zrd``, and the travel stops; ``pv`` the rows of
+    :data:`mrsuspension.dynamics.PLANT_FIELDS`), as the vehicles' corners sense theirs."""
+    _, _, acc_b, acc_rel = plant_rhs(x, force, zr, zrd, pv)
     return sensor_lowpass_signals(f0, f1, f2, g0, g1, g2, acc_b, acc_rel, x[1])
 

@@ -1,8 +1,9 @@
 """Simulation with sensors and the observer in the loop (``--sensing estimated``).
 
 The plant is simulated as always; at every plant step the sensors low-pass the
-*true* body and wheel accelerations (Eq. 3 with the force the plant applies)
-and the deflection; at every controller sample they are sampled with their
+*true* body and wheel accelerations (the plant's own: Eq. 3 with the force the
+plant applies, its tyre contact and damping and its travel stops,
+:func:`mrsuspension.dynamics.plant_rhs`) and the deflection; at every controller sample they are sampled with their
 bias and a noise sample from a seeded stream, the Kalman observer
 (:mod:`.observer`) predicts with its own applied-force estimate (the
 commanded current of ``tau`` ago through the lag model, the Sigmoid damper at
@@ -54,7 +55,7 @@ from ..estimation import observer as ob
 from ..estimation import sample as sm
 from ..estimation.health import fallback_command, health_arrays, status_dict
 from ..estimation.observer import sensor_lowpass_signals
-from ..model import rhs
+from ..dynamics import plant_rhs
 from .faults import FaultInjector, FaultSchedule
 from .kalman import KalmanObserver, design_observer
 from .sensors import SensorSet
@@ -276,11 +277,12 @@ class SensingHook:
         for c in range(3):
             self.ss[:, sm.SS_FILT + c] = f[c]
 
-    def sense(self, x, force, zr, b) -> None:
+    def sense(self, x, force, zr, zrd, b) -> None:
         """After a quarter-car plant step's outputs: low-pass the true signals at this
-        step (Eq. 3 with the applied force, as
+        step (the plant's accelerations with the applied force, its tyre contact and
+        damping at road velocity ``zrd`` and its stops, as
         :func:`mrsuspension.estimation.observer.sensor_lowpass_step`)."""
-        _, _, acc_b, acc_rel = rhs(x, force, zr, b.pv)
+        _, _, acc_b, acc_rel = plant_rhs(x, force, zr, zrd, b.pv)
         self.sense_signals(acc_b, acc_rel, x[1])
 
 

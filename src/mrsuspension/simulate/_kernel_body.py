@@ -483,7 +483,8 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                 f1 = _stage_force(applied, f_del, x1, x3, pdl, ud, idl, fr)
             acc_b, defl, tdefl, load, lift, f_stop = _plant_outputs(xs, f1, zr0, (zrm - zr0) / (0.5 * h), pvl)
             if _HAS_SENSING and sensed:
-                sf0, sf1, sf2 = _sensor_lowpass_step(sf0, sf1, sf2, sg0, sg1, sg2, xs, f1, zr0, pvl)
+                sf0, sf1, sf2 = _sensor_lowpass_step(sf0, sf1, sf2, sg0, sg1, sg2, xs, f1, zr0,
+                                                     (zrm - zr0) / (0.5 * h), pvl)
             aw, wz = _wk_step(acc_b, wz, wkc)
             k_f = float(k)
             if settling:   # a batch with a road that is not stationary (running.tracks_settling)

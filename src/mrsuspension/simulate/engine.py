@@ -265,10 +265,10 @@ def step_chunk_numpy(k0: int, k1: int, n_steps: int, Z: np.ndarray, grid: StepGr
             f1 = physics.stage_force(applied, f_del, x[1], x[3], b.pd, b.uses_damper, b.ideal,
                                      b.force_reading)
         # Outputs and running metrics at t_k.
-        acc_b, defl, tdefl, load, lift, f_stop = physics.plant_outputs(
-            x, f1, zr0, (Z[local + 1] - zr0) / (0.5 * h), b.pv)
+        zrd = (Z[local + 1] - zr0) / (0.5 * h)
+        acc_b, defl, tdefl, load, lift, f_stop = physics.plant_outputs(x, f1, zr0, zrd, b.pv)
         if sensing is not None:
-            sensing.sense(x, f1, zr0, b)
+            sensing.sense(x, f1, zr0, zrd, b)
         a = st.acc
         live = st.alive
         mp = st.metric
