@@ -206,6 +206,19 @@ def test_preview_reports_when_it_does_not_cover_the_delay():
     assert res.preview_covers_delay.all()
 
 
+def test_preview_cover_reads_the_time_varying_delay():
+    """A delay profile replaces every corner's delay: L / v = 22.5 ms (120 m/s) covers
+    the actuators' 0 ms but not a profile that reaches 30 ms, and 135 ms (20 m/s) covers
+    it (the flag read the actuators' constant delay before)."""
+    prof = np.r_[np.full(5, 0.01), np.full(6, 0.03)]           # 11 samples: t_end = 0.01 s
+    for speed, rear in ((120.0, False), (20.0, True)):
+        res = run_vehicles(VehicleScenario(vehicle=FULL.with_delay(0.0), road=VehicleRoad(Bump(speed=speed)),
+                                           preview=True, delay_profile=prof,
+                                           controller=make_vehicle_controller("dd_smc")), t_end=0.01,
+                           engine="numpy")
+        np.testing.assert_array_equal(res.preview_covers_delay[0], [True, True, rear, rear])
+
+
 def _we_analytic(f):
     """|We(j 2 pi f)| from ISO 2631-1 Table A.2: Hh (0.4 Hz), Hl (100 Hz), Ht (f3 = f4 = 1 Hz, Q4 0.63)."""
     s = 2j * math.pi * f

@@ -336,6 +336,9 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         pc[s] = corner_plant_arrays(veh)
         if sc.delay_profile is not None:
             tv[s] = delay_profile_steps(sc.delay_profile, grid)
+            # The profile replaces every corner's delay: a window covers it when it
+            # reaches past the profile's longest delay over the run.
+            c_delay = [float(np.max(sc.delay_profile[:grid.n_control]))] * len(veh.corners)
         ctrl = sc.controller
         if isinstance(ctrl, ModalSkyhook):
             G = ctrl.distribution(sc.design_vehicle)

@@ -59,7 +59,8 @@ class VehicleResult(ScenarioStatus):
         of road steps actually used.
     preview_covers_delay : ndarray (n, nc) bool
         Where the rear corner's wheelbase window (L / v, whole controller
-        samples) reaches past its actuator delay (True also where no preview
+        samples) reaches past its actuator delay (the scenario's delay profile's
+        longest delay over the run, when it has one; True also where no preview
         is used).
     sensing : dict or None
         With sensors in the loop (``run_vehicles(sensors=...)``): ``status``,
