@@ -117,6 +117,22 @@ def test_recorded_metrics_count_from_metrics_start_as_the_running_ones():
             assert got["corners"][c][key] == pytest.approx(want["corners"][c][key], rel=1e-9, abs=1e-12), (c, key)
 
 
+def test_coarse_records_report_the_running_weighted_values():
+    """Records at 100 Hz (``record_every=100``) are too coarse for Wk and We: a_v, its
+    components and each corner's Wk are then the engine's running values, as without
+    records (the reference: the same run with ``record=False``), to the bit. (They were
+    left out of the metrics before.)"""
+    sc = VehicleScenario(vehicle=HALF, controller=make_vehicle_controller("skyhook"), road=VehicleRoad(Bump()))
+    coarse = run_vehicles(sc, t_end=0.3, engine="numpy", record_every=100)
+    bare = run_vehicles(sc, t_end=0.3, engine="numpy", record=False)
+    got, want = coarse.metrics(0), bare.metrics(0)
+    for key in ("a_v_m_s2", "seat_a_wz_m_s2", "pitch_a_w_rad_s2", "comfort_class"):
+        assert got["metrics"][key] == want["metrics"][key], key
+    for c in coarse.corner_names:
+        for key in ("body_acc_weighted_rms_m_s2", "comfort_class"):
+            assert got["corners"][c][key] == want["corners"][c][key], (c, key)
+
+
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_vehicle_on_stationary_roads_tracks_no_settling_and_changes_nothing_else(engine):
     """As on the quarter car (``test_running_metrics``): full cars on random roads alone track

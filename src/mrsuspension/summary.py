@@ -61,7 +61,8 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
     Settling, Wk, the tyre-load peak and index come from the recorded series
     (Wk, the tyre-load peak and index over the running metrics' window, from the
     run's ``metrics_start``: :func:`series_start`), or,
-    for a metrics-only result (``record=False``), from the engine's running
+    for a metrics-only result (``record=False``; Wk also for records of 200 Hz
+    or less, or of 64 samples or fewer), from the engine's running
     accumulators, which follow the same definitions at every plant step
     (settling only for the default band and the road's own excitation start).
     """
@@ -85,6 +86,11 @@ def scenario_metrics(result: SimulationResult, i: int, *, excitation_start: floa
             c = metrics.comfort(result.body_acceleration[i], fs, start=start)
             out["body_acc_weighted_rms_m_s2"] = float(c.weighted_rms)
             out["comfort_class"] = " / ".join(c.labels)
+        elif weighted and np.isfinite(result.running.get("body_acc_weighted_rms", np.full(i + 1, np.nan))[i]):
+            # records too coarse or short for Wk: the engine's running value (the plant rate)
+            aw = float(result.running["body_acc_weighted_rms"][i])
+            out["body_acc_weighted_rms_m_s2"] = aw
+            out["comfort_class"] = " / ".join(metrics.comfort_class(aw))
         veh = result.scenarios[i].vehicle
         tl = metrics.tire_load_index(result.tire_load[i], veh, t=t, start=start)
         out["tire_load_rms_over_static"] = float(tl.relative_rms)

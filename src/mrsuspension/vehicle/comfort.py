@@ -116,8 +116,9 @@ def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
     ``metrics``: ``<dof>_acc_rms_<unit>``, ``<dof>_acc_peak_<unit>`` for
     heave (m_s2), pitch and roll (rad_s2) from the running metrics (every
     plant step); ``a_v_m_s2``, its components and ``comfort_class`` from the
-    recorded series (:func:`vibration_total_value`), or without series from the
-    running weighted values (:func:`running_total_value`);
+    recorded series (:func:`vibration_total_value`), or without series (or with
+    series too coarse for the weightings, 200 Hz or less, or of 64 samples or
+    fewer) from the running weighted values (:func:`running_total_value`);
     ``status``, ``diverged_at_s``. ``corners``: per corner name the quarter
     car's keys (:func:`mrsuspension.summary.scenario_metrics`: the tyre-contact
     and travel-stop keys ``lift_off_time_s``, ``lift_off_count``,
@@ -135,7 +136,7 @@ def scenario_metrics(result, i: int, *, excitation_start: float = 0.0) -> dict:
         veh = result.scenarios[i].vehicle
         body.update(vibration_total_value(result.body_acceleration[i], 1.0 / (t[1] - t[0]),
                                           veh.seat_position, result.body_dofs, start=series_start(result)))
-    elif result.body_acceleration is None:
+    else:      # no series, or too coarse or short for the weightings: the running values
         body.update(running_total_value(result, i))
     ok = result.status[i] == "ok"
     if not ok:
