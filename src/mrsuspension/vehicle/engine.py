@@ -336,6 +336,9 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         pc[s] = corner_plant_arrays(veh)
         if sc.delay_profile is not None:
             tv[s] = delay_profile_steps(sc.delay_profile, grid)
+            # The profile replaces every corner's delay: a window covers it when it
+            # reaches past the profile's longest delay over the run.
+            c_delay = [float(np.max(sc.delay_profile[:grid.n_control]))] * len(veh.corners)
         ctrl = sc.controller
         if isinstance(ctrl, ModalSkyhook):
             G = ctrl.distribution(sc.design_vehicle)
@@ -914,7 +917,7 @@ def run_vehicles(scenarios: VehicleScenario | Sequence[VehicleScenario], *, t_en
     drive(chunk_bounds(total, chunk), feeder.chunk,
           lambda k0, k1, Z: stepper(k0, k1, grid.n_steps, Z, grid, ms, b, st, rec),
           prefetch=bool(plan.n_fed), progress=progress)
-    return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook)
+    return build_result(scenarios, grid, b, st, rec, engine if hook is None else f"{engine}+sensing", hook, ms)
 
 
 def auto_engine(b: VehicleBatch, n_steps: int) -> str:

@@ -59,7 +59,8 @@ class VehicleResult(ScenarioStatus):
         of road steps actually used.
     preview_covers_delay : ndarray (n, nc) bool
         Where the rear corner's wheelbase window (L / v, whole controller
-        samples) reaches past its actuator delay (True also where no preview
+        samples) reaches past its actuator delay (the scenario's delay profile's
+        longest delay over the run, when it has one; True also where no preview
         is used).
     sensing : dict or None
         With sensors in the loop (``run_vehicles(sensors=...)``): ``status``,
@@ -75,6 +76,9 @@ class VehicleResult(ScenarioStatus):
         height each rear corner's window holds for each sample (the front
         corner's reconstructed road, :func:`mrsuspension.estimation.sample.track_point`;
         0 for the corners without one). None without sensors.
+    metrics_start : float
+        Time [s] of the first plant step the running metrics count; the metrics
+        computed from the recorded series (:meth:`metrics`) use the same window.
     """
 
     time: np.ndarray
@@ -95,6 +99,7 @@ class VehicleResult(ScenarioStatus):
     wheelbase_delay_applied_s: np.ndarray
     preview_covers_delay: np.ndarray
     sensing: dict | None = None
+    metrics_start: float = 0.0
     _corners: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def corner(self, c: int | str) -> SimulationResult:
@@ -125,12 +130,18 @@ class VehicleResult(ScenarioStatus):
                                 "current_applied", "damper_force"))
         if self.states is not None:
             sc0 = self.scenarios[0].vehicle
-            T = sc0.corner_map()
             nb, nc = sc0.n_body, sc0.n_corners
             nv = nb + nc
             X = self.states
-            z = X[:, :, :nb] @ T[i]
-            dz = X[:, :, nv:nv + nb] @ T[i]
+            # Each scenario's own corner map: a batch may mix geometries (CG, wheelbase,
+            # track), and the body above corner i is T_i q of that scenario's car.
+            rows = np.array([sc.vehicle.corner_map()[i] for sc in self.scenarios])
+            z = np.empty(X.shape[:2])
+            dz = np.empty(X.shape[:2])
+            for row in np.unique(rows, axis=0):
+                same = np.flatnonzero((rows == row).all(axis=1))
+                z[same] = X[same, :, :nb] @ row
+                dz[same] = X[same, :, nv:nv + nb] @ row
             states = np.stack((z, X[:, :, nb + i], dz, X[:, :, nv + nb + i]), axis=-1)
             cs = self.corner_series
             road = cs["road"][:, :, i]
@@ -147,7 +158,7 @@ class VehicleResult(ScenarioStatus):
         running = {k: own[k].copy() for k in PLANT_METRICS + _CORNER_RUNNING if k in own}
         return SimulationResult(time=self.time, status=self.status, message=self.message,
                                 diverged_at=self.diverged_at.copy(), summary=summ, scenarios=tuple(qcars),
-                                engine=self.engine, running=running, **series)
+                                engine=self.engine, running=running, metrics_start=self.metrics_start, **series)
 
     def metrics(self, i: int = 0, *, excitation_start: float = 0.0) -> dict:
         """JSON-ready metrics of scenario ``i``: the body's and each corner's (:mod:`.comfort`)."""
@@ -182,7 +193,7 @@ def vehicle_messages(diverged_at: np.ndarray, corners: dict) -> tuple[tuple, tup
                                 for i, (st_, m) in enumerate(zip(status, message)))
 
 
-def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> VehicleResult:
+def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None, metrics_start_step: int = 0) -> VehicleResult:
     veh = scenarios[0].vehicle
     count = np.maximum(st.acc[:, ACC_COUNT], 1.0)
     acc = st.acc
@@ -218,7 +229,8 @@ def build_result(scenarios, grid, b, st, rec, engine: str, sensing=None) -> Vehi
         body_dofs=veh.body_dofs, corner_names=veh.corner_names, static_tire_load=b.static_load.copy(),
         wheelbase_delay_s=b.wheelbase_delay_s.copy(),
         wheelbase_delay_applied_s=b.wheelbase_delay_samples * ds,
-        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st))
+        preview_covers_delay=b.preview_covers.copy(), sensing=_sensing(sensing, b, grid, st),
+        metrics_start=metrics_start_step * grid.dt)
 
 
 def _sensing(hook, b, grid, st) -> dict | None:
