@@ -30,6 +30,20 @@ def _batch():
                      actuator=Actuator(delay=0.02))]
 
 
+def _assert_same_metrics(sc, got_res, want_res):
+    """Every scenario's metrics of ``got_res`` equal those of ``want_res`` (floats to 1e-9)."""
+    for i, s in enumerate(sc):
+        start = getattr(s.road, "start", 0.0)
+        want = scenario_metrics(want_res, i, excitation_start=start)
+        got = scenario_metrics(got_res, i, excitation_start=start)
+        assert set(got) == set(want)
+        for key, ref in want.items():
+            if isinstance(ref, float):
+                assert got[key] == pytest.approx(ref, rel=1e-9, abs=0), (i, key)
+            else:
+                assert got[key] == ref, (i, key)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("engine, t_end", [("numpy", 0.7), ("numba", 1.5)])
 def test_metrics_only_equals_series_metrics(engine, t_end):
@@ -37,16 +51,7 @@ def test_metrics_only_equals_series_metrics(engine, t_end):
     full = simulate(sc, t_end=t_end, engine=engine)
     bare = simulate(sc, t_end=t_end, engine=engine, record=False)
     assert bare.states is None
-    for i, s in enumerate(sc):
-        start = getattr(s.road, "start", 0.0)
-        want = scenario_metrics(full, i, excitation_start=start)
-        got = scenario_metrics(bare, i, excitation_start=start)
-        assert set(got) == set(want)
-        for key, ref in want.items():
-            if isinstance(ref, float):
-                assert got[key] == pytest.approx(ref, rel=1e-9, abs=0), (i, key)
-            else:
-                assert got[key] == ref, (i, key)
+    _assert_same_metrics(sc, bare, full)
     # The bumps settle and the metric says when; a settling time exists for scenario 0.
     assert scenario_metrics(bare, 0, excitation_start=0.05)["body_acc_settling_time_s"] > 0
 
@@ -61,16 +66,7 @@ def test_series_metrics_count_from_metrics_start_as_the_running_ones():
     full = simulate(sc, t_end=0.3, engine="numpy", metrics_start=0.1)
     bare = simulate(sc, t_end=0.3, engine="numpy", metrics_start=0.1, record=False)
     assert full.metrics_start == bare.metrics_start == pytest.approx(0.1, abs=1e-12)
-    for i, s in enumerate(sc):
-        start = getattr(s.road, "start", 0.0)
-        want = scenario_metrics(bare, i, excitation_start=start)
-        got = scenario_metrics(full, i, excitation_start=start)
-        assert set(got) == set(want)
-        for key, ref in want.items():
-            if isinstance(ref, float):
-                assert got[key] == pytest.approx(ref, rel=1e-9, abs=0), (i, key)
-            else:
-                assert got[key] == ref, (i, key)
+    _assert_same_metrics(sc, full, bare)
 
 
 def test_running_metrics_agree_between_engines():
