@@ -63,8 +63,8 @@ def test_series_metrics_count_from_metrics_start_as_the_running_ones():
     accumulators, which count from ``metrics_start``) give the same metrics. (The
     series' ones counted from t = 0 before: here Wk 2-17 % and a tyre-load peak 45 % off.)"""
     sc = _batch()
-    full = simulate(sc, t_end=0.3, engine="numpy", metrics_start=0.1)
-    bare = simulate(sc, t_end=0.3, engine="numpy", metrics_start=0.1, record=False)
+    full = simulate(sc, t_end=0.3, engine="numba", metrics_start=0.1)
+    bare = simulate(sc, t_end=0.3, engine="numba", metrics_start=0.1, record=False)
     assert full.metrics_start == bare.metrics_start == pytest.approx(0.1, abs=1e-12)
     _assert_same_metrics(sc, full, bare)
 

@@ -250,7 +250,7 @@ def test_closed_loop_sensing_is_seeded_and_tracks_the_stroke():
     assert np.sqrt(np.mean(err ** 2)) < 3e-4
 
 
-@pytest.mark.parametrize("engine", ["numpy", pytest.param("numba", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("engine", [pytest.param("numpy", marks=pytest.mark.slow), "numba"])   # numpy: 7 s
 def test_accelerometers_read_the_plants_accelerations_with_contact_damping_and_stops(engine):
     """Noise-free sensors without low-pass read the plant's own signals: at each
     controller sample j (the signals of plant step j*sub - 1) the body accelerometer

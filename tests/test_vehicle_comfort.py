@@ -105,8 +105,8 @@ def test_recorded_metrics_count_from_metrics_start_as_the_running_ones():
     records, whose accumulators count from there), to rounding. (The series' values
     counted from t = 0 before: 1-18 % off here.)"""
     sc = VehicleScenario(vehicle=HALF, controller=make_vehicle_controller("skyhook"), road=VehicleRoad(Bump()))
-    full = run_vehicles(sc, t_end=0.3, engine="numpy", metrics_start=0.1)
-    bare = run_vehicles(sc, t_end=0.3, engine="numpy", metrics_start=0.1, record=False)
+    full = run_vehicles(sc, t_end=0.3, engine="numba", metrics_start=0.1)
+    bare = run_vehicles(sc, t_end=0.3, engine="numba", metrics_start=0.1, record=False)
     assert full.metrics_start == bare.metrics_start == full.corner(0).metrics_start == pytest.approx(0.1, abs=1e-12)
     got, want = full.metrics(0), bare.metrics(0)
     for key, v in want["metrics"].items():
@@ -123,8 +123,9 @@ def test_coarse_records_report_the_running_weighted_values():
     records (the reference: the same run with ``record=False``), to the bit. (They were
     left out of the metrics before.)"""
     sc = VehicleScenario(vehicle=HALF, controller=make_vehicle_controller("skyhook"), road=VehicleRoad(Bump()))
-    coarse = run_vehicles(sc, t_end=0.3, engine="numpy", record_every=100)
-    bare = run_vehicles(sc, t_end=0.3, engine="numpy", record=False)
+    # (on the kernel: 0.3 s of the numpy reference's half car took 37 s of the suite)
+    coarse = run_vehicles(sc, t_end=0.3, engine="numba", record_every=100)
+    bare = run_vehicles(sc, t_end=0.3, engine="numba", record=False)
     got, want = coarse.metrics(0), bare.metrics(0)
     for key in ("a_v_m_s2", "seat_a_wz_m_s2", "pitch_a_w_rad_s2", "comfort_class"):
         assert got["metrics"][key] == want["metrics"][key], key
