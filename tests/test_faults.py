@@ -373,3 +373,17 @@ def test_sensing_refuses_the_ideal_actuator():
 
     with pytest.raises(ParameterError, match="ideal_actuator"):
         simulate_sensed([Scenario(ideal_actuator=True)], SENS, t_end=0.01)
+
+
+def test_the_sensed_simulation_refuses_the_time_varying_filter_it_does_not_run():
+    """The sensed sample runs the steady-state gain only; a time-varying observer setting was
+    ignored without a word (its commands then differed from the time-varying runtime's, the
+    reference for what that filter commands, from the third sample on)."""
+    from mrsuspension.roads import make_road
+    from mrsuspension.sensing.closed_loop import simulate_sensed
+    from mrsuspension.simulate import Scenario
+
+    sc = Scenario(controller=make_controller("skyhook"), road=make_road("iso-B", speed=20, seed=1),
+                  actuator=ACT, passive_damping=False)
+    with pytest.raises(ParameterError, match="steady-state Kalman gain only"):
+        simulate_sensed([sc], SENS, KalmanObserver(kind="time_varying"), t_end=0.01, dt=1e-3)

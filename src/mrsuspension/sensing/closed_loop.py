@@ -140,6 +140,12 @@ class SensingHook:
 
     def __init__(self, scenarios, sensors: SensorSet, observer: KalmanObserver, record: bool = False,
                  faults=None):
+        if getattr(observer, "kind", "steady") != "steady":
+            # The sensed sample runs the steady-state gain only (masked per channel set); a
+            # time-varying setting would be ignored without a word.
+            raise ParameterError(f"`kind` = {observer.kind!r}: the sensed simulation runs the steady-state "
+                                 "Kalman gain only; use KalmanObserver(kind='steady') here (the runtime and "
+                                 "the C export run the time-varying filter)")
         self.scenarios = tuple(scenarios)
         self.sensors = sensors
         self.observer = observer
@@ -342,8 +348,9 @@ def simulate_sensed(scenarios, sensors: SensorSet, observer: KalmanObserver | No
     ParameterError
         If the sensors' sample time is not the controller sample time, a
         scenario has the ideal actuator, ``engine`` is unknown, the observer
-        cannot be designed, or it sets ``body_velocity_crossover`` (read by
-        the vehicle corners only).
+        cannot be designed, it sets ``body_velocity_crossover`` (read by
+        the vehicle corners only) or ``kind="time_varying"`` (the sensed
+        sample runs the steady-state gain).
     """
     from ..simulate import Scenario, batch_kinds, choose_engine, numpy_cost
     from ..simulate.engine import run, step_chunk_numpy
