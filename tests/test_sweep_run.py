@@ -167,6 +167,23 @@ def test_resume_refuses_a_changed_study_and_reruns_a_damaged_chunk(tmp_path):
     assert pq.read_table(store.results_path).equals(before)
 
 
+def test_resume_reruns_a_chunk_copied_from_another_study(tmp_path):
+    """A chunk file of another sweep with the same chunk ranges (its scenario numbers match)
+    was kept: rows of another study in the results, or a failed concatenation."""
+    study = load_study(tiny(tmp_path, samples=1, chunk=2))      # 4 scenarios, 2 chunks
+    out = tmp_path / "out"
+    run_sweep(study, out, workers=1, progress=None)
+    before = pq.read_table(SweepStore(out).results_path)
+    other = parse_study(tiny(tmp_path, samples=1, chunk=2, name="other.toml").read_text()
+                        .replace("seed = 11", "seed = 12"))
+    run_sweep(other, tmp_path / "other", workers=1, progress=None)
+    store = SweepStore(out)
+    store.chunk_path(1).write_bytes(SweepStore(tmp_path / "other").chunk_path(1).read_bytes())
+    res = run_sweep(study, out, resume=True, workers=1, progress=None)
+    assert res.n_run == 2 and res.n_skipped == 2
+    assert pq.read_table(store.results_path).equals(before)
+
+
 def test_progress_reports_done_rate_and_eta():
     now = [0.0]
     out = io.StringIO()

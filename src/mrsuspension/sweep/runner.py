@@ -301,7 +301,7 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
         if engine == "numba" and not numba_available():
             raise ParameterError("`--resume`: this sweep ran on the numba engine, which is not "
                              "available now; resume where numba is installed, or use a new --out")
-        done = store.completed_chunks(plan)
+        done = store.completed_chunks(plan, study)
     else:
         engine = resolve_engine(study.engine)
         manifest = store.create(study, plan, engine)

@@ -10,7 +10,8 @@ Layout of a sweep directory::
 A chunk file is written to a temporary name, flushed to disk and renamed
 (``os.replace`` is atomic on POSIX), so a sweep killed at any instant leaves
 only whole chunk files; :meth:`SweepStore.completed_chunks` trusts a file only
-when its rows are exactly the scenarios the plan gives that chunk. The chunk
+when it carries the study's digest and columns and its rows are exactly the
+scenarios (and axis values) the plan gives that chunk. The chunk
 files are the record of what is done; the manifest's list is a convenience
 rewritten after each chunk.
 """
@@ -78,6 +79,16 @@ def chunk_table(study: Study, columns: dict) -> pa.Table:
     schema = pa.schema(fields, metadata={"mrsuspension.study": study.name,
                                          "mrsuspension.study_sha256": study.digest})
     return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def _expected_schema(study: Study) -> list:
+    """(name, type) of every column :func:`chunk_table` writes for ``study``."""
+    cols = {"scenario": [0], "chunk": [0], "sample": [0], "status": ["ok"], "diverged_at_s": [np.nan]}
+    for a in study.axes:
+        cols[a.key] = [{"text": "", "bool": False, "int": 0}.get(a.kind, 0.0)]
+    for m in study.metrics:
+        cols[m] = [0.0]
+    return [(f.name, f.type) for f in chunk_table(study, cols).schema]
 
 
 @dataclass
@@ -169,21 +180,39 @@ class SweepStore:
         """Write one chunk atomically (temporary file, fsync, rename)."""
         return write_atomic(self.chunk_path(chunk), lambda fh: pq.write_table(table, fh))
 
-    def completed_chunks(self, plan: Plan) -> set[int]:
-        """Chunks whose file holds exactly the plan's scenarios for that chunk.
+    def completed_chunks(self, plan: Plan, study: Study) -> set[int]:
+        """Chunks whose file holds exactly this study's rows for that chunk.
 
-        A file that cannot be read or holds other rows is removed, and the
-        chunk is run again.
+        A file is trusted only when it carries the study's digest, the
+        columns (names and types) the study writes, and the plan's scenarios
+        and axis values for that chunk. A file that cannot be read or fails
+        any of these (damaged, truncated, or copied from another sweep) is
+        removed, and the chunk is run again.
         """
+        expected = _expected_schema(study)
+        digest = study.digest.encode()
+        plan_keys = ["scenario", "sample", *(a.key for a in study.axes)]
         done = set()
         for i, (start, stop) in enumerate(plan.chunks):
             path = self.chunk_path(i)
             if not path.is_file():
                 continue
             try:
-                scen = pq.read_table(path, columns=["scenario"]).column("scenario").to_numpy()
-                ok = np.array_equal(scen, np.arange(start, stop))
-            except (pa.ArrowException, OSError, KeyError):
+                table = pq.read_table(path)
+                meta = table.schema.metadata or {}
+                ok = (meta.get(b"mrsuspension.study_sha256") == digest
+                      and [(f.name, f.type) for f in table.schema] == expected
+                      and table.num_rows == stop - start
+                      and np.array_equal(table.column("chunk").to_numpy(), np.full(stop - start, i)))
+                if ok:
+                    rows = plan.rows(start, stop)
+                    for k in plan_keys:
+                        got = table.column(k).to_pylist()
+                        want = [x.item() if isinstance(x, np.generic) else x for x in rows[k]]
+                        if got != want:
+                            ok = False
+                            break
+            except (pa.ArrowException, OSError, KeyError, ValueError):
                 ok = False
             if ok:
                 done.add(i)
