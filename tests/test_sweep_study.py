@@ -212,6 +212,7 @@ BAD = [
      "seed = 0", "`axes.road.seed`: seed is an integer"),
     ("[axes]\nroad.seed = [1.5]", "`axes.road.seed` must be an integer"),
     ("[axes]\nactuator.delay_ms = [10, 10]", "axis `axes.actuator.delay_ms` repeats a value"),
+    ("[axes]\nactuator.delay_ms = { start = 10, stop = 10, num = 3 }", "repeats a value (start equals stop)"),
     ("[axes]\nactuator.delay_ms = [10]\nactuator.delay_s = [0.01]", "`axes.actuator.delay_s` varies delay again"),
     ("[axes]\ncontroller.design_delay_ms = { same_as = \"vehicle.sprung_mass_kg\" }",
      "`axes.controller.design_delay_ms.same_as`: vehicle.sprung_mass_kg is a mass"),

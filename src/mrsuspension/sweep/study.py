@@ -871,6 +871,9 @@ def _parse_axis(k: _Key, path: str, spec: Any) -> Axis:
             if not _is_number(spec[p]) or not math.isfinite(float(spec[p])):
                 raise _fail(f"`{where}.{p}` must be a finite number (got {spec[p]!r})")
         values = np.linspace(float(spec["start"]), float(spec["stop"]), num).tolist()
+        if len(set(values)) != len(values):
+            raise _fail(f"`{where}` = {{start = {spec['start']!r}, stop = {spec['stop']!r}, num = {num}}} "
+                        "repeats a value (start equals stop); use num = 1 or different ends")
         return Axis(mode="grid", values=tuple(values), **common)
     raise _fail(f"`{where}`: unknown axis form with keys {sorted(spec)}; use a list, "
                 "{start, stop, num}, {distribution = ...} or {same_as = ...}")
