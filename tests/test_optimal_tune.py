@@ -58,6 +58,35 @@ def test_resume_keeps_finished_generations(tmp_path):
         tune(other, tmp_path, evaluate=quadratic, progress=None)
 
 
+def test_resumed_tuning_equals_an_uninterrupted_one(tmp_path):
+    """A resumed run restarted the sampler's generator from the seed (other candidates than an
+    uninterrupted run), and counted a generation with a failed trial as not done."""
+    from dataclasses import replace
+
+    def with_failures(cands, roads):
+        out = quadratic(cands, roads)
+        out[[c["blend"] > 0.8 for c in cands]] = np.inf      # diverged candidates
+        return out
+
+    spec = parse_tune({**BASE, "run": {**BASE["run"], "generations": 5, "population": 4}})
+    ref = tune(spec, tmp_path / "ref", evaluate=with_failures, progress=None)
+    tune(replace(spec, generations=2), tmp_path / "b", evaluate=with_failures, progress=None)
+    res = tune(spec, tmp_path / "b", evaluate=with_failures, progress=None)
+    assert res.n_resumed == 2 and res.front == ref.front and res.chosen == ref.chosen
+    again = tune(spec, tmp_path / "b", evaluate=with_failures, progress=None)
+    assert again.n_resumed == 5 and again.n_trials == res.n_trials
+
+
+def test_test_roads_that_spell_a_training_road_differently_are_refused():
+    """Overlap was checked on the spelling: the case of a name, the default speed written
+    out or a seed a bump ignores let a training road be reported as held out."""
+    for train, test in [({"roads": ["iso-B"], "seeds": [1]}, {"roads": ["ISO-b"], "speeds": [20.0], "seeds": [1]}),
+                        ({"roads": ["iso-B"], "seeds": [1]}, {"roads": ["iso-B:filtered"], "seeds": [1]}),
+                        ({"roads": ["bump"], "seeds": [3]}, {"bump": True})]:
+        with pytest.raises(ParameterError, match="repeat training roads"):
+            parse_tune({**BASE, "training": train, "test": test})
+
+
 @pytest.mark.parametrize("field, value", [("t_end", 0.1), ("delay", 0.0), ("layout", "parallel"),
                                           ("fixed", {"ground_damping": 900.0})])
 def test_resume_refuses_a_run_whose_objectives_would_differ(tmp_path, field, value):

@@ -270,9 +270,15 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
                     control_dt=float(run.get("control_dt", 1e-3)), delay=delay_ms / 1000.0,
                     layout=layout, seed=int(run.get("seed", 0)),
                     choose={o: float(choose.get(o, 1.0)) for o in objectives}, engine=engine)
-    overlap = {(c.spec, c.speed, c.seed) for c in spec.training} & {(c.spec, c.speed, c.seed) for c in spec.test}
+    # Compared as the roads they build, so that spellings of one road (a name's case, the
+    # default ISO method written out, the default speed given, a seed a bump ignores) count as one.
+    train_roads = {}
+    for c in spec.training:
+        train_roads.setdefault(c.build(), c)
+    overlap = [(train_roads[r], c) for c in spec.test if (r := c.build()) in train_roads]
     if overlap:
-        raise ParameterError(f"{source}: the test roads repeat training roads {sorted(overlap, key=str)[:2]}; "
+        pairs = "; ".join(f"test {t.label()} = training {tr.label()}" for tr, t in overlap[:2])
+        raise ParameterError(f"{source}: the test roads repeat training roads ({pairs}); "
                              "report on roads the tuning never saw")
     return spec
 
@@ -462,7 +468,7 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                  # what a trial's objectives depend on: resuming with another record length, step,
                  # delay, layout or fixed parameter mixed trials of two problems in one front
                  "t_end": spec.t_end, "dt": spec.dt, "control_dt": spec.control_dt, "delay": spec.delay,
-                 "layout": spec.layout, "fixed": dict(spec.fixed)}
+                 "layout": spec.layout, "fixed": dict(spec.fixed), "seed": spec.seed}
     old = study.user_attrs.get("signature")
     if old is None:
         study.set_user_attr("signature", signature)
@@ -471,11 +477,36 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
         raise ParameterError(f"`--out` {out} holds a tuning of another problem ({old['controller']}, "
                              f"{old['objectives']}; its {diff} was {old[diff]!r}, now {signature[diff]!r}); "
                              "use a new directory")
+    # Each generation is recorded (one write, before its trials are told): the generations
+    # done, the sampler's random state and the generation's objectives. A resumed run then asks
+    # the very candidates an uninterrupted run would (a fresh sampler restarts its generator
+    # from the seed), a generation with failed (diverged) trials still counts as done, and a
+    # run stopped between the record and the last tell has those tells finished from it.
+    # A database without the record falls back to counting trials.
+    saved = study.user_attrs.get("progress")
+    running = {t.number for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))}
+    if saved is None:
+        complete = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
+        done_gens = len(complete) // spec.population
+    else:
+        try:
+            done_gens = int(saved["generations"])
+            _set_sampler_state(sampler, saved["rng"])
+            pending = [(int(n), None if v is None else [float(x) for x in v])
+                       for n, v in saved["tell"] if int(n) in running]
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise ParameterError(f"`--out` {out}: the sampler state kept in tune.db is damaged "
+                                 f"({type(exc).__name__}); it cannot be resumed exactly -- use a new "
+                                 "directory") from None
+        for n, v in pending:
+            if v is None:
+                study.tell(n, state=optuna.trial.TrialState.FAIL)
+            else:
+                study.tell(n, v)
+            running.discard(n)
     # An interrupted generation: its unfinished trials are failed and the generation runs again.
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-    complete = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
-    done_gens = len(complete) // spec.population
+    for n in sorted(running):
+        study.tell(n, state=optuna.trial.TrialState.FAIL)
     n_resumed = done_gens
 
     client, executor, threads = None, "in-process", None
@@ -525,11 +556,15 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                 obj = objectives_of(vals, status, reference[:len(spec.training)])
             else:
                 obj = np.asarray(evaluate(cands, spec.training), dtype=float).reshape(len(cands), -1)
-            for t, o in zip(trials, obj):
-                if np.all(np.isfinite(o)):
-                    study.tell(t, [float(v) for v in o])
+            told = [(t.number, [float(v) for v in o] if np.all(np.isfinite(o)) else None)
+                    for t, o in zip(trials, obj)]
+            study.set_user_attr("progress", {"generations": g + 1, "rng": _sampler_state(sampler),
+                                             "tell": told})
+            for n, v in told:
+                if v is None:
+                    study.tell(n, state=optuna.trial.TrialState.FAIL)
                 else:
-                    study.tell(t, state=optuna.trial.TrialState.FAIL)
+                    study.tell(n, v)
             best = obj[np.all(np.isfinite(obj), axis=1)]
             note = "" if best.size == 0 else ", best " + ", ".join(
                 f"{n} {best[:, i].min():.3f}" for i, n in enumerate(spec.objectives))
@@ -574,6 +609,38 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                                                 "metric / passive car's metric on the same road, "
                                                 "mean over the roads"}, indent=1))
     return res
+
+
+def _sampler_rngs(sampler) -> list:
+    """The numpy generators of an optuna NSGA-II sampler (its own and its random sampler's)."""
+    out = []
+    for owner in (sampler, getattr(sampler, "_random_sampler", None)):
+        lazy = getattr(owner, "_rng", None)
+        rng = getattr(lazy, "rng", None)
+        if isinstance(rng, np.random.RandomState):
+            out.append(rng)
+    return out
+
+
+def _sampler_state(sampler) -> list:
+    """The sampler's random state as JSON data (no pickle)."""
+    states = []
+    for rng in _sampler_rngs(sampler):
+        name, key, pos, has_gauss, cached = rng.get_state()
+        states.append([str(name), [int(k) for k in key], int(pos), int(has_gauss), float(cached)])
+    return states
+
+
+def _set_sampler_state(sampler, states) -> None:
+    """Restore :func:`_sampler_state` (a ValueError/TypeError for anything else)."""
+    rngs = _sampler_rngs(sampler)
+    if not isinstance(states, list) or len(states) != len(rngs):
+        raise ValueError("sampler state of another shape")
+    for rng, st in zip(rngs, states):
+        name, key, pos, has_gauss, cached = st
+        if name != "MT19937" or not isinstance(key, list) or len(key) != 624:
+            raise ValueError("not an MT19937 state")
+        rng.set_state((name, np.array(key, dtype=np.uint32), int(pos), int(has_gauss), float(cached)))
 
 
 def evaluate_passive(spec: TuneSpec, engine: str, metrics: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
