@@ -51,6 +51,20 @@ def test_damaged_file_is_computed_again(tmp_path):
     assert any("not used" in m for m in said)
 
 
+def test_a_step_kept_under_another_key_is_computed_again(tmp_path):
+    """A self-consistent file of another step (other inputs, here) renamed to this step's
+    name passed its hash and was loaded as this step's result."""
+    StepStore(tmp_path / "a", {"quick": False}).run("s", lambda: 1)
+    target = StepStore(tmp_path / "b", {"quick": True})
+    target.run("s", lambda: 2)
+    (mine,) = (tmp_path / "b").glob("*.npz")
+    (theirs,) = (tmp_path / "a").glob("*.npz")
+    mine.write_bytes(theirs.read_bytes())
+    said = []
+    assert StepStore(tmp_path / "b", {"quick": True}, said.append).run("s", lambda: 2) == 2
+    assert any("another step" in m for m in said)
+
+
 def test_code_stamp_is_stable():
     assert code_stamp() == code_stamp() and len(code_stamp()) == 64
 

@@ -13,8 +13,10 @@ A kept step is data, never code: one ``.npz`` file (read with
 ``allow_pickle=False``) holding the result's arrays and a JSON document of
 everything else (numbers, strings, lists, dicts, tuples and the package's own
 dataclasses, rebuilt field by field without running any code of the file),
-with the sha256 of that content. A file that fails to parse or whose hash does
-not match is ignored and the step computed again. A result of any other type
+with the sha256 of that content and the step's full key. A file that fails to
+parse, whose hash does not match or that was kept under another key (a step
+of other inputs or code renamed or copied to this name) is ignored and the
+step computed again. A result of any other type
 is returned but not kept (a note says so). Files are written through
 :func:`mrsuspension._files.write_atomic`, so nothing is ever half-written.
 Each step keeps one result, the latest: a step computed with other inputs or
@@ -174,10 +176,11 @@ def _digest(doc_bytes: bytes, arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
-def dump_step(result, compute_s: float) -> bytes:
-    """The bytes of one kept step (npz: arrays + JSON document + its sha256)."""
+def dump_step(result, compute_s: float, key: str = "") -> bytes:
+    """The bytes of one kept step (npz: arrays + JSON document + its sha256); ``key``
+    (the step's full key) is kept in the document for :func:`load_step` to check."""
     doc, arrays = encode_result(result)
-    body = json.dumps({"result": doc, "compute_s": float(compute_s)}).encode()   # key order kept
+    body = json.dumps({"result": doc, "compute_s": float(compute_s), "key": str(key)}).encode()   # key order kept
     digest = _digest(body, arrays)
     buf = io.BytesIO()
     np.savez(buf, **arrays, **{_DOC_KEY: np.frombuffer(body, dtype=np.uint8),
@@ -185,9 +188,10 @@ def dump_step(result, compute_s: float) -> bytes:
     return buf.getvalue()
 
 
-def load_step(path) -> tuple[Any, float]:
+def load_step(path, key: str | None = None) -> tuple[Any, float]:
     """(result, compute_s) of a kept step; ValueError (or OSError) when the file
-    is not one, fails its hash, or holds anything but data."""
+    is not one, fails its hash, holds anything but data, or (``key`` given) was
+    kept under another key: a step of other inputs, code or label renamed to this one."""
     with np.load(path, allow_pickle=False) as z:
         names = set(z.files)
         if _DOC_KEY not in names or "__sha256__" not in names:
@@ -198,6 +202,8 @@ def load_step(path) -> tuple[Any, float]:
     if _digest(body, arrays) != digest:
         raise ValueError("content hash mismatch")
     kept = json.loads(body.decode("utf-8"))
+    if key is not None and kept.get("key") != key:
+        raise ValueError("kept for another step, other inputs or other code")
     return decode_result(kept["result"], arrays), float(kept["compute_s"])
 
 
@@ -229,8 +235,11 @@ class StepStore:
         #: label -> wall time [s] the step took when it was computed (in this run or before)
         self.compute_s: dict[str, float] = {}
 
+    def _key(self, label: str) -> str:
+        return hashlib.sha256("\0".join((label, self._inputs, code_stamp())).encode()).hexdigest()
+
     def _path(self, label: str) -> Path:
-        key = hashlib.sha256("\0".join((label, self._inputs, code_stamp())).encode()).hexdigest()[:20]
+        key = self._key(label)[:20]
         slug = re.sub(r"[^a-z0-9]+", "-", label.lower()).strip("-")[:48]
         return self.directory / f"{slug}-{key}{_SUFFIX}"
 
@@ -249,7 +258,7 @@ class StepStore:
         path = self._path(label)
         if self.reuse and path.is_file():
             try:
-                out, seconds = load_step(path)
+                out, seconds = load_step(path, self._key(label))
             except Exception as exc:  # noqa: BLE001 - a damaged or foreign file: compute again
                 self._say(f"{label}: kept result {path.name} not used ({type(exc).__name__}: {exc}); "
                           "computing again")
@@ -260,7 +269,7 @@ class StepStore:
                 return out
         out = self._compute(label, compute, timed)
         try:
-            payload = dump_step(out, self.compute_s[label])
+            payload = dump_step(out, self.compute_s[label], self._key(label))
         except (TypeError, ValueError) as exc:
             self._say(f"{label}: result not kept for resuming ({type(exc).__name__}: {exc})")
             return out
