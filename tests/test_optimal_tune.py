@@ -85,6 +85,12 @@ def test_test_roads_that_spell_a_training_road_differently_are_refused():
                         ({"roads": ["bump"], "seeds": [3]}, {"bump": True})]:
         with pytest.raises(ParameterError, match="repeat training roads"):
             parse_tune({**BASE, "training": train, "test": test})
+    with pytest.raises(ParameterError, match="lists one road twice"):
+        parse_tune({**BASE, "training": {"roads": ["iso-B", "ISO-B"], "seeds": [0]}})
+    with pytest.raises(ParameterError, match="lists one road twice"):
+        parse_tune({**BASE, "test": {"roads": ["iso-C"], "seeds": [100, 100]}})
+    with pytest.raises(ParameterError, match="every `choose` weight is 0"):
+        parse_tune({**BASE, "choose": {"body_acc": 0.0}})
 
 
 @pytest.mark.parametrize("field, value", [("t_end", 0.1), ("delay", 0.0), ("layout", "parallel"),

@@ -194,8 +194,13 @@ def _roads(section: Mapping, where: str, source: str = "tune file") -> tuple:
              for r in roads for s in speeds for seed in seeds]
     if bump:
         cases.append(RoadCase("bump", None, 0))
+    built = {}
     for c in cases:
-        c.build()  # validates the spec and speed now
+        r = c.build()  # validates the spec and speed now
+        if r in built:
+            raise ParameterError(f"{source}: `{where}` lists one road twice ({built[r].label()} and "
+                                 f"{c.label()}); each road once (a repeat would weigh it double)")
+        built[r] = c
     if not cases:
         raise ParameterError(f"{source}: `{where}` has no roads; give roads = [\"iso-B\"] or bump = true")
     return tuple(cases)
@@ -241,6 +246,9 @@ def parse_tune(data: Mapping, *, source: str = "<tune>") -> TuneSpec:
         raise ParameterError(f"{source}: `choose.{bad[0]}` is not one of the objectives {list(objectives)}")
     if any(not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0) for v in choose.values()):
         raise ParameterError(f"{source}: `choose` weights must be non-negative numbers")
+    if choose and not any(v > 0 for v in choose.values()) and set(choose) == set(objectives):
+        raise ParameterError(f"{source}: every `choose` weight is 0; give at least one objective a "
+                             "positive weight (the chosen point would be arbitrary)")
     engine = run.get("engine")
     if engine not in (None, "numba", "numpy"):
         raise ParameterError(f"{source}: `run.engine` must be 'numba' or 'numpy' (got {engine!r})")
