@@ -179,6 +179,9 @@ def test_resume_reruns_a_chunk_copied_from_another_study(tmp_path):
     run_sweep(other, tmp_path / "other", workers=1, progress=None)
     store = SweepStore(out)
     store.chunk_path(1).write_bytes(SweepStore(tmp_path / "other").chunk_path(1).read_bytes())
+    store.results_path.unlink()                     # a partial sweep reads its chunks
+    partial, _ = read_results(out)
+    assert partial.equals(before.slice(0, 2))       # the foreign chunk left out
     res = run_sweep(study, out, resume=True, workers=1, progress=None)
     assert res.n_run == 2 and res.n_skipped == 2
     assert pq.read_table(store.results_path).equals(before)

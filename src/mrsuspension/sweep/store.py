@@ -230,12 +230,31 @@ class SweepStore:
             raise RuntimeError(f"{str(self.directory)!r}: rows are not scenarios 0..{plan.n - 1} once each")
         return write_atomic(self.results_path, lambda fh: pq.write_table(table, fh))
 
-    def read_chunks(self, plan: Plan | None = None) -> pa.Table:
-        """Every finished chunk, ordered by scenario (a partial sweep reads too)."""
+    def read_chunks(self, plan: Plan | None = None, digest: str | None = None) -> pa.Table:
+        """Every finished chunk, ordered by scenario (a partial sweep reads too).
+
+        ``digest``: only the chunk files of the study with this digest (a damaged
+        file or one of another sweep is left out, as a resume would run it again).
+        """
         paths = sorted(self.chunk_dir.glob("chunk-*.parquet"))
-        if not paths:
+        tables = []
+        for p in paths:
+            if digest is None:
+                tables.append(pq.read_table(p))
+                continue
+            try:
+                t = pq.read_table(p)
+            except (pa.ArrowException, OSError):
+                continue
+            if (t.schema.metadata or {}).get(b"mrsuspension.study_sha256") == digest.encode():
+                tables.append(t)
+        if not tables:
             raise FileNotFoundError(f"{str(self.directory)!r} holds no finished chunk yet")
-        table = pa.concat_tables([pq.read_table(p) for p in paths])
+        try:
+            table = pa.concat_tables(tables)
+        except pa.ArrowInvalid as exc:
+            raise ParameterError(f"{str(self.directory)!r}: its chunk files hold different columns "
+                                 f"({str(exc).splitlines()[0][:120]}); resume the sweep to recompute them") from None
         order = np.argsort(table.column("scenario").to_numpy(), kind="stable")
         return table.take(pa.array(order)).combine_chunks()
 
@@ -250,4 +269,4 @@ def read_results(directory: str | Path) -> tuple[pa.Table, dict]:
     manifest = store.read_manifest()
     if store.results_path.is_file():
         return pq.read_table(store.results_path), manifest
-    return store.read_chunks(), manifest
+    return store.read_chunks(digest=str(manifest.get("study_sha256", ""))), manifest
