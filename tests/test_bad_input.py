@@ -362,6 +362,8 @@ row("simulate --design-delay-ms 10 --controller dd_smc --param design_delay=0.01
 row("simulate --preview --t-end 0.05", ("`--preview`", "needs --vehicle", "--preview-sensor"))   # was ignored
 row("export --controller open_loop --out {dir}/e11", ("open_loop", "simulator only"))   # asked for an absent option
 row("runtime replay {sensors_csv} --controller open_loop", ("open_loop", "simulator only"))
+# A delay-aware law was replayed at 0 ms and the parallel layout without a word (export refuses it).
+row("runtime replay {sensors_csv} --controller pred_lqr --delay-ms 28", ("`pred_lqr` is delay-aware", "--layout"))
 row("simulate --vehicle {vehicle_ok_toml} --model-damper {dir}/none.json", ("--model-damper", "does not exist"))
 row("simulate --delay-file {dir}/none.csv", ("--delay-file", "none.csv"))
 row("simulate --delay-file {delay_short_csv} --t-end 1", ("--delay-file", "ends at", "t_end"))
@@ -846,7 +848,7 @@ def test_replay_of_faulty_cells_prints_no_numpy_warning(warm, tmp_path, capsys):
     src = tmp_path / "faulty.csv"
     src.write_text("time,body_acc,wheel_acc,deflection\n"
                    + "".join(f"{k * 1e-3:.3f},inf,-inf,1e308\n" for k in range(20)))
-    rc = main(["runtime", "replay", str(src), "--controller", "pred_lqr", "--delay-ms", "28",
+    rc = main(["runtime", "replay", str(src), "--controller", "pred_lqr", "--delay-ms", "28", "--layout", "replace",
                "--backend", "python"])
     err = capsys.readouterr().err
     assert rc == 0 and "warning" not in err, err

@@ -21,7 +21,8 @@ def register(sub) -> None:
                                     "time,current,mode and print the fault counters and fallback spans.")
     r.add_argument("file", help="sensor CSV file")
     add_runtime_arguments(r)
-    # None: the controller file's top-level delay_ms / layout, else 0 ms and parallel (as export reads them)
+    # None: the controller file's top-level delay_ms / layout, else 0 ms and parallel (as export
+    # reads them; a delay-aware law must have both stated)
     r.set_defaults(delay_ms=None, layout=None)
     r.add_argument("--out", default=None,
                    help="output CSV of time [s],current [A],mode (0 normal, 1 fallback; one row per input row)")
@@ -37,7 +38,9 @@ def _replay(args) -> int:
 
     from .._validate import plausible
     from .export import _delay_and_layout
-    _delay_and_layout(args, require=False)
+    # A delay-aware law needs its delay and layout stated, as for export (a replay at the
+    # defaults, 0 ms and parallel, would be another controller than the one deployed).
+    _delay_and_layout(args)
     output_file(args.out, "--out", inputs=(args.file,))
     plausible("--sample-time", args.sample_time, "sample_time")
     read_sensor_csv(args.file, sample_time=args.sample_time)     # bad input fails before compiling
