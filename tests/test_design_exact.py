@@ -49,6 +49,20 @@ def test_scalar_with_undelayed_damping_analytic():
     assert r.margin == pytest.approx(math.acos(-a / b) / w, rel=1e-12)
 
 
+@pytest.mark.parametrize("c", [1e-6, 1e-3, 1e3])
+def test_margin_scales_with_the_time_unit(c):
+    # A -> c A, Ad -> c Ad rescales time: the margin is (analytic scalar margin) / c. Slow
+    # systems (c = 1e-3, 1e-6) had their crossings called tangent (an absolute threshold
+    # on Re ds/dtau, which scales as c^2) and were reported stable for every delay.
+    a, b = 1.0, 2.0
+    ref = math.acos(-a / b) / math.sqrt(b * b - a * a) / c
+    r = delay_margin([[-a * c]], [[-b * c]])
+    assert r.status == "ok" and r.crossings[0].direction == "destabilizing"
+    assert r.margin == pytest.approx(ref, rel=1e-9)
+    ch = channel_delay_margin([[-a * c]], [], [1.0], [-b * c])
+    assert ch.margin == pytest.approx(ref, rel=1e-9)
+
+
 def test_delay_independent_and_unstable_at_zero():
     # |b| < a: no crossing (delay-independent stability)
     r = delay_margin([[-2.0]], [[1.0]])

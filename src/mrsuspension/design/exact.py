@@ -142,6 +142,11 @@ def crossing_direction(A0: np.ndarray, delayed: Sequence, omega: float, index: i
     From ``T(s, tau) v = 0``: ``ds/dtau = -(w^H dT/dtau v) / (w^H dT/ds v)``
     with ``v``, ``w`` the right and left null vectors of ``T(j omega)``.
     """
+    return _ds_dtau(A0, delayed, omega, index).real
+
+
+def _ds_dtau(A0: np.ndarray, delayed: Sequence, omega: float, index: int) -> complex:
+    """``ds/dtau_index`` at the root ``s = j omega`` (complex; see :func:`crossing_direction`)."""
     s = 1j * omega
     T = characteristic_matrix(A0, delayed, s)
     U, sv, Vh = np.linalg.svd(T)
@@ -155,13 +160,19 @@ def crossing_direction(A0: np.ndarray, delayed: Sequence, omega: float, index: i
     dTdt = s * Ai * np.exp(-s * ti)
     num = w.conj() @ dTdt @ v
     den = w.conj() @ dTds @ v
-    return float((-num / den).real)
+    return complex(-num / den)
 
 
-def _direction_name(rate: float, omega: float) -> str:
-    if abs(rate) <= 1e-10 * max(1.0, omega * omega):
+#: ``|Re ds/dtau| / |ds/dtau|`` below which a crossing counts as tangent. Relative to the
+#: modulus, so scale-free: slowing a system down by ``c`` (``A -> A / c``) scales
+#: ``ds/dtau`` by ``1 / c^2`` and must not turn its crossings tangent.
+_TANGENT_TOL = 1e-9
+
+
+def _direction_name(dsdt: complex) -> str:
+    if abs(dsdt.real) <= _TANGENT_TOL * abs(dsdt):
         return "tangent"
-    return "destabilizing" if rate > 0 else "stabilizing"
+    return "destabilizing" if dsdt.real > 0 else "stabilizing"
 
 
 def _intervals(nu0: int, crossings: list[Crossing], tau_max: float) -> tuple[list, int]:
@@ -280,8 +291,8 @@ def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
                 tk = t0 + k * period
                 # the direction is the same on every crossing of a branch (Cooke & van den
                 # Driessche 1986); it is recomputed only for the first one
-                crossings.append(Crossing(float(w), float(tk), _direction_name(rate, w),
-                                          float(rate)))
+                crossings.append(Crossing(float(w), float(tk), _direction_name(rate),
+                                          float(rate.real)))
         crossings.sort(key=lambda c: c.tau)
         intervals, nu_end = _intervals(nu0, crossings, tau_max)
         if not auto or nu_end > 0 or len(crossings) >= max_crossings:
@@ -350,7 +361,7 @@ def delay_margin(A0, A1, *, tau_max: float | None = None) -> DelayMarginResult:
     branches = [] if root_at_zero else _branches_cgn(A0, A1)
 
     def direction_of(w, t):
-        return crossing_direction(A0, [(A1, t)], w, 0)
+        return _ds_dtau(A0, [(A1, t)], w, 0)
 
     return _assemble(branches, direction_of, nu0, stable0, tau_max, root_at_zero)
 
@@ -437,6 +448,6 @@ def channel_delay_margin(A0, fixed: Sequence, b, f, *, tau_max: float | None = N
     delayed_all = list(fixed)
 
     def direction_of(w, t):
-        return crossing_direction(A0, delayed_all + [(bf, t)], w, len(delayed_all))
+        return _ds_dtau(A0, delayed_all + [(bf, t)], w, len(delayed_all))
 
     return _assemble(branches, direction_of, nu0, stable0, tau_max, root_at_zero)
