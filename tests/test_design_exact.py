@@ -49,11 +49,12 @@ def test_scalar_with_undelayed_damping_analytic():
     assert r.margin == pytest.approx(math.acos(-a / b) / w, rel=1e-12)
 
 
-@pytest.mark.parametrize("c", [1e-6, 1e-3, 1e3])
+@pytest.mark.parametrize("c", [1e-9, 1e-6, 1e-3, 1e3])
 def test_margin_scales_with_the_time_unit(c):
     # A -> c A, Ad -> c Ad rescales time: the margin is (analytic scalar margin) / c. Slow
-    # systems (c = 1e-3, 1e-6) had their crossings called tangent (an absolute threshold
-    # on Re ds/dtau, which scales as c^2) and were reported stable for every delay.
+    # systems were reported stable for every delay: at c = 1e-6 their crossings were called
+    # tangent (an absolute threshold on Re ds/dtau, which scales as c^2), at c = 1e-9 the
+    # crossing at 1.7e-9 rad/s fell under the absolute frequency floor of the search.
     a, b = 1.0, 2.0
     ref = math.acos(-a / b) / math.sqrt(b * b - a * a) / c
     r = delay_margin([[-a * c]], [[-b * c]])
@@ -61,6 +62,19 @@ def test_margin_scales_with_the_time_unit(c):
     assert r.margin == pytest.approx(ref, rel=1e-9)
     ch = channel_delay_margin([[-a * c]], [], [1.0], [-b * c])
     assert ch.margin == pytest.approx(ref, rel=1e-9)
+    assert ch.crossings[0].omega == pytest.approx(math.sqrt(b * b - a * a) * c, rel=1e-9)
+
+
+@pytest.mark.parametrize("c", [1e-8, 1.0])
+def test_channel_margin_with_a_fixed_delay_scales_with_the_time_unit(c):
+    # the same loop in a time unit 1 / c: fixed delays * 1 / c, margin * 1 / c
+    A0 = np.array([[0.0, 1.0], [-2.0, -0.6]])
+    A1 = np.array([[0.0, 0.0], [0.3, -0.2]])
+    b, f = np.array([0.0, 1.0]), np.array([-1.0, -0.8])
+    ref = channel_delay_margin(A0, [(A1, 0.5)], b, f)
+    r = channel_delay_margin(c * A0, [(c * A1, 0.5 / c)], c * b, f)
+    assert r.status == ref.status == "ok"
+    assert r.margin * c == pytest.approx(ref.margin, rel=1e-7)
 
 
 def test_delay_independent_and_unstable_at_zero():

@@ -352,6 +352,42 @@ def delay_margin(A0, A1, *, tau_max: float | None = None) -> DelayMarginResult:
         tau_max = finite("tau_max", tau_max, "s")
         if tau_max <= 0:
             raise ParameterError(f"`tau_max` must be positive (got {tau_max:g} s)")
+    c = _slow_scale(A0, A1)
+    if c is not None:
+        return _rescaled(_delay_margin(A0 / c, A1 / c, None if tau_max is None else tau_max * c), c)
+    return _delay_margin(A0, A1, tau_max)
+
+
+def _slow_scale(*mats) -> float | None:
+    """``c = sum ||M||_1`` when it is below 1, else None.
+
+    The tolerances of the crossing search are relative to ``1 + c``, i.e. absolute for a
+    slow system: ``dx = 1e-9 (A0 x + A1 x(t - tau))`` lost its crossings (at 1e-9 rad/s)
+    and was reported stable for every delay. Such a system is solved in the time unit
+    ``1 / c`` (``A -> A / c``, ``tau -> c tau``) and the result scaled back (:func:`_rescaled`);
+    a system with ``c >= 1`` is solved as given.
+    """
+    c = float(sum(np.linalg.norm(M, 1) for M in mats))
+    return c if 0.0 < c < 1.0 else None
+
+
+def _rescaled(r: DelayMarginResult, c: float) -> DelayMarginResult:
+    """``r`` of the system ``A / c`` as the result of ``A``: delays / c, frequencies * c."""
+    from dataclasses import replace
+
+    margin = None if r.margin is None else r.margin / c
+    msg = f"stable for tau in [0, {margin:.6g}) s" if r.status == "ok" and r.stable_at_zero else r.message
+    return replace(r, margin=margin,
+                   stable_intervals=tuple((lo / c, None if hi is None else hi / c)
+                                          for lo, hi in r.stable_intervals),
+                   crossings=tuple(Crossing(x.omega * c, x.tau / c, x.direction, x.rate * c * c)
+                                   for x in r.crossings),
+                   frequencies=tuple(w * c for w in r.frequencies),
+                   tau_max=r.tau_max / c, message=msg)
+
+
+def _delay_margin(A0: np.ndarray, A1: np.ndarray, tau_max: float | None) -> DelayMarginResult:
+    """:func:`delay_margin` on validated matrices."""
     ev0 = np.linalg.eigvals(A0 + A1)
     scale = 1.0 + np.linalg.norm(A0, 1) + np.linalg.norm(A1, 1)
     sv = np.linalg.svd(A0 + A1, compute_uv=False)
@@ -421,6 +457,16 @@ def channel_delay_margin(A0, fixed: Sequence, b, f, *, tau_max: float | None = N
         tau_max = finite("tau_max", tau_max, "s")
         if tau_max <= 0:
             raise ParameterError(f"`tau_max` must be positive (got {tau_max:g} s)")
+    c = _slow_scale(A0, np.outer(b, f), *(Ak for Ak, _ in fixed))
+    if c is not None:
+        return _rescaled(_channel_delay_margin(A0 / c, [(Ak / c, tk * c) for Ak, tk in fixed], b / c, f,
+                                               None if tau_max is None else tau_max * c, n_nodes), c)
+    return _channel_delay_margin(A0, fixed, b, f, tau_max, n_nodes)
+
+
+def _channel_delay_margin(A0, fixed, b, f, tau_max, n_nodes) -> DelayMarginResult:
+    """:func:`channel_delay_margin` on validated arguments."""
+    n = A0.shape[0]
     bf = np.outer(b, f)
     at0 = rightmost_roots(A0, fixed + [(bf, 0.0)], n_nodes=n_nodes, count=2 * n + 4)
     scale = 1.0 + np.linalg.norm(A0, 1) + sum(np.linalg.norm(Ak, 1) for Ak, _ in fixed) + \
