@@ -77,6 +77,22 @@ def test_channel_margin_with_a_fixed_delay_scales_with_the_time_unit(c):
     assert r.margin * c == pytest.approx(ref.margin, rel=1e-7)
 
 
+def test_two_branches_at_one_frequency_and_the_margin_frequency():
+    # decoupled scalar loops dx_i = -a_i x_i - b_i x_i(t - tau), each with the analytic
+    # crossing w_i = sqrt(b_i^2 - a_i^2) at tau_i = arccos(-a_i / b_i) / w_i: the margin is
+    # the smaller tau_i, at its own w_i. (a, b) = (1, 2) and (-1, 2) cross at the same
+    # w = sqrt(3) (tau 1.209 and 0.605): one of them was dropped as a duplicate frequency.
+    def ref(a, b):
+        w = math.sqrt(b * b - a * a)
+        return math.acos(-a / b) / w, w
+    for pair in ([(1.0, 2.0), (-1.0, 2.0)], [(-1.0, 2.0), (1.0, 2.0)], [(1.0, 2.0), (10.0, 11.0)]):
+        r = delay_margin(np.diag([-a for a, _ in pair]), np.diag([-b for _, b in pair]))
+        tau, w = min(ref(a, b) for a, b in pair)
+        assert r.margin == pytest.approx(tau, rel=1e-12)
+        # the frequency of the crossing at the margin, not the lowest crossing frequency
+        assert r.margin_frequency == pytest.approx(w, rel=1e-12)
+
+
 def test_delay_independent_and_unstable_at_zero():
     # |b| < a: no crossing (delay-independent stability)
     r = delay_margin([[-2.0]], [[1.0]])

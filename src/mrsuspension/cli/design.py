@@ -26,7 +26,7 @@ def _ms(x):
 def _exact(r) -> dict:
     return {"margin_ms": _ms(r.margin), "delay_independent": bool(r.delay_independent),
             "status": r.status,
-            "omega_rad_s": float(r.frequencies[0]) if r.frequencies else None}
+            "omega_rad_s": r.margin_frequency}
 
 
 def design_report(*, criterion: str = "paper", gamma: float | None = None,

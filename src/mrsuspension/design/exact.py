@@ -125,6 +125,17 @@ class DelayMarginResult:
     status: str
     message: str
 
+    @property
+    def margin_frequency(self) -> float | None:
+        """Frequency [rad/s] of the crossing at ``margin`` (the one that ends ``[0, margin)``);
+        the lowest crossing frequency when the margin is not finite or no crossing ends it,
+        None without crossings."""
+        if self.margin is not None and math.isfinite(self.margin) and self.margin > 0.0:
+            for c in self.crossings:
+                if c.tau == self.margin:
+                    return float(c.omega)
+        return float(self.frequencies[0]) if self.frequencies else None
+
     def as_dict(self) -> dict:
         """JSON-ready dict (the ``exact`` block of ``mrsuspension margin --json``)."""
         return {
@@ -226,6 +237,13 @@ def _polish_crossing(A0, A1, omega: float, tau: float, lam_index_hint: complex,
     return w_, t_, ok
 
 
+def _same_branch(w1: float, phase1: float, w2: float, phase2: float, w_tol: float,
+                 phase_tol: float) -> bool:
+    """Same frequency (relative ``w_tol``) and the same phase ``w tau`` mod 2 pi (``phase_tol``)."""
+    d = abs(phase1 - phase2) % (2.0 * np.pi)
+    return abs(w1 - w2) <= w_tol * max(1.0, w1) and min(d, 2.0 * np.pi - d) <= phase_tol
+
+
 def _branches_cgn(A0: np.ndarray, A1: np.ndarray) -> list[tuple[float, float]]:
     """Crossing branches (omega > 0, smallest tau >= 0) by Chen-Gu-Nett."""
     n = A0.shape[0]
@@ -248,14 +266,18 @@ def _branches_cgn(A0: np.ndarray, A1: np.ndarray) -> list[tuple[float, float]]:
             w = lam.imag
             if w <= 1e-9 * scale or abs(lam.real) > 1e-3 * scale:
                 continue
-            if any(abs(w - wf) <= 1e-6 * max(1.0, w) for wf, _ in found):
-                continue  # the same branch from another candidate z (e.g. a near-double one)
             tau0 = (-np.angle(z)) % (2.0 * np.pi) / w
+            # a branch is a frequency *and* a phase w tau (mod 2 pi): two blocks can cross
+            # at the same frequency at different delays (diag(-1, 1) x + diag(-2, -2) x(t - tau):
+            # w = sqrt(3) at tau = 1.209 and 0.605), and keeping the first found of them gave
+            # the later crossing as the margin
+            if any(_same_branch(w, w * tau0, wf, wf * tf, 1e-6, 1e-3) for wf, tf in found):
+                continue  # the same branch from another candidate z (e.g. a near-double one)
             w2, t2, ok = _polish_crossing(A0, A1, w, tau0, lam)
             if not ok or w2 <= 0:
                 continue
             t2 = t2 % (2.0 * np.pi / w2)
-            if any(abs(w2 - wf) <= 1e-7 * max(1.0, w2) for wf, _ in found):
+            if any(_same_branch(w2, w2 * t2, wf, wf * tf, 1e-7, 1e-6) for wf, tf in found):
                 continue
             found.append((w2, t2))
     return sorted(found)
@@ -268,7 +290,11 @@ def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
         return DelayMarginResult(None, False, False, nu0, (), (), (), 0.0, True, "root_at_zero",
                                  "s = 0 is a characteristic root for every delay "
                                  "(det(A0 + sum A_k) = 0): never asymptotically stable")
-    freqs = tuple(float(w) for w, _ in branches)
+    freqs = []
+    for w, _ in sorted(branches):     # distinct: two branches may share a frequency
+        if not freqs or abs(w - freqs[-1]) > 1e-9 * max(1.0, w):
+            freqs.append(float(w))
+    freqs = tuple(freqs)
     if not branches:
         if stable0:
             return DelayMarginResult(math.inf, True, True, 0, ((0.0, None),), (), (), math.inf,

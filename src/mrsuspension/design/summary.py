@@ -38,7 +38,7 @@ def _ms(x) -> float | None:
 def _exact_row(name: str, method: str, r: DelayMarginResult, note: str = "") -> dict:
     return {"quantity": name, "method": method, "ours_ms": _ms(r.margin),
             "delay_independent": bool(r.delay_independent), "status": r.status,
-            "omega_rad_s": json_float(r.frequencies[0]) if r.frequencies else None,
+            "omega_rad_s": json_float(r.margin_frequency),
             "paper_ms": None, "note": note}
 
 
