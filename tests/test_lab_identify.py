@@ -185,3 +185,28 @@ def test_cli_fit_differentiates_displacement_when_velocity_is_missing(tmp_path, 
     q.write_text("time [s],displacement [m],current [A]\n0,0,0\n1,1,0\n2,2,1\n")
     assert main(["damper", "fit", str(q)]) == 2
     assert "missing column(s) ['force']" in capsys.readouterr().err
+
+
+@pytest.mark.filterwarnings("ignore:`displacement` peaks at")
+def test_constant_displacement_is_refused_not_given_a_point_interval():
+    # Eq. 1 sees x only through w = xdot + k0 x: with x = 0 k0 has no effect on the
+    # model (a zero Jacobian column), yet the fit reported k0 with a zero-width interval.
+    rec = sigmoid_loops(seed=1)
+    with pytest.raises(ValueError, match=r"`displacement` has zero variance.*k0"):
+        fit_sigmoid(np.zeros_like(rec.displacement), rec.velocity, rec.force, rec.current)
+
+
+def test_unconstrained_parameter_gets_an_infinite_standard_error():
+    # Linear least squares: a parameter whose Jacobian column is zero (or a copy of
+    # another's) is not determined by the data; its variance is unbounded, not 0.
+    from mrsuspension.lab.identify import PER_CURRENT_PARAMETERS, _estimates
+    rng = np.random.default_rng(0)
+    jac = rng.standard_normal((50, 5))
+    jac[:, 1] = 0.0
+    est, _ = _estimates(PER_CURRENT_PARAMETERS, np.ones(5), jac, rng.standard_normal(50), 0.95)
+    assert np.isinf(est[PER_CURRENT_PARAMETERS[1]].stderr)
+    assert all(np.isfinite(est[p].stderr) for i, p in enumerate(PER_CURRENT_PARAMETERS) if i != 1)
+    jac[:, 1] = 2.0 * jac[:, 3]
+    est, _ = _estimates(PER_CURRENT_PARAMETERS, np.ones(5), jac, rng.standard_normal(50), 0.95)
+    assert np.isinf(est[PER_CURRENT_PARAMETERS[1]].stderr) and np.isinf(est[PER_CURRENT_PARAMETERS[3]].stderr)
+    assert np.isfinite(est[PER_CURRENT_PARAMETERS[0]].stderr)

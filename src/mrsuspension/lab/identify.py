@@ -285,10 +285,18 @@ def _estimates(names, x, jac, residuals, confidence):
     dof = max(n - p, 1)
     s2 = float(np.dot(residuals, residuals)) / dof
     cov = s2 * np.linalg.pinv(jac.T @ jac)
+    # pinv gives a direction the data do not constrain (a Jacobian column of zeros,
+    # or collinear columns) zero variance: a point "interval" for a parameter the
+    # fit cannot see. Such parameters get an infinite standard error instead.
+    norms = np.linalg.norm(jac, axis=0)
+    scaled = jac / np.where(norms > 0, norms, 1.0)
+    _, sv, vt = np.linalg.svd(scaled, full_matrices=False)
+    null = vt[(sv <= 1e-10 * max(float(sv[0]), 1e-300)) | ~np.isfinite(sv)]
+    blind = (norms == 0) | (np.abs(null) > 1e-8).any(axis=0) if null.size else norms == 0
     q = float(stats.t.ppf(0.5 + confidence / 2.0, dof))
     out = {}
     for i, name in enumerate(names):
-        se = float(math.sqrt(max(cov[i, i], 0.0)))
+        se = math.inf if blind[i] else float(math.sqrt(max(cov[i, i], 0.0)))
         out[name] = Estimate(name, float(x[i]), se, float(x[i] - q * se), float(x[i] + q * se),
                              _UNITS[name])
     return out, cov
@@ -564,6 +572,11 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
                          "record longer loops or raise `current_tolerance`")
     if np.ptp(v) == 0:
         raise ParameterError("`velocity` is constant; loops need a reversing stroke")
+    if x.size and float(np.ptp(x)) == 0.0:
+        # Eq. 1 sees x only through w = xdot + k0 x: a constant stroke leaves k0 unidentifiable
+        # (zero: no effect at all; non-zero: barely told from f0), and a fit reported any k0 with a point interval.
+        raise ParameterError(f"`displacement` has zero variance (every sample {x[0]:g} m); k0 of "
+                             "w = xdot + k0 x cannot be identified: check the stroke column")
     i_used = levels[labels]          # the level, not its measurement noise
     max_current = float(max(2.0, levels.max()) if max_current is None else max_current)
 
