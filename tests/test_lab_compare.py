@@ -123,3 +123,19 @@ def test_rig_example_is_reproduced_by_its_script(tmp_path):
     for q in RIG_COLUMNS:
         rtol, atol = tolerance[q]
         np.testing.assert_allclose(new[q], old[q], rtol=rtol, atol=atol * (1 + 1e-9), err_msg=q)
+
+
+def test_dead_rig_channels_are_refused_by_name(nominal_run):
+    # A constant road replays as a flat road (simulated RMS 0, sim/test 0.00) and a
+    # constant response has RMS 0 (sim/test nan): neither is a comparison.
+    t, z, res = nominal_run
+    a, d, load = res.body_acceleration[0], res.suspension_deflection[0], res.tire_load[0]
+    flat = np.full_like(t, 0.01)
+    with pytest.raises(ValueError, match=r"`road` is constant"):
+        compare_run(t, flat, a, d, load)
+    with pytest.raises(ValueError, match=r"`body_acceleration` is constant"):
+        compare_run(t, z, np.zeros_like(t), d, load)
+    with pytest.raises(ValueError, match=r"`tire_load` is constant"):
+        compare_run(t, z, a, d, np.full_like(t, 3531.6))
+    with pytest.raises(ValueError, match=r"`wheel_displacement` is constant"):
+        compare_run(t, z, a, d, wheel_displacement=np.zeros_like(t))

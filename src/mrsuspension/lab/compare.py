@@ -189,6 +189,13 @@ def compare_run(time, road, body_acceleration, suspension_deflection, tire_load=
                          "for the Table 10 tyre dynamic load")
     if load.shape != t.shape:
         raise ParameterError(f"`tire_load` must have the shape of `time` {t.shape} (got {load.shape})")
+    # A channel that never moves is a dead sensor or an unrecorded column: a constant road
+    # replays as a flat road (simulation 0), a constant response has RMS 0 (sim/test nan).
+    measured = dict(sig, **({"tire_load": load} if tire_load is not None else {"wheel_displacement": zt}))
+    for name, a in measured.items():
+        if float(np.ptp(a)) == 0.0:
+            raise ParameterError(f"`{name}` is constant (every sample {a[0]:g}); the rig channel recorded "
+                                 "nothing, so the comparison would be meaningless: check the column")
     start = nonnegative("start", start, "s")
     rel = t - t[0]
     duration = float(rel[-1])
