@@ -140,6 +140,10 @@ def test_no_step_and_bad_arguments_are_named():
         analyze_response(t, t, (t > 0.5).astype(float), settle_window=(0.2, 0.1))
     with pytest.raises(ValueError, match=r"`force` must contain only finite"):
         analyze_response(t, np.full_like(t, np.nan), t)
+    # A dead force channel: each step was reported untimed ("fewer than 5 usable
+    # samples") and the worst case read 0 ms; it is refused by name.
+    with pytest.raises(ValueError, match=r"`force` is constant"):
+        analyze_response(t, np.zeros_like(t), (t > 0.5).astype(float))
 
 
 def test_detect_steps_merges_a_ramped_edge():

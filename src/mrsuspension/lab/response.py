@@ -331,6 +331,11 @@ def analyze_response(time, force, current, displacement=None, velocity=None, *,
     if np.any(dts <= 0):
         k = int(np.flatnonzero(dts <= 0)[0]) + 1
         raise ParameterError(f"`time` must increase strictly (sample {k}: {t[k]:g} s after {t[k-1]:g} s)")
+    if float(np.ptp(f)) == 0.0:
+        # Nothing to time: every step would be reported untimed for a wrong reason
+        # (too few usable samples) and the "worst case" would read 0 ms.
+        raise ParameterError(f"`force` is constant (every sample {f[0]:g} N); the force channel recorded "
+                             "no response to time: check the column")
     dt = float(np.median(dts))
     min_step = positive("min_step", min_step, "A")
     pre_window = positive("pre_window", pre_window, "s")
