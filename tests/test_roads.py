@@ -369,3 +369,16 @@ def test_short_reads_of_a_filtered_noise_road_equal_one_long_read_to_the_bit(nam
     assert 20_000 > _OU_LOOP_SAMPLES >= 997
     np.testing.assert_array_equal(np.concatenate(parts), long)
     assert np.array_equal(short.next(5), whole.next(5))
+
+
+def test_class_roads_survive_dataclasses_replace():
+    # A class road holds both road_class and its Gd_n0 after construction, which
+    # replace() passes back: it raised "not both"; a disagreeing pair still raises.
+    from dataclasses import replace
+    for road in (ISO8608Road(road_class="C", seed=1), FilteredNoiseRoad(road_class="D", seed=1)):
+        other = replace(road, seed=2)
+        assert other.road_class == road.road_class and other.Gd_n0 == road.Gd_n0 and other.seed == 2
+        np.testing.assert_array_equal(replace(road, seed=1).sample(64, 1e-3), road.sample(64, 1e-3))
+        with pytest.raises(ValueError, match="not both"):
+            replace(road, Gd_n0=1e-3)
+    assert ISO8608Road(road_class="c", Gd_n0=256e-6).road_class == "C"

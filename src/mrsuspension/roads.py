@@ -505,11 +505,15 @@ def _check_initial(initial) -> None:
 
 
 def _resolve_gd(obj, default_class: str) -> None:
-    """Fill ``road_class``/``Gd_n0`` from each other; both given is ambiguous."""
-    if obj.Gd_n0 is not None and obj.road_class is not None:
+    """Fill ``road_class``/``Gd_n0`` from each other; both given is ambiguous unless they agree."""
+    if (obj.Gd_n0 is not None and obj.road_class is not None
+            and not (isinstance(obj.road_class, str) and obj.road_class.upper() in ISO8608_CLASSES
+                     and obj.Gd_n0 == ISO8608_CLASSES[obj.road_class.upper()])):
+        # Both set and consistent is what a class road holds after construction, so
+        # dataclasses.replace(road, seed=...) must accept it; anything else is ambiguous.
         raise ParameterError("give either `road_class` or `Gd_n0`, not both "
                          f"(got road_class={obj.road_class!r}, Gd_n0={obj.Gd_n0!r})")
-    if obj.Gd_n0 is None:
+    if obj.Gd_n0 is None or obj.road_class is not None:
         cls = _road_class(default_class if obj.road_class is None else obj.road_class)
         _set(obj, "road_class", cls)
         _set(obj, "Gd_n0", ISO8608_CLASSES[cls])
