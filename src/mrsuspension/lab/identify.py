@@ -541,7 +541,8 @@ def fit_sigmoid(displacement, velocity, force, current, *, confidence: float = 0
     ------
     ValueError
         Arrays of different lengths, non-finite values, negative currents, fewer
-        than two current levels (Eq. 2 needs two), or a level with too few samples.
+        than two current levels (Eq. 2 needs two), a level with too few samples, or a
+        constant force, velocity or displacement.
     """
     x = finite_array("displacement", displacement)
     v = finite_array("velocity", velocity)
