@@ -75,6 +75,16 @@ def test_short_row_names_the_missing_column(tmp_path):
         read_record(p, required=REQ)
 
 
+def test_a_capital_m_is_not_read_as_milli(tmp_path):
+    """Units are matched without case, so "force [MN]" (mega: 1e6) was read as mN (1e-3),
+    a factor of 1e9 off; "current [MA]" likewise. Refused by name; "mN" still reads as milli."""
+    p = _write(tmp_path, "time [s],force [MN],current [A]\n0,1.5,0\n0.01,1.6,0.5\n")
+    with pytest.raises(DataFileError, match=r"column 'force \[MN\]' has unit 'MN': a capital M is mega"):
+        read_record(p, required=REQ)
+    ok = _write(tmp_path, "time [s],force [mN],current [A]\n0,1.5,0\n0.01,1.6,0.5\n0.02,1.7,0.5\n", name="ok.csv")
+    np.testing.assert_allclose(read_record(ok, required=REQ)["force"], [1.5e-3, 1.6e-3, 1.7e-3])
+
+
 def test_unknown_unit_in_header(tmp_path):
     p = _write(tmp_path, "time [s],force [lbf],current [A]\n0,1,0\n0.1,2,0\n0.2,3,1\n")
     with pytest.raises(DataFileError, match=r"column 'force \[lbf\]' has unit 'lbf'.*accepted: .*kn"):

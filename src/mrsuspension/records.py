@@ -138,6 +138,12 @@ def _unit_factor(path: str, quantity: str, header: str, unit: str | None) -> tup
         return 1.0, si
     table = UNITS[si]
     key = unit.strip().lower().replace(" ", "")
+    if unit.strip().startswith("M") and key.startswith("m") and key in table and table[key] < 1.0:
+        # The spellings are matched without case, so "MN" (mega) would read as mN (milli).
+        raise DataFileError(
+            f"{path}: column {header!r} has unit {unit!r}: a capital M is mega, which is not accepted, "
+            f"and the lower-case spelling {key!r} is milli (x{table[key]:g}); write {key!r} if milli is meant, "
+            f"or convert the column")
     if key not in table:
         raise DataFileError(
             f"{path}: column {header!r} has unit {unit!r}, which is not a unit of {quantity} "
