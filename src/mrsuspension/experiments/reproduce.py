@@ -98,6 +98,8 @@ class Reproduction:
                 "degradation_delay_s": {c: degradation_delay(self.sweep, c) for c in self.sweep.values},
                 "degradation_delay_ideal_actuator_s": {c: degradation_delay(self.sweep_ideal, c)
                                                      for c in self.sweep_ideal.values},
+                "degradation_delay_note": "first swept delay [s] at which a_b RMS exceeds 1.5 x its 0 ms value "
+                                          "or the run is not ok; null: no such delay within the swept delays",
                 "critical_delay": self.critical,
                 "damper_model": None if self.damper_model is None else {
                     "steps": self.damper_model.steps, "forces": self.damper_model.forces},

@@ -140,6 +140,9 @@ def _markdown(data) -> str:
              "roadholding_body_acc_rms_over_passive": "road-holding variant: a_b RMS / passive"}
     for k, label in names.items():
         s.append(f"| {label} | ≤ {t['goals'][k]:g} | {t[k]:.3f} | {'yes' if t['met'][k] else '**no**'} |")
+        if k == "tire_load_rms_over_skyhook" and t.get("tire_load_rms_over_passive") is not None:
+            # no goal against passive, but the tyre-load cost against passive is stated, not only against skyhook
+            s.append(f"| tyre-load RMS / passive (no goal) | – | {t['tire_load_rms_over_passive']:.3f} | – |")
     s.append(f"| best law never worse than skyhook on a_b RMS, 0–45 ms | – | "
              f"{'holds' if t['best_never_worse_than_skyhook_0_45ms'] else 'fails'} | "
              f"{'yes' if t['best_never_worse_than_skyhook_0_45ms'] else '**no**'} |")
