@@ -156,6 +156,13 @@ def test_control_benchmark_section(report_dir):
     assert cb["delay_cost_28ms"]["replace/iso-B@20"]["passive"] == pytest.approx(0.0, abs=1e-12)
     text = (report_dir / "report.md").read_text()
     assert "## Control benchmark" in text and (report_dir / "figures" / "control_tradeoff.png").is_file()
+    # The tyre-load cost is stated against passive too, not only against skyhook (no goal there).
+    tl = row[(best, "replace", "iso-B@20", 0.028)]["tire_load_rms_N"]["mean"] / \
+        row[("passive", "replace", "iso-B@20", 0.028)]["tire_load_rms_N"]["mean"]
+    assert t["tire_load_rms_over_passive"] == pytest.approx(tl, rel=1e-12)
+    assert f"| tyre-load RMS / passive (no goal) | – | {tl:.3f} | – |" in text
+    # A null degradation delay is explained in results.json itself.
+    assert "null" in doc["extra"]["degradation_delay_note"]
 
 
 def test_control_benchmark_has_the_faulted_row(report_dir):
