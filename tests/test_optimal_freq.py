@@ -150,6 +150,34 @@ def test_new_parameters_are_validated_first(kw, name):
     assert "\n" not in str(err.value)
 
 
+# The band indices are trapezoid integrals over the grid in its given order (an unsorted
+# grid gave a wrong comfort integral without a word), and the JSON results are keyed by
+# controller name and by delay in ms (a repeated one overwrote the other).
+@pytest.mark.parametrize("args, kw, name", [
+    ((["passive"], [0.0]), dict(frequencies=[3.0, 2.0, 5.0]), "strictly increasing"),
+    ((["passive"], [0.0]), dict(frequencies=[2.0, 2.0, 3.0]), "strictly increasing"),
+    ((["passive"], [0.0, 0.0]), dict(frequencies=[2.0, 3.0]), "repeat a delay"),
+    ((["skyhook", "skyhook"], [0.0]), dict(frequencies=[2.0, 3.0]), "twice"),
+    ((["passive"], ["x"]), dict(frequencies=[2.0, 3.0]), "delays"),
+    ((["passive"], [0.0]), dict(frequencies=[2.0, 3.0], control_dt=0.0), "control_dt"),
+    ((["passive"], [0.0]), dict(frequencies=[2.0, 3.0], dt=-1e-4), "`dt`")])
+def test_bad_grid_delays_and_names_are_refused_in_one_line(args, kw, name):
+    with pytest.raises(ParameterError, match=name) as err:
+        frequency_benchmark(*args, **kw)
+    assert "\n" not in str(err.value)
+
+
+def test_low_frequency_gains_approach_the_rigid_car():
+    """Below the body mode the car follows the road: a_b = -w^2 z_r and F_t = (m_b + m_t) w^2 z_r
+    (Newton's law for the whole car), so both gains vanish as w^2 as f -> 0."""
+    v = Vehicle()
+    f = np.array([0.05, 0.1])
+    bench = frequency_benchmark(["passive"], [0.0], frequencies=f, settle=0.5, min_window=1.0, engine="numba")
+    w2 = (2 * np.pi * f) ** 2
+    assert np.allclose(bench.body_acc_gain[0, 0] / w2, 1.0, rtol=0.01)
+    assert np.allclose(bench.tire_load_gain[0, 0] / w2, v.sprung_mass + v.unsprung_mass, rtol=0.01)
+
+
 def test_cli_json_keys(capsys):
     rc = main(["freq", "--controller", "passive,skyhook", "--delay-ms", "0,28", "--f-min", "1",
                "--f-max", "4", "--n-frequencies", "3", "--settle", "0.5", "--window", "2", "--json"])

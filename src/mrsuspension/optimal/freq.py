@@ -451,9 +451,20 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
     names = [str(c).strip() for c in controllers if str(c).strip()]
     if not names:
         raise ParameterError("`controllers` is empty; give e.g. passive,skyhook")
-    delays = [float(d) for d in delays]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:   # the results are keyed by name: a second copy would overwrite the first
+        raise ParameterError(f"`controllers` names {twice[0]!r} twice; give each controller once")
+    try:
+        delays = [float(d) for d in delays]
+    except (TypeError, ValueError):
+        raise ParameterError(f"`delays` must be non-negative seconds (got {delays!r})") from None
     if not delays or any(not math.isfinite(d) or d < 0 for d in delays):
         raise ParameterError(f"`delays` must be non-negative seconds (got {delays!r})")
+    keys = [f"{1000 * d:g}ms" for d in delays]
+    if len(set(keys)) < len(keys):   # the results are keyed by the delay in ms
+        raise ParameterError(f"`delays` {delays!r} repeat a delay; give each delay once")
+    _positive("dt", dt, "plant step in s, e.g. 1e-4")
+    _positive("control_dt", control_dt, "controller sample in s, e.g. 1e-3")
     _positive("velocity_amplitude", velocity_amplitude, "number in m/s")
     tm = resolve_timing(passive_damping, window, settle, reference_settle, min_window)
     settle, window = tm["settle"], tm["window"]
@@ -464,6 +475,8 @@ def frequency_benchmark(controllers: Sequence[str], delays: Sequence[float] = (0
     f = frequency_grid(window=window) if frequencies is None else np.asarray(frequencies, dtype=float)
     if f.ndim != 1 or f.size < 2 or np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("`frequencies` must be a 1-D array of at least 2 positive values [Hz]")
+    if np.any(np.diff(f) <= 0):   # the band indices integrate over the grid in its order
+        raise ParameterError("`frequencies` must be strictly increasing [Hz]; sort them and drop duplicates")
     if window is None:
         cycles, windows = cycle_windows(f, tm["min_window"])
     else:
