@@ -53,6 +53,21 @@ def test_overlong_horizon_and_short_record_are_refused():
         optimal_bound(sc, t_end=0.2, starts=["nope"], **FAST)
 
 
+def test_ideal_actuator_bad_starts_are_refused_before_the_nlp_is_built(monkeypatch):
+    # A current law as a start of the ideal force actuator was refused only once the NLP had
+    # been built (seconds to compile); a non-finite constant force reached IPOPT as NaN.
+    from mrsuspension.optimal import bound as bound_module
+
+    def no_build(*a, **k):
+        raise AssertionError("the NLP was built before the arguments were checked")
+    monkeypatch.setattr(bound_module._Setup, "ipopt_solvers", no_build)
+    sc = Scenario(road=Bump(), actuator=Actuator(delay=0.0), ideal_actuator=True)
+    with pytest.raises(ParameterError, match="'pred_lqr' commands a current"):
+        optimal_bound(sc, t_end=0.2, starts=["constant", "pred_lqr"], **FAST)
+    with pytest.raises(ParameterError, match="constant_current"):
+        optimal_bound(sc, t_end=0.2, starts=["constant"], constant_current=float("nan"), **FAST)
+
+
 # --- the bound against every built-in controller, and its replay ------------------------------
 
 RECORDS = [("bump", Bump(speed=20.0, start=0.05), 0.3),

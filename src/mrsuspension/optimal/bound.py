@@ -627,6 +627,9 @@ def _setup(scenario: Scenario, *, t_end: float, dt: float, control_dt: float, su
         constant_current = 0.0 if ideal else 0.25 * i_max
     if not ideal and not (0.0 <= constant_current <= i_max):
         raise ParameterError(f"`constant_current` must lie in [0, {i_max:g}] A (got {constant_current!r})")
+    if ideal and not (isinstance(constant_current, (int, float)) and math.isfinite(constant_current)):
+        raise ParameterError(f"`constant_current` is the ideal actuator's constant force: a finite number "
+                             f"in N, e.g. 0 (got {constant_current!r})")
     engine = engine or ("numba" if kernel_available() else "numpy")
     known = set(builtin_controllers())
     if isinstance(starts, str) and starts == "all":
@@ -641,6 +644,12 @@ def _setup(scenario: Scenario, *, t_end: float, dt: float, control_dt: float, su
         raise ParameterError(f"`starts` {unknown} are not registered controllers; known: constant, "
                              f"{', '.join(sorted(known))}")
     names = [n for n in names if n == "constant" or n in known]
+    if ideal and starts is not None:   # refused here, before the NLP is built, not at the starts' simulation
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # design-delay rounding notes of the SMC family
+            for n in names:
+                if n != "constant" and _commands_current(scenario, controller_for(n, delay), control_dt):
+                    raise ParameterError(_IDEAL_CURRENT_START.format(name=n))
 
     vehicle = scenario.vehicle if scenario.passive_damping else scenario.vehicle.with_(passive_damping=0.0)
     if vehicle.tire_contact != "linear" or vehicle.stops is not None or vehicle.tire_damping:
@@ -1100,6 +1109,16 @@ class _StageSolver:
         return np.asarray(sol["x"]).ravel()[self.v_index], status, int(st.get("iter_count", 0))
 
 
+_IDEAL_CURRENT_START = ("`starts`: {name!r} commands a current; with an ideal force actuator give force laws "
+                        "(skyhook, clipped_lqr) or constant")
+
+
+def _commands_current(scenario: Scenario, ctrl, control_dt: float) -> bool:
+    from ..model import state_space
+    return bool(ctrl.pack(state_space(scenario.plant_vehicle), scenario.damper, control_dt,
+                          scenario.actuator).outputs_current)
+
+
 def _start_histories(scenario: Scenario, names, t_end, dt, control_dt, sub, constant_current,
                      engine, nfree, explicit: bool) -> list:
     """(name, commanded history (nfree,)) per start, from one simulator batch."""
@@ -1111,16 +1130,11 @@ def _start_histories(scenario: Scenario, names, t_end, dt, control_dt, sub, cons
             out.append((name, np.full(nfree, float(constant_current))))
             continue
         ctrl = controller_for(name, delay)
-        if scenario.ideal_actuator:
+        if scenario.ideal_actuator and _commands_current(scenario, ctrl, control_dt):
             # An ideal actuator applies a force: only force laws give a start history.
-            from ..model import state_space
-            packed = ctrl.pack(state_space(scenario.plant_vehicle), scenario.damper, control_dt,
-                               scenario.actuator)
-            if packed.outputs_current:
-                if explicit:
-                    raise ParameterError(f"`starts`: {name!r} commands a current; with an ideal force "
-                                         "actuator give force laws (skyhook, clipped_lqr) or constant")
-                continue
+            if explicit:
+                raise ParameterError(_IDEAL_CURRENT_START.format(name=name))
+            continue
         sims.append(replace(scenario, controller=ctrl))
         labels.append(name)
     if sims:
