@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..control.registry import (controller_class, load_controller_file, make_controller,
+from ..control.registry import (controller_class, make_controller, read_controller_file,
                                 parse_param)
 from ..errors import ParameterError
 
@@ -41,10 +41,14 @@ def add_controller_args(p, *, current_file: bool = True, law_module: bool = True
 
 
 class ControllerChoice:
-    """One controller of the command line: its name, label and parameters."""
+    """One controller of the command line: its name, label and parameters; for a
+    controller file its path (``source``) and its validated top-level ``delay_ms`` /
+    ``layout`` (``settings``, what ``export`` builds the law for)."""
 
-    def __init__(self, name: str, params: dict, label: str, source: str | None = None):
+    def __init__(self, name: str, params: dict, label: str, source: str | None = None,
+                 settings: dict | None = None):
         self.name, self.params, self.label, self.source = name, params, label, source
+        self.settings = settings or {}
 
     def build(self, **extra):
         """The controller, with ``extra`` parameters where the controller has them."""
@@ -68,8 +72,8 @@ def controller_choices(names: list[str], args) -> list[ControllerChoice]:
     for f in getattr(args, "controller_file", []) or []:
         if not Path(f).is_file():
             raise ParameterError(f"`--controller-file` {f!r} is not a file")
-        name, params = load_controller_file(f)
-        choices.append(ControllerChoice(name, params, Path(f).stem, source=str(f)))
+        name, params, settings = read_controller_file(f)
+        choices.append(ControllerChoice(name, params, Path(f).stem, source=str(f), settings=settings))
     for text in getattr(args, "param", []) or []:
         key, value = parse_param(text)
         target, dot, pname = key.rpartition(".")
@@ -197,14 +201,13 @@ def check_file_settings_used(choices, args) -> None:
     """Refuse a controller file's ``layout`` or ``delay_ms`` (what ``export`` builds the law
     for) that the simulator's own options contradict: ``--layout`` and ``--delay-ms`` (or
     ``--design-delay-ms``) set them here, and the file's value was silently ignored."""
-    from ..control.registry import controller_file_settings
     from ._args import parse_values
     delays = parse_values(args.delay_ms, "--delay-ms")
     design = None if args.design_delay_ms is None else parse_values(args.design_delay_ms, "--design-delay-ms")
     for c in choices:
         if c.source is None:
             continue
-        given = controller_file_settings(c.source)
+        given = c.settings
         layout = given.get("layout", args.layout)
         if layout != args.layout:
             raise ParameterError(f"controller file {c.source}: `layout` = {layout!r}, but this run's `--layout` is "
@@ -223,10 +226,8 @@ def warn_file_settings_unread(choices, command: str, why: str) -> None:
     ``export`` builds the law for) to ``command``, which cannot use them (``why``): only
     the file's ``[params]`` are read there. Not refused: the same file serves ``export``."""
     import warnings
-
-    from ..control.registry import controller_file_settings
     for c in choices:
-        given = {} if c.source is None else controller_file_settings(c.source)
+        given = c.settings
         if given:
             keys = " and ".join(f"`{k}` = {v:g}" if k == "delay_ms" else f"`{k}` = {v!r}"
                                 for k, v in given.items())

@@ -28,15 +28,6 @@ def register(sub) -> None:
 _DELAY_FIELDS = ("design_delay", "horizon")
 
 
-def _file_settings(args) -> dict:
-    """Top-level ``delay_ms`` / ``layout`` of the controller file(s), if any (validated)."""
-    from ..control.registry import controller_file_settings
-    out: dict = {}
-    for f in getattr(args, "controller_file", []) or []:
-        out |= controller_file_settings(f)
-    return out
-
-
 def _delay_and_layout(args, require: bool = True) -> None:
     """Fill ``--delay-ms`` / ``--layout`` from the controller file or the defaults
     (0 ms, parallel); with ``require`` (export) a delay-aware law must have both stated."""
@@ -49,7 +40,9 @@ def _delay_and_layout(args, require: bool = True) -> None:
     name = choices[0].name if len(choices) == 1 else None
     cls = controller_class(name) if name else None
     aware = cls is not None and any(f.name in _DELAY_FIELDS for f in fields(cls))
-    given = _file_settings(args)
+    given = {}
+    for c in choices:       # the controller files' top-level delay_ms / layout (validated)
+        given |= c.settings
     if args.delay_ms is None and "delay_ms" in given:
         args.delay_ms = given["delay_ms"]
     if args.layout is None and "layout" in given:

@@ -53,7 +53,7 @@ from . import laws
 
 __all__ = ["LawSpec", "register_law", "law_spec", "law_specs", "register_controller",
            "make_controller", "controller_names", "closed_loop_names", "controller_class", "parse_param",
-           "load_controller_file", "load_law_module", "apply", "USER_KIND_BASE"]
+           "load_controller_file", "read_controller_file", "load_law_module", "apply", "USER_KIND_BASE"]
 
 #: First kind number handed to a user's law.
 USER_KIND_BASE = 100
@@ -320,8 +320,17 @@ def load_controller_file(path) -> tuple[str, dict]:
 
     Unknown top-level keys and parameter names are refused by name. Optional
     top-level ``delay_ms`` and ``layout`` state what ``mrsuspension export``
-    builds the law for (the simulator takes them from its own options).
+    builds the law for (the simulator takes them from its own options;
+    :func:`read_controller_file` returns them too).
     """
+    name, params, _ = read_controller_file(path)
+    return name, params
+
+
+def read_controller_file(path) -> tuple[str, dict, dict]:
+    """(name, params, settings) of a controller file, read and checked once:
+    :func:`load_controller_file`'s two and the validated top-level ``delay_ms``
+    [ms] and ``layout`` it gives (:func:`controller_file_settings`)."""
     path = Path(path)
     try:
         from .._files import read_text
@@ -346,24 +355,17 @@ def load_controller_file(path) -> tuple[str, dict]:
         if valid and k not in valid:
             raise ParameterError(f"{path}: controller {name!r} has no parameter {k!r}; "
                                  f"its parameters: {', '.join(valid)}")
-    controller_file_settings(path, data)     # a `layout = "replce"` is refused wherever the file is read
-    return name, params
+    # a `layout = "replce"` is refused wherever the file is read
+    return name, params, controller_file_settings(path, data)
 
 
 #: The top-level keys of a controller file that say what ``export`` builds the law for.
 CONTROLLER_FILE_SETTINGS = ("delay_ms", "layout")
 
 
-def controller_file_settings(path, data: dict | None = None) -> dict:
-    """The validated top-level ``delay_ms`` [ms] and ``layout`` of a controller file
-    (those it gives; ``data``: the file's parsed TOML, read from ``path`` if None)."""
-    path = Path(path)
-    if data is None:
-        from .._files import read_text
-        try:
-            data = tomllib.loads(read_text(path, "controller file"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+def controller_file_settings(path, data: dict) -> dict:
+    """The validated top-level ``delay_ms`` [ms] and ``layout`` (those it gives) of the
+    controller file ``path`` whose parsed TOML is ``data``."""
     out = {}
     if "delay_ms" in data:
         from .._validate import plausible
