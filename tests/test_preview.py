@@ -31,11 +31,36 @@ def test_noise_free_window_is_the_road_ahead():
     assert w.heights_m.shape == (z.size, n + 1) and w.n_ahead == n
     k = np.arange(n, z.size - n)
     np.testing.assert_array_equal(w.heights_m[k], z[k[:, None] + np.arange(n + 1)])
-    assert w.fresh[n:].all()
+    assert w.fresh[n:z.size - n].all()
     # Before the sensor has scanned a point (it starts at t = 0, 250 ms ahead) the point is
     # not fresh and holds 0 m.
     assert not w.fresh[0, :n].any() and w.fresh[0, n]
     assert np.all(w.heights_m[0, :n] == 0.0)
+    # Past the end of the road it was given the sensor scans nothing: those points are
+    # flagged held and hold the last scan of the road (its last height), never fresh.
+    k, m = np.nonzero(np.arange(z.size)[:, None] + np.arange(n + 1)[None, :] >= z.size)
+    assert k.size and not w.fresh[k, m].any()
+    np.testing.assert_array_equal(w.heights_m[k, m], z[-1])
+
+
+def test_a_longer_road_gives_the_last_windows_the_road_past_the_record():
+    """Given the road a look-ahead past the record (as both engines give it), the last
+    windows of the record read that road and are fresh, and every other window is the
+    same as from the record alone."""
+    z = _road()
+    n = 250
+    long = np.concatenate([z, 0.01 * np.sin(np.arange(n))])
+    w = preview_windows(long, DT, PreviewSensor(lookahead_s=0.25), n_samples=z.size)
+    alone = preview_windows(z, DT, PreviewSensor(lookahead_s=0.25))
+    assert w.heights_m.shape == alone.heights_m.shape == (z.size, n + 1)
+    k = np.arange(n, z.size)
+    np.testing.assert_array_equal(w.heights_m[k], long[k[:, None] + np.arange(n + 1)])
+    assert w.fresh[n:].all()
+    inside = np.arange(z.size)[:, None] + np.arange(n + 1)[None, :] < z.size
+    np.testing.assert_array_equal(w.heights_m[inside], alone.heights_m[inside])
+    np.testing.assert_array_equal(w.fresh[inside], alone.fresh[inside])
+    with pytest.raises(ParameterError, match="n_samples"):
+        preview_windows(z, DT, PreviewSensor(lookahead_s=0.25), n_samples=z.size + 1)
 
 
 def test_latency_holds_the_last_arrived_scan():
@@ -88,7 +113,10 @@ def test_seeded_streams_are_reproducible_and_prefix_stable():
     b = preview_windows(z[:2000], DT, s, road_seed=5)
     c = preview_windows(z, DT, s, road_seed=6)
     np.testing.assert_array_equal(a.heights_m[:1900], b.heights_m[:1900])
-    np.testing.assert_array_equal(a.scan_lost[:2000], b.scan_lost)
+    # The dropouts of the first scans do not depend on the record's length; the last 50
+    # scans of the shorter road (50 ms ahead) read past its end: lost.
+    np.testing.assert_array_equal(a.scan_lost[:1950], b.scan_lost[:1950])
+    assert b.scan_lost[1950:].all()
     assert not np.array_equal(a.heights_m, c.heights_m)
 
 
@@ -162,3 +190,40 @@ def test_preview_sensor_scenario_field_and_cli_refusals(tmp_path):
     run = subprocess.run([sys.executable, "-m", "mrsuspension", "simulate", "--preview-sensor", str(odd)],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 2 and "not a whole number of controller samples" in run.stderr
+
+
+def test_the_quarter_cars_last_scans_read_the_road_past_the_record():
+    """The quarter car's engine scans the road a look-ahead past t_end, so that the last
+    scans of a record read the road the wheel meets next: scan j of a noise-free sensor is
+    the road's height at t_j + lookahead_s for every scan of the record, fresh. (Before
+    2026-12-18 the last lookahead_s of scans read the record's last height, flagged fresh.)"""
+    from mrsuspension.roads import make_road
+    from mrsuspension.simulate import Scenario
+    from mrsuspension.simulate.engine import _preview_plan
+    from mrsuspension.simulate.scenario import make_grid
+
+    road = make_road("iso-C", speed=20.0, seed=3)
+    grid = make_grid(0.5, 1e-4, 1e-3, 1)
+    plan = _preview_plan([Scenario(road=road, preview=PreviewSensor(lookahead_s=0.1))], grid)
+    assert plan.look[0] == 100 and plan.heights.shape == (1, grid.n_control)
+    z = road.stream(0.5e-4).next(2 * (grid.n_steps + 100 * grid.substeps) + 1)[::2 * grid.substeps]
+    np.testing.assert_array_equal(plan.heights[0], z[100:])
+    assert (plan.good[0] == 1.0).all()
+
+
+def test_a_record_that_ends_with_the_run_leaves_the_last_scans_lost():
+    """A measured road that refuses to be read past its end (SampledRoad,
+    extrapolate="error") still runs with a preview sensor to the record's end: the scans
+    of points past it read nothing and count as lost (held, not fresh)."""
+    from mrsuspension.roads import SampledRoad
+    from mrsuspension.simulate import Scenario
+    from mrsuspension.simulate.engine import _preview_plan
+    from mrsuspension.simulate.scenario import make_grid
+
+    t = np.linspace(0.0, 0.5, 501)
+    road = SampledRoad(time=t, height=0.01 * np.sin(20.0 * t), extrapolate="error")
+    grid = make_grid(0.5, 1e-4, 1e-3, 1)
+    plan = _preview_plan([Scenario(road=road, preview=PreviewSensor(lookahead_s=0.1))], grid)
+    good = plan.good[0]
+    assert good.size == grid.n_control and (good[:grid.n_control - 100] == 1.0).all()
+    assert not good[grid.n_control - 100:].any()

@@ -208,8 +208,10 @@ def _preview_run(name, look=0.05, t_end=0.4):
     road = make_road("iso-B", speed=20, seed=100)
     sc = Scenario(controller=_controller(name), road=road, actuator=ACT, passive_damping=False, preview=sensor)
     se = simulate_sensed([sc], sens, t_end=t_end, dt=1e-3, record_sensing=True)
-    z = road.stream(0.5e-3).next(2 * round(t_end / 1e-3) + 1)[::2]
-    tr = preview_track(z, 1e-3, sensor, road_seed=100)
+    # The road a look-ahead past the record, as the simulator scans it.
+    n, n_look = round(t_end / 1e-3), round(look / 1e-3)
+    z = road.stream(0.5e-3).next(2 * (n + n_look) + 1)[::2]
+    tr = preview_track(z, 1e-3, sensor, road_seed=100, n_samples=n + 1)
     w = tr.n_look + 1
     cs = np.zeros(PREVIEW_AT + 1 + 2 * w)
     windows = []

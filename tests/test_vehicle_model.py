@@ -522,8 +522,10 @@ def test_front_preview_sensor_reaches_the_rear_corners_a_wheelbase_later():
     n_wb = round(2.7 / SPEED / 1e-3)
     np.testing.assert_array_equal(pv.look[0], [100, 100, 100 + n_wb, 100 + n_wb])
     assert (pv.lat[0] == 10).all()
-    last = grid.n_control - 1 - 100 - n_wb          # scans that read inside the record
-    np.testing.assert_array_equal(pv.heights[0, 2, :last], pv.heights[0, 0, :last])
-    assert np.ptp(pv.heights[0, 0, :last]) > 0.01
+    # Every scan of the record, the last ones reading the road past its end (the tracks are
+    # read a look-ahead further), is the front's: fresh, the same heights.
+    np.testing.assert_array_equal(pv.heights[0, 2], pv.heights[0, 0])
+    assert (pv.good[0] == 1.0).all()
+    assert np.ptp(pv.heights[0, 0]) > 0.01
     with pytest.raises(ParameterError, match="not both"):
         VehicleScenario(vehicle=_full(), road=road, preview=True, preview_sensor=sensor)

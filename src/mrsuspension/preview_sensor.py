@@ -39,7 +39,7 @@ from ._validate import plausible
 from .errors import ParameterError
 
 __all__ = ["PreviewSensor", "PreviewWindows", "PreviewTrack", "load_preview_sensor", "preview_windows",
-           "preview_track", "stack_tracks", "road_seed", "parse_preview_sensor"]
+           "preview_track", "stack_tracks", "road_seed", "read_ahead", "parse_preview_sensor"]
 
 #: Longest look-ahead [s] (15 m at 20 m/s is 0.75 s; production systems preview about 15 m).
 MAX_LOOKAHEAD_S = 2.0
@@ -155,7 +155,7 @@ class PreviewWindows:
         True where that value is the scan covering the point (arrived, not
         lost); False where it is held from an earlier scan (or 0 m before any).
     scan_lost : ndarray of bool, (J,)
-        Which scans were dropped.
+        Which scans were dropped, or read past the end of the road given.
     control_dt : float
         Controller sample [s].
     """
@@ -193,24 +193,34 @@ class PreviewTrack:
     n_ts: int
 
 
-def preview_track(road_m, control_dt: float, sensor: PreviewSensor, road_seed: int = 0) -> PreviewTrack:
+def preview_track(road_m, control_dt: float, sensor: PreviewSensor, road_seed: int = 0, *,
+                  n_samples: int | None = None) -> PreviewTrack:
     """The scans a preview sensor takes of a road-height record.
 
     Parameters
     ----------
     road_m : array, (K,)
-        Road height under the wheel at controller samples 0 .. K-1 [m].
+        Road height under the wheel at controller samples 0 .. K-1 [m]: the
+        record, and past its end as far as the road goes on (the engines give
+        the record plus the look-ahead, so that the last scans read the road
+        the wheel would meet next).
     control_dt : float
         Controller sample time [s]; the sensor's times must be whole multiples.
     sensor : PreviewSensor
         The sensor.
     road_seed : int
         The road's seed (combined with ``sensor.seed``).
+    n_samples : int, optional
+        Controller samples of the record (default K): the scans are the ones
+        taken at samples 0 .. n_samples - 1.
 
     Returns
     -------
     PreviewTrack
-        Scans past the end of the record read its last sample.
+        A scan of a point past the end of ``road_m`` has no road to read: it
+        counts as lost (``good`` 0), so the windows hold the newest earlier
+        scan there and flag it held (until 2026-12-18 such a scan read the last
+        height and was flagged fresh).
     """
     if not isinstance(sensor, PreviewSensor):
         raise ParameterError(f"`sensor` must be a PreviewSensor (got {type(sensor).__name__})")
@@ -219,19 +229,40 @@ def preview_track(road_m, control_dt: float, sensor: PreviewSensor, road_seed: i
         raise ParameterError("`road_m` must be a non-empty 1-D array of finite heights [m]")
     if not isinstance(road_seed, (int, np.integer)) or isinstance(road_seed, bool) or road_seed < 0:
         raise ParameterError(f"`road_seed` must be a non-negative integer (got {road_seed!r})")
-    n_look, n_lat, n_ts = sensor.samples(control_dt)
     K = z.size
-    J = (K - 1) // n_ts + 1                         # scans taken during the record
+    if n_samples is None:
+        n_samples = K
+    if not isinstance(n_samples, (int, np.integer)) or isinstance(n_samples, bool) or not 1 <= n_samples <= K:
+        raise ParameterError(f"`n_samples` must be a whole number of samples in 1 .. {K} (got {n_samples!r})")
+    n_look, n_lat, n_ts = sensor.samples(control_dt)
+    J = (int(n_samples) - 1) // n_ts + 1            # scans taken during the record
     noise_rng, drop_rng = (np.random.default_rng(s) for s in
                            np.random.SeedSequence([int(sensor.seed), int(road_seed)]).spawn(2))
     noise = noise_rng.standard_normal(J)
-    lost = drop_rng.random(J) < sensor.dropout_probability
     pos = np.arange(J) * n_ts + n_look              # road sample each scan reads
+    # A scan past the end of the road it was given read nothing: lost.
+    lost = (drop_rng.random(J) < sensor.dropout_probability) | (pos >= K)
     scan = z[np.minimum(pos, K - 1)] + sensor.bias_m + sensor.height_noise_rms_m * noise
     # The newest good scan at or before each scan (-1: none yet).
     last_good = np.maximum.accumulate(np.where(lost, -1, np.arange(J)))
     held = np.where(last_good >= 0, scan[np.maximum(last_good, 0)], 0.0)
     return PreviewTrack(held, (~lost).astype(float), int(n_look), int(n_lat), int(n_ts))
+
+
+def read_ahead(stream, n: int) -> np.ndarray:
+    """The next ``n`` heights of a road ``stream`` past the record, for the preview
+    sensor's last scans; none when the road refuses to be read there (a
+    :class:`mrsuspension.roads.SampledRoad` with ``extrapolate="error"``), and only those
+    before the first non-finite one: the scans of the points left out count as lost
+    (:func:`preview_track`)."""
+    if n <= 0:
+        return np.zeros(0)
+    try:
+        more = np.asarray(stream.next(n), dtype=float)
+    except (ValueError, ParameterError):
+        return np.zeros(0)
+    bad = np.flatnonzero(~np.isfinite(more))
+    return more[:bad[0]] if bad.size else more
 
 
 def road_seed(road) -> int:
@@ -264,17 +295,19 @@ def stack_tracks(tracks: dict, shape: tuple) -> tuple:
     return heights, good, look, lat, ts, width
 
 
-def preview_windows(road_m, control_dt: float, sensor: PreviewSensor, road_seed: int = 0) -> PreviewWindows:
+def preview_windows(road_m, control_dt: float, sensor: PreviewSensor, road_seed: int = 0, *,
+                    n_samples: int | None = None) -> PreviewWindows:
     """The preview window of every controller sample of a road-height record.
 
-    Arguments as :func:`preview_track`. Returns the heights and flags
-    (:class:`PreviewWindows`; points past the end of the record hold the last
-    scan): the same values as :func:`mrsuspension.control.preview.write_window`
-    gives the law sample by sample, computed for the whole record at once.
+    Arguments as :func:`preview_track` (windows for the ``n_samples`` samples of
+    the record; points past the end of ``road_m`` hold the newest earlier scan,
+    flagged held). Returns the heights and flags (:class:`PreviewWindows`): the
+    same values as :func:`mrsuspension.control.preview.write_window` gives the
+    law sample by sample, computed for the whole record at once.
     """
-    tr = preview_track(road_m, control_dt, sensor, road_seed)
+    tr = preview_track(road_m, control_dt, sensor, road_seed, n_samples=n_samples)
     n_look, n_lat, n_ts = tr.n_look, tr.n_lat, tr.n_ts
-    K = np.asarray(road_m).size
+    K = np.asarray(road_m).size if n_samples is None else int(n_samples)
     J = tr.heights_m.size
     k = np.arange(K)[:, None]
     cover = np.floor_divide(k + np.arange(n_look + 1)[None, :] - n_look, n_ts)

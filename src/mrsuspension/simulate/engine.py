@@ -143,18 +143,23 @@ class PreviewPlan:
 
 
 def _preview_plan(scenarios, grid: StepGrid) -> PreviewPlan:
-    """Scan every previewed road once, on the controller grid (the whole record)."""
-    from ..preview_sensor import preview_track, road_seed, stack_tracks
+    """Scan every previewed road once, on the controller grid: the whole record, and the
+    road a look-ahead past its end for the last scans (:func:`~mrsuspension.preview_sensor.read_ahead`)."""
+    from ..preview_sensor import preview_track, read_ahead, road_seed, stack_tracks
     n = len(scenarios)
     tracks = {}
     for i, sc in enumerate(scenarios):
         if sc.preview is None:
             continue
         stride = 2 * grid.substeps
-        half = sc.road.stream(0.5 * grid.dt).next(2 * grid.n_steps + 1)
+        stream = sc.road.stream(0.5 * grid.dt)
+        half = stream.next(2 * grid.n_steps + 1)
         if not np.all(np.isfinite(half)):
             raise ParameterError(f"road of scenario {i} produced non-finite heights")
-        tracks[(i,)] = preview_track(half[::stride], grid.control_dt, sc.preview, road_seed(sc.road))
+        n_look = sc.preview.samples(grid.control_dt)[0]
+        record = half[::stride]
+        road = np.concatenate([half, read_ahead(stream, stride * n_look)])[::stride]
+        tracks[(i,)] = preview_track(road, grid.control_dt, sc.preview, road_seed(sc.road), n_samples=record.size)
     return PreviewPlan(*stack_tracks(tracks, (n,)))
 
 

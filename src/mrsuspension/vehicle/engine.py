@@ -527,6 +527,21 @@ class CornerPreview:
     tf: np.ndarray = None      # (n, nc, TF_LEN): an estimated track's reconstruction (estimation.sample.track_point)
 
 
+class _Stacked:
+    """A :class:`.roads.TrackFeeder` as one stream of its tracks' heights (track after
+    track), for :func:`mrsuspension.preview_sensor.read_ahead`: a read that runs past a
+    track's end, or a non-finite height, shortens every track alike."""
+
+    def __init__(self, feeder):
+        self._feeder = feeder
+
+    def next(self, n: int) -> np.ndarray:
+        more = self._feeder.next(n)                # (tracks, n)
+        good = np.isfinite(more).all(axis=0)
+        m = n if good.all() else int(np.argmin(good))
+        return more[:, :m].ravel()
+
+
 def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, crossovers=None) -> CornerPreview:
     """Each corner's window (look-ahead ``b.preview_samples`` on the controller grid).
 
@@ -539,7 +554,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, cr
     ``track_crossover`` (``crossovers``, one per row ``s * nc + i``;
     :func:`mrsuspension.estimation.sample.track_point`). A preview sensor: its
     scans, on every corner."""
-    from ..preview_sensor import PreviewSensor, PreviewTrack, preview_track, road_seed, stack_tracks
+    from ..preview_sensor import PreviewSensor, PreviewTrack, preview_track, read_ahead, road_seed, stack_tracks
     n, nc = b.n, b.nc
     tracks = {}
     source = np.full((n, nc), -1, dtype=np.int64)
@@ -556,7 +571,13 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, cr
                                                  int(b.preview_samples[s, i]), 1, 1)
             continue
         v = sc.vehicle
-        roads = TrackFeeder(sc.road, v.kind, v.wheelbase, v.track_width, 0.5 * grid.dt).next(2 * grid.n_steps + 1)
+        feeder = TrackFeeder(sc.road, v.kind, v.wheelbase, v.track_width, 0.5 * grid.dt)
+        roads = feeder.next(2 * grid.n_steps + 1)
+        stride = 2 * grid.substeps
+        n_record = roads[:, ::stride].shape[1]
+        # The tracks a look-ahead past the record, for the last scans (preview_sensor.read_ahead).
+        ahead = read_ahead(_Stacked(feeder), stride * int(b.preview_samples[s].max()))
+        roads = np.concatenate([roads, ahead.reshape(roads.shape[0], -1)], axis=1)
         sensor = sc.preview_sensor
         seed = road_seed(sc.road.base)
         for i in np.flatnonzero(b.preview_samples[s] >= 0):
@@ -566,7 +587,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, cr
             # the same scans of the same road points).
             src = (PreviewSensor(lookahead_s=look, sample_time_s=grid.control_dt) if sensor is None
                    else replace(sensor, lookahead_s=look))
-            tracks[s, int(i)] = preview_track(roads[i, ::2 * grid.substeps], grid.control_dt, src, seed)
+            tracks[s, int(i)] = preview_track(roads[i, ::stride], grid.control_dt, src, seed, n_samples=n_record)
     return CornerPreview(*stack_tracks(tracks, (n, nc)), source=source, tf=tf)
 
 
