@@ -136,6 +136,17 @@ def test_horizon_beyond_the_ring_is_refused():
         make_controller("pred_lqr", horizon=0.5).pack(state_space(), SigmoidDamper(), 1e-3, Actuator())
 
 
+@pytest.mark.parametrize("name", ["pred_lqr", "mpc"])
+def test_a_horizon_under_half_a_sample_is_refused_not_rounded_to_none(name):
+    """A positive horizon that rounds to 0 controller samples would predict nothing
+    without a word: refused by name; 0 (no prediction, on purpose) and one sample are kept."""
+    pack = lambda h: make_controller(name, horizon=h).pack(state_space(), SigmoidDamper(), 1e-3, Actuator())
+    for h in (4e-4, 5e-4):
+        with pytest.raises(ValueError, match=f"`horizon` = {h:g} s rounds to no controller sample"):
+            pack(h)
+    assert pack(0.0).params is not None and pack(1e-3).params is not None
+
+
 def test_default_predictor_substep_is_not_exact():
     """The default (one RK4 substep per 1 ms sample) is not the plant's step, so
     the prediction is only close: the README's exactness condition. Same free

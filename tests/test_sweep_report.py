@@ -70,6 +70,9 @@ def test_report_lists_worst_cases_and_reproducible_diverged_runs(tmp_path):
     status = np.array(table.column("status").to_pylist())
     assert [r["scenario"] for r in rep.diverged] == np.flatnonzero(kt == 30000).tolist()
     assert set(status[kt == 30000]) == {"diverged"} and set(status[kt < 30000]) == {"ok"}
+    # The diverged rows' metrics are null in the Parquet (as in JSON), the others' are not.
+    col = table.column("body_acc_rms_m_s2").to_pylist()
+    assert [v is None for v in col] == (status != "ok").tolist()
 
     # Worst cases: the largest values among the runs that did not diverge.
     y = table.column("body_acc_rms_m_s2").to_numpy()
@@ -84,6 +87,7 @@ def test_report_lists_worst_cases_and_reproducible_diverged_runs(tmp_path):
     again = run_sweep(load_study(d["reproduce"]), tmp_path / "again", workers=1, progress=None)
     row = pq.read_table(again.results_path).to_pylist()[0]
     assert row["status"] == "diverged" and row["diverged_at_s"] == d["diverged_at_s"]
+    assert row["body_acc_rms_m_s2"] is None
     w = rep.worst["body_acc_rms_m_s2"][0]
     again = run_sweep(load_study(w["reproduce"]), tmp_path / "again2", workers=1, progress=None)
     assert pq.read_table(again.results_path).column("body_acc_rms_m_s2")[0].as_py() == w["body_acc_rms_m_s2"]

@@ -676,8 +676,16 @@ def test_model_mismatch_on_the_vehicle_is_the_quarter_cars(engine, vehicle_engin
     assert np.abs(nominal.current_command[0] - ref.current_command[0]).max() > 1e-3   # the model matters
     with pytest.raises(ParameterError, match="`model_vehicle` must be a full car"):
         VehicleScenario(vehicle=FULL.with_delay(0.028), model_vehicle=VehicleModel.quarter())
-    with pytest.raises(ParameterError, match="`model_damper` must be a SigmoidDamper"):
-        VehicleScenario(vehicle=FULL.with_delay(0.028), model_damper="hard")
+    # Wrong types are ParameterTypeError (a ParameterError and a TypeError), as on Scenario.
+    from mrsuspension.errors import ParameterTypeError
+    for kw, msg in ((dict(model_damper="hard"), "`model_damper` must be a SigmoidDamper"),
+                    (dict(model_vehicle="hard"), "`model_vehicle` must be a VehicleModel"),
+                    (dict(controller=3), "`controller` must be a Controller"),
+                    (dict(preview_sensor=0.1), "`preview_sensor` must be a PreviewSensor")):
+        with pytest.raises(ParameterTypeError, match=msg):
+            VehicleScenario(vehicle=FULL.with_delay(0.028), **kw)
+    with pytest.raises(ParameterTypeError, match="`vehicle` must be a VehicleModel"):
+        VehicleScenario(vehicle="full")
 
 
 @pytest.mark.slow

@@ -89,7 +89,9 @@ class _Predictive(Controller):
     ----------
     horizon : float or None
         Prediction horizon [s]; None (default) takes the scenario's actuator
-        delay. Rounded to whole controller samples (at most 120).
+        delay. Rounded to whole controller samples (at most 120); a positive
+        horizon that rounds to none (half a sample or less), which would
+        predict nothing, is refused.
     substeps : int
         RK4 substeps of the predictor per controller sample (default 1: one
         RK4 step per 1 ms sample; on ISO-B seeds 0-4 at 28 ms two substeps
@@ -138,6 +140,10 @@ class _Predictive(Controller):
         """Horizon in controller samples (the actuator's delay unless ``horizon`` is set)."""
         tau = self.horizon if self.horizon is not None else (actuator.delay if actuator else 0.0)
         n = int(round(tau / control_dt))
+        if n == 0 and self.horizon is not None and self.horizon > 0:
+            raise ParameterError(f"`horizon` = {self.horizon:g} s rounds to no controller sample of "
+                                 f"{control_dt:g} s and would predict nothing; give 0 for no prediction, "
+                                 f"or one sample ({control_dt:g} s) or more")
         if n > PRED_RING:
             raise ParameterError(f"prediction horizon {tau:g} s = {n} samples exceeds {PRED_RING}; "
                                  "use a coarser `control_dt` or a shorter `horizon`")

@@ -49,7 +49,8 @@ def chunk_table(study: Study, columns: dict) -> pa.Table:
     """A pyarrow table of one chunk's rows with units in the field metadata.
 
     ``columns`` holds the plan columns (``scenario``, ``sample``, the axis
-    keys), ``chunk``, the kept metrics, ``status`` and ``diverged_at_s``.
+    keys), ``chunk``, the kept metrics, ``status`` and ``diverged_at_s``. The
+    metrics of a row whose status is not "ok" are written null.
     """
     fields, arrays = [], []
 
@@ -71,8 +72,10 @@ def chunk_table(study: Study, columns: dict) -> pa.Table:
             add(a.key, np.asarray(v, dtype=np.int64), pa.int64())
         else:
             add(a.key, np.asarray(v, dtype=float), pa.float64(), a.unit)
+    # A diverged scenario's metrics are null (its partial sums mean nothing), as in JSON.
+    diverged = np.array([str(s) != "ok" for s in columns["status"]], dtype=bool)
     for m in study.metrics:
-        add(m, np.asarray(columns[m], dtype=float), pa.float64(), METRIC_UNITS[m])
+        add(m, pa.array(np.asarray(columns[m], dtype=float), mask=diverged), pa.float64(), METRIC_UNITS[m])
     add("status", [str(s) for s in columns["status"]], pa.string())
     d = np.asarray(columns["diverged_at_s"], dtype=float)
     add("diverged_at_s", pa.array(d, mask=np.isnan(d)), pa.float64(), "s")

@@ -161,16 +161,16 @@ class VehicleScenario:
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, VehicleModel):
-            raise ParameterError(f"`vehicle` must be a VehicleModel (got {type(self.vehicle).__name__})")
+            raise ParameterTypeError(f"`vehicle` must be a VehicleModel (got {type(self.vehicle).__name__})")
         if self.model_vehicle is not None:
             if not isinstance(self.model_vehicle, VehicleModel):
-                raise ParameterError(f"`model_vehicle` must be a VehicleModel (got "
-                                     f"{type(self.model_vehicle).__name__})")
+                raise ParameterTypeError(f"`model_vehicle` must be a VehicleModel (got "
+                                         f"{type(self.model_vehicle).__name__})")
             if self.model_vehicle.kind != self.vehicle.kind:
                 raise ParameterError(f"`model_vehicle` must be a {self.vehicle.kind} car like `vehicle` "
                                      f"(got {self.model_vehicle.kind!r})")
         if self.model_damper is not None and not isinstance(self.model_damper, SigmoidDamper):
-            raise ParameterError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
+            raise ParameterTypeError(f"`model_damper` must be a SigmoidDamper (got {type(self.model_damper).__name__})")
         for name in ("passive_damping", "ideal_actuator", "preview"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         if not isinstance(self.label, str):
@@ -178,8 +178,8 @@ class VehicleScenario:
         if isinstance(self.controller, Controller):
             object.__setattr__(self, "controller", PerCorner(self.controller))
         if not isinstance(self.controller, (PerCorner, ModalSkyhook)):
-            raise ParameterError(f"`controller` must be a Controller, PerCorner or ModalSkyhook "
-                                 f"(got {type(self.controller).__name__})")
+            raise ParameterTypeError(f"`controller` must be a Controller, PerCorner or ModalSkyhook "
+                                     f"(got {type(self.controller).__name__})")
         if self.delay_profile is not None:
             object.__setattr__(self, "delay_profile", checked_delay_profile(
                 self.delay_profile, min(c.actuator.max_delay for c in self.vehicle.corners),
@@ -191,8 +191,8 @@ class VehicleScenario:
         if self.preview_sensor is not None:
             from ..preview_sensor import PreviewSensor
             if not isinstance(self.preview_sensor, PreviewSensor):
-                raise ParameterError(f"`preview_sensor` must be a PreviewSensor (got "
-                                     f"{type(self.preview_sensor).__name__})")
+                raise ParameterTypeError(f"`preview_sensor` must be a PreviewSensor (got "
+                                         f"{type(self.preview_sensor).__name__})")
             if self.preview:
                 raise ParameterError("give `preview` (the rear laws read the front road passed) or "
                                      "`preview_sensor` (every corner reads the sensor), not both")
