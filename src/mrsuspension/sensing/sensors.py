@@ -296,7 +296,7 @@ class SensorSet:
         h = self.health
         out["health"] = {"innovation_sigma": h.innovation_sigma, "innovation_samples": h.innovation_samples,
                          "hold_time_s": h.hold_time, "recovery_samples": h.recovery_samples,
-                         "fallback": h.fallback, "sky_damping_n_s_m": h.sky_damping,
+                         "fallback": h.fallback, "sky_damping_N_s_m": h.sky_damping,
                          "fallback_current_A": h.fallback_current, "fallback_source": h.fallback_source}
         if self.faults is not None:
             out["faults"] = self.faults.describe()
