@@ -161,6 +161,12 @@ def test_control_benchmark_section(report_dir):
         row[("passive", "replace", "iso-B@20", 0.028)]["tire_load_rms_N"]["mean"]
     assert t["tire_load_rms_over_passive"] == pytest.approx(tl, rel=1e-12)
     assert f"| tyre-load RMS / passive (no goal) | – | {tl:.3f} | – |" in text
+    # ... and the travel (deflection RMS) against passive, law by law.
+    tr = row[(best, "replace", "iso-B@20", 0.028)]["deflection_rms_m"]["mean"] / \
+        row[("passive", "replace", "iso-B@20", 0.028)]["deflection_rms_m"]["mean"]
+    got = cb["deflection_rms_over_passive_and_skyhook"]["iso-B@20"][best]["over_passive"]
+    assert got == pytest.approx(tr, rel=1e-12)
+    assert "travel / passive" in text and f" | {tr:.2f} |" in text
     # A null degradation delay is explained in results.json itself.
     assert "null" in doc["extra"]["degradation_delay_note"]
 

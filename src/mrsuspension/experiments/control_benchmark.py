@@ -165,6 +165,7 @@ class BenchmarkData:
                 "passive_sweep": self.passive_sweep, "targets": self.targets(),
                 "dd_smc_comfort_margins": self.comfort_smc_margins,
                 "tire_load_rms_over_passive_and_skyhook": self.tire_load_costs(),
+                "deflection_rms_over_passive_and_skyhook": self.travel_costs(),
                 "robustness": self.robustness, "plant_fidelity": self.plant_fidelity,
                 "delay_cost_28ms": {"unit": "fraction: a_b RMS at 28 ms / at 0 ms - 1"} | {
                     f"{lay}/{road}": {"unit": "fraction"} | {c: self.delay_cost(c, lay, road) for c in self.controllers}
@@ -173,13 +174,22 @@ class BenchmarkData:
 
     def tire_load_costs(self, layout: str = "replace", delay: float = 0.028) -> dict:
         """Tyre-load RMS of every law over passive's and over skyhook's, per road."""
-        out = {"unit": "ratio of tyre-load RMS", "layout": layout, "delay_s": delay}
+        return self.costs("tire_load_rms_N", layout, delay)
+
+    def travel_costs(self, layout: str = "replace", delay: float = 0.028) -> dict:
+        """Suspension-deflection (travel) RMS of every law over passive's and over skyhook's, per road."""
+        return self.costs("deflection_rms_m", layout, delay)
+
+    def costs(self, metric: str, layout: str = "replace", delay: float = 0.028) -> dict:
+        """``metric``'s mean of every law over passive's and over skyhook's, per road
+        (``over_passive``, ``over_skyhook``; None where a mean is missing)."""
+        out = {"unit": f"ratio of {metric}", "layout": layout, "delay_s": delay}
         for road in sorted({r["road"] for r in self.rows}):
-            ref = {c: self.row(c, layout, road, delay)["tire_load_rms_N"]["mean"] for c in ("passive", "skyhook")
+            ref = {c: self.row(c, layout, road, delay)[metric]["mean"] for c in ("passive", "skyhook")
                    if c in self.controllers}
             out[road] = {}
             for c in self.controllers:
-                v = self.row(c, layout, road, delay)["tire_load_rms_N"]["mean"]
+                v = self.row(c, layout, road, delay)[metric]["mean"]
                 out[road][c] = {f"over_{k}": (v / r if v is not None and r else None) for k, r in ref.items()}
         return out
 

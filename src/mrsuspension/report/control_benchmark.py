@@ -182,18 +182,20 @@ def _ratio(v) -> str:
 
 
 def _tire_load_costs(data) -> list:
-    costs = data.tire_load_costs()
-    s = ["### Tyre-load cost of each law (layout replace, 28 ms)", "",
+    load, travel = data.tire_load_costs(), data.travel_costs()
+    roads = [road for road in load if road.startswith("iso")]
+    s = ["### Tyre-load and travel cost of each law (layout replace, 28 ms)", "",
          "Tyre dynamic load RMS over passive's and over skyhook's (above 1: the law loads the tyre more, "
-         "road holding is worse).", "",
-         "| controller | " + " | ".join(f"{road}: / passive | {road}: / skyhook"
-                                        for road in costs if road.startswith("iso")) + " |",
-         "|---|" + "---:|---:|" * sum(1 for road in costs if road.startswith("iso"))]
+         "road holding is worse), and suspension deflection (travel) RMS over passive's (above 1: the law "
+         "uses more of the travel, nearer the stops).", "",
+         "| controller | " + " | ".join(f"{road}: load / passive | {road}: load / skyhook | {road}: travel / passive"
+                                        for road in roads) + " |",
+         "|---|" + "---:|---:|---:|" * len(roads)]
     for c in data.controllers:
         cells = []
-        for road, per in costs.items():
-            if road.startswith("iso"):
-                cells += [_ratio(per[c].get("over_passive")), _ratio(per[c].get("over_skyhook"))]
+        for road in roads:
+            cells += [_ratio(load[road][c].get("over_passive")), _ratio(load[road][c].get("over_skyhook")),
+                      _ratio(travel[road][c].get("over_passive"))]
         s.append(f"| {_LABEL.get(c, c)} | " + " | ".join(cells) + " |")
     s.append("")
     return s
