@@ -146,6 +146,17 @@ def test_no_step_and_bad_arguments_are_named():
         analyze_response(t, np.zeros_like(t), (t > 0.5).astype(float))
 
 
+def test_nothing_timed_gives_no_worst_case_rather_than_0_ms():
+    """A record whose only step is too close to its end to be timed: no step reaches its
+    t95, so there is no worst-case delay (None, null in JSON); it read 0 ms before, a
+    delay-free actuator that looks like a measurement."""
+    t = np.arange(0, 1, 1e-4)
+    cur = (t >= t[-3]).astype(float)          # the last 3 samples of 1 A
+    res = analyze_response(t, 100 + 1000 * cur, cur)
+    assert not res.success and [s.status for s in res.steps] == ["too_short"]
+    assert res.worst_case is None and res.to_dict()["worst_case"] is None
+
+
 def test_detect_steps_merges_a_ramped_edge():
     t = np.arange(0, 1, DT)
     c = np.clip((t - 0.5) / 0.003, 0, 1) * 2.0       # 3 ms ramp 0 -> 2 A in 0.7 A steps

@@ -167,6 +167,19 @@ def test_bad_grid_delays_and_names_are_refused_in_one_line(args, kw, name):
     assert "\n" not in str(err.value)
 
 
+@pytest.mark.parametrize("kw, name", [
+    (dict(window=0.0), "`window` must be positive"), (dict(window=float("nan")), "`window`"),
+    (dict(settle=-0.5), "`settle` must be non-negative"), (dict(delay=-0.01), "`delay`"),
+    (dict(velocity_amplitude=0.0), "`velocity_amplitude`")])
+def test_frequency_bound_checks_its_own_windows_before_any_solve(kw, name):
+    """frequency_bound, called from Python, refuses a bad window, settle, delay or amplitude
+    in one line (only the CLI checked them before: a zero window divided by zero)."""
+    from mrsuspension.optimal.freq import frequency_bound
+    with pytest.raises(ParameterError, match=name) as err:
+        frequency_bound([1.0], **kw)
+    assert "\n" not in str(err.value)
+
+
 def test_low_frequency_gains_approach_the_rigid_car():
     """Below the body mode the car follows the road: a_b = -w^2 z_r and F_t = (m_b + m_t) w^2 z_r
     (Newton's law for the whole car), so both gains vanish as w^2 as f -> 0."""

@@ -221,8 +221,11 @@ def _response(args) -> int:
     a = res.recommended
     print(f"  Actuator(delay={a.delay:.5g}, rise_time_constant={a.rise_time_constant:.5g}, "
           f"fall_time_constant={a.fall_time_constant:.5g})")
-    print(f"Worst case (paper's reading): transport delay {_ms(res.worst_case.delay)} ms "
-          f"= longest measured t95")
+    if res.worst_case is None:
+        print("Worst case (paper's reading): none, no step reached its t95")
+    else:
+        print(f"Worst case (paper's reading): transport delay {_ms(res.worst_case.delay)} ms "
+              f"= longest measured t95")
     print(res.message)
     return 0 if res.success else 1
 

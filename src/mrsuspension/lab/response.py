@@ -148,8 +148,9 @@ class ResponseAnalysis:
         Model for the simulator from the fitted delays and time constants.
     recommendation : str
         Which model and why.
-    worst_case : Actuator
-        Transport delay equal to the longest measured t95 (the paper's 28 ms reading).
+    worst_case : Actuator or None
+        Transport delay equal to the longest measured t95 (the paper's 28 ms
+        reading); None when no step reached its t95 (nothing was timed).
     success, status, message
     time, signal, normalised : ndarray
         Kept for plotting: time [s], the timed signal (effective current [A] or
@@ -162,7 +163,7 @@ class ResponseAnalysis:
     summary: dict
     recommended: Actuator
     recommendation: str
-    worst_case: Actuator
+    worst_case: Actuator | None
     success: bool
     status: str
     message: str
@@ -184,7 +185,8 @@ class ResponseAnalysis:
                 "steps": [s.to_dict() for s in self.steps],
                 "summary": summary,
                 "recommended": act(self.recommended), "recommendation": self.recommendation,
-                "worst_case": act(self.worst_case), "success": self.success,
+                "worst_case": None if self.worst_case is None else act(self.worst_case),
+                "success": self.success,
                 "status": self.status, "message": self.message}
 
 
@@ -464,8 +466,8 @@ def analyze_response(time, force, current, displacement=None, velocity=None, *,
     summary = _summarize(steps)
     recommended, recommendation = _recommend(summary, dt)
     t95_all = [s.t95 for s in steps if s.t95 is not None]
-    worst = max(t95_all) if t95_all else 0.0
-    worst_case = Actuator(delay=worst, max_delay=max(0.1, 1.5 * worst))
+    # (no t95 measured: no worst case, rather than a 0 ms delay that reads as one)
+    worst_case = (Actuator(delay=max(t95_all), max_delay=max(0.1, 1.5 * max(t95_all))) if t95_all else None)
     n_ok = sum(s.success for s in steps)
     success = n_ok > 0
     message = (f"{n_ok} of {len(steps)} steps timed; velocity-dependent force removed by the "

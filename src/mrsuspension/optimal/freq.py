@@ -41,6 +41,7 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 
+from .._validate import nonnegative, positive
 from ..errors import ParameterError
 from ..roads import Road
 from ..simulate import Scenario, kernel_available, simulate
@@ -620,6 +621,10 @@ def frequency_bound(frequencies: Sequence[float], delay: float = 0.0, *, velocit
         ``status`` (IPOPT), ``replay_ok``, ``delay_s``, ``weights``, ``label`` ("best found").
     """
     from .bound import optimal_bound, replay
+    positive("window", window, "s")
+    nonnegative("settle", settle, "s")
+    nonnegative("delay", delay, "s")
+    positive("velocity_amplitude", velocity_amplitude, "m/s")
     f = np.asarray(frequencies, dtype=float)
     if f.ndim != 1 or f.size < 1 or np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("`bound frequencies` must be positive values [Hz]")
