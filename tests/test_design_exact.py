@@ -107,6 +107,21 @@ def test_delay_independent_and_unstable_at_zero():
     assert r.margin is None and r.status == "root_at_zero"
 
 
+
+def test_a_loop_on_the_axis_at_zero_delay_is_called_marginal_not_right_half_plane():
+    """x' = A x + A_d x(t - tau) with A + A_d = [[0, 1], [-1, 0]] (roots +-i at tau = 0, an
+    undamped oscillator: analytic): unstable at zero delay in the closed right half-plane
+    sense, and the message says the roots are on the imaginary axis; with damping of the
+    wrong sign (roots 0.25 +- 0.97i) they are in the open right half-plane."""
+    Ad = np.array([[0.0, 0.0], [1.0, 0.0]])
+    r = delay_margin(np.array([[0.0, 1.0], [-2.0, 0.0]]), Ad)
+    assert r.status == "unstable_at_zero" and r.margin is None
+    assert "all on the imaginary axis" in r.message and "marginally stable" in r.message
+    r = delay_margin(np.array([[0.0, 1.0], [-2.0, 0.5]]), Ad)
+    assert r.status == "unstable_at_zero" and "imaginary axis" not in r.message
+    assert "2 roots in the right half-plane" in r.message
+
+
 def test_stability_switches_agree_with_rightmost_roots():
     # oscillator with delayed velocity feedback x'' + 0.1 x' + x = -0.5 x'(t - tau):
     # several stability intervals; each interval's midpoint checked by collocation.

@@ -283,9 +283,18 @@ def _branches_cgn(A0: np.ndarray, A1: np.ndarray) -> list[tuple[float, float]]:
     return sorted(found)
 
 
+def _unstable_words(nu0: int, n_axis: int) -> str:
+    """How many roots at zero delay are unstable, and how many of them sit on the axis."""
+    if n_axis == 0:
+        return f"{nu0} roots in the right half-plane"
+    where = "all on" if n_axis == nu0 else f"{n_axis} of them on"
+    return f"{nu0} roots in the closed right half-plane, {where} the imaginary axis: marginally stable at best"
+
+
 def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
-              root_at_zero: bool, max_crossings: int = 2000) -> DelayMarginResult:
-    """Enumerate crossings of every branch, count, and build the result."""
+              root_at_zero: bool, max_crossings: int = 2000, n_axis: int = 0) -> DelayMarginResult:
+    """Enumerate crossings of every branch, count, and build the result (``n_axis``: how
+    many of the ``nu0`` unstable roots at zero delay are on the imaginary axis)."""
     if root_at_zero:
         return DelayMarginResult(None, False, False, nu0, (), (), (), 0.0, True, "root_at_zero",
                                  "s = 0 is a characteristic root for every delay "
@@ -302,7 +311,7 @@ def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
                                      "no root crosses the imaginary axis: stable for every delay")
         return DelayMarginResult(None, False, False, nu0, (), (), (), math.inf, True,
                                  "unstable_at_zero",
-                                 f"unstable at zero delay ({nu0} roots in the right half-plane) "
+                                 f"unstable at zero delay ({_unstable_words(nu0, n_axis)}) "
                                  "and no crossing exists: unstable for every delay")
     rates = [direction_of(w, t) for w, t in branches]
     auto = tau_max is None
@@ -330,7 +339,7 @@ def _assemble(branches, direction_of, nu0: int, stable0: bool, tau_max,
         margin = math.inf if margin is None else margin
     status = "ok" if stable0 else "unstable_at_zero"
     msg = (f"stable for tau in [0, {margin:.6g}) s" if stable0 else
-           f"unstable at zero delay ({nu0} roots in the right half-plane)")
+           f"unstable at zero delay ({_unstable_words(nu0, n_axis)})")
     return DelayMarginResult(margin, False, stable0, nu0, tuple(intervals), tuple(crossings),
                              freqs, float(tau_max), True, status, msg)
 
@@ -419,13 +428,14 @@ def _delay_margin(A0: np.ndarray, A1: np.ndarray, tau_max: float | None) -> Dela
     sv = np.linalg.svd(A0 + A1, compute_uv=False)
     root_at_zero = bool(sv[-1] <= 1e-13 * max(sv[0], 1e-300))
     nu0 = int(np.sum(ev0.real >= -1e-12 * scale))
+    n_axis = int(np.sum(np.abs(ev0.real) < 1e-12 * scale))
     stable0 = nu0 == 0
     branches = [] if root_at_zero else _branches_cgn(A0, A1)
 
     def direction_of(w, t):
         return _ds_dtau(A0, [(A1, t)], w, 0)
 
-    return _assemble(branches, direction_of, nu0, stable0, tau_max, root_at_zero)
+    return _assemble(branches, direction_of, nu0, stable0, tau_max, root_at_zero, n_axis=n_axis)
 
 
 def _gain_crossings(G, w_lo: float, w_hi: float, n_grid: int = 4000) -> list[float]:
@@ -501,6 +511,7 @@ def _channel_delay_margin(A0, fixed, b, f, tau_max, n_nodes) -> DelayMarginResul
     sv = np.linalg.svd(full_static, compute_uv=False)
     root_at_zero = bool(sv[-1] <= 1e-13 * sv[0])
     nu0 = int(np.sum(at0.roots.real >= -1e-10 * scale))
+    n_axis = int(np.sum(np.abs(at0.roots.real) < 1e-10 * scale))
     stable0 = nu0 == 0
 
     def G(ws):
@@ -522,4 +533,4 @@ def _channel_delay_margin(A0, fixed, b, f, tau_max, n_nodes) -> DelayMarginResul
     def direction_of(w, t):
         return _ds_dtau(A0, delayed_all + [(bf, t)], w, len(delayed_all))
 
-    return _assemble(branches, direction_of, nu0, stable0, tau_max, root_at_zero)
+    return _assemble(branches, direction_of, nu0, stable0, tau_max, root_at_zero, n_axis=n_axis)
