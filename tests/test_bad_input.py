@@ -739,13 +739,17 @@ def test_one_seed_vocabulary(warm, capsys):
 
 def test_a_crawling_vehicle_road_is_refused_by_its_speed(warm):
     """The rear wheels' delay L/v in road samples must be an integer: a speed of 1e-300 m/s
-    (L/v = 2.7e300 s) is refused by name, not an OverflowError."""
+    (L/v = 2.7e300 s) is refused by name, not an OverflowError; since 2026-12-18 the road
+    and VehicleRoad refuse it where it is given (below 1 mm/s, the plausibility floor)."""
     from mrsuspension.errors import ParameterError
     from mrsuspension.roads import make_road
     from mrsuspension.vehicle import VehicleRoad
-    road = VehicleRoad(make_road("bump", speed=1e-300, seed=0))
-    with pytest.raises(ParameterError, match="speed"):
-        road.wheelbase_delay_samples(2.7, 5e-5)
+    with pytest.raises(ParameterError, match="`speed` = 1e-300 m/s is implausible"):
+        make_road("bump", speed=1e-300, seed=0)
+    with pytest.raises(ParameterError, match="`speed` = 1e-300 m/s is implausible"):
+        VehicleRoad(make_road("bump", seed=0), speed=1e-300)
+    road = VehicleRoad(make_road("bump", speed=1e-3, seed=0))     # the slowest plausible car
+    assert road.wheelbase_delay_samples(2.7, 5e-5) == (54_000_000, 2700.0)
     assert road.wheelbase_delay_samples(0.0, 5e-5) == (0, 0.0)
 
 

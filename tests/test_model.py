@@ -203,3 +203,23 @@ def test_vehicle_rejects_negative_damping_and_non_numbers():
         Vehicle(sprung_mass="heavy")
     with pytest.raises(ValueError, match=r"`tire_stiffness` must be positive"):
         Vehicle().with_(tire_stiffness=0.0)
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(sprung_mass=3.2e8), r"`sprung_mass` = 3.2e\+08 kg is implausible"),
+    (dict(unsprung_mass=4e4), "`unsprung_mass`"), (dict(spring_stiffness=2e10), "`spring_stiffness`"),
+    (dict(tire_stiffness=2.2e11), "`tire_stiffness`"), (dict(passive_damping=1.3e8), "`passive_damping`")])
+def test_vehicle_refuses_a_unit_slip_as_the_vehicle_files_do(kw, name):
+    """The quarter car's Vehicle applies the plausibility limits of the vehicle files and of
+    the half and full cars' corners (320 kg typed as 3.2e8 ran before, without a word)."""
+    with pytest.raises(ValueError, match=name):
+        Vehicle(**kw)
+
+
+def test_roads_refuse_an_implausible_speed():
+    """A road's speed is a car's: 1 mm/s to 400 km/h, as the CLI's --speed (1e6 m/s ran before)."""
+    from mrsuspension.roads import Bump, ISO8608Road, make_road
+    for make in (lambda: make_road("iso-C", speed=1e6), lambda: Bump(speed=120.0),
+                 lambda: ISO8608Road(road_class="B", speed=1e-4)):
+        with pytest.raises(ValueError, match="`speed`"):
+            make()

@@ -105,6 +105,8 @@ def test_solver_failure_names_the_status_and_keeps_the_best_iterate():
     assert not res.success
     assert "Maximum_Iterations_Exceeded" in res.message
     assert np.all(np.isfinite(res.current)) and np.isfinite(res.cost)
+    # Unsolved, the kept history is still never above its start's own history.
+    assert res.cost <= min(st.start_cost for st in res.starts) * (1 + 1e-12)
     with pytest.raises(BoundSolverError, match="Maximum_Iterations_Exceeded") as info:
         res.raise_if_failed()
     assert info.value.result is res

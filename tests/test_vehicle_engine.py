@@ -194,8 +194,8 @@ def test_modal_skyhook_shares_the_modal_forces_out_exactly():
 
 
 def test_preview_reports_when_it_does_not_cover_the_delay():
-    """L / v = 2.7 / 120 = 22.5 ms < 28 ms: the rear preview cannot cover the delay."""
-    road = VehicleRoad(Bump(speed=120.0))
+    """L / v = 2.7 / 100 = 27 ms < 28 ms: the rear preview cannot cover the delay."""
+    road = VehicleRoad(Bump(speed=100.0))
     res = run_vehicles(VehicleScenario(vehicle=FULL.with_delay(0.028), road=road, preview=True,
                                        controller=make_vehicle_controller("dd_smc")),
                        t_end=0.01, engine="numba")
@@ -207,11 +207,11 @@ def test_preview_reports_when_it_does_not_cover_the_delay():
 
 
 def test_preview_cover_reads_the_time_varying_delay():
-    """A delay profile replaces every corner's delay: L / v = 22.5 ms (120 m/s) covers
+    """A delay profile replaces every corner's delay: L / v = 27 ms (100 m/s) covers
     the actuators' 0 ms but not a profile that reaches 30 ms, and 135 ms (20 m/s) covers
     it (the flag read the actuators' constant delay before)."""
     prof = np.r_[np.full(5, 0.01), np.full(6, 0.03)]           # 11 samples: t_end = 0.01 s
-    for speed, rear in ((120.0, False), (20.0, True)):
+    for speed, rear in ((100.0, False), (20.0, True)):
         res = run_vehicles(VehicleScenario(vehicle=FULL.with_delay(0.0), road=VehicleRoad(Bump(speed=speed)),
                                            preview=True, delay_profile=prof,
                                            controller=make_vehicle_controller("dd_smc")), t_end=0.01,

@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import ParameterError, ParameterTypeError
-from ._validate import finite, nonnegative, numbers_as_float, positive
+from ._validate import finite, nonnegative, numbers_as_float, plausible, positive
 
 __all__ = ["Vehicle", "TravelStops", "SigmoidDamper", "Actuator", "LN20", "SIGMOID_FIELDS", "TIRE_CONTACTS",
            "GRAVITY"]
@@ -153,6 +153,12 @@ class Vehicle:
             positive(name, getattr(self, name), unit)
         nonnegative("passive_damping", self.passive_damping, "N s/m")
         nonnegative("tire_damping", self.tire_damping, "N s/m")
+        # The plausibility limits the vehicle files and the half and full cars' corners use
+        # (a unit slip, 3.2e8 kg for 320 kg, is refused here as there).
+        for name, kind in (("sprung_mass", "sprung_mass"), ("unsprung_mass", "unsprung_mass"),
+                           ("spring_stiffness", "stiffness"), ("tire_stiffness", "stiffness"),
+                           ("passive_damping", "damping"), ("tire_damping", "damping")):
+            plausible(name, getattr(self, name), kind)
         if self.tire_contact not in TIRE_CONTACTS:
             raise ParameterError(f"`tire_contact` (tyre) must be 'linear' or 'unilateral' (got {self.tire_contact!r})")
         if self.stops is not None and not isinstance(self.stops, TravelStops):

@@ -53,7 +53,7 @@ from typing import ClassVar, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validate import finite_array, nonnegative, positive
+from ._validate import finite_array, nonnegative, plausible_speed, positive
 from .errors import ParameterError, ParameterTypeError
 from .counter_rng import standard_normals, stream_base
 
@@ -392,7 +392,7 @@ class Bump(Road):
     def __post_init__(self) -> None:
         positive("height", self.height, "m")
         positive("length", self.length, "m")
-        positive("speed", self.speed, "m/s")
+        plausible_speed("speed", self.speed)
         nonnegative("start", self.start, "s")
 
     @property
@@ -483,7 +483,7 @@ class Eq22Road(_FilteredWhiteNoise):
 
     def __post_init__(self) -> None:
         positive("G0", self.G0, "m^3")
-        positive("speed", self.speed, "m/s")
+        plausible_speed("speed", self.speed)
         positive("g0", self.g0, "Hz")
         _set(self, "seed", _seed(self.seed))
         _check_initial(self.initial)
@@ -560,7 +560,7 @@ class FilteredNoiseRoad(_FilteredWhiteNoise):
 
     def __post_init__(self) -> None:
         _resolve_gd(self, "B")
-        positive("speed", self.speed, "m/s")
+        plausible_speed("speed", self.speed)
         positive("n0", self.n0, "1/m")
         positive("n00", self.n00, "1/m")
         _set(self, "seed", _seed(self.seed))
@@ -640,7 +640,7 @@ class ISO8608Road(Road):
 
     def __post_init__(self) -> None:
         _resolve_gd(self, "C")
-        positive("speed", self.speed, "m/s")
+        plausible_speed("speed", self.speed)
         _set(self, "seed", _seed(self.seed))
         if self.method not in _ISO_METHODS:
             raise ParameterError(f"`method` must be one of {', '.join(_ISO_METHODS)} "
@@ -847,7 +847,7 @@ def make_road(spec: str, *, speed: float | None = None, seed: int = 0) -> Road:
     """
     if not isinstance(spec, str):
         raise ParameterTypeError(f"`road` must be a string such as 'bump' or 'iso-C' (got {spec!r})")
-    kw = {} if speed is None else {"speed": positive("speed", speed, "m/s")}
+    kw = {} if speed is None else {"speed": plausible_speed("speed", speed)}
     name, _, method = spec.strip().lower().partition(":")
     valid = ", ".join(ROAD_SPECS) + " (iso-X may end in :filtered, :harmonic or :ifft)"
     if name == "bump" and not method:

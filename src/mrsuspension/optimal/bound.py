@@ -94,7 +94,8 @@ _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 class BoundSolverError(MrSuspensionError, RuntimeError):
-    """IPOPT ended no start with a solution; ``result`` holds the best iterate."""
+    """IPOPT ended no start with a solution; ``result`` holds the cheapest history found
+    (an iterate or a start's own history)."""
 
     def __init__(self, message: str, result: "BoundResult"):
         super().__init__(message)
@@ -452,8 +453,8 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
     Returns
     -------
     BoundResult
-        ``success`` False (status named, best iterate kept) when no start
-        solved; :meth:`BoundResult.raise_if_failed` turns that into
+        ``success`` False (status named, the cheapest iterate or start history
+        kept) when no start solved; :meth:`BoundResult.raise_if_failed` turns that into
         :class:`BoundSolverError`.
 
     Raises
@@ -534,9 +535,9 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
 
     solved = [cd for cd in candidates if cd[1] == "ipopt" and cd[5]]
     any_solved = bool(solved)
-    pool = candidates if any_solved else [cd for cd in candidates if cd[1] == "ipopt"]
-    if not pool:
-        pool = candidates
+    # Solved or not, the kept history is the cheapest of the iterates and the starts' own
+    # histories: never above a start (without a solve it carries no certificate either way).
+    pool = candidates
     if not pool:
         raise BoundSolverError("bound: no start gave a finite cost (every IPOPT run and start "
                                "history diverged)", None)  # type: ignore[arg-type]
@@ -555,8 +556,9 @@ def optimal_bound(scenario: Scenario, *, t_end: float, dt: float = 1e-4, control
                f"{sum(rc.success for rc in records)}/{len(records)} starts solved, "
                f"{total_iters} iterations in all")
     else:
+        kept = "the best iterate" if kind == "ipopt" else "the start's own history, below every iterate,"
         msg = (f"{solver.upper()} solved no start (statuses: {', '.join(sorted({rc.status for rc in records}))}); "
-               f"the best iterate (J = {cost:.6g}, start {best_name!r}) is kept but carries no "
+               f"{kept} (J = {cost:.6g}, start {best_name!r}) is kept but carries no "
                "optimality certificate: raise `max_iter`, loosen `tol` or shorten the record")
     return BoundResult(success=any_solved, status=status, message=msg, cost=cost, metrics=metrics,
                        time=np.arange(N + 1) * control_dt, current=current, applied=applied,

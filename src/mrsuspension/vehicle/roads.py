@@ -160,9 +160,10 @@ class VehicleRoad:
             raise ParameterError("`tracks = 'coherent'` needs an ISO 8608 road by the harmonic method "
                                  "(--road iso-C:harmonic)")
         if self.speed is not None:
-            v = float(self.speed)
-            if not math.isfinite(v) or v <= 0:
+            from .._validate import plausible_speed
+            if isinstance(self.speed, bool) or not isinstance(self.speed, (int, float, np.number)):
                 raise ParameterError(f"`speed` must be a positive speed in m/s (got {self.speed!r})")
+            plausible_speed("speed", float(self.speed))
 
     @property
     def road_speed(self) -> float | None:
