@@ -517,7 +517,7 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
         study.tell(n, state=optuna.trial.TrialState.FAIL)
     n_resumed = done_gens
 
-    client, executor, threads = None, "in-process", None
+    client, executor = None, "in-process"
     if scheduler is not None and evaluate is None:
         try:
             from distributed import Client

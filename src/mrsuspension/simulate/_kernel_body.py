@@ -266,7 +266,6 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
         zidx = _gather_index(zcol, idx)
         ou = _gather(road_ou, idx)
         phil = _gather(ou_phi, idx)
-        sigl = _gather(ou_sigma, idx)
         zou = _gather(ou_z, idx)
         a8 = _gather_row(acc, ACC_WK_SUM, idx)
         a9 = _gather_row(acc, ACC_LOAD_PEAK, idx)

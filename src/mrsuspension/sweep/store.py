@@ -20,7 +20,6 @@ from __future__ import annotations
 from .._files import write_text as _write_text
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
