@@ -629,6 +629,11 @@ row("simulate --vehicle {vehicle_ok_toml} --controller-file {ctrl_replace_toml}"
 row("simulate --controller-file {ctrl_layout_typo_toml}", ("ctrl_layout_typo.toml", "`layout` must be 'parallel' or 'replace'"))
 row("runtime replay {sensors_csv} --controller-file {ctrl_layout_typo_toml}", ("ctrl_layout_typo.toml", "`layout`"))
 
+# A negative number in exponent form after an option reached argparse's generic "expected one
+# argument" (argparse took -1e-3 for an option); it reaches the option's own check now.
+row("simulate --t-end -1e-3", ("`--t-end` must be positive", "got -0.001"))
+row("runtime replay {sensors_csv} --controller skyhook --sample-time -1E-3", ("sample", "-0.001"))
+
 # 10. Unknown options and subcommands are one line too.
 row("simulate --no-such-option", ("unrecognized arguments",))
 row("nosuch", ("invalid choice",))

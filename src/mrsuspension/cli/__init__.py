@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 import warnings
 from functools import partial
@@ -49,9 +50,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: A negative number in exponent form (-1e-3, -2.5E+2): argparse takes it for an option
+#: (its own test for negative numbers knows only -1 and -0.5), so ``--sample-time -1e-3``
+#: failed with argparse's "expected one argument" instead of the option's own check.
+_NEGATIVE_EXPONENT = re.compile(r"-(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """``--opt -1e-3`` as ``--opt=-1e-3`` (see :data:`_NEGATIVE_EXPONENT`)."""
+    out: list[str] = []
+    for tok in argv:
+        if (out and _NEGATIVE_EXPONENT.fullmatch(tok) and out[-1].startswith("--") and "=" not in out[-1]):
+            out[-1] = f"{out[-1]}={tok}"
+        else:
+            out.append(tok)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
