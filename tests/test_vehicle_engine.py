@@ -811,3 +811,35 @@ def test_auto_engine_of_the_vehicles_runs_a_short_registered_law_on_numpy(monkey
     assert auto_engine(pred, 10) == "numba"
     monkeypatch.setitem(sys.modules, "mrsuspension.vehicle.kernel", object())     # loaded
     assert auto_engine(builtin, short) == "numba"
+
+
+def test_both_packers_refuse_a_corner_law_in_the_same_words():
+    """The quarter car's and the vehicles' packers pack each corner with one function
+    (simulate.scenario.pack_corner): a current law on an ideal force actuator and an
+    open-loop sequence shorter than the run are refused with the same message on both, and
+    a corner packs to the same law arrays, delay and lag gains (full car's front-left corner
+    against the quarter car built from it)."""
+    from mrsuspension.simulate.scenario import make_grid, pack_batch
+    from mrsuspension.vehicle.engine import pack_vehicles
+    from mrsuspension.vehicle.model import corner_quarter_cars
+    grid = make_grid(0.05, 1e-4, 1e-3, 1)
+    car = FULL.with_delay(0.028)
+    messages = []
+    for pack in (lambda kw: pack_batch([Scenario(**kw)], grid),
+                 lambda kw: pack_vehicles([VehicleScenario(vehicle=car, **kw)], grid)):
+        for kw in (dict(controller=make_controller("sh_add"), ideal_actuator=True),
+                   dict(controller=make_controller("open_loop", currents=[0.5] * 10))):
+            with pytest.raises(ParameterError) as err:
+                pack(kw)
+            messages.append(str(err.value))
+    assert messages[:2] == messages[2:]
+    assert "`ideal_actuator` needs a force law" in messages[0] and "open-loop current sequence" in messages[1]
+    corner = car.corners[0]
+    q = Scenario(controller=make_controller("pred_lqr"), vehicle=corner_quarter_cars(car)[0],
+                 damper=corner.damper, actuator=corner.actuator)
+    b = pack_batch([q], grid)
+    v = pack_vehicles([VehicleScenario(vehicle=car, controller=make_controller("pred_lqr"))], grid)
+    n = b.params.shape[0]
+    np.testing.assert_array_equal(v.params[0, 0, :n], b.params[:, 0])
+    assert (v.lkind[0, 0], v.window[0, 0], v.delay_steps[0, 0]) == (b.kind[0], b.window[0], b.delay_steps[0, 0])
+    assert (v.gain_rise[0, 0], v.gain_fall[0, 0]) == (b.gain_rise[0], b.gain_fall[0])

@@ -24,7 +24,7 @@ from ..errors import ParameterError, ParameterTypeError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 
-__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "StepGrid", "make_grid", "whole_steps",
+__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "pack_corner", "CornerPack", "StepGrid", "make_grid", "whole_steps",
            "DIVERGENCE_LIMITS"]
 
 #: |state| beyond these marks a scenario as diverged: 1 m of body travel or
@@ -243,11 +243,12 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
         pv[:, i] = veh.plant_array()
         pd[:8, i] = sc.damper.plant_array()  # f0 at rest: docs/errata.md §2
         pd[8:, i] = sc.design_damper.plant_array()
-        packed = packed_law(packs, sc.controller, sc.design_vehicle, sc.design_damper, sc.actuator, grid.control_dt)
-        law_spec(packed.kind)  # unknown kinds are refused here, never run as a 0 A damper
+        cp = pack_corner(packs, sc.controller, sc.design_vehicle, sc.design_damper, sc.actuator, grid,
+                         ideal_actuator=sc.ideal_actuator, scenario=i)
+        packed = cp.packed
         kind[i] = packed.kind
-        if packed.kind == laws.KIND_OPEN_LOOP:
-            profiles[i] = open_loop_profile(packed, grid, i)
+        if cp.profile is not None:
+            profiles[i] = cp.profile
         if packed.kind == laws.KIND_PYTHON:
             python_laws[i] = packed.python_law
         params[: packed.params.size, i] = packed.params
@@ -255,16 +256,13 @@ def pack_batch(scenarios: Sequence[Scenario], grid: StepGrid) -> Batch:
         window[i] = packed.window
         oc[i] = float(packed.outputs_current)
         ud[i] = float(packed.uses_damper)
-        if sc.ideal_actuator:
-            if packed.outputs_current:
-                raise ParameterError(f"`ideal_actuator` needs a force law; {sc.controller.name!r} commands a current")
-            ideal[i] = 1.0
-        fr[i] = 1.0 if sc.actuator.reading == "force" else 0.0
+        ideal[i] = float(cp.ideal)
+        fr[i] = float(cp.force_reading)
         if sc.delay_profile is None:
-            delay_steps[:, i] = int(round(sc.actuator.delay / grid.dt))
+            delay_steps[:, i] = cp.delay_steps
         else:
             delay_steps[:, i] = delay_profile_steps(sc.delay_profile, grid)
-        gr[i], gf[i] = lag_gains(sc.actuator.rise_time_constant, sc.actuator.fall_time_constant, grid.dt)
+        gr[i], gf[i] = cp.gain_rise, cp.gain_fall
         if sc.x0 is not None:
             x0[:, i] = sc.x0
         max_delay = max(max_delay, sc.actuator.max_delay)
@@ -373,6 +371,36 @@ def packed_law(packs: dict, controller, vehicle: Vehicle, damper: SigmoidDamper,
     if key is not None:
         packs[key] = out
     return out
+
+
+@dataclass(frozen=True)
+class CornerPack:
+    """One corner's law and actuator as both engines store them (:func:`pack_corner`)."""
+
+    packed: Any                  # the law's PackedLaw (kind, params, window, flags, python_law)
+    profile: np.ndarray | None   # an open-loop law's currents for the run's controller samples
+    ideal: bool                  # an ideal force actuator
+    force_reading: bool          # the delayed force magnitude reading of Eq. 3
+    delay_steps: int             # the actuator's constant delay [plant steps]
+    gain_rise: float             # the lag's gains per plant step
+    gain_fall: float
+
+
+def pack_corner(packs: dict, controller, vehicle: Vehicle, damper: SigmoidDamper, actuator, grid: StepGrid,
+                *, ideal_actuator: bool, scenario: int) -> CornerPack:
+    """Pack one corner (the quarter car's one, or a vehicle corner) for either engine: the law
+    designed on ``vehicle`` and ``damper`` (:func:`packed_law`), its kind checked against the
+    registry (an unknown kind is refused, never run as a 0 A damper), an open-loop sequence
+    checked against the run, a current law refused on an ideal force actuator, and the
+    actuator's delay and lag on the plant grid. ``scenario`` names the scenario in messages."""
+    packed = packed_law(packs, controller, vehicle, damper, actuator, grid.control_dt)
+    law_spec(packed.kind)
+    if ideal_actuator and packed.outputs_current:
+        raise ParameterError(f"`ideal_actuator` needs a force law; {controller.name!r} commands a current")
+    profile = open_loop_profile(packed, grid, scenario) if packed.kind == laws.KIND_OPEN_LOOP else None
+    gr, gf = lag_gains(actuator.rise_time_constant, actuator.fall_time_constant, grid.dt)
+    return CornerPack(packed, profile, bool(ideal_actuator), actuator.reading == "force",
+                      int(round(actuator.delay / grid.dt)), gr, gf)
 
 
 def _profile_array(profiles: dict, n_control: int, n: int) -> np.ndarray:

@@ -45,7 +45,6 @@ import numpy as np
 from ..actuator import lag_gains
 from ..control import Controller, Passive, laws
 from ..control.preview import PREVIEW_AT
-from ..control.registry import law_spec
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
 from .._validate import batch, flag, run_arguments
 from ..errors import ParameterError, ParameterTypeError
@@ -59,7 +58,7 @@ from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..engine.driver import check_record_memory, chunk_bounds, drive
 from ..simulate.engine import (LONG_CHUNK_STEPS, SETTLING_REL_BAND, actuator_step, divergence_step, law_groups,
                                law_outputs)
-from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, open_loop_profile, packed_law
+from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, pack_corner
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
 from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, N_ACC, N_CH, NB_MAX, acc_index
@@ -328,10 +327,6 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
                         c.tire_stiffness, arb[i])
             pd[s, i] = c.damper.plant_array()      # f0 at rest as the quarter car reads it
             pdm[s, i] = sc.design_damper(i).plant_array()
-            delay[s, i] = int(round(c.actuator.delay / grid.dt))
-            force[s, i] = float(c.actuator.reading == "force")
-            gr[s, i], gf[s, i] = lag_gains(c.actuator.rise_time_constant, c.actuator.fall_time_constant,
-                                           grid.dt)
             max_delay = max(max_delay, c.actuator.max_delay)
         pc[s] = corner_plant_arrays(veh)
         if sc.delay_profile is not None:
@@ -346,27 +341,33 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
             params[s, :, :nb] = G
             used = max(used, nb)
             ud[s] = 1.0
+            for i, c in enumerate(veh.corners):
+                delay[s, i] = int(round(c.actuator.delay / grid.dt))
+                force[s, i] = float(c.actuator.reading == "force")
+                gr[s, i], gf[s, i] = lag_gains(c.actuator.rise_time_constant, c.actuator.fall_time_constant,
+                                               grid.dt)
             if sc.ideal_actuator:
                 ideal[s] = 1.0
         else:
             qcars = corner_quarter_cars(sc.design_vehicle, passive_damping=keep)
             for i, (c, cc) in enumerate(zip(veh.corners, ctrl.corner_controllers(veh))):
-                packed = packed_law(packs, cc, qcars[i], sc.design_damper(i), c.actuator, grid.control_dt)
-                law_spec(packed.kind)        # unknown kinds are refused here
+                cpk = pack_corner(packs, cc, qcars[i], sc.design_damper(i), c.actuator, grid,
+                                  ideal_actuator=sc.ideal_actuator, scenario=s)
+                packed = cpk.packed
                 if packed.kind == laws.KIND_PYTHON:
                     python_laws[s, i] = packed.python_law
-                if packed.kind == laws.KIND_OPEN_LOOP:
-                    profiles[s, i] = open_loop_profile(packed, grid, s)
+                if cpk.profile is not None:
+                    profiles[s, i] = cpk.profile
                 lkind[s, i] = packed.kind
                 params[s, i, : packed.params.size] = packed.params
                 used = max(used, packed.params.size)
                 window[s, i] = packed.window
                 oc[s, i] = float(packed.outputs_current)
                 ud[s, i] = float(packed.uses_damper)
-                if sc.ideal_actuator:
-                    if packed.outputs_current:
-                        raise ParameterError(f"`ideal_actuator` needs a force law; {cc.name!r} commands a current")
-                    ideal[s, i] = 1.0
+                ideal[s, i] = float(cpk.ideal)
+                delay[s, i] = cpk.delay_steps
+                force[s, i] = float(cpk.force_reading)
+                gr[s, i], gf[s, i] = cpk.gain_rise, cpk.gain_fall
         if sc.x0 is not None:
             x0[s] = sc.x0
         # (The quarter car: no wheelbase, d = 0; its one corner is a front corner, so a
