@@ -23,8 +23,29 @@ from mrsuspension.params import Actuator, Vehicle
 from mrsuspension.roads import Bump, make_road
 from mrsuspension.simulate import Scenario
 
-# The compiled kernel (cached after its first compile) for the simulations; the NLP interpreted.
+# The compiled kernel (cached after its first compile) for the simulations; the NLP interpreted
+# (the tests that are refused or stopped before IPOPT iterates: nothing to compile).
 FAST = dict(engine="numba", jit=False)
+# The tests that solve: the NLP compiled (the default wherever a C compiler is, and the
+# product's path), kept in the module's own cache (`nlp_cache`). Measured on the 2-core
+# machine (0.3 s ISO-B record, 0.2 ms substeps, two starts): IPOPT 10.9 s interpreted
+# (4.8 s of it expanding the NLP to SX), 5.5 s compiled with the compile, 0.8 s loaded
+# from the cache; FATROP 11.6 s interpreted, 5.7 s compiled. The interpreted NLP is
+# the same NLP: test_new_ipopt_defaults_and_cached_nlp_match_the_earlier_settings
+# checks the two against each other.
+SOLVE = dict(engine="numba", jit=True)
+
+
+@pytest.fixture(scope="module")
+def nlp_cache(tmp_path_factory):
+    """One compiled-NLP cache (``XDG_CACHE_HOME``) for the module's solving tests: the
+    bound and FATROP tests on one record solve the same IPOPT NLP (the NLP does not
+    depend on the starts: test_the_compiled_nlp_does_not_depend_on_the_starts_...), so
+    it is compiled once; not the user's ``~/.cache``."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("nlp_cache")))
+    yield
+    mp.undo()
 
 
 def _scenario(road, delay=0.028, layout="replace"):
@@ -77,10 +98,10 @@ RECORDS = [("bump", Bump(speed=20.0, start=0.05), 0.3),
 
 @pytest.mark.slow
 @pytest.mark.parametrize("label, road, t_end", RECORDS, ids=[r[0] for r in RECORDS])
-def test_bound_is_below_every_builtin_controller_and_replays(label, road, t_end):
+def test_bound_is_below_every_builtin_controller_and_replays(label, road, t_end, nlp_cache):
     sc = _scenario(road)
     # 0.2 ms substeps: on records this short the default 0.5 ms replays within 0.1-1.1 %.
-    res = optimal_bound(sc, t_end=t_end, substep=2e-4, **FAST)
+    res = optimal_bound(sc, t_end=t_end, substep=2e-4, **SOLVE)
     assert res.success and res.label == "best found"
     assert res.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level", "start_kept")
     assert {s.name for s in res.starts} == set(DEFAULT_STARTS)   # the controllers below are not all starts
@@ -196,11 +217,11 @@ def test_cli_bad_weight_exits_2_before_solving(capsys):
 # --- the starts solved side by side in forked workers -------------------------------------------
 
 @pytest.mark.slow
-def test_workers_give_the_same_bound_as_one_process():
+def test_workers_give_the_same_bound_as_one_process(nlp_cache):
     """The forked workers solve the same NLP: the same history, cost and statuses."""
     sc = _scenario(make_road("iso-B", speed=20.0, seed=100))
-    one = optimal_bound(sc, t_end=0.2, workers=1, **FAST)
-    two = optimal_bound(sc, t_end=0.2, workers=2, **FAST)
+    one = optimal_bound(sc, t_end=0.2, workers=1, **SOLVE)
+    two = optimal_bound(sc, t_end=0.2, workers=2, **SOLVE)
     assert two.settings["workers"] == 2 and one.settings["workers"] == 1
     np.testing.assert_array_equal(one.current, two.current)
     assert [(s.name, s.cost, s.status, s.iterations) for s in one.starts] == \
@@ -229,7 +250,7 @@ def test_failed_worker_is_replaced_by_solving_here():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("label, road, t_end", RECORDS, ids=[r[0] for r in RECORDS])
-def test_fatrop_matches_ipopt_and_replays(label, road, t_end):
+def test_fatrop_matches_ipopt_and_replays(label, road, t_end, nlp_cache):
     """Reference: IPOPT on the same transcription (the bound's reference solver).
 
     FATROP solves the same NLP ordered stage by stage, so from the same start its
@@ -237,7 +258,7 @@ def test_fatrop_matches_ipopt_and_replays(label, road, t_end):
     with every weighted RMS within 1 %, like IPOPT's."""
     sc = _scenario(road)
     # 0.2 ms substeps: on records this short the default 0.5 ms replays within 0.1-1.1 %.
-    kw = dict(t_end=t_end, substep=2e-4, starts=["constant", "skyhook"], workers=1, **FAST)
+    kw = dict(t_end=t_end, substep=2e-4, starts=["constant", "skyhook"], workers=1, **SOLVE)
     ref = optimal_bound(sc, solver="ipopt", **kw)
     res = optimal_bound(sc, solver="fatrop", **kw)
     assert res.success and res.settings["solver"] == "fatrop"
