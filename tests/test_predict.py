@@ -11,6 +11,8 @@ an error of order 1e-3 or more of the state's scale.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -34,6 +36,14 @@ def _run(road, x0=(0.0, 0.0, 0.0, 0.0), t_end=0.4, engine="numpy"):
     return res, packed
 
 
+@functools.cache
+def _free_response(engine):
+    """The flat-road free response from a displaced body (the record of the first test
+    and of the in-flight test below): one run per engine for the module. The tests
+    only read it."""
+    return _run(roads.ZeroRoad(), x0=(0.03, 0.02, 0.0, 0.0), engine=engine)
+
+
 def _predict_at(res, packed, j, road_velocity):
     """Rebuild the law's state at controller sample j from the record and predict."""
     p = packed.params
@@ -53,7 +63,7 @@ def _predict_at(res, packed, j, road_velocity):
 def test_prediction_equals_the_plant_one_delay_later_free_response(engine):
     """Flat road, body displaced: the law commands currents that are in flight
     while the lagged actuator and the nonlinear damper act."""
-    res, packed = _run(roads.ZeroRoad(), x0=(0.03, 0.02, 0.0, 0.0), engine=engine)
+    res, packed = _free_response(engine)
     assert res.success
     cmd = res.current_command[0, ::SUB]
     assert np.ptp(cmd[: 200]) > 0.5                  # the in-flight currents differ
@@ -83,8 +93,9 @@ def test_prediction_with_a_constant_velocity_road():
 @pytest.mark.slow
 def test_ignoring_the_in_flight_currents_is_visibly_wrong():
     """The same prediction with the ring buffer emptied misses by far more than
-    rounding: the test above would catch a predictor that forgot them."""
-    res, packed = _run(roads.ZeroRoad(), x0=(0.03, 0.02, 0.0, 0.0))
+    rounding: the test above would catch a predictor that forgot them. (The same
+    record as the test above's numpy run, computed once.)"""
+    res, packed = _free_response("numpy")
     scale = np.abs(res.states[0]).max(axis=0)
     j = 60
     p = packed.params
@@ -118,14 +129,18 @@ def test_law_tracks_the_applied_current():
 @pytest.mark.slow
 def test_predictor_model_mismatch_is_a_parameter():
     """The predictor's car and damper are the controller's own (model_vehicle,
-    model_damper): a 20 % heavier model body changes the commands."""
+    model_damper): a 20 % heavier model body changes the commands.
+
+    0.3 s (was 1.0 s): the wheel crosses the whole bump (0.18 s at 40 km/h) and the
+    rebound starts; the commands already differ by the full 2 A within the first
+    0.1 s (measured on both records), far above the 0.05 A asserted."""
     road = roads.Bump()
     act = Actuator(delay=TAU)
     runs = []
     for veh in (None, Vehicle(sprung_mass=384.0, passive_damping=0.0)):
         ctrl = make_controller("pred_lqr", model_vehicle=veh)
         runs.append(simulate(Scenario(controller=ctrl, road=road, actuator=act, passive_damping=False),
-                             t_end=1.0, engine="numpy"))
+                             t_end=0.3, engine="numpy"))
     diff = np.abs(runs[0].current_command - runs[1].current_command).max()
     assert diff > 0.05
     assert PRED_LAYOUT["pv"] + 5 <= PRED_LAYOUT["pd"]

@@ -99,12 +99,17 @@ def test_unknown_law_kind_is_refused():
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_open_loop_replays_a_run_exactly(engine):
+    """0.5 s (was 1.0 s: the two 1 s records took 19 s on the numpy engine, whose
+    predictor law runs in Python): the wheel crosses the whole bump (0.18 s) and the body rebounds, the
+    commands switch through the 28 ms delay (28 samples) and the lag; a replay that
+    is exact over these 500 samples is exact, and the refusal below is unchanged."""
     act = Actuator.from_response_times(0.021, 0.027, delay=0.028)
     ref = simulate(Scenario(controller=make_controller("pred_skyhook"), road=BUMP, actuator=act,
-                            passive_damping=False), t_end=1.0, engine=engine)
+                            passive_damping=False), t_end=0.5, engine=engine)
     cmd = ref.current_command[0, ::10]        # one command per controller sample (1 ms / 0.1 ms)
+    assert np.ptp(cmd) > 0.5                  # the law switches (0 to 2 A here): not a constant replay
     rep = simulate(Scenario(controller=make_controller("open_loop", currents=cmd), road=BUMP, actuator=act,
-                            passive_damping=False), t_end=1.0, engine=engine)
+                            passive_damping=False), t_end=0.5, engine=engine)
     np.testing.assert_array_equal(rep.states, ref.states)
     with pytest.raises(ValueError, match="needs 1002"):
         simulate(Scenario(controller=make_controller("open_loop", currents=cmd[:500]), road=BUMP),
