@@ -17,6 +17,7 @@ Reference sources:
 """
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 
@@ -53,11 +54,19 @@ class MySkyhook(Controller):
         return PackedLaw(MY_KIND, np.array([self.sky_damping]))
 
 
+@functools.cache
+def _builtin_skyhook(engine):
+    """The built-in skyhook over the bump, 0.5 s, 28 ms (the reference of the user law below
+    and of the CLI's open-loop replay): one run per engine for the module; the tests only
+    read it."""
+    return simulate(Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=ACT), t_end=0.5,
+                    engine=engine)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_user_law_equals_the_builtin_skyhook(engine):
-    a = simulate(Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=ACT), t_end=0.5,
-                 engine=engine)
+    a = _builtin_skyhook(engine)
     b = simulate(Scenario(controller=make_controller("my_skyhook"), road=BUMP, actuator=ACT), t_end=0.5,
                  engine=engine)
     assert MY_KIND >= 100
@@ -185,8 +194,7 @@ def test_cli_controller_file_errors(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_cli_open_loop_current_file(tmp_path, capsys):
-    ref = simulate(Scenario(controller=make_controller("skyhook"), road=BUMP, actuator=ACT), t_end=0.5,
-                   engine="numpy")
+    ref = _builtin_skyhook("numpy")       # the same run as the user-law test's reference
     t = np.arange(501) * 1e-3
     f = tmp_path / "current.csv"
     np.savetxt(f, np.column_stack([t, ref.current_command[0, ::10]]), delimiter=",",
