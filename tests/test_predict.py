@@ -126,7 +126,6 @@ def test_law_tracks_the_applied_current():
     assert abs(st.cs[1, 0] - st.io[0, 0]) <= 1e-12 * max(1.0, abs(st.io[0, 0]))
 
 
-@pytest.mark.slow
 def test_predictor_model_mismatch_is_a_parameter():
     """The predictor's car and damper are the controller's own (model_vehicle,
     model_damper): a 20 % heavier model body changes the commands.
