@@ -42,7 +42,9 @@ from mrsuspension.counter_rng import ou_plant_step as _ou_plant_step
 from mrsuspension.dynamics import PLANT_FIELDS
 from mrsuspension.dynamics import stop_force as _stop_force
 from mrsuspension.dynamics import tire_force as _tire_force
+from mrsuspension.engine.lanes import any_positive as _any_positive
 from mrsuspension.engine.lanes import row_loader as _row_loader
+from mrsuspension.engine.lanes import select as _select
 from mrsuspension.engine.lanes import store_row as _store_row
 from mrsuspension.engine.jit import NJIT
 from mrsuspension.engine.lanes import scratch_store as _st
@@ -296,7 +298,10 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     settleS = np.zeros((1, _LANES))
     staticS = np.zeros((nc, _LANES))
     pcstatS = np.zeros((nc, _LANES))
-    targets = np.zeros((_LANES, nc))
+    targets = np.zeros((nc, _LANES))      # the actuators' held targets, gains (lanes)
+    grS = np.empty((nc, _LANES))
+    gfS = np.empty((nc, _LANES))
+    newS = np.zeros((1, _LANES))
     cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
     phase = np.empty((_LANES, nc), dtype=np.int64)
     fv = np.empty((_LANES, 2, 3))
@@ -316,6 +321,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             Pg[q, l] = P[s, q]
         for i in range(nc):
             apps[i, l] = io[s, 0, i]
+            grS[i, l] = gain_rise[s, i]
+            gfS[i, l] = gain_fall[s, i]
     for l in range(nl):
         s = s0 + l
         liveS[0, l] = alive[s]
@@ -340,6 +347,18 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
         p_ring[l] = (2 * k0) % n_ring
         r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
+    # The controller-interval phases r_k at which some lane's delayed command changes
+    # (below), and whether a lane of the group has a time-varying delay in the chunk.
+    lookup_at = np.zeros(sub, dtype=np.bool_)
+    for l in range(nl):
+        for i in range(nc):
+            lookup_at[phase[l, i]] = True
+    tv_rows = B.delay_tv.shape[0]
+    any_tv = False
+    for jr in range(min(k0 // sub, tv_rows - 1), min((k1 - 1) // sub, tv_rows - 1) + 1):
+        for l in range(nl):
+            if B.delay_tv[jr, s0 + l] >= 0:
+                any_tv = True
     # Corner pairs whose lanes all run a predictor law with one horizon and substep count
     # predict on lanes (_predict_pair); their parameters' lanes once per chunk.
     pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred = _pair_setup(s0, nl, nc, lkind, params)
@@ -357,6 +376,12 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     for k in range(k0, k1):
         local = 2 * (k - k0)
         j = j_k
+        # Each lane's state as a row (the scalar code's 1-D array) where lane-by-lane
+        # code reads it: the laws, the force ring, the sensors, the records.
+        if r_k == 0 or _HAS_FORCE or sensed or (do_record and r_rec == 0):
+            for l in range(nl):
+                for c in range(nx):
+                    XL[l, c] = Xs[c, l]
         for l in range(nl):
             s = s0 + l
             X = XL[l]
@@ -477,26 +502,33 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     cmd_buf[s, i, j % cmd_len] = c_new
                     io[s, 1, i] = c_new
                     io[s, 2, i] = _desired_force(y, xl, B.pdm[s, i], oc[s, i])
-            # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
-            # only where (k - d) % sub == 0: look it up there and at the chunk's start.
-            # A time-varying delay (delay_tv >= 0) is looked up at every step.
-            dtv = B.delay_tv[min(j_k, B.delay_tv.shape[0] - 1), s]
-            for i in range(nc):
-                if dtv >= 0:
-                    jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
-                    targets[l, i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-                elif k == k0 or r_k == phase[l, i]:
-                    jd = (k - cmd_delay[l, i]) // sub
-                    targets[l, i] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-                apps[i, l] = _lag_step(apps[i, l], targets[l, i], gain_rise[s, i], gain_fall[s, i])
-                if _HAS_FORCE:
+        # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
+        # only where (k - d) % sub == 0: looked up there and at the chunk's start, lane by
+        # lane. A time-varying delay (delay_tv >= 0) is looked up at every step.
+        if k == k0 or any_tv or lookup_at[r_k]:
+            for l in range(nl):
+                s = s0 + l
+                dtv = B.delay_tv[min(j_k, tv_rows - 1), s]
+                for i in range(nc):
+                    if dtv >= 0:
+                        jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
+                        targets[i, l] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                    elif k == k0 or r_k == phase[l, i]:
+                        jd = (k - cmd_delay[l, i]) // sub
+                        targets[i, l] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+        # The actuators' lag on lanes (pad lanes: the last scenario's gains, target 0).
+        for i in range(nc):
+            _st(apps, i, _lag_step(_ld(apps, i), _ld(targets, i), _ld(grS, i), _ld(gfS, i)))
+        if _HAS_FORCE:   # the force reading's ring of |F| and delayed forces, lane by lane
+            for l in range(nl):
+                s = s0 + l
+                dtv = B.delay_tv[min(j_k, tv_rows - 1), s]
+                for i in range(nc):
                     xl = _corner_state(XL[l], T[s], nb, nc, i)
                     force_buf[s, i, k % force_len] = _delayed_force_magnitude(apps[i, l], xl, pd[s, i])
                     kf = k - (dtv if dtv >= 0 else delay[s, i])
                     fds[i, l] = (force_buf[s, i, kf % force_len] if kf >= 0
                                  else _delayed_force_magnitude(0.0, xl, pd[s, i]))
-            for c in range(nx):
-                Xs[c, l] = XL[l, c]
         stepping = k < n_steps
         # The last recorded step only needs d0 and f1 (its xn is not committed).
         _rk4_step(Xs, h, apps, fds, z0s, zms, z1s, Pg, xns, f1s, d0s, tls)
@@ -600,17 +632,22 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     rec_c[s, r, 4, i] = io[s, 1, i]
                     rec_c[s, r, 5, i] = apps[i, l]
                     rec_c[s, r, 6, i] = f1s[i, l]
-            if stepping:
-                ok = True
-                for c in range(nx):
-                    if not (abs(xns[c, l]) <= limits[c]):
-                        ok = False
-                if liveS[0, l] > 0 and not ok:
-                    diverged_at[s] = (k + 1) * h
-                    liveS[0, l] = 0.0
-                if liveS[0, l] > 0:
-                    for c in range(nx):
-                        X[c] = xns[c, l]
+        if stepping:
+            # |x| within the limits, on lanes (NaN and inf fail the comparison); a live lane
+            # that fails diverges at t_k+1 and keeps its state; the others take the new one.
+            ok = np.abs(_ld(xns, 0)) <= limits[0]
+            for c in range(1, nx):
+                ok = ok * (np.abs(_ld(xns, c)) <= limits[c])
+            newly = live * (1.0 - ok)
+            if _any_positive(newly):
+                _st(newS, 0, newly)
+                for l in range(nl):
+                    if newS[0, l] > 0:
+                        diverged_at[s0 + l] = (k + 1) * h
+            live = live * ok
+            _st(liveS, 0, live)
+            for c in range(nx):
+                _st(Xs, c, _select(live, _ld(xns, c), _ld(Xs, c)))
         r_k += 1
         if r_k == sub:
             r_k = 0
@@ -621,7 +658,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     for l in range(nl):
         s = s0 + l
         for c in range(nx):
-            x[s, c] = XL[l, c]
+            x[s, c] = Xs[c, l]
         for i in range(nc):
             io[s, 0, i] = apps[i, l]
         alive[s] = liveS[0, l]
