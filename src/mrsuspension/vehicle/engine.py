@@ -315,20 +315,17 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
     packs: dict = {}          # each law designed once per batch (simulate.scenario.packed_law)
     tv: dict = {}
     ds = 0.5 * grid.dt
+    plants: dict = {}         # each vehicle's rows computed once per batch (_vehicle_rows)
+    designs: dict = {}        # ... and each design vehicle's corner quarter cars
     for s, sc in enumerate(scenarios):
         veh = sc.vehicle
         keep = sc.keeps_passive_damping
-        T[s] = veh.corner_map()
-        mass[s] = veh.body_inertia
-        arb = veh.corner_anti_roll()
+        rows = _cached(plants, (_model_key(veh), keep), lambda: _vehicle_rows(veh, keep))
+        T[s], mass[s], cp[s], pd[s], pc[s] = rows[:5]
+        max_delay = max(max_delay, rows[5])
         c_delay = [c.actuator.delay for c in veh.corners]
-        for i, c in enumerate(veh.corners):
-            cp[s, i] = (c.unsprung_mass, c.spring_stiffness, c.passive_damping if keep else 0.0,
-                        c.tire_stiffness, arb[i])
-            pd[s, i] = c.damper.plant_array()      # f0 at rest as the quarter car reads it
+        for i in range(nc):
             pdm[s, i] = sc.design_damper(i).plant_array()
-            max_delay = max(max_delay, c.actuator.max_delay)
-        pc[s] = corner_plant_arrays(veh)
         if sc.delay_profile is not None:
             tv[s] = delay_profile_steps(sc.delay_profile, grid)
             # The profile replaces every corner's delay: a window covers it when it
@@ -349,7 +346,8 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
             if sc.ideal_actuator:
                 ideal[s] = 1.0
         else:
-            qcars = corner_quarter_cars(sc.design_vehicle, passive_damping=keep)
+            qcars = _cached(designs, (_model_key(sc.design_vehicle), keep),
+                            lambda: corner_quarter_cars(sc.design_vehicle, passive_damping=keep))
             for i, (c, cc) in enumerate(zip(veh.corners, ctrl.corner_controllers(veh))):
                 cpk = pack_corner(packs, cc, qcars[i], sc.design_damper(i), c.actuator, grid,
                                   ideal_actuator=sc.ideal_actuator, scenario=s)
@@ -414,6 +412,36 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
         force_len=int(math.ceil(max_delay / grid.dt)) + 2 if force.any() else 1, seat=seat, wk=wk, we=we,
         has_wk=has_wk, settle_start=running.excitation_step(starts, grid.dt), rel_band=SETTLING_REL_BAND,
         settling=running.tracks_settling(sc.road for sc in scenarios))
+
+
+def _model_key(vehicle):
+    """A key under which equal vehicles share their packed rows: the exact repr of a
+    :class:`.params.VehicleModel` (floats written exactly, -0.0 apart from 0.0), else the
+    object itself (its identity)."""
+    if type(vehicle) is VehicleModel:
+        return repr(vehicle)
+    return ("id", id(vehicle))
+
+
+def _cached(cache: dict, key, make):
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+def _vehicle_rows(veh, keep: bool) -> tuple:
+    """One vehicle's rows of the batch arrays (corner map, body inertia, cp, pd, plant
+    vectors) and its longest actuator delay."""
+    nc = veh.n_corners
+    arb = veh.corner_anti_roll()
+    cp = np.empty((nc, N_CP))
+    pd = np.empty((nc, 8))
+    max_delay = 0.0
+    for i, c in enumerate(veh.corners):
+        cp[i] = (c.unsprung_mass, c.spring_stiffness, c.passive_damping if keep else 0.0, c.tire_stiffness, arb[i])
+        pd[i] = c.damper.plant_array()      # f0 at rest as the quarter car reads it
+        max_delay = max(max_delay, c.actuator.max_delay)
+    return (veh.corner_map(), veh.body_inertia, cp, pd, corner_plant_arrays(veh), max_delay)
 
 
 def _delay_rows(tv: dict, n: int, n_control: int) -> np.ndarray:
