@@ -172,7 +172,7 @@ def _predict_pair(p, s0, nl, nc, cs, params, look, lin, n_pred, n_sub, pp, ring,
         s, i = _pair_lane(q, s0, nl, nc, p)
         l = q - (q // _LANES) * _LANES
         for c in range(5):
-            lx[c, q] = lin[min(l, nl - 1), i, c]
+            lx[c, q] = lin[5 * i + c, min(l, nl - 1)]
         lx[5, q] = cs[s, i, 1]
         lx[6, q] = cs[s, i, 2]
     pv = (_ld8(pp, 3), _ld8(pp, 4), _ld8(pp, 5), _ld8(pp, 6), _ld8(pp, 7), _ld8(pp, 8), _ld8(pp, 9), _ld8(pp, 10),
@@ -363,8 +363,23 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     # predict on lanes (_predict_pair); their parameters' lanes once per chunk.
     pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred = _pair_setup(s0, nl, nc, lkind, params)
     n_pairs = pair_pred.shape[0]
-    lin = np.zeros((_LANES, nc, 5))          # each lane's law inputs: state and road it reads
-    ys = np.zeros((_LANES, nc))              # ... and its law's output (not a predictor's)
+    # Each corner's law inputs (rows 5 i .. 5 i + 4: the state and road it reads), its law's
+    # output, command and desired force, as lanes; the design dampers' models (8 rows a
+    # corner), the force-law flags and the ideal actuators' flags as lanes.
+    lin = np.zeros((5 * nc, _LANES))
+    ys = np.zeros((nc, _LANES))
+    cmdS = np.zeros((nc, _LANES))
+    desS = np.zeros((nc, _LANES))
+    pdmS = np.empty((8 * nc, _LANES))
+    ocS = np.empty((nc, _LANES))
+    idS = np.empty((nc, _LANES))
+    for l in range(_LANES):
+        s = s0 + min(l, nl - 1)
+        for i in range(nc):
+            for r in range(8):
+                pdmS[8 * i + r, l] = B.pdm[s, i, r]
+            ocS[i, l] = oc[s, i]
+            idS[i, l] = ideal[s, i]
     pring = np.empty((_PRED_RING if any_pred else 0, _PLANES))
     road_rows = np.empty((_PLANES, n_road_max))
     road_l = np.empty((n_road_max, _PLANES))
@@ -468,40 +483,51 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                         _write_window(cs[s, i], _PREVIEW_AT, j, W.heights[s, i], W.good[s, i], W.look[s, i],
                                       W.lat[s, i], W.ts[s, i])
                     for c in range(4):
-                        lin[l, i, c] = xl[c]
-                    lin[l, i, 4] = zl
+                        lin[5 * i + c, l] = xl[c]
+                    lin[5 * i + 4, l] = zl
                     if pair_pred[i // 2]:   # predicts with its pair's lanes (below), then decides
                         _road_velocity_update(params[s, i], cs[s, i], zl)
                     elif kd == KIND_MODAL:
-                        ys[l, i] = _modal_law(params[s, i], X, nb, nv)
+                        ys[i, l] = _modal_law(params[s, i], X, nb, nv)
                     elif kd == _KIND_OPEN_LOOP:
-                        ys[l, i] = B.profile[s, i, j]
+                        ys[i, l] = B.profile[s, i, j]
                     else:
-                        ys[l, i] = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
+                        ys[i, l] = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
         if r_k == 0 and any_pred:
             for pp_ in range(n_pairs):
                 if pair_pred[pp_]:
                     _predict_pair(pp_, s0, nl, nc, cs, params, W.look, lin, pair_npred[pp_], pair_nsub[pp_],
                                   pps[pp_], pring, road_rows, road_l, prs[pp_])
-        for l in range(nl):
-            s = s0 + l
-            if r_k == 0:   # each corner's command from its law's output (a predictor: its decision)
-                for i in range(nc):
-                    y = ys[l, i]
-                    if pair_pred[i // 2]:
+        if r_k == 0:
+            # Each corner's command from its law's output (a predictor: its decision, lane by
+            # lane) and the desired force, on lanes; then into the rings and io, lane by lane
+            # (a sensed batch: the fallback's command in the degraded mode).
+            for i in range(nc):
+                if pair_pred[i // 2]:
+                    for l in range(nl):
+                        s = s0 + l
                         q = (i - 2 * (i // 2)) * _LANES + l
-                        y = _predictive_decision(params[s, i], cs[s, i], prs[i // 2, 0, q], prs[i // 2, 1, q],
-                                                 prs[i // 2, 2, q], prs[i // 2, 3, q], prs[i // 2, 4, q],
-                                                 prs[i // 2, 5, q])
-                    xl = (lin[l, i, 0], lin[l, i, 1], lin[l, i, 2], lin[l, i, 3])
-                    hist_buf[s, i, j % hist_len] = y
-                    c_new = _command_from_law(y, xl, B.pdm[s, i], oc[s, i], ideal[s, i])
-                    if sensed:   # the fallback's command in the degraded mode
+                        ys[i, l] = _predictive_decision(params[s, i], cs[s, i], prs[i // 2, 0, q],
+                                                        prs[i // 2, 1, q], prs[i // 2, 2, q], prs[i // 2, 3, q],
+                                                        prs[i // 2, 4, q], prs[i // 2, 5, q])
+                y = _ld(ys, i)
+                xl = (_ld(lin, 5 * i), _ld(lin, 5 * i + 1), _ld(lin, 5 * i + 2), _ld(lin, 5 * i + 3))
+                o = 8 * i
+                pdl = (_ld(pdmS, o), _ld(pdmS, o + 1), _ld(pdmS, o + 2), _ld(pdmS, o + 3), _ld(pdmS, o + 4),
+                       _ld(pdmS, o + 5), _ld(pdmS, o + 6), _ld(pdmS, o + 7))
+                _st(cmdS, i, _command_from_law(y, xl, pdl, _ld(ocS, i), _ld(idS, i)))
+                _st(desS, i, _desired_force(y, xl, pdl, _ld(ocS, i)))
+            for l in range(nl):
+                s = s0 + l
+                for i in range(nc):
+                    hist_buf[s, i, j % hist_len] = ys[i, l]
+                    c_new = cmdS[i, l]
+                    if sensed:
                         c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i],
                                                   B.pdm[s, i], c_new)
                     cmd_buf[s, i, j % cmd_len] = c_new
                     io[s, 1, i] = c_new
-                    io[s, 2, i] = _desired_force(y, xl, B.pdm[s, i], oc[s, i])
+                    io[s, 2, i] = desS[i, l]
         # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
         # only where (k - d) % sub == 0: looked up there and at the chunk's start, lane by
         # lane. A time-varying delay (delay_tv >= 0) is looked up at every step.
