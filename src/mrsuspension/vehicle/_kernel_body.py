@@ -67,14 +67,19 @@ from mrsuspension.simulate.running import settling_step as _settling_step
 from mrsuspension.simulate.running import wk_step as _wk_step
 from mrsuspension.simulate.running import SETTLING_FIELDS as _SETF
 from mrsuspension.simulate.running import WK_SECTIONS as _WKS
+from mrsuspension.simulate.running import N_CONTACT
 from mrsuspension.vehicle.control import KIND_MODAL
 from mrsuspension.vehicle.control import modal_law as _modal_law
-from mrsuspension.vehicle.layout import VEHICLE_LANES as _LANES
+from mrsuspension.vehicle.layout import vehicle_lanes as _vehicle_lanes
 from mrsuspension.vehicle.layout import (ACC_COUNT, CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING,
                                          CORNER_SQ, CORNER_WK, NB_MAX, WEIGHTED0, WEIGHTED_ACC)
 from mrsuspension.vehicle.physics import corner_state as _corner_state
 from mrsuspension.vehicle.physics import corner_value as _corner_value
 
+# The structure's corners (the generated module's own, mrsuspension.vehicle.kernel._kernel_for)
+# and its lane group's width (mrsuspension.vehicle.layout.vehicle_lanes).
+_STRUCTURE_NC = 4
+_LANES = _vehicle_lanes(_STRUCTURE_NC)
 # One vector load of a scratch row: _LANES lanes.
 _ld = _row_loader(_LANES)
 
@@ -124,12 +129,36 @@ def _wk_state(a, o):  # pragma: no cover - compiled
 
 @register_jitable(**NJIT)
 def _wk_store(a, o, z):  # pragma: no cover - compiled
-    """The filter states ``z`` (8 lanes) into rows o .. o + 7 of a lane scratch."""
-    for r in range(8):
-        _st(a, o + r, z[r])
+    """The filter states ``z`` (8 lanes) into rows o .. o + 7 of a lane scratch (written
+    out: a tuple indexed by a loop counter is a switch per element at LLVM's -O1)."""
+    _st(a, o, z[0])
+    _st(a, o + 1, z[1])
+    _st(a, o + 2, z[2])
+    _st(a, o + 3, z[3])
+    _st(a, o + 4, z[4])
+    _st(a, o + 5, z[5])
+    _st(a, o + 6, z[6])
+    _st(a, o + 7, z[7])
 
 
-if 2 * _WKS != 8:  # pragma: no cover - _wk_state is written out for 4 sections
+@register_jitable(**NJIT)
+def _store5(a, o, v):  # pragma: no cover - compiled
+    """The five lanes ``v`` into rows o .. o + 4 of a lane scratch (a settling state)."""
+    _st(a, o, v[0])
+    _st(a, o + 1, v[1])
+    _st(a, o + 2, v[2])
+    _st(a, o + 3, v[3])
+    _st(a, o + 4, v[4])
+
+
+@register_jitable(**NJIT)
+def _store10(a, o, v):  # pragma: no cover - compiled
+    """The ten lanes ``v`` into rows o .. o + 9 of a lane scratch (a contact state)."""
+    _store5(a, o, (v[0], v[1], v[2], v[3], v[4]))
+    _store5(a, o + 5, (v[5], v[6], v[7], v[8], v[9]))
+
+
+if 2 * _WKS != 8 or _SETF != 5 or N_CONTACT != 10:  # pragma: no cover - written out for these
     raise ImportError("the vehicle kernel's lane Wk filter states are written for 4 sections")
 
 
@@ -138,11 +167,13 @@ if 2 * _WKS != 8:  # pragma: no cover - _wk_state is written out for 4 sections
 # once when all of them run a predictor law (KIND_PREDICTIVE) with one horizon and
 # substep count; each lane rounds as its scalar call (the quarter car's kernel does the
 # same for its lane groups).
-_PLANES = 2 * _LANES
+_PLANES = 8
 _ld8 = _row_loader(_PLANES)
+#: Corners per prediction (2 on groups of four scenarios, 1 on groups of eight).
+_CPP = _PLANES // _LANES
 _P_NPRED, _P_NSUB, _P_H, _P_GR, _P_GF, _P_PV, _P_PD, _P_DTC = (_PRED_LAYOUT[k] for k in (
     "n_pred", "n_sub", "h", "gr", "gf", "pv", "pd", "dtc"))
-if _PLANES != 8 or _PRED_NPV != 12:  # pragma: no cover - the lane reads below are written for these
+if _PLANES % _LANES != 0 or _PRED_NPV != 12:  # pragma: no cover - the lane reads below are written for these
     raise ImportError("the vehicle kernel's lane prediction is written for 8 lanes and 12 plant fields")
 #: Rows of a pair's parameter lanes: h, gr, gf, the plant vector (12), the damper (8).
 _PP_ROWS = 3 + _PRED_NPV + 8
@@ -152,7 +183,7 @@ _PP_ROWS = 3 + _PRED_NPV + 8
 def _pair_lane(q, s0, nl, nc, p):  # pragma: no cover - compiled
     """(scenario, corner) of lane q of corner pair p (pad lanes repeat the group's last scenario)."""
     half = q // _LANES
-    return s0 + min(q - half * _LANES, nl - 1), min(2 * p + half, nc - 1)
+    return s0 + min(q - half * _LANES, nl - 1), min(_CPP * p + half, nc - 1)
 
 
 @register_jitable(**NJIT)
@@ -201,7 +232,7 @@ def _predict_pair(p, s0, nl, nc, cs, params, look, lin, n_pred, n_sub, pp, ring,
 def _pair_setup(s0, nl, nc, lkind, params):  # pragma: no cover - compiled
     """Which corner pairs of the group predict on lanes (every lane a predictor law with
     one horizon and substep count), their horizons, substeps and parameter lanes."""
-    n_pairs = (nc + 1) // 2
+    n_pairs = (nc + _CPP - 1) // _CPP
     pair_pred = np.zeros(n_pairs, dtype=np.bool_)
     pair_npred = np.zeros(n_pairs, dtype=np.int64)
     pair_nsub = np.zeros(n_pairs, dtype=np.int64)
@@ -245,11 +276,11 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     Per step: each scenario's roads and, at a controller sample, its sensors and laws,
     lane by lane on scalars (a predictor law only reads its inputs and advances its road
     velocity there); the predictions of the corner pairs whose lanes all run a predictor
-    law, on lanes (:func:`_predict_pair`); each scenario's commands (a predictor's
-    decision on its prediction) and actuator, lane by lane; the RK4 step of the whole
-    group on lanes (``_rk4_step``, traced with ``lanes``); the sensors' signals lane by
-    lane; the running metrics of the whole group on lanes; the records and the divergence
-    check lane by lane. Each lane rounds as the scalar code does: one iteration of
+    law, on lanes (:func:`_predict_pair`); a predictor's decision on its prediction, lane
+    by lane; the commands and desired forces, the actuators' lag and the RK4 step of the
+    whole group on lanes (``_rk4_step``, traced with ``lanes``); the sensors' signals lane
+    by lane; the running metrics, the divergence check and the state's commit on lanes;
+    the records lane by lane. Each lane rounds as the scalar code does: one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, to the same bits."""
     k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
         G_.k0, G_.k1, G_.n_steps, G_.h, G_.sub, G_.record_every, G_.metrics_start_step, G_.nb, G_.nc)
@@ -485,7 +516,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     for c in range(4):
                         lin[5 * i + c, l] = xl[c]
                     lin[5 * i + 4, l] = zl
-                    if pair_pred[i // 2]:   # predicts with its pair's lanes (below), then decides
+                    if pair_pred[i // _CPP]:   # predicts with its pair's lanes (below), then decides
                         _road_velocity_update(params[s, i], cs[s, i], zl)
                     elif kd == KIND_MODAL:
                         ys[i, l] = _modal_law(params[s, i], X, nb, nv)
@@ -503,13 +534,13 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             # lane) and the desired force, on lanes; then into the rings and io, lane by lane
             # (a sensed batch: the fallback's command in the degraded mode).
             for i in range(nc):
-                if pair_pred[i // 2]:
+                if pair_pred[i // _CPP]:
                     for l in range(nl):
                         s = s0 + l
-                        q = (i - 2 * (i // 2)) * _LANES + l
-                        ys[i, l] = _predictive_decision(params[s, i], cs[s, i], prs[i // 2, 0, q],
-                                                        prs[i // 2, 1, q], prs[i // 2, 2, q], prs[i // 2, 3, q],
-                                                        prs[i // 2, 4, q], prs[i // 2, 5, q])
+                        q = (i - _CPP * (i // _CPP)) * _LANES + l
+                        ys[i, l] = _predictive_decision(params[s, i], cs[s, i], prs[i // _CPP, 0, q],
+                                                        prs[i // _CPP, 1, q], prs[i // _CPP, 2, q], prs[i // _CPP, 3, q],
+                                                        prs[i // _CPP, 4, q], prs[i // _CPP, 5, q])
                 y = _ld(ys, i)
                 xl = (_ld(lin, 5 * i), _ld(lin, 5 * i + 1), _ld(lin, 5 * i + 2), _ld(lin, 5 * i + 3))
                 o = 8 * i
@@ -613,8 +644,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 o = b + CORNER_SETTLING + _SETF * gs
                 ns = _settling_step(_ld(accS, o), _ld(accS, o + 1), _ld(accS, o + 2), _ld(accS, o + 3),
                                     _ld(accS, o + 4), sig[gs], k_f, msk, rel_band)
-                for f in range(_SETF):
-                    _st(accS, o + f, ns[f])
+                _store5(accS, o, ns)
             if summing:
                 _st(accS, b + _WK_SUM, _ld(accS, b + _WK_SUM) + live * aw * aw)
                 _st(accS, b + _ACC_SQ, _ld(accS, b + _ACC_SQ) + live * ca * ca)
@@ -631,8 +661,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                                    _ld(accS, cb + 4), _ld(accS, cb + 5), _ld(accS, cb + 6), _ld(accS, cb + 7),
                                    _ld(accS, cb + 8), _ld(accS, cb + 9), _ld(tls, 3 * i + 1) - _ld(pcstatS, i),
                                    load, _ld(tls, 3 * i + 2), k * h, h, live)
-                for r in range(len(ct)):
-                    _st(accS, cb + r, ct[r])
+                _store10(accS, cb, ct)
         if summing:
             for jb in range(nb):
                 aj = _ld(d0s, nv + jb)

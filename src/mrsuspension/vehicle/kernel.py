@@ -32,18 +32,22 @@ wheels reading a ring of the front heights a wheelbase back -- the heights
 :class:`.roads.TrackFeeder` gives, bit for bit, without a road chunk from
 Python; the other roads are fed in chunks.
 
-Lanes: the loop is over lane groups of :data:`.layout.VEHICLE_LANES` (four)
-consecutive scenarios (blocks of groups on worker threads,
-:func:`mrsuspension.engine.threads.run_groups`) and time-inner, as in the
-quarter car's kernel (eight lanes there). Per plant step each scenario's
-roads, laws and actuator run lane by lane on scalars; the traced RK4 step
-(:func:`.codegen.rk4_source` with ``lanes``) and the running metrics (the
-Wk/We filters, settling, sums, peaks, lift-off and contact state) advance the
-whole group at once on ``<4 x double>`` lanes (:mod:`mrsuspension.engine.lanes`),
-and the predictor laws' predictions two corners' lanes at once (eight lanes,
-the functions of :mod:`mrsuspension.control.predict`), each lane rounding as
-the scalar code does, so the numbers are the ones the scenario-by-scenario
-kernel gave, bit for bit; sensors, records and the divergence check run lane
+Lanes: the loop is over lane groups of :func:`.layout.vehicle_lanes` consecutive
+scenarios (four, :data:`.layout.VEHICLE_LANES`, one ``<4 x double>`` register;
+eight for the one corner, the quarter car's kernel's width), blocks of groups
+on worker threads (:func:`mrsuspension.engine.threads.run_groups`), time-inner,
+as in the quarter car's kernel. Per plant step each scenario's roads and, at a
+controller sample, its sensors and laws run lane by lane on scalars; the
+commands and desired forces from the laws' outputs (the inverse damper
+model), the actuators' lag, the traced RK4 step (:func:`.codegen.rk4_source`
+with ``lanes``), the running metrics (the Wk/We filters, settling, sums,
+peaks, lift-off and contact state), the divergence check and the commit of
+the new state advance the whole group at once on lanes
+(:mod:`mrsuspension.engine.lanes`), and the predictor laws' predictions eight
+lanes at once (two corners of a group of four, or the one corner of a group
+of eight; the functions of :mod:`mrsuspension.control.predict`), each lane
+rounding as the scalar code does, so the numbers are the ones the
+scenario-by-scenario kernel gave, bit for bit; sensors and records run lane
 by lane. The group's state, parameters and accumulators stay in (rows, lanes)
 scratches for a whole chunk, read and written a row at a time by one vector
 load or store (:func:`mrsuspension.engine.lanes.row_loader`).
@@ -87,7 +91,7 @@ from ..simulate import physics as qphysics
 from ..simulate.running import contact_step, settling_step, wk_step
 from . import codegen, physics
 from .control import KIND_MODAL, modal_law
-from .layout import VEHICLE_LANES
+from .layout import vehicle_lanes
 
 __all__ = ["step_chunk_numba", "kernel_source_files", "VehicleKernelGrid", "VehicleKernelBatch",
            "VehicleKernelState", "VehicleKernelRecord", "VehicleKernelRoad"]
@@ -163,6 +167,10 @@ def _kernel_for(nb: int, nc: int, partner, user_kinds: tuple[int, ...] = (), for
            + ("_force" if force else ""))
     with open(_BODY_FILE, encoding="utf-8") as fh:
         text = fh.read()
+    marker = "\n_STRUCTURE_NC = 4\n"
+    if marker not in text:  # pragma: no cover - the body's structure line
+        raise ImportError("the vehicle kernel body lacks its _STRUCTURE_NC line")
+    text = text.replace(marker, f"\n_STRUCTURE_NC = {key[1]}\n", 1)
     rk4 = codegen.rk4_source(*key[:3], name="_rk4_py", force=bool(force), lanes=True)
     text += ("\n\n" + rk4 + "\n\n_rk4_step = register_jitable(**NJIT)(_rk4_py)\n"
              + ("_HAS_FORCE = True\n" if force else ""))
@@ -242,7 +250,7 @@ def step_chunk_numba(k0, k1, n_steps, Z, grid, metrics_start_step, b, st, rec, s
                                  _c(st.preview.lat, i64), _c(st.preview.ts, i64), _c(st.preview.source, i64),
                                  st.preview.tf),
             record, _EMPTY_SENSING if sensing is None else _sensing_args(sensing, k0, k1, grid))
-    run_groups(kernel, -(-b.n // VEHICLE_LANES), args)
+    run_groups(kernel, -(-b.n // vehicle_lanes(b.nc)), args)
     bad = ~np.isfinite(st.hist_buf)
     if bad.any():
         s_bad, corner = (int(v[0]) for v in np.nonzero(bad.any(axis=2)))

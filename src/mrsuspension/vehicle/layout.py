@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..simulate.running import (CORNER_ACC, CORNER_CONTACT, CORNER_LIFT, CORNER_PEAK, CORNER_SETTLING, CORNER_SQ,
                                 CORNER_WK, WK_SECTIONS)
 
-__all__ = ["NB_MAX", "NC_MAX", "VEHICLE_LANES", "N_ACC", "ACC_COUNT", "CORNER_ACC", "CORNER_SQ", "CORNER_PEAK", "CORNER_LIFT",
+__all__ = ["NB_MAX", "NC_MAX", "VEHICLE_LANES", "vehicle_lanes", "N_ACC", "ACC_COUNT", "CORNER_ACC", "CORNER_SQ", "CORNER_PEAK", "CORNER_LIFT",
            "CORNER_CONTACT", "CORNER_WK", "CORNER_SETTLING",
            "WEIGHTED", "WEIGHTED_ACC", "WEIGHTED0", "CHANNELS", "N_CH", "acc_index"]
 
@@ -14,6 +14,16 @@ NB_MAX, NC_MAX = 3, 4
 #: register of doubles; the quarter car's kernel runs eight
 #: (:data:`mrsuspension.engine.lanes.LANES`).
 VEHICLE_LANES = 4
+
+
+def vehicle_lanes(nc: int) -> int:
+    """Scenarios per lane group of the kernel of a structure with ``nc`` corners:
+    :data:`VEHICLE_LANES`, or eight for the one corner (the quarter car's width, so
+    its predictor laws predict eight scenarios at once as there, rather than four
+    scenarios twice)."""
+    return 8 if nc == 1 else VEHICLE_LANES
+
+
 # Running accumulators per corner: the quarter car's (CORNER_ACC and its offsets,
 # mrsuspension.simulate.running), in the same row order.
 #: The ISO 2631-1 weighted channels of the body (:mod:`.comfort`): the seat's
