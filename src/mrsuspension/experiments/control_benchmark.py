@@ -174,16 +174,16 @@ class BenchmarkData:
 
     def tire_load_costs(self, layout: str = "replace", delay: float = 0.028) -> dict:
         """Tyre-load RMS of every law over passive's and over skyhook's, per road."""
-        return self.costs("tire_load_rms_N", layout, delay)
+        return self.costs("tire_load_rms_N", "tyre-load RMS", layout, delay)
 
     def travel_costs(self, layout: str = "replace", delay: float = 0.028) -> dict:
         """Suspension-deflection (travel) RMS of every law over passive's and over skyhook's, per road."""
-        return self.costs("deflection_rms_m", layout, delay)
+        return self.costs("deflection_rms_m", "suspension-deflection (travel) RMS", layout, delay)
 
-    def costs(self, metric: str, layout: str = "replace", delay: float = 0.028) -> dict:
-        """``metric``'s mean of every law over passive's and over skyhook's, per road
-        (``over_passive``, ``over_skyhook``; None where a mean is missing)."""
-        out = {"unit": f"ratio of {metric}", "layout": layout, "delay_s": delay}
+    def costs(self, metric: str, label: str, layout: str = "replace", delay: float = 0.028) -> dict:
+        """``metric``'s mean (``label`` in the unit's words) of every law over passive's and
+        over skyhook's, per road (``over_passive``, ``over_skyhook``; None where a mean is missing)."""
+        out = {"unit": f"ratio of {label}", "layout": layout, "delay_s": delay}
         for road in sorted({r["road"] for r in self.rows}):
             ref = {c: self.row(c, layout, road, delay)[metric]["mean"] for c in ("passive", "skyhook")
                    if c in self.controllers}
