@@ -251,18 +251,19 @@ def preview_track(road_m, control_dt: float, sensor: PreviewSensor, road_seed: i
 
 def read_ahead(stream, n: int) -> np.ndarray:
     """The next ``n`` heights of a road ``stream`` past the record, for the preview
-    sensor's last scans; none when the road refuses to be read there (a
-    :class:`mrsuspension.roads.SampledRoad` with ``extrapolate="error"``), and only those
-    before the first non-finite one: the scans of the points left out count as lost
-    (:func:`preview_track`)."""
+    sensor's last scans: (n,) from a road's stream, (tracks, n) from a vehicle's
+    :class:`~mrsuspension.vehicle.roads.TrackFeeder`. None (a zero-length last axis)
+    when the road refuses to be read there (a :class:`mrsuspension.roads.SampledRoad` with
+    ``extrapolate="error"``), and only the samples before the first non-finite one (of
+    any track): the scans of the points left out count as lost (:func:`preview_track`)."""
     if n <= 0:
         return np.zeros(0)
     try:
         more = np.asarray(stream.next(n), dtype=float)
     except (ValueError, ParameterError):
         return np.zeros(0)
-    bad = np.flatnonzero(~np.isfinite(more))
-    return more[:bad[0]] if bad.size else more
+    good = np.isfinite(more).reshape(-1, more.shape[-1]).all(axis=0)
+    return more if good.all() else more[..., :int(np.argmin(good))]
 
 
 def road_seed(road) -> int:

@@ -24,7 +24,7 @@ from ..errors import ParameterError, ParameterTypeError
 from ..model import state_space
 from ..params import Actuator, SigmoidDamper, Vehicle
 
-__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "pack_corner", "CornerPack", "StepGrid", "make_grid", "whole_steps",
+__all__ = ["Scenario", "Batch", "pack_batch", "packed_law", "pack_corner", "corner_actuator", "CornerPack", "StepGrid", "make_grid", "whole_steps",
            "DIVERGENCE_LIMITS"]
 
 #: |state| beyond these marks a scenario as diverged: 1 m of body travel or
@@ -398,9 +398,14 @@ def pack_corner(packs: dict, controller, vehicle: Vehicle, damper: SigmoidDamper
     if ideal_actuator and packed.outputs_current:
         raise ParameterError(f"`ideal_actuator` needs a force law; {controller.name!r} commands a current")
     profile = open_loop_profile(packed, grid, scenario) if packed.kind == laws.KIND_OPEN_LOOP else None
+    return CornerPack(packed, profile, bool(ideal_actuator), *corner_actuator(actuator, grid))
+
+
+def corner_actuator(actuator, grid: StepGrid) -> tuple[bool, int, float, float]:
+    """A corner's actuator on the plant grid: (force reading, constant delay [plant steps],
+    lag gains rise and fall per plant step), as both engines store them."""
     gr, gf = lag_gains(actuator.rise_time_constant, actuator.fall_time_constant, grid.dt)
-    return CornerPack(packed, profile, bool(ideal_actuator), actuator.reading == "force",
-                      int(round(actuator.delay / grid.dt)), gr, gf)
+    return actuator.reading == "force", int(round(actuator.delay / grid.dt)), gr, gf
 
 
 def _profile_array(profiles: dict, n_control: int, n: int) -> np.ndarray:

@@ -42,7 +42,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..actuator import lag_gains
 from ..control import Controller, Passive, laws
 from ..control.preview import PREVIEW_AT
 from ..dynamics import PLANT_FIELDS, stop_force, tire_force
@@ -58,7 +57,8 @@ from ..simulate.running import WK_SECTIONS, accumulate_corner, wk_step
 from ..engine.driver import check_record_memory, chunk_bounds, drive
 from ..simulate.engine import (LONG_CHUNK_STEPS, SETTLING_REL_BAND, actuator_step, divergence_step, law_groups,
                                law_outputs)
-from ..simulate.scenario import checked_delay_profile, delay_profile_steps, make_grid, pack_corner
+from ..simulate.scenario import (checked_delay_profile, corner_actuator, delay_profile_steps, make_grid,
+                                 pack_corner)
 from .control import KIND_MODAL, ModalSkyhook, PerCorner, modal_law
 from .comfort import seat_geometry
 from .layout import ACC_COUNT, CHANNELS, CORNER_ACC, N_ACC, N_CH, NB_MAX, acc_index
@@ -339,10 +339,7 @@ def pack_vehicles(scenarios: Sequence[VehicleScenario], grid) -> VehicleBatch:
             used = max(used, nb)
             ud[s] = 1.0
             for i, c in enumerate(veh.corners):
-                delay[s, i] = int(round(c.actuator.delay / grid.dt))
-                force[s, i] = float(c.actuator.reading == "force")
-                gr[s, i], gf[s, i] = lag_gains(c.actuator.rise_time_constant, c.actuator.fall_time_constant,
-                                               grid.dt)
+                force[s, i], delay[s, i], gr[s, i], gf[s, i] = corner_actuator(c.actuator, grid)
             if sc.ideal_actuator:
                 ideal[s] = 1.0
         else:
@@ -556,21 +553,6 @@ class CornerPreview:
     tf: np.ndarray = None      # (n, nc, TF_LEN): an estimated track's reconstruction (estimation.sample.track_point)
 
 
-class _Stacked:
-    """A :class:`.roads.TrackFeeder` as one stream of its tracks' heights (track after
-    track), for :func:`mrsuspension.preview_sensor.read_ahead`: a read that runs past a
-    track's end, or a non-finite height, shortens every track alike."""
-
-    def __init__(self, feeder):
-        self._feeder = feeder
-
-    def next(self, n: int) -> np.ndarray:
-        more = self._feeder.next(n)                # (tracks, n)
-        good = np.isfinite(more).all(axis=0)
-        m = n if good.all() else int(np.argmin(good))
-        return more[:, :m].ravel()
-
-
 def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, crossovers=None) -> CornerPreview:
     """Each corner's window (look-ahead ``b.preview_samples`` on the controller grid).
 
@@ -605,7 +587,7 @@ def corner_preview(scenarios, b: VehicleBatch, grid, estimated: bool = False, cr
         stride = 2 * grid.substeps
         n_record = roads[:, ::stride].shape[1]
         # The tracks a look-ahead past the record, for the last scans (preview_sensor.read_ahead).
-        ahead = read_ahead(_Stacked(feeder), stride * int(b.preview_samples[s].max()))
+        ahead = read_ahead(feeder, stride * int(b.preview_samples[s].max()))
         roads = np.concatenate([roads, ahead.reshape(roads.shape[0], -1)], axis=1)
         sensor = sc.preview_sensor
         seed = road_seed(sc.road.base)

@@ -47,6 +47,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .._validate import plausible_speed
 from ..errors import ParameterError
 from ..roads import ISO8608Road, OUParameters, _HarmonicStream, ou_parameters
 
@@ -160,7 +161,6 @@ class VehicleRoad:
             raise ParameterError("`tracks = 'coherent'` needs an ISO 8608 road by the harmonic method "
                                  "(--road iso-C:harmonic)")
         if self.speed is not None:
-            from .._validate import plausible_speed
             if isinstance(self.speed, bool) or not isinstance(self.speed, (int, float, np.number)):
                 raise ParameterError(f"`speed` must be a positive speed in m/s (got {self.speed!r})")
             plausible_speed("speed", float(self.speed))
