@@ -59,8 +59,9 @@ def test_resume_keeps_finished_generations(tmp_path):
 
 
 def test_resumed_tuning_equals_an_uninterrupted_one(tmp_path):
-    """A resumed run restarted the sampler's generator from the seed (other candidates than an
-    uninterrupted run), and counted a generation with a failed trial as not done."""
+    """A resumed run asks the candidates an uninterrupted run asks (each generation's sampler
+    is seeded from the seed and the generation) and counts a generation with a failed trial as
+    done; a database of the earlier scheme (a kept generator state) is refused in one line."""
     from dataclasses import replace
 
     def with_failures(cands, roads):
@@ -75,6 +76,11 @@ def test_resumed_tuning_equals_an_uninterrupted_one(tmp_path):
     assert res.n_resumed == 2 and res.front == ref.front and res.chosen == ref.chosen
     again = tune(spec, tmp_path / "b", evaluate=with_failures, progress=None)
     assert again.n_resumed == 5 and again.n_trials == res.n_trials
+    import optuna
+    study = optuna.load_study(study_name="tune", storage=f"sqlite:///{tmp_path / 'b' / 'tune.db'}")
+    study.set_user_attr("progress", {**study.user_attrs["progress"], "rng": []})
+    with pytest.raises(ParameterError, match="earlier version.*use a new directory"):
+        tune(spec, tmp_path / "b", evaluate=with_failures, progress=None)
 
 
 def test_test_roads_that_spell_a_training_road_differently_are_refused():

@@ -219,6 +219,42 @@ def test_bad_run_arguments(tmp_path):
         run_sweep(study, tmp_path / "b", workers=2, scheduler="tcp://127.0.0.1:1", progress=None)
 
 
+def test_api_sweep_refuses_a_directory_another_live_run_writes(tmp_path):
+    """run_sweep from the API holds the directory's lock as the CLI does: a second
+    live process writing into the same --out is refused before anything is written,
+    and the same process holding the lock already (the CLI) nests."""
+    from mrsuspension._files import DirectoryLock
+    study = load_study(tiny(tmp_path, samples=1))
+    out = tmp_path / "out"
+    out.mkdir()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - child: holds the lock until killed
+        os.close(r)
+        DirectoryLock(out).acquire()
+        os.write(w, b"1")
+        time.sleep(60)
+        os._exit(0)
+    os.close(w)
+    assert os.read(r, 1) == b"1"
+    os.close(r)
+    try:
+        with pytest.raises(ValueError, match=rf"`out` .* in use by another live run \(pid {pid}"):
+            run_sweep(study, out, workers=1, progress=None)
+        assert sorted(p.name for p in out.iterdir()) == [".mrsuspension.lock"]
+    finally:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    outer = DirectoryLock(out)
+    assert outer.acquire()
+    try:
+        assert run_sweep(study, out, workers=1, progress=None).success
+        assert DirectoryLock._held[os.path.realpath(out)][1] == 1   # the sweep's hold has ended, ours not
+    finally:
+        outer.release()
+    assert os.path.realpath(out) not in DirectoryLock._held
+
+
 def test_cli_sweep_prints_json_summary_and_warnings(tmp_path):
     # design delay 14.5 ms is not a whole number of 1 ms samples: simulate warns, the sweep reports it.
     text = tiny(tmp_path, samples=1).read_text().replace("design_delay_ms = 20", "design_delay_ms = 14.5")

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import BinaryIO, Callable
 
 __all__ = ["write_atomic", "write_text", "read_text", "save_npz", "save_figure_atomic", "DirectoryLock",
-           "LOCK_NAME"]
+           "LOCK_NAME", "locked_directory"]
 
 #: Name of the lock file a run holds in its output folder.
 LOCK_NAME = ".mrsuspension.lock"
@@ -77,15 +77,27 @@ class DirectoryLock:
     ``DIR/.mrsuspension.lock``; the kernel drops it when the process ends, so a
     killed run never leaves a stale lock).
 
-    ``acquire()`` returns False when another live process holds it.
+    ``acquire()`` returns False when another live process holds it. Within one
+    process the lock is re-entrant: a command that holds its ``--out`` folder
+    and then calls an API function that locks the same folder (``run_sweep``)
+    nests, and only the outermost ``release()`` unlocks.
     """
+
+    #: Folders (resolved) this process holds -> [file descriptor, nesting depth].
+    _held: dict = {}
 
     def __init__(self, directory):
         self.directory = Path(directory)
         self.path = self.directory / LOCK_NAME
+        self._key = os.path.realpath(self.directory)
         self._fd: int | None = None
 
     def acquire(self) -> bool:
+        held = DirectoryLock._held.get(self._key)
+        if held is not None:          # this process holds it already
+            held[1] += 1
+            self._fd = held[0]
+            return True
         import fcntl
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
@@ -99,6 +111,7 @@ class DirectoryLock:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         self._fd = fd
+        DirectoryLock._held[self._key] = [fd, 1]
         return True
 
     def holder(self) -> str:
@@ -108,13 +121,47 @@ class DirectoryLock:
         except OSError:
             return "?"
 
+    def refusal(self, option: str) -> str:
+        """The one-line refusal of a folder another live run holds (``option`` names it)."""
+        return (f"`{option}` {str(self.directory)!r} is in use by another live run (pid {self.holder()}, "
+                f"{LOCK_NAME}); wait for it to finish or choose another directory")
+
     def release(self) -> None:
-        if self._fd is not None:
-            import fcntl
-            with contextlib.suppress(OSError):
-                fcntl.flock(self._fd, fcntl.LOCK_UN)
-            os.close(self._fd)
-            self._fd = None
+        """Drop this hold; the folder is unlocked when the process's last hold on it ends."""
+        if self._fd is None:
+            return
+        self._fd = None
+        held = DirectoryLock._held.get(self._key)
+        if held is None:
+            return
+        held[1] -= 1
+        if held[1] > 0:
+            return
+        del DirectoryLock._held[self._key]
+        import fcntl
+        with contextlib.suppress(OSError):
+            fcntl.flock(held[0], fcntl.LOCK_UN)
+        os.close(held[0])
+
+
+@contextlib.contextmanager
+def locked_directory(directory, option: str):
+    """Hold :class:`DirectoryLock` on ``directory`` (created) for the ``with`` block.
+
+    Another live process holding it raises
+    :class:`~mrsuspension.errors.ParameterError` naming ``option``, before
+    anything is written; this process holding it already nests.
+    """
+    from .errors import ParameterError
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    lk = DirectoryLock(directory)
+    if not lk.acquire():
+        raise ParameterError(lk.refusal(option))
+    try:
+        yield lk
+    finally:
+        lk.release()
 
 
 def require_file(path, what: str = "file") -> Path:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import DirectoryLock, LOCK_NAME
+from .._files import DirectoryLock
 from .._jsonutil import dumps
 from ..errors import ParameterError
 
@@ -260,9 +260,7 @@ def output_dir(path, option: str, *, lock: bool = False) -> Path | None:
         except OSError as exc:
             raise _refuse(option, p, f"cannot create its lock file ({exc.strerror or exc})") from None
         if not ok:
-            raise ParameterError(f"`{option}` {str(p)!r} is in use by another live run (pid "
-                                 f"{lk.holder()}, {LOCK_NAME}); wait for it to finish or choose "
-                                 "another directory")
+            raise ParameterError(lk.refusal(option))
         _LOCKS.append(lk)
     return p
 

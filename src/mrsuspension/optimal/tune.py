@@ -466,9 +466,8 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
     metrics = [OBJECTIVES[o] for o in spec.objectives]
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     if storage is None:
-        storage = f"sqlite:///{(out / 'tune.db').resolve()}"
-    sampler = optuna.samplers.NSGAIISampler(population_size=spec.population, seed=spec.seed)
-    study = optuna.create_study(study_name="tune", storage=storage, sampler=sampler,
+        storage = optuna.storages.RDBStorage(f"sqlite:///{(out / 'tune.db').resolve()}")
+    study = optuna.create_study(study_name="tune", storage=storage, sampler=_generation_sampler(spec, 0),
                                 directions=["minimize"] * len(metrics), load_if_exists=True)
     signature = {"controller": spec.controller, "objectives": list(spec.objectives),
                  "bounds": {k: list(v) for k, v in spec.bounds.items()},
@@ -486,12 +485,15 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                              f"{old['objectives']}; its {diff} was {old[diff]!r}, now {signature[diff]!r}); "
                              "use a new directory")
     # Each generation is recorded (one write, before its trials are told): the generations
-    # done, the sampler's random state and the generation's objectives. A resumed run then asks
-    # the very candidates an uninterrupted run would (a fresh sampler restarts its generator
-    # from the seed), a generation with failed (diverged) trials still counts as done, and a
-    # run stopped between the record and the last tell has those tells finished from it.
-    # A database without the record falls back to counting trials.
+    # done and the generation's objectives. Each generation asks its candidates of a sampler
+    # of its own, seeded from (seed, generation) (_generation_sampler), so a resumed run asks
+    # the very candidates an uninterrupted run would; a generation with failed (diverged)
+    # trials still counts as done, and a run stopped between the record and the last tell has
+    # those tells finished from it. A database without the record falls back to counting trials.
     saved = study.user_attrs.get("progress")
+    if saved is not None and "rng" in saved:
+        raise ParameterError(f"`--out` {out}: tune.db was written by an earlier version, whose sampler "
+                             "state cannot be resumed by this one; use a new directory")
     running = {t.number for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))}
     if saved is None:
         complete = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
@@ -499,11 +501,10 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
     else:
         try:
             done_gens = int(saved["generations"])
-            _set_sampler_state(sampler, saved["rng"])
             pending = [(int(n), None if v is None else [float(x) for x in v])
                        for n, v in saved["tell"] if int(n) in running]
         except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise ParameterError(f"`--out` {out}: the sampler state kept in tune.db is damaged "
+            raise ParameterError(f"`--out` {out}: the progress record kept in tune.db is damaged "
                                  f"({type(exc).__name__}); it cannot be resumed exactly -- use a new "
                                  "directory") from None
         for n, v in pending:
@@ -557,6 +558,7 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
             reference = ref_v
         prog = _Progress(spec.generations, done_gens, progress, spec.plant_steps_per_generation)
         for g in range(done_gens, spec.generations):
+            study = optuna.load_study(study_name="tune", storage=storage, sampler=_generation_sampler(spec, g))
             trials = [study.ask() for _ in range(spec.population)]
             cands = [{**_suggest(t, spec.bounds), **spec.fixed} for t in trials]
             if evaluate is None:
@@ -566,8 +568,7 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
                 obj = np.asarray(evaluate(cands, spec.training), dtype=float).reshape(len(cands), -1)
             told = [(t.number, [float(v) for v in o] if np.all(np.isfinite(o)) else None)
                     for t, o in zip(trials, obj)]
-            study.set_user_attr("progress", {"generations": g + 1, "rng": _sampler_state(sampler),
-                                             "tell": told})
+            study.set_user_attr("progress", {"generations": g + 1, "tell": told})
             for n, v in told:
                 if v is None:
                     study.tell(n, state=optuna.trial.TrialState.FAIL)
@@ -619,36 +620,17 @@ def tune(spec: TuneSpec, out, *, scheduler: str | None = None, evaluate: Callabl
     return res
 
 
-def _sampler_rngs(sampler) -> list:
-    """The numpy generators of an optuna NSGA-II sampler (its own and its random sampler's)."""
-    out = []
-    for owner in (sampler, getattr(sampler, "_random_sampler", None)):
-        lazy = getattr(owner, "_rng", None)
-        rng = getattr(lazy, "rng", None)
-        if isinstance(rng, np.random.RandomState):
-            out.append(rng)
-    return out
+def _generation_sampler(spec: TuneSpec, generation: int):
+    """The NSGA-II sampler that asks generation ``generation``'s candidates.
 
-
-def _sampler_state(sampler) -> list:
-    """The sampler's random state as JSON data (no pickle)."""
-    states = []
-    for rng in _sampler_rngs(sampler):
-        name, key, pos, has_gauss, cached = rng.get_state()
-        states.append([str(name), [int(k) for k in key], int(pos), int(has_gauss), float(cached)])
-    return states
-
-
-def _set_sampler_state(sampler, states) -> None:
-    """Restore :func:`_sampler_state` (a ValueError/TypeError for anything else)."""
-    rngs = _sampler_rngs(sampler)
-    if not isinstance(states, list) or len(states) != len(rngs):
-        raise ValueError("sampler state of another shape")
-    for rng, st in zip(rngs, states):
-        name, key, pos, has_gauss, cached = st
-        if name != "MT19937" or not isinstance(key, list) or len(key) != 624:
-            raise ValueError("not an MT19937 state")
-        rng.set_state((name, np.array(key, dtype=np.uint32), int(pos), int(has_gauss), float(cached)))
+    Seeded from ``(spec.seed, generation)`` (:class:`numpy.random.SeedSequence`),
+    so that the candidates of a generation do not depend on whether the run
+    was interrupted before it: the sampler's other state (the population, its
+    ranks) is read from the study's storage. Optuna's public API only.
+    """
+    import optuna
+    seed = int(np.random.SeedSequence([int(spec.seed), int(generation)]).generate_state(1)[0])
+    return optuna.samplers.NSGAIISampler(population_size=spec.population, seed=seed)
 
 
 def evaluate_passive(spec: TuneSpec, engine: str, metrics: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:

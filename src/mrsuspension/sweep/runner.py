@@ -29,6 +29,7 @@ from typing import Any, Callable, TextIO
 
 import numpy as np
 
+from .._files import DirectoryLock
 from ..errors import ParameterError, SweepInterruptedError
 from ..simulate import kernel_available
 from .store import SweepStore, chunk_table
@@ -273,9 +274,11 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
 
     Raises
     ------
-    ValueError
+    ParameterError (a ValueError)
         For a directory that holds another sweep (or a different study on
-        resume), ``workers`` < 1, or ``workers`` together with ``scheduler``.
+        resume), a directory another live run (process) is writing into
+        (``.mrsuspension.lock``), ``workers`` < 1, or ``workers`` together
+        with ``scheduler``.
 
     Notes
     -----
@@ -295,6 +298,26 @@ def run_sweep(study: Study, out: str | Path, *, scheduler: str | None = None,
     # Connect before anything is written: an unreachable scheduler fails in
     # seconds and leaves no half-made sweep directory.
     client = _connect(scheduler) if scheduler is not None else None
+    # One live run per sweep directory (the CLI holds it already: the lock nests).
+    lock = DirectoryLock(store.directory)
+    try:
+        store.directory.mkdir(parents=True, exist_ok=True)
+        if not lock.acquire():
+            raise ParameterError(lock.refusal("out"))
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
+    try:
+        return _run_locked(study, store, plan, client, resume=resume, scheduler=scheduler, workers=workers,
+                           progress=progress, interval=interval, t_start=t_start)
+    finally:
+        lock.release()
+
+
+def _run_locked(study: Study, store: SweepStore, plan: Plan, client, *, resume: bool, scheduler, workers,
+                progress, interval: float, t_start: float) -> SweepResult:
+    """:func:`run_sweep` once its directory is locked and its scheduler reached."""
     if resume and store.exists():
         manifest = store.open_for_resume(study, plan)
         engine = manifest["engine"]
