@@ -138,3 +138,35 @@ def test_compiled_functions_are_cached_on_disk_and_follow_their_sources(tmp_path
     dep.write_text("def inner(x):\n    return 3.0 * x\n\n\ndef outer(x, y):\n    return inner(x) + y\n")
     third = _child(code, env)
     assert (third["y"], third["misses"], third["hits"]) == (10.0, 1, 0)
+
+
+def test_a_user_laws_variant_is_found_again_from_another_folder_and_order(tmp_path):
+    """A user's law module copied to another folder, its laws registered in the other
+    order (and another law registered before them), gets the same kinds and the same
+    generated kernel module, so numba's disk cache of the first compile serves it: the
+    module name hashes the files' contents, not their paths, and a law's kind is fixed
+    by its name. Nothing is compiled here."""
+    law = ("def law_a(p, cs, x, zr, u_old):\n    return -p[0] * x[2]\n\n\n"
+           "def law_b(p, cs, x, zr, u_old):\n    return -p[0] * (x[2] - x[3])\n")
+    code = '''
+        import json, sys
+        sys.path.insert(0, {folder!r})
+        import user_laws
+        from mrsuspension.control import register_law
+        from mrsuspension.simulate import kernel
+        if {other}:
+            register_law("another_law", lambda p, cs, x, zr, u_old: 0.0 * x[0])
+        names = {order!r}
+        kinds = {{n: register_law(n, getattr(user_laws, n)) for n in names}}
+        user = tuple(sorted(kinds.values()))
+        q = kernel._variant_kernel(True, True, True, user)
+        print(json.dumps({{"kinds": kinds, "file": q.py_func.__code__.co_filename}}))
+    '''
+    runs = []
+    for folder, order, other in (("one", ("law_a", "law_b"), False), ("two", ("law_b", "law_a"), True)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "user_laws.py").write_text(law)
+        env = _env(tmp_path, os.pathsep.join([str(PACKAGE.parent), os.environ.get("PYTHONPATH", "")]))
+        runs.append(_child(code.format(folder=str(tmp_path / folder), order=order, other=other), env))
+    assert runs[0]["kinds"] == runs[1]["kinds"] and min(runs[0]["kinds"].values()) >= 100
+    assert runs[0]["file"] == runs[1]["file"] and str(tmp_path / "kernels") in runs[0]["file"]

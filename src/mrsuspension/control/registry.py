@@ -44,6 +44,7 @@ import dataclasses
 import json
 import tomllib
 import types
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -57,6 +58,19 @@ __all__ = ["LawSpec", "register_law", "law_spec", "law_specs", "register_control
 
 #: First kind number handed to a user's law.
 USER_KIND_BASE = 100
+#: User kinds lie in [USER_KIND_BASE, USER_KIND_BASE + USER_KIND_SPAN): :func:`register_law`.
+USER_KIND_SPAN = 2 ** 20
+
+
+def _name_kind(name: str) -> int:
+    """The kind a law registered as ``name`` gets: fixed by the name (CRC-32), so that
+    the same law has the same kind in every process, whatever the order of the
+    registrations, and a compiled kernel variant of it is found on disk again (the
+    variant's source names its laws' kinds); the next free kind on a clash."""
+    kind = USER_KIND_BASE + zlib.crc32(name.encode()) % USER_KIND_SPAN
+    while kind in _LAWS:
+        kind = USER_KIND_BASE + (kind - USER_KIND_BASE + 1) % USER_KIND_SPAN
+    return kind
 
 
 @dataclass(frozen=True)
@@ -105,7 +119,7 @@ _LAWS: dict[int, LawSpec] = {
 
 def register_law(name: str, func: Callable, *, outputs_current: bool = False,
                  scalar: bool = False) -> int:
-    """Add a user's elementwise law; returns its kind (>= 100).
+    """Add a user's elementwise law; returns its kind (>= 100, fixed by ``name``).
 
     Parameters
     ----------
@@ -137,7 +151,7 @@ def register_law(name: str, func: Callable, *, outputs_current: bool = False,
             kind = spec.kind  # re-registration (e.g. a reloaded module) replaces the function
             break
     else:
-        kind = max([USER_KIND_BASE - 1] + [k for k in _LAWS if k >= USER_KIND_BASE]) + 1
+        kind = _name_kind(name)
     _LAWS[kind] = LawSpec(kind, name, func, bool(outputs_current), bool(scalar))
     return kind
 

@@ -305,9 +305,10 @@ def generated_module(name: str, source: str, depends: tuple[str, ...] = (), inje
     source : str
         The module's text.
     depends : tuple of str
-        Source files the module's compiled code uses; their contents join the
-        hash in the file name, so an edit of any makes a new module (and, with
-        ``cache=True``, a recompile).
+        Source files the module's compiled code uses; their contents (not their
+        paths) join the hash in the file name, so an edit of any makes a new
+        module (and, with ``cache=True``, a recompile), and the same files in
+        another folder find the same module.
     inject : dict, optional
         Globals set on the module after import and before any compile (the
         user-law functions a variant calls, which need not be importable by name).
@@ -318,10 +319,14 @@ def generated_module(name: str, source: str, depends: tuple[str, ...] = (), inje
     """
     h = hashlib.sha256(f"numba {numba.__version__} python {sys.version_info[:2]}".encode())
     h.update(source.encode())
-    for path in sorted(set(depends)):
-        h.update(path.encode())
+    # The files' contents, not their paths: a user's law module copied to another folder
+    # (or the package installed elsewhere) finds its compiled variant again.
+    contents = []
+    for path in set(depends):
         with open(path, "rb") as fh:
-            h.update(fh.read())
+            contents.append(hashlib.sha256(fh.read()).hexdigest())
+    for digest in sorted(contents):
+        h.update(digest.encode())
     for key, value in sorted((inject or {}).items()):
         h.update(f"{key}={getattr(value, '__module__', '')}.{getattr(value, '__qualname__', repr(value))}".encode())
     digest = h.hexdigest()[:16]
