@@ -356,12 +356,14 @@ def test_vectorised_normals_are_the_scalar_draws_bit_for_bit():
 
 
 @pytest.mark.parametrize("name", ["eq22", "iso-C", "iso-B"])
-def test_short_reads_of_a_filtered_noise_road_equal_one_long_read_to_the_bit(name):
-    """The filtered-noise recurrence z_{j+1} = phi z_j + sigma e_j runs in a Python loop
-    for short reads and in scipy.signal.lfilter for long ones: the same two roundings
-    per sample, so reading 2e4 samples in short chunks or at once gives the same bits
-    (the reference is scipy's lfilter on the long read)."""
+def test_short_reads_of_a_filtered_noise_road_equal_one_long_read_to_the_bit(name, monkeypatch):
+    """The filtered-noise recurrence z_{j+1} = phi z_j + sigma e_j runs, in a process
+    without numba, in a Python loop for short reads and in scipy.signal.lfilter for
+    long ones: the same two roundings per sample, so reading 2e4 samples in short
+    chunks or at once gives the same bits (the reference is scipy's lfilter on the
+    long read)."""
     from mrsuspension.roads import _OU_LOOP_SAMPLES
+    monkeypatch.delitem(sys.modules, "numba", raising=False)
     road = make_road(name, speed=20.0, seed=11)
     short, whole = road.stream(5e-5), road.stream(5e-5)
     parts = [short.next(1)] + [short.next(997) for _ in range(20)] + [short.next(20_000 - 1 - 20 * 997)]
@@ -369,6 +371,24 @@ def test_short_reads_of_a_filtered_noise_road_equal_one_long_read_to_the_bit(nam
     assert 20_000 > _OU_LOOP_SAMPLES >= 997
     np.testing.assert_array_equal(np.concatenate(parts), long)
     assert np.array_equal(short.next(5), whole.next(5))
+
+
+@pytest.mark.parametrize("name", ["eq22", "iso-C", "iso-B"])
+def test_compiled_road_reads_are_the_numpy_streams_bits(name, monkeypatch):
+    """In a process that has loaded numba a filtered-noise road is read by the compiled
+    ``counter_rng.ou_segment`` (the draws and the recurrence in one loop); without numba
+    by ``standard_normals`` and the Python loop or scipy's lfilter. The same reads give
+    the same bits: 6e4 samples in chunks of 1 to 3e4, past the ziggurat's rejected and
+    tail draws (the reference is the numpy path, which the test above ties to lfilter)."""
+    pytest.importorskip("numba")
+    road = make_road(name, speed=20.0, seed=5)
+    sizes = [1, 997, 9000, 30_000, 20_002]
+    compiled = road.stream(5e-5)
+    got = np.concatenate([compiled.next(k) for k in sizes])
+    monkeypatch.delitem(sys.modules, "numba")
+    numpy_path = road.stream(5e-5)
+    want = np.concatenate([numpy_path.next(k) for k in sizes])
+    np.testing.assert_array_equal(got, want)
 
 
 def test_class_roads_survive_dataclasses_replace():

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 __all__ = ["stream_base", "standard_normal", "normal_fast", "normal_slow", "ZIGGURAT_R", "ou_increment",
-           "ou_plant_step"]
+           "ou_plant_step", "ou_segment"]
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -156,6 +156,24 @@ def ou_plant_step(z, phi, inc0, inc1):
     """
     zm = phi * z + inc0
     return zm, phi * zm + inc1
+
+
+def ou_segment(phi, sigma, base, j0, z0, out):
+    """Road steps ``j0 .. j0 + n - 1`` of a filtered-noise road (``n = out.shape[0]``):
+    ``out[i] = z_{j0 + i}`` from ``z_{j0} = z0`` by ``z_{j+1} = phi z_j + sigma e_j``
+    (:func:`ou_increment`, draw ``j`` uint64); returns ``z_{j0 + n}``.
+
+    A scalar loop for compiled code (:func:`mrsuspension.engine.jit.compiled`): the
+    operations the kernels perform (:func:`ou_plant_step`) and the road streams
+    perform with :func:`standard_normals` and ``lfilter``, so the same bits.
+    """
+    z = z0
+    j = j0
+    for i in range(out.shape[0]):
+        out[i] = z
+        z = phi * z + ou_increment(sigma, base, j)
+        j = j + _ONE
+    return z
 
 
 def standard_normals(base: np.uint64, j0: int, n: int) -> np.ndarray:

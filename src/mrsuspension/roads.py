@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
 import warnings
 from dataclasses import dataclass
 from typing import ClassVar, Literal, Protocol, runtime_checkable
@@ -275,6 +276,16 @@ class _OUStream:
         n = _count("n", n)
         out = np.empty(n)
         if n == 0:
+            return out
+        if "numba" in sys.modules:
+            # In a process that has loaded numba (the kernels' engine: the preview sensor's
+            # road ahead, a fed track), the recurrence and its draws compiled in one pass,
+            # about 10x numpy's on a long read (the same bits: tests/test_roads.py).
+            from .counter_rng import ou_segment
+            from .engine.jit import compiled
+            self._z = float(compiled(ou_segment)(self._phi, self._sigma, self._base, np.uint64(self._j),
+                                                 self._z, out))
+            self._j += n
             return out
         e = self._sigma * standard_normals(self._base, self._j, n)
         self._j += n

@@ -101,8 +101,17 @@ def write_window(cs, at, j, heights, good, n_look, n_lat, n_ts):
     arrived = (j - n_lat) // n_ts            # newest scan that has reached the controller
     if arrived > last:
         arrived = last
+    # cover = (j + m - n_look) // n_ts, the scan that reads point j + m, kept as
+    # cover * n_ts + rem = j + m - n_look (0 <= rem < n_ts) from one point to the next:
+    # the same integers without a division per point.
+    cover = (j - n_look) // n_ts
+    rem = (j - n_look) - cover * n_ts
     for m in range(w):
-        cover = (j + m - n_look) // n_ts     # the scan that reads point j + m
+        if m > 0:
+            rem = rem + 1
+            if rem == n_ts:
+                rem = 0
+                cover = cover + 1
         use = min(cover, arrived)
         h = 0.0
         f = 0.0
