@@ -135,28 +135,34 @@ def boxqp_solve(H, q, lo, hi, x, work, m, n_iter, tol):
     mm = m * m
     og = mm              # gradient
     od = mm + m          # search direction (the trial point follows it)
+    of = mm + 2 * m      # free flags while the Newton system is built (then the trial point)
     for i in range(m):
         x[i] = _clip(x[i], lo[i], hi[i])
     used = 0.0
+    done = 0.0           # 1 once the residual is within tol: x no longer moves
     for it in range(n_iter):
-        res = 0.0
-        for i in range(m):
-            g = q[i]
-            for j in range(m):
-                g = g + H[i * m + j] * x[j]
-            work[og + i] = g
-            res = np.maximum(res, np.abs(x[i] - _clip(x[i] - g, lo[i], hi[i])))
-        if res > tol:
+        if done == 0.0:
+            res = 0.0
+            for i in range(m):
+                g = q[i]
+                for j in range(m):
+                    g = g + H[i * m + j] * x[j]
+                work[og + i] = g
+                res = np.maximum(res, np.abs(x[i] - _clip(x[i] - g, lo[i], hi[i])))
+            if res <= tol:
+                done = 1.0
+        if done == 0.0:
             used = used + 1.0
             # Reduced Newton system: H on the free rows and columns, identity on the clamped.
             for i in range(m):
                 gi = work[og + i]
                 fi = 1.0 - ((x[i] <= lo[i]) * (gi > 0.0) + (x[i] >= hi[i]) * (gi < 0.0))
+                work[of + i] = fi
                 work[od + i] = -fi * gi
+            for i in range(m):
+                fi = work[of + i]
                 for j in range(m):
-                    gj = work[og + j]
-                    fj = 1.0 - ((x[j] <= lo[j]) * (gj > 0.0) + (x[j] >= hi[j]) * (gj < 0.0))
-                    work[i * m + j] = fi * fj * H[i * m + j] + (1.0 - fi) * (i == j)
+                    work[i * m + j] = fi * work[of + j] * H[i * m + j] + (1.0 - fi) * (i == j)
             # LDL' in place (L below the diagonal, D on it), then the three solves.
             for j in range(m):
                 djj = work[j * m + j]
