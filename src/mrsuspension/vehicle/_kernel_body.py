@@ -12,7 +12,7 @@ Arguments are named tuples (:mod:`mrsuspension.vehicle.kernel`): ``G_`` the
 step range, grid and structure, ``B`` the packed batch, ``S`` the state,
 ``R`` the roads: ``R.Z`` (n_fed, 2 nc, 2 m + 1) the fed scenarios' road chunk
 (wheel tracks, then the road each corner's law reads; row ``R.zrow[s]``) and
-the tracks the kernel steps itself (``R.own[s]``, :func:`_track_step`),
+the tracks the kernel steps itself (``R.own[s]``, :func:`_own_roads`),
 ``W`` the corners' preview tracks, ``REC`` the records,
 ``SE`` the sensors and observers of a sensed batch (one row per corner,
 ``s * nc + i``; ``SE.on[0]`` 0: the laws read the true states). Scenario
@@ -109,15 +109,6 @@ _STATIC = PLANT_FIELDS.index("static_tire_load")
 def _wrap(p, n):  # pragma: no cover - compiled
     """``p % n`` for 0 <= p < 2 n (the ring positions step by at most 2 < n: no division)."""
     return p - n if p >= n else p
-
-
-@register_jitable(**NJIT)
-def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
-    """A front track one plant step on from its height ``z`` at road step ``q0`` = 2k: the
-    heights at road steps 2k + 1 and 2k + 2 (:func:`mrsuspension.counter_rng.ou_plant_step`
-    on the draws 2k and 2k + 1 of the track's stream)."""
-    return _ou_plant_step(z, phi, _ou_increment(sigma, base, np.uint64(q0)),
-                          _ou_increment(sigma, base, np.uint64(q0 + 1)))
 
 
 @register_jitable(**NJIT)
@@ -269,6 +260,77 @@ def _pair_setup(s0, nl, nc, lkind, params):  # pragma: no cover - compiled
 
 
 @register_jitable(**NJIT)
+def _own_roads(k, s0, R, n_sides, any_rear, draws, zS, phiS, copyS, muteS, fvS, incS, p_ring, r_ring, z0s, zms,
+               z1s):  # pragma: no cover - compiled
+    """The roads at plant step ``k`` of the group's lanes whose tracks the kernel steps.
+
+    Each side's draws 2k and 2k + 1 lane by lane (``draws``:
+    :func:`mrsuspension.counter_rng.ou_increment`), its front track's recurrence on lanes
+    (:func:`mrsuspension.counter_rng.ou_plant_step`; a copied right track: the left one's
+    heights after its own last one), the heights into the side's ring where a rear corner
+    reads them (``any_rear``); then each corner's road at road steps 2k, 2k + 1, 2k + 2
+    into rows of ``z0s``, ``zms``, ``z1s`` (a flat side: 0; a rear corner: its side's ring
+    ``R.delay`` road steps back, lane by lane). Lanes that draw nothing hold finite
+    values the caller overwrites or never reads (fed and pad lanes)."""
+    q0 = 2 * k
+    n_ring = R.ring.shape[2]
+    nl = min(_LANES, R.own.shape[0] - s0)
+    for l in range(_LANES):
+        for sd in range(n_sides):
+            if draws[sd, l]:
+                s = s0 + l
+                incS[2 * sd, l] = _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0))
+                incS[2 * sd + 1, l] = _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0 + 1))
+    for sd in range(n_sides):
+        z = _ld(zS, sd)
+        zm, z1 = _ou_plant_step(z, _ld(phiS, sd), _ld(incS, 2 * sd), _ld(incS, 2 * sd + 1))
+        if sd == 1:   # the copied right track: the left one's heights
+            cp_ = _ld(copyS, 0)
+            zm = _select(cp_, _ld(fvS, 1), zm)
+            z1 = _select(cp_, _ld(fvS, 2), z1)
+        _st(fvS, 3 * sd, z)
+        _st(fvS, 3 * sd + 1, zm)
+        _st(fvS, 3 * sd + 2, z1)
+        _st(zS, sd, z1)
+    if any_rear:
+        for l in range(nl):
+            s = s0 + l
+            if R.own[s] > 0:
+                p1 = _wrap(p_ring[l] + 1, n_ring)
+                p2 = _wrap(p_ring[l] + 2, n_ring)
+                for sd in range(n_sides):
+                    R.ring[s, sd, p1] = fvS[3 * sd + 1, l]
+                    R.ring[s, sd, p2] = fvS[3 * sd + 2, l]
+                p_ring[l] = p2
+    for i in range(R.corner_side.shape[0]):
+        sd = R.corner_side[i]
+        flat = _ld(muteS, sd)
+        if R.corner_rear[i] == 0:
+            _st(z0s, i, _select(flat, 0.0 * flat, _ld(fvS, 3 * sd)))
+            _st(zms, i, _select(flat, 0.0 * flat, _ld(fvS, 3 * sd + 1)))
+            _st(z1s, i, _select(flat, 0.0 * flat, _ld(fvS, 3 * sd + 2)))
+    if any_rear:
+        for l in range(nl):
+            s = s0 + l
+            if R.own[s] > 0:
+                r1 = _wrap(r_ring[l] + 1, n_ring)
+                r2 = _wrap(r_ring[l] + 2, n_ring)
+                q = q0 - R.delay[s]
+                for i in range(R.corner_side.shape[0]):
+                    if R.corner_rear[i] != 0:
+                        sd = R.corner_side[i]
+                        if R.mute[s, sd] > 0:
+                            z0s[i, l] = 0.0
+                            zms[i, l] = 0.0
+                            z1s[i, l] = 0.0
+                        else:
+                            z0s[i, l] = R.ring[s, sd, r_ring[l]] if q >= 0 else R.z0[s, sd]
+                            zms[i, l] = R.ring[s, sd, r1] if q + 1 >= 0 else R.z0[s, sd]
+                            z1s[i, l] = R.ring[s, sd, r2] if q + 2 >= 0 else R.z0[s, sd]
+                r_ring[l] = r2
+
+
+@register_jitable(**NJIT)
 def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of lane group ``g``: the :data:`_LANES` scenarios from
     ``g * _LANES`` (the last group's pad lanes repeat its last scenario and write nothing).
@@ -335,14 +397,28 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     newS = np.zeros((1, _LANES))
     cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
     phase = np.empty((_LANES, nc), dtype=np.int64)
-    fv = np.empty((_LANES, 2, 3))
-    zt = np.empty((_LANES, 2))
+    # The tracks the kernel steps, as lanes (R.own; pad and fed lanes draw nothing): each
+    # side's front height zS, recurrence phiS, the flags of a copied right track and of a
+    # flat side; the front heights at road steps 2k, 2k + 1, 2k + 2 (rows 3 side + 0..2 of
+    # fvS) and the draws (rows 2 side, 2 side + 1 of incS) of the step.
+    zS = np.zeros((2, _LANES))
+    phiS = np.zeros((2, _LANES))
+    muteS = np.zeros((2, _LANES))
+    copyS = np.zeros((1, _LANES))
+    fvS = np.zeros((6, _LANES))
+    incS = np.zeros((4, _LANES))
+    draws = np.zeros((2, _LANES), dtype=np.bool_)   # the lane draws the side's stream
     p_ring = np.zeros(_LANES, dtype=np.int64)
     r_ring = np.zeros(_LANES, dtype=np.int64)
     n_ring = R.ring.shape[2]
     n_sides = 0
+    any_rear = False
     for i in range(nc):
         n_sides = max(n_sides, R.corner_side[i] + 1)
+        if R.corner_rear[i] != 0:
+            any_rear = True
+    any_own = False
+    any_fed = False
     for l in range(_LANES):
         s = s0 + min(l, nl - 1)
         for c in range(nx):
@@ -370,11 +446,19 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             phase[l, i] = cmd_delay[l, i] % sub
         # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
         # rules): each side's front track by its recurrence (the right one the left one with
-        # identical tracks), its heights into the side's ring (road step q at q % n_ring); a
-        # rear corner reads its side's ring d road steps back, the first height before the
-        # start; a flat side 0. fv[l, side] = the front heights at road steps 2k, 2k + 1, 2k + 2.
-        for sd in range(2):
-            zt[l, sd] = R.z[s, sd]
+        # identical tracks), its heights into the side's ring (road step q at q % n_ring) where
+        # a rear corner reads them, d road steps back, the first height before the start; a
+        # flat side 0.
+        if R.own[s] > 0:
+            any_own = True
+            copyS[0, l] = R.copy[s]
+            for sd in range(2):
+                zS[sd, l] = R.z[s, sd]
+                phiS[sd, l] = R.phi[s, sd]
+                muteS[sd, l] = R.mute[s, sd]
+                draws[sd, l] = sd < n_sides and not (sd == 1 and R.copy[s] > 0)
+        else:
+            any_fed = True
         # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
         p_ring[l] = (2 * k0) % n_ring
         r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
@@ -428,55 +512,27 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             for l in range(nl):
                 for c in range(nx):
                     XL[l, c] = Xs[c, l]
-        for l in range(nl):
-            s = s0 + l
-            X = XL[l]
-            Ts = T[s]
-            pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
-            ids = ideal[s]
-            own = R.own[s] > 0
-            zrow = R.zrow[s]
-            if own:
-                ring = R.ring[s]
-                q0 = 2 * k
-                p1 = _wrap(p_ring[l] + 1, n_ring)
-                p2 = _wrap(p_ring[l] + 2, n_ring)
-                for sd in range(n_sides):
-                    if sd == 1 and R.copy[s] > 0:
-                        zm, z1 = fv[l, 0, 1], fv[l, 0, 2]
-                    else:
-                        zm, z1 = _track_step(zt[l, sd], R.phi[s, sd], R.sigma[s, sd], R.base[s, sd], q0)
-                    fv[l, sd, 0] = zt[l, sd]     # the copied right track's height is the left one's too
-                    fv[l, sd, 1] = zm
-                    fv[l, sd, 2] = z1
-                    zt[l, sd] = z1
-                    ring[sd, p1] = zm
-                    ring[sd, p2] = z1
-                r1 = _wrap(r_ring[l] + 1, n_ring)
-                r2 = _wrap(r_ring[l] + 2, n_ring)
-                q = q0 - R.delay[s]
-                for i in range(nc):
-                    sd = R.corner_side[i]
-                    if R.mute[s, sd] > 0:
-                        z0s[i, l] = 0.0
-                        zms[i, l] = 0.0
-                        z1s[i, l] = 0.0
-                    elif R.corner_rear[i] == 0:
-                        z0s[i, l] = fv[l, sd, 0]
-                        zms[i, l] = fv[l, sd, 1]
-                        z1s[i, l] = fv[l, sd, 2]
-                    else:
-                        z0s[i, l] = ring[sd, r_ring[l]] if q >= 0 else R.z0[s, sd]
-                        zms[i, l] = ring[sd, r1] if q + 1 >= 0 else R.z0[s, sd]
-                        z1s[i, l] = ring[sd, r2] if q + 2 >= 0 else R.z0[s, sd]
-                p_ring[l] = p2
-                r_ring[l] = r2
-            else:
-                for i in range(nc):
-                    z0s[i, l] = Z[zrow, i, local]
-                    zms[i, l] = Z[zrow, i, local + 1]
-                    z1s[i, l] = Z[zrow, i, local + 2]
-            if r_k == 0:
+        if any_own:
+            _own_roads(k, s0, R, n_sides, any_rear, draws, zS, phiS, copyS, muteS, fvS, incS, p_ring, r_ring,
+                       z0s, zms, z1s)
+        if any_fed:   # the driver's road chunk (row R.zrow[s] of Z)
+            for l in range(nl):
+                s = s0 + l
+                if R.own[s] <= 0:
+                    for i in range(nc):
+                        z0s[i, l] = Z[R.zrow[s], i, local]
+                        zms[i, l] = Z[R.zrow[s], i, local + 1]
+                        z1s[i, l] = Z[R.zrow[s], i, local + 2]
+        if r_k == 0:
+            for l in range(nl):
+                s = s0 + l
+                own = R.own[s] > 0
+                zrow = R.zrow[s]
+                # (Views of the lane's rows only here: a view made every step costs a
+                # reference count's increment and decrement per lane and step.)
+                X = XL[l]
+                Ts = T[s]
+                pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
                 if sensed:
                     # Every corner's observer (its command of one delay ago), then the
                     # estimated wheelbase tracks' point j (the front observer's road).
@@ -668,12 +724,12 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 _st(accS, _BODY_SQ + jb, _ld(accS, _BODY_SQ + jb) + live * aj * aj)
                 _st(accS, _BODY_PEAK + jb, np.maximum(_ld(accS, _BODY_PEAK + jb), live * np.abs(aj)))
             _st(accS, ACC_COUNT, _ld(accS, ACC_COUNT) + live)
-        for l in range(nl):
-            s = s0 + l
-            X = XL[l]
-            d0 = D0L[l]
-            Ts = T[s]
-            if do_record and r_rec == 0:
+        if do_record and r_rec == 0:
+            for l in range(nl):
+                s = s0 + l
+                X = XL[l]
+                d0 = D0L[l]
+                Ts = T[s]
                 r = k // record_every
                 for c in range(nx):
                     rec_x[s, r, c] = X[c]
@@ -721,7 +777,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             acc[s, c] = accS[c, l]
         if R.own[s] > 0:
             for sd in range(n_sides):
-                R.z[s, sd] = zt[l, sd]
+                R.z[s, sd] = zS[sd, l]
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
