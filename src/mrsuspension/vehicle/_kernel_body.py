@@ -259,74 +259,78 @@ def _pair_setup(s0, nl, nc, lkind, params):  # pragma: no cover - compiled
     return pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred
 
 
-@register_jitable(**NJIT)
-def _own_roads(k, s0, R, n_sides, any_rear, draws, zS, phiS, copyS, muteS, fvS, incS, p_ring, r_ring, z0s, zms,
-               z1s):  # pragma: no cover - compiled
-    """The roads at plant step ``k`` of the group's lanes whose tracks the kernel steps.
+# Rows of the group's road scratch (_own_roads): each side's front height, recurrence
+# and flat-side flag, the copied-right-track flag, the front heights at road steps 2k,
+# 2k + 1, 2k + 2 (3 a side) and the draws 2k, 2k + 1 (2 a side) of the step.
+_RD_Z, _RD_PHI, _RD_FLAT, _RD_COPY, _RD_FV, _RD_INC = 0, 2, 4, 6, 7, 13
+_RD_ROWS = 17
 
-    Each side's draws 2k and 2k + 1 lane by lane (``draws``:
-    :func:`mrsuspension.counter_rng.ou_increment`), its front track's recurrence on lanes
+
+@register_jitable(**NJIT)
+def _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, ring, own, delay, z0, mute, corner_side,
+               corner_rear, z0s, zms, z1s):  # pragma: no cover - compiled
+    """The roads at plant step ``k`` of the group's lanes whose tracks the kernel steps,
+    from the step's draws (rows ``_RD_INC`` of the road scratch ``rd``, rows ``_RD_*``).
+
+    Each side's front track's recurrence on lanes
     (:func:`mrsuspension.counter_rng.ou_plant_step`; a copied right track: the left one's
     heights after its own last one), the heights into the side's ring where a rear corner
     reads them (``any_rear``); then each corner's road at road steps 2k, 2k + 1, 2k + 2
     into rows of ``z0s``, ``zms``, ``z1s`` (a flat side: 0; a rear corner: its side's ring
-    ``R.delay`` road steps back, lane by lane). Lanes that draw nothing hold finite
-    values the caller overwrites or never reads (fed and pad lanes)."""
+    ``delay`` road steps back, lane by lane). Lanes that draw nothing hold finite values
+    the caller overwrites or never reads (fed and pad lanes).
+
+    ``R``'s arrays come one by one and nothing in here can raise: numba's pruning then
+    drops the reference counts of the array arguments, which a named tuple's arrays or
+    a call that may raise (the draws) would keep, two calls per array and step."""
     q0 = 2 * k
-    n_ring = R.ring.shape[2]
-    nl = min(_LANES, R.own.shape[0] - s0)
-    for l in range(_LANES):
-        for sd in range(n_sides):
-            if draws[sd, l]:
-                s = s0 + l
-                incS[2 * sd, l] = _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0))
-                incS[2 * sd + 1, l] = _ou_increment(R.sigma[s, sd], R.base[s, sd], np.uint64(q0 + 1))
+    n_ring = ring.shape[2]
     for sd in range(n_sides):
-        z = _ld(zS, sd)
-        zm, z1 = _ou_plant_step(z, _ld(phiS, sd), _ld(incS, 2 * sd), _ld(incS, 2 * sd + 1))
+        z = _ld(rd, _RD_Z + sd)
+        zm, z1 = _ou_plant_step(z, _ld(rd, _RD_PHI + sd), _ld(rd, _RD_INC + 2 * sd), _ld(rd, _RD_INC + 2 * sd + 1))
         if sd == 1:   # the copied right track: the left one's heights
-            cp_ = _ld(copyS, 0)
-            zm = _select(cp_, _ld(fvS, 1), zm)
-            z1 = _select(cp_, _ld(fvS, 2), z1)
-        _st(fvS, 3 * sd, z)
-        _st(fvS, 3 * sd + 1, zm)
-        _st(fvS, 3 * sd + 2, z1)
-        _st(zS, sd, z1)
+            cp_ = _ld(rd, _RD_COPY)
+            zm = _select(cp_, _ld(rd, _RD_FV + 1), zm)
+            z1 = _select(cp_, _ld(rd, _RD_FV + 2), z1)
+        _st(rd, _RD_FV + 3 * sd, z)
+        _st(rd, _RD_FV + 3 * sd + 1, zm)
+        _st(rd, _RD_FV + 3 * sd + 2, z1)
+        _st(rd, _RD_Z + sd, z1)
     if any_rear:
         for l in range(nl):
             s = s0 + l
-            if R.own[s] > 0:
+            if own[s] > 0:
                 p1 = _wrap(p_ring[l] + 1, n_ring)
                 p2 = _wrap(p_ring[l] + 2, n_ring)
                 for sd in range(n_sides):
-                    R.ring[s, sd, p1] = fvS[3 * sd + 1, l]
-                    R.ring[s, sd, p2] = fvS[3 * sd + 2, l]
+                    ring[s, sd, p1] = rd[_RD_FV + 3 * sd + 1, l]
+                    ring[s, sd, p2] = rd[_RD_FV + 3 * sd + 2, l]
                 p_ring[l] = p2
-    for i in range(R.corner_side.shape[0]):
-        sd = R.corner_side[i]
-        flat = _ld(muteS, sd)
-        if R.corner_rear[i] == 0:
-            _st(z0s, i, _select(flat, 0.0 * flat, _ld(fvS, 3 * sd)))
-            _st(zms, i, _select(flat, 0.0 * flat, _ld(fvS, 3 * sd + 1)))
-            _st(z1s, i, _select(flat, 0.0 * flat, _ld(fvS, 3 * sd + 2)))
+    for i in range(corner_side.shape[0]):
+        sd = corner_side[i]
+        flat = _ld(rd, _RD_FLAT + sd)
+        if corner_rear[i] == 0:
+            _st(z0s, i, _select(flat, 0.0 * flat, _ld(rd, _RD_FV + 3 * sd)))
+            _st(zms, i, _select(flat, 0.0 * flat, _ld(rd, _RD_FV + 3 * sd + 1)))
+            _st(z1s, i, _select(flat, 0.0 * flat, _ld(rd, _RD_FV + 3 * sd + 2)))
     if any_rear:
         for l in range(nl):
             s = s0 + l
-            if R.own[s] > 0:
+            if own[s] > 0:
                 r1 = _wrap(r_ring[l] + 1, n_ring)
                 r2 = _wrap(r_ring[l] + 2, n_ring)
-                q = q0 - R.delay[s]
-                for i in range(R.corner_side.shape[0]):
-                    if R.corner_rear[i] != 0:
-                        sd = R.corner_side[i]
-                        if R.mute[s, sd] > 0:
+                q = q0 - delay[s]
+                for i in range(corner_side.shape[0]):
+                    if corner_rear[i] != 0:
+                        sd = corner_side[i]
+                        if mute[s, sd] > 0:
                             z0s[i, l] = 0.0
                             zms[i, l] = 0.0
                             z1s[i, l] = 0.0
                         else:
-                            z0s[i, l] = R.ring[s, sd, r_ring[l]] if q >= 0 else R.z0[s, sd]
-                            zms[i, l] = R.ring[s, sd, r1] if q + 1 >= 0 else R.z0[s, sd]
-                            z1s[i, l] = R.ring[s, sd, r2] if q + 2 >= 0 else R.z0[s, sd]
+                            z0s[i, l] = ring[s, sd, r_ring[l]] if q >= 0 else z0[s, sd]
+                            zms[i, l] = ring[s, sd, r1] if q + 1 >= 0 else z0[s, sd]
+                            z1s[i, l] = ring[s, sd, r2] if q + 2 >= 0 else z0[s, sd]
                 r_ring[l] = r2
 
 
@@ -397,16 +401,11 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     newS = np.zeros((1, _LANES))
     cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
     phase = np.empty((_LANES, nc), dtype=np.int64)
-    # The tracks the kernel steps, as lanes (R.own; pad and fed lanes draw nothing): each
-    # side's front height zS, recurrence phiS, the flags of a copied right track and of a
-    # flat side; the front heights at road steps 2k, 2k + 1, 2k + 2 (rows 3 side + 0..2 of
-    # fvS) and the draws (rows 2 side, 2 side + 1 of incS) of the step.
-    zS = np.zeros((2, _LANES))
-    phiS = np.zeros((2, _LANES))
-    muteS = np.zeros((2, _LANES))
-    copyS = np.zeros((1, _LANES))
-    fvS = np.zeros((6, _LANES))
-    incS = np.zeros((4, _LANES))
+    # The tracks the kernel steps, as lanes (R.own; pad and fed lanes draw nothing): the
+    # road scratch of _own_roads (rows _RD_*) and R's arrays it reads.
+    rd = np.zeros((_RD_ROWS, _LANES))
+    r_sigma, r_base, r_heights, r_own, r_delay, r_z0, r_mute, r_side, r_rear = (
+        R.sigma, R.base, R.ring, R.own, R.delay, R.z0, R.mute, R.corner_side, R.corner_rear)
     draws = np.zeros((2, _LANES), dtype=np.bool_)   # the lane draws the side's stream
     p_ring = np.zeros(_LANES, dtype=np.int64)
     r_ring = np.zeros(_LANES, dtype=np.int64)
@@ -451,11 +450,11 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         # flat side 0.
         if R.own[s] > 0:
             any_own = True
-            copyS[0, l] = R.copy[s]
+            rd[_RD_COPY, l] = R.copy[s]
             for sd in range(2):
-                zS[sd, l] = R.z[s, sd]
-                phiS[sd, l] = R.phi[s, sd]
-                muteS[sd, l] = R.mute[s, sd]
+                rd[_RD_Z + sd, l] = R.z[s, sd]
+                rd[_RD_PHI + sd, l] = R.phi[s, sd]
+                rd[_RD_FLAT + sd, l] = R.mute[s, sd]
                 draws[sd, l] = sd < n_sides and not (sd == 1 and R.copy[s] > 0)
         else:
             any_fed = True
@@ -513,8 +512,16 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 for c in range(nx):
                     XL[l, c] = Xs[c, l]
         if any_own:
-            _own_roads(k, s0, R, n_sides, any_rear, draws, zS, phiS, copyS, muteS, fvS, incS, p_ring, r_ring,
-                       z0s, zms, z1s)
+            # Each side's draws 2k and 2k + 1, lane by lane (counter_rng.ou_increment).
+            for l in range(_LANES):
+                for sd in range(n_sides):
+                    if draws[sd, l]:
+                        s = s0 + l
+                        rd[_RD_INC + 2 * sd, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd], np.uint64(2 * k))
+                        rd[_RD_INC + 2 * sd + 1, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd],
+                                                                    np.uint64(2 * k + 1))
+            _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, r_heights, r_own, r_delay, r_z0, r_mute,
+                       r_side, r_rear, z0s, zms, z1s)
         if any_fed:   # the driver's road chunk (row R.zrow[s] of Z)
             for l in range(nl):
                 s = s0 + l
@@ -777,7 +784,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             acc[s, c] = accS[c, l]
         if R.own[s] > 0:
             for sd in range(n_sides):
-                R.z[s, sd] = zS[sd, l]
+                R.z[s, sd] = rd[_RD_Z + sd, l]
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
