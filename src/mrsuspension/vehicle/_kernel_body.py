@@ -149,6 +149,18 @@ def _store10(a, o, v):  # pragma: no cover - compiled
     _store5(a, o + 5, (v[5], v[6], v[7], v[8], v[9]))
 
 
+@register_jitable(**NJIT)
+def _corner_lanes(a, off, Pg, nb, i):  # pragma: no cover - compiled
+    """:func:`mrsuspension.vehicle.physics.corner_value` on lanes: ``sum_j T[i, j] a[off + j]``
+    of rows of a lane scratch ``a``, the corner map ``T`` from the RK4 parameters' rows
+    ``Pg[i nb + j]`` (:func:`mrsuspension.vehicle.codegen.param_layout`: T first), in its
+    order of operations."""
+    z = _ld(Pg, i * nb) * _ld(a, off)
+    for jb in range(1, nb):
+        z = z + _ld(Pg, i * nb + jb) * _ld(a, off + jb)
+    return z
+
+
 if 2 * _WKS != 8 or _SETF != 5 or N_CONTACT != 10:  # pragma: no cover - written out for these
     raise ImportError("the vehicle kernel's lane Wk filter states are written for 4 sections")
 
@@ -461,6 +473,18 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
         p_ring[l] = (2 * k0) % n_ring
         r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
+    # One body DOF and one corner whose map and seat weight are 1 on every lane: the seat's
+    # vertical acceleration is the corner's body acceleration (1 x a = a), so its Wk
+    # filter is the corner's, state for state (checked at the chunk's start); it runs once
+    # and its states are copied into the seat's rows at the end.
+    seat_wk0 = nb == 1 and nc == 1
+    for l in range(nl):
+        if seatS[0, l] != 1.0 or Pg[0, l] != 1.0:
+            seat_wk0 = False
+        for c in range(2 * _WKS):
+            zs_, zc_ = accS[WEIGHTED0 + 1 + c, l], accS[_CORNER0 + CORNER_WK + c, l]
+            if zs_ != zc_ or np.signbit(zs_) != np.signbit(zc_):
+                seat_wk0 = False
     # The controller-interval phases r_k at which some lane's delayed command changes
     # (below), and whether a lane of the group has a time-varying delay in the chunk.
     lookup_at = np.zeros(sub, dtype=np.bool_)
@@ -531,16 +555,21 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                         zms[i, l] = Z[R.zrow[s], i, local + 1]
                         z1s[i, l] = Z[R.zrow[s], i, local + 2]
         if r_k == 0:
+            # Each corner's true state (physics.corner_state) on lanes into its law's inputs
+            # (a sensed batch: replaced below by the observer's estimates, lane by lane).
+            for i in range(nc):
+                _st(lin, 5 * i, _corner_lanes(Xs, 0, Pg, nb, i))
+                _st(lin, 5 * i + 1, _ld(Xs, nb + i))
+                _st(lin, 5 * i + 2, _corner_lanes(Xs, nv, Pg, nb, i))
+                _st(lin, 5 * i + 3, _ld(Xs, nv + nb + i))
             for l in range(nl):
                 s = s0 + l
                 own = R.own[s] > 0
                 zrow = R.zrow[s]
-                # (Views of the lane's rows only here: a view made every step costs a
-                # reference count's increment and decrement per lane and step.)
-                X = XL[l]
-                Ts = T[s]
-                pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
+                # (No view of a lane's rows outside the code that reads it: each costs a
+                # reference count's increment and decrement.)
                 if sensed:
+                    pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
                     # Every corner's observer (its command of one delay ago), then the
                     # estimated wheelbase tracks' point j (the front observer's road).
                     for i in range(nc):
@@ -561,7 +590,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                             _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r],
                                          SE.meas[r], SE.ss[r, _SS_U], W.tf[s, i])
                 for i in range(nc):
-                    xl = _corner_state(X, Ts, nb, nc, i)
+                    xl = (lin[5 * i, l], lin[5 * i + 1, l], lin[5 * i + 2, l], lin[5 * i + 3, l])
                     zl = z0s[i, l] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
                     if sensed:
                         r = s * nc + i
@@ -582,7 +611,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     if pair_pred[i // _CPP]:   # predicts with its pair's lanes (below), then decides
                         _road_velocity_update(params[s, i], cs[s, i], zl)
                     elif kd == KIND_MODAL:
-                        ys[i, l] = _modal_law(params[s, i], X, nb, nv)
+                        ys[i, l] = _modal_law(params[s, i], XL[l], nb, nv)
                     elif kd == _KIND_OPEN_LOOP:
                         ys[i, l] = B.profile[s, i, j]
                     else:
@@ -684,6 +713,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         for jb in range(1, nb):
             sa = sa + _ld(seatS, jb) * _ld(d0s, nv + jb)
         for c in range(nb):
+            if c == 0 and seat_wk0:
+                continue   # the seat's channel is corner 0's: its Wk filter (below) serves both
             zb = WEIGHTED0 + WEIGHTED_ACC * c
             y, z = _wk_step(sa if c == 0 else _ld(d0s, nv + c), _wk_state(accS, zb + 1), wkc if c == 0 else wec)
             _wk_store(accS, zb + 1, z)
@@ -691,11 +722,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 _st(accS, zb, _ld(accS, zb) + live * y * y)
         msk = live * (k_f >= _ld(settleS, 0))
         for i in range(nc):
-            ca = _ld(Pg, i * nb) * _ld(d0s, nv)
-            zc = _ld(Pg, i * nb) * _ld(Xs, 0)
-            for jb in range(1, nb):
-                ca = ca + _ld(Pg, i * nb + jb) * _ld(d0s, nv + jb)
-                zc = zc + _ld(Pg, i * nb + jb) * _ld(Xs, jb)
+            ca = _corner_lanes(d0s, nv, Pg, nb, i)
+            zc = _corner_lanes(Xs, 0, Pg, nb, i)
             defl = _ld(Xs, nb + i)
             td = zc - defl - _ld(z0s, i)
             load = _ld(tls, 3 * i)
@@ -710,6 +738,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 _store5(accS, o, ns)
             if summing:
                 _st(accS, b + _WK_SUM, _ld(accS, b + _WK_SUM) + live * aw * aw)
+                if i == 0 and seat_wk0:
+                    _st(accS, WEIGHTED0, _ld(accS, WEIGHTED0) + live * aw * aw)
                 _st(accS, b + _ACC_SQ, _ld(accS, b + _ACC_SQ) + live * ca * ca)
                 _st(accS, b + _DEFL_SQ, _ld(accS, b + _DEFL_SQ) + live * defl * defl)
                 _st(accS, b + _TDEFL_SQ, _ld(accS, b + _TDEFL_SQ) + live * td * td)
@@ -773,6 +803,9 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         r_rec += 1
         if r_rec == record_every:
             r_rec = 0
+    if seat_wk0:
+        for c in range(2 * _WKS):
+            _st(accS, WEIGHTED0 + 1 + c, _ld(accS, _CORNER0 + CORNER_WK + c))
     for l in range(nl):
         s = s0 + l
         for c in range(nx):
