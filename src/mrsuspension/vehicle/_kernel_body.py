@@ -351,9 +351,11 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of lane group ``g``: the :data:`_LANES` scenarios from
     ``g * _LANES`` (the last group's pad lanes repeat its last scenario and write nothing).
 
-    Per step: each scenario's roads and, at a controller sample, its sensors and laws,
-    lane by lane on scalars (a predictor law only reads its inputs and advances its road
-    velocity there); the predictions of the corner pairs whose lanes all run a predictor
+    Per step: the roads (the stepped tracks' draws lane by lane, their recurrence on
+    lanes, :func:`_own_roads`; the fed roads lane by lane) and, at a controller sample,
+    the corners' true states on lanes and each scenario's sensors and laws lane by lane on
+    scalars (a predictor law only reads its inputs and advances its road velocity there);
+    the predictions of the corner pairs whose lanes all run a predictor
     law, on lanes (:func:`_predict_pair`); a predictor's decision on its prediction, lane
     by lane; the commands and desired forces, the actuators' lag and the RK4 step of the
     whole group on lanes (``_rk4_step``, traced with ``lanes``); the sensors' signals lane

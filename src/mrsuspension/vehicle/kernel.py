@@ -36,8 +36,9 @@ Lanes: the loop is over lane groups of :func:`.layout.vehicle_lanes` consecutive
 scenarios (four, :data:`.layout.VEHICLE_LANES`, one ``<4 x double>`` register;
 eight for the one corner, the quarter car's kernel's width), blocks of groups
 on worker threads (:func:`mrsuspension.engine.threads.run_groups`), time-inner,
-as in the quarter car's kernel. Per plant step each scenario's roads and, at a
-controller sample, its sensors and laws run lane by lane on scalars; the
+as in the quarter car's kernel. Per plant step the stepped tracks' draws and the fed
+roads and, at a controller sample, each scenario's sensors and laws run lane by lane on
+scalars; the tracks' recurrence, the corners' states the laws read, the
 commands and desired forces from the laws' outputs (the inverse damper
 model), the actuators' lag, the traced RK4 step (:func:`.codegen.rk4_source`
 with ``lanes``), the running metrics (the Wk/We filters, settling, sums,
