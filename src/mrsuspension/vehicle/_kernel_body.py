@@ -432,6 +432,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             any_rear = True
     any_own = False
     any_fed = False
+    any_modal = False   # a lane's corner runs the modal law (it reads the lane's whole state)
     for l in range(_LANES):
         s = s0 + min(l, nl - 1)
         for c in range(nx):
@@ -457,6 +458,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         for i in range(nc):
             cmd_delay[l, i] = 0 if fr[s, i] > 0 else delay[s, i]
             phase[l, i] = cmd_delay[l, i] % sub
+            if lkind[s, i] == KIND_MODAL:
+                any_modal = True
         # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
         # rules): each side's front track by its recurrence (the right one the left one with
         # identical tracks), its heights into the side's ring (road step q at q % n_ring) where
@@ -532,8 +535,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         local = 2 * (k - k0)
         j = j_k
         # Each lane's state as a row (the scalar code's 1-D array) where lane-by-lane
-        # code reads it: the laws, the force ring, the sensors, the records.
-        if r_k == 0 or _HAS_FORCE or sensed or (do_record and r_rec == 0):
+        # code reads it: the modal law, the force ring, the sensors, the records.
+        if (r_k == 0 and any_modal) or _HAS_FORCE or sensed or (do_record and r_rec == 0):
             for l in range(nl):
                 for c in range(nx):
                     XL[l, c] = Xs[c, l]
