@@ -12,7 +12,7 @@ Arguments are named tuples (:mod:`mrsuspension.vehicle.kernel`): ``G_`` the
 step range, grid and structure, ``B`` the packed batch, ``S`` the state,
 ``R`` the roads: ``R.Z`` (n_fed, 2 nc, 2 m + 1) the fed scenarios' road chunk
 (wheel tracks, then the road each corner's law reads; row ``R.zrow[s]``) and
-the tracks the kernel steps itself (``R.own[s]``, :func:`_track_step`),
+the tracks the kernel steps itself (``R.own[s]``, :func:`_own_roads`),
 ``W`` the corners' preview tracks, ``REC`` the records,
 ``SE`` the sensors and observers of a sensed batch (one row per corner,
 ``s * nc + i``; ``SE.on[0]`` 0: the laws read the true states). Scenario
@@ -112,15 +112,6 @@ def _wrap(p, n):  # pragma: no cover - compiled
 
 
 @register_jitable(**NJIT)
-def _track_step(z, phi, sigma, base, q0):  # pragma: no cover - compiled
-    """A front track one plant step on from its height ``z`` at road step ``q0`` = 2k: the
-    heights at road steps 2k + 1 and 2k + 2 (:func:`mrsuspension.counter_rng.ou_plant_step`
-    on the draws 2k and 2k + 1 of the track's stream)."""
-    return _ou_plant_step(z, phi, _ou_increment(sigma, base, np.uint64(q0)),
-                          _ou_increment(sigma, base, np.uint64(q0 + 1)))
-
-
-@register_jitable(**NJIT)
 def _wk_state(a, o):  # pragma: no cover - compiled
     """The 2 WK_SECTIONS filter states in rows o .. o + 7 of a lane scratch, as lanes."""
     return (_ld(a, o), _ld(a, o + 1), _ld(a, o + 2), _ld(a, o + 3), _ld(a, o + 4), _ld(a, o + 5), _ld(a, o + 6),
@@ -156,6 +147,18 @@ def _store10(a, o, v):  # pragma: no cover - compiled
     """The ten lanes ``v`` into rows o .. o + 9 of a lane scratch (a contact state)."""
     _store5(a, o, (v[0], v[1], v[2], v[3], v[4]))
     _store5(a, o + 5, (v[5], v[6], v[7], v[8], v[9]))
+
+
+@register_jitable(**NJIT)
+def _corner_lanes(a, off, Pg, nb, i):  # pragma: no cover - compiled
+    """:func:`mrsuspension.vehicle.physics.corner_value` on lanes: ``sum_j T[i, j] a[off + j]``
+    of rows of a lane scratch ``a``, the corner map ``T`` from the RK4 parameters' rows
+    ``Pg[i nb + j]`` (:func:`mrsuspension.vehicle.codegen.param_layout`: T first), in its
+    order of operations."""
+    z = _ld(Pg, i * nb) * _ld(a, off)
+    for jb in range(1, nb):
+        z = z + _ld(Pg, i * nb + jb) * _ld(a, off + jb)
+    return z
 
 
 if 2 * _WKS != 8 or _SETF != 5 or N_CONTACT != 10:  # pragma: no cover - written out for these
@@ -268,14 +271,91 @@ def _pair_setup(s0, nl, nc, lkind, params):  # pragma: no cover - compiled
     return pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred
 
 
+# Rows of the group's road scratch (_own_roads): each side's front height, recurrence
+# and flat-side flag, the copied-right-track flag, the front heights at road steps 2k,
+# 2k + 1, 2k + 2 (3 a side) and the draws 2k, 2k + 1 (2 a side) of the step.
+_RD_Z, _RD_PHI, _RD_FLAT, _RD_COPY, _RD_FV, _RD_INC = 0, 2, 4, 6, 7, 13
+_RD_ROWS = 17
+
+
+@register_jitable(**NJIT)
+def _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, ring, own, delay, z0, mute, corner_side,
+               corner_rear, z0s, zms, z1s):  # pragma: no cover - compiled
+    """The roads at plant step ``k`` of the group's lanes whose tracks the kernel steps,
+    from the step's draws (rows ``_RD_INC`` of the road scratch ``rd``, rows ``_RD_*``).
+
+    Each side's front track's recurrence on lanes
+    (:func:`mrsuspension.counter_rng.ou_plant_step`; a copied right track: the left one's
+    heights after its own last one), the heights into the side's ring where a rear corner
+    reads them (``any_rear``); then each corner's road at road steps 2k, 2k + 1, 2k + 2
+    into rows of ``z0s``, ``zms``, ``z1s`` (a flat side: 0; a rear corner: its side's ring
+    ``delay`` road steps back, lane by lane). Lanes that draw nothing hold finite values
+    the caller overwrites or never reads (fed and pad lanes).
+
+    ``R``'s arrays come one by one and nothing in here can raise: numba's pruning then
+    drops the reference counts of the array arguments, which a named tuple's arrays or
+    a call that may raise (the draws) would keep, two calls per array and step."""
+    q0 = 2 * k
+    n_ring = ring.shape[2]
+    for sd in range(n_sides):
+        z = _ld(rd, _RD_Z + sd)
+        zm, z1 = _ou_plant_step(z, _ld(rd, _RD_PHI + sd), _ld(rd, _RD_INC + 2 * sd), _ld(rd, _RD_INC + 2 * sd + 1))
+        if sd == 1:   # the copied right track: the left one's heights
+            cp_ = _ld(rd, _RD_COPY)
+            zm = _select(cp_, _ld(rd, _RD_FV + 1), zm)
+            z1 = _select(cp_, _ld(rd, _RD_FV + 2), z1)
+        _st(rd, _RD_FV + 3 * sd, z)
+        _st(rd, _RD_FV + 3 * sd + 1, zm)
+        _st(rd, _RD_FV + 3 * sd + 2, z1)
+        _st(rd, _RD_Z + sd, z1)
+    if any_rear:
+        for l in range(nl):
+            s = s0 + l
+            if own[s] > 0:
+                p1 = _wrap(p_ring[l] + 1, n_ring)
+                p2 = _wrap(p_ring[l] + 2, n_ring)
+                for sd in range(n_sides):
+                    ring[s, sd, p1] = rd[_RD_FV + 3 * sd + 1, l]
+                    ring[s, sd, p2] = rd[_RD_FV + 3 * sd + 2, l]
+                p_ring[l] = p2
+    for i in range(corner_side.shape[0]):
+        sd = corner_side[i]
+        flat = _ld(rd, _RD_FLAT + sd)
+        if corner_rear[i] == 0:
+            _st(z0s, i, _select(flat, 0.0 * flat, _ld(rd, _RD_FV + 3 * sd)))
+            _st(zms, i, _select(flat, 0.0 * flat, _ld(rd, _RD_FV + 3 * sd + 1)))
+            _st(z1s, i, _select(flat, 0.0 * flat, _ld(rd, _RD_FV + 3 * sd + 2)))
+    if any_rear:
+        for l in range(nl):
+            s = s0 + l
+            if own[s] > 0:
+                r1 = _wrap(r_ring[l] + 1, n_ring)
+                r2 = _wrap(r_ring[l] + 2, n_ring)
+                q = q0 - delay[s]
+                for i in range(corner_side.shape[0]):
+                    if corner_rear[i] != 0:
+                        sd = corner_side[i]
+                        if mute[s, sd] > 0:
+                            z0s[i, l] = 0.0
+                            zms[i, l] = 0.0
+                            z1s[i, l] = 0.0
+                        else:
+                            z0s[i, l] = ring[s, sd, r_ring[l]] if q >= 0 else z0[s, sd]
+                            zms[i, l] = ring[s, sd, r1] if q + 1 >= 0 else z0[s, sd]
+                            z1s[i, l] = ring[s, sd, r2] if q + 2 >= 0 else z0[s, sd]
+                r_ring[l] = r2
+
+
 @register_jitable(**NJIT)
 def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     """Steps ``G_.k0 .. G_.k1 - 1`` of lane group ``g``: the :data:`_LANES` scenarios from
     ``g * _LANES`` (the last group's pad lanes repeat its last scenario and write nothing).
 
-    Per step: each scenario's roads and, at a controller sample, its sensors and laws,
-    lane by lane on scalars (a predictor law only reads its inputs and advances its road
-    velocity there); the predictions of the corner pairs whose lanes all run a predictor
+    Per step: the roads (the stepped tracks' draws lane by lane, their recurrence on
+    lanes, :func:`_own_roads`; the fed roads lane by lane) and, at a controller sample,
+    the corners' true states on lanes and each scenario's sensors and laws lane by lane on
+    scalars (a predictor law only reads its inputs and advances its road velocity there);
+    the predictions of the corner pairs whose lanes all run a predictor
     law, on lanes (:func:`_predict_pair`); a predictor's decision on its prediction, lane
     by lane; the commands and desired forces, the actuators' lag and the RK4 step of the
     whole group on lanes (``_rk4_step``, traced with ``lanes``); the sensors' signals lane
@@ -335,14 +415,24 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     newS = np.zeros((1, _LANES))
     cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
     phase = np.empty((_LANES, nc), dtype=np.int64)
-    fv = np.empty((_LANES, 2, 3))
-    zt = np.empty((_LANES, 2))
+    # The tracks the kernel steps, as lanes (R.own; pad and fed lanes draw nothing): the
+    # road scratch of _own_roads (rows _RD_*) and R's arrays it reads.
+    rd = np.zeros((_RD_ROWS, _LANES))
+    r_sigma, r_base, r_heights, r_own, r_delay, r_z0, r_mute, r_side, r_rear = (
+        R.sigma, R.base, R.ring, R.own, R.delay, R.z0, R.mute, R.corner_side, R.corner_rear)
+    draws = np.zeros((2, _LANES), dtype=np.bool_)   # the lane draws the side's stream
     p_ring = np.zeros(_LANES, dtype=np.int64)
     r_ring = np.zeros(_LANES, dtype=np.int64)
     n_ring = R.ring.shape[2]
     n_sides = 0
+    any_rear = False
     for i in range(nc):
         n_sides = max(n_sides, R.corner_side[i] + 1)
+        if R.corner_rear[i] != 0:
+            any_rear = True
+    any_own = False
+    any_fed = False
+    any_modal = False   # a lane's corner runs the modal law (it reads the lane's whole state)
     for l in range(_LANES):
         s = s0 + min(l, nl - 1)
         for c in range(nx):
@@ -368,16 +458,38 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         for i in range(nc):
             cmd_delay[l, i] = 0 if fr[s, i] > 0 else delay[s, i]
             phase[l, i] = cmd_delay[l, i] % sub
+            if lkind[s, i] == KIND_MODAL:
+                any_modal = True
         # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
         # rules): each side's front track by its recurrence (the right one the left one with
-        # identical tracks), its heights into the side's ring (road step q at q % n_ring); a
-        # rear corner reads its side's ring d road steps back, the first height before the
-        # start; a flat side 0. fv[l, side] = the front heights at road steps 2k, 2k + 1, 2k + 2.
-        for sd in range(2):
-            zt[l, sd] = R.z[s, sd]
+        # identical tracks), its heights into the side's ring (road step q at q % n_ring) where
+        # a rear corner reads them, d road steps back, the first height before the start; a
+        # flat side 0.
+        if R.own[s] > 0:
+            any_own = True
+            rd[_RD_COPY, l] = R.copy[s]
+            for sd in range(2):
+                rd[_RD_Z + sd, l] = R.z[s, sd]
+                rd[_RD_PHI + sd, l] = R.phi[s, sd]
+                rd[_RD_FLAT + sd, l] = R.mute[s, sd]
+                draws[sd, l] = sd < n_sides and not (sd == 1 and R.copy[s] > 0)
+        else:
+            any_fed = True
         # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
         p_ring[l] = (2 * k0) % n_ring
         r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
+    # One body DOF and one corner whose map and seat weight are 1 on every lane: the seat's
+    # vertical acceleration is the corner's body acceleration (1 x a = a), so its Wk
+    # filter is the corner's, state for state (checked at the chunk's start); it runs once
+    # and its states are copied into the seat's rows at the end.
+    seat_wk0 = nb == 1 and nc == 1
+    for l in range(nl):
+        if seatS[0, l] != 1.0 or Pg[0, l] != 1.0:
+            seat_wk0 = False
+        for c in range(2 * _WKS):
+            zs_, zc_ = accS[WEIGHTED0 + 1 + c, l], accS[_CORNER0 + CORNER_WK + c, l]
+            if zs_ != zc_ or np.signbit(zs_) != np.signbit(zc_):
+                seat_wk0 = False
     # The controller-interval phases r_k at which some lane's delayed command changes
     # (below), and whether a lane of the group has a time-varying delay in the chunk.
     lookup_at = np.zeros(sub, dtype=np.bool_)
@@ -423,61 +535,46 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         local = 2 * (k - k0)
         j = j_k
         # Each lane's state as a row (the scalar code's 1-D array) where lane-by-lane
-        # code reads it: the laws, the force ring, the sensors, the records.
-        if r_k == 0 or _HAS_FORCE or sensed or (do_record and r_rec == 0):
+        # code reads it: the modal law, the force ring, the sensors, the records.
+        if (r_k == 0 and any_modal) or _HAS_FORCE or sensed or (do_record and r_rec == 0):
             for l in range(nl):
                 for c in range(nx):
                     XL[l, c] = Xs[c, l]
-        for l in range(nl):
-            s = s0 + l
-            X = XL[l]
-            Ts = T[s]
-            pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
-            ids = ideal[s]
-            own = R.own[s] > 0
-            zrow = R.zrow[s]
-            if own:
-                ring = R.ring[s]
-                q0 = 2 * k
-                p1 = _wrap(p_ring[l] + 1, n_ring)
-                p2 = _wrap(p_ring[l] + 2, n_ring)
+        if any_own:
+            # Each side's draws 2k and 2k + 1, lane by lane (counter_rng.ou_increment).
+            for l in range(_LANES):
                 for sd in range(n_sides):
-                    if sd == 1 and R.copy[s] > 0:
-                        zm, z1 = fv[l, 0, 1], fv[l, 0, 2]
-                    else:
-                        zm, z1 = _track_step(zt[l, sd], R.phi[s, sd], R.sigma[s, sd], R.base[s, sd], q0)
-                    fv[l, sd, 0] = zt[l, sd]     # the copied right track's height is the left one's too
-                    fv[l, sd, 1] = zm
-                    fv[l, sd, 2] = z1
-                    zt[l, sd] = z1
-                    ring[sd, p1] = zm
-                    ring[sd, p2] = z1
-                r1 = _wrap(r_ring[l] + 1, n_ring)
-                r2 = _wrap(r_ring[l] + 2, n_ring)
-                q = q0 - R.delay[s]
-                for i in range(nc):
-                    sd = R.corner_side[i]
-                    if R.mute[s, sd] > 0:
-                        z0s[i, l] = 0.0
-                        zms[i, l] = 0.0
-                        z1s[i, l] = 0.0
-                    elif R.corner_rear[i] == 0:
-                        z0s[i, l] = fv[l, sd, 0]
-                        zms[i, l] = fv[l, sd, 1]
-                        z1s[i, l] = fv[l, sd, 2]
-                    else:
-                        z0s[i, l] = ring[sd, r_ring[l]] if q >= 0 else R.z0[s, sd]
-                        zms[i, l] = ring[sd, r1] if q + 1 >= 0 else R.z0[s, sd]
-                        z1s[i, l] = ring[sd, r2] if q + 2 >= 0 else R.z0[s, sd]
-                p_ring[l] = p2
-                r_ring[l] = r2
-            else:
-                for i in range(nc):
-                    z0s[i, l] = Z[zrow, i, local]
-                    zms[i, l] = Z[zrow, i, local + 1]
-                    z1s[i, l] = Z[zrow, i, local + 2]
-            if r_k == 0:
+                    if draws[sd, l]:
+                        s = s0 + l
+                        rd[_RD_INC + 2 * sd, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd], np.uint64(2 * k))
+                        rd[_RD_INC + 2 * sd + 1, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd],
+                                                                    np.uint64(2 * k + 1))
+            _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, r_heights, r_own, r_delay, r_z0, r_mute,
+                       r_side, r_rear, z0s, zms, z1s)
+        if any_fed:   # the driver's road chunk (row R.zrow[s] of Z)
+            for l in range(nl):
+                s = s0 + l
+                if R.own[s] <= 0:
+                    for i in range(nc):
+                        z0s[i, l] = Z[R.zrow[s], i, local]
+                        zms[i, l] = Z[R.zrow[s], i, local + 1]
+                        z1s[i, l] = Z[R.zrow[s], i, local + 2]
+        if r_k == 0:
+            # Each corner's true state (physics.corner_state) on lanes into its law's inputs
+            # (a sensed batch: replaced below by the observer's estimates, lane by lane).
+            for i in range(nc):
+                _st(lin, 5 * i, _corner_lanes(Xs, 0, Pg, nb, i))
+                _st(lin, 5 * i + 1, _ld(Xs, nb + i))
+                _st(lin, 5 * i + 2, _corner_lanes(Xs, nv, Pg, nb, i))
+                _st(lin, 5 * i + 3, _ld(Xs, nv + nb + i))
+            for l in range(nl):
+                s = s0 + l
+                own = R.own[s] > 0
+                zrow = R.zrow[s]
+                # (No view of a lane's rows outside the code that reads it: each costs a
+                # reference count's increment and decrement.)
                 if sensed:
+                    pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
                     # Every corner's observer (its command of one delay ago), then the
                     # estimated wheelbase tracks' point j (the front observer's road).
                     for i in range(nc):
@@ -498,7 +595,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                             _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r],
                                          SE.meas[r], SE.ss[r, _SS_U], W.tf[s, i])
                 for i in range(nc):
-                    xl = _corner_state(X, Ts, nb, nc, i)
+                    xl = (lin[5 * i, l], lin[5 * i + 1, l], lin[5 * i + 2, l], lin[5 * i + 3, l])
                     zl = z0s[i, l] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
                     if sensed:
                         r = s * nc + i
@@ -519,7 +616,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                     if pair_pred[i // _CPP]:   # predicts with its pair's lanes (below), then decides
                         _road_velocity_update(params[s, i], cs[s, i], zl)
                     elif kd == KIND_MODAL:
-                        ys[i, l] = _modal_law(params[s, i], X, nb, nv)
+                        ys[i, l] = _modal_law(params[s, i], XL[l], nb, nv)
                     elif kd == _KIND_OPEN_LOOP:
                         ys[i, l] = B.profile[s, i, j]
                     else:
@@ -621,6 +718,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         for jb in range(1, nb):
             sa = sa + _ld(seatS, jb) * _ld(d0s, nv + jb)
         for c in range(nb):
+            if c == 0 and seat_wk0:
+                continue   # the seat's channel is corner 0's: its Wk filter (below) serves both
             zb = WEIGHTED0 + WEIGHTED_ACC * c
             y, z = _wk_step(sa if c == 0 else _ld(d0s, nv + c), _wk_state(accS, zb + 1), wkc if c == 0 else wec)
             _wk_store(accS, zb + 1, z)
@@ -628,11 +727,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 _st(accS, zb, _ld(accS, zb) + live * y * y)
         msk = live * (k_f >= _ld(settleS, 0))
         for i in range(nc):
-            ca = _ld(Pg, i * nb) * _ld(d0s, nv)
-            zc = _ld(Pg, i * nb) * _ld(Xs, 0)
-            for jb in range(1, nb):
-                ca = ca + _ld(Pg, i * nb + jb) * _ld(d0s, nv + jb)
-                zc = zc + _ld(Pg, i * nb + jb) * _ld(Xs, jb)
+            ca = _corner_lanes(d0s, nv, Pg, nb, i)
+            zc = _corner_lanes(Xs, 0, Pg, nb, i)
             defl = _ld(Xs, nb + i)
             td = zc - defl - _ld(z0s, i)
             load = _ld(tls, 3 * i)
@@ -647,6 +743,8 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 _store5(accS, o, ns)
             if summing:
                 _st(accS, b + _WK_SUM, _ld(accS, b + _WK_SUM) + live * aw * aw)
+                if i == 0 and seat_wk0:
+                    _st(accS, WEIGHTED0, _ld(accS, WEIGHTED0) + live * aw * aw)
                 _st(accS, b + _ACC_SQ, _ld(accS, b + _ACC_SQ) + live * ca * ca)
                 _st(accS, b + _DEFL_SQ, _ld(accS, b + _DEFL_SQ) + live * defl * defl)
                 _st(accS, b + _TDEFL_SQ, _ld(accS, b + _TDEFL_SQ) + live * td * td)
@@ -668,12 +766,12 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
                 _st(accS, _BODY_SQ + jb, _ld(accS, _BODY_SQ + jb) + live * aj * aj)
                 _st(accS, _BODY_PEAK + jb, np.maximum(_ld(accS, _BODY_PEAK + jb), live * np.abs(aj)))
             _st(accS, ACC_COUNT, _ld(accS, ACC_COUNT) + live)
-        for l in range(nl):
-            s = s0 + l
-            X = XL[l]
-            d0 = D0L[l]
-            Ts = T[s]
-            if do_record and r_rec == 0:
+        if do_record and r_rec == 0:
+            for l in range(nl):
+                s = s0 + l
+                X = XL[l]
+                d0 = D0L[l]
+                Ts = T[s]
                 r = k // record_every
                 for c in range(nx):
                     rec_x[s, r, c] = X[c]
@@ -710,6 +808,9 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
         r_rec += 1
         if r_rec == record_every:
             r_rec = 0
+    if seat_wk0:
+        for c in range(2 * _WKS):
+            _st(accS, WEIGHTED0 + 1 + c, _ld(accS, _CORNER0 + CORNER_WK + c))
     for l in range(nl):
         s = s0 + l
         for c in range(nx):
@@ -721,7 +822,7 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
             acc[s, c] = accS[c, l]
         if R.own[s] > 0:
             for sd in range(n_sides):
-                R.z[s, sd] = zt[l, sd]
+                R.z[s, sd] = rd[_RD_Z + sd, l]
 
 
 @numba.njit(cache=True, nogil=True, **NJIT)
