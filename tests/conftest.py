@@ -57,3 +57,40 @@ def vehicle_engine_for_quarter_cars(monkeypatch):
     against :func:`mrsuspension.simulate.simulate`."""
     import mrsuspension.vehicle.quarter as quarter
     monkeypatch.setattr(quarter, "routes_to_quarter_engine", lambda scenarios: False)
+
+
+@pytest.fixture
+def lock_held_elsewhere():
+    """``hold(directory)`` forks a child process that holds the directory's run lock
+    (``mrsuspension._files.DirectoryLock``) until it is killed, and returns its pid;
+    the test may kill it itself (a killed run leaves no stale lock), else the
+    fixture does at the end."""
+    import signal
+    import time
+
+    from mrsuspension._files import DirectoryLock
+    pids = []
+
+    def hold(directory) -> int:
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - child
+            os.close(r)
+            DirectoryLock(directory).acquire()
+            os.write(w, b"1")
+            time.sleep(60)
+            os._exit(0)
+        os.close(w)
+        assert os.read(r, 1) == b"1"
+        os.close(r)
+        pids.append(pid)
+        return pid
+
+    yield hold
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except (ProcessLookupError, ChildProcessError):
+            pass
+

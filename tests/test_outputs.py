@@ -64,27 +64,10 @@ def test_failed_write_leaves_the_old_file(tmp_path):
     assert path.read_bytes() == b"old" and not list(tmp_path.glob("*.tmp"))
 
 
-def _hold_lock(directory):
-    """A child process that holds the --out lock until killed; returns its pid."""
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - child
-        os.close(r)
-        lk = DirectoryLock(directory)
-        lk.acquire()
-        os.write(w, b"1")
-        time.sleep(60)
-        os._exit(0)
-    os.close(w)
-    assert os.read(r, 1) == b"1"
-    os.close(r)
-    return pid
-
-
-def test_a_second_live_run_into_one_out_refuses_in_one_line(tmp_path, capsys):
+def test_a_second_live_run_into_one_out_refuses_in_one_line(tmp_path, capsys, lock_held_elsewhere):
     out = tmp_path / "out"
     out.mkdir()
-    pid = _hold_lock(out)
+    pid = lock_held_elsewhere(out)
     try:
         assert main(["simulate", "--t-end", "0.05", "--engine", "numpy", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip()

@@ -219,7 +219,7 @@ def test_bad_run_arguments(tmp_path):
         run_sweep(study, tmp_path / "b", workers=2, scheduler="tcp://127.0.0.1:1", progress=None)
 
 
-def test_api_sweep_refuses_a_directory_another_live_run_writes(tmp_path):
+def test_api_sweep_refuses_a_directory_another_live_run_writes(tmp_path, lock_held_elsewhere):
     """run_sweep from the API holds the directory's lock as the CLI does: a second
     live process writing into the same --out is refused before anything is written,
     and the same process holding the lock already (the CLI) nests."""
@@ -227,24 +227,12 @@ def test_api_sweep_refuses_a_directory_another_live_run_writes(tmp_path):
     study = load_study(tiny(tmp_path, samples=1))
     out = tmp_path / "out"
     out.mkdir()
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - child: holds the lock until killed
-        os.close(r)
-        DirectoryLock(out).acquire()
-        os.write(w, b"1")
-        time.sleep(60)
-        os._exit(0)
-    os.close(w)
-    assert os.read(r, 1) == b"1"
-    os.close(r)
-    try:
-        with pytest.raises(ValueError, match=rf"`out` .* in use by another live run \(pid {pid}"):
-            run_sweep(study, out, workers=1, progress=None)
-        assert sorted(p.name for p in out.iterdir()) == [".mrsuspension.lock"]
-    finally:
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
+    pid = lock_held_elsewhere(out)
+    with pytest.raises(ValueError, match=rf"`out` .* in use by another live run \(pid {pid}"):
+        run_sweep(study, out, workers=1, progress=None)
+    assert sorted(p.name for p in out.iterdir()) == [".mrsuspension.lock"]
+    os.kill(pid, signal.SIGKILL)
+    os.waitpid(pid, 0)
     outer = DirectoryLock(out)
     assert outer.acquire()
     try:
