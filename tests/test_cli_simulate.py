@@ -91,3 +91,26 @@ def test_a_warning_is_one_line_naming_the_command(capsys):
     lines = [ln for ln in err.splitlines() if "wheelbase delay" in ln]
     assert len(lines) == 1 and lines[0].startswith("mrsuspension simulate: warning: wheelbase delay L/v")
     assert "UserWarning" not in err and ".py:" not in err
+
+
+def test_progress_line_says_why_a_compiled_run_shows_no_chunk(capsys):
+    """The simulation commands' progress line: rewritten after each chunk, ended with the
+    run; on the compiled engine, a run with no chunk done after the notice time gets one
+    line saying its kernel variant is probably compiling (the first use on a machine),
+    never on the numpy engine nor once a chunk is done."""
+    import time
+
+    from mrsuspension.cli._args import progress_line
+    with progress_line("simulating 2 scenario(s)", "numba", notice_after_s=0.05) as progress:
+        time.sleep(0.3)
+        progress(0.5)
+        progress(1.0)
+    err = capsys.readouterr().err
+    assert "no chunk done after 0.05 s: probably compiling the kernel variant" in err
+    assert err.count("probably compiling") == 1 and err.endswith("simulating 2 scenario(s): 100.0 %\n")
+    for engine, wait in (("numpy", 0.3), ("auto", 0.0)):
+        with progress_line("simulating 1 scenario(s)", engine, notice_after_s=0.05) as progress:
+            time.sleep(wait)
+            progress(1.0)
+        time.sleep(0.1)          # past the notice time: the cancelled timer stays silent
+        assert "compiling" not in capsys.readouterr().err

@@ -339,6 +339,56 @@ def plot_file(path, option: str = "--plot") -> Path | None:
     return output_file(path, option)
 
 
+#: Seconds without a finished chunk after which a compiled run says its kernel may be compiling.
+COMPILE_NOTICE_S = 3.0
+
+
+@contextlib.contextmanager
+def progress_line(what: str, engine: str, *, notice_after_s: float = COMPILE_NOTICE_S):
+    """The progress callback of a simulation command: ``what: NN.N %`` on one line of
+    stderr, rewritten after each chunk and ended with the block.
+
+    On the compiled engine (``engine`` "numba" or "auto"), when no chunk is done
+    ``notice_after_s`` after the start, one line says why: the first use of a kernel
+    variant on a machine compiles it (25-45 s on the 2-core machine), later runs load
+    it from the disk cache. A run that is only slow does not get the line wrong for
+    long: it says "probably".
+    """
+    import threading
+    state = {"done": False, "said": False}
+    lock = threading.Lock()
+
+    def notice() -> None:
+        with lock:
+            if not state["done"]:
+                state["said"] = True
+                print(f"\r{what}: no chunk done after {notice_after_s:g} s: probably compiling the kernel "
+                      "variant of this batch (its first use on this machine: 25-45 s; later runs load "
+                      "it from the disk cache)", file=sys.stderr)
+
+    timer = threading.Timer(notice_after_s, notice) if engine != "numpy" else None
+    if timer is not None:
+        timer.daemon = True
+
+    def progress(frac: float) -> None:
+        with lock:
+            state["done"] = True
+        if timer is not None:
+            timer.cancel()
+        print(f"\r{what}: {100 * frac:5.1f} %", end="", file=sys.stderr)
+
+    if timer is not None:
+        timer.start()
+    try:
+        yield progress
+    finally:
+        if timer is not None:
+            timer.cancel()
+        with lock:
+            state["done"] = True
+        print(file=sys.stderr)
+
+
 def release_outputs(failed: bool) -> None:
     """End of a command: drop its locks; after a refusal also remove the empty
     folders the pre-checks created."""

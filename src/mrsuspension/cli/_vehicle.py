@@ -12,13 +12,12 @@ travel-stop keys among them) and the run's status ``message``.
 from __future__ import annotations
 
 import itertools
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ParameterError
-from ._args import comma_list, damper_option, delay_file_option, dump_json, naming, parse_values
+from ._args import comma_list, damper_option, delay_file_option, dump_json, naming, parse_values, progress_line
 
 __all__ = ["build_vehicle_scenarios", "main_vehicle"]
 
@@ -202,9 +201,6 @@ def main_vehicle(args) -> int:
                        memory=2 * 2 * 3 * 8 * lag / args.dt, args=args,
                        hint="give the speed in m/s (--speed), e.g. 20 for 72 km/h")
 
-    def progress(frac: float) -> None:
-        print(f"\rsimulating {len(scenarios)} vehicle scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
-
     # A vehicle records nc corners: budget as nc quarter cars.
     record, every = record_plan(args.record_every, len(scenarios) * nc, args.t_end, args.dt)
     # Series only when --out (or an explicit --record-every) asks, as for the quarter car:
@@ -214,10 +210,10 @@ def main_vehicle(args) -> int:
     if args.out and not record:
         raise ParameterError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
     _say_seeds(seeds)
-    res = run_vehicles(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
-                       engine=args.engine, progress=progress,
-                       record=record, record_every=every, sensors=sensors)
-    print(file=sys.stderr)
+    with progress_line(f"simulating {len(scenarios)} vehicle scenario(s)", args.engine) as progress:
+        res = run_vehicles(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
+                           engine=args.engine, progress=progress,
+                           record=record, record_every=every, sensors=sensors)
     start = scenarios[0].road.start
     rows = []
     for i, lab in enumerate(labels):

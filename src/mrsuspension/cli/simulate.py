@@ -2,14 +2,13 @@
 from __future__ import annotations
 
 import itertools
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from ._args import (RECORD_BUDGET, add_budget_args, comma_list, damper_option, delay_file_option, dump_json, load_stops, named, naming, parse_values,  # noqa: F401
                     metric_text as _f, precheck_simulate as precheck, record_plan,
-                    say_seeds as _say_seeds, simulate_seeds as _seeds)
+                    progress_line, say_seeds as _say_seeds, simulate_seeds as _seeds)
 from ._controllers import (add_controller_args, check_horizon, controller_choices, current_file_limit,
                            check_design_delay_used, check_file_settings_used, warn_unread_preview)
 from ..errors import ParameterError
@@ -213,9 +212,6 @@ def _main(args) -> int:
         raise ParameterError("`--sensors` needs `--sensing estimated`")
     scenarios, labels = build_scenarios(args)
 
-    def progress(frac: float) -> None:
-        print(f"\rsimulating {len(scenarios)} scenario(s): {100 * frac:5.1f} %", end="", file=sys.stderr)
-
     record, every = record_plan(args.record_every, len(scenarios), args.t_end, args.dt)
     # Series only when --out (or an explicit --record-every) asks: every metric
     # comes from the engine's running accumulators otherwise.
@@ -223,20 +219,23 @@ def _main(args) -> int:
     if args.out and not record:
         raise ParameterError("`--out` needs recorded series; pass `--record-every N` or fewer scenarios")
     _say_seeds(seeds)
+    sensors = None
     if args.sensing == "estimated":
         from ..sensing import SensorSet, load_sensors
-        from ..sensing.closed_loop import simulate_sensed
         sensors = load_sensors(args.sensors) if args.sensors else SensorSet(sample_time=args.control_dt)
         with naming("--sensors"):
             sensors.check_sample_time(args.control_dt)     # equal to --control-dt
-        res = simulate_sensed(scenarios, sensors, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
-                              progress=progress, record=record, record_every=every, engine=args.engine).result
     elif args.sensors:
         raise ParameterError("`--sensors` needs `--sensing estimated`")
-    else:
-        res = simulate(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
-                       engine=args.engine, progress=progress, record=record, record_every=every)
-    print(file=sys.stderr)
+    with progress_line(f"simulating {len(scenarios)} scenario(s)", args.engine) as progress:
+        if sensors is not None:
+            from ..sensing.closed_loop import simulate_sensed
+            res = simulate_sensed(scenarios, sensors, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
+                                  progress=progress, record=record, record_every=every,
+                                  engine=args.engine).result
+        else:
+            res = simulate(scenarios, t_end=args.t_end, dt=args.dt, control_dt=args.control_dt,
+                           engine=args.engine, progress=progress, record=record, record_every=every)
     start = getattr(scenarios[0].road, "start", 0.0)
     rows = [dict(lab, metrics=scenario_metrics(res, i, excitation_start=start), message=res.message[i])
             for i, lab in enumerate(labels)]
