@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import BinaryIO, Callable
 
 __all__ = ["write_atomic", "write_text", "read_text", "save_npz", "save_figure_atomic", "DirectoryLock",
-           "LOCK_NAME", "locked_directory"]
+           "LOCK_NAME"]
 
 #: Name of the lock file a run holds in its output folder.
 LOCK_NAME = ".mrsuspension.lock"
@@ -142,26 +142,6 @@ class DirectoryLock:
         with contextlib.suppress(OSError):
             fcntl.flock(held[0], fcntl.LOCK_UN)
         os.close(held[0])
-
-
-@contextlib.contextmanager
-def locked_directory(directory, option: str):
-    """Hold :class:`DirectoryLock` on ``directory`` (created) for the ``with`` block.
-
-    Another live process holding it raises
-    :class:`~mrsuspension.errors.ParameterError` naming ``option``, before
-    anything is written; this process holding it already nests.
-    """
-    from .errors import ParameterError
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    lk = DirectoryLock(directory)
-    if not lk.acquire():
-        raise ParameterError(lk.refusal(option))
-    try:
-        yield lk
-    finally:
-        lk.release()
 
 
 def require_file(path, what: str = "file") -> Path:

@@ -351,17 +351,16 @@ def progress_line(what: str, engine: str, *, notice_after_s: float = COMPILE_NOT
     On the compiled engine (``engine`` "numba" or "auto"), when no chunk is done
     ``notice_after_s`` after the start, one line says why: the first use of a kernel
     variant on a machine compiles it (25-45 s on the 2-core machine), later runs load
-    it from the disk cache. A run that is only slow does not get the line wrong for
-    long: it says "probably".
+    it from the disk cache. (A run whose first chunk is merely slow gets the same
+    line, hence its "probably".)
     """
     import threading
-    state = {"done": False, "said": False}
+    state = {"done": False}
     lock = threading.Lock()
 
     def notice() -> None:
         with lock:
             if not state["done"]:
-                state["said"] = True
                 print(f"\r{what}: no chunk done after {notice_after_s:g} s: probably compiling the kernel "
                       "variant of this batch (its first use on this machine: 25-45 s; later runs load "
                       "it from the disk cache)", file=sys.stderr)
