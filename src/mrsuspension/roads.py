@@ -256,6 +256,29 @@ def _ou_parameters(dt: float, a: float, b: float, seed: int, initial: str) -> OU
 _OU_LOOP_SAMPLES = 8192
 
 
+_SEGMENT: list = []   # the compiled counter_rng.ou_segment, or None where it cannot be had
+
+
+def _compiled_segment():
+    """:func:`mrsuspension.counter_rng.ou_segment` compiled, in a process that has loaded
+    numba (the kernels' engine: the preview sensor's road ahead, a fed track): the
+    recurrence and its draws in one pass, about 10x numpy's on a long read, the same
+    bits (tests/test_roads.py). None without numba, or where its code cannot be
+    generated or compiled (an unwritable cache directory): the numpy path then."""
+    if "numba" not in sys.modules:
+        return None
+    if not _SEGMENT:
+        try:
+            from .counter_rng import ou_segment
+            from .engine.jit import compiled
+            fn = compiled(ou_segment)
+            fn(0.0, 0.0, np.uint64(0), np.uint64(0), 0.0, np.empty(1))     # compiled (or loaded) here
+        except (OSError, ImportError, RuntimeError):
+            fn = None
+        _SEGMENT.append(fn)
+    return _SEGMENT[0]
+
+
 class _OUStream:
     """Exact discretisation of dz = -a z dt + b w dt, w of unit one-sided PSD.
 
@@ -277,14 +300,9 @@ class _OUStream:
         out = np.empty(n)
         if n == 0:
             return out
-        if "numba" in sys.modules:
-            # In a process that has loaded numba (the kernels' engine: the preview sensor's
-            # road ahead, a fed track), the recurrence and its draws compiled in one pass,
-            # about 10x numpy's on a long read (the same bits: tests/test_roads.py).
-            from .counter_rng import ou_segment
-            from .engine.jit import compiled
-            self._z = float(compiled(ou_segment)(self._phi, self._sigma, self._base, np.uint64(self._j),
-                                                 self._z, out))
+        segment = _compiled_segment()
+        if segment is not None:
+            self._z = float(segment(self._phi, self._sigma, self._base, np.uint64(self._j), self._z, out))
             self._j += n
             return out
         e = self._sigma * standard_normals(self._base, self._j, n)
