@@ -31,6 +31,7 @@ from mrsuspension.control.predict import PRED_LAYOUT, PRED_NPV
 from mrsuspension.control.predict import PRED_RING as _PRED_RING
 from mrsuspension.control.predict import PRED_STATE as _PRED_STATE
 from mrsuspension.control.predict import predict_extrapolated as _predict_extrapolated
+from mrsuspension.control.predict import predict_over_delay as _predict_over_delay
 from mrsuspension.control.predict import predict_tabled as _predict_tabled
 from mrsuspension.control.predict import road_ahead as _road_ahead
 from mrsuspension.control.predict import road_velocity_update as _road_velocity_update
@@ -91,7 +92,8 @@ _HAS_SENSING = True
 _apply_law = _builtin_law
 # A variant serving the package's mpc law (its kind and its two halves around the
 # prediction; injected by mrsuspension.simulate.kernel): mpc lanes join the lane-group
-# prediction of the predictor laws.
+# prediction of the predictor laws, and outside a prediction group the kernel runs
+# mpc_law's steps itself (the variant's law dispatcher has no mpc).
 _HAS_MPC = False
 _KIND_MPC = -1
 _mpc_window_start = None
@@ -99,12 +101,12 @@ _mpc_decision = None
 
 
 @register_jitable(**NJIT)
-def _mpc_decide(p, cs, zr, xh0, xh1, xh2, xh3, i_next):  # pragma: no cover - compiled
-    """:func:`mrsuspension.control.mpc.mpc_decision` called from a registered function,
-    as ``mpc_law`` calls it: numba keys a registered function's compiled code by
-    whether its caller is the compiled entry point, so a direct call from the kernel
-    would compile the law's QP a second time."""
-    return _mpc_decision(p, cs, zr, xh0, xh1, xh2, xh3, i_next)
+def _predict_lane(p, cs, x, zr):  # pragma: no cover - compiled
+    """:func:`mrsuspension.control.predict.predict_over_delay` of one lane, called from a
+    registered function as ``predictive_law`` calls it (so that both calls share its
+    compiled code: numba keys a registered function's compiled code by whether its caller
+    is the compiled entry point)."""
+    return _predict_over_delay(p, cs, x, zr)
 
 
 @register_jitable(**NJIT)
@@ -416,13 +418,25 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                             if _HAS_MPC:   # (a constant: a variant without mpc compiles none of this)
                                 mpc_lane = kind[i] == _KIND_MPC
                                 if mpc_lane:
-                                    y = _mpc_decide(params[i], cs[i], zl, pr[0, lane], pr[1, lane], pr[2, lane],
-                                                    pr[3, lane], pr[5, lane])
+                                    y = _mpc_decision(params[i], cs[i], zl, pr[0, lane], pr[1, lane], pr[2, lane],
+                                                      pr[3, lane], pr[5, lane])
                             if not mpc_lane:
                                 y = _predictive_decision(params[i], cs[i], pr[0, lane], pr[1, lane], pr[2, lane],
                                                          pr[3, lane], pr[4, lane], pr[5, lane])
                         else:
-                            y = _apply_law(kind[i], params[i], cs[i], xl, zl, u_old)
+                            mpc_lane = False
+                            if _HAS_MPC:
+                                mpc_lane = kind[i] == _KIND_MPC
+                                if mpc_lane:
+                                    # mpc_law's steps (control.mpc), in its order: the variant's law
+                                    # dispatcher leaves mpc out, so that its QP is compiled (and
+                                    # optimised by LLVM) in one caller fewer.
+                                    _road_velocity_update(params[i], cs[i], zl)
+                                    _mpc_window_start(params[i], cs[i])
+                                    xh0, xh1, xh2, xh3, _cur, i_next = _predict_lane(params[i], cs[i], xl, zl)
+                                    y = _mpc_decision(params[i], cs[i], zl, xh0, xh1, xh2, xh3, i_next)
+                            if not mpc_lane:
+                                y = _apply_law(kind[i], params[i], cs[i], xl, zl, u_old)
                         hist_buf[j % hist_len, i] = y
                         oc = outputs_current[i]
                         c_new = _command_from_law(y, xl, pd[i, 8:], oc, ideal[i])

@@ -171,7 +171,10 @@ def _variant_source(has_fed: bool, has_ou: bool, has_force: bool, user_kinds: tu
     from ..control.mpc import KIND_MPC
     if KIND_MPC in user_kinds:   # mpc lanes join the predictor laws' lane-group prediction
         lines += ["_HAS_MPC = True", f"_KIND_MPC = {int(KIND_MPC)}"]
-    return text + "\n".join(lines) + "\n" + jit.law_dispatcher_source(user_kinds)
+    # The kernel runs mpc's steps itself (also outside a prediction group), so the
+    # variant's law dispatcher has only the other registered laws.
+    dispatched = tuple(k for k in user_kinds if k != KIND_MPC)
+    return text + "\n".join(lines) + "\n" + jit.law_dispatcher_source(dispatched)
 
 
 def _variant_kernel(has_fed: bool, has_ou: bool, has_force: bool, user_kinds: tuple[int, ...],
