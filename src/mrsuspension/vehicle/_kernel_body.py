@@ -346,10 +346,19 @@ def _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, ring, own, dela
                 r_ring[l] = r2
 
 
-@register_jitable(**NJIT)
-def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
-    """Steps ``G_.k0 .. G_.k1 - 1`` of lane group ``g``: the :data:`_LANES` scenarios from
-    ``g * _LANES`` (the last group's pad lanes repeat its last scenario and write nothing).
+@numba.njit(cache=True, nogil=True, **NJIT)
+def _chunk_kernel(g0, g1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
+    """Steps ``G_.k0 .. G_.k1 - 1`` of the lane groups ``g0 .. g1 - 1`` (group-outer,
+    time-inner); group ``g`` is the :data:`_LANES` scenarios from ``g * _LANES`` (the last
+    group's pad lanes repeat its last scenario and write nothing). ``nogil``: the engine
+    runs blocks of groups on worker threads (:mod:`mrsuspension.engine.threads`).
+
+    The groups' steps are this entry point's own body, not a registered function it
+    calls: numba finalises each compiled function's LLVM module with all its callees
+    linked in, so such a wrapper optimised and emitted the whole kernel twice (3.5 s
+    of a 30 s cold compile), more than the few small shared functions that the
+    kernel and the laws now each compile for themselves cost (numba keys a
+    registered function's compiled code by whether its caller is the entry point).
 
     Per step: the roads (the stepped tracks' draws lane by lane, their recurrence on
     lanes, :func:`_own_roads`; the fed roads lane by lane) and, at a controller sample,
@@ -362,478 +371,468 @@ def _group_chunk(g, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
     by lane; the running metrics, the divergence check and the state's commit on lanes;
     the records lane by lane. Each lane rounds as the scalar code does: one iteration of
     :func:`mrsuspension.vehicle.engine.step_chunk_numpy` per step, to the same bits."""
-    k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
-        G_.k0, G_.k1, G_.n_steps, G_.h, G_.sub, G_.record_every, G_.metrics_start_step, G_.nb, G_.nc)
-    T, P, cp, pc, pd, static, lkind, params, window, oc, ideal, delay, gain_rise, gain_fall, limits = (
-        B.T, B.P, B.cp, B.pc, B.pd, B.static_load, B.lkind, B.params, B.window, B.oc, B.ideal, B.delay_steps,
-        B.gain_rise, B.gain_fall, B.limits)
-    x, cs, cmd_buf, hist_buf, io, alive, diverged_at, acc, force_buf = (
-        S.x, S.cs, S.cmd_buf, S.hist_buf, S.io, S.alive, S.diverged_at, S.acc, S.force_buf)
-    fr = B.force_reading
-    do_record, rec_x, rec_b, rec_c = REC.do_record, REC.rec_x, REC.rec_b, REC.rec_c
-    nv = nb + nc
-    nx = 2 * nv
-    hist_len = hist_buf.shape[2]
-    cmd_len = cmd_buf.shape[2]
-    force_len = force_buf.shape[2]
-    wkc, wec, rel_band = B.wk, B.we, B.rel_band
-    sensed = SE.on[0] > 0
-    Z = R.Z
-    s0 = g * _LANES
-    nl = min(_LANES, x.shape[0] - s0)
-    n_par = P.shape[1]
-    # The group's (rows, lanes) scratches of the RK4 step: state, parameters, applied
-    # currents, delayed forces, roads in; new state, first-stage forces, derivative and
-    # tyre/stop forces out. Pad lanes hold the last scenario's state and parameters.
-    Xs = np.empty((nx, _LANES))
-    Pg = np.empty((n_par, _LANES))
-    apps = np.zeros((nc, _LANES))
-    fds = np.zeros((nc, _LANES))
-    z0s = np.zeros((nc, _LANES))
-    zms = np.zeros((nc, _LANES))
-    z1s = np.zeros((nc, _LANES))
-    xns = np.empty((nx, _LANES))
-    d0s = np.empty((nx, _LANES))
-    f1s = np.empty((nc, _LANES))
-    tls = np.empty((3 * nc, _LANES))   # per corner: tyre load, linear tyre load, stops' force at t_k
-    # Each scenario's own values, lane by lane: its state and derivative as rows (the
-    # scalar code's 1-D arrays), then (below) its command delays, held targets, tracks.
-    XL = np.empty((_LANES, nx))
-    D0L = np.empty((_LANES, nx))
-    # The group's running metrics on lanes: accumulators, live flags (pad lanes 0),
-    # seat weights, settling starts, static tyre loads (lift-off count; the plant's, contact).
-    n_acc = acc.shape[1]
-    accS = np.zeros((n_acc, _LANES))
-    liveS = np.zeros((1, _LANES))
-    seatS = np.zeros((nb, _LANES))
-    settleS = np.zeros((1, _LANES))
-    staticS = np.zeros((nc, _LANES))
-    pcstatS = np.zeros((nc, _LANES))
-    targets = np.zeros((nc, _LANES))      # the actuators' held targets, gains (lanes)
-    grS = np.empty((nc, _LANES))
-    gfS = np.empty((nc, _LANES))
-    newS = np.zeros((1, _LANES))
-    cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
-    phase = np.empty((_LANES, nc), dtype=np.int64)
-    # The tracks the kernel steps, as lanes (R.own; pad and fed lanes draw nothing): the
-    # road scratch of _own_roads (rows _RD_*) and R's arrays it reads.
-    rd = np.zeros((_RD_ROWS, _LANES))
-    r_sigma, r_base, r_heights, r_own, r_delay, r_z0, r_mute, r_side, r_rear = (
-        R.sigma, R.base, R.ring, R.own, R.delay, R.z0, R.mute, R.corner_side, R.corner_rear)
-    draws = np.zeros((2, _LANES), dtype=np.bool_)   # the lane draws the side's stream
-    p_ring = np.zeros(_LANES, dtype=np.int64)
-    r_ring = np.zeros(_LANES, dtype=np.int64)
-    n_ring = R.ring.shape[2]
-    n_sides = 0
-    any_rear = False
-    for i in range(nc):
-        n_sides = max(n_sides, R.corner_side[i] + 1)
-        if R.corner_rear[i] != 0:
-            any_rear = True
-    any_own = False
-    any_fed = False
-    any_modal = False   # a lane's corner runs the modal law (it reads the lane's whole state)
-    for l in range(_LANES):
-        s = s0 + min(l, nl - 1)
-        for c in range(nx):
-            XL[l, c] = x[s, c]
-            Xs[c, l] = x[s, c]
-        for q in range(n_par):
-            Pg[q, l] = P[s, q]
-        for i in range(nc):
-            apps[i, l] = io[s, 0, i]
-            grS[i, l] = gain_rise[s, i]
-            gfS[i, l] = gain_fall[s, i]
-    for l in range(nl):
-        s = s0 + l
-        liveS[0, l] = alive[s]
-        for jb in range(nb):
-            seatS[jb, l] = B.seat[s, jb]
-        settleS[0, l] = B.settle_start[s]
-        for i in range(nc):
-            staticS[i, l] = static[s, i]
-            pcstatS[i, l] = pc[s, i, _STATIC]
-        for c in range(n_acc):
-            accS[c, l] = acc[s, c]
-        for i in range(nc):
-            cmd_delay[l, i] = 0 if fr[s, i] > 0 else delay[s, i]
-            phase[l, i] = cmd_delay[l, i] % sub
-            if lkind[s, i] == KIND_MODAL:
-                any_modal = True
-        # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
-        # rules): each side's front track by its recurrence (the right one the left one with
-        # identical tracks), its heights into the side's ring (road step q at q % n_ring) where
-        # a rear corner reads them, d road steps back, the first height before the start; a
-        # flat side 0.
-        if R.own[s] > 0:
-            any_own = True
-            rd[_RD_COPY, l] = R.copy[s]
-            for sd in range(2):
-                rd[_RD_Z + sd, l] = R.z[s, sd]
-                rd[_RD_PHI + sd, l] = R.phi[s, sd]
-                rd[_RD_FLAT + sd, l] = R.mute[s, sd]
-                draws[sd, l] = sd < n_sides and not (sd == 1 and R.copy[s] > 0)
-        else:
-            any_fed = True
-        # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
-        p_ring[l] = (2 * k0) % n_ring
-        r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
-    # One body DOF and one corner whose map and seat weight are 1 on every lane: the seat's
-    # vertical acceleration is the corner's body acceleration (1 x a = a), so its Wk
-    # filter is the corner's, state for state (checked at the chunk's start); it runs once
-    # and its states are copied into the seat's rows at the end.
-    seat_wk0 = nb == 1 and nc == 1
-    for l in range(nl):
-        if seatS[0, l] != 1.0 or Pg[0, l] != 1.0:
-            seat_wk0 = False
-        for c in range(2 * _WKS):
-            zs_, zc_ = accS[WEIGHTED0 + 1 + c, l], accS[_CORNER0 + CORNER_WK + c, l]
-            if zs_ != zc_ or np.signbit(zs_) != np.signbit(zc_):
-                seat_wk0 = False
-    # The controller-interval phases r_k at which some lane's delayed command changes
-    # (below), and whether a lane of the group has a time-varying delay in the chunk.
-    lookup_at = np.zeros(sub, dtype=np.bool_)
-    for l in range(nl):
-        for i in range(nc):
-            lookup_at[phase[l, i]] = True
-    tv_rows = B.delay_tv.shape[0]
-    any_tv = False
-    for jr in range(min(k0 // sub, tv_rows - 1), min((k1 - 1) // sub, tv_rows - 1) + 1):
-        for l in range(nl):
-            if B.delay_tv[jr, s0 + l] >= 0:
-                any_tv = True
-    # Corner pairs whose lanes all run a predictor law with one horizon and substep count
-    # predict on lanes (_predict_pair); their parameters' lanes once per chunk.
-    pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred = _pair_setup(s0, nl, nc, lkind, params)
-    n_pairs = pair_pred.shape[0]
-    # Each corner's law inputs (rows 5 i .. 5 i + 4: the state and road it reads), its law's
-    # output, command and desired force, as lanes; the design dampers' models (8 rows a
-    # corner), the force-law flags and the ideal actuators' flags as lanes.
-    lin = np.zeros((5 * nc, _LANES))
-    ys = np.zeros((nc, _LANES))
-    cmdS = np.zeros((nc, _LANES))
-    desS = np.zeros((nc, _LANES))
-    pdmS = np.empty((8 * nc, _LANES))
-    ocS = np.empty((nc, _LANES))
-    idS = np.empty((nc, _LANES))
-    for l in range(_LANES):
-        s = s0 + min(l, nl - 1)
-        for i in range(nc):
-            for r in range(8):
-                pdmS[8 * i + r, l] = B.pdm[s, i, r]
-            ocS[i, l] = oc[s, i]
-            idS[i, l] = ideal[s, i]
-    pring = np.empty((_PRED_RING if any_pred else 0, _PLANES))
-    road_rows = np.empty((_PLANES, n_road_max))
-    road_l = np.empty((n_road_max, _PLANES))
-    prs = np.empty((n_pairs, 6, _PLANES))
-    # k // sub, k % sub and k % record_every as counters (no division per step).
-    j_k = k0 // sub
-    r_k = k0 % sub
-    r_rec = k0 % record_every
-    for k in range(k0, k1):
-        local = 2 * (k - k0)
-        j = j_k
-        # Each lane's state as a row (the scalar code's 1-D array) where lane-by-lane
-        # code reads it: the modal law, the force ring, the sensors, the records.
-        if (r_k == 0 and any_modal) or _HAS_FORCE or sensed or (do_record and r_rec == 0):
-            for l in range(nl):
-                for c in range(nx):
-                    XL[l, c] = Xs[c, l]
-        if any_own:
-            # Each side's draws 2k and 2k + 1, lane by lane (counter_rng.ou_increment).
-            for l in range(_LANES):
-                for sd in range(n_sides):
-                    if draws[sd, l]:
-                        s = s0 + l
-                        rd[_RD_INC + 2 * sd, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd], np.uint64(2 * k))
-                        rd[_RD_INC + 2 * sd + 1, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd],
-                                                                    np.uint64(2 * k + 1))
-            _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, r_heights, r_own, r_delay, r_z0, r_mute,
-                       r_side, r_rear, z0s, zms, z1s)
-        if any_fed:   # the driver's road chunk (row R.zrow[s] of Z)
-            for l in range(nl):
-                s = s0 + l
-                if R.own[s] <= 0:
-                    for i in range(nc):
-                        z0s[i, l] = Z[R.zrow[s], i, local]
-                        zms[i, l] = Z[R.zrow[s], i, local + 1]
-                        z1s[i, l] = Z[R.zrow[s], i, local + 2]
-        if r_k == 0:
-            # Each corner's true state (physics.corner_state) on lanes into its law's inputs
-            # (a sensed batch: replaced below by the observer's estimates, lane by lane).
-            for i in range(nc):
-                _st(lin, 5 * i, _corner_lanes(Xs, 0, Pg, nb, i))
-                _st(lin, 5 * i + 1, _ld(Xs, nb + i))
-                _st(lin, 5 * i + 2, _corner_lanes(Xs, nv, Pg, nb, i))
-                _st(lin, 5 * i + 3, _ld(Xs, nv + nb + i))
-            for l in range(nl):
-                s = s0 + l
-                own = R.own[s] > 0
-                zrow = R.zrow[s]
-                # (No view of a lane's rows outside the code that reads it: each costs a
-                # reference count's increment and decrement.)
-                if sensed:
-                    pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
-                    # Every corner's observer (its command of one delay ago), then the
-                    # estimated wheelbase tracks' point j (the front observer's road).
-                    for i in range(nc):
-                        r = s * nc + i
-                        jd = j - 1 - int(SE.sp[r, _SP_DELAY])
-                        target = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-                        _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
-                                         pms[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
-                                         SE.values, SE.held[r], SE.meas[r])
-                        _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
-                        _body_velocity(SE.bv[r], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r], SE.ss[r, _SS_U])
-                        if j < SE.bv_rec.shape[0]:
-                            SE.bv_rec[j, r] = SE.bv[r, _BV_V]
-                    for i in range(nc):
-                        f = W.source[s, i]
-                        if f >= 0:
-                            r = s * nc + f
-                            _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r],
-                                         SE.meas[r], SE.ss[r, _SS_U], W.tf[s, i])
-                for i in range(nc):
-                    xl = (lin[5 * i, l], lin[5 * i + 1, l], lin[5 * i + 2, l], lin[5 * i + 3, l])
-                    zl = z0s[i, l] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
-                    if sensed:
-                        r = s * nc + i
-                        xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
-                        zl = SE.os[r, 4]
-                    win = window[s, i]
-                    back = j - win
-                    u_old = 0.0
-                    if win > 0 and back >= 0:
-                        u_old = hist_buf[s, i, back % hist_len]
-                    kd = lkind[s, i]
-                    if W.look[s, i] >= 0:   # the wheelbase preview window (control.preview)
-                        _write_window(cs[s, i], _PREVIEW_AT, j, W.heights[s, i], W.good[s, i], W.look[s, i],
-                                      W.lat[s, i], W.ts[s, i])
-                    for c in range(4):
-                        lin[5 * i + c, l] = xl[c]
-                    lin[5 * i + 4, l] = zl
-                    if pair_pred[i // _CPP]:   # predicts with its pair's lanes (below), then decides
-                        _road_velocity_update(params[s, i], cs[s, i], zl)
-                    elif kd == KIND_MODAL:
-                        ys[i, l] = _modal_law(params[s, i], XL[l], nb, nv)
-                    elif kd == _KIND_OPEN_LOOP:
-                        ys[i, l] = B.profile[s, i, j]
-                    else:
-                        ys[i, l] = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
-        if r_k == 0 and any_pred:
-            for pp_ in range(n_pairs):
-                if pair_pred[pp_]:
-                    _predict_pair(pp_, s0, nl, nc, cs, params, W.look, lin, pair_npred[pp_], pair_nsub[pp_],
-                                  pps[pp_], pring, road_rows, road_l, prs[pp_])
-        if r_k == 0:
-            # Each corner's command from its law's output (a predictor: its decision, lane by
-            # lane) and the desired force, on lanes; then into the rings and io, lane by lane
-            # (a sensed batch: the fallback's command in the degraded mode).
-            for i in range(nc):
-                if pair_pred[i // _CPP]:
-                    for l in range(nl):
-                        s = s0 + l
-                        q = (i - _CPP * (i // _CPP)) * _LANES + l
-                        ys[i, l] = _predictive_decision(params[s, i], cs[s, i], prs[i // _CPP, 0, q],
-                                                        prs[i // _CPP, 1, q], prs[i // _CPP, 2, q], prs[i // _CPP, 3, q],
-                                                        prs[i // _CPP, 4, q], prs[i // _CPP, 5, q])
-                y = _ld(ys, i)
-                xl = (_ld(lin, 5 * i), _ld(lin, 5 * i + 1), _ld(lin, 5 * i + 2), _ld(lin, 5 * i + 3))
-                o = 8 * i
-                pdl = (_ld(pdmS, o), _ld(pdmS, o + 1), _ld(pdmS, o + 2), _ld(pdmS, o + 3), _ld(pdmS, o + 4),
-                       _ld(pdmS, o + 5), _ld(pdmS, o + 6), _ld(pdmS, o + 7))
-                _st(cmdS, i, _command_from_law(y, xl, pdl, _ld(ocS, i), _ld(idS, i)))
-                _st(desS, i, _desired_force(y, xl, pdl, _ld(ocS, i)))
-            for l in range(nl):
-                s = s0 + l
-                for i in range(nc):
-                    hist_buf[s, i, j % hist_len] = ys[i, l]
-                    c_new = cmdS[i, l]
-                    if sensed:
-                        c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i],
-                                                  B.pdm[s, i], c_new)
-                    cmd_buf[s, i, j % cmd_len] = c_new
-                    io[s, 1, i] = c_new
-                    io[s, 2, i] = desS[i, l]
-        # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
-        # only where (k - d) % sub == 0: looked up there and at the chunk's start, lane by
-        # lane. A time-varying delay (delay_tv >= 0) is looked up at every step.
-        if k == k0 or any_tv or lookup_at[r_k]:
-            for l in range(nl):
-                s = s0 + l
-                dtv = B.delay_tv[min(j_k, tv_rows - 1), s]
-                for i in range(nc):
-                    if dtv >= 0:
-                        jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
-                        targets[i, l] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-                    elif k == k0 or r_k == phase[l, i]:
-                        jd = (k - cmd_delay[l, i]) // sub
-                        targets[i, l] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
-        # The actuators' lag on lanes (pad lanes: the last scenario's gains, target 0).
-        for i in range(nc):
-            _st(apps, i, _lag_step(_ld(apps, i), _ld(targets, i), _ld(grS, i), _ld(gfS, i)))
-        if _HAS_FORCE:   # the force reading's ring of |F| and delayed forces, lane by lane
-            for l in range(nl):
-                s = s0 + l
-                dtv = B.delay_tv[min(j_k, tv_rows - 1), s]
-                for i in range(nc):
-                    xl = _corner_state(XL[l], T[s], nb, nc, i)
-                    force_buf[s, i, k % force_len] = _delayed_force_magnitude(apps[i, l], xl, pd[s, i])
-                    kf = k - (dtv if dtv >= 0 else delay[s, i])
-                    fds[i, l] = (force_buf[s, i, kf % force_len] if kf >= 0
-                                 else _delayed_force_magnitude(0.0, xl, pd[s, i]))
-        stepping = k < n_steps
-        # The last recorded step only needs d0 and f1 (its xn is not committed).
-        _rk4_step(Xs, h, apps, fds, z0s, zms, z1s, Pg, xns, f1s, d0s, tls)
-        summing = k >= metrics_start_step
-        k_f = float(k)
-        if do_record or sensed:   # the scalar code's rows of the derivative at t_k
-            for l in range(nl):
-                for c in range(nx):
-                    D0L[l, c] = d0s[c, l]
-        if sensed:   # the sensors see each corner's true signals at t_k
-            for l in range(nl):
-                s = s0 + l
-                X = XL[l]
-                d0 = D0L[l]
-                Ts = T[s]
-                for i in range(nc):
-                    r = s * nc + i
-                    sf = _sensor_lowpass_signals(SE.ss[r, _SS_FILT], SE.ss[r, _SS_FILT + 1],
-                                                 SE.ss[r, _SS_FILT + 2], SE.gain[r, 0], SE.gain[r, 1],
-                                                 SE.gain[r, 2], _corner_value(d0, nv, Ts, nb, i), d0[nv + nb + i],
-                                                 X[nb + i])
-                    SE.ss[r, _SS_FILT] = sf[0]
-                    SE.ss[r, _SS_FILT + 1] = sf[1]
-                    SE.ss[r, _SS_FILT + 2] = sf[2]
-        # The running metrics of the whole group on lanes (accS: the group's
-        # accumulators, pad lanes live 0), every step from k = 0 (the numpy reference's
-        # order): the weighted body channels (the seat's vertical acceleration through Wk,
-        # pitch and roll through We), each corner's Wk filter and settling states; the
-        # sums of squares and the other running metrics from metrics_start_step
-        # (mrsuspension.simulate.running.accumulate_corner's arithmetic).
-        live = _ld(liveS, 0)
-        sa = _ld(seatS, 0) * _ld(d0s, nv)
-        for jb in range(1, nb):
-            sa = sa + _ld(seatS, jb) * _ld(d0s, nv + jb)
-        for c in range(nb):
-            if c == 0 and seat_wk0:
-                continue   # the seat's channel is corner 0's: its Wk filter (below) serves both
-            zb = WEIGHTED0 + WEIGHTED_ACC * c
-            y, z = _wk_step(sa if c == 0 else _ld(d0s, nv + c), _wk_state(accS, zb + 1), wkc if c == 0 else wec)
-            _wk_store(accS, zb + 1, z)
-            if summing:
-                _st(accS, zb, _ld(accS, zb) + live * y * y)
-        msk = live * (k_f >= _ld(settleS, 0))
-        for i in range(nc):
-            ca = _corner_lanes(d0s, nv, Pg, nb, i)
-            zc = _corner_lanes(Xs, 0, Pg, nb, i)
-            defl = _ld(Xs, nb + i)
-            td = zc - defl - _ld(z0s, i)
-            load = _ld(tls, 3 * i)
-            b = _CORNER0 + _PER_CORNER * i
-            aw, z = _wk_step(ca, _wk_state(accS, b + CORNER_WK), wkc)
-            _wk_store(accS, b + CORNER_WK, z)
-            sig = (ca, defl, td, load)
-            for gs in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
-                o = b + CORNER_SETTLING + _SETF * gs
-                ns = _settling_step(_ld(accS, o), _ld(accS, o + 1), _ld(accS, o + 2), _ld(accS, o + 3),
-                                    _ld(accS, o + 4), sig[gs], k_f, msk, rel_band)
-                _store5(accS, o, ns)
-            if summing:
-                _st(accS, b + _WK_SUM, _ld(accS, b + _WK_SUM) + live * aw * aw)
-                if i == 0 and seat_wk0:
-                    _st(accS, WEIGHTED0, _ld(accS, WEIGHTED0) + live * aw * aw)
-                _st(accS, b + _ACC_SQ, _ld(accS, b + _ACC_SQ) + live * ca * ca)
-                _st(accS, b + _DEFL_SQ, _ld(accS, b + _DEFL_SQ) + live * defl * defl)
-                _st(accS, b + _TDEFL_SQ, _ld(accS, b + _TDEFL_SQ) + live * td * td)
-                _st(accS, b + _LOAD_SQ, _ld(accS, b + _LOAD_SQ) + live * load * load)
-                _st(accS, b + _ACC_PEAK, np.maximum(_ld(accS, b + _ACC_PEAK), live * np.abs(ca)))
-                _st(accS, b + _DEFL_PEAK, np.maximum(_ld(accS, b + _DEFL_PEAK), live * np.abs(defl)))
-                _st(accS, b + _TDEFL_PEAK, np.maximum(_ld(accS, b + _TDEFL_PEAK), live * np.abs(td)))
-                _st(accS, b + _LOAD_PEAK, np.maximum(_ld(accS, b + _LOAD_PEAK), live * np.abs(load)))
-                _st(accS, b + _LIFT, _ld(accS, b + _LIFT) + live * (load >= _ld(staticS, i)))
-                cb = b + CORNER_CONTACT
-                ct = _contact_step(_ld(accS, cb), _ld(accS, cb + 1), _ld(accS, cb + 2), _ld(accS, cb + 3),
-                                   _ld(accS, cb + 4), _ld(accS, cb + 5), _ld(accS, cb + 6), _ld(accS, cb + 7),
-                                   _ld(accS, cb + 8), _ld(accS, cb + 9), _ld(tls, 3 * i + 1) - _ld(pcstatS, i),
-                                   load, _ld(tls, 3 * i + 2), k * h, h, live)
-                _store10(accS, cb, ct)
-        if summing:
-            for jb in range(nb):
-                aj = _ld(d0s, nv + jb)
-                _st(accS, _BODY_SQ + jb, _ld(accS, _BODY_SQ + jb) + live * aj * aj)
-                _st(accS, _BODY_PEAK + jb, np.maximum(_ld(accS, _BODY_PEAK + jb), live * np.abs(aj)))
-            _st(accS, ACC_COUNT, _ld(accS, ACC_COUNT) + live)
-        if do_record and r_rec == 0:
-            for l in range(nl):
-                s = s0 + l
-                X = XL[l]
-                d0 = D0L[l]
-                Ts = T[s]
-                r = k // record_every
-                for c in range(nx):
-                    rec_x[s, r, c] = X[c]
-                for jb in range(nb):
-                    rec_b[s, r, jb] = d0[nv + jb]
-                for i in range(nc):
-                    rec_c[s, r, 0, i] = _corner_value(d0, nv, Ts, nb, i)
-                    rec_c[s, r, 1, i] = tls[3 * i, l]
-                    rec_c[s, r, 2, i] = z0s[i, l]
-                    rec_c[s, r, 3, i] = io[s, 2, i]
-                    rec_c[s, r, 4, i] = io[s, 1, i]
-                    rec_c[s, r, 5, i] = apps[i, l]
-                    rec_c[s, r, 6, i] = f1s[i, l]
-        if stepping:
-            # |x| within the limits, on lanes (NaN and inf fail the comparison); a live lane
-            # that fails diverges at t_k+1 and keeps its state; the others take the new one.
-            ok = np.abs(_ld(xns, 0)) <= limits[0]
-            for c in range(1, nx):
-                ok = ok * (np.abs(_ld(xns, c)) <= limits[c])
-            newly = live * (1.0 - ok)
-            if _any_positive(newly):
-                _st(newS, 0, newly)
-                for l in range(nl):
-                    if newS[0, l] > 0:
-                        diverged_at[s0 + l] = (k + 1) * h
-            live = live * ok
-            _st(liveS, 0, live)
-            for c in range(nx):
-                _st(Xs, c, _select(live, _ld(xns, c), _ld(Xs, c)))
-        r_k += 1
-        if r_k == sub:
-            r_k = 0
-            j_k += 1
-        r_rec += 1
-        if r_rec == record_every:
-            r_rec = 0
-    if seat_wk0:
-        for c in range(2 * _WKS):
-            _st(accS, WEIGHTED0 + 1 + c, _ld(accS, _CORNER0 + CORNER_WK + c))
-    for l in range(nl):
-        s = s0 + l
-        for c in range(nx):
-            x[s, c] = Xs[c, l]
-        for i in range(nc):
-            io[s, 0, i] = apps[i, l]
-        alive[s] = liveS[0, l]
-        for c in range(n_acc):
-            acc[s, c] = accS[c, l]
-        if R.own[s] > 0:
-            for sd in range(n_sides):
-                R.z[s, sd] = rd[_RD_Z + sd, l]
-
-
-@numba.njit(cache=True, nogil=True, **NJIT)
-def _chunk_kernel(g0, g1, G_, B, S, R, W, REC, SE):  # pragma: no cover - compiled
-    """Lane groups ``g0 .. g1 - 1`` of the batch (group-outer, time-inner). ``nogil``:
-    the engine runs blocks of groups on worker threads (:mod:`mrsuspension.engine.threads`).
-    The group's steps are a registered function rather than a compiled entry point of
-    their own: numba keys a registered function's compiled code by whether its caller is
-    an entry point, so the shared functions it calls compile once."""
     for g in range(g0, g1):
-        _group_chunk(g, G_, B, S, R, W, REC, SE)
+        k0, k1, n_steps, h, sub, record_every, metrics_start_step, nb, nc = (
+            G_.k0, G_.k1, G_.n_steps, G_.h, G_.sub, G_.record_every, G_.metrics_start_step, G_.nb, G_.nc)
+        T, P, cp, pc, pd, static, lkind, params, window, oc, ideal, delay, gain_rise, gain_fall, limits = (
+            B.T, B.P, B.cp, B.pc, B.pd, B.static_load, B.lkind, B.params, B.window, B.oc, B.ideal, B.delay_steps,
+            B.gain_rise, B.gain_fall, B.limits)
+        x, cs, cmd_buf, hist_buf, io, alive, diverged_at, acc, force_buf = (
+            S.x, S.cs, S.cmd_buf, S.hist_buf, S.io, S.alive, S.diverged_at, S.acc, S.force_buf)
+        fr = B.force_reading
+        do_record, rec_x, rec_b, rec_c = REC.do_record, REC.rec_x, REC.rec_b, REC.rec_c
+        nv = nb + nc
+        nx = 2 * nv
+        hist_len = hist_buf.shape[2]
+        cmd_len = cmd_buf.shape[2]
+        force_len = force_buf.shape[2]
+        wkc, wec, rel_band = B.wk, B.we, B.rel_band
+        sensed = SE.on[0] > 0
+        Z = R.Z
+        s0 = g * _LANES
+        nl = min(_LANES, x.shape[0] - s0)
+        n_par = P.shape[1]
+        # The group's (rows, lanes) scratches of the RK4 step: state, parameters, applied
+        # currents, delayed forces, roads in; new state, first-stage forces, derivative and
+        # tyre/stop forces out. Pad lanes hold the last scenario's state and parameters.
+        Xs = np.empty((nx, _LANES))
+        Pg = np.empty((n_par, _LANES))
+        apps = np.zeros((nc, _LANES))
+        fds = np.zeros((nc, _LANES))
+        z0s = np.zeros((nc, _LANES))
+        zms = np.zeros((nc, _LANES))
+        z1s = np.zeros((nc, _LANES))
+        xns = np.empty((nx, _LANES))
+        d0s = np.empty((nx, _LANES))
+        f1s = np.empty((nc, _LANES))
+        tls = np.empty((3 * nc, _LANES))   # per corner: tyre load, linear tyre load, stops' force at t_k
+        # Each scenario's own values, lane by lane: its state and derivative as rows (the
+        # scalar code's 1-D arrays), then (below) its command delays, held targets, tracks.
+        XL = np.empty((_LANES, nx))
+        D0L = np.empty((_LANES, nx))
+        # The group's running metrics on lanes: accumulators, live flags (pad lanes 0),
+        # seat weights, settling starts, static tyre loads (lift-off count; the plant's, contact).
+        n_acc = acc.shape[1]
+        accS = np.zeros((n_acc, _LANES))
+        liveS = np.zeros((1, _LANES))
+        seatS = np.zeros((nb, _LANES))
+        settleS = np.zeros((1, _LANES))
+        staticS = np.zeros((nc, _LANES))
+        pcstatS = np.zeros((nc, _LANES))
+        targets = np.zeros((nc, _LANES))      # the actuators' held targets, gains (lanes)
+        grS = np.empty((nc, _LANES))
+        gfS = np.empty((nc, _LANES))
+        newS = np.zeros((1, _LANES))
+        cmd_delay = np.empty((_LANES, nc), dtype=np.int64)
+        phase = np.empty((_LANES, nc), dtype=np.int64)
+        # The tracks the kernel steps, as lanes (R.own; pad and fed lanes draw nothing): the
+        # road scratch of _own_roads (rows _RD_*) and R's arrays it reads.
+        rd = np.zeros((_RD_ROWS, _LANES))
+        r_sigma, r_base, r_heights, r_own, r_delay, r_z0, r_mute, r_side, r_rear = (
+            R.sigma, R.base, R.ring, R.own, R.delay, R.z0, R.mute, R.corner_side, R.corner_rear)
+        draws = np.zeros((2, _LANES), dtype=np.bool_)   # the lane draws the side's stream
+        p_ring = np.zeros(_LANES, dtype=np.int64)
+        r_ring = np.zeros(_LANES, dtype=np.int64)
+        n_ring = R.ring.shape[2]
+        n_sides = 0
+        any_rear = False
+        for i in range(nc):
+            n_sides = max(n_sides, R.corner_side[i] + 1)
+            if R.corner_rear[i] != 0:
+                any_rear = True
+        any_own = False
+        any_fed = False
+        any_modal = False   # a lane's corner runs the modal law (it reads the lane's whole state)
+        for l in range(_LANES):
+            s = s0 + min(l, nl - 1)
+            for c in range(nx):
+                XL[l, c] = x[s, c]
+                Xs[c, l] = x[s, c]
+            for q in range(n_par):
+                Pg[q, l] = P[s, q]
+            for i in range(nc):
+                apps[i, l] = io[s, 0, i]
+                grS[i, l] = gain_rise[s, i]
+                gfS[i, l] = gain_fall[s, i]
+        for l in range(nl):
+            s = s0 + l
+            liveS[0, l] = alive[s]
+            for jb in range(nb):
+                seatS[jb, l] = B.seat[s, jb]
+            settleS[0, l] = B.settle_start[s]
+            for i in range(nc):
+                staticS[i, l] = static[s, i]
+                pcstatS[i, l] = pc[s, i, _STATIC]
+            for c in range(n_acc):
+                accS[c, l] = acc[s, c]
+            for i in range(nc):
+                cmd_delay[l, i] = 0 if fr[s, i] > 0 else delay[s, i]
+                phase[l, i] = cmd_delay[l, i] % sub
+                if lkind[s, i] == KIND_MODAL:
+                    any_modal = True
+            # The tracks the kernel steps (R.own[s]; .engine.VehicleRoadPlan, .roads.TrackFeeder's
+            # rules): each side's front track by its recurrence (the right one the left one with
+            # identical tracks), its heights into the side's ring (road step q at q % n_ring) where
+            # a rear corner reads them, d road steps back, the first height before the start; a
+            # flat side 0.
+            if R.own[s] > 0:
+                any_own = True
+                rd[_RD_COPY, l] = R.copy[s]
+                for sd in range(2):
+                    rd[_RD_Z + sd, l] = R.z[s, sd]
+                    rd[_RD_PHI + sd, l] = R.phi[s, sd]
+                    rd[_RD_FLAT + sd, l] = R.mute[s, sd]
+                    draws[sd, l] = sd < n_sides and not (sd == 1 and R.copy[s] > 0)
+            else:
+                any_fed = True
+            # Ring positions of road steps 2k and 2k - d (stepped by 2 below: no division per step).
+            p_ring[l] = (2 * k0) % n_ring
+            r_ring[l] = (2 * k0 - R.delay[s]) % n_ring
+        # One body DOF and one corner whose map and seat weight are 1 on every lane: the seat's
+        # vertical acceleration is the corner's body acceleration (1 x a = a), so its Wk
+        # filter is the corner's, state for state (checked at the chunk's start); it runs once
+        # and its states are copied into the seat's rows at the end.
+        seat_wk0 = nb == 1 and nc == 1
+        for l in range(nl):
+            if seatS[0, l] != 1.0 or Pg[0, l] != 1.0:
+                seat_wk0 = False
+            for c in range(2 * _WKS):
+                zs_, zc_ = accS[WEIGHTED0 + 1 + c, l], accS[_CORNER0 + CORNER_WK + c, l]
+                if zs_ != zc_ or np.signbit(zs_) != np.signbit(zc_):
+                    seat_wk0 = False
+        # The controller-interval phases r_k at which some lane's delayed command changes
+        # (below), and whether a lane of the group has a time-varying delay in the chunk.
+        lookup_at = np.zeros(sub, dtype=np.bool_)
+        for l in range(nl):
+            for i in range(nc):
+                lookup_at[phase[l, i]] = True
+        tv_rows = B.delay_tv.shape[0]
+        any_tv = False
+        for jr in range(min(k0 // sub, tv_rows - 1), min((k1 - 1) // sub, tv_rows - 1) + 1):
+            for l in range(nl):
+                if B.delay_tv[jr, s0 + l] >= 0:
+                    any_tv = True
+        # Corner pairs whose lanes all run a predictor law with one horizon and substep count
+        # predict on lanes (_predict_pair); their parameters' lanes once per chunk.
+        pair_pred, pair_npred, pair_nsub, pps, n_road_max, any_pred = _pair_setup(s0, nl, nc, lkind, params)
+        n_pairs = pair_pred.shape[0]
+        # Each corner's law inputs (rows 5 i .. 5 i + 4: the state and road it reads), its law's
+        # output, command and desired force, as lanes; the design dampers' models (8 rows a
+        # corner), the force-law flags and the ideal actuators' flags as lanes.
+        lin = np.zeros((5 * nc, _LANES))
+        ys = np.zeros((nc, _LANES))
+        cmdS = np.zeros((nc, _LANES))
+        desS = np.zeros((nc, _LANES))
+        pdmS = np.empty((8 * nc, _LANES))
+        ocS = np.empty((nc, _LANES))
+        idS = np.empty((nc, _LANES))
+        for l in range(_LANES):
+            s = s0 + min(l, nl - 1)
+            for i in range(nc):
+                for r in range(8):
+                    pdmS[8 * i + r, l] = B.pdm[s, i, r]
+                ocS[i, l] = oc[s, i]
+                idS[i, l] = ideal[s, i]
+        pring = np.empty((_PRED_RING if any_pred else 0, _PLANES))
+        road_rows = np.empty((_PLANES, n_road_max))
+        road_l = np.empty((n_road_max, _PLANES))
+        prs = np.empty((n_pairs, 6, _PLANES))
+        # k // sub, k % sub and k % record_every as counters (no division per step).
+        j_k = k0 // sub
+        r_k = k0 % sub
+        r_rec = k0 % record_every
+        for k in range(k0, k1):
+            local = 2 * (k - k0)
+            j = j_k
+            # Each lane's state as a row (the scalar code's 1-D array) where lane-by-lane
+            # code reads it: the modal law, the force ring, the sensors, the records.
+            if (r_k == 0 and any_modal) or _HAS_FORCE or sensed or (do_record and r_rec == 0):
+                for l in range(nl):
+                    for c in range(nx):
+                        XL[l, c] = Xs[c, l]
+            if any_own:
+                # Each side's draws 2k and 2k + 1, lane by lane (counter_rng.ou_increment).
+                for l in range(_LANES):
+                    for sd in range(n_sides):
+                        if draws[sd, l]:
+                            s = s0 + l
+                            rd[_RD_INC + 2 * sd, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd], np.uint64(2 * k))
+                            rd[_RD_INC + 2 * sd + 1, l] = _ou_increment(r_sigma[s, sd], r_base[s, sd],
+                                                                        np.uint64(2 * k + 1))
+                _own_roads(k, s0, nl, n_sides, any_rear, rd, p_ring, r_ring, r_heights, r_own, r_delay, r_z0, r_mute,
+                           r_side, r_rear, z0s, zms, z1s)
+            if any_fed:   # the driver's road chunk (row R.zrow[s] of Z)
+                for l in range(nl):
+                    s = s0 + l
+                    if R.own[s] <= 0:
+                        for i in range(nc):
+                            z0s[i, l] = Z[R.zrow[s], i, local]
+                            zms[i, l] = Z[R.zrow[s], i, local + 1]
+                            z1s[i, l] = Z[R.zrow[s], i, local + 2]
+            if r_k == 0:
+                # Each corner's true state (physics.corner_state) on lanes into its law's inputs
+                # (a sensed batch: replaced below by the observer's estimates, lane by lane).
+                for i in range(nc):
+                    _st(lin, 5 * i, _corner_lanes(Xs, 0, Pg, nb, i))
+                    _st(lin, 5 * i + 1, _ld(Xs, nb + i))
+                    _st(lin, 5 * i + 2, _corner_lanes(Xs, nv, Pg, nb, i))
+                    _st(lin, 5 * i + 3, _ld(Xs, nv + nb + i))
+                for l in range(nl):
+                    s = s0 + l
+                    own = R.own[s] > 0
+                    zrow = R.zrow[s]
+                    # (No view of a lane's rows outside the code that reads it: each costs a
+                    # reference count's increment and decrement.)
+                    if sensed:
+                        pms = B.pdm[s]       # the laws' damper models (inverse model, observer, fallback)
+                        # Every corner's observer (its command of one delay ago), then the
+                        # estimated wheelbase tracks' point j (the front observer's road).
+                        for i in range(nc):
+                            r = s * nc + i
+                            jd = j - 1 - int(SE.sp[r, _SP_DELAY])
+                            target = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                            _sensed_estimate(j, target, SE.op[r], SE.os[r], SE.fp[r], SE.fs[r], SE.sp[r], SE.ss[r],
+                                             pms[i], SE.nbase[r], SE.act[j - SE.j0[0], r], SE.kinds, SE.cols,
+                                             SE.values, SE.held[r], SE.meas[r])
+                            _record_sample(j, r, SE.meas[r], SE.os[r], SE.fs[r], SE.meas_rec, SE.est_rec, SE.mode_rec)
+                            _body_velocity(SE.bv[r], j, SE.op[r], SE.os[r], SE.fs[r], SE.meas[r], SE.ss[r, _SS_U])
+                            if j < SE.bv_rec.shape[0]:
+                                SE.bv_rec[j, r] = SE.bv[r, _BV_V]
+                        for i in range(nc):
+                            f = W.source[s, i]
+                            if f >= 0:
+                                r = s * nc + f
+                                _track_point(W.heights[s, i], W.good[s, i], j, SE.op[r], SE.os[r], SE.fs[r],
+                                             SE.meas[r], SE.ss[r, _SS_U], W.tf[s, i])
+                    for i in range(nc):
+                        xl = (lin[5 * i, l], lin[5 * i + 1, l], lin[5 * i + 2, l], lin[5 * i + 3, l])
+                        zl = z0s[i, l] if own else Z[zrow, nc + i, local]   # the law's road: its corner's (TrackFeeder)
+                        if sensed:
+                            r = s * nc + i
+                            xl = (SE.os[r, 0], SE.os[r, 1], SE.bv[r, _BV_V], SE.os[r, 3])
+                            zl = SE.os[r, 4]
+                        win = window[s, i]
+                        back = j - win
+                        u_old = 0.0
+                        if win > 0 and back >= 0:
+                            u_old = hist_buf[s, i, back % hist_len]
+                        kd = lkind[s, i]
+                        if W.look[s, i] >= 0:   # the wheelbase preview window (control.preview)
+                            _write_window(cs[s, i], _PREVIEW_AT, j, W.heights[s, i], W.good[s, i], W.look[s, i],
+                                          W.lat[s, i], W.ts[s, i])
+                        for c in range(4):
+                            lin[5 * i + c, l] = xl[c]
+                        lin[5 * i + 4, l] = zl
+                        if pair_pred[i // _CPP]:   # predicts with its pair's lanes (below), then decides
+                            _road_velocity_update(params[s, i], cs[s, i], zl)
+                        elif kd == KIND_MODAL:
+                            ys[i, l] = _modal_law(params[s, i], XL[l], nb, nv)
+                        elif kd == _KIND_OPEN_LOOP:
+                            ys[i, l] = B.profile[s, i, j]
+                        else:
+                            ys[i, l] = _apply_law(kd, params[s, i], cs[s, i], xl, zl, u_old)
+            if r_k == 0 and any_pred:
+                for pp_ in range(n_pairs):
+                    if pair_pred[pp_]:
+                        _predict_pair(pp_, s0, nl, nc, cs, params, W.look, lin, pair_npred[pp_], pair_nsub[pp_],
+                                      pps[pp_], pring, road_rows, road_l, prs[pp_])
+            if r_k == 0:
+                # Each corner's command from its law's output (a predictor: its decision, lane by
+                # lane) and the desired force, on lanes; then into the rings and io, lane by lane
+                # (a sensed batch: the fallback's command in the degraded mode).
+                for i in range(nc):
+                    if pair_pred[i // _CPP]:
+                        for l in range(nl):
+                            s = s0 + l
+                            q = (i - _CPP * (i // _CPP)) * _LANES + l
+                            ys[i, l] = _predictive_decision(params[s, i], cs[s, i], prs[i // _CPP, 0, q],
+                                                            prs[i // _CPP, 1, q], prs[i // _CPP, 2, q], prs[i // _CPP, 3, q],
+                                                            prs[i // _CPP, 4, q], prs[i // _CPP, 5, q])
+                    y = _ld(ys, i)
+                    xl = (_ld(lin, 5 * i), _ld(lin, 5 * i + 1), _ld(lin, 5 * i + 2), _ld(lin, 5 * i + 3))
+                    o = 8 * i
+                    pdl = (_ld(pdmS, o), _ld(pdmS, o + 1), _ld(pdmS, o + 2), _ld(pdmS, o + 3), _ld(pdmS, o + 4),
+                           _ld(pdmS, o + 5), _ld(pdmS, o + 6), _ld(pdmS, o + 7))
+                    _st(cmdS, i, _command_from_law(y, xl, pdl, _ld(ocS, i), _ld(idS, i)))
+                    _st(desS, i, _desired_force(y, xl, pdl, _ld(ocS, i)))
+                for l in range(nl):
+                    s = s0 + l
+                    for i in range(nc):
+                        hist_buf[s, i, j % hist_len] = ys[i, l]
+                        c_new = cmdS[i, l]
+                        if sensed:
+                            c_new = _fallback_command(SE.fp[s * nc + i], SE.fs[s * nc + i], SE.os[s * nc + i],
+                                                      B.pdm[s, i], c_new)
+                        cmd_buf[s, i, j % cmd_len] = c_new
+                        io[s, 1, i] = c_new
+                        io[s, 2, i] = desS[i, l]
+            # The delayed command cmd[(k - d) // sub] (as the numpy reference reads it) changes
+            # only where (k - d) % sub == 0: looked up there and at the chunk's start, lane by
+            # lane. A time-varying delay (delay_tv >= 0) is looked up at every step.
+            if k == k0 or any_tv or lookup_at[r_k]:
+                for l in range(nl):
+                    s = s0 + l
+                    dtv = B.delay_tv[min(j_k, tv_rows - 1), s]
+                    for i in range(nc):
+                        if dtv >= 0:
+                            jd = (k - (0 if fr[s, i] > 0 else dtv)) // sub
+                            targets[i, l] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+                        elif k == k0 or r_k == phase[l, i]:
+                            jd = (k - cmd_delay[l, i]) // sub
+                            targets[i, l] = cmd_buf[s, i, jd % cmd_len] if jd >= 0 else 0.0
+            # The actuators' lag on lanes (pad lanes: the last scenario's gains, target 0).
+            for i in range(nc):
+                _st(apps, i, _lag_step(_ld(apps, i), _ld(targets, i), _ld(grS, i), _ld(gfS, i)))
+            if _HAS_FORCE:   # the force reading's ring of |F| and delayed forces, lane by lane
+                for l in range(nl):
+                    s = s0 + l
+                    dtv = B.delay_tv[min(j_k, tv_rows - 1), s]
+                    for i in range(nc):
+                        xl = _corner_state(XL[l], T[s], nb, nc, i)
+                        force_buf[s, i, k % force_len] = _delayed_force_magnitude(apps[i, l], xl, pd[s, i])
+                        kf = k - (dtv if dtv >= 0 else delay[s, i])
+                        fds[i, l] = (force_buf[s, i, kf % force_len] if kf >= 0
+                                     else _delayed_force_magnitude(0.0, xl, pd[s, i]))
+            stepping = k < n_steps
+            # The last recorded step only needs d0 and f1 (its xn is not committed).
+            _rk4_step(Xs, h, apps, fds, z0s, zms, z1s, Pg, xns, f1s, d0s, tls)
+            summing = k >= metrics_start_step
+            k_f = float(k)
+            if do_record or sensed:   # the scalar code's rows of the derivative at t_k
+                for l in range(nl):
+                    for c in range(nx):
+                        D0L[l, c] = d0s[c, l]
+            if sensed:   # the sensors see each corner's true signals at t_k
+                for l in range(nl):
+                    s = s0 + l
+                    X = XL[l]
+                    d0 = D0L[l]
+                    Ts = T[s]
+                    for i in range(nc):
+                        r = s * nc + i
+                        sf = _sensor_lowpass_signals(SE.ss[r, _SS_FILT], SE.ss[r, _SS_FILT + 1],
+                                                     SE.ss[r, _SS_FILT + 2], SE.gain[r, 0], SE.gain[r, 1],
+                                                     SE.gain[r, 2], _corner_value(d0, nv, Ts, nb, i), d0[nv + nb + i],
+                                                     X[nb + i])
+                        SE.ss[r, _SS_FILT] = sf[0]
+                        SE.ss[r, _SS_FILT + 1] = sf[1]
+                        SE.ss[r, _SS_FILT + 2] = sf[2]
+            # The running metrics of the whole group on lanes (accS: the group's
+            # accumulators, pad lanes live 0), every step from k = 0 (the numpy reference's
+            # order): the weighted body channels (the seat's vertical acceleration through Wk,
+            # pitch and roll through We), each corner's Wk filter and settling states; the
+            # sums of squares and the other running metrics from metrics_start_step
+            # (mrsuspension.simulate.running.accumulate_corner's arithmetic).
+            live = _ld(liveS, 0)
+            sa = _ld(seatS, 0) * _ld(d0s, nv)
+            for jb in range(1, nb):
+                sa = sa + _ld(seatS, jb) * _ld(d0s, nv + jb)
+            for c in range(nb):
+                if c == 0 and seat_wk0:
+                    continue   # the seat's channel is corner 0's: its Wk filter (below) serves both
+                zb = WEIGHTED0 + WEIGHTED_ACC * c
+                y, z = _wk_step(sa if c == 0 else _ld(d0s, nv + c), _wk_state(accS, zb + 1), wkc if c == 0 else wec)
+                _wk_store(accS, zb + 1, z)
+                if summing:
+                    _st(accS, zb, _ld(accS, zb) + live * y * y)
+            msk = live * (k_f >= _ld(settleS, 0))
+            for i in range(nc):
+                ca = _corner_lanes(d0s, nv, Pg, nb, i)
+                zc = _corner_lanes(Xs, 0, Pg, nb, i)
+                defl = _ld(Xs, nb + i)
+                td = zc - defl - _ld(z0s, i)
+                load = _ld(tls, 3 * i)
+                b = _CORNER0 + _PER_CORNER * i
+                aw, z = _wk_step(ca, _wk_state(accS, b + CORNER_WK), wkc)
+                _wk_store(accS, b + CORNER_WK, z)
+                sig = (ca, defl, td, load)
+                for gs in range(4 if B.settling else 0):   # not on stationary roads (running.tracks_settling)
+                    o = b + CORNER_SETTLING + _SETF * gs
+                    ns = _settling_step(_ld(accS, o), _ld(accS, o + 1), _ld(accS, o + 2), _ld(accS, o + 3),
+                                        _ld(accS, o + 4), sig[gs], k_f, msk, rel_band)
+                    _store5(accS, o, ns)
+                if summing:
+                    _st(accS, b + _WK_SUM, _ld(accS, b + _WK_SUM) + live * aw * aw)
+                    if i == 0 and seat_wk0:
+                        _st(accS, WEIGHTED0, _ld(accS, WEIGHTED0) + live * aw * aw)
+                    _st(accS, b + _ACC_SQ, _ld(accS, b + _ACC_SQ) + live * ca * ca)
+                    _st(accS, b + _DEFL_SQ, _ld(accS, b + _DEFL_SQ) + live * defl * defl)
+                    _st(accS, b + _TDEFL_SQ, _ld(accS, b + _TDEFL_SQ) + live * td * td)
+                    _st(accS, b + _LOAD_SQ, _ld(accS, b + _LOAD_SQ) + live * load * load)
+                    _st(accS, b + _ACC_PEAK, np.maximum(_ld(accS, b + _ACC_PEAK), live * np.abs(ca)))
+                    _st(accS, b + _DEFL_PEAK, np.maximum(_ld(accS, b + _DEFL_PEAK), live * np.abs(defl)))
+                    _st(accS, b + _TDEFL_PEAK, np.maximum(_ld(accS, b + _TDEFL_PEAK), live * np.abs(td)))
+                    _st(accS, b + _LOAD_PEAK, np.maximum(_ld(accS, b + _LOAD_PEAK), live * np.abs(load)))
+                    _st(accS, b + _LIFT, _ld(accS, b + _LIFT) + live * (load >= _ld(staticS, i)))
+                    cb = b + CORNER_CONTACT
+                    ct = _contact_step(_ld(accS, cb), _ld(accS, cb + 1), _ld(accS, cb + 2), _ld(accS, cb + 3),
+                                       _ld(accS, cb + 4), _ld(accS, cb + 5), _ld(accS, cb + 6), _ld(accS, cb + 7),
+                                       _ld(accS, cb + 8), _ld(accS, cb + 9), _ld(tls, 3 * i + 1) - _ld(pcstatS, i),
+                                       load, _ld(tls, 3 * i + 2), k * h, h, live)
+                    _store10(accS, cb, ct)
+            if summing:
+                for jb in range(nb):
+                    aj = _ld(d0s, nv + jb)
+                    _st(accS, _BODY_SQ + jb, _ld(accS, _BODY_SQ + jb) + live * aj * aj)
+                    _st(accS, _BODY_PEAK + jb, np.maximum(_ld(accS, _BODY_PEAK + jb), live * np.abs(aj)))
+                _st(accS, ACC_COUNT, _ld(accS, ACC_COUNT) + live)
+            if do_record and r_rec == 0:
+                for l in range(nl):
+                    s = s0 + l
+                    X = XL[l]
+                    d0 = D0L[l]
+                    Ts = T[s]
+                    r = k // record_every
+                    for c in range(nx):
+                        rec_x[s, r, c] = X[c]
+                    for jb in range(nb):
+                        rec_b[s, r, jb] = d0[nv + jb]
+                    for i in range(nc):
+                        rec_c[s, r, 0, i] = _corner_value(d0, nv, Ts, nb, i)
+                        rec_c[s, r, 1, i] = tls[3 * i, l]
+                        rec_c[s, r, 2, i] = z0s[i, l]
+                        rec_c[s, r, 3, i] = io[s, 2, i]
+                        rec_c[s, r, 4, i] = io[s, 1, i]
+                        rec_c[s, r, 5, i] = apps[i, l]
+                        rec_c[s, r, 6, i] = f1s[i, l]
+            if stepping:
+                # |x| within the limits, on lanes (NaN and inf fail the comparison); a live lane
+                # that fails diverges at t_k+1 and keeps its state; the others take the new one.
+                ok = np.abs(_ld(xns, 0)) <= limits[0]
+                for c in range(1, nx):
+                    ok = ok * (np.abs(_ld(xns, c)) <= limits[c])
+                newly = live * (1.0 - ok)
+                if _any_positive(newly):
+                    _st(newS, 0, newly)
+                    for l in range(nl):
+                        if newS[0, l] > 0:
+                            diverged_at[s0 + l] = (k + 1) * h
+                live = live * ok
+                _st(liveS, 0, live)
+                for c in range(nx):
+                    _st(Xs, c, _select(live, _ld(xns, c), _ld(Xs, c)))
+            r_k += 1
+            if r_k == sub:
+                r_k = 0
+                j_k += 1
+            r_rec += 1
+            if r_rec == record_every:
+                r_rec = 0
+        if seat_wk0:
+            for c in range(2 * _WKS):
+                _st(accS, WEIGHTED0 + 1 + c, _ld(accS, _CORNER0 + CORNER_WK + c))
+        for l in range(nl):
+            s = s0 + l
+            for c in range(nx):
+                x[s, c] = Xs[c, l]
+            for i in range(nc):
+                io[s, 0, i] = apps[i, l]
+            alive[s] = liveS[0, l]
+            for c in range(n_acc):
+                acc[s, c] = accS[c, l]
+            if R.own[s] > 0:
+                for sd in range(n_sides):
+                    R.z[s, sd] = rd[_RD_Z + sd, l]
 
 
 # ---- the structure's RK4 step (generated by mrsuspension.vehicle.kernel) ----
