@@ -225,12 +225,12 @@ def _scenarios():
                      preview=PreviewSensor(lookahead_s=0.05))]
 
 
-@pytest.mark.slow
 def test_kernel_matches_numpy_engine_and_stays_semi_active():
-    """One compile of the kernel variant with the mpc law (~40 s from a cold cache; the
-    batch has the features of tests/test_kernel.py's coverage batch -- fed and filtered
-    roads, the force reading -- so both use one variant), with and without a preview
-    window."""
+    """The kernel against the numpy reference on mpc, with and without a preview window.
+    Its five lanes mix horizons and laws, so no prediction group forms: the mpc lanes run
+    the kernel's own copy of ``mpc_law``'s steps (simulate/_kernel_body.py), which this
+    checks against ``mpc_law`` itself (the numpy engine). Not slow: the quarter car's one
+    kernel variant, which every kernel test compiles or loads, includes mpc (2 s warm)."""
     scs = _scenarios()
     ref = simulate(scs, t_end=0.25, engine="numpy")
     fast = simulate(scs, t_end=0.25, engine="numba")

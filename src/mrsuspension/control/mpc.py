@@ -139,7 +139,9 @@ def mpc_law(p, cs, x, zr, u_old):
 
     Parameters and state as every law of :mod:`.laws` (layouts
     :data:`.predict.PRED_LAYOUT` + :data:`MPC_LAYOUT`, :data:`MPC_STATE`);
-    returns the coil current [A].
+    returns the coil current [A]. The quarter car's kernel runs these four steps
+    itself for its mpc lanes (a caller level fewer for the QP's compile); an edit
+    here goes there too (``tests/test_mpc.py`` compares the two engines).
     """
     road_velocity_update(p, cs, zr)
     mpc_window_start(p, cs)

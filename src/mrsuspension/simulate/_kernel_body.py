@@ -430,7 +430,8 @@ def _chunk_kernel(g0, g1, G_, B, S, R, M, REC, SE):  # pragma: no cover - compil
                                 if mpc_lane:
                                     # mpc_law's steps (control.mpc), in its order: the variant's law
                                     # dispatcher leaves mpc out, so that its QP is compiled (and
-                                    # optimised by LLVM) in one caller fewer.
+                                    # optimised by LLVM) in one caller fewer. Kept equal to mpc_law by
+                                    # test_mpc::test_kernel_matches_numpy_engine_and_stays_semi_active.
                                     _road_velocity_update(params[i], cs[i], zl)
                                     _mpc_window_start(params[i], cs[i])
                                     xh0, xh1, xh2, xh3, _cur, i_next = _predict_lane(params[i], cs[i], xl, zl)
